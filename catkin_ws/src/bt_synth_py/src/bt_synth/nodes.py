@@ -1,0 +1,257 @@
+"""Node types and their ports: the one source for validation and TreeNodesModel.
+
+Every node type the project knows is described by a `NodeSpec`: its ID, its
+category (control, decorator, condition, action, subtree), how many children
+it takes and its ports (`PortSpec`: name, type, default, description,
+bounds). The XML reader validates against these specs, the XML writer
+exports the custom ones as `<TreeNodesModel>`, the engine reads default port
+values from them and search reads the bounds of tunable ports. Nothing else
+declares ports.
+
+The built-in specs follow BehaviorTree.CPP v4 (names, port names, defaults);
+`V3_ALIASES` maps the BT.CPP v3 / Groot 1 spellings onto them. Custom
+conditions and actions come from a mission library (`library.py`) and are
+added to a `NodeCatalogue` next to the built-ins.
+
+Port values in a tree are strings: a literal (`"30"`) or a blackboard
+reference (`"{target_range}"`). `PortSpec.parse` turns a literal into its
+typed value and raises `PortValueError` with a readable reason.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field
+from typing import Iterable
+
+CONTROL = "control"
+DECORATOR = "decorator"
+CONDITION = "condition"
+ACTION = "action"
+SUBTREE = "subtree"
+CATEGORIES = (CONTROL, DECORATOR, CONDITION, ACTION, SUBTREE)
+
+PORT_TYPES = ("int", "unsigned", "double", "bool", "string")
+_BLACKBOARD_REF = re.compile(r"^\{([A-Za-z_@][A-Za-z0-9_.\-]*)\}$")
+
+
+class PortValueError(ValueError):
+    """A port value that does not parse as the declared type or is out of bounds."""
+
+
+def blackboard_key(value: str) -> str | None:
+    """The key of a `{key}` reference, or None for a literal."""
+    m = _BLACKBOARD_REF.match(value.strip())
+    return m.group(1) if m else None
+
+
+@dataclass(frozen=True)
+class PortSpec:
+    """One port of a node type.
+
+    - `type`: one of int, unsigned, double, bool, string.
+    - `default`: the XML text used when the port is absent; None means the
+      port is required.
+    - `minimum` / `maximum`: inclusive bounds for numeric ports; search
+      tunes a port only if both are given and `tunable` is true.
+    - `direction`: input, output or inout (BT.CPP's PortDirection).
+    """
+
+    name: str
+    type: str = "string"
+    default: str | None = None
+    description: str = ""
+    direction: str = "input"
+    minimum: float | None = None
+    maximum: float | None = None
+    tunable: bool = False
+
+    @property
+    def required(self) -> bool:
+        return self.default is None
+
+    def parse(self, text: str) -> object:
+        """Parse a literal value (not a `{key}` reference)."""
+        text = text.strip()
+        if self.type == "string":
+            return text
+        if self.type == "bool":
+            low = text.lower()
+            if low in ("true", "1"):
+                return True
+            if low in ("false", "0"):
+                return False
+            raise PortValueError(f"port '{self.name}' expects a bool (true/false), got '{text}'")
+        if self.type in ("int", "unsigned"):
+            try:
+                value = int(text, 10)
+            except ValueError:
+                raise PortValueError(f"port '{self.name}' expects an integer, got '{text}'") from None
+            if self.type == "unsigned" and value < 0:
+                raise PortValueError(f"port '{self.name}' expects a non-negative integer, got '{text}'")
+        elif self.type == "double":
+            try:
+                value = float(text)
+            except ValueError:
+                raise PortValueError(f"port '{self.name}' expects a number, got '{text}'") from None
+            if not math.isfinite(value):
+                raise PortValueError(f"port '{self.name}' expects a finite number, got '{text}'")
+        else:
+            raise PortValueError(f"port '{self.name}' has unknown type '{self.type}'")
+        if self.minimum is not None and value < self.minimum:
+            raise PortValueError(f"port '{self.name}' = {text} is below its minimum {self.minimum:g}")
+        if self.maximum is not None and value > self.maximum:
+            raise PortValueError(f"port '{self.name}' = {text} is above its maximum {self.maximum:g}")
+        return value
+
+    def check(self, text: str) -> None:
+        """Raise PortValueError unless `text` is a valid literal or a `{key}` reference."""
+        if blackboard_key(text) is None:
+            self.parse(text)
+
+
+@dataclass(frozen=True)
+class NodeSpec:
+    """A node type: ID, category, child count bounds and ports.
+
+    `max_children` None means unbounded. Leaves (conditions, actions) take
+    no children; decorators exactly one. For custom leaves, `time` is the
+    judgment time T_i (conditions) or execution time t_i (actions) in
+    seconds, and `needs_safety` marks actions that must be guarded by a
+    safety condition (paper Def. 4).
+    """
+
+    id: str
+    category: str
+    ports: tuple[PortSpec, ...] = ()
+    min_children: int = 0
+    max_children: int | None = 0
+    description: str = ""
+    builtin: bool = False
+    time: float = 0.0
+    needs_safety: bool = False
+    line: int | None = field(default=None, compare=False)
+
+    def port_spec(self, name: str) -> PortSpec | None:
+        for p in self.ports:
+            if p.name == name:
+                return p
+        return None
+
+    @property
+    def port_names(self) -> tuple[str, ...]:
+        return tuple(p.name for p in self.ports)
+
+    def resolved_ports(self, given: dict[str, str]) -> dict[str, str]:
+        """Port texts with defaults filled in (raises KeyError on a missing required port)."""
+        out = {}
+        for p in self.ports:
+            if p.name in given:
+                out[p.name] = given[p.name]
+            elif p.default is not None:
+                out[p.name] = p.default
+            else:
+                raise KeyError(p.name)
+        return out
+
+
+def _control(id: str, description: str, *ports: PortSpec) -> NodeSpec:
+    return NodeSpec(id=id, category=CONTROL, ports=tuple(ports), min_children=1,
+                    max_children=None, description=description, builtin=True)
+
+
+def _decorator(id: str, description: str, *ports: PortSpec) -> NodeSpec:
+    return NodeSpec(id=id, category=DECORATOR, ports=tuple(ports), min_children=1,
+                    max_children=1, description=description, builtin=True)
+
+
+BUILTIN_NODES: dict[str, NodeSpec] = {spec.id: spec for spec in (
+    _control("Sequence", "Ticks children in order; resumes at a RUNNING child; fails on the first FAILURE."),
+    _control("SequenceWithMemory",
+             "Like Sequence, but a child that succeeded is not ticked again until the whole sequence "
+             "succeeds or fails (or is halted)."),
+    _control("ReactiveSequence",
+             "Ticks every child from the first on every tick; a child that fails halts the running one."),
+    _control("Fallback", "Ticks children in order until one succeeds; resumes at a RUNNING child."),
+    _control("ReactiveFallback",
+             "Ticks every child from the first on every tick; a child that succeeds halts the running one."),
+    _control("Parallel", "Ticks all children; succeeds or fails when enough children have.",
+             PortSpec("success_count", "int", "-1",
+                      "children that must succeed; negative counts from the number of children (-1: all)"),
+             PortSpec("failure_count", "int", "1",
+                      "children that must fail; negative counts from the number of children (-1: all)")),
+    _decorator("Inverter", "SUCCESS becomes FAILURE and vice versa; RUNNING passes through."),
+    _decorator("ForceSuccess", "Returns SUCCESS whenever the child has finished."),
+    _decorator("ForceFailure", "Returns FAILURE whenever the child has finished."),
+    _decorator("Repeat", "Ticks the child again after each SUCCESS, up to num_cycles times; FAILURE stops it.",
+               PortSpec("num_cycles", "int", None, "repetitions; -1 repeats forever")),
+    _decorator("RetryUntilSuccessful", "Ticks the child again after each FAILURE, up to num_attempts times.",
+               PortSpec("num_attempts", "int", None, "attempts; -1 retries forever")),
+    _decorator("Timeout", "Halts the child and fails if it is still RUNNING after msec milliseconds.",
+               PortSpec("msec", "unsigned", None, "time limit in milliseconds")),
+    _decorator("KeepRunningUntilFailure", "Returns RUNNING while the child succeeds; FAILURE when it fails."),
+    NodeSpec(id="SubTree", category=SUBTREE, min_children=0, max_children=0, builtin=True,
+             description="Ticks another BehaviorTree of the document with its own, remapped blackboard.",
+             ports=(PortSpec("_autoremap", "bool", "false",
+                             "remap every port of the subtree to the key of the same name"),)),
+)}
+
+# BehaviorTree.CPP v3 / Groot 1 spellings of the built-ins, and v3 port names.
+V3_ALIASES: dict[str, str] = {
+    "SequenceStar": "SequenceWithMemory",
+    "RetryUntilSuccesful": "RetryUntilSuccessful",
+    "SubTreePlus": "SubTree",
+}
+V3_PORT_ALIASES: dict[str, dict[str, str]] = {
+    "Parallel": {"success_threshold": "success_count", "failure_threshold": "failure_count"},
+}
+# The v3 writer uses these spellings.
+V3_NAMES: dict[str, str] = {"SequenceWithMemory": "SequenceStar"}
+V3_PORT_NAMES: dict[str, dict[str, str]] = {
+    "Parallel": {"success_count": "success_threshold", "failure_count": "failure_threshold"},
+}
+
+
+class UnknownNodeError(KeyError):
+    pass
+
+
+class NodeCatalogue:
+    """The node types one tree may use: the built-ins plus a library's leaves."""
+
+    def __init__(self, custom: Iterable[NodeSpec] = ()):
+        self._specs: dict[str, NodeSpec] = dict(BUILTIN_NODES)
+        for spec in custom:
+            self.add(spec)
+
+    def add(self, spec: NodeSpec) -> None:
+        if spec.id in self._specs:
+            raise ValueError(f"node ID '{spec.id}' is already defined")
+        if spec.category not in CATEGORIES:
+            raise ValueError(f"node '{spec.id}' has unknown category '{spec.category}'")
+        self._specs[spec.id] = spec
+
+    def __contains__(self, node_id: str) -> bool:
+        return node_id in self._specs or node_id in V3_ALIASES
+
+    def get(self, node_id: str) -> NodeSpec:
+        node_id = V3_ALIASES.get(node_id, node_id)
+        try:
+            return self._specs[node_id]
+        except KeyError:
+            raise UnknownNodeError(node_id) from None
+
+    @property
+    def custom(self) -> list[NodeSpec]:
+        return [s for s in self._specs.values() if not s.builtin]
+
+    @property
+    def ids(self) -> list[str]:
+        return list(self._specs)
+
+    def conditions(self) -> list[NodeSpec]:
+        return [s for s in self._specs.values() if s.category == CONDITION]
+
+    def actions(self) -> list[NodeSpec]:
+        return [s for s in self._specs.values() if s.category == ACTION]
