@@ -1,0 +1,85 @@
+"""bt-synth: the command line of the synthesizer.
+
+Each subcommand is a thin shell over a ROS-free module: it parses arguments,
+calls the module, prints the result and maps bad input (`InputError`) to one
+clear message on stderr and exit status 1. No traceback reaches the user for
+a problem in their files.
+
+    bt-synth validate PATH...                       trees (.xml), libraries and scenarios (.yaml)
+    bt-synth analyze TREE.xml --library LIB [--json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from bt_synth.errors import InputError
+from bt_synth import paths
+
+
+def _cmd_validate(args: argparse.Namespace) -> int:
+    from bt_synth.validate import validate_path
+
+    failed = 0
+    for path in args.paths:
+        try:
+            kind = validate_path(Path(path), library_path=args.library)
+        except InputError as err:
+            print(str(err), file=sys.stderr)
+            failed += 1
+        else:
+            print(f"{path}: valid {kind}")
+    return 1 if failed else 0
+
+
+def _cmd_analyze(args: argparse.Namespace) -> int:
+    from bt_synth.analysis import analyze
+    from bt_synth.groot import read_tree_file
+    from bt_synth.library import load_library
+
+    library = load_library(Path(args.library))
+    tree = read_tree_file(Path(args.tree), library.catalogue)
+    result = analyze(tree, library)
+    if args.json:
+        print(json.dumps(result.to_dict(), indent=2, sort_keys=False))
+    else:
+        print(result.format_text())
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="bt-synth", description=__doc__.split("\n\n")[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("validate", help="validate trees (.xml), libraries and scenarios (.yaml)")
+    p.add_argument("paths", nargs="+", metavar="PATH")
+    p.add_argument("--library", default=None,
+                   help="library whose nodes a tree may use (default: the tree's TreeNodesModel, "
+                        "else the shipped default library)")
+    p.set_defaults(func=_cmd_validate)
+
+    p = sub.add_parser("analyze", help="static analysis of a tree: τ per action, safety, counts")
+    p.add_argument("tree", metavar="TREE.xml")
+    p.add_argument("--library", default=str(paths.DEFAULT_LIBRARY), metavar="LIB.yaml")
+    p.add_argument("--json", action="store_true", help="print JSON instead of text")
+    p.set_defaults(func=_cmd_analyze)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except InputError as err:
+        print(str(err), file=sys.stderr)
+        return 1
+    except OSError as err:
+        print(f"{getattr(err, 'filename', '') or ''}: {err.strerror or err}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
