@@ -56,6 +56,7 @@ class PortSpec:
     - `minimum` / `maximum`: inclusive bounds for numeric ports; search
       tunes a port only if both are given and `tunable` is true.
     - `direction`: input, output or inout (BT.CPP's PortDirection).
+    - `choices`: for string ports, the accepted literal values (empty: any).
     """
 
     name: str
@@ -66,6 +67,7 @@ class PortSpec:
     minimum: float | None = None
     maximum: float | None = None
     tunable: bool = False
+    choices: tuple[str, ...] = ()
 
     @property
     def required(self) -> bool:
@@ -75,6 +77,8 @@ class PortSpec:
         """Parse a literal value (not a `{key}` reference)."""
         text = text.strip()
         if self.type == "string":
+            if self.choices and text not in self.choices:
+                raise PortValueError(f"port '{self.name}' expects one of {', '.join(self.choices)}, got '{text}'")
             return text
         if self.type == "bool":
             low = text.lower()
