@@ -211,7 +211,9 @@ V3_PORT_ALIASES: dict[str, dict[str, str]] = {
     "Parallel": {"success_threshold": "success_count", "failure_threshold": "failure_count"},
 }
 # The v3 writer uses these spellings.
-V3_NAMES: dict[str, str] = {"SequenceWithMemory": "SequenceStar"}
+# (BT.CPP v3 and Groot 1 register the retry decorator as "RetryUntilSuccesful", sic.)
+V3_NAMES: dict[str, str] = {"SequenceWithMemory": "SequenceStar",
+                            "RetryUntilSuccessful": "RetryUntilSuccesful"}
 V3_PORT_NAMES: dict[str, dict[str, str]] = {
     "Parallel": {"success_count": "success_threshold", "failure_count": "failure_threshold"},
 }

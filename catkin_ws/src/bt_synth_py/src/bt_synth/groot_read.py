@@ -1,0 +1,734 @@
+"""Reading Groot / BehaviorTree.CPP XML into `BehaviorTree` values, safely.
+
+Tree files come from users, from Groot and from other tools, so the reader
+treats them as untrusted. It drives expat directly instead of going through
+`xml.etree`: a handful of handlers build a small element tree that keeps the
+line of every start tag (error messages and `Node.line` need it), and the
+parser refuses any document type declaration outright. A behavior tree never
+needs a DTD, and without one there are no entity definitions, so entity
+expansion ("billion laughs"), external entities and external DTDs cannot
+happen; only the five predefined entities and character references remain.
+Nesting depth is bounded so a hostile file cannot exhaust the stack.
+
+Reading is a pipeline of two steps with explicit inputs:
+
+1. `parse_document(text)` -> `GrootDocument`: well-formed XML with a
+   `<root>`, the format (`BTCPP_format`), the `<BehaviorTree>` elements and
+   the `<TreeNodesModel>` (already turned into node specs).
+2. `GrootDocument.tree(catalogue)` -> `BehaviorTree`: every element resolved
+   against a `NodeCatalogue` and checked. Without a catalogue the document's
+   own `<TreeNodesModel>` is used, so a file written by `groot_write` is
+   self-describing.
+
+Both BT.CPP formats are read, in both the compact (`<InPursueRange/>`) and
+the explicit (`<Condition ID="InPursueRange"/>`) form:
+
+- `BTCPP_format="4"`: checked as BT.CPP v4 would load it. BT.CPP v3 names
+  (`SequenceStar`, `RetryUntilSuccesful`, `SubTreePlus`, Parallel
+  `success_threshold`) are errors with a hint at the v4 spelling.
+- `BTCPP_format="3"`, or no `BTCPP_format` at all (Groot 1 and BT.CPP v3
+  never write one; v4 writers always do): v3 spellings are mapped through
+  `nodes.V3_ALIASES` / `V3_PORT_ALIASES`; v4 spellings are accepted too.
+  In a v3 `<SubTree>` a remapping names a key without braces
+  (`target="goal"` means `{goal}`) and `__shared_blackboard="true"` is read
+  as `_autoremap="true"`; `<SubTreePlus>` takes `{key}` or literal values
+  and `__autoremap`.
+
+Every problem is one `InputError` naming the file, the line and the node:
+malformed XML, a DTD or entity, unknown node types, wrong child counts,
+unknown, missing or badly typed ports, a SubTree naming a missing tree,
+recursive SubTrees, a missing main tree. The first problem in document
+order is reported. `_uid` and `_fullpath` attributes, which BT.CPP adds when
+it exports a running tree, are run metadata and are ignored; scripted
+pre/post-conditions (`_skipIf`, `_onSuccess`, ...) are refused because the
+engine does not run scripts.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from xml.parsers import expat
+
+from bt_synth.errors import InputError
+from bt_synth.nodes import (ACTION, BUILTIN_NODES, CONDITION, CONTROL, DECORATOR, SUBTREE,
+                            V3_ALIASES, V3_PORT_ALIASES, NodeCatalogue, NodeSpec, PortSpec,
+                            PortValueError, blackboard_key)
+from bt_synth.tree import BehaviorTree, Node
+
+MAX_DEPTH = 128
+"""Deepest element nesting accepted (root and BehaviorTree included)."""
+
+# Element names with a fixed meaning; custom node IDs may not take them.
+EXPLICIT_TAGS: dict[str, str] = {"Action": ACTION, "Condition": CONDITION,
+                                 "Control": CONTROL, "Decorator": DECORATOR}
+RESERVED_TAGS = frozenset({"root", "BehaviorTree", "TreeNodesModel", "include", "SubTree",
+                           "SubTreePlus", "input_port", "output_port", "inout_port",
+                           "description", "MetadataFields", "Metadata", *EXPLICIT_TAGS})
+XML_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_.\-]*$")
+
+# Attributes BT.CPP writes when it exports a live tree: run metadata, not tree content.
+RUN_METADATA_ATTRIBUTES = frozenset({"_uid", "_fullpath"})
+SCRIPT_ATTRIBUTES = frozenset({"_skipIf", "_successIf", "_failureIf", "_while",
+                               "_onSuccess", "_onFailure", "_onHalted", "_post"})
+
+PORT_DIRECTIONS = {"input_port": "input", "output_port": "output", "inout_port": "inout"}
+
+# C++ type names (as BT.CPP demangles them) onto the port types of nodes.py.
+_CXX_TYPES: dict[str, str] = {
+    "std::string": "string", "string": "string", "BT::AnyTypeAllowed": "string",
+    "double": "double", "float": "double", "long double": "double",
+    "bool": "bool",
+    "int": "int", "long": "int", "long int": "int", "long long": "int", "short": "int",
+    "int8_t": "int", "int16_t": "int", "int32_t": "int", "int64_t": "int",
+    "unsigned": "unsigned", "unsigned int": "unsigned", "unsigned long": "unsigned",
+    "unsigned long long": "unsigned", "unsigned short": "unsigned", "unsigned char": "unsigned",
+    "size_t": "unsigned", "std::size_t": "unsigned",
+    "uint8_t": "unsigned", "uint16_t": "unsigned", "uint32_t": "unsigned", "uint64_t": "unsigned",
+}
+
+
+def port_type_from_cxx(type_name: str | None) -> str:
+    """The nodes.py port type for a TreeNodesModel `type` attribute.
+
+    Numbers and bools map onto int / unsigned / double / bool and are
+    checked; every other C++ type (std::string, a message type, no type at
+    all) is carried as an opaque string that any value satisfies.
+    """
+    if type_name is None:
+        return "string"
+    name = type_name.strip()
+    for prefix in ("std::", ""):
+        if name.startswith(prefix) and name[len(prefix):] in _CXX_TYPES:
+            return _CXX_TYPES[name[len(prefix):]]
+    return _CXX_TYPES.get(name, "string")
+
+
+# --------------------------------------------------------------------------- XML
+
+
+@dataclass
+class Element:
+    """One XML element as the reader sees it: tag, attributes, line, children, text."""
+
+    tag: str
+    attrs: dict[str, str]
+    line: int
+    children: list["Element"] = field(default_factory=list)
+    text_parts: list[str] = field(default_factory=list)
+
+    @property
+    def text(self) -> str:
+        return "".join(self.text_parts)
+
+
+class _Refused(Exception):
+    def __init__(self, message: str, line: int):
+        super().__init__(message)
+        self.message = message
+        self.line = line
+
+
+def parse_xml(source: str | bytes, *, path: str) -> Element:
+    """Parse XML text into `Element`s, refusing DTDs and entities.
+
+    `bytes` are decoded as their XML declaration says (UTF-8 by default);
+    `str` is taken as already decoded.
+    """
+    if isinstance(source, str):
+        parser = expat.ParserCreate(encoding="utf-8")
+        data = source.encode("utf-8")
+    else:
+        parser = expat.ParserCreate()
+        data = source
+    parser.buffer_text = True
+    parser.SetParamEntityParsing(expat.XML_PARAM_ENTITY_PARSING_NEVER)
+    stack: list[Element] = []
+    top: list[Element] = []
+
+    def line() -> int:
+        return parser.CurrentLineNumber
+
+    def refuse_doctype(name, *_):
+        raise _Refused("document type declarations (<!DOCTYPE ...>) are not accepted in tree files; "
+                       "remove it (a behavior tree needs no DTD, and entities could be abused)", line())
+
+    def refuse_entity(name, *_):
+        raise _Refused(f"entity declarations are not accepted (entity '{name}')", line())
+
+    def refuse_external(*_):
+        raise _Refused("external entities are not accepted", line())
+
+    def start(tag, attrs):
+        if len(stack) >= MAX_DEPTH:
+            raise _Refused(f"elements nested deeper than {MAX_DEPTH} levels", line())
+        element = Element(tag=tag, attrs=dict(attrs), line=line())
+        if stack:
+            stack[-1].children.append(element)
+        else:
+            top.append(element)
+        stack.append(element)
+
+    def end(tag):
+        stack.pop()
+
+    def text(data):
+        if stack:
+            stack[-1].text_parts.append(data)
+
+    parser.StartDoctypeDeclHandler = refuse_doctype
+    parser.EntityDeclHandler = refuse_entity
+    parser.UnparsedEntityDeclHandler = refuse_entity
+    parser.ExternalEntityRefHandler = refuse_external
+    parser.StartElementHandler = start
+    parser.EndElementHandler = end
+    parser.CharacterDataHandler = text
+    try:
+        parser.Parse(data, True)
+    except _Refused as refused:
+        raise InputError(refused.message, path, refused.line) from None
+    except expat.ExpatError as err:
+        reason = expat.ErrorString(err.code)
+        raise InputError(f"malformed XML: {reason} (column {err.offset + 1})", path, err.lineno) from None
+    return top[0]
+
+
+# --------------------------------------------------------------------------- document
+
+
+@dataclass
+class GrootDocument:
+    """A parsed tree file, not yet resolved against a node catalogue.
+
+    - `format`: 4 or 3 (3 also when the file has no `BTCPP_format`).
+    - `main`: the main tree's ID.
+    - `model`: the custom node specs of the `<TreeNodesModel>`, or None if
+      the file has none.
+    """
+
+    path: str
+    format: int
+    main: str
+    tree_elements: list[tuple[str, Element]]
+    model: list[NodeSpec] | None
+    root_line: int
+
+    @property
+    def has_model(self) -> bool:
+        return self.model is not None
+
+    def catalogue_from_model(self) -> NodeCatalogue:
+        """The built-in nodes plus the custom nodes this file's TreeNodesModel declares."""
+        return NodeCatalogue(self.model or ())
+
+    def tree(self, catalogue: NodeCatalogue | None = None) -> BehaviorTree:
+        """Resolve and check every node; `catalogue` None means the file's own model."""
+        if catalogue is not None:
+            origin = "the library"
+        elif self.model is not None:
+            catalogue = self.catalogue_from_model()
+            origin = "the file's <TreeNodesModel>"
+        else:
+            catalogue = NodeCatalogue()
+            origin = "the built-in nodes (the file has no <TreeNodesModel>; give a library)"
+        builder = _TreeBuilder(catalogue=catalogue, origin=origin, path=self.path, format=self.format,
+                               tree_ids=[tid for tid, _ in self.tree_elements],
+                               model_ids={s.id for s in self.model or ()})
+        trees = tuple((tid, builder.node(element.children[0]))
+                      for tid, element in self.tree_elements)
+        tree = BehaviorTree(main=self.main, trees=trees)
+        check_references(tree, path=self.path)
+        return tree
+
+
+def parse_document(source: str | bytes, *, path: str = "<string>") -> GrootDocument:
+    """Parse a tree file's text: XML, `<root>`, trees, main tree and TreeNodesModel."""
+    root = parse_xml(source, path=path)
+    if root.tag != "root":
+        raise InputError(f"the document element must be <root>, found <{root.tag}>", path, root.line)
+    _refuse_text(root, path)
+    format_text = root.attrs.get("BTCPP_format")
+    if format_text is None:
+        fmt = 3
+    elif format_text.strip() in ("3", "4"):
+        fmt = int(format_text)
+    else:
+        raise InputError(f"BTCPP_format must be \"3\" or \"4\", found \"{format_text}\"", path, root.line)
+
+    trees: list[tuple[str, Element]] = []
+    model_element: Element | None = None
+    for child in root.children:
+        if child.tag == "BehaviorTree":
+            tree_id = child.attrs.get("ID")
+            if tree_id is None or not tree_id.strip():
+                raise InputError("<BehaviorTree> needs an ID attribute", path, child.line)
+            if any(tid == tree_id for tid, _ in trees):
+                raise InputError(f"BehaviorTree ID '{tree_id}' is defined twice", path, child.line)
+            _refuse_text(child, path)
+            if len(child.children) != 1:
+                found = "none" if not child.children else str(len(child.children))
+                raise InputError(f"<BehaviorTree ID=\"{tree_id}\"> must have exactly 1 child node, "
+                                 f"found {found}", path, child.line)
+            trees.append((tree_id, child))
+        elif child.tag == "TreeNodesModel":
+            if model_element is not None:
+                raise InputError("only one <TreeNodesModel> is allowed", path, child.line)
+            model_element = child
+        elif child.tag == "include":
+            raise InputError("<include> is not supported: put every BehaviorTree of the mission in "
+                             "one file", path, child.line)
+        else:
+            raise InputError(f"unexpected <{child.tag}> under <root> "
+                             "(expected <BehaviorTree> or <TreeNodesModel>)", path, child.line)
+    if not trees:
+        raise InputError("the document has no <BehaviorTree>", path, root.line)
+
+    main = root.attrs.get("main_tree_to_execute")
+    tree_ids = [tid for tid, _ in trees]
+    if main is None:
+        if len(trees) > 1:
+            raise InputError("missing main tree: the document has several BehaviorTrees ("
+                             + ", ".join(tree_ids) + ") and no main_tree_to_execute", path, root.line)
+        main = tree_ids[0]
+    elif main not in tree_ids:
+        raise InputError(f"main_tree_to_execute=\"{main}\" names no BehaviorTree of the document "
+                         f"(defined: {', '.join(tree_ids)})", path, root.line)
+
+    model = _read_model(model_element, path) if model_element is not None else None
+    return GrootDocument(path=path, format=fmt, main=main, tree_elements=trees, model=model,
+                         root_line=root.line)
+
+
+def read_tree_text(text: str | bytes, catalogue: NodeCatalogue | None = None, *,
+                   path: str = "<string>") -> BehaviorTree:
+    """Read a tree from XML text; `catalogue` None means the text's own TreeNodesModel."""
+    return parse_document(text, path=path).tree(catalogue)
+
+
+def read_tree_file(path: str | Path, catalogue: NodeCatalogue | None = None) -> BehaviorTree:
+    """Read a tree file; `catalogue` None means the file's own TreeNodesModel."""
+    return read_document_file(path).tree(catalogue)
+
+
+def read_document_file(path: str | Path) -> GrootDocument:
+    """`parse_document` on a file's bytes (its XML declaration chooses the encoding)."""
+    name = str(path)
+    try:
+        data = Path(path).read_bytes()
+    except IsADirectoryError:
+        raise InputError("is a directory, not a tree file", name) from None
+    except FileNotFoundError:
+        raise InputError("no such file", name) from None
+    except OSError as err:
+        raise InputError(f"cannot read the file: {err.strerror or err}", name) from None
+    return parse_document(data, path=name)
+
+
+def catalogue_from_model(source: GrootDocument | str | bytes, *, path: str = "<string>") -> NodeCatalogue:
+    """The built-ins plus the custom nodes declared by a document's TreeNodesModel."""
+    document = source if isinstance(source, GrootDocument) else parse_document(source, path=path)
+    return document.catalogue_from_model()
+
+
+# --------------------------------------------------------------------------- TreeNodesModel
+
+
+def _read_model(model: Element, path: str) -> list[NodeSpec]:
+    specs: list[NodeSpec] = []
+    seen: set[str] = set()
+    model_tags = {**EXPLICIT_TAGS, "SubTree": SUBTREE}
+    for entry in model.children:
+        category = model_tags.get(entry.tag)
+        if category is None:
+            raise InputError(f"unexpected <{entry.tag}> in <TreeNodesModel> (expected Action, "
+                             "Condition, Control, Decorator or SubTree)", path, entry.line)
+        node_id = entry.attrs.get("ID")
+        if node_id is None or not node_id.strip():
+            raise InputError(f"<{entry.tag}> in <TreeNodesModel> needs an ID attribute", path, entry.line)
+        if category == SUBTREE or node_id in BUILTIN_NODES or node_id in V3_ALIASES:
+            # A SubTree entry describes a BehaviorTree's interface for the editor, and built-ins
+            # are known without a model: neither adds a node type.
+            continue
+        if node_id in seen:
+            raise InputError(f"node '{node_id}' is declared twice in <TreeNodesModel>", path, entry.line)
+        if not XML_NAME.match(node_id) or node_id in RESERVED_TAGS:
+            raise InputError(f"'{node_id}' cannot be a node ID (it must be an XML name and not one "
+                             "of the reserved element names)", path, entry.line)
+        seen.add(node_id)
+        specs.append(_read_model_entry(entry, node_id, category, path))
+    return specs
+
+
+def _read_model_entry(entry: Element, node_id: str, category: str, path: str) -> NodeSpec:
+    ports: list[PortSpec] = []
+    description = ""
+    metadata: list[tuple[str, str, int]] = []
+    for child in entry.children:
+        if child.tag in PORT_DIRECTIONS:
+            name = child.attrs.get("name")
+            if name is None or not XML_NAME.match(name):
+                raise InputError(f"<{child.tag}> of '{node_id}' needs a name attribute that is an "
+                                 "XML name", path, child.line)
+            if name in ("ID", "name") or name.startswith("_"):
+                raise InputError(f"'{name}' cannot be a port name of '{node_id}' (ID, name and names "
+                                 "starting with '_' are reserved)", path, child.line)
+            if any(p.name == name for p in ports):
+                raise InputError(f"port '{name}' of '{node_id}' is declared twice", path, child.line)
+            port = PortSpec(name=name, type=port_type_from_cxx(child.attrs.get("type")),
+                            default=child.attrs.get("default"), description=child.text.strip(),
+                            direction=PORT_DIRECTIONS[child.tag])
+            if port.default is not None:
+                try:
+                    port.check(port.default)
+                except PortValueError as err:
+                    raise InputError(f"default of port '{name}' of '{node_id}': {err}", path,
+                                     child.line) from None
+            ports.append(port)
+        elif child.tag == "description":
+            description = child.text.strip()
+        elif child.tag == "MetadataFields":
+            for item in child.children:
+                if item.tag != "Metadata":
+                    raise InputError(f"unexpected <{item.tag}> in <MetadataFields> of '{node_id}'",
+                                     path, item.line)
+                metadata.extend((key, value, item.line) for key, value in item.attrs.items())
+        else:
+            raise InputError(f"unexpected <{child.tag}> in the model of '{node_id}' (expected "
+                             "input_port, output_port, inout_port, description or MetadataFields)",
+                             path, child.line)
+
+    time, needs_safety = 0.0, False
+    by_name = {p.name: p for p in ports}
+    for key, value, line in metadata:
+        where = f"metadata {key}=\"{value}\" of '{node_id}'"
+        if key == "time":
+            time = _metadata_number(value, where, path, line)
+            if time < 0:
+                raise InputError(f"{where}: a time cannot be negative", path, line)
+        elif key == "needs_safety":
+            needs_safety = _metadata_bool(value, where, path, line)
+        elif "." in key:
+            port_name, _, attribute = key.rpartition(".")
+            if attribute not in ("minimum", "maximum", "tunable"):
+                continue  # metadata of other tools: informational, not ours to judge
+            if port_name not in by_name:
+                raise InputError(f"{where}: '{node_id}' has no port '{port_name}'", path, line)
+            port = by_name[port_name]
+            if attribute == "tunable":
+                port = _replace(port, tunable=_metadata_bool(value, where, path, line))
+            else:
+                port = _replace(port, **{attribute: _metadata_number(value, where, path, line)})
+            by_name[port_name] = port
+    ports = [by_name[p.name] for p in ports]
+    for port in ports:
+        if port.minimum is not None and port.maximum is not None and port.minimum > port.maximum:
+            raise InputError(f"port '{port.name}' of '{node_id}': minimum {port.minimum:g} is above "
+                             f"maximum {port.maximum:g}", path, entry.line)
+        if port.default is not None and (port.minimum is not None or port.maximum is not None):
+            try:
+                port.check(port.default)
+            except PortValueError as err:
+                raise InputError(f"default of port '{port.name}' of '{node_id}': {err}", path,
+                                 entry.line) from None
+
+    children = {CONTROL: (1, None), DECORATOR: (1, 1)}.get(category, (0, 0))
+    return NodeSpec(id=node_id, category=category, ports=tuple(ports), min_children=children[0],
+                    max_children=children[1], description=description, time=time,
+                    needs_safety=needs_safety, line=entry.line)
+
+
+def _replace(port: PortSpec, **changes) -> PortSpec:
+    values = {f: getattr(port, f) for f in PortSpec.__dataclass_fields__}
+    values.update(changes)
+    return PortSpec(**values)
+
+
+def _metadata_number(value: str, where: str, path: str, line: int) -> float:
+    try:
+        number = float(value)
+    except ValueError:
+        raise InputError(f"{where}: expected a number", path, line) from None
+    if not math.isfinite(number):
+        raise InputError(f"{where}: expected a finite number", path, line)
+    return number
+
+
+def _metadata_bool(value: str, where: str, path: str, line: int) -> bool:
+    low = value.strip().lower()
+    if low in ("true", "1"):
+        return True
+    if low in ("false", "0"):
+        return False
+    raise InputError(f"{where}: expected true or false", path, line)
+
+
+# --------------------------------------------------------------------------- nodes
+
+
+def _refuse_text(element: Element, path: str) -> None:
+    text = element.text.strip()
+    if text:
+        shown = text if len(text) <= 30 else text[:27] + "..."
+        raise InputError(f"unexpected text \"{shown}\" inside <{element.tag}>", path, element.line)
+
+
+def describe(node_id: str, name: str) -> str:
+    """How messages name a node: its type, and its instance name if it has one."""
+    return f"{node_id} \"{name}\"" if name else node_id
+
+
+@dataclass
+class _TreeBuilder:
+    catalogue: NodeCatalogue
+    origin: str
+    path: str
+    format: int
+    tree_ids: list[str]
+    model_ids: set[str]
+
+    def error(self, message: str, line: int | None) -> InputError:
+        return InputError(message, self.path, line)
+
+    def node(self, element: Element) -> Node:
+        _refuse_text(element, self.path)
+        if element.tag in ("SubTree", "SubTreePlus"):
+            return self.subtree(element)
+        attrs = dict(element.attrs)
+        declared = EXPLICIT_TAGS.get(element.tag)
+        if declared is not None:
+            node_id = attrs.pop("ID", None)
+            if node_id is None or not node_id.strip():
+                raise self.error(f"<{element.tag}> needs an ID attribute naming the node type",
+                                 element.line)
+        else:
+            node_id = element.tag
+        node_id = self.resolve_id(node_id, element.line)
+        spec = self.catalogue.get(node_id)
+        if spec.category == SUBTREE:
+            raise self.error(f"write a subtree reference as <SubTree ID=\"...\"/>, not "
+                             f"<{element.tag} ID=\"{node_id}\">", element.line)
+        if declared is not None and declared != spec.category:
+            raise self.error(f"<{element.tag} ID=\"{node_id}\">: {node_id} is {_article(spec.category)} "
+                             f"{spec.category}, not {_article(declared)} {declared}", element.line)
+        name = attrs.pop("name", "")
+        ports = self.ports(node_id, name, attrs, element.line)
+        check_node_fields(spec, name=name, ports=ports, child_count=len(element.children),
+                          path=self.path, line=element.line)
+        children = tuple(self.node(child) for child in element.children)
+        return Node(id=node_id, name=name, ports=tuple(sorted(ports.items())), children=children,
+                    line=element.line)
+
+    def resolve_id(self, node_id: str, line: int) -> str:
+        if node_id in V3_ALIASES:
+            if self.format == 4:
+                raise self.error(f"'{node_id}' is the BT.CPP v3 name; with BTCPP_format=\"4\" write "
+                                 f"'{V3_ALIASES[node_id]}'", line)
+            node_id = V3_ALIASES[node_id]
+        if node_id in self.catalogue:
+            return node_id
+        message = f"unknown node type '{node_id}': not in {self.origin}"
+        if node_id in self.tree_ids:
+            message += f"; to use the BehaviorTree '{node_id}' write <SubTree ID=\"{node_id}\"/>"
+        elif node_id in self.model_ids:
+            message += " (the file's <TreeNodesModel> declares it, but the library does not)"
+        else:
+            close = difflib.get_close_matches(node_id, self.catalogue.ids, n=3, cutoff=0.75)
+            if close:
+                message += "; did you mean " + " or ".join(f"'{c}'" for c in close) + "?"
+        raise self.error(message, line)
+
+    def ports(self, node_id: str, name: str, attrs: dict[str, str], line: int) -> dict[str, str]:
+        ports: dict[str, str] = {}
+        renames = V3_PORT_ALIASES.get(node_id, {})
+        for key, value in attrs.items():
+            if key in RUN_METADATA_ATTRIBUTES:
+                continue
+            if key in SCRIPT_ATTRIBUTES:
+                raise self.error(f"{describe(node_id, name)}: scripted pre/post-conditions ({key}) are "
+                                 "not supported by the auv-bt engine", line)
+            if key in renames:
+                if self.format == 4:
+                    raise self.error(f"{describe(node_id, name)}: '{key}' is the BT.CPP v3 port name; "
+                                     f"with BTCPP_format=\"4\" write '{renames[key]}'", line)
+                key = renames[key]
+            if key in ports:
+                raise self.error(f"{describe(node_id, name)}: port '{key}' is given twice", line)
+            ports[key] = value
+        return ports
+
+    def subtree(self, element: Element) -> Node:
+        attrs = dict(element.attrs)
+        tag = element.tag
+        tree_id = attrs.pop("ID", None)
+        if tree_id is None or not tree_id.strip():
+            raise self.error(f"<{tag}> needs an ID attribute naming a BehaviorTree", element.line)
+        name = attrs.pop("name", "")
+        who = f"{describe('SubTree', name)} of '{tree_id}'"
+        ports: dict[str, str] = {}
+        if self.format == 4:
+            if tag == "SubTreePlus":
+                raise self.error("'SubTreePlus' is the BT.CPP v3 name; with BTCPP_format=\"4\" write "
+                                 "<SubTree> (it takes {key} remappings, literals and _autoremap)",
+                                 element.line)
+            for legacy in ("__shared_blackboard", "__autoremap"):
+                if legacy in attrs:
+                    raise self.error(f"{who}: '{legacy}' is BT.CPP v3; with BTCPP_format=\"4\" write "
+                                     "_autoremap=\"true\"", element.line)
+        elif tag == "SubTree":
+            shared = attrs.pop("__shared_blackboard", None)
+            if shared is not None:
+                ports["_autoremap"] = shared
+            for key, value in attrs.items():
+                if key in RUN_METADATA_ATTRIBUTES or key.startswith("_"):
+                    continue
+                if blackboard_key(value) is None:
+                    if not value.strip():
+                        raise self.error(f"{who}: remapping of '{key}' names no blackboard key",
+                                         element.line)
+                    attrs[key] = "{" + value.strip() + "}"
+        else:
+            autoremap = attrs.pop("__autoremap", None)
+            if autoremap is not None:
+                ports["_autoremap"] = autoremap
+        for key, value in attrs.items():
+            if key in RUN_METADATA_ATTRIBUTES:
+                continue
+            if key in SCRIPT_ATTRIBUTES:
+                raise self.error(f"{who}: scripted pre/post-conditions ({key}) are not supported by "
+                                 "the auv-bt engine", element.line)
+            if key in ports:
+                raise self.error(f"{who}: port '{key}' is given twice", element.line)
+            ports[key] = value
+        spec = self.catalogue.get("SubTree")
+        check_node_fields(spec, name=name, ports=ports, child_count=len(element.children),
+                          path=self.path, line=element.line, subtree=tree_id)
+        return Node(id="SubTree", name=name, ports=tuple(sorted(ports.items())), subtree=tree_id,
+                    line=element.line)
+
+
+def _article(category: str) -> str:
+    return "an" if category[0] in "aeiou" else "a"
+
+
+# --------------------------------------------------------------------------- checks
+
+
+def check_node_fields(spec: NodeSpec, *, name: str, ports: dict[str, str], child_count: int,
+                      path: str | None, line: int | None, subtree: str = "") -> None:
+    """Check one node's ports and child count against its spec (raises InputError)."""
+    who = describe(spec.id, name)
+    if spec.category == SUBTREE:
+        who = f"{who} of '{subtree}'"
+        if child_count:
+            raise InputError(f"{who} takes no children (its body is the BehaviorTree '{subtree}')",
+                             path, line)
+        for key, value in ports.items():
+            if key == "_autoremap":
+                _check_port(spec.port_spec(key), value, who, path, line)
+            elif key.startswith("_") or key in ("ID", "name"):
+                raise InputError(f"{who}: '{key}' cannot be remapped (ID, name and names starting "
+                                 "with '_' are reserved)", path, line)
+        return
+
+    if spec.max_children == 0 and child_count:
+        raise InputError(f"{who} is {_article(spec.category)} {spec.category} and takes no children, "
+                         f"found {child_count}", path, line)
+    if spec.max_children == 1 and spec.min_children == 1 and child_count != 1:
+        found = "none" if not child_count else str(child_count)
+        raise InputError(f"{who} is a decorator and takes exactly 1 child, found {found}", path, line)
+    if child_count < spec.min_children:
+        raise InputError(f"{who} is a control node and needs at least {spec.min_children} "
+                         f"child{'ren' if spec.min_children > 1 else ''}, found none", path, line)
+    if spec.max_children is not None and child_count > spec.max_children:
+        raise InputError(f"{who} takes at most {spec.max_children} children, found {child_count}",
+                         path, line)
+    for key, value in ports.items():
+        port = spec.port_spec(key)
+        if port is None:
+            known = ", ".join(spec.port_names) if spec.ports else "none"
+            message = f"{who}: unknown port '{key}' (its ports: {known})"
+            close = difflib.get_close_matches(key, spec.port_names, n=1, cutoff=0.7)
+            if close:
+                message += f"; did you mean '{close[0]}'?"
+            raise InputError(message, path, line)
+        _check_port(port, value, who, path, line)
+    missing = [p.name for p in spec.ports if p.required and p.name not in ports]
+    if missing:
+        plural = "s" if len(missing) > 1 else ""
+        raise InputError(f"{who}: missing required port{plural} " + ", ".join(f"'{m}'" for m in missing),
+                         path, line)
+
+
+def _check_port(port: PortSpec, value: str, who: str, path: str | None, line: int | None) -> None:
+    try:
+        port.check(value)
+    except PortValueError as err:
+        raise InputError(f"{who}: {err}", path, line) from None
+
+
+def check_references(tree: BehaviorTree, *, path: str | None = None) -> None:
+    """Main tree present, every SubTree names a tree of the document, no recursion."""
+    trees = tree.tree_map
+    if len(trees) != len(tree.trees):
+        seen: set[str] = set()
+        for tid, root in tree.trees:
+            if tid in seen:
+                raise InputError(f"BehaviorTree ID '{tid}' is defined twice", path, root.line)
+            seen.add(tid)
+    if tree.main not in trees:
+        raise InputError(f"missing main tree: no BehaviorTree '{tree.main}' (defined: "
+                         f"{', '.join(trees) or 'none'})", path, None)
+    for tid, root in tree.trees:
+        for node in root.walk():
+            if node.id == "SubTree" and node.subtree not in trees:
+                raise InputError(f"{describe('SubTree', node.name)} names the BehaviorTree "
+                                 f"'{node.subtree}', which the document does not define (defined: "
+                                 f"{', '.join(trees)})", path, node.line)
+
+    done: set[str] = set()
+
+    def visit(tid: str, stack: list[str]) -> None:
+        stack.append(tid)
+        for node in trees[tid].walk():
+            if node.id != "SubTree":
+                continue
+            if node.subtree in stack:
+                cycle = stack[stack.index(node.subtree):] + [node.subtree]
+                raise InputError("recursive SubTree: " + " -> ".join(cycle) + " (a tree cannot contain "
+                                 "itself)", path, node.line)
+            if node.subtree not in done:
+                visit(node.subtree, stack)
+        stack.pop()
+        done.add(tid)
+
+    for tid, _ in tree.trees:
+        if tid not in done:
+            visit(tid, [])
+
+
+def check_tree(tree: BehaviorTree, catalogue: NodeCatalogue, *, path: str | None = None) -> None:
+    """Check a tree value (built in code or read) against a catalogue; raises InputError."""
+
+    def visit(node: Node) -> None:
+        if node.id in V3_ALIASES:
+            raise InputError(f"node type '{node.id}' is a BT.CPP v3 name; use '{V3_ALIASES[node.id]}'",
+                             path, node.line)
+        if node.id not in catalogue:
+            raise InputError(f"unknown node type '{node.id}'", path, node.line)
+        spec = catalogue.get(node.id)
+        if node.id == "SubTree" and not node.subtree:
+            raise InputError("a SubTree node needs the ID of the BehaviorTree it refers to", path, node.line)
+        if node.id != "SubTree" and node.subtree:
+            raise InputError(f"{describe(node.id, node.name)} is not a SubTree but names the tree "
+                             f"'{node.subtree}'", path, node.line)
+        check_node_fields(spec, name=node.name, ports=dict(node.ports), child_count=len(node.children),
+                          path=path, line=node.line, subtree=node.subtree)
+        for child in node.children:
+            visit(child)
+
+    for _, root in tree.trees:
+        visit(root)
+    check_references(tree, path=path)
