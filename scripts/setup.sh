@@ -10,7 +10,7 @@ cd "$top"
 apt_packages=(
   ros-base-dev catkin python3-rostest python3-rosbag python3-roslaunch
   libnav-msgs-dev libgeometry-msgs-dev libvisualization-msgs-dev libsensor-msgs-dev
-  librosgraph-msgs-dev libstd-srvs-dev
+  libros-rosgraph-msgs-dev libstd-srvs-dev
   python3-nav-msgs python3-geometry-msgs python3-sensor-msgs python3-visualization-msgs
   python3-rosgraph-msgs python3-std-srvs
   libeigen3-dev pybind11-dev libgtest-dev libyaml-cpp-dev
