@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Runs every benchmark script (scripts/bench_*) in turn; each prints its figures.
-set -euo pipefail
+set -eo pipefail
 top=$(cd "$(dirname "$0")/.." && pwd)
 cd "$top"
 source env.sh

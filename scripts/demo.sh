@@ -2,7 +2,7 @@
 # The main job on the shipped default scenario. The synthesis search and the
 # closed-loop run arrive with later issues; until then this runs every stage
 # that exists, in the order data flows: library -> tree -> analysis.
-set -euo pipefail
+set -eo pipefail
 top=$(cd "$(dirname "$0")/.." && pwd)
 cd "$top"
 source env.sh

@@ -3,7 +3,7 @@
 # (no roscore needed), then the catkin gtests and rostests. `catkin_make
 # run_tests` exits 0 even when tests fail, so the verdict comes from
 # catkin_test_results over the result files.
-set -uo pipefail
+set -o pipefail
 top=$(cd "$(dirname "$0")/.." && pwd)
 cd "$top"
 source env.sh

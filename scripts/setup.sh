@@ -40,7 +40,7 @@ stamp_of() { cat "$@" | sha256sum | cut -d' ' -f1; }
 req_stamp=$(stamp_of requirements.txt)
 if [ "$(cat .venv/.req-stamp 2>/dev/null)" != "$req_stamp" ]; then
   echo "setup: installing pinned Python dependencies"
-  $py -m pip install -q --disable-pip-version-check -r requirements.txt
+  $py -m pip install -q --disable-pip-version-check -r requirements.txt 2>&1 | { grep -v "^WARNING: Location" || true; }
   echo "$req_stamp" > .venv/.req-stamp
 fi
 
@@ -49,7 +49,7 @@ pkg_stamp=$(stamp_of "${pkg_files[@]}")
 if [ "$(cat .venv/.pkg-stamp 2>/dev/null)" != "$pkg_stamp" ]; then
   echo "setup: installing the project's Python packages (editable)"
   $py -m pip install -q --disable-pip-version-check --no-deps --no-build-isolation \
-    -e catkin_ws/src/bt_synth_py -e catkin_ws/src/auv_bt_exec
+    -e catkin_ws/src/bt_synth_py -e catkin_ws/src/auv_bt_exec 2>&1 | { grep -v "^WARNING: Location" || true; }
   echo "$pkg_stamp" > .venv/.pkg-stamp
 fi
 
