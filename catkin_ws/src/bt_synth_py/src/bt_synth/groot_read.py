@@ -412,13 +412,19 @@ def _read_model_entry(entry: Element, node_id: str, category: str, path: str) ->
             needs_safety = _metadata_bool(value, where, path, line)
         elif "." in key:
             port_name, _, attribute = key.rpartition(".")
-            if attribute not in ("minimum", "maximum", "tunable"):
+            if attribute not in ("minimum", "maximum", "tunable", "choices"):
                 continue  # metadata of other tools: informational, not ours to judge
             if port_name not in by_name:
                 raise InputError(f"{where}: '{node_id}' has no port '{port_name}'", path, line)
             port = by_name[port_name]
             if attribute == "tunable":
                 port = _replace(port, tunable=_metadata_bool(value, where, path, line))
+            elif attribute == "choices":
+                choices = tuple(value.split(";"))
+                if port.type != "string" or not all(choices):
+                    raise InputError(f"{where}: choices are ';'-separated non-empty values of a string "
+                                     "port", path, line)
+                port = _replace(port, choices=choices)
             else:
                 port = _replace(port, **{attribute: _metadata_number(value, where, path, line)})
             by_name[port_name] = port
@@ -427,7 +433,8 @@ def _read_model_entry(entry: Element, node_id: str, category: str, path: str) ->
         if port.minimum is not None and port.maximum is not None and port.minimum > port.maximum:
             raise InputError(f"port '{port.name}' of '{node_id}': minimum {port.minimum:g} is above "
                              f"maximum {port.maximum:g}", path, entry.line)
-        if port.default is not None and (port.minimum is not None or port.maximum is not None):
+        if port.default is not None and (port.minimum is not None or port.maximum is not None
+                                         or port.choices):
             try:
                 port.check(port.default)
             except PortValueError as err:

@@ -33,7 +33,8 @@ Custom leaves use the compact form (the element name is the node ID). The
 each port with its direction, C++ type name, default and description, as
 BT.CPP's `writeTreeNodesModelXML` does, so Groot2 shows the palette. What
 BT.CPP has no field for (the judgment or execution time, `needs_safety`,
-port bounds and tunability) goes into the node's `<MetadataFields>`, the
+port bounds, tunability and the choices of a string port, `;`-separated as
+BT.CPP writes string lists) goes into the node's `<MetadataFields>`, the
 v4 extension point, so `groot_read` can rebuild the same node specs from
 the file alone.
 
@@ -257,6 +258,11 @@ def _port_metadata(port: PortSpec) -> list[tuple[str, str]]:
         items.append((f"{port.name}.maximum", repr(float(port.maximum))))
     if port.tunable:
         items.append((f"{port.name}.tunable", "true"))
+    if port.choices:
+        if any(";" in choice or not choice for choice in port.choices):
+            raise ValueError(f"choices of port '{port.name}' cannot be written: a choice is empty or "
+                             "contains ';' (the separator)")
+        items.append((f"{port.name}.choices", ";".join(port.choices)))
     return items
 
 
