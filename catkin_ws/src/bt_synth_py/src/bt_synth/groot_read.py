@@ -244,19 +244,22 @@ class GrootDocument:
         return tree
 
 
-def parse_document(source: str | bytes, *, path: str = "<string>") -> GrootDocument:
-    """Parse a tree file's text: XML, `<root>`, trees, main tree and TreeNodesModel."""
+def _parse_root(source: str | bytes, path: str) -> tuple[Element, int]:
     root = parse_xml(source, path=path)
     if root.tag != "root":
         raise InputError(f"the document element must be <root>, found <{root.tag}>", path, root.line)
     _refuse_text(root, path)
     format_text = root.attrs.get("BTCPP_format")
     if format_text is None:
-        fmt = 3
-    elif format_text.strip() in ("3", "4"):
-        fmt = int(format_text)
-    else:
-        raise InputError(f"BTCPP_format must be \"3\" or \"4\", found \"{format_text}\"", path, root.line)
+        return root, 3
+    if format_text.strip() in ("3", "4"):
+        return root, int(format_text)
+    raise InputError(f"BTCPP_format must be \"3\" or \"4\", found \"{format_text}\"", path, root.line)
+
+
+def parse_document(source: str | bytes, *, path: str = "<string>") -> GrootDocument:
+    """Parse a tree file's text: XML, `<root>`, trees, main tree and TreeNodesModel."""
+    root, fmt = _parse_root(source, path)
 
     trees: list[tuple[str, Element]] = []
     model_element: Element | None = None
@@ -328,9 +331,20 @@ def read_document_file(path: str | Path) -> GrootDocument:
 
 
 def catalogue_from_model(source: GrootDocument | str | bytes, *, path: str = "<string>") -> NodeCatalogue:
-    """The built-ins plus the custom nodes declared by a document's TreeNodesModel."""
-    document = source if isinstance(source, GrootDocument) else parse_document(source, path=path)
-    return document.catalogue_from_model()
+    """The built-ins plus the custom nodes declared by a document's TreeNodesModel.
+
+    `source` is a parsed document or XML text; the text may be a tree file
+    or a node palette that holds only a `<TreeNodesModel>`.
+    """
+    if isinstance(source, GrootDocument):
+        return source.catalogue_from_model()
+    root, _ = _parse_root(source, path)
+    models = [child for child in root.children if child.tag == "TreeNodesModel"]
+    if not models:
+        raise InputError("the document has no <TreeNodesModel>", path, root.line)
+    if len(models) > 1:
+        raise InputError("only one <TreeNodesModel> is allowed", path, models[1].line)
+    return NodeCatalogue(_read_model(models[0], path))
 
 
 # --------------------------------------------------------------------------- TreeNodesModel
