@@ -42,7 +42,7 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
 
     library = load_library(Path(args.library))
     tree = read_tree_file(Path(args.tree), library.catalogue)
-    result = analyze(tree, library)
+    result = analyze(tree, library, source=args.tree)
     if args.json:
         print(json.dumps(result.to_dict(), indent=2, sort_keys=False))
     else:
