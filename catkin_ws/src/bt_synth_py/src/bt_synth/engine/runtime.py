@@ -1,0 +1,115 @@
+"""The mutable state one tree instance ticks on, and BT.CPP's reset/halt rules.
+
+Per node the engine keeps three agent sets — RUNNING, SUCCESS, FAILURE;
+an agent in none of them is IDLE — which is exactly the `status()` BT.CPP
+exposes between ticks. Every node type is a pair of closures built once per
+instance (`controls.py`, `decorators.py`, `leaves.py`):
+
+- `tick(agents) -> (succeeded, failed, running)` ticks the node for a set
+  of agents and returns the three disjoint result sets, whose union is
+  `agents`. Like `TreeNode::executeTick`, it ends by storing the result as
+  the node's status (`finish`).
+- `halt(agents)` is called only for agents where the node is RUNNING, like
+  `TreeNode::haltNode`: it resets the node's memory and halts its running
+  children (a leaf calls its halt hook).
+
+Two rules from BT.CPP's `ControlNode`/`DecoratorNode` are shared here:
+`halt_child` (halt the child where it is RUNNING, then reset its status to
+IDLE wherever asked) and `reset_children` (the same for every child). A
+completed child is only reset, never halted; its own children are already
+IDLE.
+
+Every node tick is appended to `log` as `(index, ticked, succeeded,
+failed)`; the tick's result turns that into per-agent tick counts and
+"status returned this tick" arrays only when someone asks.
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+from bt_synth.engine.masks import AgentSets
+
+TickFn = Callable[[int], tuple[int, int, int]]
+HaltFn = Callable[[int], None]
+
+
+class Runtime:
+    """Status sets, the tick log and helpers shared by the node closures of one instance."""
+
+    def __init__(self, n_nodes: int, n_agents: int):
+        self.sets = AgentSets(n_agents)
+        self.n_nodes = n_nodes
+        self.running = [0] * n_nodes
+        self.success = [0] * n_nodes
+        self.failure = [0] * n_nodes
+        self.log: list[tuple[int, int, int, int]] = []
+        self.tick_fns: list[TickFn | None] = [None] * n_nodes
+        self.halt_fns: list[HaltFn | None] = [None] * n_nodes
+        # Agents for which a node emitted BT.CPP's wake-up signal since the last tick_once.
+        self.wake = 0
+        self.ctx = None  # the TickContext of the tick in progress
+        self._make_helpers()
+
+    def _make_helpers(self) -> None:
+        running, success, failure = self.running, self.success, self.failure
+        halt_fns = self.halt_fns
+        log_append = self.log.append
+
+        def finish(index: int, ticked: int, succeeded: int, failed: int, still_running: int) -> None:
+            keep = ~ticked
+            running[index] = (running[index] & keep) | still_running
+            success[index] = (success[index] & keep) | succeeded
+            failure[index] = (failure[index] & keep) | failed
+            log_append((index, ticked, succeeded, failed))
+
+        def reset_status(index: int, agents: int) -> None:
+            keep = ~agents
+            running[index] &= keep
+            success[index] &= keep
+            failure[index] &= keep
+
+        def halt_child(index: int, agents: int) -> None:
+            halted = running[index] & agents
+            if halted:
+                halt_fns[index](halted)
+            keep = ~agents
+            running[index] &= keep
+            success[index] &= keep
+            failure[index] &= keep
+
+        def reset_children(children: tuple[int, ...], agents: int) -> None:
+            keep = ~agents
+            for index in children:
+                halted = running[index] & agents
+                if halted:
+                    halt_fns[index](halted)
+                running[index] &= keep
+                success[index] &= keep
+                failure[index] &= keep
+
+        def idle(index: int, agents: int) -> int:
+            """The agents of `agents` where the node is IDLE."""
+            return agents & ~(running[index] | success[index] | failure[index])
+
+        self.finish = finish
+        self.reset_status = reset_status
+        self.halt_child = halt_child
+        self.reset_children = reset_children
+        self.idle = idle
+
+    def emit_wake_up(self, agents: int) -> None:
+        self.wake |= agents
+
+    def take_log(self) -> list[tuple[int, int, int, int]]:
+        """The node ticks logged since the last call (the log is emptied)."""
+        taken = self.log[:]
+        self.log.clear()
+        return taken
+
+    def clear(self) -> None:
+        for table in (self.running, self.success, self.failure):
+            for i in range(self.n_nodes):
+                table[i] = 0
+        self.log.clear()
+        self.wake = 0

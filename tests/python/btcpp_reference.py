@@ -1,0 +1,337 @@
+"""Run trees in the real BehaviorTree.CPP v4 (through `behaviortreepy`) and in the engine.
+
+The differential tests compare the two on port-free trees whose leaves
+follow scripts: leaf k returns `scripts[k][i % len(scripts[k])]` the i-th
+time it is ticked. Conditions are BT.CPP simple conditions (SUCCESS or
+FAILURE), actions are BT.CPP stateful actions (SUCCESS, FAILURE or
+RUNNING, with a halt callback), so halts are observable on both sides.
+
+Each leaf and each node is identified by its pre-order index: the BT.CPP
+XML names every node `n<index>`, and the engine uses the same index as its
+row. From BT.CPP the harness records, per tick:
+
+- the status the root returned;
+- per leaf: how many times it was ticked, how many times it was halted,
+  and the status it returned last (IDLE if not ticked);
+- every node's status after the tick, rebuilt from the transitions that
+  BT.CPP's `StdCoutLogger` prints (it reports every status change,
+  including resets to IDLE).
+
+`random_tree` draws reproducible trees over all the engine's port-free
+node types (Timeout aside, which needs a clock).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import tempfile
+from dataclasses import dataclass, field
+from xml.sax.saxutils import quoteattr
+
+import numpy as np
+
+from bt_synth.engine import (FAILURE, IDLE, RUNNING, SUCCESS, CompiledTree, LeafRegistry,
+                             compile_tree)
+from bt_synth.nodes import ACTION, CONDITION, NodeCatalogue, NodeSpec
+from bt_synth.tree import BehaviorTree, Node
+
+SCRIPTED_CONDITION = "ScriptedCondition"
+SCRIPTED_ACTION = "ScriptedAction"
+CONTROLS = ("Sequence", "SequenceWithMemory", "ReactiveSequence", "Fallback", "ReactiveFallback",
+            "Parallel")
+DECORATORS = ("Inverter", "ForceSuccess", "ForceFailure", "Repeat", "RetryUntilSuccessful",
+              "KeepRunningUntilFailure")
+
+
+def scripted_catalogue() -> NodeCatalogue:
+    return NodeCatalogue([
+        NodeSpec(id=SCRIPTED_CONDITION, category=CONDITION, description="follows a script"),
+        NodeSpec(id=SCRIPTED_ACTION, category=ACTION, description="follows a script"),
+    ])
+
+
+# -- random trees ------------------------------------------------------------------------
+
+def random_tree(rng: np.random.Generator, *, max_depth: int = 4, max_children: int = 4,
+                subtree_probability: float = 0.08) -> BehaviorTree:
+    """A random port-free tree; every SubTree node refers to a tree of its own."""
+    subtrees: list[tuple[str, Node]] = []
+
+    def leaf() -> Node:
+        return Node.make(SCRIPTED_ACTION if rng.random() < 0.6 else SCRIPTED_CONDITION)
+
+    def grow(depth: int) -> Node:
+        if depth >= max_depth or (depth > 0 and rng.random() < 0.3):
+            return leaf()
+        roll = rng.random()
+        if depth > 0 and roll < subtree_probability:
+            tree_id = f"Sub{len(subtrees)}"
+            subtrees.append((tree_id, None))  # reserve the ID before growing the body
+            slot = len(subtrees) - 1
+            body = grow(depth + 1)
+            subtrees[slot] = (tree_id, body)
+            return Node.make("SubTree", subtree=tree_id)
+        if roll < 0.65:
+            kind = CONTROLS[rng.integers(len(CONTROLS))]
+            count = int(rng.integers(1, max_children + 1))
+            children = [grow(depth + 1) for _ in range(count)]
+            ports = {}
+            if kind == "Parallel":
+                ports = {"success_count": _threshold(rng, count),
+                         "failure_count": _threshold(rng, count)}
+            return Node.make(kind, *children, ports=ports)
+        kind = DECORATORS[rng.integers(len(DECORATORS))]
+        ports = {}
+        if kind == "Repeat":
+            ports = {"num_cycles": int(rng.choice([-1, 0, 1, 2, 3]))}
+        elif kind == "RetryUntilSuccessful":
+            ports = {"num_attempts": int(rng.choice([-1, 0, 1, 2, 3]))}
+        return Node.make(kind, grow(depth + 1), ports=ports)
+
+    root = grow(0)
+    return BehaviorTree(main="MainTree", trees=(("MainTree", root),) + tuple(subtrees))
+
+
+def _threshold(rng: np.random.Generator, count: int) -> int:
+    """A Parallel count that BT.CPP accepts: 0..count, or -1..-(count+1)."""
+    if rng.random() < 0.5:
+        return int(rng.integers(0, count + 1))
+    return -int(rng.integers(1, count + 2))
+
+
+def random_scripts(rng: np.random.Generator, compiled: CompiledTree) -> dict[int, list[int]]:
+    """A cyclic script per leaf (by pre-order index)."""
+    scripts = {}
+    for node in compiled.nodes:
+        if node.kind != "leaf":
+            continue
+        length = int(rng.integers(1, 5))
+        if node.id == SCRIPTED_CONDITION:
+            scripts[node.index] = [int(x) for x in rng.choice([SUCCESS, FAILURE], size=length)]
+        else:
+            scripts[node.index] = [int(x) for x in rng.choice([SUCCESS, FAILURE, RUNNING],
+                                                                size=length, p=[0.3, 0.25, 0.45])]
+    return scripts
+
+
+# -- engine side -------------------------------------------------------------------------
+
+class ScriptedLeaf:
+    """Engine leaf: per agent, the i-th tick returns script[i % len(script)]; counts halts."""
+
+    def __init__(self, scripts_per_agent: list[list[int]]):
+        n = len(scripts_per_agent)
+        width = max(len(s) for s in scripts_per_agent)
+        self.table = np.zeros((n, width), dtype=np.uint8)
+        for agent, script in enumerate(scripts_per_agent):
+            self.table[agent, :len(script)] = script
+        self.lengths = np.array([len(s) for s in scripts_per_agent], dtype=np.int64)
+        self.calls = np.zeros(n, dtype=np.int64)
+        self.halts = np.zeros(n, dtype=np.int64)
+        self.rows = np.arange(n)
+
+    def tick(self, agents, ctx, ports):
+        out = self.table[self.rows, self.calls % self.lengths]
+        self.calls[agents] += 1
+        return out
+
+    def halt(self, agents, ctx, ports):
+        self.halts[agents] += 1
+
+
+def scripted_registry(scripts_by_agent: list[dict[int, list[int]]]) -> tuple[LeafRegistry, dict]:
+    """A registry whose leaves follow `scripts_by_agent[agent][leaf_index]`; also the leaf map."""
+    made: dict[int, ScriptedLeaf] = {}
+
+    def factory(setup):
+        leaf = ScriptedLeaf([scripts[setup.node.index] for scripts in scripts_by_agent])
+        made[setup.node.index] = leaf
+        return leaf
+
+    registry = LeafRegistry()
+    registry.register_factory(SCRIPTED_CONDITION, factory)
+    registry.register_factory(SCRIPTED_ACTION, factory)
+    return registry, made
+
+
+@dataclass
+class Trace:
+    """Per tick: root status, every node's status after the tick, and per-leaf data."""
+
+    root: list[int] = field(default_factory=list)
+    status_after: list[list[int]] = field(default_factory=list)
+    leaf_returned: list[dict[int, int]] = field(default_factory=list)
+    leaf_ticks: list[dict[int, int]] = field(default_factory=list)
+    leaf_halts: list[dict[int, int]] = field(default_factory=list)
+
+
+def run_engine(tree: BehaviorTree, scripts_by_agent: list[dict[int, list[int]]], n_ticks: int,
+               *, once: bool = False) -> list[Trace]:
+    """Tick `tree` for len(scripts_by_agent) agents in one batch; one Trace per agent."""
+    registry, leaves = scripted_registry(scripts_by_agent)
+    compiled = compile_tree(tree, catalogue=scripted_catalogue(), leaves=registry)
+    n_agents = len(scripts_by_agent)
+    instance = compiled.instantiate(n_agents)
+    traces = [Trace() for _ in range(n_agents)]
+    leaf_ids = sorted(leaves)
+    for k in range(n_ticks):
+        halts_before = {i: leaves[i].halts.copy() for i in leaf_ids}
+        if once:
+            result = instance.tick_once(time=float(k))
+        else:
+            result = instance.tick_exactly_once(time=float(k))
+        root, status, returned, ticks = (result.root_status, result.status, result.returned,
+                                         result.node_ticks)
+        for agent, trace in enumerate(traces):
+            trace.root.append(int(root[agent]))
+            trace.status_after.append([int(x) for x in status[:, agent]])
+            trace.leaf_returned.append({i: int(returned[i, agent]) for i in leaf_ids})
+            trace.leaf_ticks.append({i: int(ticks[i, agent]) for i in leaf_ids})
+            trace.leaf_halts.append({i: int(leaves[i].halts[agent] - halts_before[i][agent])
+                                     for i in leaf_ids})
+    return traces
+
+
+# -- BehaviorTree.CPP side -----------------------------------------------------------------
+
+def btcpp_xml(compiled: CompiledTree) -> str:
+    """BT.CPP v4 XML of a compiled port-free tree; node i is named `n<i>`."""
+    nodes = compiled.nodes
+    bodies: list[tuple[str, int]] = [(compiled.tree.main, 0)]
+
+    def element(index: int, indent: str) -> str:
+        node = nodes[index]
+        attrs = [f'name="n{index}"']
+        if node.kind == "SubTree":
+            attrs.insert(0, f"ID={quoteattr(node.subtree)}")
+            bodies.append((node.subtree, node.children[0]))
+            return f"{indent}<SubTree {' '.join(attrs)}/>\n"
+        for port in node.spec.ports:
+            attrs.append(f"{port.name}={quoteattr(str(node.params[port.name]))}")
+        tag = node.id
+        if not node.children:
+            return f"{indent}<{tag} {' '.join(attrs)}/>\n"
+        inner = "".join(element(c, indent + "  ") for c in node.children)
+        return f"{indent}<{tag} {' '.join(attrs)}>\n{inner}{indent}</{tag}>\n"
+
+    parts = []
+    done = 0
+    while done < len(bodies):
+        tree_id, root = bodies[done]
+        done += 1
+        parts.append(f"  <BehaviorTree ID={quoteattr(tree_id)}>\n{element(root, '    ')}"
+                     f"  </BehaviorTree>\n")
+    return (f'<root BTCPP_format="4" main_tree_to_execute={quoteattr(compiled.tree.main)}>\n'
+            + "".join(parts) + "</root>\n")
+
+
+_ANSI = re.compile(r"\x1b\[[0-9;]*m")
+_TRANSITION = re.compile(r"^\[[0-9.]+\]: (n\d+)\s+([A-Z]+) -> ([A-Z]+)\s*$")
+_MARK = "@@tick-done@@"
+_CODES = {"IDLE": IDLE, "RUNNING": RUNNING, "SUCCESS": SUCCESS, "FAILURE": FAILURE, "SKIPPED": 4}
+
+
+class BtcppRunner:
+    """One BT.CPP factory with the two scripted leaf types, reused for many trees."""
+
+    def __init__(self):
+        import behaviortreepy as bt
+
+        self.bt = bt
+        self._codes = {SUCCESS: bt.NodeStatus.SUCCESS, FAILURE: bt.NodeStatus.FAILURE,
+                       RUNNING: bt.NodeStatus.RUNNING}
+        self._run: dict | None = None
+        factory = bt.BehaviorTreeFactory()
+
+        def scripted(node):
+            run = self._run
+            index = int(node.name()[1:])
+            if node.uid() != index + 1:
+                run["uid_mismatch"].append((index, node.uid()))
+            count = run["calls"][index]
+            run["calls"][index] = count + 1
+            script = run["scripts"][index]
+            code = script[count % len(script)]
+            run["ticks"][index] += 1
+            run["returned"][index] = code
+            return self._codes[code]
+
+        def halted(node):
+            self._run["halts"][int(node.name()[1:])] += 1
+
+        factory.register_simple_condition(SCRIPTED_CONDITION, scripted)
+        factory.register_simple_stateful_action(SCRIPTED_ACTION, scripted, scripted, halted)
+        self.factory = factory
+
+    def run(self, compiled: CompiledTree, scripts: dict[int, list[int]], n_ticks: int,
+            *, once: bool = False) -> Trace:
+        """Tick the tree in BT.CPP; statuses after each tick come from the StdCoutLogger."""
+        leaf_ids = sorted(scripts)
+        n_nodes = compiled.size
+        self._run = {"scripts": scripts, "calls": {i: 0 for i in leaf_ids},
+                     "ticks": {}, "returned": {}, "halts": {}, "uid_mismatch": []}
+        trace = Trace()
+        xml = btcpp_xml(compiled)
+        with _CapturedStdout() as captured:
+            tree = self.factory.create_tree_from_text(xml)
+            logger = self.bt.StdCoutLogger(tree)
+            for _ in range(n_ticks):
+                self._run["ticks"] = {i: 0 for i in leaf_ids}
+                self._run["returned"] = {i: IDLE for i in leaf_ids}
+                self._run["halts"] = {i: 0 for i in leaf_ids}
+                status = tree.tick_once() if once else tree.tick_exactly_once()
+                logger.flush()
+                captured.mark()
+                trace.root.append(int(status.value))
+                trace.leaf_ticks.append(dict(self._run["ticks"]))
+                trace.leaf_returned.append(dict(self._run["returned"]))
+                trace.leaf_halts.append(dict(self._run["halts"]))
+            logger.flush()
+            # Destroying the tree halts it; keep those halts out of the trace.
+            del logger
+            del tree
+        if self._run["uid_mismatch"]:
+            raise AssertionError(f"BT.CPP uids differ from pre-order: {self._run['uid_mismatch']}")
+        trace.status_after = _statuses_from_log(captured.text, n_nodes, n_ticks)
+        return trace
+
+
+def _statuses_from_log(text: str, n_nodes: int, n_ticks: int) -> list[list[int]]:
+    current = [IDLE] * n_nodes
+    out = []
+    for raw in text.splitlines():
+        line = _ANSI.sub("", raw)
+        if line.startswith(_MARK):
+            out.append(list(current))
+            continue
+        match = _TRANSITION.match(line)
+        if match:
+            current[int(match.group(1)[1:])] = _CODES[match.group(3)]
+    if len(out) != n_ticks:
+        raise AssertionError(f"expected {n_ticks} tick markers in the BT.CPP log, got {len(out)}")
+    return out
+
+
+class _CapturedStdout:
+    """Redirect file descriptor 1 (where BT.CPP's std::cout goes) into a temporary file."""
+
+    def __enter__(self):
+        import sys
+        sys.stdout.flush()
+        self._file = tempfile.TemporaryFile(mode="w+b")
+        self._saved = os.dup(1)
+        os.dup2(self._file.fileno(), 1)
+        self.text = ""
+        return self
+
+    def mark(self) -> None:
+        os.write(1, (_MARK + "\n").encode())
+
+    def __exit__(self, *exc):
+        os.dup2(self._saved, 1)
+        os.close(self._saved)
+        self._file.seek(0)
+        self.text = self._file.read().decode(errors="replace")
+        self._file.close()
+        return False
