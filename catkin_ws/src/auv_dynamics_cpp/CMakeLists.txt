@@ -3,12 +3,47 @@ project(auv_dynamics_cpp)
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+# Release even when a caller passes nothing; -O3 for the physics hot loops.
+set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
+add_compile_options(-Wall -Wextra)
 
 find_package(catkin REQUIRED COMPONENTS
   roscpp std_msgs std_srvs geometry_msgs nav_msgs visualization_msgs rosgraph_msgs message_generation)
+find_package(Eigen3 REQUIRED)
+find_package(yaml-cpp REQUIRED)
 
 add_message_files(FILES
   VehicleCommand.msg Contact.msg ContactArray.msg VehicleStatus.msg FleetState.msg WorldEvent.msg)
+add_service_files(FILES Reset.srv)
 generate_messages(DEPENDENCIES std_msgs geometry_msgs)
 
-catkin_package(CATKIN_DEPENDS message_runtime std_msgs geometry_msgs nav_msgs visualization_msgs)
+catkin_package(
+  INCLUDE_DIRS include
+  LIBRARIES auv_world_core
+  CATKIN_DEPENDS message_runtime std_msgs geometry_msgs nav_msgs visualization_msgs)
+
+# ROS-free core: model, controllers, scenario, sensors, coverage, world, batch.
+add_library(auv_world_core STATIC
+  src/scenario.cpp src/coverage.cpp src/world.cpp src/batch.cpp)
+set_target_properties(auv_world_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
+target_include_directories(auv_world_core PUBLIC include ${EIGEN3_INCLUDE_DIR} ${YAML_CPP_INCLUDE_DIR})
+target_link_libraries(auv_world_core PUBLIC ${YAML_CPP_LIBRARIES} pthread)
+
+install(DIRECTORY scenarios DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+
+if(CATKIN_ENABLE_TESTING)
+  catkin_add_gtest(test_remus_model test/test_remus_model.cpp)
+  target_link_libraries(test_remus_model auv_world_core)
+  catkin_add_gtest(test_world test/test_world.cpp)
+  target_link_libraries(test_world auv_world_core)
+  target_compile_definitions(test_world PRIVATE
+    AUV_SCENARIO_DIR="${CMAKE_CURRENT_SOURCE_DIR}/scenarios")
+  catkin_add_gtest(test_scenario test/test_scenario.cpp)
+  target_link_libraries(test_scenario auv_world_core)
+  target_compile_definitions(test_scenario PRIVATE
+    AUV_SCENARIO_DIR="${CMAKE_CURRENT_SOURCE_DIR}/scenarios")
+
+endif()

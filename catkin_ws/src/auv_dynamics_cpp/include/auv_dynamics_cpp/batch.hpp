@@ -1,0 +1,43 @@
+// S independent worlds of the same scenario, each with its own seed, stepped
+// together (optionally on several threads; worlds never share state, so the
+// result does not depend on the thread count). Arrays are world-major:
+// element (s, v) of an S x V array is at s * V + v.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "auv_dynamics_cpp/world.hpp"
+
+namespace auv {
+
+class Batch {
+ public:
+  Batch(std::shared_ptr<const Scenario> scenario, const std::vector<std::uint64_t>& seeds,
+        const WorldOptions& opt = WorldOptions());
+
+  int worlds() const { return static_cast<int>(worlds_.size()); }
+  int vehicles() const { return nv_; }
+  World& world(int s) { return worlds_[s]; }
+  const World& world(int s) const { return worlds_[s]; }
+  const Scenario& scenario() const { return *sc_; }
+
+  // S x V arrays; a NaN speed leaves that vehicle's command untouched
+  // (and does not refresh its hold timer); NaN heading or depth keep the
+  // vehicle's current heading or depth set-point.
+  void setCommands(const double* speed, const double* heading, const double* depth);
+
+  // Advances every world by k physics steps using up to `threads` threads.
+  void step(int k, int threads = 1);
+
+  // Restarts every world; seeds.size() must equal worlds().
+  void reset(const std::vector<std::uint64_t>& seeds);
+
+ private:
+  std::shared_ptr<const Scenario> sc_;
+  int nv_ = 0;
+  std::vector<World> worlds_;
+};
+
+}  // namespace auv

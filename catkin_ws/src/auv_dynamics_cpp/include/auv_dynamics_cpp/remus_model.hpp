@@ -1,0 +1,154 @@
+// 3-DOF horizontal-plane REMUS 100 model (surge, sway, yaw) after Prestero
+// (2001), "Verification of a six-degree of freedom simulation model for the
+// REMUS autonomous underwater vehicle", MIT/WHOI, Tables A.3/A.4, with the
+// added mass in the mass matrix, quadratic cross-flow damping, the combined
+// lift/added-mass cross terms and the fin terms. The centre of gravity is on
+// the centre of buoyancy in the horizontal plane (x_g = y_g = 0).
+//
+// Frames: world ENU (x east, y north, yaw counter-clockwise from +x); body
+// x forward, y to port, r counter-clockwise. The coefficients keep their
+// published values: the horizontal-plane equations are invariant under the
+// change from Prestero's starboard/clockwise convention when the rudder angle
+// keeps Prestero's meaning, so a positive rudder angle gives a NEGATIVE yaw
+// rate (N_uudr < 0). The heading controller owns that sign.
+//
+// Actuators: propeller thrust and rudder angle follow their commands through
+// a first-order lag (time constant actuator_tau). Depth is kinematic: it moves
+// toward its set-point at no more than max_depth_rate.
+//
+// Integration: classical fixed-step RK4 over (u, v, r, x, y, yaw, thrust,
+// rudder); the commands are held constant over a step.
+#pragma once
+
+#include <Eigen/Dense>
+
+#include <algorithm>
+#include <cmath>
+
+#include "auv_dynamics_cpp/angles.hpp"
+
+namespace auv {
+
+struct RemusParams {
+  // Rigid body.
+  double m = 30.48;    // kg
+  double Izz = 3.45;   // kg m^2
+  // Added mass.
+  double Xudot = -0.93;  // kg
+  double Yvdot = -35.5;  // kg
+  double Yrdot = 1.93;   // kg m / rad
+  double Nvdot = 1.93;   // kg m
+  double Nrdot = -4.88;  // kg m^2 / rad
+  // Quadratic (cross-flow) damping.
+  double Xuu = -1.62;   // kg / m
+  double Yvv = -131.0;  // kg / m  (Prestero's table prints -1310; -131 is used)
+  double Yrr = 0.632;   // kg m / rad^2
+  double Nvv = -3.18;   // kg
+  double Nrr = -94.0;   // kg m^2 / rad^2
+  // Added-mass cross terms, body lift, Munk moment and fin lift (combined).
+  double Xvr = 35.5;    // kg / rad
+  double Xrr = -1.93;   // kg m / rad
+  double Yur = 5.22;    // kg / rad
+  double Yuv = -28.6;   // kg / m
+  double Nur = -2.0;    // kg m / rad
+  double Nuv = -24.0;   // kg
+  // Rudder.
+  double Yuudr = 9.64;  // kg / (m rad)
+  double Nuudr = -6.15; // kg / rad
+  // Actuator limits and lag.
+  double thrust_min = -5.0;                 // N
+  double thrust_max = 12.0;                 // N
+  double rudder_max = 20.0 * kPi / 180.0;   // rad
+  double actuator_tau = 1.0;                // s, first-order lag of thrust and rudder
+  double max_depth_rate = 0.5;              // m/s
+};
+
+// Dynamic state of one vehicle. thrust and rudder are the ACTUAL actuator
+// outputs (after the lag), not the commands.
+struct RemusState {
+  double u = 0.0, v = 0.0, r = 0.0;     // m/s, m/s, rad/s (body)
+  double x = 0.0, y = 0.0, yaw = 0.0;   // m, m, rad (ENU)
+  double thrust = 0.0;                  // N
+  double rudder = 0.0;                  // rad
+  double depth = 0.0;                   // m, positive down
+};
+
+class RemusModel {
+ public:
+  explicit RemusModel(const RemusParams& p = RemusParams()) { setParams(p); }
+
+  void setParams(const RemusParams& p) {
+    p_ = p;
+    // Rigid-body plus added mass, surge/sway/yaw (x_g = y_g = 0).
+    Eigen::Matrix3d M;
+    M << p.m - p.Xudot, 0.0, 0.0,
+         0.0, p.m - p.Yvdot, -p.Yrdot,
+         0.0, -p.Nvdot, p.Izz - p.Nrdot;
+    const Eigen::Matrix3d Mi = M.inverse();
+    inv_m11_ = Mi(0, 0);
+    i22_ = Mi(1, 1);
+    i23_ = Mi(1, 2);
+    i32_ = Mi(2, 1);
+    i33_ = Mi(2, 2);
+    inv_tau_ = 1.0 / p.actuator_tau;
+  }
+  const RemusParams& params() const { return p_; }
+
+  double clampThrust(double t) const { return std::min(std::max(t, p_.thrust_min), p_.thrust_max); }
+  double clampRudder(double d) const { return std::min(std::max(d, -p_.rudder_max), p_.rudder_max); }
+
+  // Time derivative of the 8 integrated states (u, v, r, x, y, yaw, thrust, rudder).
+  inline void derivative(const double* s, double thrust_cmd, double rudder_cmd, double* ds) const {
+    const double u = s[0], v = s[1], r = s[2], yaw = s[5], T = s[6], dr = s[7];
+    const double au = std::fabs(u), av = std::fabs(v), ar = std::fabs(r);
+    const double fx = p_.Xuu * u * au + p_.Xvr * v * r + p_.Xrr * r * r + p_.m * v * r + T;
+    const double uu = u * u;
+    const double fy = p_.Yvv * v * av + p_.Yrr * r * ar + p_.Yur * u * r + p_.Yuv * u * v +
+                      p_.Yuudr * uu * dr - p_.m * u * r;
+    const double fn = p_.Nvv * v * av + p_.Nrr * r * ar + p_.Nur * u * r + p_.Nuv * u * v +
+                      p_.Nuudr * uu * dr;
+    ds[0] = fx * inv_m11_;
+    ds[1] = i22_ * fy + i23_ * fn;
+    ds[2] = i32_ * fy + i33_ * fn;
+    const double c = std::cos(yaw), sn = std::sin(yaw);
+    ds[3] = u * c - v * sn;
+    ds[4] = u * sn + v * c;
+    ds[5] = r;
+    ds[6] = (thrust_cmd - T) * inv_tau_;
+    ds[7] = (rudder_cmd - dr) * inv_tau_;
+  }
+
+  // One RK4 step of length dt with the (already saturated) commands held.
+  // Depth moves kinematically toward depth_cmd. Yaw is wrapped to (-pi, pi].
+  inline void step(RemusState& st, double thrust_cmd, double rudder_cmd, double depth_cmd,
+                   double dt) const {
+    double s[8] = {st.u, st.v, st.r, st.x, st.y, st.yaw, st.thrust, st.rudder};
+    double k1[8], k2[8], k3[8], k4[8], t[8];
+    derivative(s, thrust_cmd, rudder_cmd, k1);
+    for (int i = 0; i < 8; ++i) t[i] = s[i] + 0.5 * dt * k1[i];
+    derivative(t, thrust_cmd, rudder_cmd, k2);
+    for (int i = 0; i < 8; ++i) t[i] = s[i] + 0.5 * dt * k2[i];
+    derivative(t, thrust_cmd, rudder_cmd, k3);
+    for (int i = 0; i < 8; ++i) t[i] = s[i] + dt * k3[i];
+    derivative(t, thrust_cmd, rudder_cmd, k4);
+    const double h6 = dt / 6.0;
+    for (int i = 0; i < 8; ++i) s[i] += h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
+    st.u = s[0];
+    st.v = s[1];
+    st.r = s[2];
+    st.x = s[3];
+    st.y = s[4];
+    st.yaw = wrapAngle(s[5]);
+    st.thrust = s[6];
+    st.rudder = s[7];
+    const double dz = depth_cmd - st.depth;
+    const double lim = p_.max_depth_rate * dt;
+    st.depth += std::min(std::max(dz, -lim), lim);
+  }
+
+ private:
+  RemusParams p_;
+  double inv_m11_ = 0, i22_ = 0, i23_ = 0, i32_ = 0, i33_ = 0, inv_tau_ = 1;
+};
+
+}  // namespace auv

@@ -1,0 +1,149 @@
+// Scenario: the one source of a world's parameters, read from YAML by the ROS
+// node and by the Python batch module alike. The format is documented field by
+// field in scenarios/FORMAT.md. Parsing is strict: unknown, missing or
+// ill-typed fields raise ScenarioError naming the file and the field path,
+// e.g. "scenarios/x.yaml: teams.red.vehicles[2].start: expected 3 numbers".
+#pragma once
+
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "auv_dynamics_cpp/incremental_pid.hpp"
+
+namespace auv {
+
+class ScenarioError : public std::runtime_error {
+ public:
+  ScenarioError(const std::string& file, const std::string& path, const std::string& msg)
+      : std::runtime_error(compose(file, path, msg)), file_(file), path_(path) {}
+  const std::string& file() const { return file_; }
+  const std::string& path() const { return path_; }
+
+ private:
+  static std::string compose(const std::string& f, const std::string& p, const std::string& m) {
+    std::string s = f.empty() ? std::string("<scenario>") : f;
+    if (!p.empty()) s += ": " + p;
+    return s + ": " + m;
+  }
+  std::string file_, path_;
+};
+
+struct Area {
+  double x_min = 0.0, x_max = 0.0, y_min = 0.0, y_max = 0.0;
+  bool contains(double x, double y) const {
+    return x >= x_min && x <= x_max && y >= y_min && y <= y_max;
+  }
+};
+
+struct ObstacleSpec {
+  double x = 0.0, y = 0.0, radius = 0.0;
+};
+
+struct SensorParams {
+  double sonar_range = 150.0;          // m
+  double detection_prob_per_s = 0.8;   // probability of acquiring an in-range contact per second
+  double classification_dwell = 5.0;   // s a contact must be held before it is classified
+  double swath_half_width = 50.0;      // m, each side of the track (coverage)
+  double comms_range = 500.0;          // m, acoustic modem range
+  double update_period = 0.1;          // s, sonar update period
+  int max_contacts = 16;               // contacts reported per vehicle (nearest first)
+};
+
+struct EngagementParams {
+  double strike_range = 30.0;     // m
+  double hit_probability = 0.7;   // per strike
+  int capacity = 2;               // strikes per vehicle (default for every vehicle)
+  double damage = 0.5;            // a hit multiplies the target's survival by (1 - damage)
+  double destroy_below = 0.3;     // survival below this disables the vehicle
+  double reload_time = 2.0;       // s between two strikes of one vehicle
+};
+
+struct CoverageParams {
+  double cell_size = 10.0;      // m
+  double update_period = 0.2;   // s
+  double revisit_time = 10.0;   // s: the same vehicle sweeping a cell again sooner adds no visit
+};
+
+struct ControlParams {
+  PidGains speed_gains{15.0, 1.5, 1.2};    // thrust [N] per m/s of speed error
+  PidGains heading_gains{20.0, 0.2, 0.8};  // rudder [rad] per rad of heading error
+  double speed_period = 0.8;               // s, speed loop sample period
+  double heading_period = 0.04;            // s, heading loop sample period
+  double heading_rate_lead = 1.75;         // s, heading error uses yaw + lead * yaw rate
+  double command_timeout = 1.0;            // s; <= 0 disables the hold limit
+};
+
+struct VehicleParams {
+  double collision_radius = 1.0;        // m, vehicle hull radius for collisions
+  double max_speed = 2.5;               // m/s, speed set-points are clamped to [0, max_speed]
+  double energy_capacity = 3.6e6;       // J (1 kWh)
+  double hotel_power = 15.0;            // W
+  double propulsion_efficiency = 0.5;   // propulsive power = |thrust * u| / efficiency
+  double thrust_min = -5.0;             // N
+  double thrust_max = 12.0;             // N
+  double rudder_max = 0.3490658503988659;  // rad (20 deg)
+  double actuator_tau = 1.0;            // s
+  double max_depth_rate = 0.5;          // m/s
+};
+
+struct RandomizeParams {
+  double position_sigma = 0.0;   // m, Gaussian jitter of start x and y
+  double yaw_sigma = 0.0;        // rad, Gaussian jitter of start yaw
+  double speed_sigma = 0.0;      // m/s, Gaussian jitter of the initial speed (clamped >= 0)
+  double obstacle_sigma = 0.0;   // m, Gaussian jitter of obstacle centres
+};
+
+struct VehicleSpec {
+  std::string name;    // <team>_<k>
+  std::string team;
+  int team_index = 0;  // index into Scenario::teams
+  int index_in_team = 0;
+  double x = 0.0, y = 0.0, yaw = 0.0;  // start pose (ENU, rad)
+  std::string role = "auv";
+  double L = 1.0;             // cooperation / antagonism value (paper Eq. 2)
+  double speed = 0.0;         // initial speed and speed set-point, m/s
+  double max_speed = 2.5;     // m/s
+  int capacity = 2;           // strikes
+  double survival = 1.0;      // initial survival probability
+  double depth = 0.0;         // initial depth and depth set-point, m
+  double energy = 1.0;        // initial battery fraction
+};
+
+struct Scenario {
+  std::string file;  // path it was read from (for messages)
+  std::string name;
+  std::string description;
+  std::uint64_t seed = 0;
+  double time_budget = 600.0;  // s
+  double dt = 0.02;            // s, physics step
+  Area area;
+  std::vector<ObstacleSpec> obstacles;
+  SensorParams sensors;
+  EngagementParams engagement;
+  CoverageParams coverage;
+  ControlParams control;
+  VehicleParams vehicle;
+  RandomizeParams randomize;
+  std::vector<std::string> teams;  // in file order
+  std::vector<VehicleSpec> vehicles;  // team by team, in file order
+
+  int teamIndex(const std::string& team) const;  // -1 if unknown
+  int vehicleIndex(const std::string& name) const;  // -1 if unknown
+};
+
+// Reads and validates a scenario file. Throws ScenarioError.
+Scenario loadScenario(const std::string& path);
+// Same, from YAML text; `label` names the source in messages.
+Scenario parseScenario(const std::string& yaml_text, const std::string& label);
+
+// Checks that a world with physics step dt can honour the scenario's periods:
+// each period must be <= dt (then it runs every step) or a whole multiple of
+// dt. Throws ScenarioError naming the offending field.
+void checkPeriods(const Scenario& s, double dt);
+
+// Number of physics steps between two runs of a periodic task.
+int stepsPerPeriod(double period, double dt);
+
+}  // namespace auv

@@ -1,0 +1,171 @@
+// One simulated world: the vehicles of a scenario with their controllers,
+// sonar, engagement, collisions, out-of-bounds checks and per-team coverage.
+// ROS-free; the ROS node steps one World, the batch module steps many.
+//
+// Order of one physics step (length dt):
+//   1. command hold: a command older than control.command_timeout (sim time)
+//      is replaced by speed 0 (heading and depth kept);
+//   2. controllers, each at its own period: speed loop (thrust) and heading
+//      loop (rudder), incremental PIDs with the paper's gains;
+//   3. RK4 step of every live vehicle's dynamics, kinematic depth, energy;
+//   4. collisions (obstacles, other vehicles) and out-of-bounds, every step;
+//   5. sonar update and coverage update, each at its own period.
+// Time is step_count * dt, so worlds stepped with the same seed and commands
+// are bit-identical.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "auv_dynamics_cpp/coverage.hpp"
+#include "auv_dynamics_cpp/incremental_pid.hpp"
+#include "auv_dynamics_cpp/remus_model.hpp"
+#include "auv_dynamics_cpp/rng.hpp"
+#include "auv_dynamics_cpp/scenario.hpp"
+#include "auv_dynamics_cpp/sonar.hpp"
+
+namespace auv {
+
+enum EventType : std::uint8_t {
+  kCollision = 0,       // vehicle touched an obstacle (other_obstacle) or a vehicle (other_vehicle)
+  kOutOfBounds = 1,     // vehicle left the area
+  kDetection = 2,       // vehicle acquired a sonar contact
+  kClassification = 3,  // contact classified; value = contact kind
+  kStrike = 4,          // vehicle struck other_vehicle; value = 1 hit, 0 miss
+  kHit = 5,             // vehicle was hit by other_vehicle; value = survival after the hit
+  kDestroyed = 6,       // vehicle disabled (survival below destroy_below); other_vehicle = striker
+};
+
+struct Event {
+  double time = 0.0;
+  std::uint8_t type = 0;
+  std::int32_t vehicle = -1;
+  std::int32_t other_vehicle = -1;
+  std::int32_t other_obstacle = -1;
+  double x = 0.0, y = 0.0;  // where vehicle was
+  double value = 0.0;
+};
+
+enum StrikeResult : int {
+  kStrikeMiss = 0,
+  kStrikeHit = 1,
+  kStrikeDestroyed = 2,        // hit, and the target was disabled
+  kStrikeShooterDisabled = -1,
+  kStrikeNoCapacity = -2,
+  kStrikeReloading = -3,
+  kStrikeOutOfRange = -4,
+  kStrikeInvalidTarget = -5,   // bad index, itself, same team, or target already disabled
+};
+
+struct VehicleState {
+  RemusState dyn;
+  bool alive = true;
+  double survival = 1.0;
+  int capacity = 0;
+  double energy = 1.0;        // fraction of battery left
+  // Set-points in force (after the hold limit) and when they were set.
+  double speed_cmd = 0.0, heading_cmd = 0.0, depth_cmd = 0.0;
+  double cmd_time = 0.0;
+  bool cmd_stale = false;     // the hold limit expired: speed set-point forced to 0
+  // Actuator commands from the controllers (before the lag).
+  double thrust_cmd = 0.0, rudder_cmd = 0.0;
+  // Safety bookkeeping.
+  int collisions = 0;
+  int out_of_bounds = 0;      // number of exits from the area
+  bool outside = false;       // currently outside the area
+  int touching_obstacle = -1, touching_vehicle = -1;
+  double last_strike_time = -1e300;
+  int strikes_made = 0;
+};
+
+struct WorldOptions {
+  double dt = 0.0;       // physics step; <= 0 uses the scenario's dt
+  bool sensors = true;   // sonar updates (contacts, detection events)
+  bool coverage = true;  // coverage grid updates
+  std::size_t max_events = 65536;  // events kept between two drains; more are counted as dropped
+};
+
+class World {
+ public:
+  World(std::shared_ptr<const Scenario> scenario, std::uint64_t seed, const WorldOptions& opt = WorldOptions());
+
+  // Restarts the scenario: new random initial conditions from `seed`, time 0,
+  // events, contacts and coverage cleared.
+  void reset(std::uint64_t seed);
+
+  // Sets vehicle i's set-points (speed m/s clamped to [0, max_speed], heading
+  // rad, depth m clamped >= 0) and stamps them with the current sim time.
+  void setCommand(int i, double speed, double heading, double depth);
+
+  // Advances n physics steps.
+  void step(int n = 1);
+
+  // Vehicle `shooter` strikes vehicle `target` now. See StrikeResult.
+  int strike(int shooter, int target);
+
+  // Writes up to max_n contacts of vehicle i (nearest first) into out and
+  // returns how many were written.
+  int contacts(int i, Contact* out, int max_n) const;
+  // Total contacts currently held by vehicle i.
+  int contactCount(int i) const;
+
+  // True if i and j are both alive and within comms range.
+  bool commsLink(int i, int j) const;
+
+  const std::vector<Event>& events() const { return events_; }
+  void clearEvents() { events_.clear(); dropped_events_ = 0; }
+  std::size_t droppedEvents() const { return dropped_events_; }
+
+  const Scenario& scenario() const { return *sc_; }
+  std::shared_ptr<const Scenario> scenarioPtr() const { return sc_; }
+  const std::vector<VehicleState>& vehicles() const { return veh_; }
+  const VehicleState& vehicle(int i) const { return veh_[i]; }
+  const std::vector<ObstacleSpec>& obstacles() const { return obs_; }
+  const CoverageGrid& coverage(int team) const { return cov_[team]; }
+  int teamCount() const { return static_cast<int>(sc_->teams.size()); }
+  int vehicleCount() const { return static_cast<int>(veh_.size()); }
+  double time() const { return static_cast<double>(steps_) * dt_; }
+  std::int64_t stepCount() const { return steps_; }
+  double dt() const { return dt_; }
+  std::uint64_t seed() const { return seed_; }
+  const RemusModel& model() const { return model_; }
+  const WorldOptions& options() const { return opt_; }
+  // Effective periods (whole numbers of steps).
+  double speedPeriod() const { return speed_every_ * dt_; }
+  double headingPeriod() const { return heading_every_ * dt_; }
+  double sensorPeriod() const { return sensor_every_ * dt_; }
+  double coveragePeriod() const { return coverage_every_ * dt_; }
+
+ private:
+  void pushEvent(std::uint8_t type, int vehicle, int other_vehicle, int other_obstacle, double value);
+  void controlStep(bool speed_due, bool heading_due);
+  void physicsStep();
+  void safetyStep();
+  void sonarStep();
+  void coverageStep();
+  void disable(int i);
+
+  std::shared_ptr<const Scenario> sc_;
+  WorldOptions opt_;
+  double dt_ = 0.02;
+  RemusModel model_;
+  Rng rng_;
+  std::uint64_t seed_ = 0;
+  std::int64_t steps_ = 0;
+  int speed_every_ = 1, heading_every_ = 1, sensor_every_ = 1, coverage_every_ = 1;
+  double p_detect_update_ = 0.0;
+  int dwell_updates_ = 0;
+
+  std::vector<VehicleState> veh_;
+  std::vector<IncrementalPid> speed_pid_, heading_pid_;
+  std::vector<ObstacleSpec> obs_;
+  SonarTracker sonar_;
+  std::vector<CoverageGrid> cov_;
+  std::vector<double> cov_prev_;  // per vehicle: x, y, yaw at the previous coverage update
+  std::vector<Event> events_;
+  std::size_t dropped_events_ = 0;
+};
+
+}  // namespace auv

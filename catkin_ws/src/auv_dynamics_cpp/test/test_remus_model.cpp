@@ -1,0 +1,128 @@
+// Vehicle model and controller unit tests (no world, no ROS).
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "auv_dynamics_cpp/incremental_pid.hpp"
+#include "auv_dynamics_cpp/remus_model.hpp"
+
+using namespace auv;
+
+namespace {
+
+RemusState runOpenLoop(double thrust, double rudder, double seconds, double dt = 0.02) {
+  RemusModel m;
+  RemusState s;
+  const int n = static_cast<int>(std::lround(seconds / dt));
+  for (int k = 0; k < n; ++k) m.step(s, thrust, rudder, 0.0, dt);
+  return s;
+}
+
+}  // namespace
+
+TEST(RemusModel, SteadySurgeAtPresteroThrust) {
+  // Prestero's propeller thrust of 3.86 N gives about 1.54 m/s.
+  const RemusState s = runOpenLoop(3.86, 0.0, 200.0);
+  EXPECT_NEAR(s.u, 1.54, 0.03 * 1.54);
+  EXPECT_NEAR(s.v, 0.0, 1e-12);
+  EXPECT_NEAR(s.r, 0.0, 1e-12);
+  EXPECT_NEAR(s.thrust, 3.86, 1e-6);
+}
+
+TEST(RemusModel, TopSpeedAtFullThrust) {
+  RemusModel m;
+  const RemusState s = runOpenLoop(m.params().thrust_max, 0.0, 200.0);
+  EXPECT_GE(s.u, 2.5);
+  EXPECT_LE(s.u, 2.8);
+}
+
+TEST(RemusModel, PositiveRudderGivesNegativeYawRate) {
+  RemusModel m;
+  RemusState s;
+  s.u = 1.5;
+  s.thrust = 3.86;
+  for (int k = 0; k < 250; ++k) m.step(s, 3.86, deg2rad(10.0), 0.0, 0.02);
+  EXPECT_LT(s.r, -0.05);
+  EXPECT_LT(s.yaw, 0.0);
+}
+
+TEST(RemusModel, ActuatorFirstOrderLag) {
+  RemusModel m;
+  RemusState s;
+  for (int k = 0; k < 50; ++k) m.step(s, 10.0, 0.2, 0.0, 0.02);  // 1 s = one time constant
+  EXPECT_NEAR(s.thrust, 10.0 * (1.0 - std::exp(-1.0)), 1e-6);
+  EXPECT_NEAR(s.rudder, 0.2 * (1.0 - std::exp(-1.0)), 1e-8);
+}
+
+TEST(RemusModel, KinematicDepthRateLimit) {
+  RemusModel m;
+  RemusState s;
+  for (int k = 0; k < 100; ++k) m.step(s, 0.0, 0.0, 10.0, 0.02);  // 2 s
+  EXPECT_NEAR(s.depth, 1.0, 1e-9);                                  // 0.5 m/s
+  for (int k = 0; k < 1000; ++k) m.step(s, 0.0, 0.0, 3.0, 0.02);
+  EXPECT_NEAR(s.depth, 3.0, 1e-12);
+}
+
+TEST(RemusModel, Rk4ConvergesWithStep) {
+  // A turning manoeuvre integrated at 100 Hz and 50 Hz agrees to millimetres.
+  auto run = [](double dt) {
+    RemusModel m;
+    RemusState s;
+    s.u = 1.5;
+    s.thrust = 3.6;
+    const int n = static_cast<int>(std::lround(60.0 / dt));
+    for (int k = 0; k < n; ++k) m.step(s, 6.0, deg2rad(k * dt < 30.0 ? 5.0 : -8.0), 0.0, dt);
+    return s;
+  };
+  const RemusState a = run(0.01), b = run(0.02);
+  EXPECT_LT(std::hypot(a.x - b.x, a.y - b.y), 1e-3);
+}
+
+TEST(IncrementalPid, VelocityFormMatchesDefinition) {
+  IncrementalPid pid({2.0, 0.5, 0.25}, -100.0, 100.0, false);
+  pid.reset(1.0);
+  const double e[] = {1.0, 0.5, -0.25, 0.0};
+  double u = 1.0, e1 = e[0], e2 = e[0];
+  for (double ek : e) {
+    u += 2.0 * (ek - e1) + 0.5 * ek + 0.25 * (ek - 2.0 * e1 + e2);
+    EXPECT_NEAR(pid.update(ek), u, 1e-12);
+    e2 = e1;
+    e1 = ek;
+  }
+}
+
+TEST(IncrementalPid, SaturatedOutputIsStored) {
+  IncrementalPid pid({1.0, 1.0, 0.0}, -1.0, 1.0, false);
+  pid.reset(0.0);
+  for (int k = 0; k < 100; ++k) EXPECT_LE(pid.update(5.0), 1.0);
+  EXPECT_DOUBLE_EQ(pid.output(), 1.0);
+  // No wind-up: the first negative error moves the output off the limit at once.
+  EXPECT_LT(pid.update(-0.5), 1.0 - 0.5);
+}
+
+TEST(IncrementalPid, AngularErrorAndDifferencesAreWrapped) {
+  IncrementalPid a({20.0, 0.2, 0.8}, -10.0, 10.0, true), b({20.0, 0.2, 0.8}, -10.0, 10.0, true);
+  a.reset(0.0);
+  b.reset(0.0);
+  // The same error sequence written with 2 pi offsets gives the same outputs.
+  const double e[] = {0.1, 3.1, -3.1, 0.05};
+  for (double ek : e) EXPECT_NEAR(a.update(ek), b.update(ek + 4.0 * kPi), 1e-9);
+  // An error of 350 deg is a 10 deg error the other way.
+  IncrementalPid c({1.0, 0.0, 0.0}, -10.0, 10.0, true);
+  c.reset(0.0);
+  c.update(0.0);
+  EXPECT_NEAR(c.update(deg2rad(350.0)), deg2rad(-10.0), 1e-12);
+}
+
+TEST(Angles, WrapToHalfOpenInterval) {
+  EXPECT_DOUBLE_EQ(wrapAngle(kPi), kPi);
+  EXPECT_NEAR(wrapAngle(-kPi), kPi, 1e-15);
+  EXPECT_NEAR(wrapAngle(3.0 * kPi), kPi, 1e-12);
+  EXPECT_NEAR(wrapAngle(deg2rad(350.0)), deg2rad(-10.0), 1e-12);
+  EXPECT_NEAR(wrapAngle(-deg2rad(190.0)), deg2rad(170.0), 1e-12);
+}
+
+int main(int argc, char** argv) {
+  testing::InitGoogleTest(&argc, argv);
+  return RUN_ALL_TESTS();
+}
