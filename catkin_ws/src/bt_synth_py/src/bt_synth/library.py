@@ -32,7 +32,7 @@ from __future__ import annotations
 import difflib
 import math
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -201,6 +201,10 @@ class _LibraryReader:
         self.where = str(path) if path is not None else "<library>"
         self.errors: list[InputError] = []
         self._constructor = yaml.constructor.SafeConstructor()
+        # Every id read, valid entry or not: later references to an entry that
+        # was already reported as broken are not reported again.
+        self.declared: dict[str, tuple[str, int]] = {}
+        self.declared_groups: dict[str, int] = {}
 
     # -- error helpers -------------------------------------------------------
 
@@ -221,6 +225,7 @@ class _LibraryReader:
             self.fail(f"{what} must be a mapping, got {_kind(node)}", node)
         out: dict[str, tuple[yaml.Node, yaml.Node]] = {}
         allowed = required + optional
+        hinted: set[str] = set()
         for key_node, value_node in node.value:
             if not (isinstance(key_node, yaml.ScalarNode) and key_node.tag == "tag:yaml.org,2002:str"):
                 self.error(f"{what}: keys must be names, got {_kind(key_node)}", key_node)
@@ -231,11 +236,14 @@ class _LibraryReader:
                 continue
             if key not in allowed:
                 hint = _did_you_mean(key, allowed)
+                hinted.update(difflib.get_close_matches(key, list(allowed), n=1, cutoff=0.6))
                 self.error(f"{what}: unknown key '{key}'{hint}; expected "
                            f"{', '.join(allowed)}", key_node)
                 continue
             out[key] = (key_node, value_node)
         missing = [k for k in required if k not in out]
+        if missing and set(missing) <= hinted:
+            raise _Abort()                      # the misspelt key was named already
         if missing:
             self.fail(f"{what}: missing required key{'s' if len(missing) > 1 else ''} "
                       f"{', '.join(repr(k) for k in missing)}", node)
@@ -299,6 +307,8 @@ class _LibraryReader:
         except yaml.MarkedYAMLError as err:
             mark = err.problem_mark or err.context_mark
             problem = err.problem or err.context or "malformed YAML"
+            if err.problem and err.context and err.context.startswith("expected"):
+                problem = f"{err.context}, {err.problem}"
             self.fail(f"YAML syntax error: {problem}", mark.line + 1 if mark else None)
         except yaml.YAMLError as err:
             self.fail(f"YAML error: {err}", None)
@@ -316,20 +326,15 @@ class _LibraryReader:
         t_c = self._soft(lambda: self._t_c(top["t_c"][1]), 0.0)
 
         leaves: dict[str, NodeSpec] = {}
-        first_line: dict[str, int] = {}
         safety_flags: dict[str, tuple[str, int]] = {}
-        for item in self._soft(lambda: self.sequence(top["conditions"][1], "conditions"), []):
-            spec = self._soft(lambda: self._leaf(item, CONDITION, safety_flags), None)
-            self._add_leaf(spec, item, leaves, first_line)
-        for item in self._soft(lambda: self.sequence(top["actions"][1], "actions"), []):
-            spec = self._soft(lambda: self._leaf(item, ACTION, safety_flags), None)
-            self._add_leaf(spec, item, leaves, first_line)
-        if not any(s.category == CONDITION for s in leaves.values()) and "conditions" in top:
-            self._soft(lambda: self.fail("conditions: the library declares no conditions",
-                                         top["conditions"][1]), None)
-        if not any(s.category == ACTION for s in leaves.values()) and "actions" in top:
-            self._soft(lambda: self.fail("actions: the library declares no actions",
-                                         top["actions"][1]), None)
+        for key, category in (("conditions", CONDITION), ("actions", ACTION)):
+            items = self._soft(lambda: self.sequence(top[key][1], key), None)
+            if items == []:
+                self.error(f"{key}: the library declares no {key}", top[key][1])
+            for item in items or []:
+                spec = self._soft(lambda: self._leaf(item, category, safety_flags), None)
+                if spec is not None:
+                    leaves[spec.id] = spec
 
         safety = self._soft(lambda: self._safety(top["safety_conditions"][1], leaves, safety_flags), {})
         groups = self._soft(lambda: self._groups(top["groups"][1], leaves), {})
@@ -360,18 +365,30 @@ class _LibraryReader:
 
     def _leaf(self, node: yaml.Node, category: str,
               safety_flags: dict[str, tuple[str, int]]) -> NodeSpec:
-        what = category
+        # The id first, so that the other messages can name the entry and a
+        # broken entry still counts as declared.
+        id_node = _mapping_value(node, "id")
+        leaf_id = None
+        if id_node is not None:
+            leaf_id = self._soft(lambda: self.identifier(id_node, f"{category} id", LEAF_ID), None)
+        what = f"{category} '{leaf_id}'" if leaf_id else category
+        if leaf_id is not None:
+            if leaf_id in BUILTIN_NODES or leaf_id in V3_ALIASES or leaf_id in (
+                    "Action", "Condition", "Control", "Decorator"):
+                self.fail(f"{what}: '{leaf_id}' is a built-in node type of BehaviorTree.CPP", id_node)
+            if leaf_id in self.declared:
+                first_category, first_line = self.declared[leaf_id]
+                self.fail(f"duplicate id '{leaf_id}' (first defined as a {first_category} at line "
+                          f"{first_line})", id_node)
+            self.declared[leaf_id] = (category, _line(id_node))
         if category == CONDITION:
             keys = self.mapping(node, what, CONDITION_KEYS_REQUIRED, CONDITION_KEYS_OPTIONAL)
             time_key = "judgment_time"
         else:
             keys = self.mapping(node, what, ACTION_KEYS_REQUIRED, ACTION_KEYS_OPTIONAL)
             time_key = "execution_time"
-        leaf_id = self.identifier(keys["id"][1], f"{what} id", LEAF_ID)
-        what = f"{category} '{leaf_id}'"
-        if leaf_id in BUILTIN_NODES or leaf_id in V3_ALIASES or leaf_id in ("Action", "Condition",
-                                                                             "Control", "Decorator"):
-            self.fail(f"{what}: '{leaf_id}' is a built-in node type of BehaviorTree.CPP", keys["id"][1])
+        if leaf_id is None:
+            raise _Abort()
         ok = True
         description = self._soft(lambda: self.string(keys["description"][1], f"{what}: description"), None)
         time_node = keys[time_key][1]
@@ -397,18 +414,6 @@ class _LibraryReader:
         return NodeSpec(id=leaf_id, category=category, ports=ports, min_children=0, max_children=0,
                         description=description, builtin=False, time=time,
                         needs_safety=bool(needs_safety), line=_line(node))
-
-    def _add_leaf(self, spec: NodeSpec | None, node: yaml.Node, leaves: dict[str, NodeSpec],
-                  first_line: dict[str, int]) -> None:
-        if spec is None:
-            return
-        if spec.id in leaves:
-            id_node = _mapping_value(node, "id") or node
-            self.error(f"duplicate id '{spec.id}' (first defined as a {leaves[spec.id].category} "
-                       f"at line {first_line[spec.id]})", id_node)
-            return
-        leaves[spec.id] = spec
-        first_line[spec.id] = _line(node)
 
     def _ports(self, node: yaml.Node, owner: str) -> tuple[PortSpec, ...]:
         if not isinstance(node, yaml.MappingNode):
@@ -495,10 +500,8 @@ class _LibraryReader:
         if "default" in keys:
             default_node = keys["default"][1]
             text = self._default_text(default_node, port_type, what)
-            try:
-                spec.check(text)
-            except PortValueError as err:
-                self.fail(f"{what}: default {err}", default_node)
+            if blackboard_key(text) is None:
+                self._check_default(spec, text, default_node, what)
             if direction != "input" and blackboard_key(text) is None:
                 self.fail(f"{what}: the default of an {direction} port must be a blackboard "
                           f"key such as '{{{name}}}'", default_node)
@@ -506,6 +509,22 @@ class _LibraryReader:
                             direction=direction, minimum=spec.minimum, maximum=spec.maximum,
                             tunable=tunable, choices=choices)
         return spec
+
+    def _check_default(self, spec: PortSpec, text: str, node: yaml.Node, what: str) -> None:
+        if spec.choices and text not in spec.choices:
+            self.fail(f"{what}: default '{text}' is not one of the choices "
+                      f"{', '.join(spec.choices)}", node)
+        try:
+            value = replace(spec, minimum=None, maximum=None, choices=()).parse(text)
+        except PortValueError as err:
+            self.fail(f"{what}: bad default: {err}", node)
+            return
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            low, high = spec.minimum, spec.maximum
+            if (low is not None and value < low) or (high is not None and value > high):
+                span = f"[{_num(low)}, {_num(high)}]" if low is not None and high is not None else (
+                    f"at least {_num(low)}" if low is not None else f"at most {_num(high)}")
+                self.fail(f"{what}: default {node.value} is outside its bounds {span}", node)
 
     def _default_text(self, node: yaml.Node, port_type: str, what: str) -> str:
         """The XML text of a default value, checked against the YAML type written."""
@@ -573,15 +592,24 @@ class _LibraryReader:
 
     def _require_leaf(self, leaf_id: str, category: str, leaves: dict[str, NodeSpec],
                       node: yaml.Node, where: str) -> None:
-        spec = leaves.get(leaf_id)
-        if spec is None:
-            candidates = [s.id for s in leaves.values() if s.category == category]
+        if leaf_id not in self.declared:
+            candidates = [i for i, (c, _) in self.declared.items() if c == category]
             self.fail(f"{where}: unknown {category} '{leaf_id}'{_did_you_mean(leaf_id, candidates)}",
                       node)
-        if spec.category != category:
-            self.fail(f"{where}: '{leaf_id}' is an {spec.category}, not a {category}"
-                      if spec.category == ACTION else
-                      f"{where}: '{leaf_id}' is a {spec.category}, not an {category}", node)
+        declared_category = self.declared[leaf_id][0]
+        if declared_category != category:
+            self.fail(f"{where}: '{leaf_id}' is an {declared_category}, not a {category}"
+                      if declared_category == ACTION else
+                      f"{where}: '{leaf_id}' is a {declared_category}, not an {category}", node)
+        if leaf_id not in leaves:
+            raise _Abort()                      # its own entry is broken and already reported
+
+    def _peek_id(self, node: yaml.Node, what: str) -> str | None:
+        """The id of a list entry before the entry is checked (None if absent or bad)."""
+        id_node = _mapping_value(node, "id")
+        if id_node is None:
+            return None
+        return self._soft(lambda: self.identifier(id_node, what, GROUP_ID), None)
 
     def _groups(self, node: yaml.Node, leaves: dict[str, NodeSpec]) -> dict[str, Group]:
         groups: dict[str, Group] = {}
@@ -590,12 +618,17 @@ class _LibraryReader:
             self.fail("groups: the library declares no groups", node)
         for item in items:
             try:
-                keys = self.mapping(item, "group", GROUP_KEYS_REQUIRED, GROUP_KEYS_OPTIONAL)
-                group_id = self.identifier(keys["id"][1], "group id", GROUP_ID)
-                what = f"group '{group_id}'"
-                if group_id in groups:
-                    self.fail(f"duplicate group id '{group_id}' (first at line "
-                              f"{groups[group_id].line})", keys["id"][1])
+                group_id = self._peek_id(item, "group id")
+                what = f"group '{group_id}'" if group_id else "group"
+                if group_id is not None:
+                    id_node = _mapping_value(item, "id")
+                    if group_id in self.declared_groups:
+                        self.fail(f"duplicate group id '{group_id}' (first at line "
+                                  f"{self.declared_groups[group_id]})", id_node)
+                    self.declared_groups[group_id] = _line(id_node)
+                keys = self.mapping(item, what, GROUP_KEYS_REQUIRED, GROUP_KEYS_OPTIONAL)
+                if group_id is None:
+                    continue
                 description = ""
                 if "description" in keys:
                     description = self.string(keys["description"][1], f"{what}: description")
@@ -637,17 +670,23 @@ class _LibraryReader:
 
     def _subtasks(self, node: yaml.Node, groups: dict[str, Group]) -> dict[str, Subtask]:
         subtasks: dict[str, Subtask] = {}
+        declared: dict[str, int] = {}
         items = self.sequence(node, "subtasks")
         if not items:
             self.fail("subtasks: the library declares no subtasks", node)
         for item in items:
             try:
-                keys = self.mapping(item, "subtask", SUBTASK_KEYS_REQUIRED, SUBTASK_KEYS_OPTIONAL)
-                subtask_id = self.identifier(keys["id"][1], "subtask id", GROUP_ID)
-                what = f"subtask '{subtask_id}'"
-                if subtask_id in subtasks:
-                    self.fail(f"duplicate subtask id '{subtask_id}' (first at line "
-                              f"{subtasks[subtask_id].line})", keys["id"][1])
+                subtask_id = self._peek_id(item, "subtask id")
+                what = f"subtask '{subtask_id}'" if subtask_id else "subtask"
+                if subtask_id is not None:
+                    id_node = _mapping_value(item, "id")
+                    if subtask_id in declared:
+                        self.fail(f"duplicate subtask id '{subtask_id}' (first at line "
+                                  f"{declared[subtask_id]})", id_node)
+                    declared[subtask_id] = _line(id_node)
+                keys = self.mapping(item, what, SUBTASK_KEYS_REQUIRED, SUBTASK_KEYS_OPTIONAL)
+                if subtask_id is None:
+                    continue
                 name = self.string(keys["name"][1], f"{what}: name")
                 description = ""
                 if "description" in keys:
@@ -660,9 +699,12 @@ class _LibraryReader:
                 for group_node in group_nodes:
                     try:
                         group_id = self.string(group_node, f"{what}: group")
-                        if group_id not in groups:
+                        if group_id not in self.declared_groups:
                             self.fail(f"{what}: unknown group '{group_id}'"
-                                      f"{_did_you_mean(group_id, list(groups))}", group_node)
+                                      f"{_did_you_mean(group_id, list(self.declared_groups))}",
+                                      group_node)
+                        if group_id not in groups:
+                            raise _Abort()      # its own entry is broken and already reported
                         if group_id in ids:
                             self.fail(f"{what}: group '{group_id}' is listed twice", group_node)
                         ids.append(group_id)
@@ -707,6 +749,10 @@ def _mapping_value(node: yaml.Node, key: str) -> yaml.Node | None:
             if isinstance(key_node, yaml.ScalarNode) and key_node.value == key:
                 return value_node
     return None
+
+
+def _num(value: float | None) -> str:
+    return f"{value:g}"
 
 
 def _did_you_mean(word: str, candidates) -> str:

@@ -1,0 +1,19 @@
+t_c: -0.01
+conditions:
+  - id: Near
+    description: near
+    judgment_time: -1.0
+actions:
+  - id: Chase
+    description: chase
+    execution_time: -10
+    needs_safety: true
+safety_conditions: []
+groups:
+  - id: chase
+    conditions: [Near]
+    actions: [Chase]
+subtasks:
+  - id: PT
+    name: pursuing target
+    groups: [chase]

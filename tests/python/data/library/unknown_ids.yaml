@@ -1,0 +1,19 @@
+t_c: 0.01
+conditions:
+  - id: Near
+    description: near
+    judgment_time: 1.0
+actions:
+  - id: Chase
+    description: chase
+    execution_time: 10.0
+    needs_safety: true
+safety_conditions: [Safe]
+groups:
+  - id: chase
+    conditions: [Nearr]
+    actions: [Chase, Near]
+subtasks:
+  - id: PT
+    name: pursuing target
+    groups: [chase, flee]
