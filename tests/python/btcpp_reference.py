@@ -167,8 +167,10 @@ class Trace:
 
 
 def run_engine(tree: BehaviorTree, scripts_by_agent: list[dict[int, list[int]]], n_ticks: int,
-               *, once: bool = False) -> list[Trace]:
-    """Tick `tree` for len(scripts_by_agent) agents in one batch; one Trace per agent."""
+               *, once: bool = False, times: list[float] | None = None) -> list[Trace]:
+    """Tick `tree` for len(scripts_by_agent) agents in one batch; one Trace per agent.
+
+    Tick k happens at clock `times[k]` (default: k seconds)."""
     registry, leaves = scripted_registry(scripts_by_agent)
     compiled = compile_tree(tree, catalogue=scripted_catalogue(), leaves=registry)
     n_agents = len(scripts_by_agent)
@@ -177,10 +179,11 @@ def run_engine(tree: BehaviorTree, scripts_by_agent: list[dict[int, list[int]]],
     leaf_ids = sorted(leaves)
     for k in range(n_ticks):
         halts_before = {i: leaves[i].halts.copy() for i in leaf_ids}
+        now = float(k) if times is None else float(times[k])
         if once:
-            result = instance.tick_once(time=float(k))
+            result = instance.tick_once(time=now)
         else:
-            result = instance.tick_exactly_once(time=float(k))
+            result = instance.tick_exactly_once(time=now)
         root, status, returned, ticks = (result.root_status, result.status, result.returned,
                                          result.node_ticks)
         for agent, trace in enumerate(traces):
@@ -335,3 +338,91 @@ class _CapturedStdout:
         self.text = self._file.read().decode(errors="replace")
         self._file.close()
         return False
+
+
+# -- hand-written expected traces -----------------------------------------------------------
+
+_LETTERS = {"-": IDLE, "R": RUNNING, "S": SUCCESS, "F": FAILURE}
+_NAMES_OF = {IDLE: "-", RUNNING: "R", SUCCESS: "S", FAILURE: "F"}
+
+
+def C(name: str) -> Node:
+    """A scripted condition named `name` (for hand-written traces)."""
+    return Node.make(SCRIPTED_CONDITION, name=name)
+
+
+def A(name: str) -> Node:
+    """A scripted action named `name` (for hand-written traces)."""
+    return Node.make(SCRIPTED_ACTION, name=name)
+
+
+@dataclass(frozen=True)
+class Tick:
+    """The expected outcome of one tick.
+
+    - `root`: the status the root returned, as a letter (R, S, F).
+    - `status`: every node's status after the tick, `name=letter` in
+      pre-order, `-` for IDLE (e.g. `"seq=R c=- a=R"`).
+    - `ticked`: leaves ticked in this tick, with repeats (`"a a b"`).
+    - `halted`: leaves whose halt hook ran in this tick.
+    """
+
+    root: str
+    status: str
+    ticked: str = ""
+    halted: str = ""
+
+
+def check_trace(tree: Node | BehaviorTree, scripts: dict[str, list[str]], expected: list[Tick],
+                *, btcpp: "BtcppRunner | None" = None, once: bool = False,
+                times: list[float] | None = None) -> None:
+    """Assert that the engine (one agent, and a batch of three) and, if given, BT.CPP follow
+    `expected` tick by tick. Scripts are letters per leaf name, used cyclically; `times`
+    are the engine's clock per tick (BT.CPP is only used for clock-free trees)."""
+    if isinstance(tree, Node):
+        tree = BehaviorTree.single(tree)
+    registry, _ = scripted_registry([{}])
+    compiled = compile_tree(tree, catalogue=scripted_catalogue(), leaves=registry)
+    names = [node.name or node.id for node in compiled.nodes]
+    if len(set(names)) != len(names):
+        raise ValueError(f"hand-written traces need unique node names, got {names}")
+    by_name = {name: i for i, name in enumerate(names)}
+    leaf_names = [n.name for n in compiled.nodes if n.kind == "leaf"]
+    missing = set(leaf_names) - set(scripts)
+    if missing:
+        raise ValueError(f"no script for leaves {sorted(missing)}")
+    indexed = {by_name[name]: [_LETTERS[x] for x in letters] for name, letters in scripts.items()}
+    n_ticks = len(expected)
+
+    def render(trace: Trace) -> list[Tick]:
+        out = []
+        for k in range(n_ticks):
+            status = " ".join(f"{names[i]}={_NAMES_OF[s]}" for i, s in
+                              enumerate(trace.status_after[k]))
+            ticked = " ".join(" ".join([names[i]] * c) for i, c in
+                              sorted(trace.leaf_ticks[k].items()) if c)
+            halted = " ".join(" ".join([names[i]] * c) for i, c in
+                              sorted(trace.leaf_halts[k].items()) if c)
+            out.append(Tick(root=_NAMES_OF[trace.root[k]], status=status, ticked=ticked,
+                            halted=halted))
+        return out
+
+    def normalised(ticks: list[Tick]) -> list[Tick]:
+        def sort_words(text: str) -> str:
+            return " ".join(sorted(text.split(), key=lambda w: by_name[w]))
+        return [Tick(root=t.root, status=" ".join(t.status.split()), ticked=sort_words(t.ticked),
+                     halted=sort_words(t.halted)) for t in ticks]
+
+    want = normalised(expected)
+    single = render(run_engine(tree, [indexed], n_ticks, once=once, times=times)[0])
+    _assert_ticks("engine", single, want)
+    for agent_trace in run_engine(tree, [indexed] * 3, n_ticks, once=once, times=times):
+        _assert_ticks("engine (batch of 3)", render(agent_trace), want)
+    if btcpp is not None:
+        _assert_ticks("BT.CPP", render(btcpp.run(compiled, indexed, n_ticks, once=once)), want)
+
+
+def _assert_ticks(who: str, got: list[Tick], want: list[Tick]) -> None:
+    for k, (g, w) in enumerate(zip(got, want)):
+        if g != w:
+            raise AssertionError(f"{who}, tick {k}:\n  got      {g}\n  expected {w}")
