@@ -323,6 +323,8 @@ def test_nesting_just_under_the_limit_is_read():
     (v4('<SubTreePlus ID="MainTree"/>'), 3, "'SubTreePlus' is the BT.CPP v3 name"),
     (v4('<SubTree ID="MainTree" __shared_blackboard="true"/>'), 3, "'__shared_blackboard' is BT.CPP v3"),
     (v4('<SubTree ID="MainTree"/>'), 3, "recursive SubTree: MainTree -> MainTree"),
+    ('<root BTCPP_format="4">\n<BehaviorTree ID="Evade"><Evade/></BehaviorTree></root>', 2,
+     "BehaviorTree ID 'Evade' is also the ID of a node type"),
     (v4('<MainTree/>'), 3, "to use the BehaviorTree 'MainTree' write <SubTree ID=\"MainTree\"/>"),
     (v4('<Evade/>', '<TreeNodesModel>\n<Action/></TreeNodesModel>'), 6, "needs an ID attribute"),
     (v4('<Evade/>', '<TreeNodesModel>\n<Thing ID="X"/></TreeNodesModel>'), 6,

@@ -234,6 +234,10 @@ class GrootDocument:
         else:
             catalogue = NodeCatalogue()
             origin = "the built-in nodes (the file has no <TreeNodesModel>; give a library)"
+        for tid, element in self.tree_elements:
+            if tid in catalogue:
+                raise InputError(f"BehaviorTree ID '{tid}' is also the ID of a node type; BT.CPP refuses "
+                                 "that, rename the tree", self.path, element.line)
         builder = _TreeBuilder(catalogue=catalogue, origin=origin, path=self.path, format=self.format,
                                tree_ids=[tid for tid, _ in self.tree_elements],
                                model_ids={s.id for s in self.model or ()})
@@ -750,6 +754,10 @@ def check_tree(tree: BehaviorTree, catalogue: NodeCatalogue, *, path: str | None
         for child in node.children:
             visit(child)
 
+    for tid, root in tree.trees:
+        if tid in catalogue:
+            raise InputError(f"BehaviorTree ID '{tid}' is also the ID of a node type; BT.CPP refuses that, "
+                             "rename the tree", path, None)
     for _, root in tree.trees:
         visit(root)
     check_references(tree, path=path)

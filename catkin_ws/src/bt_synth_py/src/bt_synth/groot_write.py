@@ -184,7 +184,8 @@ def _subtree_element(node: Node, named: list[tuple[str, str]],
         extra = [("_autoremap", autoremap)] if autoremap is not None else []
         return "SubTree", [("ID", node.subtree)] + named + remaps + extra
     keys = [blackboard_key(value) for _, value in remaps]
-    if autoremap is None and all(key is not None for key in keys):
+    if autoremap is None and all(key is not None and value == "{" + key + "}"
+                                 for (_, value), key in zip(remaps, keys)):
         return "SubTree", [("ID", node.subtree)] + named + [
             (name, key) for (name, _), key in zip(remaps, keys)]
     extra = [("__autoremap", autoremap)] if autoremap is not None else []
