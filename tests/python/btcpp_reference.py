@@ -167,10 +167,12 @@ class Trace:
 
 
 def run_engine(tree: BehaviorTree, scripts_by_agent: list[dict[int, list[int]]], n_ticks: int,
-               *, once: bool = False, times: list[float] | None = None) -> list[Trace]:
+               *, once: bool | list[bool] = False,
+               times: list[float] | None = None) -> list[Trace]:
     """Tick `tree` for len(scripts_by_agent) agents in one batch; one Trace per agent.
 
-    Tick k happens at clock `times[k]` (default: k seconds)."""
+    Tick k happens at clock `times[k]` (default: k seconds) and uses `tick_once` if
+    `once` (or `once[k]`) is true, `tick_exactly_once` otherwise."""
     registry, leaves = scripted_registry(scripts_by_agent)
     compiled = compile_tree(tree, catalogue=scripted_catalogue(), leaves=registry)
     n_agents = len(scripts_by_agent)
@@ -180,7 +182,7 @@ def run_engine(tree: BehaviorTree, scripts_by_agent: list[dict[int, list[int]]],
     for k in range(n_ticks):
         halts_before = {i: leaves[i].halts.copy() for i in leaf_ids}
         now = float(k) if times is None else float(times[k])
-        if once:
+        if _mode(once, k):
             result = instance.tick_once(time=now)
         else:
             result = instance.tick_exactly_once(time=now)
@@ -268,7 +270,7 @@ class BtcppRunner:
         self.factory = factory
 
     def run(self, compiled: CompiledTree, scripts: dict[int, list[int]], n_ticks: int,
-            *, once: bool = False) -> Trace:
+            *, once: bool | list[bool] = False) -> Trace:
         """Tick the tree in BT.CPP; statuses after each tick come from the StdCoutLogger."""
         leaf_ids = sorted(scripts)
         n_nodes = compiled.size
@@ -279,11 +281,11 @@ class BtcppRunner:
         with _CapturedStdout() as captured:
             tree = self.factory.create_tree_from_text(xml)
             logger = self.bt.StdCoutLogger(tree)
-            for _ in range(n_ticks):
+            for k in range(n_ticks):
                 self._run["ticks"] = {i: 0 for i in leaf_ids}
                 self._run["returned"] = {i: IDLE for i in leaf_ids}
                 self._run["halts"] = {i: 0 for i in leaf_ids}
-                status = tree.tick_once() if once else tree.tick_exactly_once()
+                status = tree.tick_once() if _mode(once, k) else tree.tick_exactly_once()
                 logger.flush()
                 captured.mark()
                 trace.root.append(int(status.value))
@@ -298,6 +300,10 @@ class BtcppRunner:
             raise AssertionError(f"BT.CPP uids differ from pre-order: {self._run['uid_mismatch']}")
         trace.status_after = _statuses_from_log(captured.text, n_nodes, n_ticks)
         return trace
+
+
+def _mode(once: bool | list[bool], k: int) -> bool:
+    return bool(once[k]) if isinstance(once, (list, tuple)) else bool(once)
 
 
 def _statuses_from_log(text: str, n_nodes: int, n_ticks: int) -> list[list[int]]:
@@ -374,7 +380,7 @@ class Tick:
 
 
 def check_trace(tree: Node | BehaviorTree, scripts: dict[str, list[str]], expected: list[Tick],
-                *, btcpp: "BtcppRunner | None" = None, once: bool = False,
+                *, btcpp: "BtcppRunner | None" = None, once: bool | list[bool] = False,
                 times: list[float] | None = None) -> None:
     """Assert that the engine (one agent, and a batch of three) and, if given, BT.CPP follow
     `expected` tick by tick. Scripts are letters per leaf name, used cyclically; `times`
