@@ -320,3 +320,18 @@ def test_unknown_node_types_missing_subtrees_and_bad_ports_are_input_errors(lib)
         run(lib, n("Sequence", n("Near", radius="5"), n("Wait")))
     with pytest.raises(InputError, match="'Repeat' is missing its required port 'num_cycles'"):
         run(lib, n("Sequence", n("Repeat", n("Near")), n("Wait")))
+
+
+def test_v3_spellings_are_analysed_as_their_v4_node_types(lib):
+    result = run(lib, n("SequenceStar", n("Safe"), n("Chase")))
+    assert result.action("Chase").tau.expression == "T[Safe] + t_c + t[Chase]"
+    assert result.safe
+    assert dict(result.counts_by_type) == {"Chase": 1, "Safe": 1, "SequenceWithMemory": 1}
+
+
+def test_a_tree_that_is_a_single_action_has_tau_t_a_and_no_guard(lib):
+    result = run(lib, n("Chase"))
+    chase = result.action("Chase")
+    assert chase.tau.expression == "t[Chase]" and chase.tau.value == 10.0
+    assert chase.unguarded and not result.safe
+    assert time_benefit(result) == 1.0

@@ -475,7 +475,7 @@ class _Site:
 
     @property
     def step(self) -> PathStep:
-        return PathStep(id=self.node.id, name=self.node.name, line=self.node.line,
+        return PathStep(id=self.spec.id, name=self.node.name, line=self.node.line,
                         subtree=self.node.subtree)
 
 
@@ -504,7 +504,7 @@ class _Analyzer:
         for site in self.sites:
             if site.spec.category == ACTION:
                 reports.append(self._report(site))
-        by_type = Counter(s.node.id for s in self.sites)
+        by_type = Counter(s.spec.id for s in self.sites)
         by_category = Counter(s.spec.category for s in self.sites)
         used = {(s.spec.category, s.node.id): s.spec.time for s in self.sites
                 if s.spec.category in (CONDITION, ACTION)}
@@ -554,7 +554,7 @@ class _Analyzer:
             site.children.append(self._expand(trees[node.subtree], site, inner,
                                               stack + (node.subtree,), trees))
             return site
-        if node.id not in SEQUENCES | FALLBACKS | PARALLELS | DECORATORS:
+        if spec.id not in SEQUENCES | FALLBACKS | PARALLELS | DECORATORS:
             raise self.error(f"the analysis does not know the semantics of '{node.id}'", node)
         if not node.children:
             raise self.error(f"'{node.id}' needs at least one child", node)
@@ -627,6 +627,7 @@ class _Analyzer:
 
     def _compute_ways(self, site: _Site, outcome: str) -> tuple[_Way | None, _Way | None]:
         spec, node = site.spec, site.node
+        kind = spec.id                          # v3 spellings resolve to the v4 spec
         if spec.category == CONDITION:
             check = ConditionCheck(node.id, site.ports, outcome, node.line)
             way = _Way(value=spec.time, checks=(check,))
@@ -638,8 +639,8 @@ class _Analyzer:
         kids = site.children
         if spec.category == SUBTREE:
             return tuple(_chain(tick, w) for w in self.ways(kids[0], outcome))
-        if node.id in SEQUENCES or node.id in FALLBACKS:
-            through = SUCCESS if node.id in SEQUENCES else FAILURE
+        if kind in SEQUENCES or kind in FALLBACKS:
+            through = SUCCESS if kind in SEQUENCES else FAILURE
             result = []
             for pick in (0, 1):
                 if outcome == through:
@@ -651,21 +652,21 @@ class _Analyzer:
                                                    self.ways(child, outcome)[pick]))
                     result.append(best)
             return tuple(result)
-        if node.id in PARALLELS:
+        if kind in PARALLELS:
             return tuple(_chain(tick, *(self._either(c)[pick] for c in kids)) for pick in (0, 1))
         child = kids[0]
-        if node.id == "Inverter":
+        if kind == "Inverter":
             return tuple(_chain(tick, w) for w in self.ways(child, _FLIP[outcome]))
-        if node.id in ("ForceSuccess", "ForceFailure"):
-            forced = SUCCESS if node.id == "ForceSuccess" else FAILURE
+        if kind in ("ForceSuccess", "ForceFailure"):
+            forced = SUCCESS if kind == "ForceSuccess" else FAILURE
             if outcome != forced:
                 return None, None
             return tuple(_chain(tick, w) for w in self._either(child))
-        if node.id == "KeepRunningUntilFailure":
+        if kind == "KeepRunningUntilFailure":
             if outcome == SUCCESS:
                 return None, None
             return tuple(_chain(tick, w) for w in self.ways(child, FAILURE))
-        if node.id == "Timeout":
+        if kind == "Timeout":
             clean, anyway = (_chain(tick, w) for w in self.ways(child, outcome))
             if outcome == FAILURE:
                 msec = self._count(site, "msec")
@@ -674,13 +675,13 @@ class _Analyzer:
                                   action_failure=True)
                     anyway = _worst(anyway, expiry)
             return clean, anyway
-        if node.id in ("Repeat", "RetryUntilSuccessful"):
-            port = "num_cycles" if node.id == "Repeat" else "num_attempts"
+        if kind in ("Repeat", "RetryUntilSuccessful"):
+            port = "num_cycles" if kind == "Repeat" else "num_attempts"
             count = self._count(site, port)
             if count is None:
                 count = 1                       # a count from the blackboard: charged once
             # Repeat loops on SUCCESS, Retry on FAILURE; the other status ends it at once.
-            loop = SUCCESS if node.id == "Repeat" else FAILURE
+            loop = SUCCESS if kind == "Repeat" else FAILURE
             result = []
             for pick in (0, 1):
                 looped = self.ways(child, loop)[pick]
@@ -710,6 +711,7 @@ class _Analyzer:
 
     def _compute_facts(self, site: _Site, outcome: str) -> frozenset | None:
         spec, node = site.spec, site.node
+        kind = spec.id                          # v3 spellings resolve to the v4 spec
         if spec.category == CONDITION:
             return frozenset({(node.id, outcome)})
         if spec.category == ACTION:
@@ -717,8 +719,8 @@ class _Analyzer:
         kids = site.children
         if spec.category == SUBTREE:
             return self.facts(kids[0], outcome)
-        if node.id in SEQUENCES or node.id in FALLBACKS:
-            through = SUCCESS if node.id in SEQUENCES else FAILURE
+        if kind in SEQUENCES or kind in FALLBACKS:
+            through = SUCCESS if kind in SEQUENCES else FAILURE
             if outcome == through:
                 total: frozenset = frozenset()
                 for child in kids:
@@ -738,25 +740,25 @@ class _Analyzer:
                 passed = self.facts(child, through)
                 before = None if passed is None else before | passed
             return _intersection(options)
-        if node.id in PARALLELS:
+        if kind in PARALLELS:
             return frozenset()
         child = kids[0]
-        if node.id == "Inverter":
+        if kind == "Inverter":
             return self.facts(child, _FLIP[outcome])
-        if node.id in ("ForceSuccess", "ForceFailure"):
-            forced = SUCCESS if node.id == "ForceSuccess" else FAILURE
+        if kind in ("ForceSuccess", "ForceFailure"):
+            forced = SUCCESS if kind == "ForceSuccess" else FAILURE
             if outcome != forced:
                 return None
             return _intersection([f for f in (self.facts(child, SUCCESS), self.facts(child, FAILURE))
                                   if f is not None])
-        if node.id == "KeepRunningUntilFailure":
+        if kind == "KeepRunningUntilFailure":
             return None if outcome == SUCCESS else self.facts(child, FAILURE)
-        if node.id == "Timeout":
+        if kind == "Timeout":
             return self.facts(child, SUCCESS) if outcome == SUCCESS else frozenset()
-        if node.id in ("Repeat", "RetryUntilSuccessful"):
-            port = "num_cycles" if node.id == "Repeat" else "num_attempts"
+        if kind in ("Repeat", "RetryUntilSuccessful"):
+            port = "num_cycles" if kind == "Repeat" else "num_attempts"
             count = self._count(site, port)
-            loop = SUCCESS if node.id == "Repeat" else FAILURE
+            loop = SUCCESS if kind == "Repeat" else FAILURE
             if count == 0:
                 return frozenset() if outcome == loop else None
             if count is not None and count < 0 and outcome == loop:
@@ -780,9 +782,9 @@ class _Analyzer:
         guards: list[Guard] = []
         seen: set = set()
         for parent, child in zip(chain[:-1], chain[1:]):
-            if parent.node.id in SEQUENCES:
+            if parent.spec.id in SEQUENCES:
                 required = SUCCESS
-            elif parent.node.id in FALLBACKS:
+            elif parent.spec.id in FALLBACKS:
                 required = FAILURE
             else:
                 continue
@@ -792,7 +794,7 @@ class _Analyzer:
                         seen.add((cond_id, parent.index))
                         guards.append(Guard(condition=cond_id, safe_when=status,
                                             at=parent.step.label, line=parent.node.line,
-                                            rechecked=parent.node.id in REACTIVE))
+                                            rechecked=parent.spec.id in REACTIVE))
         return ActionReport(
             action=action.node.id, name=action.node.name, line=action.node.line,
             needs_safety=action.spec.needs_safety,
@@ -807,11 +809,11 @@ class _Analyzer:
         for parent, child in zip(chain[:-1], chain[1:]):
             total = _chain(total, _Way(value=self.t_c, ticks=1))
             earlier = parent.children[:parent.children.index(child)]
-            if parent.node.id in SEQUENCES:
+            if parent.spec.id in SEQUENCES:
                 total = _chain(total, *(self.preferred(s, SUCCESS) for s in earlier))
-            elif parent.node.id in FALLBACKS:
+            elif parent.spec.id in FALLBACKS:
                 total = _chain(total, *(self.preferred(s, FAILURE) for s in earlier))
-            elif parent.node.id in PARALLELS:
+            elif parent.spec.id in PARALLELS:
                 total = _chain(total, *(_pick(self._either(s)) for s in earlier))
             if total is None:
                 break
