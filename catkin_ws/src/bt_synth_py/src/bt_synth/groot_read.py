@@ -224,14 +224,15 @@ class GrootDocument:
         """The built-in nodes plus the custom nodes this file's TreeNodesModel declares."""
         return NodeCatalogue(self.model or ())
 
-    def tree(self, catalogue: NodeCatalogue | None = None) -> BehaviorTree:
-        """Resolve and check every node; `catalogue` None means the file's own model."""
-        if catalogue is not None:
-            origin = "the library"
-        elif self.model is not None:
+    def tree(self, catalogue: NodeCatalogue | None = None, *, origin: str = "the library") -> BehaviorTree:
+        """Resolve and check every node; `catalogue` None means the file's own model.
+
+        `origin` says in error messages where the given catalogue came from.
+        """
+        if catalogue is None and self.model is not None:
             catalogue = self.catalogue_from_model()
             origin = "the file's <TreeNodesModel>"
-        else:
+        elif catalogue is None:
             catalogue = NodeCatalogue()
             origin = "the built-in nodes (the file has no <TreeNodesModel>; give a library)"
         for tid, element in self.tree_elements:

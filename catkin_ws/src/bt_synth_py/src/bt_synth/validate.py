@@ -66,12 +66,13 @@ def validate_tree(path: Path, library_path: str | None) -> None:
         library = Path(library_path)
         if not library.is_file():
             raise InputError("no such library file", str(library))
-        catalogue = _load_library(library).catalogue
+        document.tree(_load_library(library).catalogue, origin=f"the library {library}")
     elif document.has_model:
-        catalogue = document.catalogue_from_model()
+        document.tree(None)
     else:
-        catalogue = _load_library(paths.DEFAULT_LIBRARY).catalogue
-    document.tree(catalogue)
+        document.tree(_load_library(paths.DEFAULT_LIBRARY).catalogue,
+                      origin=f"the default library {paths.DEFAULT_LIBRARY.name} (the file has no "
+                             "<TreeNodesModel> and no --library was given)")
 
 
 def yaml_kind(path: Path) -> str:
