@@ -410,12 +410,6 @@ class _Way:
                     self.ticks + other.ticks, self.waits + other.waits,
                     self.action_failure or other.action_failure)
 
-    def times(self, n: int) -> "_Way":
-        way = _Way()
-        for _ in range(n):
-            way = way + self
-        return way
-
 
 def _worst(*ways: "_Way | None") -> "_Way | None":
     best = None
