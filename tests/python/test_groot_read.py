@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import re
 import time
 from pathlib import Path
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from bt_synth.errors import InputError
 from bt_synth.groot import (MAX_DEPTH, catalogue_from_model, check_tree, parse_document,
@@ -373,6 +376,71 @@ def test_read_tree_file_names_a_missing_file():
     assert caught.value.message == "no such file"
 
 
+def test_a_long_chain_of_subtrees_is_checked_without_exhausting_the_stack():
+    count = 3000
+    chain = "".join(f'<BehaviorTree ID="T{i}"><SubTree ID="T{i + 1}"/></BehaviorTree>' for i in range(count))
+    text = (f'<root BTCPP_format="4" main_tree_to_execute="T0">{chain}'
+            f'<BehaviorTree ID="T{count}"><Evade/></BehaviorTree></root>')
+    assert len(read_tree_text(text, engagement_catalogue()).trees) == count + 1
+    looped = text.replace(f'<BehaviorTree ID="T{count}"><Evade/>', f'<BehaviorTree ID="T{count}"><SubTree ID="T0"/>')
+    err = error_of(looped)
+    assert err.message.startswith("recursive SubTree: T0 -> T1 -> T2 -> ... 2996 more ... -> T2999 -> T3000 -> T0")
+
+
+@pytest.mark.parametrize("source,message", [
+    (b'<?xml version="1.0" encoding="klingon"?><root/>', "malformed XML: unknown encoding: klingon"),
+    (b'<?xml version="1.0" encoding="ascii"?><root a="\xe9"/>', "malformed XML"),
+    (b'<root>\x00</root>', "malformed XML: not well-formed"),
+    ("<root a='\ud800'/>", "not valid Unicode"),
+])
+def test_undecodable_input_is_an_input_error(source, message):
+    with pytest.raises(InputError) as caught:
+        read_tree_text(source, engagement_catalogue())
+    assert caught.value.line == 1 and message in caught.value.message
+
+
+FIXTURE_TEXTS = [(DATA / name).read_text() for name in ("engagement_v4.xml", "engagement_groot1_v3.xml")]
+TOKEN = re.compile(r'[A-Za-z_][A-Za-z0-9_]*|"[^"]*"|\S')
+VOCABULARY = ["Sequence", "Inverter", "SubTree", "SubTreePlus", "Action", "Condition", "ID", "name",
+              "BehaviorTree", "root", "TreeNodesModel", "input_port", "Metadata", '"{x}"', '"-1"', '""',
+              '"4"', '"3"', '"true"', '"Pursuit"', '"Engagement"', "<", ">", "/", "=", "&amp;", "&lol;",
+              "<!DOCTYPE root>", "Evade", "Pursue", "speed", "range", "msec", "_autoremap", "success_threshold"]
+
+
+@settings(max_examples=300, deadline=None, derandomize=True, database=None)
+@given(text=st.sampled_from(FIXTURE_TEXTS),
+       edits=st.lists(st.tuples(st.integers(0, 10**6), st.sampled_from(VOCABULARY)), min_size=1, max_size=4))
+def test_corrupted_tree_files_give_an_input_error_or_a_tree_never_a_crash(text, edits):
+    tokens = [(m.start(), m.end()) for m in TOKEN.finditer(text)]
+    for position, replacement in edits:
+        start, end = tokens[position % len(tokens)]
+        text = text[:start] + replacement + text[end:]
+        tokens = [(m.start(), m.end()) for m in TOKEN.finditer(text)]
+    for catalogue in (None, engagement_catalogue()):
+        try:
+            tree = read_tree_text(text, catalogue)
+        except InputError as err:
+            assert err.path == "<string>" and (err.line is None or err.line >= 1)
+            assert err.message and "\n" not in str(err)
+        else:
+            assert tree.main in tree.tree_map
+
+
+@settings(max_examples=200, deadline=None, derandomize=True, database=None)
+@given(source=st.sampled_from([t.encode() for t in FIXTURE_TEXTS]),
+       edits=st.lists(st.tuples(st.integers(0, 10**6), st.integers(0, 3), st.binary(max_size=3)),
+                      min_size=1, max_size=4))
+def test_corrupted_bytes_give_an_input_error_or_a_tree_never_a_crash(source, edits):
+    data = bytearray(source)
+    for position, deleted, inserted in edits:
+        at = position % (len(data) + 1)
+        data[at:at + deleted] = inserted
+    try:
+        read_tree_text(bytes(data))
+    except InputError as err:
+        assert err.line is None or err.line >= 1
+
+
 # --------------------------------------------------------------------------- trees built in code
 
 
@@ -393,6 +461,14 @@ def test_check_tree_rejects_a_missing_main_tree_and_a_dangling_subtree():
     dangling = BehaviorTree.single(Node.make("SubTree", subtree="Nowhere"))
     with pytest.raises(InputError, match="'Nowhere', which the document does not define"):
         check_tree(dangling, engagement_catalogue())
+
+
+def test_check_tree_rejects_a_tree_deeper_than_a_file_may_hold():
+    node = Node.make("Evade")
+    for _ in range(MAX_DEPTH):
+        node = Node.make("Inverter", node)
+    with pytest.raises(InputError, match=f"nested deeper than {MAX_DEPTH - 2} levels"):
+        check_tree(BehaviorTree.single(node), engagement_catalogue())
 
 
 def test_check_tree_rejects_v3_spellings_in_tree_values():

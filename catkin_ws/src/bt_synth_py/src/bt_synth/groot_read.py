@@ -140,7 +140,12 @@ def parse_xml(source: str | bytes, *, path: str) -> Element:
     """
     if isinstance(source, str):
         parser = expat.ParserCreate(encoding="utf-8")
-        data = source.encode("utf-8")
+        try:
+            data = source.encode("utf-8")
+        except UnicodeEncodeError as err:
+            line = source.count("\n", 0, err.start) + 1
+            raise InputError("the text holds a character that is not valid Unicode (a lone surrogate)",
+                             path, line) from None
     else:
         parser = expat.ParserCreate()
         data = source
@@ -193,6 +198,11 @@ def parse_xml(source: str | bytes, *, path: str) -> Element:
     except expat.ExpatError as err:
         reason = expat.ErrorString(err.code)
         raise InputError(f"malformed XML: {reason} (column {err.offset + 1})", path, err.lineno) from None
+    except LookupError as err:          # an encoding Python does not know
+        raise InputError(f"malformed XML: {err}", path, parser.CurrentLineNumber) from None
+    except UnicodeError as err:         # bytes the declared encoding cannot decode
+        raise InputError(f"malformed XML: the text does not decode as declared ({err.reason})", path,
+                         parser.CurrentLineNumber) from None
     return top[0]
 
 
@@ -714,31 +724,38 @@ def check_references(tree: BehaviorTree, *, path: str | None = None) -> None:
                                  f"'{node.subtree}', which the document does not define (defined: "
                                  f"{', '.join(trees)})", path, node.line)
 
+    # Depth-first over SubTree references, iteratively: a long chain of trees must not exhaust the stack.
+    references = {tid: [n for n in root.walk() if n.id == "SubTree"] for tid, root in tree.trees}
     done: set[str] = set()
-
-    def visit(tid: str, stack: list[str]) -> None:
-        stack.append(tid)
-        for node in trees[tid].walk():
-            if node.id != "SubTree":
+    for start, _ in tree.trees:
+        if start in done:
+            continue
+        path_ids = [start]
+        pending = [iter(references[start])]
+        while pending:
+            node = next(pending[-1], None)
+            if node is None:
+                done.add(path_ids.pop())
+                pending.pop()
                 continue
-            if node.subtree in stack:
-                cycle = stack[stack.index(node.subtree):] + [node.subtree]
+            if node.subtree in path_ids:
+                cycle = path_ids[path_ids.index(node.subtree):] + [node.subtree]
+                if len(cycle) > 8:
+                    cycle = cycle[:3] + [f"... {len(cycle) - 6} more ..."] + cycle[-3:]
                 raise InputError("recursive SubTree: " + " -> ".join(cycle) + " (a tree cannot contain "
                                  "itself)", path, node.line)
             if node.subtree not in done:
-                visit(node.subtree, stack)
-        stack.pop()
-        done.add(tid)
-
-    for tid, _ in tree.trees:
-        if tid not in done:
-            visit(tid, [])
+                path_ids.append(node.subtree)
+                pending.append(iter(references[node.subtree]))
 
 
 def check_tree(tree: BehaviorTree, catalogue: NodeCatalogue, *, path: str | None = None) -> None:
     """Check a tree value (built in code or read) against a catalogue; raises InputError."""
 
-    def visit(node: Node) -> None:
+    def visit(node: Node, depth: int) -> None:
+        if depth > MAX_DEPTH - 2:
+            raise InputError(f"the tree is nested deeper than {MAX_DEPTH - 2} levels, more than a tree file "
+                             "may hold", path, node.line)
         if node.id in V3_ALIASES:
             raise InputError(f"node type '{node.id}' is a BT.CPP v3 name; use '{V3_ALIASES[node.id]}'",
                              path, node.line)
@@ -753,12 +770,12 @@ def check_tree(tree: BehaviorTree, catalogue: NodeCatalogue, *, path: str | None
         check_node_fields(spec, name=node.name, ports=dict(node.ports), child_count=len(node.children),
                           path=path, line=node.line, subtree=node.subtree)
         for child in node.children:
-            visit(child)
+            visit(child, depth + 1)
 
     for tid, root in tree.trees:
         if tid in catalogue:
             raise InputError(f"BehaviorTree ID '{tid}' is also the ID of a node type; BT.CPP refuses that, "
                              "rename the tree", path, None)
     for _, root in tree.trees:
-        visit(root)
+        visit(root, 1)
     check_references(tree, path=path)
