@@ -37,8 +37,9 @@ the explicit (`<Condition ID="InPursueRange"/>`) form:
 Every problem is one `InputError` naming the file, the line and the node:
 malformed XML, a DTD or entity, unknown node types, wrong child counts,
 unknown, missing or badly typed ports, a SubTree naming a missing tree,
-recursive SubTrees, a missing main tree. The first problem in document
-order is reported. `_uid` and `_fullpath` attributes, which BT.CPP adds when
+recursive SubTrees, a missing main tree. The first problem found is
+reported: the document's structure and its TreeNodesModel are checked
+first, then the nodes in document order, then the SubTree references. `_uid` and `_fullpath` attributes, which BT.CPP adds when
 it exports a running tree, are run metadata and are ignored; scripted
 pre/post-conditions (`_skipIf`, `_onSuccess`, ...) are refused because the
 engine does not run scripts.
@@ -224,7 +225,6 @@ class GrootDocument:
     main: str
     tree_elements: list[tuple[str, Element]]
     model: list[NodeSpec] | None
-    root_line: int
 
     @property
     def has_model(self) -> bool:
@@ -316,8 +316,7 @@ def parse_document(source: str | bytes, *, path: str = "<string>") -> GrootDocum
                          f"(defined: {', '.join(tree_ids)})", path, root.line)
 
     model = _read_model(model_element, path) if model_element is not None else None
-    return GrootDocument(path=path, format=fmt, main=main, tree_elements=trees, model=model,
-                         root_line=root.line)
+    return GrootDocument(path=path, format=fmt, main=main, tree_elements=trees, model=model)
 
 
 def read_tree_text(text: str | bytes, catalogue: NodeCatalogue | None = None, *,
