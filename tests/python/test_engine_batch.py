@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from btcpp_reference import (random_scripts, random_tree, run_engine, scripted_catalogue,
                              scripted_registry)
-from bt_synth.engine import FAILURE, IDLE, RUNNING, SUCCESS, LeafRegistry, compile_tree
+from bt_synth.engine import (FAILURE, IDLE, RUNNING, SUCCESS, EngineError, LeafRegistry,
+                             compile_tree)
 from bt_synth.nodes import NodeCatalogue, NodeSpec
 from bt_synth.tree import Node
 
@@ -54,7 +56,8 @@ def _counting_tree(n_agents: int):
                                                                RUNNING)[1])
     catalogue = NodeCatalogue([NodeSpec(id="Step", category="action")])
     tree = Node.make("Sequence", Node.make("Step"))
-    return compile_tree(tree, catalogue=catalogue, leaves=registry).instantiate(n_agents), calls
+    compiled = compile_tree(tree, catalogue=catalogue, leaves=registry)
+    return compiled.instantiate(n_agents, count_ticks=True), calls
 
 
 def test_ticking_a_subset_of_agents_leaves_the_others_untouched():
@@ -90,7 +93,7 @@ def test_cumulative_tick_counts_are_the_sum_of_the_per_tick_counts():
     scripts = [random_scripts(rng, compiled) for _ in range(3)]
     registry, _ = scripted_registry(scripts)
     instance = compile_tree(tree, catalogue=scripted_catalogue(),
-                            leaves=registry).instantiate(3)
+                            leaves=registry).instantiate(3, count_ticks=True)
     total = np.zeros((compiled.size, 3), dtype=np.int64)
     node_ticks = 0
     for k in range(12):
@@ -99,6 +102,14 @@ def test_cumulative_tick_counts_are_the_sum_of_the_per_tick_counts():
         node_ticks += result.total_node_ticks
     assert np.array_equal(instance.node_tick_counts(), total)
     assert int(total.sum()) == node_ticks
+
+
+def test_running_tick_counts_are_only_kept_when_asked_for():
+    instance, _ = _counting_tree(2)
+    uncounted = instance.compiled.instantiate(2)
+    uncounted.tick_exactly_once(time=0.0)
+    with pytest.raises(EngineError, match="count_ticks=True"):
+        uncounted.node_tick_counts()
 
 
 def test_root_status_reports_success_failure_and_running_per_agent():

@@ -124,9 +124,10 @@ class CompiledTree:
     def node_by_uid(self, uid: int) -> CompiledNode:
         return self.nodes[uid - 1]
 
-    def instantiate(self, n_agents: int) -> "TreeInstance":  # noqa: F821
+    def instantiate(self, n_agents: int, *, count_ticks: bool = False) -> "TreeInstance":  # noqa: F821
+        """A `TreeInstance` for `n_agents`; `count_ticks` keeps running tick totals."""
         from bt_synth.engine.instance import TreeInstance
-        return TreeInstance(self, n_agents=n_agents)
+        return TreeInstance(self, n_agents=n_agents, count_ticks=count_ticks)
 
 
 def compile_tree(tree: BehaviorTree | Node, *, catalogue: NodeCatalogue, leaves) -> CompiledTree:

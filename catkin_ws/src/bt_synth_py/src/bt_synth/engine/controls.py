@@ -40,7 +40,7 @@ def build_sequence(node: CompiledNode, rt: Runtime):
 
         <Sequence> <IsTargetKnown/> <Pursue/> </Sequence>
     """
-    return _build_memory_sequence(node, rt, sequence=True, keep_index=False)
+    return _build_resuming(node, rt, sequence=True)
 
 
 def build_fallback(node: CompiledNode, rt: Runtime):
@@ -53,7 +53,56 @@ def build_fallback(node: CompiledNode, rt: Runtime):
 
         <Fallback> <IsSafe/> <Evade/> </Fallback>
     """
-    return _build_memory_sequence(node, rt, sequence=False, keep_index=False)
+    return _build_resuming(node, rt, sequence=False)
+
+
+def _build_resuming(node: CompiledNode, rt: Runtime, *, sequence: bool):
+    index = node.index
+    children = node.children
+    n = len(children)
+    child_ticks = tuple(rt.tick_fns[c] for c in children)
+    finish, reset_children = rt.finish, rt.reset_children
+    # at[k]: agents whose next tick of this node starts at child k.
+    at = [0] * n
+    at[0] = rt.sets.all
+
+    def tick(agents: int):
+        carry = 0          # agents moving on to child k in this tick
+        running = 0
+        stopped = 0        # FAILURE for a sequence, SUCCESS for a fallback
+        for k in range(n):
+            ticked = (agents & at[k]) | carry
+            if not ticked:
+                continue
+            succeeded, failed, child_running = child_ticks[k](ticked)
+            if sequence:
+                carry, stop = succeeded, failed
+            else:
+                carry, stop = failed, succeeded
+            at[k] = (at[k] & ~ticked) | child_running
+            running |= child_running
+            stopped |= stop
+        # Agents that completed (either way) reset every child and restart at 0.
+        # Agents are independent, so one reset at the end serves them all.
+        done = stopped | carry
+        if done:
+            reset_children(children, done)
+            at[0] |= done
+        if sequence:
+            finish(index, agents, carry, stopped, running)
+            return carry, stopped, running
+        finish(index, agents, stopped, carry, running)
+        return stopped, carry, running
+
+    def halt(agents: int) -> None:
+        keep = ~agents
+        for k in range(1, n):
+            at[k] &= keep
+        at[0] |= agents
+        reset_children(children, agents)
+
+    tick.memory = lambda: at
+    return tick, halt
 
 
 def build_sequence_with_memory(node: CompiledNode, rt: Runtime):
@@ -70,83 +119,55 @@ def build_sequence_with_memory(node: CompiledNode, rt: Runtime):
 
         <SequenceWithMemory> <GoTo/> <Survey/> <Surface/> </SequenceWithMemory>
     """
-    return _build_memory_sequence(node, rt, sequence=True, keep_index=True)
-
-
-def _build_memory_sequence(node: CompiledNode, rt: Runtime, *, sequence: bool, keep_index: bool):
     index = node.index
     children = node.children
     n = len(children)
     child_ticks = tuple(rt.tick_fns[c] for c in children)
     finish, reset_children, halt_child, idle = rt.finish, rt.reset_children, rt.halt_child, rt.idle
-    # at[k]: agents whose next tick of this node starts at child k.
     at = [0] * n
     at[0] = rt.sets.all
     last = n - 1
 
     def tick(agents: int):
-        carry = 0          # agents moving on to child k in this tick
+        carry = 0
         running = 0
-        stopped = 0        # FAILURE for a sequence, SUCCESS for a fallback
-        resume_next = []
+        failed_at = [0] * n
+        paused_at = [0] * n   # agents to resume at child k on the next tick
         for k in range(n):
             ticked = (agents & at[k]) | carry
             if not ticked:
                 continue
-            if keep_index and k < last:
-                fresh = idle(children[k], ticked)
+            fresh = idle(children[k], ticked) if k < last else 0
             succeeded, failed, child_running = child_ticks[k](ticked)
-            if sequence:
-                go_on, stop = succeeded, failed
-            else:
-                go_on, stop = failed, succeeded
-            at[k] = (at[k] & ~ticked) | child_running
+            # Running and failing agents stay at k (BT.CPP keeps the index on failure).
+            at[k] = (at[k] & ~ticked) | child_running | failed
             running |= child_running
-            if stop:
-                stopped |= stop
-                if keep_index:
-                    at[k] |= stop
-                    for j in range(k, n):
-                        halt_child(children[j], stop)
-                else:
-                    reset_children(children, stop)
-                    at[0] |= stop
-            if keep_index and k < last and go_on:
-                paused = go_on & fresh
-                if paused:
-                    # Resume at the next child on the next tick, not in this one.
-                    rt.wake |= paused
-                    running |= paused
-                    resume_next.append((k + 1, paused))
-                    go_on ^= paused
-            carry = go_on
-        for k, paused in resume_next:
-            at[k] |= paused
-        completed = carry
-        if completed:
-            reset_children(children, completed)
-            at[0] |= completed
-        if sequence:
-            finish(index, agents, completed, stopped, running)
-            return completed, stopped, running
-        finish(index, agents, stopped, completed, running)
-        return stopped, completed, running
+            failed_at[k] = failed
+            paused = succeeded & fresh
+            if paused:
+                rt.wake |= paused
+                running |= paused
+                paused_at[k + 1] = paused
+                succeeded ^= paused
+            carry = succeeded
+        failures = 0
+        for k in range(n):
+            # A failure at child k halts children k, k+1, ... for those agents.
+            failures |= failed_at[k]
+            if failures:
+                halt_child(children[k], failures)
+            if paused_at[k]:
+                at[k] |= paused_at[k]
+        if carry:
+            reset_children(children, carry)
+            at[0] |= carry
+        finish(index, agents, carry, failures, running)
+        return carry, failures, running
 
-    if keep_index:
-        def halt(agents: int) -> None:
-            reset_children(children, agents)
-    else:
-        def halt(agents: int) -> None:
-            keep = ~agents
-            for k in range(1, n):
-                at[k] &= keep
-            at[0] |= agents
-            reset_children(children, agents)
+    def halt(agents: int) -> None:
+        reset_children(children, agents)
 
-    def child_index() -> list[int]:
-        return at
-
-    tick.memory = child_index
+    tick.memory = lambda: at
     return tick, halt
 
 
@@ -180,32 +201,40 @@ def build_reactive_fallback(node: CompiledNode, rt: Runtime):
 def _build_reactive(node: CompiledNode, rt: Runtime, *, sequence: bool):
     index = node.index
     children = node.children
+    n = len(children)
     child_ticks = tuple(rt.tick_fns[c] for c in children)
     finish, reset_children, halt_child = rt.finish, rt.reset_children, rt.halt_child
-    others = tuple(tuple(c for c in children if c != child) for child in children)
 
     def tick(agents: int):
         pending = agents
         running = 0
         stopped = 0
-        for k, child_tick in enumerate(child_ticks):
-            succeeded, failed, child_running = child_tick(pending)
+        running_at = None
+        for k in range(n):
+            succeeded, failed, child_running = child_ticks[k](pending)
             if child_running:
-                for other in others[k]:
-                    halt_child(other, child_running)
                 running |= child_running
+                if running_at is None:
+                    running_at = [0] * n
+                running_at[k] = child_running
             if sequence:
-                go_on, stop = succeeded, failed
+                pending, stop = succeeded, failed
             else:
-                go_on, stop = failed, succeeded
-            if stop:
-                reset_children(children, stop)
-                stopped |= stop
-            pending = go_on
+                pending, stop = failed, succeeded
+            stopped |= stop
             if not pending:
                 break
-        if pending:
-            reset_children(children, pending)
+        # Completed agents reset every child; an agent RUNNING at child k halts
+        # every other child. Agents are independent: one pass serves them all.
+        done = stopped | pending
+        if running_at is None:
+            if done:
+                reset_children(children, done)
+        else:
+            for k in range(n):
+                targets = done | (running & ~running_at[k])
+                if targets:
+                    halt_child(children[k], targets)
         if sequence:
             finish(index, agents, pending, stopped, running)
             return pending, stopped, running
@@ -277,16 +306,16 @@ def build_parallel(node: CompiledNode, rt: Runtime):
             if now_won:
                 won |= now_won
                 active ^= now_won
-                clear(now_won)
-                reset_children(children, now_won)
             now_lost = active & (failures.at_least(hopeless) | failures.exactly(failure_target))
             if now_lost:
                 lost |= now_lost
                 active ^= now_lost
-                clear(now_lost)
-                reset_children(children, now_lost)
             if not active:
                 break
+        done = won | lost
+        if done:
+            clear(done)
+            reset_children(children, done)
         finish(index, agents, won, lost, active)
         return won, lost, active
 

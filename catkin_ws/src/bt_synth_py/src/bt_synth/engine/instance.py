@@ -18,6 +18,10 @@ Ticking mirrors BT.CPP's two entry points:
   once would otherwise never return, in BT.CPP too).
 
 When the root completes, its status is reset to IDLE (`Tree::tickRoot`).
+
+Every tick returns a `TickResult` with per-tick node tick counts. Running
+totals per node and agent (`node_tick_counts`) cost a little on every tick,
+so an instance keeps them only when made with `count_ticks=True`.
 """
 
 from __future__ import annotations
@@ -40,9 +44,10 @@ _FOLD_THRESHOLD = 65536  # pending log entries before folding into the cumulativ
 class TreeInstance:
     """State, blackboard and leaves of one compiled tree for `n_agents` agents."""
 
-    def __init__(self, compiled: CompiledTree, *, n_agents: int):
+    def __init__(self, compiled: CompiledTree, *, n_agents: int, count_ticks: bool = False):
         self.compiled = compiled
         self.n_agents = n_agents
+        self.count_ticks = count_ticks
         nodes = compiled.nodes
         self.runtime = rt = Runtime(len(nodes), n_agents)
         self.sets = rt.sets
@@ -71,6 +76,10 @@ class TreeInstance:
             rt.halt_fns[node.index] = halt
         self._root_tick = rt.tick_fns[0]
         self.tick_index = 0
+        # One context object, updated at the start of every tick.
+        self._ctx = TickContext(time=0.0, observations=None, blackboard=self.blackboard,
+                                n_agents=n_agents, tick_index=0)
+        rt.ctx = self._ctx
         self._pending_logs: list[list[tuple[int, int, int, int]]] = []
         self._pending_entries = 0
         self._counts = np.zeros((len(nodes), n_agents), dtype=np.int64)
@@ -86,9 +95,10 @@ class TreeInstance:
         return self.sets.from_bool(mask)
 
     def _start(self, time: float, observations) -> None:
-        self.runtime.ctx = TickContext(time=float(time), observations=observations,
-                                       blackboard=self.blackboard, n_agents=self.n_agents,
-                                       tick_index=self.tick_index)
+        ctx = self._ctx
+        ctx.time = float(time)
+        ctx.observations = observations
+        ctx.tick_index = self.tick_index
 
     def tick_exactly_once(self, *, time: float, observations=None, agents=None) -> TickResult:
         """Tick the root once for `agents` (bool (N,), all if None) at clock `time` (s)."""
@@ -130,10 +140,11 @@ class TreeInstance:
     def _finish(self, time, ticked, succeeded, failed, running) -> TickResult:
         rt = self.runtime
         log = rt.take_log()
-        self._pending_logs.append(log)
-        self._pending_entries += len(log)
-        if self._pending_entries > _FOLD_THRESHOLD:
-            self._fold_counts()
+        if self.count_ticks:
+            self._pending_logs.append(log)
+            self._pending_entries += len(log)
+            if self._pending_entries > _FOLD_THRESHOLD:
+                self._fold_counts()
         result = TickResult(sets=self.sets, n_nodes=rt.n_nodes, tick_index=self.tick_index,
                             time=float(time), ticked=ticked, succeeded=succeeded, failed=failed,
                             running=running,
@@ -179,6 +190,10 @@ class TreeInstance:
 
     def node_tick_counts(self) -> np.ndarray:
         """(n_nodes, N) int64: node ticks per node and agent since the instance was made."""
+        if not self.count_ticks:
+            raise EngineError("this instance keeps no running tick counts; make it with "
+                              "instantiate(n_agents, count_ticks=True), or add up "
+                              "TickResult.node_ticks")
         self._fold_counts()
         return self._counts.copy()
 

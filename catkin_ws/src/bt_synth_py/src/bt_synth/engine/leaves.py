@@ -200,14 +200,38 @@ def build_leaf(node: CompiledNode, rt: Runtime, leaf: object, ports: Ports):
     index = node.index
     sets = rt.sets
     to_bool = sets.to_bool
-    finish = rt.finish
-    running_sets = rt.running
+    bool_cache = sets.bool_cache
+    running_sets, success_sets, failure_sets = rt.running, rt.success, rt.failure
+    log_append = rt.log.append
     label = node.label
     split = callable(getattr(leaf, "on_start", None)) and callable(getattr(leaf, "on_running", None))
     leaf_halt = getattr(leaf, "halt", None)
+    shape = (sets.n_agents,)
+    single = sets.n_agents == 1
 
     def results(value, agents: int) -> tuple[int, int, int]:
+        # Fast paths first: a status code, then a bool array (a condition's result).
+        kind = type(value)
+        if kind is int:
+            if value == SUCCESS:
+                return agents, 0, 0
+            if value == FAILURE:
+                return 0, agents, 0
+            if value == RUNNING:
+                return 0, 0, agents
+        elif kind is np.ndarray and value.dtype.char == "?" and value.shape == shape:
+            if single:
+                return (agents, 0, 0) if value[0] else (0, agents, 0)
+            succeeded = sets.from_bool(value) & agents
+            return succeeded, agents & ~succeeded, 0
         return _result_sets(value, agents, sets, label)
+
+    def store(agents: int, succeeded: int, failed: int, running: int) -> None:
+        keep = ~agents
+        running_sets[index] = (running_sets[index] & keep) | running
+        success_sets[index] = (success_sets[index] & keep) | succeeded
+        failure_sets[index] = (failure_sets[index] & keep) | failed
+        log_append((index, agents, succeeded, failed))
 
     if split:
         on_start, on_running = leaf.on_start, leaf.on_running
@@ -220,8 +244,7 @@ def build_leaf(node: CompiledNode, rt: Runtime, leaf: object, ports: Ports):
             if starting:
                 mask = to_bool(starting)
                 ports.agents = mask
-                s, f, r = results(on_start(mask, ctx, ports), starting)
-                succeeded, failed, running = s, f, r
+                succeeded, failed, running = results(on_start(mask, ctx, ports), starting)
             if was_running:
                 mask = to_bool(was_running)
                 ports.agents = mask
@@ -229,16 +252,22 @@ def build_leaf(node: CompiledNode, rt: Runtime, leaf: object, ports: Ports):
                 succeeded |= s
                 failed |= f
                 running |= r
-            finish(index, agents, succeeded, failed, running)
+            store(agents, succeeded, failed, running)
             return succeeded, failed, running
     else:
         leaf_tick = leaf.tick
 
         def tick(agents: int):
-            mask = to_bool(agents)
+            mask = bool_cache.get(agents)
+            if mask is None:
+                mask = to_bool(agents)
             ports.agents = mask
             succeeded, failed, running = results(leaf_tick(mask, rt.ctx, ports), agents)
-            finish(index, agents, succeeded, failed, running)
+            keep = ~agents
+            running_sets[index] = (running_sets[index] & keep) | running
+            success_sets[index] = (success_sets[index] & keep) | succeeded
+            failure_sets[index] = (failure_sets[index] & keep) | failed
+            log_append((index, agents, succeeded, failed))
             return succeeded, failed, running
 
     if leaf_halt is not None:

@@ -35,19 +35,20 @@ class AgentSets:
         self.n_agents = n_agents
         self.n_bytes = (n_agents + 7) // 8
         self.all = (1 << n_agents) - 1
-        self._bool_cache: dict[int, np.ndarray] = {}
+        # Read-only boolean arrays of recently converted sets (leaves may look up here first).
+        self.bool_cache: dict[int, np.ndarray] = {}
 
     def to_bool(self, agents: int) -> np.ndarray:
         """The set as a read-only boolean array of shape (n_agents,)."""
-        cached = self._bool_cache.get(agents)
+        cached = self.bool_cache.get(agents)
         if cached is not None:
             return cached
         raw = np.frombuffer(agents.to_bytes(self.n_bytes, "little"), dtype=np.uint8)
         array = np.unpackbits(raw, count=self.n_agents, bitorder="little").view(bool)
         array.flags.writeable = False
-        if len(self._bool_cache) >= _CACHE_LIMIT:
-            self._bool_cache.clear()
-        self._bool_cache[agents] = array
+        if len(self.bool_cache) >= _CACHE_LIMIT:
+            self.bool_cache.clear()
+        self.bool_cache[agents] = array
         return array
 
     def from_bool(self, array: np.ndarray) -> int:
