@@ -24,7 +24,6 @@ Usage: bench_engine.py [--seed S] [--ticks N]
 from __future__ import annotations
 
 import argparse
-import statistics
 import sys
 import time
 from pathlib import Path

@@ -24,11 +24,15 @@ the port's own name, as in BT.CPP.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 from bt_synth.errors import InputError
 from bt_synth.nodes import (ACTION, CONDITION, CONTROL, DECORATOR, SUBTREE, NodeCatalogue,
                             NodeSpec, PortSpec, PortValueError, blackboard_key)
 from bt_synth.tree import BehaviorTree, Node
+
+if TYPE_CHECKING:  # the instance module imports this one
+    from bt_synth.engine.instance import TreeInstance
 
 # Built-in node types the engine implements, by canonical (v4) ID.
 CONTROL_TYPES = ("Sequence", "SequenceWithMemory", "ReactiveSequence", "Fallback",
@@ -124,7 +128,7 @@ class CompiledTree:
     def node_by_uid(self, uid: int) -> CompiledNode:
         return self.nodes[uid - 1]
 
-    def instantiate(self, n_agents: int, *, count_ticks: bool = False) -> "TreeInstance":  # noqa: F821
+    def instantiate(self, n_agents: int, *, count_ticks: bool = False) -> "TreeInstance":
         """A `TreeInstance` for `n_agents`; `count_ticks` keeps running tick totals."""
         from bt_synth.engine.instance import TreeInstance
         return TreeInstance(self, n_agents=n_agents, count_ticks=count_ticks)

@@ -169,7 +169,6 @@ class TreeInstance:
             if node.kind != "leaf":
                 rt.halt_fns[node.index](targets)
             rt.reset_status(node.index, targets)
-        rt.wake &= ~targets
 
     # -- inspection ----------------------------------------------------------------------
 

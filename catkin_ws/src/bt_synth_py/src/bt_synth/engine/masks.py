@@ -24,10 +24,19 @@ import numpy as np
 from bt_synth.engine.status import FAILURE, RUNNING, SUCCESS
 
 _CACHE_LIMIT = 256
+_SMALL_BATCH = 64
+# Row k holds status code _SPLIT_CODES[k]: SUCCESS, FAILURE, RUNNING.
+_SPLIT_CODES = np.array([[SUCCESS], [FAILURE], [RUNNING]], dtype=np.uint8)
 
 
 class AgentSets:
-    """Conversions between agent sets (ints) and numpy arrays for `n_agents` agents."""
+    """Conversions between agent sets (ints) and numpy arrays for `n_agents` agents.
+
+    Boolean arrays handed out may be shared (cached) and are then
+    read-only; callers must not modify them. Small batches cache every
+    recent set; large batches cache only the full batch, because their sets
+    rarely repeat and marking an array read-only costs as much as building it.
+    """
 
     def __init__(self, n_agents: int):
         if n_agents < 1:
@@ -37,17 +46,31 @@ class AgentSets:
         self.all = (1 << n_agents) - 1
         # Read-only boolean arrays of recently converted sets (leaves may look up here first).
         self.bool_cache: dict[int, np.ndarray] = {}
+        self._cache_all_sets = n_agents <= _SMALL_BATCH
+        self.bool_cache[self.all] = self._frozen(self.all)
+        self.bool_cache[0] = self._frozen(0)
+
+    def _unpack(self, agents: int) -> np.ndarray:
+        raw = np.frombuffer(agents.to_bytes(self.n_bytes, "little"), dtype=np.uint8)
+        return np.unpackbits(raw, count=self.n_agents, bitorder="little").view(bool)
+
+    def _frozen(self, agents: int) -> np.ndarray:
+        array = self._unpack(agents)
+        array.flags.writeable = False
+        return array
 
     def to_bool(self, agents: int) -> np.ndarray:
-        """The set as a read-only boolean array of shape (n_agents,)."""
+        """The set as a boolean array of shape (n_agents,) (possibly shared: read-only)."""
         cached = self.bool_cache.get(agents)
         if cached is not None:
             return cached
-        raw = np.frombuffer(agents.to_bytes(self.n_bytes, "little"), dtype=np.uint8)
-        array = np.unpackbits(raw, count=self.n_agents, bitorder="little").view(bool)
-        array.flags.writeable = False
+        if not self._cache_all_sets:
+            return self._unpack(agents)
         if len(self.bool_cache) >= _CACHE_LIMIT:
+            pinned = {self.all: self.bool_cache[self.all], 0: self.bool_cache[0]}
             self.bool_cache.clear()
+            self.bool_cache.update(pinned)
+        array = self._frozen(agents)
         self.bool_cache[agents] = array
         return array
 
@@ -75,8 +98,10 @@ class AgentSets:
             code = int(statuses[0])
             return (1 if code == SUCCESS else 0, 1 if code == FAILURE else 0,
                     1 if code == RUNNING else 0)
-        return (self.from_bool(statuses == SUCCESS), self.from_bool(statuses == FAILURE),
-                self.from_bool(statuses == RUNNING))
+        nb = self.n_bytes
+        raw = np.packbits(statuses == _SPLIT_CODES, axis=1, bitorder="little").tobytes()
+        return (int.from_bytes(raw[:nb], "little"), int.from_bytes(raw[nb:2 * nb], "little"),
+                int.from_bytes(raw[2 * nb:], "little"))
 
     def matrix(self, sets: list[int]) -> np.ndarray:
         """A (len(sets), n_agents) boolean matrix, one row per set."""

@@ -98,18 +98,8 @@ class Runtime:
         self.reset_children = reset_children
         self.idle = idle
 
-    def emit_wake_up(self, agents: int) -> None:
-        self.wake |= agents
-
     def take_log(self) -> list[tuple[int, int, int, int]]:
         """The node ticks logged since the last call (the log is emptied)."""
         taken = self.log[:]
         self.log.clear()
         return taken
-
-    def clear(self) -> None:
-        for table in (self.running, self.success, self.failure):
-            for i in range(self.n_nodes):
-                table[i] = 0
-        self.log.clear()
-        self.wake = 0
