@@ -148,6 +148,7 @@ def test_factory_is_called_once_per_node_of_each_instance():
     compiled.instantiate(2)
     compiled.instantiate(5)
     assert [(s.node.uid, s.n_agents) for s in setups] == [(3, 2), (2, 2), (3, 5), (2, 5)]
+    assert all(s.blackboard.name == "MainTree" for s in setups)
 
 
 def test_literal_ports_are_parsed_to_their_declared_types_and_defaults_filled_in():

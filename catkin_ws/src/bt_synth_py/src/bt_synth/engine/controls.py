@@ -12,7 +12,8 @@ trees designed here must behave the same in BT.CPP; the tests name each of
 these cases:
 
 - `SequenceWithMemory` keeps its index after a FAILURE *and* after a halt,
-  so a halted sequence resumes at the child that was running.
+  so a halted sequence resumes at the child that was running; after a
+  FAILURE the children before the failed one keep showing SUCCESS.
 - In a factory-built BT.CPP tree every node can wake the tree up, so a
   `SequenceWithMemory` whose child succeeds in the same tick it was started
   returns RUNNING (and emits a wake-up) instead of ticking the next child;
@@ -22,11 +23,15 @@ these cases:
   child (BT.CPP only throws if asked to): a RUNNING child halts all the
   others, including earlier children that succeeded this tick, which are
   reset to IDLE.
+- `Parallel` compares its failure count with `failure_count` using `==`:
+  with `failure_count="0"` it fails right after a RUNNING first child but
+  not after a first child that failed.
 """
 
 from __future__ import annotations
 
 from bt_synth.engine.compiler import CompiledNode
+from bt_synth.engine.masks import CountBuckets
 from bt_synth.engine.runtime import Runtime
 
 
@@ -257,15 +262,13 @@ def build_parallel(node: CompiledNode, rt: Runtime):
       is not ticked again until the Parallel completes or is halted, and
       keeps its status.
     - After each child: SUCCESS once `success_count` children succeeded;
-      FAILURE once `failure_count` failed or success became impossible;
+      FAILURE once exactly `failure_count` failed or success became impossible;
       either way the remaining children are not ticked, all children are
       reset (running ones halted) and the counts cleared.
     - Otherwise RUNNING.
 
         <Parallel success_count="1" failure_count="1"> <Track/> <Listen/> </Parallel>
     """
-    from bt_synth.engine.masks import CountBuckets
-
     index = node.index
     children = node.children
     n = len(children)

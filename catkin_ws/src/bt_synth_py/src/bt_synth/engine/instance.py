@@ -64,9 +64,11 @@ class TreeInstance:
         # Children have larger pre-order indices than their parent: build bottom-up.
         for node in reversed(nodes):
             if node.kind == "leaf":
-                leaf = compiled.leaves.create(LeafSetup(node=node, n_agents=n_agents))
+                scope = self.scopes[node.scope]
+                leaf = compiled.leaves.create(LeafSetup(node=node, n_agents=n_agents,
+                                                        blackboard=scope))
                 self.leaves[node.index] = leaf
-                tick, halt = build_leaf(node, rt, leaf, make_ports(node, self.scopes[node.scope]))
+                tick, halt = build_leaf(node, rt, leaf, make_ports(node, scope))
             else:
                 tick, halt = _BUILDERS[node.kind](node, rt)
                 memory = getattr(tick, "memory", None)

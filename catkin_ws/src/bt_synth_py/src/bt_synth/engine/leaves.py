@@ -70,10 +70,15 @@ class TickContext:
 
 @dataclass(frozen=True)
 class LeafSetup:
-    """What a leaf factory gets for the node it makes an object for."""
+    """What a leaf factory gets for the node it makes an object for.
+
+    `blackboard` is the scope the node's ports resolve in (the main tree's,
+    or that of the SubTree instance the node sits in).
+    """
 
     node: CompiledNode
     n_agents: int
+    blackboard: BlackboardScope
 
     @property
     def ports(self) -> tuple[PortBinding, ...]:
