@@ -224,11 +224,20 @@ def build_leaf(node: CompiledNode, rt: Runtime, leaf: object, ports: Ports):
                 return 0, agents, 0
             if value == RUNNING:
                 return 0, 0, agents
-        elif kind is np.ndarray and value.dtype.char == "?" and value.shape == shape:
-            if single:
-                return (agents, 0, 0) if value[0] else (0, agents, 0)
-            succeeded = sets.from_bool(value) & agents
-            return succeeded, agents & ~succeeded, 0
+        elif kind is np.ndarray and value.shape == shape:
+            char = value.dtype.char
+            if char == "?":
+                if single:
+                    return (agents, 0, 0) if value[0] else (0, agents, 0)
+                succeeded = sets.from_bool(value) & agents
+                return succeeded, agents & ~succeeded, 0
+            if char == "B":
+                s, f, r = sets.split_statuses(value)
+                s &= agents
+                f &= agents
+                r &= agents
+                if (s | f | r) == agents:
+                    return s, f, r
         return _result_sets(value, agents, sets, label)
 
     def store(agents: int, succeeded: int, failed: int, running: int) -> None:
