@@ -1,0 +1,61 @@
+# Adversarial engagement (paper §5.2, Eq. 2): four red AUVs against four blue
+# AUVs in a 1 km square with three obstacles. Blue runs a hand-designed tree
+# (blue_adversarial.xml: avoid, strike, pursue, patrol). The task benefit is
+# Eq. 2 at the end of the run: sum over red of L_i * v_i minus sum over blue
+# of L_j * v_j (v: survival probability, 0 once disabled), divided by the red
+# total of L. The mission section is read by bt_synth (bt_synth/scenario.py).
+name: adversarial
+description: Four red against four blue AUVs; blue runs a hand-designed tree
+seed: 23
+time_budget: 300.0
+dt: 0.02
+area: {x_min: 0.0, x_max: 1000.0, y_min: 0.0, y_max: 1000.0}
+obstacles:
+  - {x: 420.0, y: 300.0, radius: 25.0}
+  - {x: 560.0, y: 640.0, radius: 30.0}
+  - {x: 300.0, y: 780.0, radius: 20.0}
+sensors:
+  sonar_range: 150.0
+  detection_prob_per_s: 0.8
+  classification_dwell: 5.0
+  swath_half_width: 50.0
+  comms_range: 500.0
+  update_period: 0.1
+  max_contacts: 16
+engagement:
+  strike_range: 30.0
+  hit_probability: 0.7
+  capacity: 2
+  damage: 0.5
+  destroy_below: 0.3
+  reload_time: 2.0
+coverage:
+  cell_size: 10.0
+  update_period: 0.2
+  revisit_time: 10.0
+randomize:
+  position_sigma: 15.0
+  yaw_sigma: 0.1
+  obstacle_sigma: 15.0
+teams:
+  red:
+    vehicles:
+      - {start: [120.0, 200.0, 0.0], role: striker, L: 1.0, speed: 1.5}
+      - {start: [120.0, 400.0, 0.0], role: striker, L: 1.0, speed: 1.5}
+      - {start: [120.0, 600.0, 0.0], role: striker, L: 1.0, speed: 1.5}
+      - {start: [120.0, 800.0, 0.0], role: striker, L: 1.0, speed: 1.5}
+  blue:
+    vehicles:
+      - {start: [880.0, 200.0, 3.1415927], role: defender, L: 1.0, speed: 1.5}
+      - {start: [880.0, 400.0, 3.1415927], role: defender, L: 1.0, speed: 1.5}
+      - {start: [880.0, 600.0, 3.1415927], role: defender, L: 1.0, speed: 1.5}
+      - {start: [880.0, 800.0, 3.1415927], role: defender, L: 1.0, speed: 1.5}
+mission:
+  metric: adversarial
+  team: red
+  manual_tree: adversarial_manual.xml
+  opponent_trees: {blue: blue_adversarial.xml}
+  control_period: 1.0
+  physics_dt: 0.1
+  runs: 16
+  weights: {task: 1.0, time: 0.1}
