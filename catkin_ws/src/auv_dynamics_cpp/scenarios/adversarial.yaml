@@ -7,7 +7,7 @@
 name: adversarial
 description: Four red against four blue AUVs; blue runs a hand-designed tree
 seed: 23
-time_budget: 300.0
+time_budget: 400.0
 dt: 0.02
 area: {x_min: 0.0, x_max: 1000.0, y_min: 0.0, y_max: 1000.0}
 obstacles:
@@ -46,10 +46,10 @@ teams:
       - {start: [120.0, 800.0, 0.0], role: striker, L: 1.0, speed: 1.5}
   blue:
     vehicles:
-      - {start: [880.0, 200.0, 3.1415927], role: defender, L: 1.0, speed: 1.5}
-      - {start: [880.0, 400.0, 3.1415927], role: defender, L: 1.0, speed: 1.5}
-      - {start: [880.0, 600.0, 3.1415927], role: defender, L: 1.0, speed: 1.5}
-      - {start: [880.0, 800.0, 3.1415927], role: defender, L: 1.0, speed: 1.5}
+      - {start: [700.0, 200.0, 3.1415927], role: defender, L: 1.0, speed: 1.5}
+      - {start: [700.0, 400.0, 3.1415927], role: defender, L: 1.0, speed: 1.5}
+      - {start: [700.0, 600.0, 3.1415927], role: defender, L: 1.0, speed: 1.5}
+      - {start: [700.0, 800.0, 3.1415927], role: defender, L: 1.0, speed: 1.5}
 mission:
   metric: adversarial
   team: red

@@ -1,7 +1,7 @@
 # Cooperative hunting (paper §5.1): three red AUVs intercept one blue evader in
-# a 1.2 km square. The evader patrols until a red vehicle is classified within
-# 120 m, then flees at up to 1.8 m/s (evader.xml); red is faster (2.5 m/s) but
-# must find it first. An interception is a red vehicle within 15 m of the
+# an 800 m square. The evader patrols a loop in the middle until a red vehicle
+# is classified within 120 m, then flees at up to 1.5 m/s (evader.xml); red is
+# faster (2.5 m/s) but must find it first. An interception is a red vehicle within 15 m of the
 # evader; the task benefit rewards an early interception, and the closest
 # approach when there is none (see bt_synth/fitness.py).
 name: hunting
@@ -9,16 +9,16 @@ description: Three red AUVs intercept one fleeing blue evader
 seed: 41
 time_budget: 400.0
 dt: 0.02
-area: {x_min: 0.0, x_max: 1200.0, y_min: 0.0, y_max: 1200.0}
+area: {x_min: 0.0, x_max: 800.0, y_min: 0.0, y_max: 800.0}
 obstacles:
-  - {x: 450.0, y: 700.0, radius: 25.0}
-  - {x: 800.0, y: 450.0, radius: 30.0}
+  - {x: 250.0, y: 520.0, radius: 25.0}
+  - {x: 560.0, y: 300.0, radius: 30.0}
 sensors:
   sonar_range: 150.0
   detection_prob_per_s: 0.8
   classification_dwell: 5.0
   swath_half_width: 50.0
-  comms_range: 800.0
+  comms_range: 500.0
   update_period: 0.1
   max_contacts: 16
 engagement:
@@ -33,18 +33,18 @@ coverage:
   update_period: 0.2
   revisit_time: 10.0
 randomize:
-  position_sigma: 30.0
+  position_sigma: 20.0
   yaw_sigma: 0.2
   obstacle_sigma: 10.0
 teams:
   red:
     vehicles:
-      - {start: [150.0, 150.0, 0.7853982], role: hunter, L: 1.0, speed: 1.5}
-      - {start: [1050.0, 150.0, 2.3561945], role: hunter, L: 1.0, speed: 1.5}
-      - {start: [600.0, 1050.0, -1.5707963], role: hunter, L: 1.0, speed: 1.5}
+      - {start: [80.0, 80.0, 0.7853982], role: hunter, L: 1.0, speed: 1.5}
+      - {start: [720.0, 80.0, 2.3561945], role: hunter, L: 1.0, speed: 1.5}
+      - {start: [400.0, 720.0, -1.5707963], role: hunter, L: 1.0, speed: 1.5}
   blue:
     vehicles:
-      - {start: [600.0, 550.0, 0.0], role: evader, L: 1.0, speed: 1.0, max_speed: 1.8}
+      - {start: [400.0, 400.0, 0.0], role: evader, L: 1.0, speed: 1.0, max_speed: 1.5}
 mission:
   metric: hunting
   team: red

@@ -1,17 +1,18 @@
 # Cooperative tracking (paper §5.1): two red AUVs keep a moving blue target in
-# sonar range. The target patrols a loop of waypoints at 1.2 m/s
-# (target_patrol.xml) past two obstacles; it starts 120 m ahead of the red pair,
-# inside sonar range. The task benefit is the fraction of the time budget during
-# which at least one red vehicle holds the target on sonar.
+# sonar range. The target patrols a 600 m square loop of waypoints at 1.5 m/s
+# (target_patrol.xml) past two obstacles; it starts about 130 m ahead of the red
+# pair, inside sonar range, and pulls away at its top speed. The task benefit is the
+# fraction of the time budget during which at least one red vehicle holds the
+# target on sonar.
 name: tracking
 description: Two red AUVs keep a patrolling blue target in sonar range
 seed: 37
 time_budget: 400.0
 dt: 0.02
-area: {x_min: 0.0, x_max: 1200.0, y_min: 0.0, y_max: 1200.0}
+area: {x_min: 0.0, x_max: 1000.0, y_min: 0.0, y_max: 1000.0}
 obstacles:
-  - {x: 700.0, y: 420.0, radius: 25.0}
-  - {x: 420.0, y: 820.0, radius: 30.0}
+  - {x: 800.0, y: 500.0, radius: 25.0}
+  - {x: 480.0, y: 820.0, radius: 30.0}
 sensors:
   sonar_range: 150.0
   detection_prob_per_s: 0.8
@@ -38,11 +39,11 @@ randomize:
 teams:
   red:
     vehicles:
-      - {start: [200.0, 240.0, 0.0], role: tracker, L: 1.0, speed: 1.0}
-      - {start: [200.0, 160.0, 0.0], role: tracker, L: 1.0, speed: 1.0}
+      - {start: [150.0, 220.0, 0.0], role: tracker, L: 1.0, speed: 1.0}
+      - {start: [180.0, 140.0, 0.4], role: tracker, L: 1.0, speed: 1.0}
   blue:
     vehicles:
-      - {start: [320.0, 200.0, 0.0], role: target, L: 1.0, speed: 1.2, max_speed: 1.2}
+      - {start: [300.0, 250.0, 0.0], role: target, L: 1.0, speed: 1.5, max_speed: 1.5}
 mission:
   metric: tracking
   team: red

@@ -3,8 +3,8 @@
   Blue's hand-designed tree in the adversarial scenario: steer around an
   obstacle ahead; strike an enemy in strike range while strikes are left;
   pursue an enemy in pursue range while strikes are left; otherwise, inside
-  the security domain, search the area cooperatively (a patrol that meets
-  the intruders); outside it, head home while the way is clear, else stop.
+  the security domain, advance on red's staging area in the west and hold
+  there; outside the domain, head home while the way is clear, else stop.
 -->
 <root BTCPP_format="4" main_tree_to_execute="MainTree">
     <BehaviorTree ID="MainTree">
@@ -28,9 +28,9 @@
                 <InPursueRange range="120.0"/>
                 <Pursue speed="2.0" standoff="20.0" lead_time="3.0"/>
             </ReactiveSequence>
-            <ReactiveSequence name="Patrol">
+            <ReactiveSequence name="Advance">
                 <InSafeDomain boundary_margin="20.0" clearance="15.0"/>
-                <Search speed="1.5" separation="150.0" lookahead="150.0"/>
+                <GoTo x="200.0" y="500.0" speed="2.0" acceptance_radius="50.0"/>
             </ReactiveSequence>
             <ReactiveSequence name="ReturnWhileClear">
                 <Inverter>

@@ -1,0 +1,19 @@
+"""The leaves of the default AUV library: one implementation, every consumer.
+
+The conditions and actions declared in `library/auv_default.yaml` are
+implemented here once and used by the batched rollouts of the fitness and
+by the rospy executive alike (DESIGN §1: no second copy "for speed" or
+"for tests"). Every leaf is vectorised: it reads an `Observation`
+(`bt_synth.observation`, per-agent arrays) and answers for all agents of
+the batch in a few numpy operations; there is no per-vehicle Python loop.
+
+- `conditions`: the conditions, stateless functions observation -> bool;
+- `actions`: the motion, engagement and safety-restoring actions;
+- `search`: the cooperative search and the lawnmower ("Z") search;
+- `registry`: `default_registry()` binds every library node ID to its
+  implementation through the engine's `LeafRegistry`.
+"""
+
+from bt_synth.leaves.registry import ACTION_CODES, REACTING_ACTIONS, default_registry, missing_leaves
+
+__all__ = ["default_registry", "missing_leaves", "ACTION_CODES", "REACTING_ACTIONS"]

@@ -1,0 +1,536 @@
+"""Actions of the default AUV library: observation arrays -> set-points and a status per agent.
+
+An action writes speed / heading / depth set-points for the agents it is
+ticked for into the observation's command channel (`Observation.command`)
+and returns SUCCESS, FAILURE or RUNNING per agent as an integer array.
+Set-points go to the vehicle's own speed and heading loops (the C++
+incremental PIDs); an action never touches thrust or rudder.
+
+Design choices:
+
+- Stateful actions are objects made once per tree node (the engine's leaf
+  factory, like BT.CPP's one object per XML element), with BT.CPP's
+  StatefulActionNode split: `on_start` for agents where the node was IDLE,
+  `on_running` where it was RUNNING, `halt` when a parent halts it.
+  Stateless ones have a single `tick`.
+- A finished action commands nothing more: once it returns SUCCESS or
+  FAILURE and nothing else commands the vehicle, the simulator's
+  command-hold limit (1 s) stops it. "Keep doing X" is the tree's job
+  (a reactive parent ticks the action again).
+- Actions that restore safety (`EvadeThreat`, `AvoidObstacle`) need no
+  guard in the library, so they must be safe on their own: their heading
+  is chosen from a fan of candidates around the one they want, the first
+  whose straight run of `lookahead` metres stays inside the operating
+  area and clear of every obstacle the vehicle holds on sonar
+  (`clear_heading`).
+- Every motion action avoids other vehicles it holds on sonar: on a
+  collision course it turns to starboard, and too close it heads straight
+  away (`deconflict`). This is the vehicle's own
+  last-moment collision avoidance, not a tactic; trees cannot switch it
+  off. Obstacles are the tree's business (ObstacleAhead, AvoidObstacle).
+- A disabled vehicle fails every action and gets no command.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from bt_synth.engine.status import FAILURE, RUNNING, SUCCESS
+from bt_synth.leaves.conditions import heading_reference
+from bt_synth.observation import STRIKE_DESTROYED, STRIKE_HIT, wrap_angle
+
+VEHICLE_CLEARANCE = 8.0      # m: nearer than this to another vehicle, head straight away
+DECONFLICT_RANGE = 60.0      # m: vehicle contacts nearer than this are checked for collision courses
+DECONFLICT_CPA = 12.0        # m: a closest approach nearer than this is a collision course
+DECONFLICT_TIME = 20.0       # s: ... if it comes within this time
+DECONFLICT_TURN = 0.8        # rad turned away from a vehicle on a collision course
+ARRIVAL_SPEED_GAIN = 0.05    # 1/s, speed change per metre of distance error while tracking
+
+# Candidate heading offsets (rad) tried by clear_heading, nearest to the wanted heading first.
+_FAN = np.array([0.0, 0.3, -0.3, 0.6, -0.6, 0.9, -0.9, 1.2, -1.2, 1.5, -1.5, 1.8, -1.8,
+                 2.1, -2.1, 2.4, -2.4, 2.8, -2.8, np.pi])
+
+
+def status(success, running=None, failure=None) -> np.ndarray:
+    """An int8 status array: SUCCESS where `success`, else RUNNING where `running`, else FAILURE."""
+    out = np.where(success, SUCCESS, FAILURE if running is None else np.where(running, RUNNING, FAILURE))
+    if failure is not None:
+        out = np.where(failure, FAILURE, out)
+    return np.asarray(out, dtype=np.int8)
+
+
+def bearing_to(obs, x, y) -> np.ndarray:
+    return np.arctan2(y - obs.y, x - obs.x)
+
+
+def distance_to(obs, x, y) -> np.ndarray:
+    return np.hypot(x - obs.x, y - obs.y)
+
+
+def deconflict(obs, heading, exempt=None) -> np.ndarray:
+    """The heading changed where another vehicle held on sonar is on a collision course.
+
+    A vehicle contact within `DECONFLICT_RANGE` whose closest point of
+    approach (from the own velocity and the contact's estimated one) comes
+    within `DECONFLICT_CPA` in the next `DECONFLICT_TIME` seconds makes the
+    vehicle turn `DECONFLICT_TURN` to starboard (its right), as the rules
+    of the road ask of both vessels meeting head-on or crossing; one closer
+    than `VEHICLE_CLEARANCE` makes it head straight away. `exempt` (N,)
+    names a vehicle per agent (its pursuit or tracking target, -1 none)
+    that only the too-close rule applies to. Other agents keep `heading`.
+    """
+    near = (obs.contact_vehicle >= 0) & (obs.contact_range < DECONFLICT_RANGE)
+    rows = np.flatnonzero(near.any(axis=1))
+    if len(rows) == 0:
+        return heading
+    vehicle = near[rows]
+    px = obs.contact_x[rows] - obs.x[rows, None]
+    py = obs.contact_y[rows] - obs.y[rows, None]
+    vx = obs.contact_vx[rows] - (obs.speed[rows] * np.cos(obs.yaw[rows]))[:, None]
+    vy = obs.contact_vy[rows] - (obs.speed[rows] * np.sin(obs.yaw[rows]))[:, None]
+    vv = vx * vx + vy * vy
+    moving = vv > 1e-6
+    t_cpa = np.where(moving, -(px * vx + py * vy) / np.where(moving, vv, 1.0), 0.0)
+    d_cpa = np.hypot(px + vx * t_cpa, py + vy * t_cpa)
+    course = vehicle & moving & (t_cpa >= 0.0) & (t_cpa <= DECONFLICT_TIME) & (d_cpa < DECONFLICT_CPA)
+    if exempt is not None:
+        course &= obs.contact_vehicle[rows] != np.asarray(exempt)[rows, None]
+    close = vehicle & (obs.contact_range[rows] < VEHICLE_CLEARANCE)
+    urgent = course | close
+    if not urgent.any():
+        return heading
+    slot = np.argmin(np.where(urgent, obs.contact_range[rows], np.inf), axis=1)
+    sub = np.arange(len(rows))
+    has = urgent[sub, slot]
+    b = obs.contact_bearing[rows, slot]
+    starboard = obs.yaw[rows] - DECONFLICT_TURN
+    away = np.where(close[sub, slot], b + np.pi, starboard)
+    out = np.array(heading, dtype=float)
+    out[rows[has]] = wrap_angle(away[has])
+    return out
+
+
+def clear_heading(obs, wanted, lookahead, margin, rows=None) -> np.ndarray:
+    """From a fan around `wanted`, the first heading whose run of `lookahead` m stays clear.
+
+    Clear means: the end point lies inside the operating area at least
+    `margin` m from its edge, and the segment passes every obstacle-like
+    contact at least `margin` m outside its radius. If no candidate is
+    clear, the one with the fewest violations (nearest to `wanted` among
+    them) is taken. Only `rows` (agent indices; all if None) are worked
+    out; the other entries keep `wanted`.
+    """
+    N = obs.n_agents
+    wanted = np.array(np.broadcast_to(np.asarray(wanted, dtype=float), (N,)))
+    if rows is None:
+        rows = np.arange(N)
+    if len(rows) == 0:
+        return wanted
+    look = np.broadcast_to(np.asarray(lookahead, dtype=float), (N,))[rows, None]
+    marg = np.broadcast_to(np.asarray(margin, dtype=float), (N,))[rows, None]
+    px, py = obs.x[rows, None], obs.y[rows, None]
+    cand = wanted[rows, None] + _FAN[None, :]                    # (M, F)
+    ux, uy = np.cos(cand), np.sin(cand)
+    ex = px + look * ux
+    ey = py + look * uy
+    inside = ((ex >= obs.x_min + marg) & (ex <= obs.x_max - marg)
+              & (ey >= obs.y_min + marg) & (ey <= obs.y_max - marg))
+    violations = (~inside).astype(np.int64) * 2
+    solid_rows, solid_slots = np.nonzero(obs.obstacle_like[rows])
+    if len(solid_rows):
+        # One (candidate fan x obstacle) block per obstacle-like contact of the rows.
+        cx = obs.contact_x[rows[solid_rows], solid_slots][:, None] - px[solid_rows]
+        cy = obs.contact_y[rows[solid_rows], solid_slots][:, None] - py[solid_rows]
+        fx, fy = ux[solid_rows], uy[solid_rows]
+        t = np.clip(cx * fx + cy * fy, 0.0, look[solid_rows])
+        dx, dy = cx - t * fx, cy - t * fy
+        limit = obs.contact_radius[rows[solid_rows], solid_slots][:, None] + marg[solid_rows]
+        blocked = (dx * dx + dy * dy < limit * limit).astype(np.int64)
+        np.add.at(violations, solid_rows, blocked)
+    best = np.argmin(violations * len(_FAN) + np.arange(len(_FAN))[None, :], axis=1)
+    wanted[rows] = wrap_angle(cand[np.arange(len(rows)), best])
+    return wanted
+
+
+def _edge_room(obs, heading, distance, rows) -> np.ndarray:
+    """For agents `rows`: distance to the area edge of the point `distance` m ahead on `heading`."""
+    ex = obs.x[rows] + distance * np.cos(heading)
+    ey = obs.y[rows] + distance * np.sin(heading)
+    return np.minimum(np.minimum(ex - obs.x_min, obs.x_max - ex), np.minimum(ey - obs.y_min, obs.y_max - ey))
+
+
+def drive(obs, agents, *, speed, heading, code, goal=None, exempt=None) -> None:
+    """Command live `agents` with the deconflicted heading; remember the goal if given."""
+    go = agents & obs.alive
+    heading = deconflict(obs, np.broadcast_to(heading, (obs.n_agents,)), exempt)
+    obs.command(go, speed=speed, heading=heading, code=code)
+    if goal is not None:
+        gx, gy = goal
+        np.copyto(obs.goal_x, gx, where=go)
+        np.copyto(obs.goal_y, gy, where=go)
+
+
+# --------------------------------------------------------------------------- transit
+
+
+class GoTo:
+    """GoTo: drive to the waypoint (`x`, `y`) at `speed`.
+
+    - RUNNING while farther than `acceptance_radius` (heading straight at it).
+    - SUCCESS within `acceptance_radius`; no command is given then.
+    - FAILURE for a disabled vehicle.
+
+        <GoTo x="500.0" y="300.0" speed="1.5" acceptance_radius="10.0"/>
+    """
+
+    code = 0
+
+    def __init__(self, setup=None):
+        pass
+
+    def tick(self, agents, ctx, ports):
+        obs = ctx.observations
+        gx, gy = ports["x"], ports["y"]
+        dist = distance_to(obs, gx, gy)
+        arrived = dist <= ports["acceptance_radius"]
+        moving = agents & ~arrived
+        drive(obs, moving, speed=ports["speed"], heading=bearing_to(obs, gx, gy), code=self.code,
+              goal=(np.broadcast_to(gx, dist.shape), np.broadcast_to(gy, dist.shape)))
+        return status(arrived, running=True, failure=~obs.alive)
+
+
+class ReturnHome:
+    """ReturnHome: drive to the vehicle's home point (its start position) at `speed`.
+
+    - RUNNING on the way; SUCCESS within `acceptance_radius`.
+    - FAILURE for a disabled vehicle.
+
+        <ReturnHome speed="1.5" acceptance_radius="10.0"/>
+    """
+
+    code = 0
+
+    def __init__(self, setup=None):
+        pass
+
+    def tick(self, agents, ctx, ports):
+        obs = ctx.observations
+        dist = distance_to(obs, obs.home_x, obs.home_y)
+        arrived = dist <= ports["acceptance_radius"]
+        drive(obs, agents & ~arrived, speed=ports["speed"], heading=bearing_to(obs, obs.home_x, obs.home_y),
+              code=self.code, goal=(obs.home_x, obs.home_y))
+        return status(arrived, running=True, failure=~obs.alive)
+
+
+class Hold:
+    """Hold: command zero speed, keeping the heading and depth set-points.
+
+    - SUCCESS always (FAILURE for a disabled vehicle).
+
+        <Hold/>
+    """
+
+    code = 0
+
+    def __init__(self, setup=None):
+        pass
+
+    def tick(self, agents, ctx, ports):
+        obs = ctx.observations
+        obs.command(agents & obs.alive, speed=0.0, code=self.code)
+        return status(obs.alive)
+
+
+class Accelerate:
+    """Accelerate: raise the commanded speed by `step` per tick up to `max_speed`.
+
+    - The heading set-point is kept.
+    - RUNNING while the commanded speed is below `max_speed` (or the
+      vehicle's own limit, whichever is lower); SUCCESS when it reaches it.
+
+        <Accelerate step="0.5" max_speed="2.5"/>
+    """
+
+    code = 0
+
+    def __init__(self, setup=None):
+        pass
+
+    def tick(self, agents, ctx, ports):
+        obs = ctx.observations
+        target = np.minimum(ports["max_speed"], obs.max_speed)
+        new = np.minimum(obs.last_speed_cmd + ports["step"], target)
+        obs.command(agents & obs.alive, speed=new, code=self.code)
+        return status(new >= target - 1e-9, running=True, failure=~obs.alive)
+
+
+class AdjustHeading:
+    """AdjustHeading: turn toward the focus contact (or the current goal) at `speed`.
+
+    - FAILURE without a reference bearing (no focus contact, no goal).
+    - RUNNING while the heading error exceeds `tolerance`; SUCCESS within it.
+
+        <AdjustHeading tolerance="0.1" speed="1.0"/>
+    """
+
+    code = 0
+
+    def __init__(self, setup=None):
+        pass
+
+    def tick(self, agents, ctx, ports):
+        obs = ctx.observations
+        bearing, known = heading_reference(obs)
+        error = np.abs(wrap_angle(bearing - obs.yaw))
+        go = agents & known
+        drive(obs, go, speed=ports["speed"], heading=bearing, code=self.code)
+        return status(error <= ports["tolerance"], running=True, failure=~(known & obs.alive))
+
+
+# --------------------------------------------------------------------------- engagement
+
+
+class Pursue:
+    """Pursue: pure pursuit of the focus contact, aiming `lead_time` s ahead of it.
+
+    - The aim point is the contact's position plus `lead_time` times its
+      estimated velocity (0 s: pure pursuit; more: lead pursuit).
+    - RUNNING while farther than `standoff`, at `speed`.
+    - SUCCESS within `standoff`; the vehicle then matches the contact's
+      speed on the bearing to it (it shadows rather than rams).
+    - FAILURE when there is no vehicle focus contact (lost, or an obstacle).
+
+        <Pursue speed="2.0" standoff="25.0" lead_time="5.0"/>
+    """
+
+    code = 0
+
+    def __init__(self, setup=None):
+        pass
+
+    def tick(self, agents, ctx, ports):
+        obs = ctx.observations
+        vehicle = obs.alive & obs.has_focus & (obs.focus_vehicle >= 0)
+        lead = ports["lead_time"]
+        ax = obs.focus_x + lead * obs.focus_vx
+        ay = obs.focus_y + lead * obs.focus_vy
+        close = obs.focus_range <= ports["standoff"]
+        target_speed = np.hypot(obs.focus_vx, obs.focus_vy)
+        speed = np.where(close, np.minimum(target_speed, ports["speed"]), ports["speed"])
+        heading = np.where(close, obs.focus_bearing, bearing_to(obs, ax, ay))
+        drive(obs, agents & vehicle, speed=speed, heading=heading, code=self.code,
+              goal=(obs.focus_x, obs.focus_y), exempt=obs.focus_vehicle)
+        return status(close, running=True, failure=~vehicle)
+
+
+class Strike:
+    """Strike: fire one strike at the focus contact.
+
+    - Fires only at a vehicle focus contact; the world decides the
+      outcome (range, capacity, reload time, hit probability).
+    - SUCCESS on a hit; FAILURE on a miss, out of range, without capacity,
+      while reloading or without a vehicle focus contact.
+    - Commands no motion.
+
+        <Strike/>
+    """
+
+    code = 0
+
+    def __init__(self, setup=None):
+        pass
+
+    def tick(self, agents, ctx, ports):
+        obs = ctx.observations
+        fire = agents & obs.alive & obs.has_focus & (obs.focus_vehicle >= 0)
+        hit = np.zeros(obs.n_agents, dtype=bool)
+        if fire.any():
+            who = np.flatnonzero(fire)
+            result = obs.effectors.strike(who, obs.focus_vehicle[who])
+            hit[who] = (result == STRIKE_HIT) | (result == STRIKE_DESTROYED)
+            obs.action_code[who] = self.code
+        return status(hit)
+
+
+class Track:
+    """Track: shadow the focus contact at `distance`, matching its course.
+
+    - Farther than `distance`: close on the contact (aiming a few seconds
+      ahead of it) at up to `speed`; nearer: hold the contact's course,
+      with the speed nudged to restore the distance.
+    - RUNNING while a vehicle focus contact is held; FAILURE when it is lost.
+
+        <Track distance="60.0" speed="2.0"/>
+    """
+
+    code = 0
+    LEAD = 5.0  # s ahead of the contact when closing
+
+    def __init__(self, setup=None):
+        pass
+
+    def tick(self, agents, ctx, ports):
+        obs = ctx.observations
+        held = obs.alive & obs.has_focus & (obs.focus_vehicle >= 0)
+        gap = obs.focus_range - ports["distance"]
+        v_t = np.hypot(obs.focus_vx, obs.focus_vy)
+        course = np.arctan2(obs.focus_vy, obs.focus_vx)
+        ax = obs.focus_x + self.LEAD * obs.focus_vx
+        ay = obs.focus_y + self.LEAD * obs.focus_vy
+        closing = gap > 0
+        heading = np.where(closing | (v_t < 0.1), bearing_to(obs, ax, ay), course)
+        speed = np.clip(v_t + ARRIVAL_SPEED_GAIN * gap * 4.0, 0.0, ports["speed"])
+        speed = np.where(closing & (gap > 20.0), ports["speed"], speed)
+        drive(obs, agents & held, speed=speed, heading=heading, code=self.code, goal=(obs.focus_x, obs.focus_y),
+              exempt=obs.focus_vehicle)
+        return status(np.zeros(obs.n_agents, dtype=bool), running=held)
+
+
+# --------------------------------------------------------------------------- safety-restoring
+
+
+class EvadeThreat:
+    """EvadeThreat: open the distance from the focus contact to `clearance` (paper Table 2).
+
+    - FAILURE when started without a focus contact or with it already
+      beyond `clearance`.
+    - RUNNING while closer: heads directly away from the contact at
+      `speed`, the heading corrected (`clear_heading`) so the run stays
+      inside the area and clear of obstacles.
+    - SUCCESS once `clearance` is reached or the contact is lost.
+
+        <EvadeThreat speed="2.5" clearance="80.0"/>
+    """
+
+    code = 0
+    LOOKAHEAD = 60.0   # m of clear water wanted on the escape heading
+    MARGIN = 25.0      # m from the area edge and from obstacle edges
+
+    def __init__(self, setup=None):
+        pass
+
+    def _drive(self, agents, obs, ports):
+        away = obs.focus_bearing + np.pi
+        heading = clear_heading(obs, away, self.LOOKAHEAD, self.MARGIN, rows=np.flatnonzero(agents))
+        drive(obs, agents, speed=ports["speed"], heading=heading, code=self.code)
+
+    def on_start(self, agents, ctx, ports):
+        obs = ctx.observations
+        near = obs.alive & obs.has_focus & (obs.focus_range < ports["clearance"])
+        self._drive(agents & near, obs, ports)
+        return status(np.zeros(obs.n_agents, dtype=bool), running=near)
+
+    def on_running(self, agents, ctx, ports):
+        obs = ctx.observations
+        near = obs.alive & obs.has_focus & (obs.focus_range < ports["clearance"])
+        self._drive(agents & near, obs, ports)
+        return status(obs.alive & ~near, running=near)
+
+
+class AvoidObstacle:
+    """AvoidObstacle: steer around the obstacle ahead, then give the way back.
+
+    - FAILURE when started with nothing within `clearance` ahead (inside
+      the look-ahead sector, or on the course within its corridor).
+    - On start the side is chosen: away from the obstacle's side, unless
+      the area edge makes the other side clearer; it and the course at
+      the start are kept until done.
+    - RUNNING while the course held at the start is blocked within
+      `clearance`: the heading is the tangent that passes the nearest
+      blocking obstacle with `PASS_MARGIN` on the chosen side, at least
+      `turn_angle` from the course, corrected by `clear_heading`; at `speed`.
+    - SUCCESS once that course is clear from where the vehicle is.
+
+        <AvoidObstacle speed="1.0" turn_angle="0.8" clearance="40.0"/>
+    """
+
+    code = 0
+    SECTOR = 0.6         # rad, half width of the "ahead" sector at the start
+    PASS_MARGIN = 20.0   # m kept from the obstacle's edge when passing
+    CORRIDOR = 10.0      # m beyond an obstacle's radius that still blocks a course
+
+    def __init__(self, setup):
+        n = setup.n_agents
+        self.side = np.zeros(n)
+        self.course = np.zeros(n)
+
+    def _blocking(self, obs, rows, clearance, course) -> np.ndarray:
+        """(M, K) for agents `rows`: obstacle-like contacts within `clearance` the run on `course` would hit."""
+        ux, uy = np.cos(course)[:, None], np.sin(course)[:, None]
+        cx = obs.contact_x[rows] - obs.x[rows, None]
+        cy = obs.contact_y[rows] - obs.y[rows, None]
+        along = cx * ux + cy * uy
+        lateral = np.abs(cx * uy - cy * ux)
+        radius = obs.contact_radius[rows]
+        return (obs.obstacle_like[rows] & (obs.contact_range[rows] <= _column(clearance, rows))
+                & (along > -radius) & (lateral < radius + self.CORRIDOR))
+
+    def _in_sector(self, obs, rows, clearance) -> np.ndarray:
+        rel = np.abs(wrap_angle(obs.contact_bearing[rows] - obs.yaw[rows, None]))
+        radius = obs.contact_radius[rows]
+        centre = obs.contact_range[rows] + radius
+        widen = np.arctan2(radius, np.maximum(centre, 1e-6))
+        return (obs.obstacle_like[rows] & (obs.contact_range[rows] <= _column(clearance, rows))
+                & (rel <= self.SECTOR + widen))
+
+    @staticmethod
+    def _nearest(obs, rows, mask):
+        slot = np.argmin(np.where(mask, obs.contact_range[rows], np.inf), axis=1)
+        return mask[np.arange(len(rows)), slot], slot
+
+    def _steer(self, obs, ports, rows, slot) -> None:
+        """Command agents `rows` past the obstacle in contact `slot` (one per row)."""
+        if len(rows) == 0:
+            return
+        b = obs.contact_bearing[rows, slot]
+        radius = obs.contact_radius[rows, slot]
+        centre = np.maximum(obs.contact_range[rows, slot] + radius, 1e-6)
+        ratio = (radius + self.PASS_MARGIN) / centre
+        half = np.where(ratio < 1.0, np.arcsin(np.clip(ratio, 0.0, 1.0)), 0.5 * np.pi + 0.3)
+        side, course = self.side[rows], self.course[rows]
+        turned = wrap_angle(b + side * half - course) * side
+        wanted = np.zeros(obs.n_agents)
+        wanted[rows] = course + side * np.maximum(turned, _column(ports["turn_angle"], rows)[:, 0])
+        heading = clear_heading(obs, wanted, ports["clearance"], 0.5 * self.PASS_MARGIN, rows=rows)
+        go = np.zeros(obs.n_agents, dtype=bool)
+        go[rows] = True
+        drive(obs, go, speed=ports["speed"], heading=heading, code=self.code)
+
+    def on_start(self, agents, ctx, ports):
+        obs = ctx.observations
+        out = np.full(obs.n_agents, FAILURE, dtype=np.int8)
+        rows = np.flatnonzero(agents & obs.alive)
+        if len(rows) == 0 or not obs.obstacle_like[rows].any():
+            return out
+        clearance = ports["clearance"]
+        candidates = self._in_sector(obs, rows, clearance) | self._blocking(obs, rows, clearance, obs.yaw[rows])
+        ahead, slot = self._nearest(obs, rows, candidates)
+        rows, slot = rows[ahead], slot[ahead]
+        rel = wrap_angle(obs.contact_bearing[rows, slot] - obs.yaw[rows])
+        side = np.where(rel >= 0, -1.0, 1.0)                 # obstacle on the left -> turn right
+        # Prefer the other side when the chosen one runs into the area edge sooner.
+        yaw = obs.yaw[rows]
+        room_chosen = _edge_room(obs, yaw + side * 1.0, 100.0, rows)
+        room_other = _edge_room(obs, yaw - side * 1.0, 100.0, rows)
+        self.side[rows] = np.where((room_chosen < 30.0) & (room_other > room_chosen), -side, side)
+        self.course[rows] = yaw
+        self._steer(obs, ports, rows, slot)
+        out[rows] = RUNNING
+        return out
+
+    def on_running(self, agents, ctx, ports):
+        obs = ctx.observations
+        out = np.full(obs.n_agents, FAILURE, dtype=np.int8)
+        rows = np.flatnonzero(agents & obs.alive)
+        if len(rows) == 0:
+            return out
+        blocked, slot = self._nearest(obs, rows, self._blocking(obs, rows, ports["clearance"], self.course[rows]))
+        out[rows] = np.where(blocked, RUNNING, SUCCESS)
+        self._steer(obs, ports, rows[blocked], slot[blocked])
+        return out
+
+
+def _column(value, rows) -> np.ndarray:
+    """A port value (scalar or (N,) array) as an (M, 1) column for agents `rows`."""
+    value = np.asarray(value, dtype=float)
+    return value[rows, None] if value.ndim else np.full((len(rows), 1), float(value))

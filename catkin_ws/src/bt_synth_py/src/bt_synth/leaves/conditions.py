@@ -1,0 +1,254 @@
+"""Conditions of the default AUV library: observation arrays -> SUCCESS/FAILURE per agent.
+
+A condition is a pure function of the tick's `Observation` and its ports:
+it never commands anything and keeps no state, so it can be judged any
+number of times in a tick (reactive nodes re-judge it every tick) with the
+same answer. Each returns a bool array of shape (N,), True being SUCCESS;
+the engine reads the entries of the agents it ticked. Port values are
+scalars (XML literals) or (N,) arrays (`{blackboard}` references), and
+numpy broadcasting treats both alike.
+
+A disabled vehicle (destroyed in an engagement) fails every condition
+except `EnergyLow`, which is about its battery: it observes nothing.
+
+Ranges compare with `<=`; a contact at exactly the range is in range.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from bt_synth.observation import ENEMY, FRIEND, KIND_NAMES, OBSTACLE, wrap_angle
+
+
+def target_detected(agents, ctx, ports):
+    """TargetDetected: is there a focus contact within `range`?
+
+    - SUCCESS when the sonar holds a contact within `range` m; the focus
+      contact is the nearest held contact, friends last (see observation).
+    - FAILURE otherwise.
+
+        <TargetDetected range="150.0"/>
+    """
+    obs = ctx.observations
+    return obs.alive & obs.has_focus & (obs.focus_range <= ports["range"])
+
+
+def judge_target_type(agents, ctx, ports):
+    """JudgeTargetType: is the focus contact judged to be of `type`?
+
+    - The judgment is the own sonar classification, or, while that is
+      still UNKNOWN, a classification of the same contact by a teammate
+      within acoustic comms range.
+    - SUCCESS when the judged type equals `type` (enemy, friend, obstacle).
+    - FAILURE while the contact is unknown, of another type, or absent.
+
+        <JudgeTargetType type="enemy"/>
+    """
+    obs = ctx.observations
+    wanted = ports["type"]
+    if isinstance(wanted, str):
+        code = KIND_NAMES[wanted]
+    else:
+        code = np.array([KIND_NAMES[str(w)] for w in wanted])
+    return obs.alive & obs.has_focus & (obs.focus_shared_kind == code)
+
+
+def _focus_kind_is(kind: int):
+    def condition(agents, ctx, ports):
+        obs = ctx.observations
+        return obs.alive & obs.has_focus & (obs.focus_kind == kind)
+    return condition
+
+
+is_obstacle = _focus_kind_is(OBSTACLE)
+is_obstacle.__doc__ = """IsObstacle: has the own sonar classified the focus contact as an obstacle?
+
+    - SUCCESS when the focus contact is classified OBSTACLE (after the dwell).
+    - FAILURE when it is unknown, a vehicle, or there is no focus contact.
+
+        <IsObstacle/>
+    """
+is_enemy = _focus_kind_is(ENEMY)
+is_enemy.__doc__ = """IsEnemy: has the own sonar classified the focus contact as an enemy vehicle?
+
+    - SUCCESS when the focus contact is classified ENEMY.
+    - FAILURE otherwise (unknown, friend, obstacle, no contact).
+
+        <IsEnemy/>
+    """
+is_friend = _focus_kind_is(FRIEND)
+is_friend.__doc__ = """IsFriend: is the focus contact a classified friendly vehicle?
+
+    - SUCCESS when the focus contact is classified FRIEND (which, friends
+      coming last in the focus, means every held contact is a friend).
+    - FAILURE otherwise.
+
+        <IsFriend/>
+    """
+
+
+def threat_in_range(agents, ctx, ports):
+    """ThreatInRange: is any contact classified as an enemy within `range`?
+
+    - Looks at every held contact, not only the focus.
+    - SUCCESS when the nearest classified enemy is within `range` m.
+    - FAILURE otherwise.
+
+        <ThreatInRange range="100.0"/>
+    """
+    obs = ctx.observations
+    return obs.alive & (obs.nearest_enemy_range <= ports["range"])
+
+
+def in_pursue_range(agents, ctx, ports):
+    """InPursueRange: is the focus contact close enough to start a pursuit?
+
+    - SUCCESS when the focus contact is within `range` m.
+    - FAILURE otherwise or without a focus contact.
+
+        <InPursueRange range="120.0"/>
+    """
+    obs = ctx.observations
+    return obs.alive & obs.has_focus & (obs.focus_range <= ports["range"])
+
+
+def in_strike_range(agents, ctx, ports):
+    """InStrikeRange: is the focus contact within `range` and the weapon's strike range?
+
+    - SUCCESS when the focus contact is within min(`range`, strike range) m.
+    - FAILURE otherwise or without a focus contact.
+
+        <InStrikeRange range="30.0"/>
+    """
+    obs = ctx.observations
+    limit = np.minimum(ports["range"], obs.strike_range)
+    return obs.alive & obs.has_focus & (obs.focus_range <= limit)
+
+
+def heading_reference(obs) -> tuple[np.ndarray, np.ndarray]:
+    """(bearing, known): the bearing to the focus contact, else to the current goal."""
+    to_goal = np.arctan2(obs.goal_y - obs.y, obs.goal_x - obs.x)
+    has_goal = np.isfinite(obs.goal_x)
+    bearing = np.where(obs.has_focus, obs.focus_bearing, to_goal)
+    return bearing, obs.has_focus | has_goal
+
+
+def heading_satisfied(agents, ctx, ports):
+    """HeadingSatisfied: is the vehicle pointing at the focus contact (or its goal)?
+
+    - The reference is the bearing of the focus contact, or, without one,
+      of the current navigation goal (set by the last motion action).
+    - SUCCESS when |heading error| <= `tolerance` rad.
+    - FAILURE when the error is larger or there is no reference.
+
+        <HeadingSatisfied tolerance="0.1"/>
+    """
+    obs = ctx.observations
+    bearing, known = heading_reference(obs)
+    error = np.abs(wrap_angle(bearing - obs.yaw))
+    return obs.alive & known & (error <= ports["tolerance"])
+
+
+def below_max_velocity(agents, ctx, ports):
+    """BelowMaxVelocity: can the vehicle still accelerate?
+
+    - SUCCESS when the surge speed is below `max_speed` m/s (and below the
+      vehicle's own limit).
+    - FAILURE at or above it.
+
+        <BelowMaxVelocity max_speed="2.5"/>
+    """
+    obs = ctx.observations
+    limit = np.minimum(ports["max_speed"], obs.max_speed)
+    return obs.alive & (obs.speed < limit - 1e-3)
+
+
+def capacity_left(agents, ctx, ports):
+    """CapacityLeft: are at least `min_strikes` strikes left?
+
+    - SUCCESS when the remaining capacity >= `min_strikes`.
+    - FAILURE otherwise.
+
+        <CapacityLeft min_strikes="1"/>
+    """
+    obs = ctx.observations
+    return obs.alive & (obs.capacity >= ports["min_strikes"])
+
+
+def area_covered(agents, ctx, ports):
+    """AreaCovered: does the team's shared coverage map show the area covered?
+
+    - SUCCESS when the covered fraction of the area >= `fraction`.
+    - FAILURE otherwise.
+
+        <AreaCovered fraction="0.95"/>
+    """
+    obs = ctx.observations
+    return obs.alive & (obs.covered_fraction >= ports["fraction"])
+
+
+def obstacle_ahead(agents, ctx, ports):
+    """ObstacleAhead: does an obstacle lie ahead within `range`?
+
+    - Obstacles are contacts classified OBSTACLE, and unclassified
+      echoes with an extent (the sonar reports their radius; a vehicle is
+      a point echo): an unknown solid object counts before the dwell.
+    - SUCCESS when such a contact's edge is within `range` m and its
+      bearing within `half_angle` rad of the heading (widened by the
+      angle the obstacle's radius subtends).
+    - FAILURE when the way ahead is clear: `Inverter(ObstacleAhead)` is a
+      safety guard (library safety_conditions).
+
+        <ObstacleAhead range="40.0" half_angle="0.6"/>
+    """
+    obs = ctx.observations
+    return obs.alive & obs.obstacle_ahead(ports["range"], ports["half_angle"])
+
+
+def energy_low(agents, ctx, ports):
+    """EnergyLow: is the remaining energy below `threshold` (fraction of a full battery)?
+
+    - SUCCESS when energy < `threshold`.
+    - FAILURE otherwise.
+
+        <EnergyLow threshold="0.2"/>
+    """
+    obs = ctx.observations
+    return obs.energy < ports["threshold"]
+
+
+def in_safe_domain(agents, ctx, ports):
+    """InSafeDomain: is the vehicle inside the security domain (paper Def. 4)?
+
+    - SUCCESS when the vehicle is inside the operating area at least
+      `boundary_margin` m from its edge, and at least `clearance` m from
+      the edge of every obstacle it holds on sonar.
+    - FAILURE otherwise. It is the library's safety condition: motion
+      actions that need safety run only after it succeeded.
+
+        <InSafeDomain boundary_margin="20.0" clearance="15.0"/>
+    """
+    obs = ctx.observations
+    inside = obs.boundary_distance() >= ports["boundary_margin"]
+    clear = obs.nearest_obstacle_edge() >= ports["clearance"]
+    return obs.alive & inside & clear
+
+
+CONDITIONS = {
+    "TargetDetected": target_detected,
+    "JudgeTargetType": judge_target_type,
+    "IsObstacle": is_obstacle,
+    "IsEnemy": is_enemy,
+    "IsFriend": is_friend,
+    "ThreatInRange": threat_in_range,
+    "InPursueRange": in_pursue_range,
+    "InStrikeRange": in_strike_range,
+    "HeadingSatisfied": heading_satisfied,
+    "BelowMaxVelocity": below_max_velocity,
+    "CapacityLeft": capacity_left,
+    "AreaCovered": area_covered,
+    "ObstacleAhead": obstacle_ahead,
+    "EnergyLow": energy_low,
+    "InSafeDomain": in_safe_domain,
+}

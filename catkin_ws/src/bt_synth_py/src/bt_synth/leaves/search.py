@@ -1,0 +1,366 @@
+"""Area search: the cooperative search and the lawnmower ("Z") search it is compared with.
+
+Both sweep the operating area with the sonar swath (2 x `swath_half_width`)
+along north-south lanes one swath wide, with line-of-sight guidance (aim
+`LOS_AHEAD` metres down the lane, so a lane stays straight after a
+disturbance), and both are actions of the library, so a tree may use
+either; the paper's §5.1 compares them at equal time and swath. They differ
+in who decides which water is swept next.
+
+Cooperative search (`Search`). The team shares its coverage map (visit
+counts per map cell, exchanged every `MAP_SHARE_PERIOD` seconds, as an
+acoustic modem would) and each vehicle's current lane over acoustic comms.
+The map is read in *search cells*: one swath wide (a lane) and half a swath
+long. A vehicle that holds a lane sweeps it toward the nearest uncovered
+search cell ahead of it, and gives the lane up when no uncovered cell is
+left ahead. A vehicle without a lane picks the uncovered search cell that
+minimises
+
+    distance + TURN_COST * |heading change|  (+ a penalty beyond `lookahead`)
+
+among the cells of lanes no teammate in comms holds, more than `separation`
+from every teammate, outside obstacles and away from enemies it holds on
+sonar, and takes that cell's lane in the direction with more uncovered
+cells. The turn cost makes it take the neighbouring lane at the end of one
+(a lawnmower turn) rather than cross the area. Two vehicles taking the same
+lane in one tick: the one with the lower index in the team keeps it. If the
+separation rule leaves no cell it is relaxed. So lanes are never swept
+twice on purpose ("no two vehicles on the same cells"), and the pattern
+adapts: water left by a vehicle that was slowed down, diverted or lost is
+taken up by the others. All agents that choose in a tick do so in one
+(agents x cells) array operation. SUCCESS only when no uncovered search cell
+is left at all.
+
+Z search (`ZSearch`). The area is cut into as many vertical strips as the
+team has vehicles; the vehicle whose home is k-th from the west takes strip
+k and mows it with north-south legs about `lane_spacing` apart (the strip
+width divided evenly), starting with the end of the first lane nearest to
+its home. The pattern does not adapt: a teammate lost or a detour leaves
+its gap. Progress survives a halt, so after an avoidance manoeuvre the
+vehicle resumes the leg it was on.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from bt_synth.leaves.actions import distance_to, drive, status
+from bt_synth.observation import ENEMY
+
+COVERED = 0.5           # a search cell counts as covered at this fraction of its map cells
+TURN_COST = 60.0        # m per rad of heading change when choosing the next search cell
+BEYOND_LOOKAHEAD = 1.0e4
+MIN_GOAL_DISTANCE = 20.0  # m; a new goal is never chosen nearer than this
+OBSTACLE_MARGIN = 30.0  # m around a held obstacle in which no goal is chosen
+THREAT_MARGIN = 90.0    # m around a held enemy in which no goal is chosen
+LOS_AHEAD = 30.0        # m, line-of-sight aim distance down a lane
+LEG_ACCEPT = 10.0       # m, a leg end counts as reached this close (or once passed)
+ON_LANE = 0.5           # a vehicle within this many lane widths of the centre line follows it
+END_MARGIN = 0.25       # lanes end this many swath widths short of the area edge (room to turn)
+EAST_BIAS = 2.0         # m of cost taken off per lane eastward: near-ties go east, consistently
+MAP_SHARE_PERIOD = 5.0  # s between two exchanges of the team's coverage map over acoustic comms
+
+
+class SearchCells:
+    """The search-cell layout over an observation's area and map (made once per run).
+
+    Lanes (columns) are one swath wide, rows half a swath long, both
+    stretched slightly so that they tile the area exactly; cell k is
+    lane k // rows, row k % rows.
+    """
+
+    def __init__(self, obs):
+        swath = 2.0 * obs.swath_half_width
+        width, height = obs.x_max - obs.x_min, obs.y_max - obs.y_min
+        self.lanes = max(1, int(np.ceil(width / swath - 1e-9)))
+        self.rows = max(1, int(np.ceil(height / (0.5 * swath) - 1e-9)))
+        self.lane_width = width / self.lanes
+        self.row_height = height / self.rows
+        self.lane_x = obs.x_min + (np.arange(self.lanes) + 0.5) * self.lane_width
+        self.row_y = obs.y_min + (np.arange(self.rows) + 0.5) * self.row_height
+        self.x = np.repeat(self.lane_x, self.rows)
+        self.y = np.tile(self.row_y, self.lanes)
+        self.lane = np.repeat(np.arange(self.lanes), self.rows)
+        self.row = np.tile(np.arange(self.rows), self.lanes)
+        self.count = self.lanes * self.rows
+        self.end_margin = END_MARGIN * swath
+        self._pool_rows = None
+
+    def fractions(self, obs) -> np.ndarray:
+        """(S, cells): covered fraction of each search cell, per run, as last shared.
+
+        The team's map is exchanged every MAP_SHARE_PERIOD seconds, so the
+        fractions are recomputed from the coverage map only that often.
+        """
+        cached = obs.static.get("search_cell_fractions")
+        if cached is not None and obs.time - cached[0] < MAP_SHARE_PERIOD - 1e-9 and obs.time >= cached[0]:
+            return cached[1]
+        cov = obs.coverage
+        S = obs.n_runs
+        if cov is None:
+            frac = np.zeros((S, self.count))
+        else:
+            covered = cov > 0
+            ny, nx = cov.shape[1], cov.shape[2]
+            fx = self.lane_width / obs.cell_size
+            fy = self.row_height / obs.cell_size
+            if self._pool_rows is None:
+                self._pooling(obs, ny, nx)
+            # Covered map cells summed per search cell: (rows x ny) @ covered (ny x nx) @ (nx x lanes)
+            # per run, with 0/1 pooling matrices (the fastest way numpy has to do it).
+            counts = self._pool_rows @ covered.view(np.uint8).astype(np.float32) @ self._pool_lanes
+            frac = counts.transpose(0, 2, 1).reshape(S, self.count) / self._cells_per
+        obs.static["search_cell_fractions"] = (obs.time, frac)
+        return frac
+
+    def _pooling(self, obs, ny: int, nx: int) -> None:
+        """0/1 matrices assigning each map cell (by its centre) to its search-cell row and lane."""
+        fx = obs.x_min + (np.arange(nx) + 0.5) * obs.cell_size
+        fy = obs.y_min + (np.arange(ny) + 0.5) * obs.cell_size
+        lane = np.minimum(((fx - obs.x_min) / self.lane_width).astype(np.int64), self.lanes - 1)
+        row = np.minimum(((fy - obs.y_min) / self.row_height).astype(np.int64), self.rows - 1)
+        self._pool_rows = (row[None, :] == np.arange(self.rows)[:, None]).astype(np.float32)     # (rows, ny)
+        self._pool_lanes = (lane[:, None] == np.arange(self.lanes)[None, :]).astype(np.float32)  # (nx, lanes)
+        per = self._pool_lanes.sum(axis=0)[:, None] * self._pool_rows.sum(axis=1)[None, :]      # (lanes, rows)
+        self._cells_per = np.maximum(per.reshape(self.count), 1.0)
+
+    def row_of(self, obs, y) -> np.ndarray:
+        return np.clip(((y - obs.y_min) / self.row_height).astype(np.int64), 0, self.rows - 1)
+
+
+def _cells(obs) -> SearchCells:
+    """The observation's search-cell layout, made on first use (the area never changes)."""
+    cells = obs.static.get("search_cells")
+    if cells is None:
+        cells = obs.static["search_cells"] = SearchCells(obs)
+        n = obs.n_agents
+        obs.static["search_lane"] = np.full(n, -1, dtype=np.int64)     # lane held, -1 none
+        obs.static["search_dir"] = np.ones(n, dtype=np.int64)          # +1 north, -1 south
+    return cells
+
+
+class Search:
+    """Search: cooperative search over the team's shared coverage map.
+
+    - Holds a lane and sweeps it, or picks one, as the module docstring
+      says; steers at `speed` along the lane (or straight to it).
+    - RUNNING while an uncovered search cell remains in the team's map.
+    - SUCCESS when none remains (no command is given then).
+    - FAILURE for a disabled vehicle.
+
+        <Search speed="2.0" separation="100.0" lookahead="150.0"/>
+    """
+
+    code = 0
+
+    def __init__(self, setup=None):
+        pass
+
+    def tick(self, agents, ctx, ports):
+        obs = ctx.observations
+        cells = _cells(obs)
+        lane, direction = obs.static["search_lane"], obs.static["search_dir"]
+        frac = cells.fractions(obs)                          # (S, C)
+        open_cells = (frac < COVERED).reshape(obs.n_runs, cells.lanes, cells.rows)
+        run = obs.agent_run
+        any_open = open_cells.any(axis=(1, 2))[run]
+        live = agents & obs.alive & any_open
+        lane[~obs.alive] = -1
+        keeps = live & (lane >= 0) & self._work_left(obs, cells, open_cells, lane, direction)
+        lane[live & ~keeps] = -1
+        choose = live & (lane < 0)
+        if choose.any():
+            separation = np.broadcast_to(np.asarray(ports["separation"], dtype=float), (obs.n_agents,))
+            self._choose(obs, cells, open_cells, np.flatnonzero(choose), separation, ports["lookahead"])
+            self._resolve(obs)
+        sweeping = live & (lane >= 0)
+        # Steer down the lane (line of sight) to its end; from off the lane, to the chosen cell.
+        held = np.clip(lane, 0, None)
+        gx = cells.lane_x[held]
+        end_y = np.where(direction > 0, obs.y_max - cells.end_margin, obs.y_min + cells.end_margin)
+        on_lane = np.abs(obs.x - gx) <= ON_LANE * cells.lane_width
+        aim_y = np.clip(obs.y + direction * LOS_AHEAD, obs.y_min + cells.end_margin, obs.y_max - cells.end_margin)
+        entry_y = np.where(np.isfinite(obs.search_goal_y), obs.search_goal_y, end_y)
+        aim_y = np.where(on_lane, aim_y, entry_y)
+        heading = np.arctan2(aim_y - obs.y, gx - obs.x)
+        np.copyto(obs.search_goal_x, np.where(sweeping, gx, np.nan), where=agents)
+        np.copyto(obs.search_goal_y, np.where(sweeping & on_lane, end_y, obs.search_goal_y), where=agents)
+        np.copyto(obs.search_goal_y, np.nan, where=agents & ~sweeping)
+        drive(obs, sweeping, speed=ports["speed"], heading=heading, code=self.code,
+              goal=(gx, np.where(on_lane, end_y, entry_y)))
+        return status(obs.alive & ~any_open, running=obs.alive & any_open)
+
+    @staticmethod
+    def _work_left(obs, cells, open_cells, lane, direction) -> np.ndarray:
+        """(N,) the lane held still has an uncovered cell ahead, or its current one, short of the end."""
+        row = cells.row_of(obs, obs.y)
+        lane_open = open_cells[obs.agent_run, np.clip(lane, 0, None), :]         # (N, rows)
+        step = (np.arange(cells.rows)[None, :] - row[:, None]) * direction[:, None]
+        end_y = np.where(direction > 0, obs.y_max - cells.end_margin, obs.y_min + cells.end_margin)
+        at_end = (end_y - obs.y) * direction <= LEG_ACCEPT
+        ahead = (lane_open & (step > 0)).any(axis=1)
+        here = lane_open[np.arange(obs.n_agents), row]
+        return ahead | (here & ~at_end)
+
+    @staticmethod
+    def _choose(obs, cells, open_cells, who, separation, lookahead) -> None:
+        S, Vt = obs.n_runs, obs.team_size
+        M = len(who)
+        lane, direction = obs.static["search_lane"], obs.static["search_dir"]
+        run = obs.agent_run[who]
+        px, py = obs.x[who, None], obs.y[who, None]
+        dx = cells.x[None, :] - px
+        dy = cells.y[None, :] - py
+        dist = np.hypot(dx, dy)                                        # (M, C)
+        turn = np.abs(np.angle(np.exp(1j * (np.arctan2(dy, dx) - obs.yaw[who, None]))))
+        look = np.broadcast_to(np.asarray(lookahead, dtype=float), (obs.n_agents,))[who, None]
+        cost = (dist + TURN_COST * turn + np.where(dist > look, BEYOND_LOOKAHEAD, 0.0)
+                - EAST_BIAS * cells.lane[None, :])
+        allowed = open_cells[run].reshape(M, cells.count) & (dist > MIN_GOAL_DISTANCE)
+        # Lanes held by teammates in comms, and cells near teammates, are left to them.
+        slot = obs.index_in_team[who]
+        mates = obs.comms[run, slot, :].copy()                         # (M, Vt)
+        mates[np.arange(M), slot] = False
+        team_lanes = lane.reshape(S, Vt)[run]                          # (M, Vt)
+        taken_lane = np.zeros((M, cells.lanes + 1), dtype=bool)
+        rows_m = np.repeat(np.arange(M), Vt)
+        cols = np.where(mates & (team_lanes >= 0), team_lanes, cells.lanes).ravel()
+        taken_lane[rows_m, cols] = True
+        taken = taken_lane[:, cells.lane]                              # (M, C)
+        sep = separation[who, None]
+        near = np.hypot(cells.x[None, None, :] - obs.team_x[run][:, :, None],
+                        cells.y[None, None, :] - obs.team_y[run][:, :, None]) < sep[:, :, None]
+        crowded = (near & mates[:, :, None]).any(axis=1)
+        # Cells inside obstacles held on sonar, and cells near held enemies, are not goals.
+        avoid = obs.obstacle_like[who] | (obs.contact_valid[who] & (obs.contact_kind[who] == ENEMY))
+        rows, slots = np.nonzero(avoid)
+        if len(rows):
+            ox = obs.contact_x[who][rows, slots]
+            oy = obs.contact_y[who][rows, slots]
+            enemy = obs.contact_kind[who][rows, slots] == ENEMY
+            limit = np.where(enemy, THREAT_MARGIN, obs.contact_radius[who][rows, slots] + OBSTACLE_MARGIN)
+            inside = np.hypot(cells.x[None, :] - ox[:, None], cells.y[None, :] - oy[:, None]) < limit[:, None]
+            blocked = np.zeros((M, cells.count), dtype=bool)
+            np.logical_or.at(blocked, rows, inside)
+            allowed &= ~blocked
+        strict = allowed & ~taken & ~crowded
+        loose = allowed & ~taken
+        pick = np.where(strict.any(axis=1, keepdims=True), strict,
+                        np.where(loose.any(axis=1, keepdims=True), loose, allowed))
+        best = np.argmin(np.where(pick, cost, np.inf), axis=1)
+        found = pick[np.arange(M), best]
+        chosen_lane = cells.lane[best]
+        chosen_row = cells.row[best]
+        # Sweep toward the side of the chosen cell with more uncovered cells (ties: keep going).
+        lane_open = open_cells[run, chosen_lane, :]                    # (M, rows)
+        north = (lane_open & (np.arange(cells.rows)[None, :] > chosen_row[:, None])).sum(axis=1)
+        south = (lane_open & (np.arange(cells.rows)[None, :] < chosen_row[:, None])).sum(axis=1)
+        heading_north = np.sin(obs.yaw[who]) >= 0
+        go_north = (north > south) | ((north == south) & heading_north)
+        lane[who] = np.where(found, chosen_lane, -1)
+        direction[who] = np.where(go_north, 1, -1)
+        # Until the lane is reached the goal is the chosen cell itself; the sweep starts from it.
+        obs.search_goal_x[who] = np.where(found, cells.x[best], np.nan)
+        obs.search_goal_y[who] = np.where(found, cells.y[best], np.nan)
+
+    @staticmethod
+    def _resolve(obs) -> None:
+        """Two vehicles of a run on one lane: the one with the lower index keeps it."""
+        S, Vt = obs.n_runs, obs.team_size
+        lane = obs.static["search_lane"].reshape(S, Vt)
+        same = (lane[:, :, None] == lane[:, None, :]) & (lane[:, :, None] >= 0)
+        lower = np.tril(np.ones((Vt, Vt), dtype=bool), k=-1)           # [i, j]: j < i
+        lose = (same & lower[None] & obs.comms).any(axis=2)
+        lane[lose] = -1
+
+
+class ZSearch:
+    """ZSearch: lawnmower search of the vehicle's own strip of the area.
+
+    - Legs run north-south, about `lane_spacing` apart, in the strip of
+      the area assigned by the vehicle's home position (module docstring).
+    - RUNNING while legs remain, at `speed`; SUCCESS after the last leg.
+    - FAILURE for a disabled vehicle.
+
+        <ZSearch speed="2.0" lane_spacing="100.0"/>
+    """
+
+    code = 0
+
+    def __init__(self, setup):
+        n = setup.n_agents
+        self.waypoint = np.full(n, -1, dtype=np.int64)
+        self.from_x = np.zeros(n)
+        self.from_y = np.zeros(n)
+        self._strip = None
+
+    def _layout(self, obs):
+        if self._strip is None:
+            S, Vt = obs.n_runs, obs.team_size
+            order = np.argsort(np.argsort(obs.layout.home_x, kind="stable"), kind="stable")
+            self._strip = np.tile(order, S)
+        return self._strip
+
+    def _geometry(self, obs, lane_spacing):
+        strip = self._layout(obs)
+        width = (obs.x_max - obs.x_min) / obs.team_size
+        spacing_wanted = np.broadcast_to(np.asarray(lane_spacing, dtype=float), (obs.n_agents,))
+        lanes = np.maximum(1, np.ceil(width / spacing_wanted - 1e-9)).astype(np.int64)
+        spacing = width / lanes
+        x0 = obs.x_min + strip * width
+        end = END_MARGIN * 2.0 * obs.swath_half_width
+        y_lo = obs.y_min + end
+        y_hi = obs.y_max - end
+        first_end = (np.abs(obs.home_y - y_hi) < np.abs(obs.home_y - y_lo)).astype(np.int64)
+        return lanes, spacing, x0, y_lo, y_hi, first_end
+
+    @staticmethod
+    def _point(w, lanes, spacing, x0, y_lo, y_hi, first_end):
+        lane = np.minimum(w // 2, lanes - 1)
+        entry = first_end ^ (lane % 2)
+        end = np.where(w % 2 == 0, entry, 1 - entry)
+        x = x0 + (lane + 0.5) * spacing
+        y = np.where(end == 0, y_lo, y_hi)
+        return x, y
+
+    def tick(self, agents, ctx, ports):
+        obs = ctx.observations
+        lanes, spacing, x0, y_lo, y_hi, first_end = self._geometry(obs, ports["lane_spacing"])
+        live = agents & obs.alive
+        starting = live & (self.waypoint < 0)
+        if starting.any():
+            # Start at the first lane end, or on the first leg if the vehicle is already on it.
+            ex, ey = self._point(np.zeros_like(self.waypoint), lanes, spacing, x0, y_lo, y_hi, first_end)
+            nx, ny = self._point(np.ones_like(self.waypoint), lanes, spacing, x0, y_lo, y_hi, first_end)
+            leg = np.maximum(np.hypot(nx - ex, ny - ey), 1e-9)
+            along = ((obs.x - ex) * (nx - ex) + (obs.y - ey) * (ny - ey)) / leg
+            lateral = np.abs((obs.x - ex) * (ny - ey) - (obs.y - ey) * (nx - ex)) / leg
+            on_leg = (along > -LEG_ACCEPT) & (lateral < 0.5 * spacing)
+            self.waypoint[starting] = np.where(on_leg, 1, 0)[starting]
+            self.from_x[starting] = np.where(on_leg, ex, obs.x)[starting]
+            self.from_y[starting] = np.where(on_leg, ey, obs.y)[starting]
+        total = 2 * lanes
+        w = self.waypoint
+        bx, by = self._point(w, lanes, spacing, x0, y_lo, y_hi, first_end)
+        ax, ay = self.from_x, self.from_y
+        seg = np.maximum(np.hypot(bx - ax, by - ay), 1e-9)
+        ux, uy = (bx - ax) / seg, (by - ay) / seg
+        along = (obs.x - ax) * ux + (obs.y - ay) * uy
+        arrived = live & (w < total) & ((along >= seg - LEG_ACCEPT) | (distance_to(obs, bx, by) < LEG_ACCEPT))
+        if arrived.any():
+            self.from_x[arrived] = bx[arrived]
+            self.from_y[arrived] = by[arrived]
+            self.waypoint[arrived] += 1
+            w = self.waypoint
+            bx, by = self._point(w, lanes, spacing, x0, y_lo, y_hi, first_end)
+            ax, ay = self.from_x, self.from_y
+            seg = np.maximum(np.hypot(bx - ax, by - ay), 1e-9)
+            ux, uy = (bx - ax) / seg, (by - ay) / seg
+            along = (obs.x - ax) * ux + (obs.y - ay) * uy
+        done = w >= total
+        aim = np.minimum(np.maximum(along, 0.0) + LOS_AHEAD, seg)
+        tx, ty = ax + aim * ux, ay + aim * uy
+        heading = np.arctan2(ty - obs.y, tx - obs.x)
+        drive(obs, live & ~done, speed=ports["speed"], heading=heading, code=self.code, goal=(bx, by))
+        return status(obs.alive & done, running=obs.alive & ~done)
+

@@ -1,0 +1,459 @@
+"""What a team's leaves know about the world: per-agent observation arrays.
+
+Leaves (conditions and actions) never see the simulator. They see an
+`Observation`: flat numpy arrays with one entry per *agent*, an agent being
+one vehicle of the team in one of S independent runs (agent `a` is vehicle
+`a % team_size` of the team in run `a // team_size`). The same leaves then
+serve the batched rollouts (S runs of one scenario, built here from the
+batch world's numpy outputs) and the rospy executive (S = 1, built from the
+fleet topics), because both fill the same `WorldSnapshot`.
+
+What an agent observes, and nothing more:
+
+- its own state (pose, speed, depth, survival, strikes left, energy) and
+  its home point (the start pose);
+- its sonar contacts, nearest first (kind, range, bearing, position,
+  radius), with the velocity of vehicle contacts estimated by differencing
+  consecutive observations of the same contact;
+- its team over acoustic comms (range `comms_range`): teammates' positions
+  and search goals, and their classifications of the contacts it holds
+  (`contact_shared_kind`, what JudgeTargetType reads). The team's coverage
+  map is treated as shared knowledge (each vehicle's swath record is small
+  and is relayed through the team);
+- the operating area (a mission fact, not a sensor reading).
+
+The focus contact. The default library's leaves act on one contact, "the
+nearest contact the sonar holds". Teammates are known over comms and would
+otherwise mask every real target in a formation, so friends come last:
+the focus is the nearest held contact not classified FRIEND, and only when
+every held contact is a friend, the nearest friend. All focus quantities
+are precomputed once per tick here, so a leaf costs a few array operations.
+
+Commands. An observation also carries the team's command channel for this
+tick: `cmd_speed`, `cmd_heading`, `cmd_depth` start as NaN ("no command")
+and the actions that run write their agents' set-points into them; NaN
+speed means the vehicle gets no command this tick, so the simulator's
+command-hold limit applies (it stops a vehicle left without commands for
+1 s), exactly as on the ROS side. Heading or depth NaN keep the current
+set-point. Strikes go through `effectors.strike(agents, targets)`, which
+the rollout (or the executive) connects to the world and which answers
+with the world's strike result codes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+UNKNOWN = 0
+OBSTACLE = 1
+FRIEND = 2
+ENEMY = 3
+KIND_NAMES = {"unknown": UNKNOWN, "obstacle": OBSTACLE, "friend": FRIEND, "enemy": ENEMY}
+
+# Strike result codes of the world (auv::StrikeResult).
+STRIKE_MISS = 0
+STRIKE_HIT = 1
+STRIKE_DESTROYED = 2
+
+_FAR = 1.0e9
+
+
+def wrap_angle(a):
+    """Angles wrapped to (-pi, pi]."""
+    return np.pi - np.mod(np.pi - a, 2.0 * np.pi)
+
+
+@dataclass
+class WorldSnapshot:
+    """The raw world facts one observation is built from, for all S runs.
+
+    Vehicle arrays are (S, V) over every vehicle of the scenario; contact
+    arrays are (S, V, K), nearest first, `contact_count` (S, V) of them
+    valid; `coverage` is the team's visit-count grid (S, ny, nx), row j
+    covering y in [y_min + j c, y_min + (j+1) c), or an object whose
+    `grid()` returns it (read only if a leaf needs the map this tick);
+    `coverage_fraction` (S,) the team's covered fraction, computed from the
+    grid when not given.
+    """
+
+    time: float
+    x: np.ndarray
+    y: np.ndarray
+    yaw: np.ndarray
+    speed: np.ndarray
+    depth: np.ndarray
+    alive: np.ndarray
+    survival: np.ndarray
+    capacity: np.ndarray
+    energy: np.ndarray
+    contact_count: np.ndarray
+    contact_kind: np.ndarray
+    contact_range: np.ndarray
+    contact_bearing: np.ndarray
+    contact_x: np.ndarray
+    contact_y: np.ndarray
+    contact_radius: np.ndarray
+    contact_vehicle: np.ndarray
+    contact_obstacle: np.ndarray
+    coverage: object = None
+    coverage_fraction: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class TeamLayout:
+    """Which vehicles of the scenario the team's agents are, and the mission facts they know."""
+
+    team: str
+    n_runs: int
+    vehicle_indices: np.ndarray      # (Vt,) indices into the scenario's vehicle list
+    n_vehicles: int                  # V, all vehicles of the scenario
+    n_obstacles: int
+    home_x: np.ndarray               # (Vt,)
+    home_y: np.ndarray
+    max_speed: np.ndarray            # (Vt,)
+    x_min: float
+    x_max: float
+    y_min: float
+    y_max: float
+    sonar_range: float
+    strike_range: float
+    comms_range: float
+    swath_half_width: float
+    cell_size: float
+    target_kinds: np.ndarray         # (V + O,) what this team's sonar classifies each target as
+
+    @property
+    def team_size(self) -> int:
+        return int(len(self.vehicle_indices))
+
+    @property
+    def n_agents(self) -> int:
+        return self.n_runs * self.team_size
+
+    @staticmethod
+    def from_scenario(scenario, team: str, n_runs: int) -> "TeamLayout":
+        members = scenario.team_vehicles(team)
+        if not members:
+            raise ValueError(f"team '{team}' has no vehicles")
+        n_obstacles = len(scenario.obstacles)
+        a = scenario.area
+        kinds = [FRIEND if v.team == team else ENEMY for v in scenario.vehicles] + [OBSTACLE] * n_obstacles
+        return TeamLayout(
+            team=team, n_runs=n_runs,
+            vehicle_indices=np.array([v.index for v in members], dtype=np.int64),
+            n_vehicles=len(scenario.vehicles), n_obstacles=n_obstacles,
+            home_x=np.array([v.start[0] for v in members]), home_y=np.array([v.start[1] for v in members]),
+            max_speed=np.array([v.max_speed for v in members]),
+            x_min=a.x_min, x_max=a.x_max, y_min=a.y_min, y_max=a.y_max,
+            sonar_range=scenario.sonar_range, strike_range=scenario.strike_range,
+            comms_range=scenario.comms_range, swath_half_width=scenario.swath_half_width,
+            cell_size=scenario.cell_size, target_kinds=np.array(kinds, dtype=np.uint8))
+
+
+class StrikeChannel:
+    """The effector interface: how a Strike leaf asks the world to fire.
+
+    The rollout or the executive supplies `fire(agent_indices, target_vehicles)`
+    returning the world's result code per request. Without a world (a leaf
+    test) `fire` is a callable the test provides.
+    """
+
+    def __init__(self, fire=None):
+        self._fire = fire
+
+    def strike(self, agents: np.ndarray, targets: np.ndarray) -> np.ndarray:
+        if self._fire is None:
+            raise RuntimeError("no strike effector is connected to this observation")
+        return np.asarray(self._fire(agents, targets), dtype=np.int64)
+
+
+class Observation:
+    """Per-agent observation arrays of one team for one tick (see the module doc).
+
+    One object lives for a whole run: `update(snapshot)` refreshes the
+    sensor fields in place and clears the command channel, while the
+    memory that outlives a tick (last commanded speed, navigation goals,
+    the previous tick's contacts for velocity estimates) stays.
+
+    Own state, contacts and the focus contact are computed on every
+    update. Everything else (teammates and comms links, shared
+    classifications, contact velocities, the obstacle-like contacts, the
+    coverage map) is worked out the first time a leaf reads it in a tick
+    and kept until the next update, so a tree pays only for what its
+    leaves look at.
+    """
+
+    # Derived fields computed on first access in a tick: field -> method that sets it.
+    _LAZY = {
+        "team_x": "_teammates", "team_y": "_teammates", "team_alive": "_teammates", "comms": "_teammates",
+        "contact_target": "_shared_kinds", "contact_shared_kind": "_shared_kinds",
+        "focus_shared_kind": "_shared_kinds",
+        "contact_vx": "_contact_velocities", "contact_vy": "_contact_velocities",
+        "focus_vx": "_contact_velocities", "focus_vy": "_contact_velocities",
+        "obstacle_like": "_obstacles", "nearest_enemy_range": "_enemies",
+        "coverage": "_coverage_grid",
+    }
+
+    def __init__(self, layout: TeamLayout, effectors: StrikeChannel | None = None):
+        self.layout = layout
+        lay = layout
+        S, Vt = lay.n_runs, lay.team_size
+        N = S * Vt
+        self.n_agents = N
+        self.n_runs = S
+        self.team_size = Vt
+        self.agent_run = np.repeat(np.arange(S), Vt)
+        self.index_in_team = np.tile(np.arange(Vt), S)
+        self.vehicle_index = np.tile(lay.vehicle_indices, S)
+        self.home_x = np.tile(lay.home_x, S)
+        self.home_y = np.tile(lay.home_y, S)
+        self.max_speed = np.tile(lay.max_speed, S)
+        self.x_min, self.x_max, self.y_min, self.y_max = lay.x_min, lay.x_max, lay.y_min, lay.y_max
+        self.sonar_range = lay.sonar_range
+        self.strike_range = lay.strike_range
+        self.comms_range = lay.comms_range
+        self.swath_half_width = lay.swath_half_width
+        self.cell_size = lay.cell_size
+        self.effectors = effectors or StrikeChannel()
+        idx = lay.vehicle_indices
+        contiguous = len(idx) > 0 and np.array_equal(idx, np.arange(idx[0], idx[0] + len(idx)))
+        self._select = slice(int(idx[0]), int(idx[0]) + len(idx)) if contiguous else idx
+        self.time = 0.0
+        self.dt = 0.0  # time since the previous update
+        # Command channel (cleared by update()).
+        self.cmd_speed = np.full(N, np.nan)
+        self.cmd_heading = np.full(N, np.nan)
+        self.cmd_depth = np.full(N, np.nan)
+        self.action_code = np.zeros(N, dtype=np.int16)   # which action ran this tick (0: none)
+        # Memory across ticks.
+        self.last_speed_cmd = np.zeros(N)
+        self.goal_x = np.full(N, np.nan)
+        self.goal_y = np.full(N, np.nan)
+        # Search goals, shared with the team (the cooperative search's intent messages).
+        self.search_goal_x = np.full(N, np.nan)
+        self.search_goal_y = np.full(N, np.nan)
+        self.cache: dict = {}   # per-tick derived data leaves share (cleared by update())
+        self.static: dict = {}  # derived data that never changes during a run (layouts)
+        self._rows = np.arange(N)
+        self._previous = None    # (time, contact_vehicle, contact_x, contact_y) of the last update
+        self._snapshot = None
+        self.started = False
+
+    def __getattr__(self, name: str):
+        method = Observation._LAZY.get(name)
+        if method is None or "_snapshot" not in self.__dict__ or self.__dict__["_snapshot"] is None:
+            raise AttributeError(f"'Observation' has no attribute '{name}'")
+        getattr(self, method)()
+        return self.__dict__[name]
+
+    # -- building -------------------------------------------------------------------------
+
+    def update(self, snap: WorldSnapshot) -> None:
+        """Refresh every sensor field from `snap` and clear this tick's commands."""
+        N = self.n_agents
+        sel = self._select
+        for name in Observation._LAZY:
+            self.__dict__.pop(name, None)
+        if self.started:
+            self._previous = (self.time, self.contact_vehicle, self.contact_x, self.contact_y)
+        self.dt = snap.time - self.time if self.started else 0.0
+        self.time = float(snap.time)
+        self._snapshot = snap
+        self.x = snap.x[:, sel].reshape(N)
+        self.y = snap.y[:, sel].reshape(N)
+        self.yaw = snap.yaw[:, sel].reshape(N)
+        self.speed = snap.speed[:, sel].reshape(N)
+        self.depth = snap.depth[:, sel].reshape(N)
+        self.alive = snap.alive[:, sel].reshape(N).astype(bool, copy=False)
+        self.survival = snap.survival[:, sel].reshape(N)
+        self.capacity = snap.capacity[:, sel].reshape(N)
+        self.energy = snap.energy[:, sel].reshape(N)
+        if not self.started:
+            self.last_speed_cmd = self.speed.copy()
+            self.started = True
+
+        K = snap.contact_kind.shape[2]
+        self.n_slots = K
+        count = snap.contact_count[:, sel].reshape(N)
+        valid = np.arange(K)[None, :] < count[:, None]
+        self.contact_valid = valid
+        self.contact_kind = snap.contact_kind[:, sel].reshape(N, K)          # UNKNOWN past count
+        self.contact_range = np.where(valid, snap.contact_range[:, sel].reshape(N, K), _FAR)
+        self.contact_bearing = snap.contact_bearing[:, sel].reshape(N, K)
+        self.contact_x = snap.contact_x[:, sel].reshape(N, K)
+        self.contact_y = snap.contact_y[:, sel].reshape(N, K)
+        self.contact_radius = snap.contact_radius[:, sel].reshape(N, K)
+        self.contact_vehicle = snap.contact_vehicle[:, sel].reshape(N, K)    # -1 past count
+        self.contact_obstacle = snap.contact_obstacle[:, sel].reshape(N, K)
+        self._focus()
+        if snap.coverage_fraction is not None:
+            self.covered_fraction_run = np.asarray(snap.coverage_fraction, dtype=float)
+        elif snap.coverage is None:
+            self.covered_fraction_run = np.zeros(self.n_runs)
+        else:
+            cov = self.coverage
+            self.covered_fraction_run = (cov > 0).reshape(self.n_runs, -1).mean(axis=1)
+        self.covered_fraction = self.covered_fraction_run[self.agent_run]
+        self.cmd_speed.fill(np.nan)
+        self.cmd_heading.fill(np.nan)
+        self.cmd_depth.fill(np.nan)
+        self.action_code.fill(0)
+        self.cache.clear()
+
+    def _focus(self) -> None:
+        N, K = self.n_agents, self.n_slots
+        if K == 0:
+            self.has_focus = np.zeros(N, dtype=bool)
+            self.focus_slot = np.full(N, -1)
+            self.focus_range = np.full(N, _FAR)
+            zeros = np.zeros(N)
+            self.focus_bearing = self.focus_x = self.focus_y = self.focus_radius = zeros
+            self.focus_kind = np.zeros(N, dtype=np.int64)
+            self.focus_vehicle = np.full(N, -1)
+            return
+        rng = self.contact_range
+        key = np.where(self.contact_kind == FRIEND, rng + 2.0 * _FAR, rng)
+        key = np.where(self.contact_valid, key, 4.0 * _FAR)
+        slot = np.argmin(key, axis=1)
+        take = (self._rows, slot)
+        has = self.contact_valid[take]
+        self.has_focus = has
+        self.focus_slot = np.where(has, slot, -1)
+        self._focus_take = take
+        self.focus_range = rng[take]
+        self.focus_bearing = self.contact_bearing[take]
+        self.focus_kind = np.where(has, self.contact_kind[take], UNKNOWN)
+        self.focus_x = self.contact_x[take]
+        self.focus_y = self.contact_y[take]
+        self.focus_radius = self.contact_radius[take]
+        self.focus_vehicle = np.where(has, self.contact_vehicle[take], -1)
+
+    # -- derived on first use -------------------------------------------------------------
+
+    def _teammates(self) -> None:
+        snap = self._snapshot
+        sel = self._select
+        self.team_x = snap.x[:, sel]                     # (S, Vt)
+        self.team_y = snap.y[:, sel]
+        self.team_alive = snap.alive[:, sel].astype(bool, copy=False)
+        dx = self.team_x[:, :, None] - self.team_x[:, None, :]
+        dy = self.team_y[:, :, None] - self.team_y[:, None, :]
+        link = (dx * dx + dy * dy) <= self.comms_range * self.comms_range
+        link &= self.team_alive[:, :, None] & self.team_alive[:, None, :]
+        self.comms = link                                  # (S, Vt, Vt), diagonal: alive
+
+    def _shared_kinds(self) -> None:
+        """contact_shared_kind: own classification, else a teammate's (in comms) of the same target.
+
+        A classification depends only on the target (an obstacle, a vehicle
+        of this team or of another), so a teammate that has classified a
+        contact knows its kind; what is shared is *whether* a teammate in
+        comms has classified it.
+        """
+        lay = self.layout
+        S, Vt, N, K = self.n_runs, self.team_size, self.n_agents, self.n_slots
+        n_targets = lay.n_vehicles + lay.n_obstacles
+        target = np.where(self.contact_vehicle >= 0, self.contact_vehicle,
+                          np.where(self.contact_obstacle >= 0, lay.n_vehicles + self.contact_obstacle, -1))
+        target = np.where(self.contact_valid, target, -1)
+        self.contact_target = target
+        own = self.contact_kind
+        unknown = self.contact_valid & (own == UNKNOWN)
+        if n_targets == 0 or K == 0 or not unknown.any():
+            self.contact_shared_kind = own
+        else:
+            classified = np.zeros((N, n_targets + 1), dtype=bool)      # last column: no target
+            cols = np.where(self.contact_valid & (own != UNKNOWN), target, n_targets)
+            classified[np.broadcast_to(self._rows[:, None], (N, K)), cols] = True
+            classified = classified[:, :n_targets].reshape(S, Vt, n_targets)
+            known = (self.comms[:, :, :, None] & classified[:, None, :, :]).any(axis=2).reshape(N, n_targets)
+            told = unknown & known[self._rows[:, None], np.clip(target, 0, None)]
+            self.contact_shared_kind = np.where(told, lay.target_kinds[np.clip(target, 0, None)], own)
+        if K:
+            self.focus_shared_kind = np.where(self.has_focus, self.contact_shared_kind[self._focus_take], UNKNOWN)
+        else:
+            self.focus_shared_kind = np.zeros(N, dtype=np.int64)
+
+    def _contact_velocities(self) -> None:
+        """Velocity of vehicle contacts: the change since the same contact was seen last update."""
+        N, K = self.n_agents, self.n_slots
+        vx = np.zeros((N, K))
+        vy = np.zeros((N, K))
+        if self._previous is not None and self.dt > 0 and K:
+            _, prev_vehicle, prev_x, prev_y = self._previous
+            cur = self.contact_vehicle
+            same = (cur[:, :, None] == prev_vehicle[:, None, :]) & (cur[:, :, None] >= 0)   # (N, K, K)
+            seen = same.any(axis=2)
+            at = np.argmax(same, axis=2)
+            rows = self._rows[:, None]
+            vx = np.where(seen, (self.contact_x - prev_x[rows, at]) / self.dt, 0.0)
+            vy = np.where(seen, (self.contact_y - prev_y[rows, at]) / self.dt, 0.0)
+        self.contact_vx = vx
+        self.contact_vy = vy
+        if K:
+            self.focus_vx = np.where(self.has_focus, vx[self._focus_take], 0.0)
+            self.focus_vy = np.where(self.has_focus, vy[self._focus_take], 0.0)
+        else:
+            self.focus_vx = self.focus_vy = np.zeros(N)
+
+    def _obstacles(self) -> None:
+        # Contacts that may be obstacles: classified obstacles, and unclassified echoes with an
+        # extent (the sonar reports a radius for them; a vehicle is a point echo): an unknown
+        # solid object is treated as an obstacle before the dwell has classified it.
+        kind = self.contact_kind
+        self.obstacle_like = self.contact_valid & ((kind == OBSTACLE)
+                                                   | ((kind == UNKNOWN) & (self.contact_radius > 0.0)))
+
+    def _enemies(self) -> None:
+        enemy = self.contact_valid & (self.contact_kind == ENEMY)
+        self.nearest_enemy_range = (np.where(enemy, self.contact_range, _FAR).min(axis=1) if self.n_slots
+                                    else np.full(self.n_agents, _FAR))
+
+    def _coverage_grid(self) -> None:
+        source = self._snapshot.coverage
+        if source is None:
+            self.coverage = None
+        else:
+            self.coverage = source.grid() if hasattr(source, "grid") else np.asarray(source)
+
+    # -- helpers for leaves ---------------------------------------------------------------
+
+    def obstacle_ahead(self, distance, half_angle) -> np.ndarray:
+        """(N,) True where an obstacle-like contact's edge is within `distance` inside the sector."""
+        solid = self.obstacle_like
+        if not solid.any():
+            return np.zeros(self.n_agents, dtype=bool)
+        rel = np.abs(wrap_angle(self.contact_bearing - self.yaw[:, None]))
+        centre = self.contact_range + self.contact_radius
+        widen = np.arctan2(self.contact_radius, np.maximum(centre, 1e-6))
+        dist = np.asarray(distance)
+        half = np.asarray(half_angle)
+        if dist.ndim:
+            dist = dist[:, None]
+        if half.ndim:
+            half = half[:, None]
+        hit = solid & (self.contact_range <= dist) & (rel <= half + widen)
+        return hit.any(axis=1)
+
+    def nearest_obstacle_edge(self) -> np.ndarray:
+        """(N,) distance to the edge of the nearest obstacle-like contact (far if none)."""
+        return np.where(self.obstacle_like, self.contact_range, _FAR).min(axis=1)
+
+    def boundary_distance(self) -> np.ndarray:
+        """(N,) distance to the nearest edge of the operating area (negative outside)."""
+        return np.minimum(np.minimum(self.x - self.x_min, self.x_max - self.x),
+                          np.minimum(self.y - self.y_min, self.y_max - self.y))
+
+    def command(self, agents: np.ndarray, *, speed=None, heading=None, depth=None, code: int = 0) -> None:
+        """Write set-points for `agents` (bool (N,)); scalars or (N,) arrays; None leaves a field."""
+        if speed is not None:
+            np.copyto(self.cmd_speed, speed, where=agents)
+            np.copyto(self.last_speed_cmd, speed, where=agents)
+        if heading is not None:
+            np.copyto(self.cmd_heading, heading, where=agents)
+        if depth is not None:
+            np.copyto(self.cmd_depth, depth, where=agents)
+        if code:
+            self.action_code[agents] = code

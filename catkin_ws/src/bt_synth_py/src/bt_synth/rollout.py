@@ -1,0 +1,418 @@
+"""Batched rollouts: a tree ticked for every vehicle of S seeded scenario runs at once.
+
+A rollout answers "what does this tree make the team do in this scenario?"
+with numbers. It builds one C++ batch world of S independent runs
+(`auv_world.Batch`, one seed each), one engine batch per team (all the
+team's vehicles of all runs: S x V_team agents, so every leaf runs once
+per tick for the whole team of every run) and then repeats, every
+`control_period` seconds of sim time until the time budget:
+
+1. read the world (states, contacts, coverage) into each team's
+   `Observation` (one `WorldSnapshot`, numpy in, numpy out);
+2. tick each team's tree once (the designed team runs the tree under test,
+   every other team the tree the scenario gives it); strikes are fired
+   during the tick through the observation's strike channel, teams taking
+   turns at going first so neither gets the first shot every tick;
+3. send every commanded set-point to the world (NaN speed = no command:
+   the world's 1 s command-hold limit then stops the vehicle);
+4. step the physics `control_period / physics_dt` times and drain the
+   world's events into per-run counters.
+
+Every world operation of 2-4 can be recorded (`record=True`) and replayed
+on a fresh batch with `replay(...)`: the world alone, given the same
+commands and strikes, must give the same coverage and events, which pins
+down that the rollout measures the world and nothing else.
+
+Seeds. Run k of a rollout with seed K uses world seed
+`SeedSequence([K, scenario.seed]).generate_state(S)[k]`: the same (K, S)
+give the same worlds, bit for bit, and different K give unrelated worlds.
+
+`on_tick(k, time, snapshot, teams)`, if given, is called after the trees
+have been ticked and before the world steps (plots, traces, debugging).
+
+Per-run metrics (`RunMetrics`, arrays of shape (S,)): coverage and overlap
+of the designed team's map, the paper's Eq. 2 value, the fraction of time
+the target is held on the team's sonar, detections, strikes, hits,
+survival, disabled vehicles on both sides, collisions, out-of-bounds
+exits, the interception time and closest approach (hunting), and the
+response time from an enemy classification to the first reacting action.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from bt_synth.engine import compile_tree
+from bt_synth.groot import read_tree_file
+from bt_synth.leaves.registry import ACTION_CODES, default_registry
+from bt_synth.observation import (ENEMY, STRIKE_DESTROYED, STRIKE_HIT, STRIKE_MISS, Observation, StrikeChannel,
+                                  TeamLayout, WorldSnapshot)
+from bt_synth.scenario import Scenario, world_module
+from bt_synth.tree import BehaviorTree
+
+REACTION_CODES = frozenset(ACTION_CODES[a] for a in ("Pursue", "Strike", "Track", "EvadeThreat"))
+
+
+def world_seeds(seed: int, scenario_seed: int, runs: int) -> list[int]:
+    """The world seed of each run (see the module docstring)."""
+    state = np.random.SeedSequence([int(seed), int(scenario_seed)]).generate_state(runs, dtype=np.uint64)
+    return [int(s) for s in state]
+
+
+@dataclass
+class RunMetrics:
+    """Per-run outcomes of a rollout; every field is an (S,) array."""
+
+    coverage: np.ndarray
+    overlap: np.ndarray
+    eq2: np.ndarray
+    target_held: np.ndarray
+    detections: np.ndarray
+    classifications: np.ndarray
+    strikes: np.ndarray
+    hits: np.ndarray
+    survival: np.ndarray
+    disabled: np.ndarray
+    enemies_disabled: np.ndarray
+    collisions: np.ndarray
+    out_of_bounds: np.ndarray
+    intercept_time: np.ndarray
+    closest_approach: np.ndarray
+    initial_distance: np.ndarray
+    response_time: np.ndarray
+    reactions: np.ndarray
+    duration: np.ndarray
+
+    def unsafe_runs(self) -> np.ndarray:
+        return (self.collisions > 0) | (self.out_of_bounds > 0)
+
+    def summary(self) -> dict:
+        """Mean (and for counts, total) over runs, as plain floats for printing and JSON."""
+        out = {}
+        for name, values in self.__dict__.items():
+            finite = values[np.isfinite(values)] if values.dtype.kind == "f" else values
+            out[name] = float(np.mean(finite)) if len(finite) else None
+        out["unsafe_runs"] = int(self.unsafe_runs().sum())
+        return out
+
+
+@dataclass
+class RolloutResult:
+    metrics: RunMetrics
+    seeds: list[int]
+    ticks: int
+    vehicle_steps: int
+    operations: list = field(default_factory=list, repr=False)
+
+
+@dataclass
+class TeamRun:
+    """One team in a rollout: its tree instance, observation and world indices."""
+
+    name: str
+    team_index: int
+    vehicles: slice               # the team's columns in (S, V) world arrays
+    observation: Observation
+    instance: object
+    strikes: np.ndarray           # (S,) strikes fired by the team, per run
+    hits: np.ndarray
+
+
+def load_team_trees(scenario: Scenario, tree: BehaviorTree, catalogue) -> dict[str, BehaviorTree]:
+    """The designed team's tree plus every other team's tree from the scenario's mission."""
+    mission = scenario.require_mission()
+    trees = {mission.team: tree}
+    for team, path in mission.opponent_trees.items():
+        trees[team] = read_tree_file(path, catalogue)
+    return trees
+
+
+class Rollout:
+    """S seeded runs of a scenario with the given trees (see the module docstring)."""
+
+    def __init__(self, scenario: Scenario, trees: dict[str, BehaviorTree], catalogue, *, runs: int, seed: int,
+                 control_period: float | None = None, physics_dt: float | None = None,
+                 time_budget: float | None = None, registry=None, record: bool = False,
+                 compiled: dict | None = None, on_tick=None):
+        mission = scenario.require_mission()
+        self.scenario = scenario
+        self.mission = mission
+        self.runs = int(runs)
+        self.seed = int(seed)
+        self.control_period = float(control_period or mission.control_period)
+        self.physics_dt = float(physics_dt or mission.physics_dt)
+        self.time_budget = float(time_budget or scenario.time_budget)
+        steps = self.control_period / self.physics_dt
+        if abs(steps - round(steps)) > 1e-6 * steps or round(steps) < 1:
+            raise ValueError(f"control period {self.control_period:g} s is not a whole multiple of the "
+                             f"physics step {self.physics_dt:g} s")
+        self.steps_per_tick = int(round(steps))
+        self.n_ticks = int(math.ceil(self.time_budget / self.control_period - 1e-9))
+        self.record = record
+        self.on_tick = on_tick
+        self.registry = registry or default_registry()
+        missing = [t for t in scenario.teams if t not in trees]
+        if missing:
+            raise ValueError("no tree for team(s) " + ", ".join(missing))
+        self.trees = trees
+        self.catalogue = catalogue
+        self.compiled = compiled or {team: compile_tree(t, catalogue=catalogue, leaves=self.registry)
+                                     for team, t in trees.items()}
+
+    # -- running ----------------------------------------------------------------------------
+
+    def run(self) -> RolloutResult:
+        auv_world = world_module()
+        sc = self.scenario
+        S = self.runs
+        seeds = world_seeds(self.seed, sc.seed, S)
+        batch = auv_world.Batch(str(sc.path), seeds, dt=self.physics_dt)
+        ops: list = []
+        V = batch.num_vehicles
+        designed = sc.teams.index(self.mission.team)
+        teams = [self._team(batch, name, index, ops) for index, name in enumerate(sc.teams)]
+        tally = _Tally(sc, self.mission, S, teams[designed].vehicles)
+        speed = np.full((S, V), np.nan)
+        heading = np.full((S, V), np.nan)
+        depth = np.full((S, V), np.nan)
+        ticks = 0
+        for k in range(self.n_ticks):
+            now = k * self.control_period
+            snap = self._snapshot(batch, now)
+            tally.observe(snap, now)
+            coverage = _CoverageReader(batch)
+            for team in (teams if k % 2 == 0 else teams[::-1]):
+                team.observation.update(self._team_snapshot(snap, coverage, team))
+                team.instance.tick_once(time=now, observations=team.observation)
+            for team in teams:
+                obs, columns = team.observation, team.vehicles
+                speed[:, columns] = obs.cmd_speed.reshape(S, -1)
+                heading[:, columns] = obs.cmd_heading.reshape(S, -1)
+                depth[:, columns] = obs.cmd_depth.reshape(S, -1)
+            tally.actions(teams[designed].observation.action_code, now)
+            if self.on_tick is not None:
+                self.on_tick(k, now, snap, teams)
+            batch.set_commands(speed, heading, depth)
+            batch.step(self.steps_per_tick)
+            if self.record:
+                ops.append(("commands", speed.copy(), heading.copy(), depth.copy()))
+                ops.append(("step", self.steps_per_tick))
+            ticks += 1
+            if tally.all_intercepted():
+                break
+        cov, ovl = batch.coverage_fractions()
+        metrics = tally.metrics(batch.states(), np.asarray(cov)[:, designed], np.asarray(ovl)[:, designed],
+                                teams[designed], ticks * self.control_period, ticks)
+        return RolloutResult(metrics=metrics, seeds=seeds, ticks=ticks,
+                             vehicle_steps=ticks * self.steps_per_tick * S * V, operations=ops)
+
+    def _team(self, batch, name: str, index: int, ops: list) -> TeamRun:
+        sc = self.scenario
+        layout = TeamLayout.from_scenario(sc, name, self.runs)
+        S, V = self.runs, len(sc.vehicles)
+        indices = layout.vehicle_indices
+        vehicles = slice(int(indices[0]), int(indices[-1]) + 1)   # the C++ parser lists vehicles team by team
+        record = self.record
+
+        strikes = np.zeros(S)
+        hits = np.zeros(S)
+
+        def fire(agents: np.ndarray, targets: np.ndarray) -> np.ndarray:
+            runs = agents // layout.team_size
+            shooters = indices[agents % layout.team_size]
+            grid = np.full((S, V), -1, dtype=np.int64)
+            grid[runs, shooters] = targets
+            result = np.asarray(batch.strike(grid))
+            if record:
+                ops.append(("strike", grid))
+            mine = result[runs, shooters]
+            np.add.at(strikes, runs, (mine >= STRIKE_MISS) & (mine <= STRIKE_DESTROYED))
+            np.add.at(hits, runs, (mine == STRIKE_HIT) | (mine == STRIKE_DESTROYED))
+            return mine
+
+        obs = Observation(layout, StrikeChannel(fire))
+        instance = self.compiled[name].instantiate(layout.n_agents)
+        return TeamRun(name=name, team_index=index, vehicles=vehicles, observation=obs, instance=instance,
+                       strikes=strikes, hits=hits)
+
+    @staticmethod
+    def _snapshot(batch, now: float) -> WorldSnapshot:
+        st = batch.states()
+        ct = batch.contacts()
+        return WorldSnapshot(
+            time=now, x=st["x"], y=st["y"], yaw=st["yaw"], speed=st["u"], depth=st["depth"],
+            alive=st["alive"], survival=st["survival"], capacity=st["capacity"], energy=st["energy"],
+            contact_count=ct["count"], contact_kind=ct["kind"], contact_range=ct["range"],
+            contact_bearing=ct["bearing"], contact_x=ct["x"], contact_y=ct["y"], contact_radius=ct["radius"],
+            contact_vehicle=ct["vehicle"], contact_obstacle=ct["obstacle"], coverage=None)
+
+    @staticmethod
+    def _team_snapshot(snap: WorldSnapshot, coverage: "_CoverageReader", team: TeamRun) -> WorldSnapshot:
+        return dataclasses.replace(snap, coverage=coverage.team(team.team_index),
+                                   coverage_fraction=coverage.fractions[:, team.team_index])
+
+
+class _Tally:
+    """The per-run metric accumulators of a rollout (what the world and the team did)."""
+
+    def __init__(self, scenario: Scenario, mission, runs: int, own: slice):
+        S = runs
+        V = len(scenario.vehicles)
+        self.S, self.V = S, V
+        self.own = own
+        self.own_mask = np.zeros(V, dtype=bool)
+        self.own_mask[own] = True
+        self.L = np.array([v.L for v in scenario.vehicles], dtype=float)
+        self.n_targets = V + len(scenario.obstacles)
+        Vo = own.stop - own.start
+        self.was_held = np.zeros((S, Vo, self.n_targets), dtype=bool)
+        self.was_classified = np.zeros((S, Vo, self.n_targets), dtype=bool)
+        self.detections = np.zeros(S)
+        self.classifications = np.zeros(S)
+        self.pending = np.full((S, Vo), np.nan)        # time of an unanswered enemy classification
+        self.response_sum = np.zeros(S)
+        self.reactions = np.zeros(S)
+        reacting = np.zeros(max(ACTION_CODES.values()) + 1, dtype=bool)
+        reacting[list(REACTION_CODES)] = True
+        self.reacting = reacting
+        self.target = scenario.vehicle(mission.target).index if mission.target else -1
+        self.intercept_range = mission.intercept_range
+        self.held_ticks = np.zeros(S)
+        self.intercept_time = np.full(S, np.nan)
+        self.closest = np.full(S, np.inf)
+        self.initial = np.full(S, np.nan)
+        self.started = False
+
+    def observe(self, snap: WorldSnapshot, now: float) -> None:
+        """Contacts acquired and classified since the last tick; the target's distance."""
+        held, kind = self._contacts_seen(snap)
+        classified = held & (kind != 0)
+        new_held = held & ~self.was_held
+        new_classified = classified & ~self.was_classified
+        self.detections += new_held.sum(axis=(1, 2))
+        self.classifications += new_classified.sum(axis=(1, 2))
+        enemy_now = (new_classified & (kind == ENEMY)).any(axis=2)
+        self.pending = np.where(enemy_now & np.isnan(self.pending), now, self.pending)
+        self.was_held, self.was_classified = held, classified
+        target = self.target
+        if target < 0:
+            return
+        own = self.own
+        K = snap.contact_vehicle.shape[2]
+        on_sonar = (snap.contact_vehicle[:, own] == target) & (
+            np.arange(K)[None, None, :] < snap.contact_count[:, own, None])
+        self.held_ticks += on_sonar.any(axis=(1, 2))
+        d = np.hypot(snap.x[:, own] - snap.x[:, target:target + 1], snap.y[:, own] - snap.y[:, target:target + 1])
+        d = np.where(snap.alive[:, own], d, np.inf)
+        d = d[np.arange(self.S), np.argmin(d, axis=1)]
+        if not self.started:
+            self.initial[:] = d
+            self.started = True
+        self.closest = np.minimum(self.closest, d)
+        if self.intercept_range > 0:
+            newly = np.isnan(self.intercept_time) & (d <= self.intercept_range)
+            self.intercept_time[newly] = now
+
+    def actions(self, action_code: np.ndarray, now: float) -> None:
+        """Response times: a reacting action run by a vehicle with an unanswered classification."""
+        reacted = self.reacting[action_code].reshape(self.S, -1)
+        answered = reacted & np.isfinite(self.pending)
+        if answered.any():
+            self.response_sum += np.where(answered, now - self.pending, 0.0).sum(axis=1)
+            self.reactions += answered.sum(axis=1)
+            self.pending[answered] = np.nan
+
+    def all_intercepted(self) -> bool:
+        return self.intercept_range > 0 and self.target >= 0 and bool(np.isfinite(self.intercept_time).all())
+
+    def metrics(self, final: dict, coverage, overlap, designed: TeamRun, elapsed: float, ticks: int) -> RunMetrics:
+        own, mask = self.own, self.own_mask
+        alive = final["alive"].astype(bool)
+        v = np.where(alive, final["survival"], 0.0)
+        red_value = (self.L[mask][None, :] * v[:, mask]).sum(axis=1)
+        blue_value = (self.L[~mask][None, :] * v[:, ~mask]).sum(axis=1)
+        eq2 = (red_value - blue_value) / max(self.L[mask].sum(), 1e-12)
+        if self.intercept_range > 0:
+            duration = np.where(np.isfinite(self.intercept_time), self.intercept_time, elapsed)
+        else:
+            duration = np.full(self.S, elapsed)
+        return RunMetrics(
+            coverage=np.array(coverage, dtype=float), overlap=np.array(overlap, dtype=float),
+            eq2=eq2, target_held=self.held_ticks / max(ticks, 1),
+            detections=self.detections, classifications=self.classifications,
+            strikes=designed.strikes.copy(), hits=designed.hits.copy(),
+            survival=final["survival"][:, own].mean(axis=1),
+            disabled=(~alive[:, own]).sum(axis=1).astype(float),
+            enemies_disabled=(~alive[:, ~mask]).sum(axis=1).astype(float),
+            collisions=final["collisions"][:, own].sum(axis=1).astype(float),
+            out_of_bounds=final["out_of_bounds"][:, own].sum(axis=1).astype(float),
+            intercept_time=self.intercept_time, closest_approach=self.closest, initial_distance=self.initial,
+            response_time=np.where(self.reactions > 0, self.response_sum / np.maximum(self.reactions, 1), np.nan),
+            reactions=self.reactions, duration=duration)
+
+    def _contacts_seen(self, snap: WorldSnapshot) -> tuple[np.ndarray, np.ndarray]:
+        """(held, kind), each (S, Vo, targets): what the sonar of each own vehicle holds now."""
+        own, n_targets = self.own, self.n_targets
+        count = snap.contact_count[:, own]
+        kind_in = snap.contact_kind[:, own]
+        S, Vo, K = kind_in.shape
+        valid = np.arange(K)[None, None, :] < count[:, :, None]
+        target = np.where(snap.contact_vehicle[:, own] >= 0, snap.contact_vehicle[:, own],
+                          self.V + snap.contact_obstacle[:, own])
+        target = np.where(valid & (target >= 0), target, n_targets)
+        held = np.zeros((S, Vo, n_targets + 1), dtype=bool)
+        kind = np.zeros((S, Vo, n_targets + 1), dtype=np.uint8)
+        s_idx = np.arange(S)[:, None, None]
+        v_idx = np.arange(Vo)[None, :, None]
+        held[s_idx, v_idx, target] = True
+        kind[s_idx, v_idx, target] = kind_in
+        return held[:, :, :n_targets], kind[:, :, :n_targets]
+
+
+class _CoverageReader:
+    """This tick's coverage: fractions always, the grids only if a leaf asks for a map."""
+
+    def __init__(self, batch):
+        self.batch = batch
+        self.fractions = np.asarray(batch.coverage_fractions()[0])
+        self._grids = None
+
+    def grids(self) -> np.ndarray:
+        if self._grids is None:
+            self._grids = np.asarray(self.batch.coverage())
+        return self._grids
+
+    def team(self, index: int) -> "_TeamCoverage":
+        return _TeamCoverage(self, index)
+
+
+class _TeamCoverage:
+    __slots__ = ("reader", "index")
+
+    def __init__(self, reader: _CoverageReader, index: int):
+        self.reader = reader
+        self.index = index
+
+    def grid(self) -> np.ndarray:
+        return self.reader.grids()[:, self.index]
+
+
+def replay(scenario: Scenario, seeds: list[int], physics_dt: float, operations: list):
+    """Apply recorded world operations to a fresh batch; return it (for comparison)."""
+    auv_world = world_module()
+    batch = auv_world.Batch(str(scenario.path), seeds, dt=physics_dt)
+    for op in operations:
+        if op[0] == "strike":
+            batch.strike(op[1])
+        elif op[0] == "commands":
+            batch.set_commands(op[1], op[2], op[3])
+        elif op[0] == "step":
+            batch.step(op[1])
+        else:
+            raise ValueError(f"unknown recorded operation {op[0]!r}")
+    return batch
+
