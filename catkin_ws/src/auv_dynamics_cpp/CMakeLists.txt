@@ -32,6 +32,20 @@ set_target_properties(auv_world_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_include_directories(auv_world_core PUBLIC include ${EIGEN3_INCLUDE_DIR} ${YAML_CPP_INCLUDE_DIR})
 target_link_libraries(auv_world_core PUBLIC ${YAML_CPP_LIBRARIES} pthread)
 
+# ROS node.
+add_executable(fleet_sim src/fleet_sim_node.cpp)
+target_include_directories(fleet_sim PRIVATE ${catkin_INCLUDE_DIRS})
+target_link_libraries(fleet_sim auv_world_core ${catkin_LIBRARIES})
+add_dependencies(fleet_sim ${PROJECT_NAME}_generate_messages_cpp)
+
+# pybind11 batch module, importable as `auv_world` from the devel space.
+find_package(pybind11 CONFIG REQUIRED)
+pybind11_add_module(auv_world src/python_module.cpp)
+target_link_libraries(auv_world PRIVATE auv_world_core)
+set_target_properties(auv_world PROPERTIES
+  LIBRARY_OUTPUT_DIRECTORY ${CATKIN_DEVEL_PREFIX}/${CATKIN_GLOBAL_PYTHON_DESTINATION})
+install(TARGETS auv_world LIBRARY DESTINATION ${CATKIN_GLOBAL_PYTHON_DESTINATION})
+install(TARGETS fleet_sim RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(DIRECTORY scenarios DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 
 if(CATKIN_ENABLE_TESTING)
@@ -46,4 +60,15 @@ if(CATKIN_ENABLE_TESTING)
   target_compile_definitions(test_scenario PRIVATE
     AUV_SCENARIO_DIR="${CMAKE_CURRENT_SOURCE_DIR}/scenarios")
 
+  # The rostest launch files live in the repository's tests/rostest/. They are
+  # copied into the build tree so that add_rostest derives distinct result
+  # names from them (it names results after the path below the package).
+  find_package(rostest REQUIRED)
+  get_filename_component(AUV_ROSTEST_DIR ${CMAKE_CURRENT_SOURCE_DIR}/../../../tests/rostest ABSOLUTE)
+  file(GLOB AUV_ROSTESTS ${AUV_ROSTEST_DIR}/sim_*.test)
+  foreach(t ${AUV_ROSTESTS})
+    get_filename_component(n ${t} NAME)
+    configure_file(${t} ${PROJECT_BINARY_DIR}/rostest/${n} COPYONLY)
+    add_rostest(${PROJECT_BINARY_DIR}/rostest/${n} DEPENDENCIES fleet_sim)
+  endforeach()
 endif()

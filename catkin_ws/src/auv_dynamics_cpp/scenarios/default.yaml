@@ -35,7 +35,7 @@ coverage:
 control:
   speed_gains: {kp: 15.0, ki: 1.5, kd: 1.2}
   heading_gains: {kp: 20.0, ki: 0.2, kd: 0.8}
-  speed_period: 0.8
+  speed_period: 0.4
   heading_period: 0.04
   heading_rate_lead: 1.75
   command_timeout: 1.0

@@ -52,7 +52,7 @@ TEST(Scenario, DefaultsApply) {
   EXPECT_DOUBLE_EQ(s.engagement.strike_range, 30.0);
   EXPECT_DOUBLE_EQ(s.control.speed_gains.kp, 15.0);
   EXPECT_DOUBLE_EQ(s.control.heading_gains.kd, 0.8);
-  EXPECT_DOUBLE_EQ(s.control.speed_period, 0.8);
+  EXPECT_DOUBLE_EQ(s.control.speed_period, 0.4);
   EXPECT_DOUBLE_EQ(s.control.heading_period, 0.04);
   EXPECT_EQ(s.vehicles[0].capacity, 2);
   EXPECT_EQ(s.seed, 0u);
@@ -118,7 +118,7 @@ TEST(Scenario, WorldChecksPeriodsAgainstItsStep) {
   o.dt = 0.05;  // periods below dt run every step
   World w(s, 1, o);
   EXPECT_DOUBLE_EQ(w.headingPeriod(), 0.05);
-  EXPECT_DOUBLE_EQ(w.speedPeriod(), 0.8);
+  EXPECT_DOUBLE_EQ(w.speedPeriod(), 0.4);
 }
 
 int main(int argc, char** argv) {

@@ -87,14 +87,16 @@ HeadingRun headingStep(double from_deg, double to_deg, double speed = 1.5, doubl
 
 }  // namespace
 
-// Documented in scenarios/FORMAT.md ("Controller"): speed loop at 0.8 s,
+// Documented in scenarios/FORMAT.md ("Controller"): speed loop at 0.4 s,
 // heading loop at 0.04 s with a 1.75 s yaw-rate lead, paper gains. Each row:
 // from, to, largest overshoot (%), largest 5 % settling time (s).
 TEST(ClosedLoop, SpeedStepResponses) {
   const double steps[][4] = {
-      {0.0, 1.5, 1.0, 25.0},  {1.0, 2.0, 1.0, 25.0},  {1.5, 0.5, 1.0, 25.0},  // thrust saturates
-      {1.0, 1.2, 12.0, 10.0}, {1.5, 1.6, 5.0, 10.0},  {2.0, 2.2, 1.0, 16.0},  // linear range
-      {0.5, 0.6, 25.0, 12.0}};                                                  // slow: weakly damped
+      // Large steps: thrust saturates, the stored saturated output prevents wind-up.
+      {0.0, 1.5, 1.5, 8.0}, {1.0, 2.0, 1.5, 8.0}, {1.5, 0.5, 1.5, 8.0}, {0.0, 2.4, 1.5, 14.0},
+      // Small steps in the linear range: the paper gains overshoot more at low speed.
+      {1.0, 1.2, 27.0, 11.0}, {1.5, 1.6, 20.0, 11.0}, {2.0, 2.2, 12.0, 11.0}, {0.5, 1.0, 33.0, 11.0},
+      {0.5, 0.6, 38.0, 11.0}};
   for (const auto& s : steps) {
     const StepResult r = speedStep(s[0], s[1]);
     std::printf("speed step %.1f -> %.1f m/s: overshoot %.1f %%, settling (5 %%) %.1f s\n", s[0], s[1],
@@ -110,8 +112,8 @@ TEST(ClosedLoop, HeadingStepResponses) {
     const HeadingRun h = headingStep(0.0, deg);
     std::printf("heading step %.0f deg at 1.5 m/s: overshoot %.1f %%, settling (5 %%) %.1f s\n", deg,
                 h.step.overshoot_pct, h.step.settling);
-    EXPECT_LE(h.step.overshoot_pct, 15.0) << deg;
-    EXPECT_LE(h.step.settling, 25.0) << deg;
+    EXPECT_LE(h.step.overshoot_pct, 3.0) << deg;
+    EXPECT_LE(h.step.settling, 18.0) << deg;
     // Holds the heading afterwards within 0.5 deg.
     for (std::size_t k = h.yaw.size() - 500; k < h.yaw.size(); ++k)
       EXPECT_LT(std::fabs(rad2deg(wrapAngle(deg2rad(deg) - h.yaw[k]))), 0.5);
@@ -123,8 +125,8 @@ TEST(ClosedLoop, HeadingStepAcrossSpeeds) {
     const HeadingRun h = headingStep(0.0, 30.0, speed);
     std::printf("heading step 30 deg at %.1f m/s: overshoot %.1f %%, settling (5 %%) %.1f s\n", speed,
                 h.step.overshoot_pct, h.step.settling);
-    EXPECT_LE(h.step.overshoot_pct, 15.0) << speed;
-    EXPECT_LE(h.step.settling, 30.0) << speed;
+    EXPECT_LE(h.step.overshoot_pct, 3.0) << speed;
+    EXPECT_LE(h.step.settling, 17.0) << speed;
   }
 }
 

@@ -69,7 +69,7 @@ struct CoverageParams {
 struct ControlParams {
   PidGains speed_gains{15.0, 1.5, 1.2};    // thrust [N] per m/s of speed error
   PidGains heading_gains{20.0, 0.2, 0.8};  // rudder [rad] per rad of heading error
-  double speed_period = 0.8;               // s, speed loop sample period
+  double speed_period = 0.4;               // s, speed loop sample period
   double heading_period = 0.04;            // s, heading loop sample period
   double heading_rate_lead = 1.75;         // s, heading error uses yaw + lead * yaw rate
   double command_timeout = 1.0;            // s; <= 0 disables the hold limit

@@ -1,0 +1,489 @@
+// fleet_sim: the ROS face of the fleet simulator. Loads a scenario (~scenario),
+// steps one auv::World at its physics step paced to ~real_time_factor, and
+// publishes /clock (sim time), per-vehicle odometry, contacts and status, the
+// fleet state, events, coverage grids and RViz markers. Subscribes to each
+// vehicle's /<v>/cmd. See README.md of this package for topics and
+// parameters.
+#include <geometry_msgs/Pose2D.h>
+#include <nav_msgs/OccupancyGrid.h>
+#include <nav_msgs/Odometry.h>
+#include <ros/ros.h>
+#include <rosgraph_msgs/Clock.h>
+#include <visualization_msgs/MarkerArray.h>
+
+#include <sys/resource.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "auv_dynamics_cpp/ContactArray.h"
+#include "auv_dynamics_cpp/FleetState.h"
+#include "auv_dynamics_cpp/Reset.h"
+#include "auv_dynamics_cpp/VehicleCommand.h"
+#include "auv_dynamics_cpp/VehicleStatus.h"
+#include "auv_dynamics_cpp/WorldEvent.h"
+#include "auv_dynamics_cpp/world.hpp"
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double cpuSeconds() {
+  rusage ru{};
+  getrusage(RUSAGE_SELF, &ru);
+  return ru.ru_utime.tv_sec + ru.ru_stime.tv_sec + 1e-6 * (ru.ru_utime.tv_usec + ru.ru_stime.tv_usec);
+}
+
+// Number of physics steps between two publications at `rate_hz` (sim time);
+// 0 disables the publication.
+int everyFor(double rate_hz, double dt) {
+  if (rate_hz <= 0.0) return 0;
+  return std::max(1, static_cast<int>(std::lround(1.0 / (rate_hz * dt))));
+}
+
+class FleetSim {
+ public:
+  FleetSim(ros::NodeHandle& nh, ros::NodeHandle& pnh, std::shared_ptr<const auv::Scenario> sc, std::uint64_t seed)
+      : nh_(nh), sc_(std::move(sc)), world_(sc_, seed) {
+    pnh.param("real_time_factor", rtf_, 1.0);
+    pnh.param("frame_id", frame_, std::string("map"));
+    double odom_rate, contacts_rate, status_rate, state_rate, coverage_rate, markers_rate;
+    pnh.param("odom_rate", odom_rate, 20.0);
+    pnh.param("contacts_rate", contacts_rate, 10.0);
+    pnh.param("status_rate", status_rate, 2.0);
+    pnh.param("state_rate", state_rate, 10.0);
+    pnh.param("coverage_rate", coverage_rate, 1.0);
+    pnh.param("markers_rate", markers_rate, 2.0);
+    pnh.param("report_period", report_period_, 10.0);
+    pnh.param("max_lag", max_lag_, 1.0);
+    pnh.param("catchup_factor", catchup_, 2.0);
+    if (catchup_ < 1.0) catchup_ = 1.0;
+    const double dt = world_.dt();
+    odom_every_ = everyFor(odom_rate, dt);
+    contacts_every_ = everyFor(contacts_rate, dt);
+    status_every_ = everyFor(status_rate, dt);
+    state_every_ = everyFor(state_rate, dt);
+    coverage_every_ = everyFor(coverage_rate, dt);
+    markers_every_ = everyFor(markers_rate, dt);
+
+    clock_pub_ = nh_.advertise<rosgraph_msgs::Clock>("/clock", 10);
+    was_stale_.assign(world_.vehicleCount(), 0);
+    const int nv = world_.vehicleCount();
+    for (int i = 0; i < nv; ++i) {
+      const std::string& name = sc_->vehicles[i].name;
+      odom_pub_.push_back(nh_.advertise<nav_msgs::Odometry>("/" + name + "/odom", 10));
+      contacts_pub_.push_back(nh_.advertise<auv_dynamics_cpp::ContactArray>("/" + name + "/contacts", 10));
+      status_pub_.push_back(nh_.advertise<auv_dynamics_cpp::VehicleStatus>("/" + name + "/status", 10));
+      cmd_sub_.push_back(nh_.subscribe<auv_dynamics_cpp::VehicleCommand>(
+          "/" + name + "/cmd", 10, [this, i](const auv_dynamics_cpp::VehicleCommand::ConstPtr& m) { onCommand(i, *m); }));
+    }
+    state_pub_ = nh_.advertise<auv_dynamics_cpp::FleetState>("/fleet/state", 10);
+    events_pub_ = nh_.advertise<auv_dynamics_cpp::WorldEvent>("/fleet/events", 1000);
+    coverage_pub_ = nh_.advertise<nav_msgs::OccupancyGrid>("/fleet/coverage", 1, true);
+    for (const auto& t : sc_->teams)
+      team_coverage_pub_.push_back(nh_.advertise<nav_msgs::OccupancyGrid>("/fleet/coverage/" + t, 1, true));
+    markers_pub_ = nh_.advertise<visualization_msgs::MarkerArray>("/fleet/markers", 1, true);
+    reset_srv_ = pnh.advertiseService("reset", &FleetSim::onReset, this);
+    ROS_INFO("fleet_sim: scenario '%s' (%s), %d vehicles, dt %.3f s, seed %llu, real-time factor %s",
+             sc_->name.c_str(), sc_->file.c_str(), nv, dt, static_cast<unsigned long long>(world_.seed()),
+             rtf_ > 0.0 ? std::to_string(rtf_).c_str() : "as fast as possible");
+  }
+
+  void run() {
+    publishClock();
+    publishAll(true);
+    auto wall0 = Clock::now();
+    auto last_step_wall = wall0;
+    double sim0 = world_.time();
+    const double cpu0 = cpuSeconds();
+    const auto start_wall = wall0;
+    const double start_sim = rosTime();
+    auto last_report = wall0;
+    double report_sim = rosTime();
+    double report_cpu = cpu0;
+    while (ros::ok()) {
+      ros::spinOnce();
+      if (rebase_) {  // after a reset: restart the pacing schedule
+        wall0 = Clock::now();
+        sim0 = world_.time();
+        rebase_ = false;
+      }
+      if (rtf_ > 0.0) {
+        const auto now = Clock::now();
+        const double wall = std::chrono::duration<double>(now - wall0).count();
+        const double target = sim0 + rtf_ * wall;  // scenario time we should be at
+        const double next = world_.time() + world_.dt();
+        // Behind schedule (the host stalled us) we catch up, but at no more
+        // than catchup_factor x the requested rate, so that sim time never
+        // leaps past the clients' commands (each is held for only 1 s).
+        const double since_step = std::chrono::duration<double>(now - last_step_wall).count();
+        const double min_interval = world_.dt() / (catchup_ * rtf_);
+        if (next > target || since_step < min_interval) {
+          const double wait = std::max(next > target ? (next - target) / rtf_ : 0.0, min_interval - since_step);
+          std::this_thread::sleep_for(std::chrono::duration<double>(std::min(wait, 0.005)));
+          continue;
+        }
+        if (target - world_.time() > max_lag_ * rtf_) {
+          // More than max_lag wall seconds behind: give up on that time.
+          ++behind_;
+          wall0 = now;
+          sim0 = world_.time();
+          ROS_WARN_THROTTLE(10.0, "fleet_sim: cannot keep up with real-time factor %.2f (%ld times so far)", rtf_,
+                            behind_);
+        }
+        last_step_wall = now;
+      }
+      world_.step();
+      for (int i = 0; i < world_.vehicleCount(); ++i) {
+        const bool st = world_.vehicle(i).cmd_stale;
+        if (st && !was_stale_[i])
+          ROS_INFO("fleet_sim: %s: no command for %.1f s (sim), stopping it", sc_->vehicles[i].name.c_str(),
+                   sc_->control.command_timeout);
+        was_stale_[i] = st;
+      }
+      publishClock();
+      publishAll(false);
+      const auto now = Clock::now();
+      const double since = std::chrono::duration<double>(now - last_report).count();
+      if (report_period_ > 0.0 && since >= report_period_) {
+        const double cpu = cpuSeconds();
+        ROS_INFO("fleet_sim: t=%.1f s, real-time factor %.2f over the last %.1f s wall, cpu %.0f %%", world_.time(),
+                 (rosTime() - report_sim) / since, since, 100.0 * (cpu - report_cpu) / since);
+        last_report = now;
+        report_sim = rosTime();
+        report_cpu = cpu;
+      }
+    }
+    const double wall = std::chrono::duration<double>(Clock::now() - start_wall).count();
+    if (wall > 0.0)
+      ROS_INFO("fleet_sim: %.1f s sim in %.1f s wall: real-time factor %.2f, cpu %.0f %%", rosTime() - start_sim, wall,
+               (rosTime() - start_sim) / wall, 100.0 * (cpuSeconds() - cpu0) / wall);
+  }
+
+ private:
+  // ROS time is monotonic across resets: the scenario restarts at 0 but the
+  // published clock continues.
+  double rosTime() const { return time_offset_ + world_.time(); }
+  ros::Time stamp() const { return ros::Time(rosTime()); }
+
+  void onCommand(int i, const auv_dynamics_cpp::VehicleCommand& m) {
+    if (!std::isfinite(m.speed) || !std::isfinite(m.heading) || !std::isfinite(m.depth)) {
+      ROS_WARN_THROTTLE(5.0, "fleet_sim: ignoring a non-finite command for %s", sc_->vehicles[i].name.c_str());
+      return;
+    }
+    world_.setCommand(i, m.speed, m.heading, m.depth);
+  }
+
+  bool onReset(auv_dynamics_cpp::Reset::Request& req, auv_dynamics_cpp::Reset::Response& res) {
+    const std::uint64_t seed = req.seed < 0 ? world_.seed() + 1 : static_cast<std::uint64_t>(req.seed);
+    time_offset_ += world_.time() + world_.dt();
+    world_.reset(seed);
+    rebase_ = true;
+    res.success = true;
+    res.seed = seed;
+    res.message = "scenario '" + sc_->name + "' restarted with seed " + std::to_string(seed);
+    ROS_INFO("fleet_sim: %s", res.message.c_str());
+    publishClock();
+    publishAll(true);
+    return true;
+  }
+
+  void publishClock() {
+    rosgraph_msgs::Clock c;
+    c.clock = stamp();
+    clock_pub_.publish(c);
+  }
+
+  static bool due(int every, std::int64_t step) { return every > 0 && step % every == 0; }
+
+  void publishAll(bool force) {
+    const std::int64_t k = world_.stepCount();
+    publishEvents();
+    if (force || due(odom_every_, k)) publishOdom();
+    if (force || due(contacts_every_, k)) publishContacts();
+    if (force || due(status_every_, k)) publishStatus();
+    if (force || due(state_every_, k)) publishState();
+    if (force || due(coverage_every_, k)) publishCoverage();
+    if (force || due(markers_every_, k)) publishMarkers();
+  }
+
+  std::string targetName(int vehicle, int obstacle) const {
+    if (vehicle >= 0) return sc_->vehicles[vehicle].name;
+    if (obstacle >= 0) return "obstacle_" + std::to_string(obstacle);
+    return "";
+  }
+
+  void publishEvents() {
+    const auto& ev = world_.events();
+    if (ev.empty()) return;
+    for (const auv::Event& e : ev) {
+      auv_dynamics_cpp::WorldEvent m;
+      m.header.stamp = ros::Time(time_offset_ + e.time);
+      m.header.frame_id = frame_;
+      m.type = e.type;
+      m.vehicle = e.vehicle >= 0 ? sc_->vehicles[e.vehicle].name : "";
+      m.other = targetName(e.other_vehicle, e.other_obstacle);
+      m.x = e.x;
+      m.y = e.y;
+      m.value = e.value;
+      events_pub_.publish(m);
+    }
+    world_.clearEvents();
+  }
+
+  void publishOdom() {
+    const ros::Time t = stamp();
+    for (int i = 0; i < world_.vehicleCount(); ++i) {
+      if (odom_pub_[i].getNumSubscribers() == 0) continue;
+      const auv::VehicleState& v = world_.vehicle(i);
+      nav_msgs::Odometry o;
+      o.header.stamp = t;
+      o.header.frame_id = frame_;
+      o.child_frame_id = sc_->vehicles[i].name + "/base_link";
+      o.pose.pose.position.x = v.dyn.x;
+      o.pose.pose.position.y = v.dyn.y;
+      o.pose.pose.position.z = -v.dyn.depth;
+      o.pose.pose.orientation.z = std::sin(0.5 * v.dyn.yaw);
+      o.pose.pose.orientation.w = std::cos(0.5 * v.dyn.yaw);
+      o.twist.twist.linear.x = v.dyn.u;
+      o.twist.twist.linear.y = v.dyn.v;
+      o.twist.twist.angular.z = v.dyn.r;
+      odom_pub_[i].publish(o);
+    }
+  }
+
+  void publishContacts() {
+    const ros::Time t = stamp();
+    const int K = sc_->sensors.max_contacts;
+    buf_.resize(K);
+    for (int i = 0; i < world_.vehicleCount(); ++i) {
+      if (contacts_pub_[i].getNumSubscribers() == 0) continue;
+      auv_dynamics_cpp::ContactArray a;
+      a.header.stamp = t;
+      a.header.frame_id = frame_;
+      const int n = world_.contacts(i, buf_.data(), K);
+      a.contacts.resize(n);
+      for (int c = 0; c < n; ++c) {
+        const auv::Contact& s = buf_[c];
+        auto& m = a.contacts[c];
+        m.id = targetName(s.vehicle, s.obstacle);
+        m.kind = s.kind;
+        m.range = s.range;
+        m.bearing = s.bearing;
+        m.x = s.x;
+        m.y = s.y;
+        m.radius = s.radius;
+        m.held_time = s.held_time;
+      }
+      contacts_pub_[i].publish(a);
+    }
+  }
+
+  auv_dynamics_cpp::VehicleStatus statusOf(int i, const ros::Time& t) const {
+    const auv::VehicleState& v = world_.vehicle(i);
+    auv_dynamics_cpp::VehicleStatus s;
+    s.header.stamp = t;
+    s.name = sc_->vehicles[i].name;
+    s.team = sc_->vehicles[i].team;
+    s.alive = v.alive;
+    s.survival_probability = v.survival;
+    s.capacity = static_cast<std::uint32_t>(std::max(0, v.capacity));
+    s.energy = v.energy;
+    return s;
+  }
+
+  void publishStatus() {
+    const ros::Time t = stamp();
+    for (int i = 0; i < world_.vehicleCount(); ++i) status_pub_[i].publish(statusOf(i, t));
+  }
+
+  void publishState() {
+    if (state_pub_.getNumSubscribers() == 0) return;
+    const ros::Time t = stamp();
+    auv_dynamics_cpp::FleetState f;
+    f.header.stamp = t;
+    f.header.frame_id = frame_;
+    for (int i = 0; i < world_.vehicleCount(); ++i) {
+      const auv::VehicleState& v = world_.vehicle(i);
+      f.names.push_back(sc_->vehicles[i].name);
+      geometry_msgs::Pose2D p;
+      p.x = v.dyn.x;
+      p.y = v.dyn.y;
+      p.theta = v.dyn.yaw;
+      f.poses.push_back(p);
+      f.speeds.push_back(v.dyn.u);
+      f.statuses.push_back(statusOf(i, t));
+    }
+    for (int k = 0; k < world_.teamCount(); ++k) {
+      f.teams.push_back(sc_->teams[k]);
+      f.coverage.push_back(world_.coverage(k).coveredFraction());
+    }
+    state_pub_.publish(f);
+  }
+
+  nav_msgs::OccupancyGrid gridHeader(const auv::CoverageGrid& g, const ros::Time& t) const {
+    nav_msgs::OccupancyGrid m;
+    m.header.stamp = t;
+    m.header.frame_id = frame_;
+    m.info.map_load_time = t;
+    m.info.resolution = static_cast<float>(g.cellSize());
+    m.info.width = g.nx();
+    m.info.height = g.ny();
+    m.info.origin.position.x = g.xMin();
+    m.info.origin.position.y = g.yMin();
+    m.info.origin.orientation.w = 1.0;
+    return m;
+  }
+
+  void publishCoverage() {
+    const ros::Time t = stamp();
+    const auv::CoverageGrid& g0 = world_.coverage(0);
+    nav_msgs::OccupancyGrid all = gridHeader(g0, t);
+    std::vector<int> sum(g0.cells(), 0);
+    for (int k = 0; k < world_.teamCount(); ++k) {
+      const auv::CoverageGrid& g = world_.coverage(k);
+      const auto& c = g.counts();
+      for (std::size_t q = 0; q < c.size(); ++q) sum[q] += c[q];
+      if (team_coverage_pub_[k].getNumSubscribers() == 0) continue;
+      nav_msgs::OccupancyGrid m = gridHeader(g, t);
+      m.data.resize(c.size());
+      for (std::size_t q = 0; q < c.size(); ++q) m.data[q] = static_cast<std::int8_t>(std::min<int>(c[q], 100));
+      team_coverage_pub_[k].publish(m);
+    }
+    if (coverage_pub_.getNumSubscribers() == 0) return;
+    all.data.resize(sum.size());
+    for (std::size_t q = 0; q < sum.size(); ++q) all.data[q] = static_cast<std::int8_t>(std::min(sum[q], 100));
+    coverage_pub_.publish(all);
+  }
+
+  void publishMarkers() {
+    if (markers_pub_.getNumSubscribers() == 0) return;
+    const ros::Time t = stamp();
+    visualization_msgs::MarkerArray arr;
+    auto base = [&](const std::string& ns, int id, int type) {
+      visualization_msgs::Marker m;
+      m.header.stamp = t;
+      m.header.frame_id = frame_;
+      m.ns = ns;
+      m.id = id;
+      m.type = type;
+      m.action = visualization_msgs::Marker::ADD;
+      m.pose.orientation.w = 1.0;
+      m.color.a = 1.0;
+      return m;
+    };
+    for (int i = 0; i < world_.vehicleCount(); ++i) {
+      const auv::VehicleState& v = world_.vehicle(i);
+      const std::string& team = sc_->vehicles[i].team;
+      auto m = base("vehicles", i, visualization_msgs::Marker::ARROW);
+      m.pose.position.x = v.dyn.x;
+      m.pose.position.y = v.dyn.y;
+      m.pose.position.z = -v.dyn.depth;
+      m.pose.orientation.z = std::sin(0.5 * v.dyn.yaw);
+      m.pose.orientation.w = std::cos(0.5 * v.dyn.yaw);
+      m.scale.x = 20.0;
+      m.scale.y = 6.0;
+      m.scale.z = 6.0;
+      if (!v.alive) {
+        m.color.r = m.color.g = m.color.b = 0.3f;
+      } else if (team == "red") {
+        m.color.r = 0.9f;
+        m.color.g = 0.1f;
+        m.color.b = 0.1f;
+      } else if (team == "blue") {
+        m.color.r = 0.1f;
+        m.color.g = 0.3f;
+        m.color.b = 0.9f;
+      } else {
+        m.color.r = m.color.g = 0.8f;
+        m.color.b = 0.2f;
+      }
+      arr.markers.push_back(m);
+      auto label = base("labels", i, visualization_msgs::Marker::TEXT_VIEW_FACING);
+      label.pose.position.x = v.dyn.x;
+      label.pose.position.y = v.dyn.y + 15.0;
+      label.scale.z = 12.0;
+      label.color.r = label.color.g = label.color.b = 1.0f;
+      label.text = sc_->vehicles[i].name + (v.alive ? "" : " (disabled)");
+      arr.markers.push_back(label);
+    }
+    const auto& obs = world_.obstacles();
+    for (std::size_t k = 0; k < obs.size(); ++k) {
+      auto m = base("obstacles", static_cast<int>(k), visualization_msgs::Marker::CYLINDER);
+      m.pose.position.x = obs[k].x;
+      m.pose.position.y = obs[k].y;
+      m.scale.x = m.scale.y = 2.0 * obs[k].radius;
+      m.scale.z = 5.0;
+      m.color.r = 0.5f;
+      m.color.g = 0.4f;
+      m.color.b = 0.3f;
+      arr.markers.push_back(m);
+    }
+    auto area = base("area", 0, visualization_msgs::Marker::LINE_STRIP);
+    area.scale.x = 3.0;
+    area.color.r = area.color.g = area.color.b = 0.8f;
+    const auv::Area& a = sc_->area;
+    const double xs[] = {a.x_min, a.x_max, a.x_max, a.x_min, a.x_min};
+    const double ys[] = {a.y_min, a.y_min, a.y_max, a.y_max, a.y_min};
+    for (int q = 0; q < 5; ++q) {
+      geometry_msgs::Point p;
+      p.x = xs[q];
+      p.y = ys[q];
+      area.points.push_back(p);
+    }
+    arr.markers.push_back(area);
+    markers_pub_.publish(arr);
+  }
+
+  ros::NodeHandle& nh_;
+  std::shared_ptr<const auv::Scenario> sc_;
+  auv::World world_;
+  double rtf_ = 1.0;
+  std::string frame_;
+  double report_period_ = 10.0;
+  int odom_every_ = 1, contacts_every_ = 1, status_every_ = 1, state_every_ = 1, coverage_every_ = 1,
+      markers_every_ = 1;
+  double time_offset_ = 0.0;
+  bool rebase_ = false;
+  long behind_ = 0;
+  double max_lag_ = 1.0;
+  double catchup_ = 2.0;
+  std::vector<auv::Contact> buf_;
+  std::vector<char> was_stale_;
+  ros::Publisher clock_pub_, state_pub_, events_pub_, coverage_pub_, markers_pub_;
+  std::vector<ros::Publisher> odom_pub_, contacts_pub_, status_pub_, team_coverage_pub_;
+  std::vector<ros::Subscriber> cmd_sub_;
+  ros::ServiceServer reset_srv_;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  ros::init(argc, argv, "fleet_sim");
+  ros::NodeHandle nh, pnh("~");
+  std::string path;
+  if (!pnh.getParam("scenario", path) || path.empty()) {
+    ROS_FATAL("fleet_sim: the ~scenario parameter (path of a scenario YAML file) is required");
+    return 2;
+  }
+  std::shared_ptr<const auv::Scenario> sc;
+  try {
+    sc = std::make_shared<const auv::Scenario>(auv::loadScenario(path));
+    int seed = -1;
+    pnh.param("seed", seed, -1);
+    FleetSim sim(nh, pnh, sc, seed >= 0 ? static_cast<std::uint64_t>(seed) : sc->seed);
+    sim.run();
+  } catch (const auv::ScenarioError& e) {
+    ROS_FATAL("fleet_sim: bad scenario: %s", e.what());
+    return 1;
+  } catch (const std::exception& e) {
+    ROS_FATAL("fleet_sim: %s", e.what());
+    return 1;
+  }
+  return 0;
+}

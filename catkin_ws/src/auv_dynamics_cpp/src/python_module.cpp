@@ -1,0 +1,594 @@
+// pybind11 module `auv_world`: S independent seeded worlds of one scenario,
+// numpy in and out, no per-vehicle Python loops. The API is documented in
+// README.md of this package (section "Python batch API") and in the
+// docstrings below; it is the interface the mission model builds rollouts on.
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "auv_dynamics_cpp/batch.hpp"
+
+namespace py = pybind11;
+using namespace auv;
+
+namespace {
+
+struct EventRecord {
+  std::int32_t world;
+  double time;
+  std::uint8_t type;
+  std::int32_t vehicle;
+  std::int32_t other_vehicle;
+  std::int32_t other_obstacle;
+  double x;
+  double y;
+  double value;
+};
+
+py::dict gainsDict(const PidGains& g) {
+  py::dict d;
+  d["kp"] = g.kp;
+  d["ki"] = g.ki;
+  d["kd"] = g.kd;
+  return d;
+}
+
+py::dict scenarioDict(const Scenario& s) {
+  py::dict d;
+  d["file"] = s.file;
+  d["name"] = s.name;
+  d["description"] = s.description;
+  d["seed"] = s.seed;
+  d["time_budget"] = s.time_budget;
+  d["dt"] = s.dt;
+  py::dict area;
+  area["x_min"] = s.area.x_min;
+  area["x_max"] = s.area.x_max;
+  area["y_min"] = s.area.y_min;
+  area["y_max"] = s.area.y_max;
+  d["area"] = area;
+  py::list obs;
+  for (const auto& o : s.obstacles) {
+    py::dict od;
+    od["x"] = o.x;
+    od["y"] = o.y;
+    od["radius"] = o.radius;
+    obs.append(od);
+  }
+  d["obstacles"] = obs;
+  py::dict se;
+  se["sonar_range"] = s.sensors.sonar_range;
+  se["detection_prob_per_s"] = s.sensors.detection_prob_per_s;
+  se["classification_dwell"] = s.sensors.classification_dwell;
+  se["swath_half_width"] = s.sensors.swath_half_width;
+  se["comms_range"] = s.sensors.comms_range;
+  se["update_period"] = s.sensors.update_period;
+  se["max_contacts"] = s.sensors.max_contacts;
+  d["sensors"] = se;
+  py::dict en;
+  en["strike_range"] = s.engagement.strike_range;
+  en["hit_probability"] = s.engagement.hit_probability;
+  en["capacity"] = s.engagement.capacity;
+  en["damage"] = s.engagement.damage;
+  en["destroy_below"] = s.engagement.destroy_below;
+  en["reload_time"] = s.engagement.reload_time;
+  d["engagement"] = en;
+  py::dict cv;
+  cv["cell_size"] = s.coverage.cell_size;
+  cv["update_period"] = s.coverage.update_period;
+  cv["revisit_time"] = s.coverage.revisit_time;
+  d["coverage"] = cv;
+  py::dict co;
+  co["speed_gains"] = gainsDict(s.control.speed_gains);
+  co["heading_gains"] = gainsDict(s.control.heading_gains);
+  co["speed_period"] = s.control.speed_period;
+  co["heading_period"] = s.control.heading_period;
+  co["heading_rate_lead"] = s.control.heading_rate_lead;
+  co["command_timeout"] = s.control.command_timeout;
+  d["control"] = co;
+  py::dict ve;
+  ve["collision_radius"] = s.vehicle.collision_radius;
+  ve["max_speed"] = s.vehicle.max_speed;
+  ve["energy_capacity"] = s.vehicle.energy_capacity;
+  ve["hotel_power"] = s.vehicle.hotel_power;
+  ve["propulsion_efficiency"] = s.vehicle.propulsion_efficiency;
+  ve["thrust_min"] = s.vehicle.thrust_min;
+  ve["thrust_max"] = s.vehicle.thrust_max;
+  ve["rudder_max"] = s.vehicle.rudder_max;
+  ve["actuator_tau"] = s.vehicle.actuator_tau;
+  ve["max_depth_rate"] = s.vehicle.max_depth_rate;
+  d["vehicle"] = ve;
+  py::dict ra;
+  ra["position_sigma"] = s.randomize.position_sigma;
+  ra["yaw_sigma"] = s.randomize.yaw_sigma;
+  ra["speed_sigma"] = s.randomize.speed_sigma;
+  ra["obstacle_sigma"] = s.randomize.obstacle_sigma;
+  d["randomize"] = ra;
+  d["teams"] = s.teams;
+  py::list vs;
+  for (const auto& v : s.vehicles) {
+    py::dict vd;
+    vd["name"] = v.name;
+    vd["team"] = v.team;
+    vd["team_index"] = v.team_index;
+    vd["index_in_team"] = v.index_in_team;
+    vd["start"] = py::make_tuple(v.x, v.y, v.yaw);
+    vd["role"] = v.role;
+    vd["L"] = v.L;
+    vd["speed"] = v.speed;
+    vd["max_speed"] = v.max_speed;
+    vd["capacity"] = v.capacity;
+    vd["survival"] = v.survival;
+    vd["depth"] = v.depth;
+    vd["energy"] = v.energy;
+    vs.append(vd);
+  }
+  d["vehicles"] = vs;
+  return d;
+}
+
+using DArray = py::array_t<double, py::array::c_style | py::array::forcecast>;
+using IArray = py::array_t<std::int64_t, py::array::c_style | py::array::forcecast>;
+
+template <typename T>
+py::array_t<T> zeros(std::vector<py::ssize_t> shape) {
+  py::array_t<T> a(shape);
+  std::fill(a.mutable_data(), a.mutable_data() + a.size(), T(0));
+  return a;
+}
+
+class PyBatch {
+ public:
+  PyBatch(const std::string& path, py::object seeds, py::object dt, bool sensors, bool coverage)
+      : sc_(std::make_shared<const Scenario>(loadScenario(path))) {
+    build(seeds, dt, sensors, coverage);
+  }
+
+  int S() const { return batch_->worlds(); }
+  int V() const { return batch_->vehicles(); }
+
+  void build(py::object seeds, py::object dt, bool sensors, bool coverage) {
+    std::vector<std::uint64_t> list;
+    if (py::isinstance<py::int_>(seeds)) {
+      const long long n = seeds.cast<long long>();
+      if (n < 1) throw py::value_error("seeds: need at least one world");
+      for (long long k = 0; k < n; ++k) list.push_back(sc_->seed + static_cast<std::uint64_t>(k));
+    } else {
+      for (auto item : seeds) list.push_back(item.cast<std::uint64_t>());
+      if (list.empty()) throw py::value_error("seeds: need at least one world");
+    }
+    WorldOptions opt;
+    if (!dt.is_none()) opt.dt = dt.cast<double>();
+    if (!dt.is_none() && !(opt.dt > 0.0)) throw py::value_error("dt must be > 0");
+    opt.sensors = sensors;
+    opt.coverage = coverage;
+    seeds_ = list;
+    batch_ = std::make_unique<Batch>(sc_, list, opt);
+  }
+
+  // Expands a scalar, a (V,) array or an (S, V) array to S*V values.
+  std::vector<double> expand(py::object obj, const char* what, double fill) const {
+    const std::size_t n = static_cast<std::size_t>(S()) * V();
+    std::vector<double> out(n, fill);
+    if (obj.is_none()) return out;
+    DArray a = DArray::ensure(obj);
+    if (!a) throw py::type_error(std::string(what) + ": expected a number or an array of numbers");
+    const double* p = a.data();
+    if (a.ndim() == 0 || (a.ndim() == 1 && a.shape(0) == 1)) {
+      std::fill(out.begin(), out.end(), p[0]);
+    } else if (a.ndim() == 1 && a.shape(0) == V()) {
+      for (int s = 0; s < S(); ++s) std::copy(p, p + V(), out.begin() + static_cast<std::size_t>(s) * V());
+    } else if (a.ndim() == 2 && a.shape(0) == S() && a.shape(1) == V()) {
+      std::copy(p, p + n, out.begin());
+    } else {
+      throw py::value_error(std::string(what) + ": expected a scalar, shape (V,) or (S, V) = (" +
+                            std::to_string(S()) + ", " + std::to_string(V()) + ")");
+    }
+    return out;
+  }
+
+  void setCommands(py::object speed, py::object heading, py::object depth) {
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    const auto sp = expand(speed, "speed", nan);
+    const auto hd = expand(heading, "heading", nan);
+    const auto dp = expand(depth, "depth", nan);
+    batch_->setCommands(sp.data(), hd.data(), dp.data());
+  }
+
+  void step(int k, int threads) {
+    if (k < 0) throw py::value_error("k must be >= 0");
+    py::gil_scoped_release release;
+    batch_->step(k, threads);
+  }
+
+  py::dict states() const {
+    const int s_n = S(), v_n = V();
+    std::vector<py::ssize_t> shape{s_n, v_n};
+    auto x = zeros<double>(shape), y = zeros<double>(shape), yaw = zeros<double>(shape);
+    auto u = zeros<double>(shape), v = zeros<double>(shape), r = zeros<double>(shape);
+    auto depth = zeros<double>(shape), survival = zeros<double>(shape), energy = zeros<double>(shape);
+    auto thrust = zeros<double>(shape), rudder = zeros<double>(shape);
+    auto speed_cmd = zeros<double>(shape), heading_cmd = zeros<double>(shape), depth_cmd = zeros<double>(shape);
+    auto alive = zeros<bool>(shape), stale = zeros<bool>(shape), outside = zeros<bool>(shape);
+    auto capacity = zeros<std::int32_t>(shape), collisions = zeros<std::int32_t>(shape);
+    auto oob = zeros<std::int32_t>(shape);
+    for (int s = 0; s < s_n; ++s) {
+      const World& w = batch_->world(s);
+      for (int i = 0; i < v_n; ++i) {
+        const VehicleState& st = w.vehicle(i);
+        const py::ssize_t k = static_cast<py::ssize_t>(s) * v_n + i;
+        x.mutable_data()[k] = st.dyn.x;
+        y.mutable_data()[k] = st.dyn.y;
+        yaw.mutable_data()[k] = st.dyn.yaw;
+        u.mutable_data()[k] = st.dyn.u;
+        v.mutable_data()[k] = st.dyn.v;
+        r.mutable_data()[k] = st.dyn.r;
+        depth.mutable_data()[k] = st.dyn.depth;
+        thrust.mutable_data()[k] = st.dyn.thrust;
+        rudder.mutable_data()[k] = st.dyn.rudder;
+        survival.mutable_data()[k] = st.survival;
+        energy.mutable_data()[k] = st.energy;
+        speed_cmd.mutable_data()[k] = st.speed_cmd;
+        heading_cmd.mutable_data()[k] = st.heading_cmd;
+        depth_cmd.mutable_data()[k] = st.depth_cmd;
+        alive.mutable_data()[k] = st.alive;
+        stale.mutable_data()[k] = st.cmd_stale;
+        outside.mutable_data()[k] = st.outside;
+        capacity.mutable_data()[k] = st.capacity;
+        collisions.mutable_data()[k] = st.collisions;
+        oob.mutable_data()[k] = st.out_of_bounds;
+      }
+    }
+    py::dict d;
+    d["x"] = x;
+    d["y"] = y;
+    d["yaw"] = yaw;
+    d["u"] = u;
+    d["v"] = v;
+    d["r"] = r;
+    d["depth"] = depth;
+    d["alive"] = alive;
+    d["survival"] = survival;
+    d["capacity"] = capacity;
+    d["energy"] = energy;
+    d["thrust"] = thrust;
+    d["rudder"] = rudder;
+    d["speed_cmd"] = speed_cmd;
+    d["heading_cmd"] = heading_cmd;
+    d["depth_cmd"] = depth_cmd;
+    d["cmd_stale"] = stale;
+    d["collisions"] = collisions;
+    d["out_of_bounds"] = oob;
+    d["outside"] = outside;
+    return d;
+  }
+
+  py::dict contacts(py::object max_contacts) const {
+    const int K = max_contacts.is_none() ? sc_->sensors.max_contacts : max_contacts.cast<int>();
+    if (K < 1) throw py::value_error("max_contacts must be >= 1");
+    const int s_n = S(), v_n = V();
+    std::vector<py::ssize_t> sv{s_n, v_n}, svk{s_n, v_n, K};
+    auto count = zeros<std::int32_t>(sv), total = zeros<std::int32_t>(sv);
+    py::array_t<std::int32_t> vehicle(svk), obstacle(svk);
+    std::fill(vehicle.mutable_data(), vehicle.mutable_data() + vehicle.size(), -1);
+    std::fill(obstacle.mutable_data(), obstacle.mutable_data() + obstacle.size(), -1);
+    auto kind = zeros<std::uint8_t>(svk);
+    auto range = zeros<double>(svk), bearing = zeros<double>(svk), cx = zeros<double>(svk), cy = zeros<double>(svk);
+    auto radius = zeros<double>(svk), held = zeros<double>(svk);
+    std::vector<Contact> buf(K);
+    for (int s = 0; s < s_n; ++s) {
+      const World& w = batch_->world(s);
+      for (int i = 0; i < v_n; ++i) {
+        const py::ssize_t k = static_cast<py::ssize_t>(s) * v_n + i;
+        const int n = w.contacts(i, buf.data(), K);
+        count.mutable_data()[k] = n;
+        total.mutable_data()[k] = w.contactCount(i);
+        for (int c = 0; c < n; ++c) {
+          const py::ssize_t q = k * K + c;
+          vehicle.mutable_data()[q] = buf[c].vehicle;
+          obstacle.mutable_data()[q] = buf[c].obstacle;
+          kind.mutable_data()[q] = buf[c].kind;
+          range.mutable_data()[q] = buf[c].range;
+          bearing.mutable_data()[q] = buf[c].bearing;
+          cx.mutable_data()[q] = buf[c].x;
+          cy.mutable_data()[q] = buf[c].y;
+          radius.mutable_data()[q] = buf[c].radius;
+          held.mutable_data()[q] = buf[c].held_time;
+        }
+      }
+    }
+    py::dict d;
+    d["count"] = count;
+    d["total"] = total;
+    d["vehicle"] = vehicle;
+    d["obstacle"] = obstacle;
+    d["kind"] = kind;
+    d["range"] = range;
+    d["bearing"] = bearing;
+    d["x"] = cx;
+    d["y"] = cy;
+    d["radius"] = radius;
+    d["held_time"] = held;
+    return d;
+  }
+
+  py::array events(bool clear) {
+    std::size_t n = 0;
+    for (int s = 0; s < S(); ++s) n += batch_->world(s).events().size();
+    py::array_t<EventRecord> out(static_cast<py::ssize_t>(n));
+    EventRecord* p = out.mutable_data();
+    std::size_t k = 0;
+    for (int s = 0; s < S(); ++s) {
+      World& w = batch_->world(s);
+      for (const Event& e : w.events()) {
+        p[k++] = EventRecord{s, e.time, e.type, e.vehicle, e.other_vehicle, e.other_obstacle, e.x, e.y, e.value};
+      }
+      if (clear) w.clearEvents();
+    }
+    return out;
+  }
+
+  py::array_t<std::int64_t> droppedEvents() const {
+    py::array_t<std::int64_t> a(S());
+    for (int s = 0; s < S(); ++s) a.mutable_data()[s] = static_cast<std::int64_t>(batch_->world(s).droppedEvents());
+    return a;
+  }
+
+  py::array_t<std::uint16_t> coverage() const {
+    const World& w0 = batch_->world(0);
+    const int T = w0.teamCount();
+    const int ny = w0.coverage(0).ny(), nx = w0.coverage(0).nx();
+    py::array_t<std::uint16_t> a({static_cast<py::ssize_t>(S()), static_cast<py::ssize_t>(T),
+                                  static_cast<py::ssize_t>(ny), static_cast<py::ssize_t>(nx)});
+    std::uint16_t* p = a.mutable_data();
+    const std::size_t cells = static_cast<std::size_t>(nx) * ny;
+    for (int s = 0; s < S(); ++s)
+      for (int t = 0; t < T; ++t) {
+        const auto& c = batch_->world(s).coverage(t).counts();
+        std::copy(c.begin(), c.end(), p + (static_cast<std::size_t>(s) * T + t) * cells);
+      }
+    return a;
+  }
+
+  py::tuple coverageFractions() const {
+    const int T = batch_->world(0).teamCount();
+    py::array_t<double> cov({S(), T}), ovl({S(), T});
+    for (int s = 0; s < S(); ++s)
+      for (int t = 0; t < T; ++t) {
+        const CoverageGrid& g = batch_->world(s).coverage(t);
+        cov.mutable_data()[s * T + t] = g.coveredFraction();
+        ovl.mutable_data()[s * T + t] = g.overlapFraction();
+      }
+    return py::make_tuple(cov, ovl);
+  }
+
+  py::array_t<bool> comms() const {
+    const int v_n = V();
+    py::array_t<bool> a({S(), v_n, v_n});
+    bool* p = a.mutable_data();
+    for (int s = 0; s < S(); ++s)
+      for (int i = 0; i < v_n; ++i)
+        for (int j = 0; j < v_n; ++j)
+          p[(static_cast<std::size_t>(s) * v_n + i) * v_n + j] = batch_->world(s).commsLink(i, j);
+    return a;
+  }
+
+  py::array_t<std::int32_t> strike(py::object targets) {
+    IArray t = IArray::ensure(targets);
+    if (!t || t.ndim() != 2 || t.shape(0) != S() || t.shape(1) != V())
+      throw py::value_error("targets: expected an integer array of shape (S, V) = (" + std::to_string(S()) + ", " +
+                            std::to_string(V()) + "), -1 for no strike");
+    py::array_t<std::int32_t> res({S(), V()});
+    const std::int64_t* tp = t.data();
+    std::int32_t* rp = res.mutable_data();
+    const int INVALID = kStrikeInvalidTarget;
+    for (int s = 0; s < S(); ++s) {
+      World& w = batch_->world(s);
+      for (int i = 0; i < V(); ++i) {
+        const std::size_t k = static_cast<std::size_t>(s) * V() + i;
+        const std::int64_t target = tp[k];
+        if (target < 0) {
+          rp[k] = kNoStrike;
+          continue;
+        }
+        rp[k] = target >= V() ? INVALID : w.strike(i, static_cast<int>(target));
+      }
+    }
+    return res;
+  }
+
+  void reset(py::object seeds) {
+    if (!seeds.is_none()) {
+      std::vector<std::uint64_t> list;
+      for (auto item : seeds) list.push_back(item.cast<std::uint64_t>());
+      if (static_cast<int>(list.size()) != S())
+        throw py::value_error("reset: need exactly one seed per world (" + std::to_string(S()) + ")");
+      seeds_ = list;
+    }
+    batch_->reset(seeds_);
+  }
+
+  py::array_t<double> obstacles() const {
+    const int O = static_cast<int>(batch_->world(0).obstacles().size());
+    py::array_t<double> a({S(), O, 3});
+    double* p = a.mutable_data();
+    for (int s = 0; s < S(); ++s) {
+      const auto& obs = batch_->world(s).obstacles();
+      for (int o = 0; o < O; ++o) {
+        p[(static_cast<std::size_t>(s) * O + o) * 3 + 0] = obs[o].x;
+        p[(static_cast<std::size_t>(s) * O + o) * 3 + 1] = obs[o].y;
+        p[(static_cast<std::size_t>(s) * O + o) * 3 + 2] = obs[o].radius;
+      }
+    }
+    return a;
+  }
+
+  static constexpr int kNoStrike = 9;
+
+  std::shared_ptr<const Scenario> sc_;
+  std::unique_ptr<Batch> batch_;
+  std::vector<std::uint64_t> seeds_;
+};
+
+}  // namespace
+
+PYBIND11_MODULE(auv_world, m) {
+  m.doc() = R"doc(Batch fleet simulator of auv-bt (C++ core of auv_dynamics_cpp).
+
+Batch(scenario_path, seeds, dt=None, sensors=True, coverage=True) creates S
+independent worlds of the scenario's V vehicles; world s uses seed seeds[s]
+(an int n means the seeds scenario.seed + 0 .. n-1). All arrays are
+world-major, shape (S, V) or (S, V, K). Vehicle order is the scenario's:
+team by team in file order, names '<team>_<k>'. SI units, ENU, yaw in rad
+counter-clockwise from +x. See README.md of auv_dynamics_cpp for the full
+reference.)doc";
+
+  static py::exception<ScenarioError> scenario_error(m, "ScenarioError", PyExc_ValueError);
+  py::register_exception_translator([](std::exception_ptr p) {
+    try {
+      if (p) std::rethrow_exception(p);
+    } catch (const ScenarioError& e) {
+      scenario_error(e.what());
+    }
+  });
+
+  PYBIND11_NUMPY_DTYPE(EventRecord, world, time, type, vehicle, other_vehicle, other_obstacle, x, y, value);
+
+  m.attr("EVENT_COLLISION") = static_cast<int>(kCollision);
+  m.attr("EVENT_OUT_OF_BOUNDS") = static_cast<int>(kOutOfBounds);
+  m.attr("EVENT_DETECTION") = static_cast<int>(kDetection);
+  m.attr("EVENT_CLASSIFICATION") = static_cast<int>(kClassification);
+  m.attr("EVENT_STRIKE") = static_cast<int>(kStrike);
+  m.attr("EVENT_HIT") = static_cast<int>(kHit);
+  m.attr("EVENT_DESTROYED") = static_cast<int>(kDestroyed);
+  m.attr("CONTACT_UNKNOWN") = static_cast<int>(kUnknown);
+  m.attr("CONTACT_OBSTACLE") = static_cast<int>(kObstacle);
+  m.attr("CONTACT_FRIEND") = static_cast<int>(kFriend);
+  m.attr("CONTACT_ENEMY") = static_cast<int>(kEnemy);
+  m.attr("STRIKE_MISS") = static_cast<int>(kStrikeMiss);
+  m.attr("STRIKE_HIT") = static_cast<int>(kStrikeHit);
+  m.attr("STRIKE_DESTROYED") = static_cast<int>(kStrikeDestroyed);
+  m.attr("STRIKE_SHOOTER_DISABLED") = static_cast<int>(kStrikeShooterDisabled);
+  m.attr("STRIKE_NO_CAPACITY") = static_cast<int>(kStrikeNoCapacity);
+  m.attr("STRIKE_RELOADING") = static_cast<int>(kStrikeReloading);
+  m.attr("STRIKE_OUT_OF_RANGE") = static_cast<int>(kStrikeOutOfRange);
+  m.attr("STRIKE_INVALID_TARGET") = static_cast<int>(kStrikeInvalidTarget);
+  m.attr("STRIKE_NONE") = PyBatch::kNoStrike;
+  m.attr("EVENT_DTYPE") = py::dtype::of<EventRecord>();
+
+  m.def(
+      "load_scenario", [](const std::string& path) { return scenarioDict(loadScenario(path)); }, py::arg("path"),
+      "Parses and validates a scenario file; returns every field as a dict with the defaults filled in "
+      "(the free-form 'mission' mapping is not included: read it with PyYAML). Raises ScenarioError.");
+
+  py::class_<PyBatch>(m, "Batch", "S independent seeded worlds of one scenario.")
+      .def(py::init<const std::string&, py::object, py::object, bool, bool>(), py::arg("scenario"),
+           py::arg("seeds") = 1, py::arg("dt") = py::none(), py::arg("sensors") = true, py::arg("coverage") = true,
+           "scenario: path of a scenario YAML file. seeds: list of ints (one world each) or a count n (seeds "
+           "scenario.seed .. +n-1). dt: physics step overriding the scenario's (controller and sensor periods "
+           "shorter than dt run every step; longer ones must be whole multiples). sensors/coverage: switch the "
+           "sonar and the coverage grid off for physics-only rollouts.")
+      .def_property_readonly("num_worlds", &PyBatch::S)
+      .def_property_readonly("num_vehicles", &PyBatch::V)
+      .def_property_readonly("seeds", [](const PyBatch& b) { return b.seeds_; })
+      .def_property_readonly("time", [](const PyBatch& b) { return b.batch_->world(0).time(); },
+                             "Sim time (s), the same in every world.")
+      .def_property_readonly("step_count", [](const PyBatch& b) { return b.batch_->world(0).stepCount(); })
+      .def_property_readonly("dt", [](const PyBatch& b) { return b.batch_->world(0).dt(); })
+      .def_property_readonly("periods",
+                             [](const PyBatch& b) {
+                               const World& w = b.batch_->world(0);
+                               py::dict d;
+                               d["speed"] = w.speedPeriod();
+                               d["heading"] = w.headingPeriod();
+                               d["sensors"] = w.sensorPeriod();
+                               d["coverage"] = w.coveragePeriod();
+                               return d;
+                             },
+                             "Effective controller, sonar and coverage periods (s) for this dt.")
+      .def_property_readonly("scenario", [](const PyBatch& b) { return scenarioDict(*b.sc_); },
+                             "The parsed scenario as a dict (see load_scenario).")
+      .def_property_readonly("names",
+                             [](const PyBatch& b) {
+                               std::vector<std::string> n;
+                               for (const auto& v : b.sc_->vehicles) n.push_back(v.name);
+                               return n;
+                             })
+      .def_property_readonly("teams", [](const PyBatch& b) { return b.sc_->teams; })
+      .def_property_readonly("team_index",
+                             [](const PyBatch& b) {
+                               py::array_t<std::int32_t> a(b.V());
+                               for (int i = 0; i < b.V(); ++i) a.mutable_data()[i] = b.sc_->vehicles[i].team_index;
+                               return a;
+                             },
+                             "(V,) int32: index into teams of each vehicle.")
+      .def_property_readonly("roles",
+                             [](const PyBatch& b) {
+                               std::vector<std::string> n;
+                               for (const auto& v : b.sc_->vehicles) n.push_back(v.role);
+                               return n;
+                             })
+      .def_property_readonly("L",
+                             [](const PyBatch& b) {
+                               py::array_t<double> a(b.V());
+                               for (int i = 0; i < b.V(); ++i) a.mutable_data()[i] = b.sc_->vehicles[i].L;
+                               return a;
+                             },
+                             "(V,) float64: cooperation/antagonism value of each vehicle (paper Eq. 2).")
+      .def_property_readonly("obstacles", &PyBatch::obstacles,
+                             "(S, O, 3) float64: x, y, radius of each obstacle in each world (jittered by "
+                             "randomize.obstacle_sigma).")
+      .def_property_readonly("coverage_shape",
+                             [](const PyBatch& b) {
+                               const CoverageGrid& g = b.batch_->world(0).coverage(0);
+                               py::dict d;
+                               d["nx"] = g.nx();
+                               d["ny"] = g.ny();
+                               d["cell_size"] = g.cellSize();
+                               d["x_min"] = g.xMin();
+                               d["y_min"] = g.yMin();
+                               return d;
+                             })
+      .def("set_commands", &PyBatch::setCommands, py::arg("speed"), py::arg("heading") = py::none(),
+           py::arg("depth") = py::none(),
+           "Set-points for every vehicle: each a scalar, a (V,) or an (S, V) array. speed m/s (clamped to "
+           "[0, max_speed]), heading rad, depth m. A NaN (or None) speed leaves that vehicle's command as it "
+           "is and does not refresh its hold timer; a NaN heading/depth keeps the current set-point. Setting "
+           "a command stamps it with the current sim time (control.command_timeout applies).")
+      .def("step", &PyBatch::step, py::arg("k") = 1, py::arg("threads") = 1,
+           "Advances every world by k physics steps (threads > 1 splits the worlds over threads; the result "
+           "is identical for any thread count). Releases the GIL.")
+      .def("states", &PyBatch::states,
+           "Dict of (S, V) arrays: x, y, yaw, u, v, r, depth, thrust, rudder, survival, energy, speed_cmd, "
+           "heading_cmd, depth_cmd (float64); alive, cmd_stale, outside (bool); capacity, collisions, "
+           "out_of_bounds (int32 counts).")
+      .def("contacts", &PyBatch::contacts, py::arg("max_contacts") = py::none(),
+           "Sonar contacts, nearest first, K = max_contacts (default sensors.max_contacts). Dict: count, total "
+           "(S, V) int32 (reported, held); vehicle, obstacle (S, V, K) int32 target index or -1; kind (S, V, "
+           "K) uint8 CONTACT_*; range (to an obstacle's edge), bearing (absolute), x, y, radius, held_time "
+           "(S, V, K) float64. Entries past count are zero / -1.")
+      .def("events", &PyBatch::events, py::arg("clear") = true,
+           "Events since the last call, as a structured array of EVENT_DTYPE (world, time, type, vehicle, "
+           "other_vehicle, other_obstacle, x, y, value), world by world in time order. clear=False peeks.")
+      .def("dropped_events", &PyBatch::droppedEvents,
+           "(S,) int64: events not kept because a world's buffer (65536) was full since the last drain.")
+      .def("coverage", &PyBatch::coverage,
+           "(S, T, ny, nx) uint16 visit counts per team; row j covers y in [y_min + j c, y_min + (j+1) c).")
+      .def("coverage_fractions", &PyBatch::coverageFractions,
+           "(covered, overlap), each (S, T) float64: fraction of cells visited at least once, and fraction "
+           "of the visited cells visited more than once.")
+      .def("comms", &PyBatch::comms, "(S, V, V) bool: both alive and within sensors.comms_range.")
+      .def("strike", &PyBatch::strike, py::arg("targets"),
+           "targets: (S, V) int array, the vehicle index each vehicle strikes now or -1. Returns (S, V) int32 "
+           "STRIKE_* results (STRIKE_NONE where no strike was asked). Strikes are resolved world by world, "
+           "vehicle by vehicle, in index order.")
+      .def("reset", &PyBatch::reset, py::arg("seeds") = py::none(),
+           "Restarts every world at time 0 with new random initial conditions: the given seeds (one per "
+           "world) or the current ones.");
+}
