@@ -136,6 +136,13 @@ py::dict scenarioDict(const Scenario& s) {
 using DArray = py::array_t<double, py::array::c_style | py::array::forcecast>;
 using IArray = py::array_t<std::int64_t, py::array::c_style | py::array::forcecast>;
 
+// 1-D array of n items. (pybind11 2.10's array_t(count) constructor yields a
+// zero stride with this toolchain, so the shape is always passed as a vector.)
+template <typename T>
+py::array_t<T> vec(py::ssize_t n) {
+  return py::array_t<T>(std::vector<py::ssize_t>{n});
+}
+
 template <typename T>
 py::array_t<T> zeros(std::vector<py::ssize_t> shape) {
   py::array_t<T> a(shape);
@@ -321,7 +328,9 @@ class PyBatch {
   py::array events(bool clear) {
     std::size_t n = 0;
     for (int s = 0; s < S(); ++s) n += batch_->world(s).events().size();
-    py::array_t<EventRecord> out(static_cast<py::ssize_t>(n));
+    // Explicit strides: the structured dtype's item is sizeof(EventRecord).
+    py::array_t<EventRecord> out(std::vector<py::ssize_t>{static_cast<py::ssize_t>(n)},
+                                 std::vector<py::ssize_t>{static_cast<py::ssize_t>(sizeof(EventRecord))});
     EventRecord* p = out.mutable_data();
     std::size_t k = 0;
     for (int s = 0; s < S(); ++s) {
@@ -335,7 +344,7 @@ class PyBatch {
   }
 
   py::array_t<std::int64_t> droppedEvents() const {
-    py::array_t<std::int64_t> a(S());
+    auto a = vec<std::int64_t>(S());
     for (int s = 0; s < S(); ++s) a.mutable_data()[s] = static_cast<std::int64_t>(batch_->world(s).droppedEvents());
     return a;
   }
@@ -523,7 +532,7 @@ reference.)doc";
       .def_property_readonly("teams", [](const PyBatch& b) { return b.sc_->teams; })
       .def_property_readonly("team_index",
                              [](const PyBatch& b) {
-                               py::array_t<std::int32_t> a(b.V());
+                               auto a = vec<std::int32_t>(b.V());
                                for (int i = 0; i < b.V(); ++i) a.mutable_data()[i] = b.sc_->vehicles[i].team_index;
                                return a;
                              },
@@ -536,7 +545,7 @@ reference.)doc";
                              })
       .def_property_readonly("L",
                              [](const PyBatch& b) {
-                               py::array_t<double> a(b.V());
+                               auto a = vec<double>(b.V());
                                for (int i = 0; i < b.V(); ++i) a.mutable_data()[i] = b.sc_->vehicles[i].L;
                                return a;
                              },

@@ -406,16 +406,17 @@ int stepsPerPeriod(double period, double dt) {
   return static_cast<int>(std::lround(period / dt));
 }
 
-void checkPeriods(const Scenario& s, double dt) {
+void checkPeriods(const Scenario& s, double dt, bool sensors, bool coverage) {
   struct P {
     const char* path;
     double v;
-  } periods[] = {{"control.speed_period", s.control.speed_period},
-                 {"control.heading_period", s.control.heading_period},
-                 {"sensors.update_period", s.sensors.update_period},
-                 {"coverage.update_period", s.coverage.update_period}};
+    bool on;
+  } periods[] = {{"control.speed_period", s.control.speed_period, true},
+                 {"control.heading_period", s.control.heading_period, true},
+                 {"sensors.update_period", s.sensors.update_period, sensors},
+                 {"coverage.update_period", s.coverage.update_period, coverage}};
   for (const auto& p : periods) {
-    if (p.v <= dt * (1.0 + 1e-9)) continue;
+    if (!p.on || p.v <= dt * (1.0 + 1e-9)) continue;
     const double n = p.v / dt;
     if (std::fabs(n - std::round(n)) > 1e-6 * n) {
       std::ostringstream m;

@@ -33,7 +33,7 @@ World::World(std::shared_ptr<const Scenario> scenario, std::uint64_t seed, const
   const Scenario& s = *sc_;
   dt_ = opt.dt > 0.0 ? opt.dt : s.dt;
   if (dt_ > 1.0) throw ScenarioError(s.file, "dt", "the physics step must be <= 1 s");
-  checkPeriods(s, dt_);
+  checkPeriods(s, dt_, opt.sensors, opt.coverage);
   model_.setParams(modelParams(s.vehicle));
   speed_every_ = stepsPerPeriod(s.control.speed_period, dt_);
   heading_every_ = stepsPerPeriod(s.control.heading_period, dt_);

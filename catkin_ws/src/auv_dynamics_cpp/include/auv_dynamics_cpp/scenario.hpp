@@ -140,8 +140,9 @@ Scenario parseScenario(const std::string& yaml_text, const std::string& label);
 
 // Checks that a world with physics step dt can honour the scenario's periods:
 // each period must be <= dt (then it runs every step) or a whole multiple of
-// dt. Throws ScenarioError naming the offending field.
-void checkPeriods(const Scenario& s, double dt);
+// dt. The sonar and coverage periods are only checked when those are on.
+// Throws ScenarioError naming the offending field.
+void checkPeriods(const Scenario& s, double dt, bool sensors = true, bool coverage = true);
 
 // Number of physics steps between two runs of a periodic task.
 int stepsPerPeriod(double period, double dt);
