@@ -56,6 +56,6 @@ mission:
   manual_tree: adversarial_manual.xml
   opponent_trees: {blue: blue_adversarial.xml}
   control_period: 1.0
-  physics_dt: 0.1
+  physics_dt: 0.05
   runs: 16
   weights: {task: 1.0, time: 0.1}

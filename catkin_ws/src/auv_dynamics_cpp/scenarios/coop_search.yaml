@@ -58,7 +58,7 @@ mission:
   manual_tree: coop_search_manual.xml
   opponent_trees: {blue: moored_threat.xml}
   control_period: 1.0
-  physics_dt: 0.1
+  physics_dt: 0.05
   runs: 16
   weights: {task: 1.0, time: 0.1}
   overlap_penalty: 0.5

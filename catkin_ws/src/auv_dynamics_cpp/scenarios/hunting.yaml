@@ -51,7 +51,7 @@ mission:
   manual_tree: hunting_manual.xml
   opponent_trees: {blue: evader.xml}
   control_period: 1.0
-  physics_dt: 0.1
+  physics_dt: 0.05
   runs: 16
   weights: {task: 1.0, time: 0.1}
   target: blue_0

@@ -58,6 +58,8 @@ STRIKE_HIT = 1
 STRIKE_DESTROYED = 2
 
 _FAR = 1.0e9
+MAX_TURN_COMMAND = 2.4   # rad: a heading set-point is never farther than this from the current heading
+REVERSAL = 2.6           # rad: a turn this large keeps the direction it was started in
 
 
 def wrap_angle(a):
@@ -229,6 +231,7 @@ class Observation:
         self.action_code = np.zeros(N, dtype=np.int16)   # which action ran this tick (0: none)
         # Memory across ticks.
         self.last_speed_cmd = np.zeros(N)
+        self.turn_side = np.zeros(N)       # sign of the last commanded turn (0: none to speak of)
         self.goal_x = np.full(N, np.nan)
         self.goal_y = np.full(N, np.nan)
         # Search goals, shared with the team (the cooperative search's intent messages).
@@ -447,12 +450,25 @@ class Observation:
                           np.minimum(self.y - self.y_min, self.y_max - self.y))
 
     def command(self, agents: np.ndarray, *, speed=None, heading=None, depth=None, code: int = 0) -> None:
-        """Write set-points for `agents` (bool (N,)); scalars or (N,) arrays; None leaves a field."""
+        """Write set-points for `agents` (bool (N,)); scalars or (N,) arrays; None leaves a field.
+
+        A heading set-point is given as a turn from the current heading of at
+        most MAX_TURN_COMMAND, and a turn of more than REVERSAL keeps the
+        direction it was started in: a heading loop that wraps its error to
+        (-pi, pi] cannot tell which way to turn for a set-point behind the
+        vehicle, and a set-point that jitters across the stern would make it
+        hesitate between the two.
+        """
         if speed is not None:
             np.copyto(self.cmd_speed, speed, where=agents)
             np.copyto(self.last_speed_cmd, speed, where=agents)
         if heading is not None:
-            np.copyto(self.cmd_heading, heading, where=agents)
+            turn = wrap_angle(np.asarray(heading, dtype=float) - self.yaw)
+            keep_side = (np.abs(turn) > REVERSAL) & (self.turn_side != 0) & (np.sign(turn) != self.turn_side)
+            turn = np.where(keep_side, turn - np.sign(turn) * 2.0 * np.pi, turn)
+            np.copyto(self.turn_side, np.where(np.abs(turn) > 0.1, np.sign(turn), 0.0), where=agents)
+            bounded = wrap_angle(self.yaw + np.clip(turn, -MAX_TURN_COMMAND, MAX_TURN_COMMAND))
+            np.copyto(self.cmd_heading, bounded, where=agents)
         if depth is not None:
             np.copyto(self.cmd_depth, depth, where=agents)
         if code:

@@ -182,8 +182,9 @@ class Rollout:
         ticks = 0
         for k in range(self.n_ticks):
             now = k * self.control_period
-            snap = self._snapshot(batch, now)
-            tally.observe(snap, now)
+            states = batch.states()
+            snap = self._snapshot(batch, now, states)
+            tally.observe(snap, states, now)
             coverage = _CoverageReader(batch)
             for team in (teams if k % 2 == 0 else teams[::-1]):
                 team.observation.update(self._team_snapshot(snap, coverage, team))
@@ -194,6 +195,7 @@ class Rollout:
                 heading[:, columns] = obs.cmd_heading.reshape(S, -1)
                 depth[:, columns] = obs.cmd_depth.reshape(S, -1)
             tally.actions(teams[designed].observation.action_code, now)
+            speed[tally.finished] = 0.0     # a run that has ended (interception) is stopped
             if self.on_tick is not None:
                 self.on_tick(k, now, snap, teams)
             batch.set_commands(speed, heading, depth)
@@ -240,8 +242,7 @@ class Rollout:
                        strikes=strikes, hits=hits)
 
     @staticmethod
-    def _snapshot(batch, now: float) -> WorldSnapshot:
-        st = batch.states()
+    def _snapshot(batch, now: float, st: dict) -> WorldSnapshot:
         ct = batch.contacts()
         return WorldSnapshot(
             time=now, x=st["x"], y=st["y"], yaw=st["yaw"], speed=st["u"], depth=st["depth"],
@@ -286,8 +287,12 @@ class _Tally:
         self.closest = np.full(S, np.inf)
         self.initial = np.full(S, np.nan)
         self.started = False
+        # Runs that have ended early (interception): their safety counts are frozen there.
+        self.finished = np.zeros(S, dtype=bool)
+        self.frozen_collisions = np.zeros(S)
+        self.frozen_out_of_bounds = np.zeros(S)
 
-    def observe(self, snap: WorldSnapshot, now: float) -> None:
+    def observe(self, snap: WorldSnapshot, states: dict, now: float) -> None:
         """Contacts acquired and classified since the last tick; the target's distance."""
         held, kind = self._contacts_seen(snap)
         classified = held & (kind != 0)
@@ -315,7 +320,11 @@ class _Tally:
         self.closest = np.minimum(self.closest, d)
         if self.intercept_range > 0:
             newly = np.isnan(self.intercept_time) & (d <= self.intercept_range)
-            self.intercept_time[newly] = now
+            if newly.any():
+                self.intercept_time[newly] = now
+                self.finished |= newly
+                self.frozen_collisions[newly] = states["collisions"][newly][:, own].sum(axis=1)
+                self.frozen_out_of_bounds[newly] = states["out_of_bounds"][newly][:, own].sum(axis=1)
 
     def actions(self, action_code: np.ndarray, now: float) -> None:
         """Response times: a reacting action run by a vehicle with an unanswered classification."""
@@ -327,7 +336,7 @@ class _Tally:
             self.pending[answered] = np.nan
 
     def all_intercepted(self) -> bool:
-        return self.intercept_range > 0 and self.target >= 0 and bool(np.isfinite(self.intercept_time).all())
+        return bool(self.finished.all())
 
     def metrics(self, final: dict, coverage, overlap, designed: TeamRun, elapsed: float, ticks: int) -> RunMetrics:
         own, mask = self.own, self.own_mask
@@ -348,8 +357,10 @@ class _Tally:
             survival=final["survival"][:, own].mean(axis=1),
             disabled=(~alive[:, own]).sum(axis=1).astype(float),
             enemies_disabled=(~alive[:, ~mask]).sum(axis=1).astype(float),
-            collisions=final["collisions"][:, own].sum(axis=1).astype(float),
-            out_of_bounds=final["out_of_bounds"][:, own].sum(axis=1).astype(float),
+            collisions=np.where(self.finished, self.frozen_collisions,
+                                final["collisions"][:, own].sum(axis=1)).astype(float),
+            out_of_bounds=np.where(self.finished, self.frozen_out_of_bounds,
+                                   final["out_of_bounds"][:, own].sum(axis=1)).astype(float),
             intercept_time=self.intercept_time, closest_approach=self.closest, initial_distance=self.initial,
             response_time=np.where(self.reactions > 0, self.response_sum / np.maximum(self.reactions, 1), np.nan),
             reactions=self.reactions, duration=duration)

@@ -24,8 +24,8 @@ Design choices:
   area and clear of every obstacle the vehicle holds on sonar
   (`clear_heading`).
 - Every motion action avoids other vehicles it holds on sonar: on a
-  collision course it turns to starboard, and too close it heads straight
-  away (`deconflict`). This is the vehicle's own
+  collision course it takes the nearest heading that keeps them clear (a
+  velocity obstacle), and too close it heads straight away (`deconflict`). This is the vehicle's own
   last-moment collision avoidance, not a tactic; trees cannot switch it
   off. Obstacles are the tree's business (ObstacleAhead, AvoidObstacle).
 - A disabled vehicle fails every action and gets no command.
@@ -43,7 +43,6 @@ VEHICLE_CLEARANCE = 8.0      # m: nearer than this to another vehicle, head stra
 DECONFLICT_RANGE = 60.0      # m: vehicle contacts nearer than this are checked for collision courses
 DECONFLICT_CPA = 12.0        # m: a closest approach nearer than this is a collision course
 DECONFLICT_TIME = 20.0       # s: ... if it comes within this time
-DECONFLICT_TURN = 0.8        # rad turned away from a vehicle on a collision course
 ARRIVAL_SPEED_GAIN = 0.05    # 1/s, speed change per metre of distance error while tracking
 
 # Candidate heading offsets (rad) tried by clear_heading, nearest to the wanted heading first.
@@ -67,47 +66,55 @@ def distance_to(obs, x, y) -> np.ndarray:
     return np.hypot(x - obs.x, y - obs.y)
 
 
-def deconflict(obs, heading, exempt=None) -> np.ndarray:
-    """The heading changed where another vehicle held on sonar is on a collision course.
+def deconflict(obs, heading, speed, exempt=None) -> np.ndarray:
+    """The heading changed where it would bring the vehicle too close to another vehicle.
 
-    A vehicle contact within `DECONFLICT_RANGE` whose closest point of
-    approach (from the own velocity and the contact's estimated one) comes
-    within `DECONFLICT_CPA` in the next `DECONFLICT_TIME` seconds makes the
-    vehicle turn `DECONFLICT_TURN` to starboard (its right), as the rules
-    of the road ask of both vessels meeting head-on or crossing; one closer
-    than `VEHICLE_CLEARANCE` makes it head straight away. `exempt` (N,)
-    names a vehicle per agent (its pursuit or tracking target, -1 none)
-    that only the too-close rule applies to. Other agents keep `heading`.
+    For each vehicle contact within `DECONFLICT_RANGE` the closest point of
+    approach over the next `DECONFLICT_TIME` seconds is predicted from the
+    contact's estimated velocity and the own velocity the command asks for
+    (`heading` at `speed`). Where some contact would come nearer than
+    `DECONFLICT_CPA`, the heading is replaced by the one nearest to it, from
+    a fan of candidates, that keeps every contact at least that far (or, if
+    none does, the one that keeps them farthest): a velocity-obstacle
+    manoeuvre. A vehicle nearer than `VEHICLE_CLEARANCE` makes the vehicle
+    head straight away from it. `exempt` (N,) names one vehicle per agent
+    (its pursuit or tracking target, -1 none) left out of the prediction; only
+    the too-close rule applies to it.
     """
     near = (obs.contact_vehicle >= 0) & (obs.contact_range < DECONFLICT_RANGE)
     rows = np.flatnonzero(near.any(axis=1))
     if len(rows) == 0:
         return heading
+    heading = np.array(np.broadcast_to(np.asarray(heading, dtype=float), (obs.n_agents,)))
+    speed = np.broadcast_to(np.asarray(speed, dtype=float), (obs.n_agents,))[rows]
     vehicle = near[rows]
-    px = obs.contact_x[rows] - obs.x[rows, None]
-    py = obs.contact_y[rows] - obs.y[rows, None]
-    vx = obs.contact_vx[rows] - (obs.speed[rows] * np.cos(obs.yaw[rows]))[:, None]
-    vy = obs.contact_vy[rows] - (obs.speed[rows] * np.sin(obs.yaw[rows]))[:, None]
-    vv = vx * vx + vy * vy
-    moving = vv > 1e-6
-    t_cpa = np.where(moving, -(px * vx + py * vy) / np.where(moving, vv, 1.0), 0.0)
-    d_cpa = np.hypot(px + vx * t_cpa, py + vy * t_cpa)
-    course = vehicle & moving & (t_cpa >= 0.0) & (t_cpa <= DECONFLICT_TIME) & (d_cpa < DECONFLICT_CPA)
-    if exempt is not None:
-        course &= obs.contact_vehicle[rows] != np.asarray(exempt)[rows, None]
     close = vehicle & (obs.contact_range[rows] < VEHICLE_CLEARANCE)
-    urgent = course | close
-    if not urgent.any():
-        return heading
-    slot = np.argmin(np.where(urgent, obs.contact_range[rows], np.inf), axis=1)
-    sub = np.arange(len(rows))
-    has = urgent[sub, slot]
-    b = obs.contact_bearing[rows, slot]
-    starboard = obs.yaw[rows] - DECONFLICT_TURN
-    away = np.where(close[sub, slot], b + np.pi, starboard)
-    out = np.array(heading, dtype=float)
-    out[rows[has]] = wrap_angle(away[has])
-    return out
+    predicted = vehicle & ~close
+    if exempt is not None:
+        predicted &= obs.contact_vehicle[rows] != np.asarray(exempt)[rows, None]
+    px = (obs.contact_x[rows] - obs.x[rows, None])[:, None, :]                  # (M, 1, K)
+    py = (obs.contact_y[rows] - obs.y[rows, None])[:, None, :]
+    cand = heading[rows, None] + _FAN[None, :]                                   # (M, F)
+    own_speed = np.maximum(speed, 0.3)[:, None, None]
+    vx = obs.contact_vx[rows][:, None, :] - own_speed * np.cos(cand)[:, :, None]  # (M, F, K)
+    vy = obs.contact_vy[rows][:, None, :] - own_speed * np.sin(cand)[:, :, None]
+    vv = np.maximum(vx * vx + vy * vy, 1e-9)
+    t = np.clip(-(px * vx + py * vy) / vv, 0.0, DECONFLICT_TIME)
+    miss = np.hypot(px + vx * t, py + vy * t)
+    miss = np.where(predicted[:, None, :], miss, np.inf).min(axis=2)            # (M, F)
+    conflict = miss[:, 0] < DECONFLICT_CPA
+    clear = miss >= DECONFLICT_CPA
+    first_clear = np.argmax(clear, axis=1)
+    best = np.where(clear.any(axis=1), first_clear, np.argmax(miss, axis=1))
+    chosen = cand[np.arange(len(rows)), best]
+    out = np.where(conflict, chosen, heading[rows])
+    # Too close to any vehicle (the exempt one included): head straight away from the nearest.
+    slot = np.argmin(np.where(close, obs.contact_range[rows], np.inf), axis=1)
+    too_close = close[np.arange(len(rows)), slot]
+    away = obs.contact_bearing[rows, slot] + np.pi
+    out = np.where(too_close, away, out)
+    heading[rows] = wrap_angle(out)
+    return heading
 
 
 def clear_heading(obs, wanted, lookahead, margin, rows=None) -> np.ndarray:
@@ -162,7 +169,7 @@ def _edge_room(obs, heading, distance, rows) -> np.ndarray:
 def drive(obs, agents, *, speed, heading, code, goal=None, exempt=None) -> None:
     """Command live `agents` with the deconflicted heading; remember the goal if given."""
     go = agents & obs.alive
-    heading = deconflict(obs, np.broadcast_to(heading, (obs.n_agents,)), exempt)
+    heading = deconflict(obs, heading, speed, exempt)
     obs.command(go, speed=speed, heading=heading, code=code)
     if goal is not None:
         gx, gy = goal
@@ -296,8 +303,9 @@ class Pursue:
     - The aim point is the contact's position plus `lead_time` times its
       estimated velocity (0 s: pure pursuit; more: lead pursuit).
     - RUNNING while farther than `standoff`, at `speed`.
-    - SUCCESS within `standoff`; the vehicle then matches the contact's
-      speed on the bearing to it (it shadows rather than rams).
+    - SUCCESS within `standoff`; the vehicle then takes the contact's
+      course and speed (it shadows rather than rams; a contact at rest
+      makes it stop).
     - FAILURE when there is no vehicle focus contact (lost, or an obstacle).
 
         <Pursue speed="2.0" standoff="25.0" lead_time="5.0"/>
@@ -316,8 +324,9 @@ class Pursue:
         ay = obs.focus_y + lead * obs.focus_vy
         close = obs.focus_range <= ports["standoff"]
         target_speed = np.hypot(obs.focus_vx, obs.focus_vy)
+        course = np.where(target_speed > 0.1, np.arctan2(obs.focus_vy, obs.focus_vx), obs.yaw)
         speed = np.where(close, np.minimum(target_speed, ports["speed"]), ports["speed"])
-        heading = np.where(close, obs.focus_bearing, bearing_to(obs, ax, ay))
+        heading = np.where(close, course, bearing_to(obs, ax, ay))
         drive(obs, agents & vehicle, speed=speed, heading=heading, code=self.code,
               goal=(obs.focus_x, obs.focus_y), exempt=obs.focus_vehicle)
         return status(close, running=True, failure=~vehicle)
@@ -432,14 +441,16 @@ class AvoidObstacle:
 
     - FAILURE when started with nothing within `clearance` ahead (inside
       the look-ahead sector, or on the course within its corridor).
-    - On start the side is chosen: away from the obstacle's side, unless
-      the area edge makes the other side clearer; it and the course at
-      the start are kept until done.
-    - RUNNING while the course held at the start is blocked within
+    - On start it picks the nearest such obstacle and a side: away from
+      the obstacle's side, unless the area edge makes the other side
+      clearer; the obstacle, the side and the course at the start are kept
+      until done.
+    - RUNNING until that obstacle is behind the vehicle (measured along
+      the course held at the start) and the course is clear within
       `clearance`: the heading is the tangent that passes the nearest
-      blocking obstacle with `PASS_MARGIN` on the chosen side, at least
+      obstacle in the way with `PASS_MARGIN` on the chosen side, at least
       `turn_angle` from the course, corrected by `clear_heading`; at `speed`.
-    - SUCCESS once that course is clear from where the vehicle is.
+    - SUCCESS then (or when the obstacle is no longer held at all).
 
         <AvoidObstacle speed="1.0" turn_angle="0.8" clearance="40.0"/>
     """
@@ -453,6 +464,7 @@ class AvoidObstacle:
         n = setup.n_agents
         self.side = np.zeros(n)
         self.course = np.zeros(n)
+        self.obstacle = np.full(n, -1, dtype=np.int64)   # the obstacle being passed (world index)
 
     def _blocking(self, obs, rows, clearance, course) -> np.ndarray:
         """(M, K) for agents `rows`: obstacle-like contacts within `clearance` the run on `course` would hit."""
@@ -514,6 +526,7 @@ class AvoidObstacle:
         room_other = _edge_room(obs, yaw - side * 1.0, 100.0, rows)
         self.side[rows] = np.where((room_chosen < 30.0) & (room_other > room_chosen), -side, side)
         self.course[rows] = yaw
+        self.obstacle[rows] = obs.contact_obstacle[rows, slot]
         self._steer(obs, ports, rows, slot)
         out[rows] = RUNNING
         return out
@@ -524,9 +537,19 @@ class AvoidObstacle:
         rows = np.flatnonzero(agents & obs.alive)
         if len(rows) == 0:
             return out
-        blocked, slot = self._nearest(obs, rows, self._blocking(obs, rows, ports["clearance"], self.course[rows]))
-        out[rows] = np.where(blocked, RUNNING, SUCCESS)
-        self._steer(obs, ports, rows[blocked], slot[blocked])
+        course = self.course[rows]
+        blocked, slot = self._nearest(obs, rows, self._blocking(obs, rows, ports["clearance"], course))
+        # The obstacle being passed: still ahead of the vehicle along the course?
+        mine = obs.obstacle_like[rows] & (obs.contact_obstacle[rows] == self.obstacle[rows, None])
+        held, mine_slot = self._nearest(obs, rows, mine)
+        cx = obs.contact_x[rows, mine_slot] - obs.x[rows]
+        cy = obs.contact_y[rows, mine_slot] - obs.y[rows]
+        along = cx * np.cos(course) + cy * np.sin(course)
+        unpassed = held & (along > -obs.contact_radius[rows, mine_slot])
+        busy = blocked | unpassed
+        out[rows] = np.where(busy, RUNNING, SUCCESS)
+        steer_slot = np.where(blocked, slot, mine_slot)
+        self._steer(obs, ports, rows[busy], steer_slot[busy])
         return out
 
 

@@ -23,8 +23,9 @@ from every teammate, outside obstacles and away from enemies it holds on
 sonar, and takes that cell's lane in the direction with more uncovered
 cells. The turn cost makes it take the neighbouring lane at the end of one
 (a lawnmower turn) rather than cross the area. Two vehicles taking the same
-lane in one tick: the one with the lower index in the team keeps it. If the
-separation rule leaves no cell it is relaxed. So lanes are never swept
+lane in one tick: the one with the lower index in the team keeps it and the
+other chooses again at once. If the separation rule leaves no cell it is
+relaxed. So lanes are never swept
 twice on purpose ("no two vehicles on the same cells"), and the pattern
 adapts: water left by a vehicle that was slowed down, diverted or lost is
 taken up by the others. All agents that choose in a tick do so in one
@@ -171,8 +172,13 @@ class Search:
         choose = live & (lane < 0)
         if choose.any():
             separation = np.broadcast_to(np.asarray(ports["separation"], dtype=float), (obs.n_agents,))
-            self._choose(obs, cells, open_cells, np.flatnonzero(choose), separation, ports["lookahead"])
-            self._resolve(obs)
+            for _ in range(obs.team_size):
+                # Vehicles that lost a lane to a teammate choose again, knowing its choice.
+                self._choose(obs, cells, open_cells, np.flatnonzero(choose), separation, ports["lookahead"])
+                lost = self._resolve(obs) & choose
+                if not lost.any():
+                    break
+                choose = lost
         sweeping = live & (lane >= 0)
         # Steer down the lane (line of sight) to its end; from off the lane, to the chosen cell.
         held = np.clip(lane, 0, None)
@@ -264,14 +270,15 @@ class Search:
         obs.search_goal_y[who] = np.where(found, cells.y[best], np.nan)
 
     @staticmethod
-    def _resolve(obs) -> None:
-        """Two vehicles of a run on one lane: the one with the lower index keeps it."""
+    def _resolve(obs) -> np.ndarray:
+        """Two vehicles of a run on one lane: the one with the lower index keeps it; (N,) losers."""
         S, Vt = obs.n_runs, obs.team_size
         lane = obs.static["search_lane"].reshape(S, Vt)
         same = (lane[:, :, None] == lane[:, None, :]) & (lane[:, :, None] >= 0)
         lower = np.tril(np.ones((Vt, Vt), dtype=bool), k=-1)           # [i, j]: j < i
         lose = (same & lower[None] & obs.comms).any(axis=2)
         lane[lose] = -1
+        return lose.reshape(S * Vt)
 
 
 class ZSearch:
