@@ -7,6 +7,7 @@ a problem in their files.
 
     bt-synth validate PATH...                       trees (.xml), libraries and scenarios (.yaml)
     bt-synth analyze TREE.xml --library LIB [--json]
+    bt-synth evaluate TREE.xml --scenario S --runs N --seed K [--json]   f = M_r + T_r + S_r in a scenario
 """
 
 from __future__ import annotations
@@ -50,6 +51,17 @@ def _cmd_analyze(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_evaluate(args: argparse.Namespace) -> int:
+    from bt_synth.fitness import evaluate_file
+
+    report = evaluate_file(Path(args.tree), args.scenario, runs=args.runs, seed=args.seed)
+    if args.json:
+        print(json.dumps(report.to_dict(), indent=2, sort_keys=False))
+    else:
+        print(report.format_text())
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="bt-synth", description=__doc__.split("\n\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -66,6 +78,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--library", default=str(paths.DEFAULT_LIBRARY), metavar="LIB.yaml")
     p.add_argument("--json", action="store_true", help="print JSON instead of text")
     p.set_defaults(func=_cmd_analyze)
+
+    p = sub.add_parser("evaluate", help="fitness f = M_r + T_r + S_r of a tree in a scenario (seeded rollouts)")
+    p.add_argument("tree", metavar="TREE.xml")
+    p.add_argument("--scenario", required=True, metavar="S",
+                   help="a shipped scenario name (coop_search, adversarial, tracking, hunting) or a path")
+    p.add_argument("--runs", type=int, default=None, metavar="N",
+                   help="seeded runs of the scenario (default: the scenario's mission.runs)")
+    p.add_argument("--seed", type=int, default=0, metavar="K", help="seed of the runs (default 0)")
+    p.add_argument("--json", action="store_true", help="print JSON instead of text")
+    p.set_defaults(func=_cmd_evaluate)
     return parser
 
 

@@ -38,7 +38,8 @@ Design choices:
   tree on it is refused with a clear message.
 - Tree files named without a directory are looked up in the bt_synth_py
   `trees/` folder (where the shipped trees live); a path with a directory
-  is relative to the scenario file.
+  is relative to the scenario file. They are read against the mission's
+  library when the scenario is loaded, so a broken tree fails validation.
 - `resolve_scenario("coop_search")` finds a shipped scenario by name, so
   the CLI accepts names as well as paths.
 """
@@ -438,10 +439,21 @@ class _MissionReader:
         intercept_range = 0.0
         if "intercept_range" in entries:
             intercept_range = self._number(entries["intercept_range"], "intercept_range", positive=True)
+        self._check_trees(library, [manual_tree, *opponents.values()])
         return Mission(metric=metric, team=team, manual_tree=manual_tree, opponent_trees=opponents,
                        control_period=control_period, physics_dt=physics_dt, runs=runs, weights=weights,
                        library=library, overlap_penalty=overlap_penalty, target=target,
                        intercept_range=intercept_range)
+
+    @staticmethod
+    def _check_trees(library_path: Path, trees: list[Path]) -> None:
+        """The trees the mission names must be valid against its library (errors name the tree file)."""
+        from bt_synth.groot import read_tree_file
+        from bt_synth.library import load_library
+
+        catalogue = load_library(library_path).catalogue
+        for path in trees:
+            read_tree_file(path, catalogue)
 
     # -- typed access ----------------------------------------------------------
 

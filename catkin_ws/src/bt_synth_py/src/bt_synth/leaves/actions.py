@@ -305,7 +305,7 @@ class Pursue:
     - RUNNING while farther than `standoff`, at `speed`.
     - SUCCESS within `standoff`; the vehicle then takes the contact's
       course and speed (it shadows rather than rams; a contact at rest
-      makes it stop).
+      makes it stop), and keeps clear of it like of any other vehicle.
     - FAILURE when there is no vehicle focus contact (lost, or an obstacle).
 
         <Pursue speed="2.0" standoff="25.0" lead_time="5.0"/>
@@ -327,8 +327,11 @@ class Pursue:
         course = np.where(target_speed > 0.1, np.arctan2(obs.focus_vy, obs.focus_vx), obs.yaw)
         speed = np.where(close, np.minimum(target_speed, ports["speed"]), ports["speed"])
         heading = np.where(close, course, bearing_to(obs, ax, ay))
+        # Closing in, the target is left out of the collision prediction; inside the standoff
+        # it is a vehicle to keep clear of like any other.
+        exempt = np.where(close, -1, obs.focus_vehicle)
         drive(obs, agents & vehicle, speed=speed, heading=heading, code=self.code,
-              goal=(obs.focus_x, obs.focus_y), exempt=obs.focus_vehicle)
+              goal=(obs.focus_x, obs.focus_y), exempt=exempt)
         return status(close, running=True, failure=~vehicle)
 
 

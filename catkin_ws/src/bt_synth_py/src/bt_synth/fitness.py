@@ -1,0 +1,330 @@
+"""The fitness of a tree in a scenario: f = M_r + T_r + S_r (paper Eq. 5-7).
+
+One `FitnessEvaluator` per (scenario, runs, seed) turns a tree into
+numbers with a stated meaning, and does it once per distinct tree:
+
+- M_r, the task benefit, from a batched rollout of `runs` seeded runs of
+  the scenario (`bt_synth.rollout`), the mean over runs of the scenario's
+  metric (`mission.metric`):
+    search       covered fraction of the area at the time budget minus
+                 `overlap_penalty` times the fraction of the covered cells
+                 swept more than once;
+    adversarial  paper Eq. 2 at the end of the run, sum over the designed
+                 team of L_i * v_i minus sum over the others of L_j * v_j
+                 (v the survival probability, 0 once disabled), divided by
+                 the designed team's total L, so 1 is "all of us intact,
+                 all of them disabled";
+    tracking     fraction of the control ticks in which some vehicle of the
+                 team holds the target on sonar;
+    hunting      0.5 + 0.5 * (1 - t/T) for an interception at time t of the
+                 budget T (earlier is better, any interception beats none),
+                 else 0.5 * (1 - closest approach / initial distance), at
+                 least 0 (getting closer is worth something).
+- T_r, the time benefit, from the static analysis of the tree
+  (`analysis.time_benefit`: mean over actions of t_a / tau_a, in [0, 1]).
+- S_r, the safety benefit: 1 if the tree is statically safe (every
+  needs_safety action guarded, paper Def. 4) and no run had an unsafe event
+  (a collision or leaving the area) of the designed team; -inf otherwise.
+
+f = w_task * M_r + w_time * T_r + S_r with the weights of the scenario's
+mission section.
+
+For ranking, -inf stays -inf. Inside MCTS statistics a reward must be a
+bounded number (one -inf in a mean poisons a node for ever), so `reward`
+maps f linearly onto [0, 1] between the smallest and the largest f a safe
+tree can have in this scenario (from the metric's range, T_r in [0, 1],
+S_r = 1), and an unsafe tree to 0. The normalised income of paper Fig. 9-11
+is f / f_manual, the scenario's hand-designed tree being the yardstick.
+
+Caching and counting. Results are cached by the tree's canonical text
+(`BehaviorTree.canonical()`: node types, structure and every port value;
+instance names do not count), so an identical tree is simulated once.
+Every call of `evaluate` counts as an evaluation (`evaluations`), the ones
+answered from the cache also as `cache_hits`; `rollouts` counts the trees
+actually simulated. A statically unsafe tree has f = -inf whatever its
+rollouts show, so by default it is not simulated (`simulate_unsafe=False`;
+its M_r is then NaN); the CLI simulates it anyway to show what it does.
+
+Everything is seeded: the same scenario, runs and seed give the same
+numbers bit for bit.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from bt_synth.analysis import analyze, time_benefit
+from bt_synth.engine import compile_tree
+from bt_synth.groot import read_tree_file
+from bt_synth.leaves import default_registry
+from bt_synth.library import Library, load_library
+from bt_synth.rollout import Rollout, RunMetrics
+from bt_synth.scenario import Scenario
+from bt_synth.tree import BehaviorTree
+
+
+@dataclass(frozen=True)
+class Fitness:
+    """The components of one evaluation; `f` is -inf for an unsafe tree."""
+
+    M_r: float
+    T_r: float
+    S_r: float
+    f: float
+    statically_safe: bool
+    unsafe_runs: int
+    unguarded: tuple[str, ...]
+    metrics: dict = field(default_factory=dict, compare=False)
+    simulated: bool = True
+    seconds: float = field(default=0.0, compare=False)
+
+    @property
+    def safe(self) -> bool:
+        return self.S_r > 0
+
+    def to_dict(self) -> dict:
+        return {"M_r": _json_number(self.M_r), "T_r": self.T_r, "S_r": _json_number(self.S_r),
+                "f": _json_number(self.f), "safe": self.safe, "statically_safe": self.statically_safe,
+                "unsafe_runs": self.unsafe_runs, "unguarded": list(self.unguarded),
+                "simulated": self.simulated, "metrics": self.metrics}
+
+
+def task_benefit(metric: str, metrics: RunMetrics, *, overlap_penalty: float = 0.0,
+                 time_budget: float = 1.0) -> float:
+    """M_r: the mean over runs of the scenario's metric (module docstring)."""
+    if metric == "search":
+        per_run = metrics.coverage - overlap_penalty * metrics.overlap
+    elif metric == "adversarial":
+        per_run = metrics.eq2
+    elif metric == "tracking":
+        per_run = metrics.target_held
+    elif metric == "hunting":
+        caught = np.isfinite(metrics.intercept_time)
+        early = 0.5 + 0.5 * (1.0 - np.nan_to_num(metrics.intercept_time) / time_budget)
+        initial = np.maximum(metrics.initial_distance, 1e-9)
+        closer = 0.5 * np.clip(1.0 - metrics.closest_approach / initial, 0.0, 1.0)
+        per_run = np.where(caught, early, closer)
+    else:
+        raise ValueError(f"unknown metric '{metric}'")
+    return float(np.mean(per_run))
+
+
+def task_benefit_range(scenario: Scenario) -> tuple[float, float]:
+    """The smallest and largest M_r the scenario's metric can give."""
+    mission = scenario.require_mission()
+    if mission.metric == "search":
+        return -mission.overlap_penalty, 1.0
+    if mission.metric == "adversarial":
+        own = sum(v.L for v in scenario.vehicles if v.team == mission.team)
+        others = sum(v.L for v in scenario.vehicles if v.team != mission.team)
+        return -others / max(own, 1e-12), 1.0
+    return 0.0, 1.0
+
+
+class FitnessEvaluator:
+    """f = M_r + T_r + S_r for trees in one scenario, with `runs` runs from `seed` (module docstring)."""
+
+    def __init__(self, scenario: Scenario, *, runs: int | None = None, seed: int = 0,
+                 library: Library | None = None, simulate_unsafe: bool = False,
+                 control_period: float | None = None, physics_dt: float | None = None,
+                 time_budget: float | None = None):
+        mission = scenario.require_mission()
+        self.scenario = scenario
+        self.mission = mission
+        self.runs = int(runs if runs is not None else mission.runs)
+        if self.runs < 1:
+            raise ValueError("runs must be at least 1")
+        self.seed = int(seed)
+        self.library = library if library is not None else load_library(mission.library)
+        self.simulate_unsafe = simulate_unsafe
+        self.control_period = control_period
+        self.physics_dt = physics_dt
+        self.time_budget = float(time_budget or scenario.time_budget)
+        self.registry = default_registry()
+        catalogue = self.library.catalogue
+        self.opponents = {team: compile_tree(read_tree_file(path, catalogue), catalogue=catalogue,
+                                             leaves=self.registry)
+                          for team, path in mission.opponent_trees.items()}
+        self.evaluations = 0
+        self.cache_hits = 0
+        self.rollouts = 0
+        self._cache: dict[str, Fitness] = {}
+        self._manual: Fitness | None = None
+        low, high = task_benefit_range(scenario)
+        w = mission.weights
+        self.f_range = (w.task * low + 1.0, w.task * high + w.time + 1.0)
+
+    # -- evaluation ---------------------------------------------------------------------
+
+    def evaluate(self, tree: BehaviorTree) -> Fitness:
+        """The fitness of `tree` (cached by its canonical form; every call is counted)."""
+        self.evaluations += 1
+        key = tree.canonical()
+        cached = self._cache.get(key)
+        if cached is not None:
+            self.cache_hits += 1
+            return cached
+        result = self._evaluate(tree)
+        self._cache[key] = result
+        return result
+
+    def _evaluate(self, tree: BehaviorTree) -> Fitness:
+        start = time.perf_counter()
+        mission = self.mission
+        analysis = analyze(tree, self.library)
+        T_r = float(time_benefit(analysis))
+        static_safe = bool(analysis.safe)
+        unguarded = tuple(a.label for a in analysis.unguarded)
+        if not static_safe and not self.simulate_unsafe:
+            return Fitness(M_r=math.nan, T_r=T_r, S_r=-math.inf, f=-math.inf, statically_safe=False,
+                           unsafe_runs=0, unguarded=unguarded, simulated=False,
+                           seconds=time.perf_counter() - start)
+        metrics = self.rollout(tree)
+        self.rollouts += 1
+        M_r = task_benefit(mission.metric, metrics, overlap_penalty=mission.overlap_penalty,
+                           time_budget=self.time_budget)
+        unsafe_runs = int(metrics.unsafe_runs().sum())
+        S_r = 1.0 if static_safe and unsafe_runs == 0 else -math.inf
+        w = mission.weights
+        f = w.task * M_r + w.time * T_r + S_r
+        return Fitness(M_r=M_r, T_r=T_r, S_r=S_r, f=f, statically_safe=static_safe, unsafe_runs=unsafe_runs,
+                       unguarded=unguarded, metrics=metrics.summary(), simulated=True,
+                       seconds=time.perf_counter() - start)
+
+    def rollout(self, tree: BehaviorTree) -> RunMetrics:
+        """Run the scenario with `tree` for the designed team (no caching, no counting)."""
+        catalogue = self.library.catalogue
+        compiled = dict(self.opponents)
+        compiled[self.mission.team] = compile_tree(tree, catalogue=catalogue, leaves=self.registry)
+        trees = {team: c.tree for team, c in compiled.items()}
+        return Rollout(self.scenario, trees, catalogue, runs=self.runs, seed=self.seed,
+                       control_period=self.control_period, physics_dt=self.physics_dt,
+                       time_budget=self.time_budget, registry=self.registry, compiled=compiled).run().metrics
+
+    # -- yardstick and rewards ----------------------------------------------------------
+
+    def manual(self) -> Fitness:
+        """The fitness of the scenario's hand-designed tree (evaluated once, not counted)."""
+        if self._manual is None:
+            tree = read_tree_file(self.mission.manual_tree, self.library.catalogue)
+            key = tree.canonical()
+            self._manual = self._cache.get(key) or self._evaluate(tree)
+            self._cache.setdefault(key, self._manual)
+        return self._manual
+
+    def normalised_income(self, fitness: Fitness | float) -> float:
+        """f / f_manual (paper Fig. 9-11); -inf for an unsafe tree."""
+        f = fitness.f if isinstance(fitness, Fitness) else float(fitness)
+        manual = self.manual()
+        if not math.isfinite(manual.f) or manual.f <= 0:
+            raise ValueError(f"the manual tree of scenario '{self.scenario.name}' has f = {manual.f}; "
+                             "normalised income needs a safe manual tree with f > 0")
+        return f / manual.f
+
+    def reward(self, fitness: Fitness | float) -> float:
+        """f mapped linearly onto [0, 1] over the range of safe trees; unsafe (-inf) is 0."""
+        f = fitness.f if isinstance(fitness, Fitness) else float(fitness)
+        if not math.isfinite(f):
+            return 0.0
+        low, high = self.f_range
+        return float(min(1.0, max(0.0, (f - low) / (high - low))))
+
+    def stats(self) -> dict:
+        return {"evaluations": self.evaluations, "cache_hits": self.cache_hits, "rollouts": self.rollouts,
+                "cached_trees": len(self._cache)}
+
+
+@dataclass
+class EvaluationReport:
+    """What `bt-synth evaluate` prints: a tree's fitness beside the manual tree's."""
+
+    tree: str
+    scenario: str
+    metric: str
+    runs: int
+    seed: int
+    weights: tuple[float, float]
+    fitness: Fitness
+    manual: Fitness
+    normalised_income: float
+    reward: float
+    seconds: float
+
+    def to_dict(self) -> dict:
+        return {"tree": self.tree, "scenario": self.scenario, "metric": self.metric, "runs": self.runs,
+                "seed": self.seed, "weights": {"task": self.weights[0], "time": self.weights[1]},
+                **self.fitness.to_dict(),
+                "normalised_income": _json_number(self.normalised_income), "reward": self.reward,
+                "manual": {"f": _json_number(self.manual.f), "M_r": _json_number(self.manual.M_r),
+                           "T_r": self.manual.T_r, "S_r": _json_number(self.manual.S_r)},
+                "seconds": round(self.seconds, 3)}
+
+    def format_text(self) -> str:
+        fit = self.fitness
+        w_task, w_time = self.weights
+        if fit.safe:
+            safety = f"1       statically safe, 0 of {self.runs} runs unsafe"
+        elif not fit.statically_safe:
+            safety = "-inf    statically UNSAFE, unguarded: " + ", ".join(fit.unguarded)
+        else:
+            safety = f"-inf    {fit.unsafe_runs} of {self.runs} runs had a collision or left the area"
+        lines = [
+            f"Tree {self.tree}   scenario {self.scenario} ({self.metric})   runs {self.runs}, seed {self.seed}",
+            f"  M_r (task)    {fit.M_r:.4f}    {_metric_note(self.metric, fit.metrics)}",
+            f"  T_r (time)    {fit.T_r:.4f}    mean t_a / tau_a over the actions",
+            f"  S_r (safety)  {safety}",
+            f"  f = {w_task:g}*M_r + {w_time:g}*T_r + S_r = {fit.f:.4f}",
+            f"  normalised income f / f_manual = {self.normalised_income:.4f}   (manual tree: f = {self.manual.f:.4f})",
+            f"  reward for search statistics (0..1) = {self.reward:.4f}",
+        ]
+        if fit.metrics:
+            lines.append("  per-run means: " + ", ".join(
+                f"{k} {v:.3f}" if isinstance(v, float) else f"{k} {v}"
+                for k, v in fit.metrics.items() if v is not None))
+        lines.append(f"  evaluated in {self.seconds:.2f} s")
+        return "\n".join(lines)
+
+
+def evaluate_file(tree_path: Path, scenario: str, *, runs: int | None = None, seed: int = 0) -> EvaluationReport:
+    """Read a tree and a scenario (name or path) and evaluate the tree, simulating it even if unsafe."""
+    from bt_synth.scenario import load_scenario, resolve_scenario
+
+    start = time.perf_counter()
+    loaded = load_scenario(resolve_scenario(scenario))
+    evaluator = FitnessEvaluator(loaded, runs=runs, seed=seed, simulate_unsafe=True)
+    tree = read_tree_file(tree_path, evaluator.library.catalogue)
+    fitness = evaluator.evaluate(tree)
+    manual = evaluator.manual()
+    return EvaluationReport(tree=str(tree_path), scenario=loaded.name, metric=evaluator.mission.metric,
+                            runs=evaluator.runs, seed=evaluator.seed,
+                            weights=(evaluator.mission.weights.task, evaluator.mission.weights.time),
+                            fitness=fitness, manual=manual, normalised_income=evaluator.normalised_income(fitness),
+                            reward=evaluator.reward(fitness), seconds=time.perf_counter() - start)
+
+
+def _metric_note(metric: str, metrics: dict) -> str:
+    if not metrics:
+        return "not simulated"
+    if metric == "search":
+        return f"coverage {metrics['coverage']:.3f}, overlap {metrics['overlap']:.3f}"
+    if metric == "adversarial":
+        return (f"Eq. 2 value {metrics['eq2']:.3f}; enemies disabled {metrics['enemies_disabled']:.2f}, "
+                f"own disabled {metrics['disabled']:.2f}")
+    if metric == "tracking":
+        return f"target held on sonar {metrics['target_held']:.3f} of the time"
+    caught = metrics.get("intercept_time")
+    when = f"mean interception at {caught:.0f} s" if caught is not None else "no interception"
+    return f"{when}; closest approach {metrics['closest_approach']:.1f} m"
+
+
+def _json_number(value: float):
+    if isinstance(value, float) and math.isnan(value):
+        return None
+    if isinstance(value, float) and math.isinf(value):
+        return "-inf" if value < 0 else "inf"
+    return value
