@@ -112,7 +112,7 @@ def test_missing_tree_file_is_named(tmp_path):
 
 
 def test_control_period_must_be_a_whole_number_of_physics_steps(tmp_path):
-    path = _variant(tmp_path, "control_period: 1.0", "control_period: 1.05")
+    path = _variant(tmp_path, "control_period: 1.0", "control_period: 1.03")
     with pytest.raises(InputError, match="not a whole multiple of the rollout physics step") as err:
         load_scenario(path)
     assert err.value.line == _line_of(path, "control_period")
