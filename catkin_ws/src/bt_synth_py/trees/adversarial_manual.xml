@@ -29,7 +29,7 @@
                     <ReactiveSequence name="PursueWhileArmed">
                         <CapacityLeft min_strikes="1"/>
                         <InPursueRange range="150.0"/>
-                        <Pursue speed="2.5" standoff="20.0" lead_time="3.0"/>
+                        <Pursue speed="2.5" standoff="28.0" lead_time="3.0"/>
                     </ReactiveSequence>
                     <EvadeThreat speed="2.5" clearance="120.0"/>
                 </Fallback>

@@ -26,7 +26,7 @@
                 <IsEnemy/>
                 <CapacityLeft min_strikes="1"/>
                 <InPursueRange range="120.0"/>
-                <Pursue speed="2.0" standoff="20.0" lead_time="3.0"/>
+                <Pursue speed="2.0" standoff="25.0" lead_time="3.0"/>
             </ReactiveSequence>
             <ReactiveSequence name="Advance">
                 <InSafeDomain boundary_margin="20.0" clearance="15.0"/>

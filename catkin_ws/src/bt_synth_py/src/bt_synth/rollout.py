@@ -102,11 +102,15 @@ class RunMetrics:
 
 @dataclass
 class RolloutResult:
+    """A rollout's metrics, its world seeds and size; with `record=True` also every world
+    operation in order and the batch world itself (to compare a replay with)."""
+
     metrics: RunMetrics
     seeds: list[int]
     ticks: int
     vehicle_steps: int
     operations: list = field(default_factory=list, repr=False)
+    batch: object = field(default=None, repr=False)
 
 
 @dataclass
@@ -210,7 +214,8 @@ class Rollout:
         metrics = tally.metrics(batch.states(), np.asarray(cov)[:, designed], np.asarray(ovl)[:, designed],
                                 teams[designed], ticks * self.control_period, ticks)
         return RolloutResult(metrics=metrics, seeds=seeds, ticks=ticks,
-                             vehicle_steps=ticks * self.steps_per_tick * S * V, operations=ops)
+                             vehicle_steps=ticks * self.steps_per_tick * S * V, operations=ops,
+                             batch=batch if self.record else None)
 
     def _team(self, batch, name: str, index: int, ops: list) -> TeamRun:
         sc = self.scenario

@@ -39,10 +39,12 @@ from bt_synth.engine.status import FAILURE, RUNNING, SUCCESS
 from bt_synth.leaves.conditions import heading_reference
 from bt_synth.observation import STRIKE_DESTROYED, STRIKE_HIT, wrap_angle
 
-VEHICLE_CLEARANCE = 8.0      # m: nearer than this to another vehicle, head straight away
+VEHICLE_CLEARANCE = 10.0     # m: nearer than this to another vehicle, head straight away
 DECONFLICT_RANGE = 60.0      # m: vehicle contacts nearer than this are checked for collision courses
-DECONFLICT_CPA = 12.0        # m: a closest approach nearer than this is a collision course
+DECONFLICT_CPA = 15.0        # m: a closest approach nearer than this is a collision course
 DECONFLICT_TIME = 20.0       # s: ... if it comes within this time
+DECONFLICT_RUN_TIME = 10.0   # s of the new heading that must stay inside the area ...
+DECONFLICT_EDGE = 10.0       # m ... this far from its edge
 ARRIVAL_SPEED_GAIN = 0.05    # 1/s, speed change per metre of distance error while tracking
 
 # Candidate heading offsets (rad) tried by clear_heading, nearest to the wanted heading first.
@@ -74,8 +76,9 @@ def deconflict(obs, heading, speed, exempt=None) -> np.ndarray:
     contact's estimated velocity and the own velocity the command asks for
     (`heading` at `speed`). Where some contact would come nearer than
     `DECONFLICT_CPA`, the heading is replaced by the one nearest to it, from
-    a fan of candidates, that keeps every contact at least that far (or, if
-    none does, the one that keeps them farthest): a velocity-obstacle
+    a fan of candidates, that keeps every contact at least that far and
+    whose next `DECONFLICT_RUN_TIME` seconds stay inside the area (or, if
+    none does, the one inside that keeps them farthest): a velocity-obstacle
     manoeuvre. A vehicle nearer than `VEHICLE_CLEARANCE` makes the vehicle
     head straight away from it. `exempt` (N,) names one vehicle per agent
     (its pursuit or tracking target, -1 none) left out of the prediction; only
@@ -103,9 +106,15 @@ def deconflict(obs, heading, speed, exempt=None) -> np.ndarray:
     miss = np.hypot(px + vx * t, py + vy * t)
     miss = np.where(predicted[:, None, :], miss, np.inf).min(axis=2)            # (M, F)
     conflict = miss[:, 0] < DECONFLICT_CPA
-    clear = miss >= DECONFLICT_CPA
+    # A way out must not leave the operating area either.
+    run = np.maximum(own_speed[:, :, 0] * DECONFLICT_RUN_TIME, 20.0)
+    ex = obs.x[rows, None] + run * np.cos(cand)
+    ey = obs.y[rows, None] + run * np.sin(cand)
+    m = DECONFLICT_EDGE
+    inside = (ex >= obs.x_min + m) & (ex <= obs.x_max - m) & (ey >= obs.y_min + m) & (ey <= obs.y_max - m)
+    clear = (miss >= DECONFLICT_CPA) & inside
     first_clear = np.argmax(clear, axis=1)
-    best = np.where(clear.any(axis=1), first_clear, np.argmax(miss, axis=1))
+    best = np.where(clear.any(axis=1), first_clear, np.argmax(np.where(inside, miss, -1.0), axis=1))
     chosen = cand[np.arange(len(rows)), best]
     out = np.where(conflict, chosen, heading[rows])
     # Too close to any vehicle (the exempt one included): head straight away from the nearest.
