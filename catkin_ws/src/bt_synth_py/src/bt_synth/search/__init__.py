@@ -1,0 +1,52 @@
+"""Automatic design of behavior trees: MCTS-QPSO and the baselines it is compared with.
+
+The modules, one concept each:
+
+- `grammar`: the subtree grammar over a library's pre-groups, as moves.
+- `assembly`: designs (slots, order, fusion, ports) and the root scaffold
+  that makes every designed tree statically safe.
+- `budget`: the evaluation budget, cache and convergence record.
+- `mcts`: subtree search (paper Alg. 4, Eq. 1).
+- `qpso`: subtree fusion (paper Eq. 8-11).
+- `mcts_qpso`: the two alternating, with feedback.
+- `baselines`: MCTS only, QPSO only, No-Group, genetic programming, random.
+- `session`: one run's settings, seeds, budget, incumbent and result.
+- `synthetic`: a rollout-free objective for tests and benchmarks.
+
+`synthesize(library, evaluator, algorithm=..., budget=..., seed=...)` runs
+one of `ALGORITHMS` and returns a `SearchResult`; the same arguments give
+the same tree.
+"""
+
+from __future__ import annotations
+
+from bt_synth.library import Library
+from bt_synth.search import baselines, mcts_qpso
+from bt_synth.search.budget import BudgetExhausted, Evaluation, EvaluationBudget, RecordPoint, TreeEvaluator
+from bt_synth.search.session import SearchResult, SearchSession, SearchSettings
+
+# name -> (run function, pre-grouping on?)
+ALGORITHMS = {
+    "mcts-qpso": (mcts_qpso.run, True),
+    "mcts": (baselines.run_mcts, True),
+    "qpso": (baselines.run_qpso, True),
+    "no-group": (mcts_qpso.run, False),
+    "gp": (baselines.run_gp, False),
+    "random": (baselines.run_random, True),
+}
+
+
+def synthesize(library: Library, evaluator: TreeEvaluator, *, algorithm: str = "mcts-qpso", budget: int,
+               seed: int, settings: SearchSettings | None = None) -> SearchResult:
+    """Run one algorithm with an evaluation budget; see `SearchResult` for what comes back."""
+    try:
+        run, grouped = ALGORITHMS[algorithm]
+    except KeyError:
+        raise ValueError(f"unknown algorithm '{algorithm}'; choose one of {', '.join(ALGORITHMS)}") from None
+    session = SearchSession(library, evaluator, budget=budget, seed=seed, settings=settings, grouped=grouped)
+    run(session)
+    return session.result(algorithm)
+
+
+__all__ = ["ALGORITHMS", "BudgetExhausted", "Evaluation", "EvaluationBudget", "RecordPoint", "SearchResult",
+           "SearchSession", "SearchSettings", "TreeEvaluator", "synthesize"]

@@ -1,0 +1,483 @@
+"""The grammar of subtask subtrees, as a sequence of decisions search can make.
+
+A subtask's subtree (paper §4.2-4.3, DESIGN §7) is built from
+
+    subtree -> Fallback(branch+)
+    branch  -> Sequence(condition*, action)
+    condition -> Cond | Inverter(Cond)
+
+where the action and the conditions of one branch are taken from one
+pre-group g = [a_g, c_g] of the subtask (paper Table 2). With groups off
+(the No-Group ablation) every branch draws from the whole library instead,
+which is exactly the larger search space pre-grouping is meant to avoid.
+
+Why a decision process and not a generator of whole trees: MCTS (paper
+Alg. 4) needs states, legal moves and a way to finish a partial state at
+random. So a subtree is the end of a short walk of moves:
+
+1. choose a group for the next branch (or `stop`, once one branch exists);
+2. choose the branch's action from that group;
+3. add conditions of the group one at a time, plain or inverted, then `end`.
+
+Moves are small values (`Move(kind, index, negated)`, indices into the
+subtask's pools), states are frozen (`BuildState`), so search trees can key
+children by move and equal walks give equal trees. `decode` turns a
+finished state into a `Node`; `encode` parses a node back into the walk
+that builds it (the first group that admits each branch), which lets
+fused trees found by QPSO be backed up into MCTS statistics.
+
+Shape of the nodes written (DESIGN §4 semantics):
+
+- With `reactive=True` (the default) branches are `ReactiveSequence` and
+  subtrees `ReactiveFallback`: conditions are judged again on every tick
+  while the action runs, and an earlier branch pre-empts a later running
+  one. This is what hand-written AUV trees do (the shipped manual trees);
+  with plain `Sequence`/`Fallback` a RUNNING search would never let a
+  threat check run again. `reactive=False` writes the paper's plain nodes.
+- A control node with a single child is not written: a branch without
+  conditions is its bare action, a subtree of one branch is that branch.
+  The tree means the same and every action path is one t_c shorter.
+- Every port is written explicitly: the library default, or the value
+  search tuned (`TunablePort`). Equal choices give byte-equal XML and
+  equal cache keys.
+
+Leaves that search cannot instantiate are left out and reported in
+`Grammar.excluded`: a required port with no default is given the middle of
+its bounds when it has bounds; without bounds (e.g. `GoTo`'s waypoint) no
+value is right for every scenario, so the leaf is excluded. A string port
+with `choices` and no tuning makes one variant of the leaf per choice
+(`JudgeTargetType[type=obstacle]`), each a separate item of the pool.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Iterable, Mapping
+
+import numpy as np
+
+from bt_synth.errors import InputError
+from bt_synth.library import FAILURE, SUCCESS, Library
+from bt_synth.nodes import NodeSpec, PortSpec
+from bt_synth.tree import Node
+
+GROUP = "group"
+ACTION_MOVE = "action"
+CONDITION_MOVE = "condition"
+END = "end"
+STOP = "stop"
+
+NO_GROUP_POOL = "library"
+
+
+@dataclass(frozen=True)
+class Leaf:
+    """A library leaf with its choice ports fixed: one item of a pool."""
+
+    id: str
+    fixed: tuple[tuple[str, str], ...] = ()
+
+    @property
+    def key(self) -> str:
+        if not self.fixed:
+            return self.id
+        return self.id + "[" + ",".join(f"{k}={v}" for k, v in self.fixed) + "]"
+
+
+@dataclass(frozen=True)
+class Pool:
+    """What one branch may draw from: a pre-group, or the whole library."""
+
+    id: str
+    conditions: tuple[Leaf, ...]
+    actions: tuple[Leaf, ...]
+
+
+@dataclass(frozen=True)
+class Move:
+    """One decision: `kind` is group / action / condition / end / stop."""
+
+    kind: str
+    index: int = -1
+    negated: bool = False
+
+    def __str__(self) -> str:
+        if self.kind in (END, STOP):
+            return self.kind
+        return f"{self.kind}:{'!' if self.negated else ''}{self.index}"
+
+
+@dataclass(frozen=True)
+class BranchChoice:
+    pool: int
+    action: int
+    conditions: tuple[tuple[int, bool], ...]
+
+
+@dataclass(frozen=True)
+class BuildState:
+    """A partial subtree: finished branches plus the branch being built."""
+
+    subtask: str
+    branches: tuple[BranchChoice, ...] = ()
+    pool: int = -1
+    action: int = -1
+    conditions: tuple[tuple[int, bool], ...] = ()
+    done: bool = False
+    moves: tuple[Move, ...] = ()
+
+
+@dataclass(frozen=True)
+class TunablePort:
+    """A port search may set: a numeric port of a leaf with both bounds and `tunable`."""
+
+    leaf: str
+    port: str
+    type: str
+    minimum: float
+    maximum: float
+    default: float
+    default_text: str = ""
+
+    @property
+    def key(self) -> str:
+        return f"{self.leaf}.{self.port}"
+
+    @property
+    def integer(self) -> bool:
+        return self.type in ("int", "unsigned")
+
+    def text(self, value: float) -> str:
+        """The XML text of `value`, clipped to the bounds and rounded to the port's resolution.
+
+        Integers are rounded to the nearest integer. Doubles keep enough
+        decimals to resolve 1/200 of the range (and at least one), so tuned
+        values read well in Groot and nearby values share a cache entry. A
+        value that rounds to the default is written as the library writes
+        the default, so an untuned leaf and a leaf tuned back to its
+        default are the same tree.
+        """
+        value = min(max(float(value), self.minimum), self.maximum)
+        if self.integer:
+            text = str(int(round(value)))
+            return self.default_text if self.default_text and int(text) == round(self.default) else text
+        span = self.maximum - self.minimum
+        digits = 1 if span <= 0 else max(1, math.ceil(-math.log10(span / 200.0)))
+        text = f"{round(value, digits):.{digits}f}"
+        if self.default_text and float(text) == round(self.default, digits):
+            return self.default_text              # the library's spelling of the same value
+        return text
+
+
+@dataclass(frozen=True)
+class GrammarConfig:
+    """Limits and shape of the subtrees (see the module docstring)."""
+
+    grouped: bool = True
+    max_branches: int = 3
+    max_conditions: int = 2
+    reactive: bool = True
+    inverters: bool = True
+
+    def __post_init__(self) -> None:
+        if self.max_branches < 1:
+            raise ValueError("max_branches must be at least 1")
+        if self.max_conditions < 0:
+            raise ValueError("max_conditions must not be negative")
+
+
+class Grammar:
+    """Subtree grammar of one library: pools per subtask, moves, decoding and encoding."""
+
+    def __init__(self, library: Library, *, config: GrammarConfig | None = None,
+                 subtasks: Iterable[str] | None = None):
+        self.library = library
+        self.config = config or GrammarConfig()
+        self.catalogue = library.catalogue
+        where = str(library.path) if library.path else "<library>"
+        self.excluded: tuple[tuple[str, str], ...] = ()
+        variants, excluded = self._variants()
+        self.excluded = tuple(excluded)
+        self.subtasks: tuple[str, ...] = tuple(subtasks) if subtasks is not None else tuple(library.subtasks)
+        self._pools: dict[str, tuple[Pool, ...]] = {}
+        self.notes: list[str] = [f"leaf {leaf} is not used by search: {why}" for leaf, why in excluded]
+        for subtask_id in self.subtasks:
+            if subtask_id not in library.subtasks:
+                raise InputError(f"the library has no subtask '{subtask_id}'", where)
+            if self.config.grouped:
+                pools = []
+                for group in library.subtask_groups(subtask_id):
+                    actions = tuple(v for a in group.actions for v in variants.get(a, ()))
+                    conditions = tuple(v for c in group.conditions for v in variants.get(c, ()))
+                    if not actions:
+                        self.notes.append(f"group {group.id} of subtask {subtask_id} is not used: "
+                                          "none of its actions can be instantiated")
+                        continue
+                    pools.append(Pool(group.id, conditions, actions))
+            else:
+                pools = [Pool(NO_GROUP_POOL,
+                              tuple(v for s in library.conditions for v in variants.get(s.id, ())),
+                              tuple(v for s in library.actions for v in variants.get(s.id, ())))]
+                if not pools[0].actions:
+                    pools = []
+            if not pools:
+                raise InputError(f"subtask '{subtask_id}' has no group with an action search can use",
+                                 where, library.subtasks[subtask_id].line)
+            self._pools[subtask_id] = tuple(pools)
+        self._ports_of_leaf: dict[str, tuple[TunablePort, ...]] = {}
+        for spec in library.conditions + library.actions:
+            self._ports_of_leaf[spec.id] = tuple(_tunable(spec))
+        self.guard: tuple[tuple[Leaf, bool], ...] = self._guard()
+
+    # -- leaves ----------------------------------------------------------------
+
+    def _variants(self) -> tuple[dict[str, tuple[Leaf, ...]], list[tuple[str, str]]]:
+        variants: dict[str, tuple[Leaf, ...]] = {}
+        excluded: list[tuple[str, str]] = []
+        for spec in self.library.conditions + self.library.actions:
+            choice_ports = [p for p in spec.ports if p.type == "string" and p.choices and not p.tunable
+                            and p.direction == "input"]
+            blocked = [p.name for p in spec.ports if p.required and p not in choice_ports
+                       and not _has_bounds(p)]
+            if blocked:
+                excluded.append((spec.id, "required port" + ("s " if len(blocked) > 1 else " ")
+                                 + ", ".join(blocked) + " has no default and no bounds"))
+                continue
+            combos: list[tuple[tuple[str, str], ...]] = [()]
+            for port in choice_ports:
+                combos = [c + ((port.name, choice),) for c in combos for choice in port.choices]
+            variants[spec.id] = tuple(Leaf(spec.id, combo) for combo in combos)
+        return variants, excluded
+
+    def _guard(self) -> tuple[tuple[Leaf, bool], ...]:
+        """The condition that establishes the security domain above unguarded items.
+
+        The first safety condition of the library that guards by succeeding
+        (written plain); failing that, the first that guards by failing
+        (written under an Inverter). None if the library declares none.
+        """
+        safety = self.library.safety_conditions
+        for wanted in (SUCCESS, FAILURE):
+            for cid, status in safety.items():
+                if status == wanted:
+                    return ((Leaf(cid), wanted == FAILURE),)
+        return ()
+
+    def spec(self, leaf_id: str) -> NodeSpec:
+        return self.catalogue.get(leaf_id)
+
+    def leaf_node(self, leaf: Leaf, values: Mapping[str, str] | None = None) -> Node:
+        """The node of a leaf with every port written out (tuned values override defaults)."""
+        spec = self.spec(leaf.id)
+        fixed = dict(leaf.fixed)
+        ports: dict[str, str] = {}
+        for port in spec.ports:
+            if port.name in fixed:
+                ports[port.name] = fixed[port.name]
+            elif values is not None and port.name in values:
+                ports[port.name] = values[port.name]
+            elif port.default is not None:
+                ports[port.name] = port.default
+            else:                                   # required with bounds: the middle of the range
+                ports[port.name] = TunablePort(spec.id, port.name, port.type, port.minimum, port.maximum,
+                                               0.0).text((port.minimum + port.maximum) / 2.0)
+        return Node.make(leaf.id, ports=ports)
+
+    def tunable_ports(self, subtask: str) -> tuple[TunablePort, ...]:
+        """Tunable ports of every leaf a subtree of `subtask` may contain, in pool order."""
+        seen: dict[str, None] = {}
+        for pool in self._pools[subtask]:
+            for leaf in pool.conditions + pool.actions:
+                seen.setdefault(leaf.id, None)
+        return tuple(p for leaf_id in seen for p in self._ports_of_leaf[leaf_id])
+
+    def guard_ports(self) -> tuple[TunablePort, ...]:
+        return tuple(p for leaf, _ in self.guard for p in self._ports_of_leaf[leaf.id])
+
+    def ports_of(self, leaf_id: str) -> tuple[TunablePort, ...]:
+        return self._ports_of_leaf.get(leaf_id, ())
+
+    # -- the decision process -----------------------------------------------------
+
+    def pools(self, subtask: str) -> tuple[Pool, ...]:
+        return self._pools[subtask]
+
+    def initial_state(self, subtask: str) -> BuildState:
+        return BuildState(subtask=subtask)
+
+    def moves(self, state: BuildState) -> tuple[Move, ...]:
+        """The legal moves from `state`, in a fixed order; () when it is complete."""
+        if state.done:
+            return ()
+        pools = self._pools[state.subtask]
+        if state.pool < 0:
+            out = [Move(GROUP, i) for i in range(len(pools))]
+            if state.branches:
+                out.append(Move(STOP))
+            return tuple(out)
+        pool = pools[state.pool]
+        if state.action < 0:
+            return tuple(Move(ACTION_MOVE, i) for i in range(len(pool.actions)))
+        out = []
+        if len(state.conditions) < self.config.max_conditions:
+            used = {i for i, _ in state.conditions}
+            signs = (False, True) if self.config.inverters else (False,)
+            out = [Move(CONDITION_MOVE, i, neg) for i in range(len(pool.conditions)) if i not in used
+                   for neg in signs]
+        out.append(Move(END))
+        return tuple(out)
+
+    def apply(self, state: BuildState, move: Move) -> BuildState:
+        """The state after `move` (ValueError if the move is not legal there)."""
+        if move not in self.moves(state):
+            raise ValueError(f"move {move} is not legal in this state of subtask {state.subtask}")
+        moves = state.moves + (move,)
+        if move.kind == STOP:
+            return replace(state, done=True, moves=moves)
+        if move.kind == GROUP:
+            return replace(state, pool=move.index, moves=moves)
+        if move.kind == ACTION_MOVE:
+            return replace(state, action=move.index, moves=moves)
+        if move.kind == CONDITION_MOVE:
+            return replace(state, conditions=state.conditions + ((move.index, move.negated),), moves=moves)
+        branch = BranchChoice(state.pool, state.action, state.conditions)
+        branches = state.branches + (branch,)
+        return BuildState(subtask=state.subtask, branches=branches,
+                          done=len(branches) >= self.config.max_branches, moves=moves)
+
+    def play(self, subtask: str, moves: Iterable[Move]) -> BuildState:
+        state = self.initial_state(subtask)
+        for move in moves:
+            state = self.apply(state, move)
+        return state
+
+    def random_completion(self, state: BuildState, rng: np.random.Generator) -> BuildState:
+        """Finish `state` with uniformly random legal moves (the MCTS simulation policy)."""
+        while not state.done:
+            legal = self.moves(state)
+            state = self.apply(state, legal[int(rng.integers(len(legal)))])
+        return state
+
+    def random_subtree(self, subtask: str, rng: np.random.Generator) -> BuildState:
+        return self.random_completion(self.initial_state(subtask), rng)
+
+    # -- decoding and encoding -------------------------------------------------------
+
+    def decode(self, state: BuildState) -> Node:
+        """The subtree of a complete state (ports at their defaults), named after its subtask."""
+        if not state.done:
+            raise ValueError("only a complete state decodes to a subtree")
+        pools = self._pools[state.subtask]
+        branches = []
+        for choice in state.branches:
+            pool = pools[choice.pool]
+            children = [self._condition_node(pool.conditions[i], neg) for i, neg in choice.conditions]
+            children.append(self.leaf_node(pool.actions[choice.action]))
+            branches.append(self._control(self.sequence_id, children))
+        root = self._control(self.fallback_id, branches)
+        return Node(id=root.id, name=state.subtask, ports=root.ports, children=root.children)
+
+    def encode(self, subtask: str, node: Node) -> tuple[Move, ...]:
+        """The moves that build `node` (port values aside); ValueError if it is not in the grammar."""
+        pools = self._pools[subtask]
+        if node.id == self.fallback_id and node.children:
+            branches = node.children
+        else:
+            branches = (node,)
+        if len(branches) > self.config.max_branches:
+            raise ValueError(f"{len(branches)} branches, more than the {self.config.max_branches} allowed")
+        moves: list[Move] = []
+        for branch in branches:
+            if branch.id == self.sequence_id and branch.children:
+                parts = branch.children
+            else:
+                parts = (branch,)
+            *conditions, action = parts
+            if len(conditions) > self.config.max_conditions:
+                raise ValueError(f"a branch with {len(conditions)} conditions, more than the "
+                                 f"{self.config.max_conditions} allowed")
+            found = None
+            for p, pool in enumerate(pools):
+                a = _leaf_index(pool.actions, action)
+                if a is None:
+                    continue
+                picked = []
+                for cond in conditions:
+                    negated = cond.id == "Inverter" and len(cond.children) == 1
+                    leaf_node = cond.children[0] if negated else cond
+                    c = _leaf_index(pool.conditions, leaf_node)
+                    if c is None or (negated and not self.config.inverters) or c in [i for i, _ in picked]:
+                        break
+                    picked.append((c, negated))
+                else:
+                    found = (p, a, picked)
+                    break
+            if found is None:
+                raise ValueError(f"no group of subtask {subtask} admits the branch {branch.canonical()}")
+            p, a, picked = found
+            moves.append(Move(GROUP, p))
+            moves.append(Move(ACTION_MOVE, a))
+            moves.extend(Move(CONDITION_MOVE, c, neg) for c, neg in picked)
+            moves.append(Move(END))
+        if len(branches) < self.config.max_branches:
+            moves.append(Move(STOP))
+        return tuple(moves)
+
+    @property
+    def sequence_id(self) -> str:
+        return "ReactiveSequence" if self.config.reactive else "Sequence"
+
+    @property
+    def fallback_id(self) -> str:
+        return "ReactiveFallback" if self.config.reactive else "Fallback"
+
+    def _condition_node(self, leaf: Leaf, negated: bool) -> Node:
+        node = self.leaf_node(leaf)
+        return Node.make("Inverter", node) if negated else node
+
+    def guard_nodes(self, values: Mapping[str, Mapping[str, str]] | None = None) -> list[Node]:
+        """The guard conditions (with tuned port values by leaf id, if given)."""
+        out = []
+        for leaf, negated in self.guard:
+            node = self.leaf_node(leaf, (values or {}).get(leaf.id))
+            out.append(Node.make("Inverter", node) if negated else node)
+        return out
+
+    @staticmethod
+    def _control(kind: str, children: list[Node]) -> Node:
+        if len(children) == 1:
+            return children[0]
+        return Node.make(kind, *children)
+
+
+def _has_bounds(port: PortSpec) -> bool:
+    return port.type in ("int", "unsigned", "double") and port.minimum is not None and port.maximum is not None
+
+
+def _tunable(spec: NodeSpec) -> list[TunablePort]:
+    out = []
+    for port in spec.ports:
+        if port.tunable and _has_bounds(port) and port.direction == "input":
+            default = float(port.default) if port.default is not None else (port.minimum + port.maximum) / 2.0
+            out.append(TunablePort(spec.id, port.name, port.type, float(port.minimum), float(port.maximum),
+                                   default, port.default or ""))
+    return out
+
+
+def _leaf_index(leaves: tuple[Leaf, ...], node: Node) -> int | None:
+    """Index of the pool item `node` is an instance of (choice ports must match)."""
+    ports = dict(node.ports)
+    for i, leaf in enumerate(leaves):
+        if leaf.id == node.id and not node.children and all(ports.get(k) == v for k, v in leaf.fixed):
+            return i
+    return None
+
+
+def leaves_of(node: Node) -> list[Node]:
+    """The condition and action leaves of a subtree, depth first."""
+    return [n for n in node.walk() if not n.children and n.id != "SubTree"]
+
+
+__all__ = ["BranchChoice", "BuildState", "Grammar", "GrammarConfig", "Leaf", "Move",
+           "Pool", "TunablePort", "leaves_of"]
