@@ -11,10 +11,12 @@
 #include <rosgraph_msgs/Clock.h>
 #include <visualization_msgs/MarkerArray.h>
 
+#include <sys/prctl.h>
 #include <sys/resource.h>
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <cmath>
 #include <memory>
 #include <string>
@@ -98,7 +100,6 @@ class FleetSim {
     publishClock();
     publishAll(true);
     auto wall0 = Clock::now();
-    auto last_step_wall = wall0;
     double sim0 = world_.time();
     const double cpu0 = cpuSeconds();
     const auto start_wall = wall0;
@@ -106,6 +107,17 @@ class FleetSim {
     auto last_report = wall0;
     double report_sim = rosTime();
     double report_cpu = cpu0;
+    // Pacing. Sim time follows wall time times the factor. When behind (the
+    // host stalled us) the node catches up, but no faster than catchup_factor
+    // times the requested rate (a token bucket of sim time, at most kBurst
+    // sim seconds, or 2 ms of wall time at high factors, at once), so that sim
+    // time never leaps past the clients' commands, each held for only 1 s of
+    // sim time.
+    constexpr double kBurst = 0.1;  // s of sim time
+    const double dt = world_.dt();
+    const double bucket = std::max(std::max(kBurst, 2.0 * dt), 0.002 * rtf_);
+    double tokens = bucket;
+    auto last_fill = wall0;
     while (ros::ok()) {
       ros::spinOnce();
       if (rebase_) {  // after a reset: restart the pacing schedule
@@ -113,41 +125,35 @@ class FleetSim {
         sim0 = world_.time();
         rebase_ = false;
       }
+      int n = 1;
       if (rtf_ > 0.0) {
         const auto now = Clock::now();
-        const double wall = std::chrono::duration<double>(now - wall0).count();
-        const double target = sim0 + rtf_ * wall;  // scenario time we should be at
-        const double next = world_.time() + world_.dt();
-        // Behind schedule (the host stalled us) we catch up, but at no more
-        // than catchup_factor x the requested rate, so that sim time never
-        // leaps past the clients' commands (each is held for only 1 s).
-        const double since_step = std::chrono::duration<double>(now - last_step_wall).count();
-        const double min_interval = world_.dt() / (catchup_ * rtf_);
-        if (next > target || since_step < min_interval) {
-          const double wait = std::max(next > target ? (next - target) / rtf_ : 0.0, min_interval - since_step);
-          std::this_thread::sleep_for(std::chrono::duration<double>(std::min(wait, 0.005)));
-          continue;
-        }
+        tokens = std::min(bucket, tokens + catchup_ * rtf_ * std::chrono::duration<double>(now - last_fill).count());
+        last_fill = now;
+        double target = sim0 + rtf_ * std::chrono::duration<double>(now - wall0).count();
         if (target - world_.time() > max_lag_ * rtf_) {
           // More than max_lag wall seconds behind: give up on that time.
           ++behind_;
           wall0 = now;
-          sim0 = world_.time();
+          sim0 = target = world_.time();
           ROS_WARN_THROTTLE(10.0, "fleet_sim: cannot keep up with real-time factor %.2f (%ld times so far)", rtf_,
                             behind_);
         }
-        last_step_wall = now;
+        const int due = static_cast<int>(std::floor((target - world_.time()) / dt + 1e-9));
+        n = std::min(due, static_cast<int>(std::floor(tokens / dt + 1e-9)));
+        if (n <= 0) {
+          const double wait = std::max((world_.time() + dt - target) / rtf_, (dt - tokens) / (catchup_ * rtf_));
+          std::this_thread::sleep_for(std::chrono::duration<double>(std::min(std::max(wait, 0.0), 0.005)));
+          continue;
+        }
+        tokens -= n * dt;
       }
-      world_.step();
-      for (int i = 0; i < world_.vehicleCount(); ++i) {
-        const bool st = world_.vehicle(i).cmd_stale;
-        if (st && !was_stale_[i])
-          ROS_INFO("fleet_sim: %s: no command for %.1f s (sim), stopping it", sc_->vehicles[i].name.c_str(),
-                   sc_->control.command_timeout);
-        was_stale_[i] = st;
+      for (int k = 0; k < n; ++k) {
+        world_.step();
+        noteStale();
+        publishClock();
+        publishAll(false);
       }
-      publishClock();
-      publishAll(false);
       const auto now = Clock::now();
       const double since = std::chrono::duration<double>(now - last_report).count();
       if (report_period_ > 0.0 && since >= report_period_) {
@@ -159,10 +165,25 @@ class FleetSim {
         report_cpu = cpu;
       }
     }
+    // rosconsole is gone once the node is shut down: plain stdout.
     const double wall = std::chrono::duration<double>(Clock::now() - start_wall).count();
-    if (wall > 0.0)
-      ROS_INFO("fleet_sim: %.1f s sim in %.1f s wall: real-time factor %.2f, cpu %.0f %%", rosTime() - start_sim, wall,
-               (rosTime() - start_sim) / wall, 100.0 * (cpuSeconds() - cpu0) / wall);
+    if (wall > 0.0) {
+      std::printf("fleet_sim: %.1f s sim in %.1f s wall: real-time factor %.2f, cpu %.0f %%, %ld times behind\n",
+                  rosTime() - start_sim, wall, (rosTime() - start_sim) / wall, 100.0 * (cpuSeconds() - cpu0) / wall,
+                  behind_);
+      std::fflush(stdout);
+    }
+  }
+
+  // Logs each vehicle whose command hold limit has just expired.
+  void noteStale() {
+    for (int i = 0; i < world_.vehicleCount(); ++i) {
+      const bool st = world_.vehicle(i).cmd_stale;
+      if (st && !was_stale_[i])
+        ROS_INFO("fleet_sim: %s: no command for %.1f s (sim), stopping it", sc_->vehicles[i].name.c_str(),
+                 sc_->control.command_timeout);
+      was_stale_[i] = st;
+    }
   }
 
  private:
@@ -343,19 +364,25 @@ class FleetSim {
   void publishCoverage() {
     const ros::Time t = stamp();
     const auv::CoverageGrid& g0 = world_.coverage(0);
-    nav_msgs::OccupancyGrid all = gridHeader(g0, t);
-    std::vector<int> sum(g0.cells(), 0);
+    const bool all_wanted = coverage_pub_.getNumSubscribers() > 0;
+    nav_msgs::OccupancyGrid all;
+    std::vector<int> sum;
+    if (all_wanted) {
+      all = gridHeader(g0, t);
+      sum.assign(g0.cells(), 0);
+    }
     for (int k = 0; k < world_.teamCount(); ++k) {
       const auv::CoverageGrid& g = world_.coverage(k);
       const auto& c = g.counts();
-      for (std::size_t q = 0; q < c.size(); ++q) sum[q] += c[q];
+      if (all_wanted)
+        for (std::size_t q = 0; q < c.size(); ++q) sum[q] += c[q];
       if (team_coverage_pub_[k].getNumSubscribers() == 0) continue;
       nav_msgs::OccupancyGrid m = gridHeader(g, t);
       m.data.resize(c.size());
       for (std::size_t q = 0; q < c.size(); ++q) m.data[q] = static_cast<std::int8_t>(std::min<int>(c[q], 100));
       team_coverage_pub_[k].publish(m);
     }
-    if (coverage_pub_.getNumSubscribers() == 0) return;
+    if (!all_wanted) return;
     all.data.resize(sum.size());
     for (std::size_t q = 0; q < sum.size(); ++q) all.data[q] = static_cast<std::int8_t>(std::min(sum[q], 100));
     coverage_pub_.publish(all);
@@ -465,6 +492,7 @@ class FleetSim {
 
 int main(int argc, char** argv) {
   ros::init(argc, argv, "fleet_sim");
+  prctl(PR_SET_TIMERSLACK, 1UL);  // 1 ns: short pacing sleeps end on time
   ros::NodeHandle nh, pnh("~");
   std::string path;
   if (!pnh.getParam("scenario", path) || path.empty()) {
