@@ -8,6 +8,7 @@ a problem in their files.
     bt-synth validate PATH...                       trees (.xml), libraries and scenarios (.yaml)
     bt-synth analyze TREE.xml --library LIB [--json]
     bt-synth evaluate TREE.xml --scenario S --runs N --seed K [--json]   f = M_r + T_r + S_r in a scenario
+    bt-synth synth --scenario S --algorithm A --budget N --seed K -o OUT.xml [--json]   design a tree
 """
 
 from __future__ import annotations
@@ -62,6 +63,39 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_synth(args: argparse.Namespace) -> int:
+    from bt_synth.search.synth import synth_scenario
+
+    report = synth_scenario(args.scenario, output=Path(args.output), algorithm=args.algorithm, budget=args.budget,
+                            seed=args.seed, library=args.library, runs=args.runs, horizon=args.horizon,
+                            rollout_seed=args.rollout_seed)
+    if args.json:
+        print(json.dumps(report.to_dict(), indent=2, sort_keys=False))
+    else:
+        print(report.format_text())
+    return 0
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text, 10)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got '{text}'") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a number >= 1, got {value}")
+    return value
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of seconds, got '{text}'") from None
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a positive number of seconds, got {text}")
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="bt-synth", description=__doc__.split("\n\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -88,6 +122,28 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, metavar="K", help="seed of the runs (default 0)")
     p.add_argument("--json", action="store_true", help="print JSON instead of text")
     p.set_defaults(func=_cmd_evaluate)
+
+    from bt_synth.search import ALGORITHMS
+
+    p = sub.add_parser("synth", help="design a tree for a scenario (MCTS-QPSO or a baseline) and write it as XML")
+    p.add_argument("--scenario", required=True, metavar="S",
+                   help="a shipped scenario name (coop_search, adversarial, tracking, hunting) or a path")
+    p.add_argument("--library", default=None, metavar="LIB.yaml",
+                   help="library of conditions, actions, groups and subtasks (default: the scenario's)")
+    p.add_argument("--algorithm", default="mcts-qpso", choices=list(ALGORITHMS),
+                   help="search algorithm (default mcts-qpso)")
+    p.add_argument("--budget", required=True, type=_positive_int, metavar="N",
+                   help="fitness evaluations the search may use (cache hits are free)")
+    p.add_argument("--seed", type=int, default=0, metavar="K", help="seed of the search (default 0)")
+    p.add_argument("--rollout-seed", type=int, default=None, metavar="K",
+                   help="seed of the fitness rollouts (default: the search seed)")
+    p.add_argument("--runs", type=_positive_int, default=None, metavar="N",
+                   help="seeded runs per evaluation (default: the scenario's mission.runs)")
+    p.add_argument("--horizon", type=_positive_float, default=None, metavar="SECONDS",
+                   help="simulated time per run (default: the scenario's time_budget)")
+    p.add_argument("-o", "--output", required=True, metavar="OUT.xml", help="where to write the best tree")
+    p.add_argument("--json", action="store_true", help="print JSON instead of text")
+    p.set_defaults(func=_cmd_synth)
     return parser
 
 

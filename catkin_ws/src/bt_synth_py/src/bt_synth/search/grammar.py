@@ -241,8 +241,9 @@ class Grammar:
             blocked = [p.name for p in spec.ports if p.required and p not in choice_ports
                        and not _has_bounds(p)]
             if blocked:
-                excluded.append((spec.id, "required port" + ("s " if len(blocked) > 1 else " ")
-                                 + ", ".join(blocked) + " has no default and no bounds"))
+                plural = len(blocked) > 1
+                excluded.append((spec.id, f"required port{'s' if plural else ''} {', '.join(blocked)} "
+                                 f"{'have' if plural else 'has'} no default and no bounds"))
                 continue
             combos: list[tuple[tuple[str, str], ...]] = [()]
             for port in choice_ports:

@@ -107,7 +107,7 @@ class SearchResult:
             "reward": ev.reward,
             "safe": ev.safe,
             "income": _json_number(ev.income),
-            "components": {k: _json_number(v) if isinstance(v, float) else v for k, v in ev.components.items()},
+            "components": _json_number(dict(ev.components)),
             "evaluations": self.evaluations,
             "budget": self.budget,
             "cache_hits": self.cache_hits,
@@ -182,6 +182,13 @@ class SearchSession:
 
 
 def _json_number(value: Any) -> Any:
+    """JSON-safe numbers: infinities as "-inf" / "inf", NaN (not measured) as null; recursive."""
+    if isinstance(value, dict):
+        return {k: _json_number(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_json_number(v) for v in value]
+    if isinstance(value, float) and math.isnan(value):
+        return None
     if isinstance(value, float) and math.isinf(value):
         return "-inf" if value < 0 else "inf"
     return value
