@@ -89,41 +89,54 @@ def deconflict(obs, heading, speed, exempt=None) -> np.ndarray:
     if len(rows) == 0:
         return heading
     heading = np.array(np.broadcast_to(np.asarray(heading, dtype=float), (obs.n_agents,)))
-    speed = np.broadcast_to(np.asarray(speed, dtype=float), (obs.n_agents,))[rows]
+    speed = np.maximum(np.broadcast_to(np.asarray(speed, dtype=float), (obs.n_agents,))[rows], 0.3)
     vehicle = near[rows]
     close = vehicle & (obs.contact_range[rows] < VEHICLE_CLEARANCE)
     predicted = vehicle & ~close
     if exempt is not None:
         predicted &= obs.contact_vehicle[rows] != np.asarray(exempt)[rows, None]
-    px = (obs.contact_x[rows] - obs.x[rows, None])[:, None, :]                  # (M, 1, K)
-    py = (obs.contact_y[rows] - obs.y[rows, None])[:, None, :]
-    cand = heading[rows, None] + _FAN[None, :]                                   # (M, F)
-    own_speed = np.maximum(speed, 0.3)[:, None, None]
-    vx = obs.contact_vx[rows][:, None, :] - own_speed * np.cos(cand)[:, :, None]  # (M, F, K)
-    vy = obs.contact_vy[rows][:, None, :] - own_speed * np.sin(cand)[:, :, None]
+    px = obs.contact_x[rows] - obs.x[rows, None]                                 # (M, K)
+    py = obs.contact_y[rows] - obs.y[rows, None]
+    cvx, cvy = obs.contact_vx[rows], obs.contact_vy[rows]
+    # First the heading asked for: only rows on a collision course try the fan.
+    wanted = heading[rows]
+    miss = _closest_approach(px, py, cvx, cvy, speed[:, None], wanted[:, None], predicted)
+    conflict = miss < DECONFLICT_CPA
+    out = wanted.copy()
+    if conflict.any():
+        c = np.flatnonzero(conflict)
+        cand = wanted[c, None] + _FAN[None, :]                                   # (C, F)
+        fan_miss = _closest_approach(px[c, None, :], py[c, None, :], cvx[c, None, :], cvy[c, None, :],
+                                     speed[c, None, None], cand[:, :, None], predicted[c, None, :])
+        # A way out must not leave the operating area either.
+        run = np.maximum(speed[c, None] * DECONFLICT_RUN_TIME, 20.0)
+        ex = obs.x[rows[c], None] + run * np.cos(cand)
+        ey = obs.y[rows[c], None] + run * np.sin(cand)
+        m = DECONFLICT_EDGE
+        inside = (ex >= obs.x_min + m) & (ex <= obs.x_max - m) & (ey >= obs.y_min + m) & (ey <= obs.y_max - m)
+        clear = (fan_miss >= DECONFLICT_CPA) & inside
+        best = np.where(clear.any(axis=1), np.argmax(clear, axis=1),
+                        np.argmax(np.where(inside, fan_miss, -1.0), axis=1))
+        out[c] = cand[np.arange(len(c)), best]
+    # Too close to any vehicle (the exempt one included): head straight away from the nearest.
+    if close.any():
+        slot = np.argmin(np.where(close, obs.contact_range[rows], np.inf), axis=1)
+        too_close = close[np.arange(len(rows)), slot]
+        out = np.where(too_close, obs.contact_bearing[rows, slot] + np.pi, out)
+    heading[rows] = wrap_angle(out)
+    return heading
+
+
+def _closest_approach(px, py, cvx, cvy, speed, heading, counted) -> np.ndarray:
+    """Nearest predicted approach (next DECONFLICT_TIME s) over the `counted` contacts (last axis)."""
+    vx = cvx - speed * np.cos(heading)
+    vy = cvy - speed * np.sin(heading)
     vv = np.maximum(vx * vx + vy * vy, 1e-9)
     t = np.clip(-(px * vx + py * vy) / vv, 0.0, DECONFLICT_TIME)
     miss = np.hypot(px + vx * t, py + vy * t)
-    miss = np.where(predicted[:, None, :], miss, np.inf).min(axis=2)            # (M, F)
-    conflict = miss[:, 0] < DECONFLICT_CPA
-    # A way out must not leave the operating area either.
-    run = np.maximum(own_speed[:, :, 0] * DECONFLICT_RUN_TIME, 20.0)
-    ex = obs.x[rows, None] + run * np.cos(cand)
-    ey = obs.y[rows, None] + run * np.sin(cand)
-    m = DECONFLICT_EDGE
-    inside = (ex >= obs.x_min + m) & (ex <= obs.x_max - m) & (ey >= obs.y_min + m) & (ey <= obs.y_max - m)
-    clear = (miss >= DECONFLICT_CPA) & inside
-    first_clear = np.argmax(clear, axis=1)
-    best = np.where(clear.any(axis=1), first_clear, np.argmax(np.where(inside, miss, -1.0), axis=1))
-    chosen = cand[np.arange(len(rows)), best]
-    out = np.where(conflict, chosen, heading[rows])
-    # Too close to any vehicle (the exempt one included): head straight away from the nearest.
-    slot = np.argmin(np.where(close, obs.contact_range[rows], np.inf), axis=1)
-    too_close = close[np.arange(len(rows)), slot]
-    away = obs.contact_bearing[rows, slot] + np.pi
-    out = np.where(too_close, away, out)
-    heading[rows] = wrap_angle(out)
-    return heading
+    miss = np.where(counted, miss, np.inf)
+    slot = np.argmin(miss, axis=-1)
+    return np.take_along_axis(miss, slot[..., None], axis=-1)[..., 0]
 
 
 def clear_heading(obs, wanted, lookahead, margin, rows=None) -> np.ndarray:
@@ -134,7 +147,8 @@ def clear_heading(obs, wanted, lookahead, margin, rows=None) -> np.ndarray:
     contact at least `margin` m outside its radius. If no candidate is
     clear, the one with the fewest violations (nearest to `wanted` among
     them) is taken. Only `rows` (agent indices; all if None) are worked
-    out; the other entries keep `wanted`.
+    out; the other entries keep `wanted`. The fan is tried only where
+    `wanted` itself is not clear.
     """
     N = obs.n_agents
     wanted = np.array(np.broadcast_to(np.asarray(wanted, dtype=float), (N,)))
@@ -142,10 +156,23 @@ def clear_heading(obs, wanted, lookahead, margin, rows=None) -> np.ndarray:
         rows = np.arange(N)
     if len(rows) == 0:
         return wanted
-    look = np.broadcast_to(np.asarray(lookahead, dtype=float), (N,))[rows, None]
-    marg = np.broadcast_to(np.asarray(margin, dtype=float), (N,))[rows, None]
+    look = np.broadcast_to(np.asarray(lookahead, dtype=float), (N,))
+    marg = np.broadcast_to(np.asarray(margin, dtype=float), (N,))
+    blocked = _violations(obs, rows, wanted[rows, None], look, marg)[:, 0] > 0
+    if blocked.any():
+        rows = rows[blocked]
+        cand = wanted[rows, None] + _FAN[None, :]                    # (M, F)
+        violations = _violations(obs, rows, cand, look, marg)
+        best = np.argmin(violations * len(_FAN) + np.arange(len(_FAN))[None, :], axis=1)
+        wanted[rows] = wrap_angle(cand[np.arange(len(rows)), best])
+    return wanted
+
+
+def _violations(obs, rows, cand, look, marg) -> np.ndarray:
+    """(M, F): for agents `rows` and candidate headings `cand`, area-edge (2) and obstacle (1 each) hits."""
+    look = look[rows, None]
+    marg = marg[rows, None]
     px, py = obs.x[rows, None], obs.y[rows, None]
-    cand = wanted[rows, None] + _FAN[None, :]                    # (M, F)
     ux, uy = np.cos(cand), np.sin(cand)
     ex = px + look * ux
     ey = py + look * uy
@@ -155,17 +182,16 @@ def clear_heading(obs, wanted, lookahead, margin, rows=None) -> np.ndarray:
     solid_rows, solid_slots = np.nonzero(obs.obstacle_like[rows])
     if len(solid_rows):
         # One (candidate fan x obstacle) block per obstacle-like contact of the rows.
-        cx = obs.contact_x[rows[solid_rows], solid_slots][:, None] - px[solid_rows]
-        cy = obs.contact_y[rows[solid_rows], solid_slots][:, None] - py[solid_rows]
+        agent = rows[solid_rows]
+        cx = obs.contact_x[agent, solid_slots][:, None] - px[solid_rows]
+        cy = obs.contact_y[agent, solid_slots][:, None] - py[solid_rows]
         fx, fy = ux[solid_rows], uy[solid_rows]
         t = np.clip(cx * fx + cy * fy, 0.0, look[solid_rows])
         dx, dy = cx - t * fx, cy - t * fy
-        limit = obs.contact_radius[rows[solid_rows], solid_slots][:, None] + marg[solid_rows]
-        blocked = (dx * dx + dy * dy < limit * limit).astype(np.int64)
-        np.add.at(violations, solid_rows, blocked)
-    best = np.argmin(violations * len(_FAN) + np.arange(len(_FAN))[None, :], axis=1)
-    wanted[rows] = wrap_angle(cand[np.arange(len(rows)), best])
-    return wanted
+        limit = obs.contact_radius[agent, solid_slots][:, None] + marg[solid_rows]
+        hit = (dx * dx + dy * dy < limit * limit).astype(np.int64)
+        np.add.at(violations, solid_rows, hit)
+    return violations
 
 
 def _edge_room(obs, heading, distance, rows) -> np.ndarray:
