@@ -65,15 +65,25 @@ void World::reset(std::uint64_t seed) {
   events_.clear();
   dropped_events_ = 0;
 
+  const double rc = s.vehicle.collision_radius;
   obs_ = s.obstacles;
   if (s.randomize.obstacle_sigma > 0.0) {
+    // Jittered obstacles never cover a nominal start position (redrawn up to
+    // 100 times, else left where the file puts them).
     for (auto& o : obs_) {
-      o.x += s.randomize.obstacle_sigma * init.normal();
-      o.y += s.randomize.obstacle_sigma * init.normal();
+      const ObstacleSpec nominal = o;
+      for (int attempt = 0; attempt < 100; ++attempt) {
+        o.x = nominal.x + s.randomize.obstacle_sigma * init.normal();
+        o.y = nominal.y + s.randomize.obstacle_sigma * init.normal();
+        bool clear = true;
+        for (const auto& v : s.vehicles)
+          if (std::hypot(v.x - o.x, v.y - o.y) < o.radius + rc) clear = false;
+        if (clear) break;
+        o = nominal;
+      }
     }
   }
 
-  const double rc = s.vehicle.collision_radius;
   auto startOk = [&](double x, double y) {
     if (!s.area.contains(x, y)) return false;
     for (const auto& o : obs_)

@@ -374,6 +374,26 @@ TEST(World, CoverageTurnDoesNotDoubleCount) {
   EXPECT_GT(w.coverage(0).coveredCells(), 50u);
 }
 
+TEST(World, RandomizedStartsAvoidObstacles) {
+  // Obstacle and start jitter never put a vehicle inside an obstacle.
+  auto sc = makeScenario("      - {start: [0, 0, 0]}\n      - {start: [30, 0, 0]}\n", "",
+                         "obstacles: [{x: 15, y: 0, radius: 10}]\n"
+                         "randomize: {position_sigma: 8, yaw_sigma: 0.2, obstacle_sigma: 8}\n");
+  std::vector<double> xs;
+  for (std::uint64_t seed = 0; seed < 200; ++seed) {
+    World w(sc, seed);
+    for (int i = 0; i < 2; ++i) {
+      const auto& v = w.vehicle(i).dyn;
+      const auto& o = w.obstacles()[0];
+      EXPECT_GE(std::hypot(v.x - o.x, v.y - o.y), o.radius + 1.0) << seed;
+    }
+    xs.push_back(w.vehicle(0).dyn.x);
+  }
+  std::sort(xs.begin(), xs.end());
+  EXPECT_LT(xs.front(), -5.0);  // the jitter is real
+  EXPECT_GT(xs.back(), 5.0);
+}
+
 TEST(World, EnergyDecreases) {
   auto sc = makeScenario("      - {start: [0, 0, 0], speed: 1.5}\n", "", "control: {command_timeout: 0}\n");
   World w(sc, 1);
