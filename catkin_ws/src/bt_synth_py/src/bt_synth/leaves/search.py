@@ -55,6 +55,7 @@ MIN_GOAL_DISTANCE = 20.0  # m; a new goal is never chosen nearer than this
 OBSTACLE_MARGIN = 30.0  # m around a held obstacle in which no goal is chosen
 THREAT_MARGIN = 90.0    # m around a held enemy in which no goal is chosen
 LOS_AHEAD = 30.0        # m, line-of-sight aim distance down a lane
+REJOIN_AHEAD = 60.0     # m down the lane at which a vehicle pushed off it aims to rejoin it
 LEG_ACCEPT = 10.0       # m, a leg end counts as reached this close (or once passed)
 ON_LANE = 0.5           # a vehicle within this many lane widths of the centre line follows it
 END_MARGIN = 0.25       # lanes end this many swath widths short of the area edge (room to turn)
@@ -137,6 +138,7 @@ def _cells(obs) -> SearchCells:
         n = obs.n_agents
         obs.static["search_lane"] = np.full(n, -1, dtype=np.int64)     # lane held, -1 none
         obs.static["search_dir"] = np.ones(n, dtype=np.int64)          # +1 north, -1 south
+        obs.static["search_joined"] = np.zeros(n, dtype=bool)          # the lane held was reached
     return cells
 
 
@@ -180,20 +182,24 @@ class Search:
                     break
                 choose = lost
         sweeping = live & (lane >= 0)
-        # Steer down the lane (line of sight) to its end; from off the lane, to the chosen cell.
+        # Steer down the lane (line of sight) to its end. Before the lane is first reached,
+        # straight to the chosen cell; pushed off it later (an avoidance), back onto it ahead.
         held = np.clip(lane, 0, None)
         gx = cells.lane_x[held]
         end_y = np.where(direction > 0, obs.y_max - cells.end_margin, obs.y_min + cells.end_margin)
         on_lane = np.abs(obs.x - gx) <= ON_LANE * cells.lane_width
-        aim_y = np.clip(obs.y + direction * LOS_AHEAD, obs.y_min + cells.end_margin, obs.y_max - cells.end_margin)
+        joined = obs.static["search_joined"]
+        joined |= sweeping & on_lane
+        low, high = obs.y_min + cells.end_margin, obs.y_max - cells.end_margin
+        along = np.clip(obs.y + direction * np.where(on_lane, LOS_AHEAD, REJOIN_AHEAD), low, high)
         entry_y = np.where(np.isfinite(obs.search_goal_y), obs.search_goal_y, end_y)
-        aim_y = np.where(on_lane, aim_y, entry_y)
+        aim_y = np.where(joined, along, entry_y)
         heading = np.arctan2(aim_y - obs.y, gx - obs.x)
         np.copyto(obs.search_goal_x, np.where(sweeping, gx, np.nan), where=agents)
-        np.copyto(obs.search_goal_y, np.where(sweeping & on_lane, end_y, obs.search_goal_y), where=agents)
+        np.copyto(obs.search_goal_y, np.where(sweeping & joined, end_y, obs.search_goal_y), where=agents)
         np.copyto(obs.search_goal_y, np.nan, where=agents & ~sweeping)
         drive(obs, sweeping, speed=ports["speed"], heading=heading, code=self.code,
-              goal=(gx, np.where(on_lane, end_y, entry_y)))
+              goal=(gx, np.where(joined, end_y, entry_y)))
         return status(obs.alive & ~any_open, running=obs.alive & any_open)
 
     @staticmethod
@@ -265,6 +271,7 @@ class Search:
         go_north = (north > south) | ((north == south) & heading_north)
         lane[who] = np.where(found, chosen_lane, -1)
         direction[who] = np.where(go_north, 1, -1)
+        obs.static["search_joined"][who] = False
         # Until the lane is reached the goal is the chosen cell itself; the sweep starts from it.
         obs.search_goal_x[who] = np.where(found, cells.x[best], np.nan)
         obs.search_goal_y[who] = np.where(found, cells.y[best], np.nan)
