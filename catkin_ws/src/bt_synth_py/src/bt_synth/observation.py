@@ -372,8 +372,8 @@ class Observation:
             classified[np.broadcast_to(self._rows[:, None], (N, K)), cols] = True
             classified = classified[:, :n_targets].reshape(S, Vt, n_targets)
             known = (self.comms[:, :, :, None] & classified[:, None, :, :]).any(axis=2).reshape(N, n_targets)
-            told = unknown & known[self._rows[:, None], np.clip(target, 0, None)]
-            self.contact_shared_kind = np.where(told, lay.target_kinds[np.clip(target, 0, None)], own)
+            told = unknown & known[self._rows[:, None], np.maximum(target, 0)]
+            self.contact_shared_kind = np.where(told, lay.target_kinds[np.maximum(target, 0)], own)
         if K:
             self.focus_shared_kind = np.where(self.has_focus, self.contact_shared_kind[self._focus_take], UNKNOWN)
         else:
@@ -467,7 +467,7 @@ class Observation:
             keep_side = (np.abs(turn) > REVERSAL) & (self.turn_side != 0) & (np.sign(turn) != self.turn_side)
             turn = np.where(keep_side, turn - np.sign(turn) * 2.0 * np.pi, turn)
             np.copyto(self.turn_side, np.where(np.abs(turn) > 0.1, np.sign(turn), 0.0), where=agents)
-            bounded = wrap_angle(self.yaw + np.clip(turn, -MAX_TURN_COMMAND, MAX_TURN_COMMAND))
+            bounded = wrap_angle(self.yaw + np.minimum(np.maximum(turn, -MAX_TURN_COMMAND), MAX_TURN_COMMAND))
             np.copyto(self.cmd_heading, bounded, where=agents)
         if depth is not None:
             np.copyto(self.cmd_depth, depth, where=agents)

@@ -15,8 +15,11 @@ per tick for the whole team of every run) and then repeats, every
    turns at going first so neither gets the first shot every tick;
 3. send every commanded set-point to the world (NaN speed = no command:
    the world's 1 s command-hold limit then stops the vehicle);
-4. step the physics `control_period / physics_dt` times and drain the
-   world's events into per-run counters.
+4. step the physics `control_period / physics_dt` times.
+
+A hunting run ends at the interception: from then on its vehicles are
+stopped and its safety counts are frozen, and the rollout ends when every
+run has ended.
 
 Every world operation of 2-4 can be recorded (`record=True`) and replayed
 on a fresh batch with `replay(...)`: the world alone, given the same
@@ -30,12 +33,17 @@ give the same worlds, bit for bit, and different K give unrelated worlds.
 `on_tick(k, time, snapshot, teams)`, if given, is called after the trees
 have been ticked and before the world steps (plots, traces, debugging).
 
-Per-run metrics (`RunMetrics`, arrays of shape (S,)): coverage and overlap
-of the designed team's map, the paper's Eq. 2 value, the fraction of time
-the target is held on the team's sonar, detections, strikes, hits,
-survival, disabled vehicles on both sides, collisions, out-of-bounds
-exits, the interception time and closest approach (hunting), and the
-response time from an enemy classification to the first reacting action.
+Per-run metrics (`RunMetrics`, arrays of shape (S,)), all of the designed
+team: coverage and overlap of its map, the paper's Eq. 2 value, the
+fraction of ticks in which it holds the target on sonar, contacts it
+acquired and classified (seen at the control rate), strikes fired and hits
+(from the world's strike results), mean survival, vehicles disabled on
+each side, collisions and out-of-bounds exits (the world's counters), the
+interception time, closest approach and initial distance to the target,
+and the response time: from the tick in which a vehicle first sees a
+contact classified as an enemy to the first tick in which it runs a
+reacting action (Pursue, Strike, Track, EvadeThreat), averaged over the
+classifications answered (`reactions` counts them).
 """
 
 from __future__ import annotations

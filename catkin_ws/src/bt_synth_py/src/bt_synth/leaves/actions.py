@@ -132,7 +132,7 @@ def _closest_approach(px, py, cvx, cvy, speed, heading, counted) -> np.ndarray:
     vx = cvx - speed * np.cos(heading)
     vy = cvy - speed * np.sin(heading)
     vv = np.maximum(vx * vx + vy * vy, 1e-9)
-    t = np.clip(-(px * vx + py * vy) / vv, 0.0, DECONFLICT_TIME)
+    t = np.minimum(np.maximum(-(px * vx + py * vy) / vv, 0.0), DECONFLICT_TIME)
     miss = np.hypot(px + vx * t, py + vy * t)
     miss = np.where(counted, miss, np.inf)
     slot = np.argmin(miss, axis=-1)
@@ -186,7 +186,7 @@ def _violations(obs, rows, cand, look, marg) -> np.ndarray:
         cx = obs.contact_x[agent, solid_slots][:, None] - px[solid_rows]
         cy = obs.contact_y[agent, solid_slots][:, None] - py[solid_rows]
         fx, fy = ux[solid_rows], uy[solid_rows]
-        t = np.clip(cx * fx + cy * fy, 0.0, look[solid_rows])
+        t = np.minimum(np.maximum(cx * fx + cy * fy, 0.0), look[solid_rows])
         dx, dy = cx - t * fx, cy - t * fy
         limit = obs.contact_radius[agent, solid_slots][:, None] + marg[solid_rows]
         hit = (dx * dx + dy * dy < limit * limit).astype(np.int64)
@@ -426,7 +426,7 @@ class Track:
         ay = obs.focus_y + self.LEAD * obs.focus_vy
         closing = gap > 0
         heading = np.where(closing | (v_t < 0.1), bearing_to(obs, ax, ay), course)
-        speed = np.clip(v_t + ARRIVAL_SPEED_GAIN * gap * 4.0, 0.0, ports["speed"])
+        speed = np.minimum(np.maximum(v_t + ARRIVAL_SPEED_GAIN * gap * 4.0, 0.0), ports["speed"])
         speed = np.where(closing & (gap > 20.0), ports["speed"], speed)
         drive(obs, agents & held, speed=speed, heading=heading, code=self.code, goal=(obs.focus_x, obs.focus_y),
               exempt=obs.focus_vehicle)
@@ -536,7 +536,7 @@ class AvoidObstacle:
         radius = obs.contact_radius[rows, slot]
         centre = np.maximum(obs.contact_range[rows, slot] + radius, 1e-6)
         ratio = (radius + self.PASS_MARGIN) / centre
-        half = np.where(ratio < 1.0, np.arcsin(np.clip(ratio, 0.0, 1.0)), 0.5 * np.pi + 0.3)
+        half = np.where(ratio < 1.0, np.arcsin(np.minimum(np.maximum(ratio, 0.0), 1.0)), 0.5 * np.pi + 0.3)
         side, course = self.side[rows], self.course[rows]
         turned = wrap_angle(b + side * half - course) * side
         wanted = np.zeros(obs.n_agents)

@@ -127,7 +127,7 @@ class SearchCells:
         self._cells_per = np.maximum(per.reshape(self.count), 1.0)
 
     def row_of(self, obs, y) -> np.ndarray:
-        return np.clip(((y - obs.y_min) / self.row_height).astype(np.int64), 0, self.rows - 1)
+        return np.minimum(np.maximum(((y - obs.y_min) / self.row_height).astype(np.int64), 0), self.rows - 1)
 
 
 def _cells(obs) -> SearchCells:
@@ -184,14 +184,14 @@ class Search:
         sweeping = live & (lane >= 0)
         # Steer down the lane (line of sight) to its end. Before the lane is first reached,
         # straight to the chosen cell; pushed off it later (an avoidance), back onto it ahead.
-        held = np.clip(lane, 0, None)
+        held = np.maximum(lane, 0)
         gx = cells.lane_x[held]
         end_y = np.where(direction > 0, obs.y_max - cells.end_margin, obs.y_min + cells.end_margin)
         on_lane = np.abs(obs.x - gx) <= ON_LANE * cells.lane_width
         joined = obs.static["search_joined"]
         joined |= sweeping & on_lane
         low, high = obs.y_min + cells.end_margin, obs.y_max - cells.end_margin
-        along = np.clip(obs.y + direction * np.where(on_lane, LOS_AHEAD, REJOIN_AHEAD), low, high)
+        along = np.minimum(np.maximum(obs.y + direction * np.where(on_lane, LOS_AHEAD, REJOIN_AHEAD), low), high)
         entry_y = np.where(np.isfinite(obs.search_goal_y), obs.search_goal_y, end_y)
         aim_y = np.where(joined, along, entry_y)
         heading = np.arctan2(aim_y - obs.y, gx - obs.x)
@@ -206,7 +206,7 @@ class Search:
     def _work_left(obs, cells, open_cells, lane, direction) -> np.ndarray:
         """(N,) the lane held still has an uncovered cell ahead, or its current one, short of the end."""
         row = cells.row_of(obs, obs.y)
-        lane_open = open_cells[obs.agent_run, np.clip(lane, 0, None), :]         # (N, rows)
+        lane_open = open_cells[obs.agent_run, np.maximum(lane, 0), :]         # (N, rows)
         step = (np.arange(cells.rows)[None, :] - row[:, None]) * direction[:, None]
         end_y = np.where(direction > 0, obs.y_max - cells.end_margin, obs.y_min + cells.end_margin)
         at_end = (end_y - obs.y) * direction <= LEG_ACCEPT
