@@ -17,7 +17,8 @@ random. So a subtree is the end of a short walk of moves:
 
 1. choose a group for the next branch (or `stop`, once one branch exists);
 2. choose the branch's action from that group;
-3. add conditions of the group one at a time, plain or inverted, then `end`.
+3. add conditions of the group one at a time, plain or inverted, then `end`
+   (a condition appears at most once in a branch).
 
 Moves are small values (`Move(kind, index, negated)`, indices into the
 subtask's pools), states are frozen (`BuildState`), so search trees can key
@@ -322,9 +323,9 @@ class Grammar:
             return tuple(Move(ACTION_MOVE, i) for i in range(len(pool.actions)))
         out = []
         if len(state.conditions) < self.config.max_conditions:
-            used = {i for i, _ in state.conditions}
+            used = {pool.conditions[i].id for i, _ in state.conditions}      # one variant of a leaf per branch
             signs = (False, True) if self.config.inverters else (False,)
-            out = [Move(CONDITION_MOVE, i, neg) for i in range(len(pool.conditions)) if i not in used
+            out = [Move(CONDITION_MOVE, i, neg) for i, leaf in enumerate(pool.conditions) if leaf.id not in used
                    for neg in signs]
         out.append(Move(END))
         return tuple(out)
@@ -408,7 +409,8 @@ class Grammar:
                     negated = cond.id == "Inverter" and len(cond.children) == 1
                     leaf_node = cond.children[0] if negated else cond
                     c = _leaf_index(pool.conditions, leaf_node)
-                    if c is None or (negated and not self.config.inverters) or c in [i for i, _ in picked]:
+                    if c is None or (negated and not self.config.inverters) or \
+                            pool.conditions[c].id in [pool.conditions[i].id for i, _ in picked]:
                         break
                     picked.append((c, negated))
                 else:

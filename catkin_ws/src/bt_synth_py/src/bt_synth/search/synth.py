@@ -58,7 +58,8 @@ class SynthReport:
         w_task, w_time = self.weights
         root = r.tree.root
         lines = [f"{r.algorithm} on {self.scenario} (library {self.library}), budget {r.budget}, seed {r.seed}; "
-                 f"{self.runs} runs of {self.horizon:g} s per evaluation (rollout seed {self.rollout_seed})",
+                 f"{self.runs} run{'' if self.runs == 1 else 's'} of {self.horizon:g} s per evaluation "
+                 f"(rollout seed {self.rollout_seed})",
                  f"  best tree written to {self.output}: {root.size()} nodes, depth {root.depth()}"]
         if "M_r" in c:
             lines.append(f"  f = {w_task:g}*M_r + {w_time:g}*T_r + S_r = {_text(ev.f)}   "

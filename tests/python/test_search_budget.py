@@ -1,0 +1,112 @@
+"""The evaluation budget: each distinct tree charged once, never N + 1, and the convergence record."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from bt_synth.search.budget import BudgetExhausted, Evaluation, EvaluationBudget
+from bt_synth.tree import BehaviorTree, Node
+
+
+def tree(action: str, speed: str = "1.0") -> BehaviorTree:
+    return BehaviorTree.single(Node.make(action, ports={"speed": speed}))
+
+
+class Counting:
+    """An evaluator that scores by the speed port and records its calls."""
+
+    def __init__(self, income_scale: float | None = 2.0):
+        self.calls = []
+        self.income_scale = income_scale
+
+    def evaluate(self, t: BehaviorTree):
+        self.calls.append(t.canonical())
+        f = float(t.root.port("speed"))
+        if t.root.id == "Crash":
+            return Evaluation(f=-math.inf, reward=0.0, safe=False)
+        income = None if self.income_scale is None else f / self.income_scale
+        return Evaluation(f=f, reward=f / 10.0, safe=True, income=income)
+
+
+def test_a_tree_seen_before_is_answered_from_the_cache_free_of_charge_and_counted_as_a_hit():
+    evaluator = Counting()
+    budget = EvaluationBudget(evaluator, 5)
+    first = budget.evaluate(tree("Go", "1.0"))
+    again = budget.evaluate(tree("Go", "1.0"))
+    renamed = budget.evaluate(BehaviorTree.single(Node.make("Go", name="Other", ports={"speed": "1.0"})))
+    assert first is again is renamed
+    assert budget.used == 1 and budget.cache_hits == 2 and len(evaluator.calls) == 1
+
+
+def test_the_budget_refuses_evaluation_n_plus_one_before_calling_the_evaluator():
+    evaluator = Counting()
+    budget = EvaluationBudget(evaluator, 3)
+    for speed in ("1.0", "2.0", "3.0"):
+        budget.evaluate(tree("Go", speed))
+    assert budget.exhausted and budget.remaining == 0
+    with pytest.raises(BudgetExhausted):
+        budget.evaluate(tree("Go", "4.0"))
+    assert len(evaluator.calls) == 3
+    assert budget.evaluate(tree("Go", "2.0")).f == 2.0                   # a cached tree is still answered
+
+
+def test_the_record_holds_the_best_f_and_its_income_after_every_charged_evaluation():
+    budget = EvaluationBudget(Counting(), 10)
+    for speed in ("2.0", "1.0", "2.0", "5.0", "3.0"):
+        budget.evaluate(tree("Go", speed))
+    budget.evaluate(tree("Crash"))
+    assert [(p.evaluations, p.best_f, p.best_income, p.f) for p in budget.record] == [
+        (1, 2.0, 1.0, 2.0), (2, 2.0, 1.0, 1.0), (3, 5.0, 2.5, 5.0), (4, 5.0, 2.5, 3.0), (5, 5.0, 2.5, -math.inf)]
+    assert budget.best.f == 5.0 and budget.best_tree == tree("Go", "5.0")
+    assert budget.record[-1].to_dict()["f"] == "-inf"
+
+
+def test_ties_keep_the_tree_found_first():
+    budget = EvaluationBudget(Counting(), 10)
+    budget.evaluate(tree("Go", "2.0"))
+    budget.evaluate(tree("Run", "2.0"))
+    assert budget.best_tree == tree("Go", "2.0")
+
+
+def test_an_unsafe_first_tree_is_the_best_until_a_safe_one_arrives():
+    budget = EvaluationBudget(Counting(), 10)
+    budget.evaluate(tree("Crash"))
+    assert budget.best.f == -math.inf and budget.record[0].best_f == -math.inf
+    budget.evaluate(tree("Go", "0.5"))
+    assert budget.best.f == 0.5
+
+
+def test_time_spent_in_the_evaluator_is_told_apart_from_the_search_overhead():
+    now = [0.0]
+
+    def slow(t):
+        now[0] += 2.0                                     # two seconds inside the evaluator
+        return Evaluation(f=1.0, reward=0.1, safe=True)
+
+    budget = EvaluationBudget(slow, 5, clock=lambda: now[0])
+    now[0] += 3.0                                         # three seconds of search before asking
+    budget.evaluate(tree("Go", "1.0"))
+    assert (budget.elapsed, budget.fitness_seconds, budget.search_seconds) == (5.0, 2.0, 3.0)
+    assert budget.record[0].elapsed == 5.0
+
+
+def test_results_of_other_evaluators_are_converted_and_nan_is_refused():
+    class Result:
+        f, reward, safe = 1.5, 1.7, True
+
+    budget = EvaluationBudget(lambda t: Result(), 5)
+    evaluation = budget.evaluate(tree("Go"))
+    assert evaluation.reward == 1.0 and evaluation.income is None          # reward clipped into [0, 1]
+
+    class Broken:
+        f, reward, safe = math.nan, 0.5, True
+
+    with pytest.raises(ValueError, match="NaN"):
+        EvaluationBudget(lambda t: Broken(), 5).evaluate(tree("Go"))
+
+
+def test_a_budget_below_one_is_refused():
+    with pytest.raises(ValueError):
+        EvaluationBudget(Counting(), 0)
