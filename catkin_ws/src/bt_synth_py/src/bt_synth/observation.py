@@ -67,6 +67,16 @@ def wrap_angle(a):
     return np.pi - np.mod(np.pi - a, 2.0 * np.pi)
 
 
+def row_min(values: np.ndarray) -> np.ndarray:
+    """values.min(axis=1) for a 2-D array (argmin and a gather: about twice as fast on small rows)."""
+    return values[np.arange(values.shape[0]), np.argmin(values, axis=1)]
+
+
+def row_any(flags: np.ndarray) -> np.ndarray:
+    """flags.any(axis=1) for a 2-D bool array, the same way."""
+    return flags[np.arange(flags.shape[0]), np.argmax(flags, axis=1)]
+
+
 @dataclass
 class WorldSnapshot:
     """The raw world facts one observation is built from, for all S runs.
@@ -411,7 +421,7 @@ class Observation:
 
     def _enemies(self) -> None:
         enemy = self.contact_valid & (self.contact_kind == ENEMY)
-        self.nearest_enemy_range = (np.where(enemy, self.contact_range, _FAR).min(axis=1) if self.n_slots
+        self.nearest_enemy_range = (row_min(np.where(enemy, self.contact_range, _FAR)) if self.n_slots
                                     else np.full(self.n_agents, _FAR))
 
     def _coverage_grid(self) -> None:
@@ -426,7 +436,7 @@ class Observation:
     def obstacle_ahead(self, distance, half_angle) -> np.ndarray:
         """(N,) True where an obstacle-like contact's edge is within `distance` inside the sector."""
         solid = self.obstacle_like
-        if not solid.any():
+        if not np.count_nonzero(solid):
             return np.zeros(self.n_agents, dtype=bool)
         rel = np.abs(wrap_angle(self.contact_bearing - self.yaw[:, None]))
         centre = self.contact_range + self.contact_radius
@@ -438,11 +448,13 @@ class Observation:
         if half.ndim:
             half = half[:, None]
         hit = solid & (self.contact_range <= dist) & (rel <= half + widen)
-        return hit.any(axis=1)
+        return row_any(hit)
 
     def nearest_obstacle_edge(self) -> np.ndarray:
         """(N,) distance to the edge of the nearest obstacle-like contact (far if none)."""
-        return np.where(self.obstacle_like, self.contact_range, _FAR).min(axis=1)
+        if not self.n_slots:
+            return np.full(self.n_agents, _FAR)
+        return row_min(np.where(self.obstacle_like, self.contact_range, _FAR))
 
     def boundary_distance(self) -> np.ndarray:
         """(N,) distance to the nearest edge of the operating area (negative outside)."""

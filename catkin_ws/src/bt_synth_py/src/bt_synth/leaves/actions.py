@@ -37,7 +37,7 @@ import numpy as np
 
 from bt_synth.engine.status import FAILURE, RUNNING, SUCCESS
 from bt_synth.leaves.conditions import heading_reference
-from bt_synth.observation import STRIKE_DESTROYED, STRIKE_HIT, wrap_angle
+from bt_synth.observation import STRIKE_DESTROYED, STRIKE_HIT, row_any, wrap_angle
 
 VEHICLE_CLEARANCE = 10.0     # m: nearer than this to another vehicle, head straight away
 DECONFLICT_RANGE = 60.0      # m: vehicle contacts nearer than this are checked for collision courses
@@ -85,9 +85,9 @@ def deconflict(obs, heading, speed, exempt=None) -> np.ndarray:
     the too-close rule applies to it.
     """
     near = (obs.contact_vehicle >= 0) & (obs.contact_range < DECONFLICT_RANGE)
-    rows = np.flatnonzero(near.any(axis=1))
-    if len(rows) == 0:
+    if not np.count_nonzero(near):
         return heading
+    rows = np.flatnonzero(row_any(near))
     heading = np.array(np.broadcast_to(np.asarray(heading, dtype=float), (obs.n_agents,)))
     speed = np.maximum(np.broadcast_to(np.asarray(speed, dtype=float), (obs.n_agents,))[rows], 0.3)
     vehicle = near[rows]

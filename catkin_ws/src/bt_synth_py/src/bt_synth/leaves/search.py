@@ -46,7 +46,7 @@ from __future__ import annotations
 import numpy as np
 
 from bt_synth.leaves.actions import distance_to, drive, status
-from bt_synth.observation import ENEMY
+from bt_synth.observation import ENEMY, row_any
 
 COVERED = 0.5           # a search cell counts as covered at this fraction of its map cells
 TURN_COST = 60.0        # m per rad of heading change when choosing the next search cell
@@ -163,10 +163,9 @@ class Search:
         obs = ctx.observations
         cells = _cells(obs)
         lane, direction = obs.static["search_lane"], obs.static["search_dir"]
-        frac = cells.fractions(obs)                          # (S, C)
-        open_cells = (frac < COVERED).reshape(obs.n_runs, cells.lanes, cells.rows)
+        open_cells, open_runs = self._open(obs, cells)
         run = obs.agent_run
-        any_open = open_cells.any(axis=(1, 2))[run]
+        any_open = open_runs[run]
         live = agents & obs.alive & any_open
         lane[~obs.alive] = -1
         keeps = live & (lane >= 0) & self._work_left(obs, cells, open_cells, lane, direction)
@@ -203,6 +202,17 @@ class Search:
         return status(obs.alive & ~any_open, running=obs.alive & any_open)
 
     @staticmethod
+    def _open(obs, cells) -> tuple[np.ndarray, np.ndarray]:
+        """(S, lanes, rows) uncovered search cells and (S,) runs with any, as of the last map exchange."""
+        frac = cells.fractions(obs)                          # (S, C)
+        view = obs.static.get("search_open")
+        if view is None or view[0] is not frac:
+            open_cells = (frac < COVERED).reshape(obs.n_runs, cells.lanes, cells.rows)
+            view = (frac, open_cells, open_cells.reshape(obs.n_runs, -1).any(axis=1))
+            obs.static["search_open"] = view
+        return view[1], view[2]
+
+    @staticmethod
     def _work_left(obs, cells, open_cells, lane, direction) -> np.ndarray:
         """(N,) the lane held still has an uncovered cell ahead, or its current one, short of the end."""
         row = cells.row_of(obs, obs.y)
@@ -210,7 +220,7 @@ class Search:
         step = (np.arange(cells.rows)[None, :] - row[:, None]) * direction[:, None]
         end_y = np.where(direction > 0, obs.y_max - cells.end_margin, obs.y_min + cells.end_margin)
         at_end = (end_y - obs.y) * direction <= LEG_ACCEPT
-        ahead = (lane_open & (step > 0)).any(axis=1)
+        ahead = row_any(lane_open & (step > 0))
         here = lane_open[np.arange(obs.n_agents), row]
         return ahead | (here & ~at_end)
 
