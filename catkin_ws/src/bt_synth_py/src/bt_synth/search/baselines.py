@@ -1,8 +1,10 @@
 """The algorithms MCTS-QPSO is compared with, on the same evaluator and budget (DESIGN §7).
 
 - **MCTS only** (`run_mcts`): the subtree search of `mcts.py` alone. Each
-  simulated subtree is evaluated in the incumbent design, and the best
-  evaluated design is the answer; no fusion, no port tuning (defaults).
+  simulated subtree is evaluated in the incumbent design (a subtask new to
+  it joins as `SearchSession.evaluate_subtree` says: first if it is a
+  reflex, else last), and the best evaluated design is the answer; no
+  fusion, no reordering, no port tuning (library defaults).
 - **QPSO only** (`run_qpso`): fusion without subtree search. Each
   subtask's candidates are `qpso_pool` random subtrees of the grammar
   (the paper: QPSO "relying solely on random search"); one swarm searches

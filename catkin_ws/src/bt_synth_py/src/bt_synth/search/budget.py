@@ -113,9 +113,6 @@ class EvaluationBudget:
     def elapsed(self) -> float:
         return self.clock() - self._started
 
-    def seen(self, tree: BehaviorTree) -> bool:
-        return tree.canonical() in self._cache
-
     def evaluate(self, tree: BehaviorTree) -> Evaluation:
         key = tree.canonical()
         cached = self._cache.get(key)

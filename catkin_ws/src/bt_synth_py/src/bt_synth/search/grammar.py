@@ -477,10 +477,5 @@ def _leaf_index(leaves: tuple[Leaf, ...], node: Node) -> int | None:
     return None
 
 
-def leaves_of(node: Node) -> list[Node]:
-    """The condition and action leaves of a subtree, depth first."""
-    return [n for n in node.walk() if not n.children and n.id != "SubTree"]
-
-
 __all__ = ["BranchChoice", "BuildState", "Grammar", "GrammarConfig", "Leaf", "Move",
-           "Pool", "TunablePort", "leaves_of"]
+           "Pool", "TunablePort"]

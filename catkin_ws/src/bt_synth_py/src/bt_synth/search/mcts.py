@@ -194,13 +194,6 @@ class SubtreeSearch:
         ranked = sorted(self.candidates[subtask].values(), key=lambda c: (-c.best_f, -c.mean, c.order))
         return ranked[:k]
 
-    def add_candidate(self, subtask: str, subtree: Node) -> Candidate:
-        """Register a subtree (e.g. one of the incumbent design) without evaluating it."""
-        found = self._find(subtask, subtree)
-        if found is not None:
-            return found
-        return self._candidate(subtask, subtree, self.grammar.encode(subtask, subtree))
-
     def _find(self, subtask: str, subtree: Node) -> Candidate | None:
         return self.candidates.get(subtask, {}).get(subtree.canonical())
 

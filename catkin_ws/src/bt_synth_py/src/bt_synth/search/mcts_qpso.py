@@ -37,7 +37,6 @@ from bt_synth.search.mcts import SubtreeSearch
 from bt_synth.search.qpso import FusionSpace, QuantumSwarm
 from bt_synth.search.session import SearchSession
 
-NAME = "mcts-qpso"
 REDRAW_NEAR_INCUMBENT = 0.3        # chance that a particle started near the incumbent redraws a coordinate
 
 

@@ -179,29 +179,25 @@ class FusionSpace:
             upper.append(hi)
             return len(lower) - 1
 
-        slots = []
-        for subtask in grammar.subtasks:
-            options = tuple(candidates.get(subtask, ()))
-            if not options:
-                continue
-            count = len(options) + (1 if allow_omit else 0)
-            index = coordinate(0.0, float(count))
-            priority = coordinate(0.0, 1.0)
-            fusion = coordinate(0.0, 1.0)
-            slots.append(SlotCoordinates(subtask, options, index, priority, fusion, ()))
-        if not slots:
+        present = [s for s in grammar.subtasks if candidates.get(s)]
+        if not present:
             raise ValueError("fusion needs at least one candidate subtree")
-        self.slots: tuple[SlotCoordinates, ...] = ()
-        tuned = []
-        for slot in slots:
+        structure = []
+        for subtask in present:                          # first the structural keys of every slot...
+            options = tuple(candidates[subtask])
+            count = len(options) + (1 if allow_omit else 0)
+            structure.append((subtask, options, coordinate(0.0, float(count)), coordinate(0.0, 1.0),
+                              coordinate(0.0, 1.0)))
+        slots = []
+        for subtask, options, index, priority, fusion in structure:       # ...then the port values
             ports = ()
             if tune_ports:
-                ports = tuple((coordinate(p.minimum, p.maximum), p) for p in grammar.tunable_ports(slot.subtask))
-            tuned.append(SlotCoordinates(slot.subtask, slot.candidates, slot.index, slot.priority,
-                                         slot.fusion, ports))
-        self.slots = tuple(tuned)
-        self.guard_ports = tuple((coordinate(p.minimum, p.maximum), p) for p in grammar.guard_ports()) \
-            if tune_ports else ()
+                ports = tuple((coordinate(p.minimum, p.maximum), p) for p in grammar.tunable_ports(subtask))
+            slots.append(SlotCoordinates(subtask, options, index, priority, fusion, ports))
+        self.slots: tuple[SlotCoordinates, ...] = tuple(slots)
+        self.guard_ports: tuple[tuple[int, TunablePort], ...] = ()
+        if tune_ports:
+            self.guard_ports = tuple((coordinate(p.minimum, p.maximum), p) for p in grammar.guard_ports())
         self.lower = np.array(lower)
         self.upper = np.array(upper)
 

@@ -36,7 +36,6 @@ from typing import Iterable
 from bt_synth.analysis import analyze, time_benefit
 from bt_synth.library import Library
 from bt_synth.nodes import ACTION, CONDITION
-from bt_synth.search.assembly import MAIN_TREE
 from bt_synth.search.budget import Evaluation
 from bt_synth.tree import BehaviorTree, Node
 
@@ -176,7 +175,3 @@ def _condition(node: Node, catalogue) -> tuple[str, bool] | None:
 
 def _is_action(node: Node, catalogue) -> bool:
     return not node.children and node.id in catalogue and catalogue.get(node.id).category == ACTION
-
-
-def single(root: Node) -> BehaviorTree:
-    return BehaviorTree.single(root, MAIN_TREE)
