@@ -15,7 +15,7 @@ import pytest
 
 from bt_synth import paths
 from bt_synth.engine import FAILURE, RUNNING, SUCCESS, compile_tree
-from bt_synth.leaves import default_registry, missing_leaves
+from bt_synth.leaves import default_registry, finish_commands, missing_leaves
 from bt_synth.library import load_library
 from bt_synth.observation import (ENEMY, FRIEND, MAX_TURN_COMMAND, OBSTACLE, UNKNOWN, Observation,
                                   StrikeChannel, TeamLayout, WorldSnapshot, wrap_angle)
@@ -99,6 +99,7 @@ class Leaf:
             self.obs.cmd_speed.fill(np.nan)
             self.obs.cmd_heading.fill(np.nan)
         result = self.instance.tick_once(time=self.obs.time, observations=self.obs)
+        finish_commands(self.obs)
         return [int(v) for v in result.root_status]
 
 
@@ -380,9 +381,10 @@ def test_a_vehicle_on_a_collision_course_makes_the_other_turn_away_but_not_the_p
 def test_a_heading_set_point_behind_the_vehicle_is_a_bounded_turn_that_keeps_its_direction():
     obs = observe(layout(1), snapshot([(500, 500, 0.0, 2)]))
     obs.command(np.array([True]), heading=np.array([math.pi - 0.05]))       # almost straight behind
-    first = obs.cmd_heading[0]
-    assert first == pytest.approx(MAX_TURN_COMMAND)                           # turning left, bounded
+    finish_commands(obs)
+    assert obs.cmd_heading[0] == pytest.approx(MAX_TURN_COMMAND)              # turning left, bounded
     obs.command(np.array([True]), heading=np.array([-math.pi + 0.05]))      # the jitter across the stern
+    finish_commands(obs)
     assert obs.cmd_heading[0] == pytest.approx(MAX_TURN_COMMAND)              # still turning left
 
 

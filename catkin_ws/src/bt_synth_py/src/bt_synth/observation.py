@@ -35,7 +35,9 @@ and the actions that run write their agents' set-points into them; NaN
 speed means the vehicle gets no command this tick, so the simulator's
 command-hold limit applies (it stops a vehicle left without commands for
 1 s), exactly as on the ROS side. Heading or depth NaN keep the current
-set-point. Strikes go through `effectors.strike(agents, targets)`, which
+set-point. Whoever ticks the tree calls `bt_synth.leaves.finish_commands`
+after the tick and before sending the set-points: it applies the vehicles'
+own collision avoidance and bounds the turns, once for all agents. Strikes go through `effectors.strike(agents, targets)`, which
 the rollout (or the executive) connects to the world and which answers
 with the world's strike result codes.
 """
@@ -238,6 +240,7 @@ class Observation:
         self.cmd_speed = np.full(N, np.nan)
         self.cmd_heading = np.full(N, np.nan)
         self.cmd_depth = np.full(N, np.nan)
+        self.cmd_exempt = np.full(N, -1, dtype=np.int64)  # vehicle an action means to approach
         self.action_code = np.zeros(N, dtype=np.int16)   # which action ran this tick (0: none)
         # Memory across ticks.
         self.last_speed_cmd = np.zeros(N)
@@ -250,7 +253,7 @@ class Observation:
         self.cache: dict = {}   # per-tick derived data leaves share (cleared by update())
         self.static: dict = {}  # derived data that never changes during a run (layouts)
         self._rows = np.arange(N)
-        self._previous = None    # (time, contact_vehicle, contact_x, contact_y) of the last update
+        self._previous = None    # (2, N, V + 1) vehicle positions the sonar reported last update
         self._snapshot = None
         self.started = False
 
@@ -270,7 +273,7 @@ class Observation:
         for name in Observation._LAZY:
             self.__dict__.pop(name, None)
         if self.started:
-            self._previous = (self.time, self.contact_vehicle, self.contact_x, self.contact_y)
+            self._previous = self._vehicle_positions
         self.dt = snap.time - self.time if self.started else 0.0
         self.time = float(snap.time)
         self._snapshot = snap
@@ -300,6 +303,14 @@ class Observation:
         self.contact_radius = snap.contact_radius[:, sel].reshape(N, K)
         self.contact_vehicle = snap.contact_vehicle[:, sel].reshape(N, K)    # -1 past count
         self.contact_obstacle = snap.contact_obstacle[:, sel].reshape(N, K)
+        # Where each agent's sonar puts each vehicle it holds (NaN: not held), for velocity estimates.
+        V = self.layout.n_vehicles
+        held = np.where(self.contact_vehicle >= 0, self.contact_vehicle, V)
+        positions = np.full((2, N, V + 1), np.nan)
+        rows = np.broadcast_to(self._rows[:, None], (N, K))
+        positions[0, rows, held] = self.contact_x
+        positions[1, rows, held] = self.contact_y
+        self._vehicle_positions = positions
         self._focus()
         if snap.coverage_fraction is not None:
             self.covered_fraction_run = np.asarray(snap.coverage_fraction, dtype=float)
@@ -312,6 +323,7 @@ class Observation:
         self.cmd_speed.fill(np.nan)
         self.cmd_heading.fill(np.nan)
         self.cmd_depth.fill(np.nan)
+        self.cmd_exempt.fill(-1)
         self.action_code.fill(0)
         self.cache.clear()
 
@@ -395,14 +407,13 @@ class Observation:
         vx = np.zeros((N, K))
         vy = np.zeros((N, K))
         if self._previous is not None and self.dt > 0 and K:
-            _, prev_vehicle, prev_x, prev_y = self._previous
-            cur = self.contact_vehicle
-            same = (cur[:, :, None] == prev_vehicle[:, None, :]) & (cur[:, :, None] >= 0)   # (N, K, K)
-            seen = same.any(axis=2)
-            at = np.argmax(same, axis=2)
+            held = np.where(self.contact_vehicle >= 0, self.contact_vehicle, self.layout.n_vehicles)
             rows = self._rows[:, None]
-            vx = np.where(seen, (self.contact_x - prev_x[rows, at]) / self.dt, 0.0)
-            vy = np.where(seen, (self.contact_y - prev_y[rows, at]) / self.dt, 0.0)
+            before_x = self._previous[0][rows, held]                  # NaN where not held last update
+            before_y = self._previous[1][rows, held]
+            seen = ~np.isnan(before_x)
+            vx = np.where(seen, (self.contact_x - np.where(seen, before_x, 0.0)) / self.dt, 0.0)
+            vy = np.where(seen, (self.contact_y - np.where(seen, before_y, 0.0)) / self.dt, 0.0)
         self.contact_vx = vx
         self.contact_vy = vy
         if K:
@@ -461,27 +472,41 @@ class Observation:
         return np.minimum(np.minimum(self.x - self.x_min, self.x_max - self.x),
                           np.minimum(self.y - self.y_min, self.y_max - self.y))
 
-    def command(self, agents: np.ndarray, *, speed=None, heading=None, depth=None, code: int = 0) -> None:
+    def command(self, agents: np.ndarray, *, speed=None, heading=None, depth=None, code: int = 0,
+                exempt=None) -> None:
         """Write set-points for `agents` (bool (N,)); scalars or (N,) arrays; None leaves a field.
 
-        A heading set-point is given as a turn from the current heading of at
-        most MAX_TURN_COMMAND, and a turn of more than REVERSAL keeps the
-        direction it was started in: a heading loop that wraps its error to
-        (-pi, pi] cannot tell which way to turn for a set-point behind the
-        vehicle, and a set-point that jitters across the stern would make it
-        hesitate between the two.
+        `exempt` names, per agent, a vehicle the action means to approach (a
+        pursuit or tracking target) for the collision avoidance applied when
+        the tick is finished (`bt_synth.leaves.finish_commands`).
         """
         if speed is not None:
             np.copyto(self.cmd_speed, speed, where=agents)
             np.copyto(self.last_speed_cmd, speed, where=agents)
         if heading is not None:
-            turn = wrap_angle(np.asarray(heading, dtype=float) - self.yaw)
-            keep_side = (np.abs(turn) > REVERSAL) & (self.turn_side != 0) & (np.sign(turn) != self.turn_side)
-            turn = np.where(keep_side, turn - np.sign(turn) * 2.0 * np.pi, turn)
-            np.copyto(self.turn_side, np.where(np.abs(turn) > 0.1, np.sign(turn), 0.0), where=agents)
-            bounded = wrap_angle(self.yaw + np.minimum(np.maximum(turn, -MAX_TURN_COMMAND), MAX_TURN_COMMAND))
-            np.copyto(self.cmd_heading, bounded, where=agents)
+            np.copyto(self.cmd_heading, heading, where=agents)
+            np.copyto(self.cmd_exempt, -1 if exempt is None else exempt, where=agents)
         if depth is not None:
             np.copyto(self.cmd_depth, depth, where=agents)
         if code:
             self.action_code[agents] = code
+
+    def bound_turns(self) -> None:
+        """Make every heading set-point of this tick a bounded turn that keeps its direction.
+
+        A set-point is given as a turn from the current heading of at most
+        MAX_TURN_COMMAND, and a turn of more than REVERSAL keeps the direction
+        it was started in: a heading loop that wraps its error to (-pi, pi]
+        cannot tell which way to turn for a set-point behind the vehicle, and
+        a set-point that jitters across the stern would make it hesitate
+        between the two.
+        """
+        given = ~np.isnan(self.cmd_heading)
+        if not np.count_nonzero(given):
+            return
+        turn = wrap_angle(np.where(given, self.cmd_heading, self.yaw) - self.yaw)
+        keep_side = (np.abs(turn) > REVERSAL) & (self.turn_side != 0) & (np.sign(turn) != self.turn_side)
+        turn = np.where(keep_side, turn - np.sign(turn) * 2.0 * np.pi, turn)
+        np.copyto(self.turn_side, np.where(np.abs(turn) > 0.1, np.sign(turn), 0.0), where=given)
+        bounded = wrap_angle(self.yaw + np.minimum(np.maximum(turn, -MAX_TURN_COMMAND), MAX_TURN_COMMAND))
+        np.copyto(self.cmd_heading, bounded, where=given)

@@ -13,8 +13,10 @@ per tick for the whole team of every run) and then repeats, every
    every other team the tree the scenario gives it); strikes are fired
    during the tick through the observation's strike channel, teams taking
    turns at going first so neither gets the first shot every tick;
-3. send every commanded set-point to the world (NaN speed = no command:
-   the world's 1 s command-hold limit then stops the vehicle);
+3. apply the vehicles' own collision avoidance and bounded turns
+   (`leaves.finish_commands`) and send every commanded set-point to the
+   world (NaN speed = no command: the world's 1 s command-hold limit then
+   stops the vehicle);
 4. step the physics `control_period / physics_dt` times.
 
 A hunting run ends at the interception: from then on its vehicles are
@@ -56,6 +58,7 @@ import numpy as np
 
 from bt_synth.engine import compile_tree
 from bt_synth.groot import read_tree_file
+from bt_synth.leaves import finish_commands
 from bt_synth.leaves.registry import ACTION_CODES, default_registry
 from bt_synth.observation import (ENEMY, STRIKE_DESTROYED, STRIKE_HIT, STRIKE_MISS, Observation, StrikeChannel,
                                   TeamLayout, WorldSnapshot)
@@ -201,6 +204,7 @@ class Rollout:
             for team in (teams if k % 2 == 0 else teams[::-1]):
                 team.observation.update(self._team_snapshot(snap, coverage, team))
                 team.instance.tick_once(time=now, observations=team.observation)
+                finish_commands(team.observation)
             for team in teams:
                 obs, columns = team.observation, team.vehicles
                 speed[:, columns] = obs.cmd_speed.reshape(S, -1)

@@ -12,8 +12,13 @@ the batch in a few numpy operations; there is no per-vehicle Python loop.
 - `search`: the cooperative search and the lawnmower ("Z") search;
 - `registry`: `default_registry()` binds every library node ID to its
   implementation through the engine's `LeafRegistry`.
+
+After each tick, `finish_commands(observation)` must run before the
+set-points are sent: the vehicles' own collision avoidance and bounded
+turns apply to whatever the tree commanded.
 """
 
+from bt_synth.leaves.actions import finish_commands
 from bt_synth.leaves.registry import ACTION_CODES, REACTING_ACTIONS, default_registry, missing_leaves
 
-__all__ = ["default_registry", "missing_leaves", "ACTION_CODES", "REACTING_ACTIONS"]
+__all__ = ["default_registry", "finish_commands", "missing_leaves", "ACTION_CODES", "REACTING_ACTIONS"]

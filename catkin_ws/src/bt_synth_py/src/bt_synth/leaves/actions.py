@@ -23,11 +23,13 @@ Design choices:
   whose straight run of `lookahead` metres stays inside the operating
   area and clear of every obstacle the vehicle holds on sonar
   (`clear_heading`).
-- Every motion action avoids other vehicles it holds on sonar: on a
-  collision course it takes the nearest heading that keeps them clear (a
-  velocity obstacle), and too close it heads straight away (`deconflict`). This is the vehicle's own
-  last-moment collision avoidance, not a tactic; trees cannot switch it
-  off. Obstacles are the tree's business (ObstacleAhead, AvoidObstacle).
+- Every heading set-point is checked against the other vehicles the
+  vehicle holds on sonar once the tick is done (`finish_commands`): on a
+  collision course the nearest heading that keeps them clear is taken (a
+  velocity obstacle), and too close the vehicle heads straight away
+  (`deconflict`). This is the vehicle's own last-moment collision
+  avoidance, not a tactic; trees cannot switch it off. Obstacles are the
+  tree's business (ObstacleAhead, AvoidObstacle).
 - A disabled vehicle fails every action and gets no command.
 """
 
@@ -127,6 +129,20 @@ def deconflict(obs, heading, speed, exempt=None) -> np.ndarray:
     return heading
 
 
+def finish_commands(obs) -> None:
+    """After a tick: the vehicles' own collision avoidance on every heading set-point, then bounded turns.
+
+    Called once per tick by whoever ticks the tree (the rollout, the
+    executive), after the tree and before the set-points go to the vehicles.
+    """
+    given = ~np.isnan(obs.cmd_heading)
+    if np.count_nonzero(given):
+        speed = np.where(np.isnan(obs.cmd_speed), obs.speed, obs.cmd_speed)
+        steered = deconflict(obs, np.where(given, obs.cmd_heading, obs.yaw), speed, obs.cmd_exempt)
+        np.copyto(obs.cmd_heading, steered, where=given)
+    obs.bound_turns()
+
+
 def _closest_approach(px, py, cvx, cvy, speed, heading, counted) -> np.ndarray:
     """Nearest predicted approach (next DECONFLICT_TIME s) over the `counted` contacts (last axis)."""
     vx = cvx - speed * np.cos(heading)
@@ -202,10 +218,9 @@ def _edge_room(obs, heading, distance, rows) -> np.ndarray:
 
 
 def drive(obs, agents, *, speed, heading, code, goal=None, exempt=None) -> None:
-    """Command live `agents` with the deconflicted heading; remember the goal if given."""
+    """Command live `agents` (collision avoidance follows in `finish_commands`); remember the goal."""
     go = agents & obs.alive
-    heading = deconflict(obs, heading, speed, exempt)
-    obs.command(go, speed=speed, heading=heading, code=code)
+    obs.command(go, speed=speed, heading=heading, code=code, exempt=exempt)
     if goal is not None:
         gx, gy = goal
         np.copyto(obs.goal_x, gx, where=go)
