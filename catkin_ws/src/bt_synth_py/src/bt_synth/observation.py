@@ -253,7 +253,7 @@ class Observation:
         self.cache: dict = {}   # per-tick derived data leaves share (cleared by update())
         self.static: dict = {}  # derived data that never changes during a run (layouts)
         self._rows = np.arange(N)
-        self._previous = None    # (2, N, V + 1) vehicle positions the sonar reported last update
+        self._previous = None    # (contact_vehicle, contact_x, contact_y) of the last update
         self._snapshot = None
         self.started = False
 
@@ -273,7 +273,7 @@ class Observation:
         for name in Observation._LAZY:
             self.__dict__.pop(name, None)
         if self.started:
-            self._previous = self._vehicle_positions
+            self._previous = (self.contact_vehicle, self.contact_x, self.contact_y)
         self.dt = snap.time - self.time if self.started else 0.0
         self.time = float(snap.time)
         self._snapshot = snap
@@ -303,14 +303,6 @@ class Observation:
         self.contact_radius = snap.contact_radius[:, sel].reshape(N, K)
         self.contact_vehicle = snap.contact_vehicle[:, sel].reshape(N, K)    # -1 past count
         self.contact_obstacle = snap.contact_obstacle[:, sel].reshape(N, K)
-        # Where each agent's sonar puts each vehicle it holds (NaN: not held), for velocity estimates.
-        V = self.layout.n_vehicles
-        held = np.where(self.contact_vehicle >= 0, self.contact_vehicle, V)
-        positions = np.full((2, N, V + 1), np.nan)
-        rows = np.broadcast_to(self._rows[:, None], (N, K))
-        positions[0, rows, held] = self.contact_x
-        positions[1, rows, held] = self.contact_y
-        self._vehicle_positions = positions
         self._focus()
         if snap.coverage_fraction is not None:
             self.covered_fraction_run = np.asarray(snap.coverage_fraction, dtype=float)
@@ -407,10 +399,17 @@ class Observation:
         vx = np.zeros((N, K))
         vy = np.zeros((N, K))
         if self._previous is not None and self.dt > 0 and K:
-            held = np.where(self.contact_vehicle >= 0, self.contact_vehicle, self.layout.n_vehicles)
+            # Where each agent's sonar put each vehicle last update (NaN: not held), then a gather.
+            V = self.layout.n_vehicles
+            prev_vehicle, prev_x, prev_y = self._previous
+            table = np.full((2, N, V + 1), np.nan)
             rows = self._rows[:, None]
-            before_x = self._previous[0][rows, held]                  # NaN where not held last update
-            before_y = self._previous[1][rows, held]
+            prev_held = np.where(prev_vehicle >= 0, prev_vehicle, V)
+            table[0, rows, prev_held] = prev_x
+            table[1, rows, prev_held] = prev_y
+            held = np.where(self.contact_vehicle >= 0, self.contact_vehicle, V)
+            before_x = table[0][rows, held]
+            before_y = table[1][rows, held]
             seen = ~np.isnan(before_x)
             vx = np.where(seen, (self.contact_x - np.where(seen, before_x, 0.0)) / self.dt, 0.0)
             vy = np.where(seen, (self.contact_y - np.where(seen, before_y, 0.0)) / self.dt, 0.0)

@@ -286,9 +286,12 @@ class _Tally:
         self.own_mask[own] = True
         self.L = np.array([v.L for v in scenario.vehicles], dtype=float)
         self.n_targets = V + len(scenario.obstacles)
+        if self.n_targets > 64:
+            raise ValueError(f"the rollout tallies contacts as 64-bit sets: at most 64 vehicles and obstacles, "
+                             f"scenario '{scenario.name}' has {self.n_targets}")
         Vo = own.stop - own.start
-        self.was_held = np.zeros((S, Vo, self.n_targets), dtype=bool)
-        self.was_classified = np.zeros((S, Vo, self.n_targets), dtype=bool)
+        self.was_held = np.zeros((S, Vo), dtype=np.uint64)
+        self.was_classified = np.zeros((S, Vo), dtype=np.uint64)
         self.detections = np.zeros(S)
         self.classifications = np.zeros(S)
         self.pending = np.full((S, Vo), np.nan)        # time of an unanswered enemy classification
@@ -311,13 +314,10 @@ class _Tally:
 
     def observe(self, snap: WorldSnapshot, states: dict, now: float) -> None:
         """Contacts acquired and classified since the last tick; the target's distance."""
-        held, kind = self._contacts_seen(snap)
-        classified = held & (kind != 0)
-        new_held = held & ~self.was_held
-        new_classified = classified & ~self.was_classified
-        self.detections += new_held.sum(axis=(1, 2))
-        self.classifications += new_classified.sum(axis=(1, 2))
-        enemy_now = (new_classified & (kind == ENEMY)).any(axis=2)
+        held, classified, enemy = self._contacts_seen(snap)
+        self.detections += np.bitwise_count(held & ~self.was_held).sum(axis=1)
+        self.classifications += np.bitwise_count(classified & ~self.was_classified).sum(axis=1)
+        enemy_now = (enemy & ~self.was_classified) != 0
         self.pending = np.where(enemy_now & np.isnan(self.pending), now, self.pending)
         self.was_held, self.was_classified = held, classified
         target = self.target
@@ -382,23 +382,20 @@ class _Tally:
             response_time=np.where(self.reactions > 0, self.response_sum / np.maximum(self.reactions, 1), np.nan),
             reactions=self.reactions, duration=duration)
 
-    def _contacts_seen(self, snap: WorldSnapshot) -> tuple[np.ndarray, np.ndarray]:
-        """(held, kind), each (S, Vo, targets): what the sonar of each own vehicle holds now."""
-        own, n_targets = self.own, self.n_targets
+    def _contacts_seen(self, snap: WorldSnapshot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(held, classified, classified enemy), each (S, Vo) target bit sets of the own vehicles' sonar."""
+        own = self.own
         count = snap.contact_count[:, own]
-        kind_in = snap.contact_kind[:, own]
-        S, Vo, K = kind_in.shape
+        kind = snap.contact_kind[:, own]
+        K = kind.shape[2]
         valid = np.arange(K)[None, None, :] < count[:, :, None]
         target = np.where(snap.contact_vehicle[:, own] >= 0, snap.contact_vehicle[:, own],
                           self.V + snap.contact_obstacle[:, own])
-        target = np.where(valid & (target >= 0), target, n_targets)
-        held = np.zeros((S, Vo, n_targets + 1), dtype=bool)
-        kind = np.zeros((S, Vo, n_targets + 1), dtype=np.uint8)
-        s_idx = np.arange(S)[:, None, None]
-        v_idx = np.arange(Vo)[None, :, None]
-        held[s_idx, v_idx, target] = True
-        kind[s_idx, v_idx, target] = kind_in
-        return held[:, :, :n_targets], kind[:, :, :n_targets]
+        bits = np.where(valid, np.left_shift(np.uint64(1), np.maximum(target, 0).astype(np.uint64)), np.uint64(0))
+        held = np.bitwise_or.reduce(bits, axis=2)
+        classified = np.bitwise_or.reduce(np.where(kind != 0, bits, np.uint64(0)), axis=2)
+        enemy = np.bitwise_or.reduce(np.where(kind == ENEMY, bits, np.uint64(0)), axis=2)
+        return held, classified, enemy
 
 
 class _CoverageReader:
