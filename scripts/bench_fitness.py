@@ -12,7 +12,7 @@ them (physics steps times vehicles, the simulator's unit), and where the time
 goes: the world's physics and sensing, reading it, ticking the trees (engine
 plus leaves) and the rest of the rollout loop.
 
-    python scripts/bench_fitness.py [--evaluations N] [--runs S] [--seed K]
+    python scripts/bench_fitness.py [--evaluations N] [--runs S] [--seed K] [--physics-dt DT]
 """
 
 from __future__ import annotations
@@ -58,11 +58,14 @@ def main() -> int:
     parser.add_argument("--evaluations", type=int, default=6, help="distinct trees to evaluate (default 6)")
     parser.add_argument("--runs", type=int, default=16, help="seeded runs per evaluation (default 16)")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--physics-dt", type=float, default=None,
+                        help="override the scenario's rollout physics step (s), to see the trade-off")
     args = parser.parse_args()
 
     scenario = load_scenario(paths.SCENARIOS_DIR / "coop_search.yaml")
     mission = scenario.require_mission()
-    evaluator = FitnessEvaluator(scenario, runs=args.runs, seed=args.seed)
+    evaluator = FitnessEvaluator(scenario, runs=args.runs, seed=args.seed, physics_dt=args.physics_dt)
+    physics_dt = args.physics_dt or mission.physics_dt
     manual = read_tree_file(mission.manual_tree, evaluator.library.catalogue)
     trees = [_with_search_speed(manual, 2.0 - 0.01 * k) for k in range(args.evaluations)]
 
@@ -89,7 +92,7 @@ def main() -> int:
     evaluator.evaluate(_with_search_speed(manual, 1.5))      # warm-up: imports, layouts, caches
     watch.seconds.clear()
     vehicles = len(scenario.vehicles)
-    steps_per_eval = int(round(scenario.time_budget / mission.physics_dt)) * args.runs * vehicles
+    steps_per_eval = int(round(scenario.time_budget / physics_dt)) * args.runs * vehicles
     start = time.perf_counter()
     results = [evaluator.evaluate(t) for t in trees]
     elapsed = time.perf_counter() - start
@@ -98,7 +101,7 @@ def main() -> int:
     assert evaluator.cache_hits == 0 and evaluator.rollouts == args.evaluations + 1
     step_time = watch.seconds.get("world: physics + sonar + coverage (step)", 0.0)
     print(f"coop_search: {args.runs} runs x {scenario.time_budget:g} s, {vehicles} vehicles, control period "
-          f"{mission.control_period:g} s, physics step {mission.physics_dt:g} s, one core")
+          f"{mission.control_period:g} s, physics step {physics_dt:g} s, one core")
     print(f"  full evaluations per second:   {args.evaluations / elapsed:.2f}   "
           f"({elapsed / args.evaluations:.3f} s each, {args.evaluations} trees)")
     print(f"  vehicle-steps per second:      {steps_per_eval * args.evaluations / elapsed / 1e6:.2f} M overall, "
