@@ -1,0 +1,167 @@
+"""The executive's decision step: one team's tree ticked once for all its vehicles.
+
+One executive per team, ticking the team's vehicles as one engine batch
+(S = 1 run, one agent per vehicle), exactly as a rollout ticks a team: the
+same compiled tree, the same `Observation`, the same
+`bt_synth.leaves.finish_commands` after the tick. The team runs one tree,
+as in the rollouts and in what the synthesizer designs; a new tree (from a
+file or the `/<v>/bt/xml` topic) replaces it for the whole team.
+
+`TeamExecutive.tick(now)` is ROS-free; the rospy node feeds a
+`FleetView` from the topics, calls `tick` every control period and
+publishes what it returns. Each tick:
+
+1. the team's vehicles whose odometry is stale (no message for
+   `odom_timeout` s of sim time) or who are disabled are *not* ticked: their
+   nodes keep their statuses, and they are commanded zero speed, holding
+   their last heading and depth set-points. When odometry returns they are
+   ticked again and the tree resumes where it was;
+2. the other vehicles are ticked (`tick_once`), their collision avoidance
+   and bounded turns applied (`finish_commands`);
+3. every vehicle gets a finite `Command`: the simulator refuses NaN, so a
+   heading or depth the tree left unset keeps the last set-point sent (the
+   current heading / depth before the first). A vehicle for which no action
+   set a speed this tick gets no command at all (`None`), as in the
+   rollout: the simulator's 1 s command-hold limit then stops it.
+
+Strikes. The fleet simulator node offers no strike request (no service or
+topic in `fleet_sim_node.cpp`), so the executive's strike effector answers
+every request with STRIKE_UNAVAILABLE and counts the requests; a Strike
+leaf then fails, as it does for a shot the world refuses.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from bt_synth.engine import compile_tree
+from bt_synth.leaves import finish_commands
+from bt_synth.leaves.registry import default_registry
+from bt_synth.observation import Observation, StrikeChannel, TeamLayout
+from bt_synth.tree import BehaviorTree
+
+from auv_bt_exec.snapshot_from_topics import FleetView
+
+STRIKE_UNAVAILABLE = -5   # the world's STRIKE_INVALID_TARGET: the request cannot be served
+
+
+@dataclass(frozen=True)
+class Command:
+    """Set-points for one vehicle, all finite (VehicleCommand)."""
+
+    speed: float
+    heading: float
+    depth: float
+
+
+@dataclass
+class TeamTick:
+    """What one tick of the team's tree produced."""
+
+    tick: int
+    time: float
+    commands: list            # per team vehicle: Command or None (no command this tick)
+    statuses: np.ndarray      # (n_nodes, Vt) uint8 node statuses after the tick, uid = row + 1
+    root_status: np.ndarray   # (Vt,) uint8
+    ticked: np.ndarray        # (Vt,) bool: vehicles whose tree was ticked
+    stale: np.ndarray         # (Vt,) bool: vehicles without fresh odometry
+    action_code: np.ndarray   # (Vt,) action that ran (bt_synth.leaves.registry.ACTION_CODES), 0: none
+
+
+class TeamExecutive:
+    """A team's tree, its observation and its command memory (see the module docstring)."""
+
+    def __init__(self, *, scenario, catalogue, team: str, tree: BehaviorTree, view: FleetView,
+                 registry=None):
+        self.scenario = scenario
+        self.catalogue = catalogue
+        self.team = team
+        self.view = view
+        self.registry = registry or default_registry()
+        self.layout = TeamLayout.from_scenario(scenario, team, 1)
+        self.names = list(view.names)
+        n = self.layout.team_size
+        self.strike_requests = 0
+        self.tick_count = 0
+        self.last_heading = np.full(n, np.nan)
+        self.last_depth = np.full(n, np.nan)
+        self.tree = None
+        self.compiled = None
+        self.instance = None
+        self.observation = None
+        self.tree_version = 0
+        self.load_tree(tree)
+
+    @property
+    def team_size(self) -> int:
+        return self.layout.team_size
+
+    def load_tree(self, tree: BehaviorTree) -> None:
+        """Compile `tree` (raises InputError if it does not fit the catalogue or leaves) and run it from now.
+
+        The running tree is halted first; the new one starts from IDLE with a
+        fresh observation (leaf memory such as search lanes belongs to a tree).
+        """
+        compiled = compile_tree(tree, catalogue=self.catalogue, leaves=self.registry)
+        if self.instance is not None:
+            self.instance.halt()
+        self.tree = tree
+        self.compiled = compiled
+        self.instance = compiled.instantiate(self.team_size)
+        self.observation = Observation(self.layout, StrikeChannel(self._fire))
+        self.tree_version += 1
+
+    def _fire(self, agents: np.ndarray, targets: np.ndarray) -> np.ndarray:
+        self.strike_requests += int(len(agents))
+        return np.full(len(agents), STRIKE_UNAVAILABLE, dtype=np.int64)
+
+    @property
+    def uids(self) -> np.ndarray:
+        """Node uids in depth-first order (BT.CPP's numbering of the tree's XML)."""
+        return np.arange(1, self.compiled.size + 1, dtype=np.uint16)
+
+    def tick(self, now: float) -> TeamTick:
+        view = self.view
+        obs = self.observation
+        stale = view.stale(now)
+        alive = view.alive[view.member_index]
+        ticked = ~stale & alive
+        obs.update(view.snapshot(now))
+        n = self.team_size
+        if ticked.any():
+            result = self.instance.tick_once(time=now, observations=obs, agents=ticked)
+            root = result.root_status.copy()
+            finish_commands(obs)
+        else:
+            root = np.zeros(n, dtype=np.uint8)
+        statuses = self.instance.status()
+        _, _, yaw = view.team_positions()
+        depth_now = view.depth[view.member_index]
+        commands: list = []
+        for k in range(n):
+            if not ticked[k]:
+                heading = self.last_heading[k] if np.isfinite(self.last_heading[k]) else yaw[k]
+                depth = self.last_depth[k] if np.isfinite(self.last_depth[k]) else depth_now[k]
+                commands.append(Command(speed=0.0, heading=float(heading), depth=float(depth)))
+                continue
+            speed = obs.cmd_speed[k]
+            if not math.isfinite(speed):
+                commands.append(None)
+                continue
+            heading = obs.cmd_heading[k]
+            if not math.isfinite(heading):
+                heading = self.last_heading[k] if np.isfinite(self.last_heading[k]) else yaw[k]
+            depth = obs.cmd_depth[k]
+            if not math.isfinite(depth):
+                depth = self.last_depth[k] if np.isfinite(self.last_depth[k]) else depth_now[k]
+            self.last_heading[k] = heading
+            self.last_depth[k] = depth
+            commands.append(Command(speed=float(speed), heading=float(heading), depth=float(depth)))
+        out = TeamTick(tick=self.tick_count, time=float(now), commands=commands, statuses=statuses,
+                       root_status=root, ticked=ticked, stale=stale,
+                       action_code=np.where(ticked, obs.action_code, 0).astype(np.int16))
+        self.tick_count += 1
+        return out
