@@ -65,6 +65,8 @@ class TeamTick:
     time: float
     commands: list            # per team vehicle: Command or None (no command this tick)
     statuses: np.ndarray      # (n_nodes, Vt) uint8 node statuses after the tick, uid = row + 1
+    returned: np.ndarray      # (n_nodes, Vt) uint8 what each node returned when ticked this tick
+    node_ticked: np.ndarray   # (n_nodes, Vt) bool: the node was ticked this tick
     root_status: np.ndarray   # (Vt,) uint8
     ticked: np.ndarray        # (Vt,) bool: vehicles whose tree was ticked
     stale: np.ndarray         # (Vt,) bool: vehicles without fresh odometry
@@ -134,9 +136,13 @@ class TeamExecutive:
         if ticked.any():
             result = self.instance.tick_once(time=now, observations=obs, agents=ticked)
             root = result.root_status.copy()
+            returned = result.returned
+            node_ticked = result.node_ticks > 0
             finish_commands(obs)
         else:
             root = np.zeros(n, dtype=np.uint8)
+            returned = np.zeros((self.compiled.size, n), dtype=np.uint8)
+            node_ticked = np.zeros((self.compiled.size, n), dtype=bool)
         statuses = self.instance.status()
         _, _, yaw = view.team_positions()
         depth_now = view.depth[view.member_index]
@@ -161,7 +167,7 @@ class TeamExecutive:
             self.last_depth[k] = depth
             commands.append(Command(speed=float(speed), heading=float(heading), depth=float(depth)))
         out = TeamTick(tick=self.tick_count, time=float(now), commands=commands, statuses=statuses,
-                       root_status=root, ticked=ticked, stale=stale,
+                       returned=returned, node_ticked=node_ticked, root_status=root, ticked=ticked, stale=stale,
                        action_code=np.where(ticked, obs.action_code, 0).astype(np.int16))
         self.tick_count += 1
         return out
