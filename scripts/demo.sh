@@ -1,27 +1,50 @@
 #!/usr/bin/env bash
-# The main job on the shipped default scenario. The synthesis search and the
-# closed-loop run arrive with later issues; until then this runs every stage
-# that exists, in the order data flows: library -> tree -> analysis.
+# The main job on the shipped default mission scenario (coop_search, the
+# paper's six-AUV cooperative search): design a tree with MCTS-QPSO, write it
+# as Groot XML, score it against the hand-designed tree on unseen seeds and
+# analyse it statically. Data flows one way: library + scenario -> search ->
+# XML -> evaluation -> analysis.
+#
+#   make demo                                   default settings below
+#   make demo SCENARIO=hunting BUDGET=200       any shipped scenario, larger budget
 set -eo pipefail
 top=$(cd "$(dirname "$0")/.." && pwd)
 cd "$top"
 source env.sh
+
+scenario=${SCENARIO:-coop_search}
+budget=${BUDGET:-200}
+runs=${RUNS:-4}
+seed=${SEED:-1}
+out=${OUT:-results/demo}
 lib=catkin_ws/src/bt_synth_py/library/auv_default.yaml
-tree=catkin_ws/src/bt_synth_py/trees/reference_fig8.xml
+mkdir -p "$out"
+tree="$out/${scenario}_mcts_qpso_seed${seed}.xml"
 
 cat <<MSG
-auv-bt demo
-  The full job designs a tree with MCTS-QPSO for the default scenario, writes it
-  as Groot XML and runs it in closed loop on the simulated fleet. The search and
-  the closed loop are not built yet; this run does the stages that exist:
-    1. validate the default mission library and the shipped trees and scenarios
-    2. analyse the hand-designed reference tree (paper Fig. 8): τ per action,
-       safety verdict, node counts, condition checks
+auv-bt demo: scenario $scenario, MCTS-QPSO, $budget fitness evaluations of $runs runs each, seed $seed
+  1. validate the default library, the shipped trees and scenarios
+  2. design a tree with MCTS-QPSO and write it as Groot (BT.CPP v4) XML: $tree
+  3. evaluate it and the scenario's hand-designed tree on 16 unseen runs (seed 1000)
+  4. analyse the designed tree: τ per action, safety verdict, node counts, condition checks
 MSG
 
 echo; echo "== 1. validate"
-shopt -s nullglob
 bt-synth validate "$lib" catkin_ws/src/bt_synth_py/trees/*.xml catkin_ws/src/auv_dynamics_cpp/scenarios/*.yaml
 
-echo; echo "== 2. analyse $tree"
+echo; echo "== 2. synthesize"
+bt-synth synth --scenario "$scenario" --algorithm mcts-qpso --budget "$budget" --runs "$runs" \
+  --seed "$seed" -o "$tree"
+
+echo; echo "== 3. evaluate on unseen runs"
+manual=$(.venv/bin/python -c "
+from bt_synth.scenario import resolve_scenario, load_scenario
+print(load_scenario(resolve_scenario('$scenario')).mission.manual_tree)")
+echo "-- designed tree ($tree)"
+bt-synth evaluate "$tree" --scenario "$scenario" --runs 16 --seed 1000
+echo "-- hand-designed tree ($manual)"
+bt-synth evaluate "$manual" --scenario "$scenario" --runs 16 --seed 1000
+
+echo; echo "== 4. analyse the designed tree"
 bt-synth analyze "$tree" --library "$lib"
+echo; echo "Open $tree in Groot2 to inspect the designed tree."

@@ -59,5 +59,3 @@ teams:
       - {start: [1800.0, 1200.0, 3.1415927], role: defender, L: 1.0, speed: 1.5}
       - {start: [1800.0, 1500.0, -2.3561945], role: target, L: 3.0, speed: 0.5}
       - {start: [1800.0, 1800.0, -2.3561945], role: target, L: 3.0, speed: 0.5}
-mission:
-  metric: adversarial
