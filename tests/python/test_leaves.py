@@ -294,6 +294,63 @@ def test_pursue_aims_ahead_of_the_target_and_shadows_it_inside_the_standoff():
     assert obs.cmd_speed[1] == pytest.approx(1.0)                                # and its speed
 
 
+def test_pn_pursuit_leads_a_crossing_target_where_pure_pursuit_lags_behind_it():
+    # Pursuer agent 0 (pure) and agent 1 (PN, N = 3) each 200 m south of a target crossing eastwards.
+    lay = layout(2, others=2)
+
+    def crossing(t):
+        own = [(0, 2 * t, math.pi / 2, 2), (0, 500 + 2 * t, math.pi / 2, 2)]
+        targets = [(1.5 * t, 200, 0, 1.5), (1.5 * t, 700, 0, 1.5)]
+        contacts = {0: [(ENEMY, 1.5 * t, 200, 0, 2, -1)], 1: [(ENEMY, 1.5 * t, 700, 0, 3, -1)]}
+        return snapshot(own + targets, contacts, time=float(t))
+
+    obs = observe(lay, crossing(0))
+    pure = Leaf("Pursue", obs, speed=2.0, standoff=25.0, lead_time=0.0, guidance="pure")
+    pn = Leaf("Pursue", obs, speed=2.0, standoff=25.0, guidance="pn", nav_gain=3.0)
+    assert pure.tick() == [RUNNING, RUNNING] and pn.tick() == [RUNNING, RUNNING]
+    assert obs.cmd_heading[1] == pytest.approx(math.pi / 2)          # a fresh PN pursuit starts on the LOS
+    obs.update(crossing(1))
+    los = math.atan2(198.0, 1.5)                                      # the LOS has turned east a little
+    pure.tick()
+    assert obs.cmd_heading[0] == pytest.approx(los)                   # pure pursuit: on the LOS, behind the target
+    obs.update(crossing(1))
+    pn.tick()
+    # PN: the heading turns N times the LOS turn, ahead of the LOS toward where the target goes.
+    assert obs.cmd_heading[1] == pytest.approx(math.pi / 2 + 3.0 * (los - math.pi / 2))
+    assert obs.cmd_heading[1] < los < math.pi / 2
+
+
+def test_pn_pursuit_of_a_crossing_target_closes_sooner_and_straighter_than_pure_pursuit():
+    # A kinematic pursuer (heading follows the set-point at up to 0.15 rad/s) against a target
+    # crossing at 1.5 m/s, 250 m ahead; the pursuer closes at 2.0 m/s and stops at 25 m.
+    def chase(**ports):
+        lay = layout(1, others=1)
+        x, y, yaw, tx, ty = 0.0, 0.0, math.pi / 2, -100.0, 250.0
+        obs = leaf = None
+        travelled_turn = 0.0
+        for t in range(400):
+            snap = snapshot([(x, y, yaw, 2.0), (tx, ty, 0.0, 1.5)], {0: [(ENEMY, tx, ty, 0, 1, -1)]}, time=float(t))
+            if obs is None:
+                obs = observe(lay, snap)
+                leaf = Leaf("Pursue", obs, speed=2.0, standoff=25.0, **ports)
+                result = leaf.tick()
+            else:
+                result = leaf.tick(snap)
+            if result == [SUCCESS]:
+                return t, travelled_turn
+            turn = max(-0.15, min(0.15, float(wrap_angle(obs.cmd_heading[0] - yaw))))
+            yaw += turn
+            travelled_turn += abs(turn)
+            x, y = x + 2.0 * math.cos(yaw), y + 2.0 * math.sin(yaw)
+            tx += 1.5
+        raise AssertionError("the pursuit never closed")
+
+    pure_time, pure_turn = chase(guidance="pure", lead_time=0.0)
+    pn_time, pn_turn = chase(guidance="pn", nav_gain=3.0)
+    assert pn_time < 0.85 * pure_time         # PN cuts across; pure pursuit ends in a tail chase
+    assert pn_turn < pure_turn
+
+
 def test_pursue_fails_without_a_vehicle_to_pursue():
     lay = layout(2, obstacles=1)
     obs = observe(lay, snapshot([(0, 0, 0, 1), (0, 300, 0, 1)], {0: [(OBSTACLE, 60, 0, 10, -1, 0)]}))

@@ -97,7 +97,7 @@ def test_moves_follow_group_then_action_then_conditions_then_end_and_stop_needs_
     assert state.done and grammar.moves(state) == ()
     subtree = grammar.decode(state)
     assert subtree.canonical() == ("ReactiveSequence(Inverter(InPursueRange[range=120.0]) "
-                                   "Pursue[lead_time=5.0,speed=2.0,standoff=25.0])")
+                                   "Pursue[guidance=pure,lead_time=5.0,nav_gain=3.0,speed=2.0,standoff=25.0])")
     assert subtree.name == "PT"
 
 

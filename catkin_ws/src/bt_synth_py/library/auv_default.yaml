@@ -176,9 +176,10 @@ actions:
 
   - id: Pursue
     description: >-
-      Pure pursuit of the focus contact, aiming lead_time ahead of it at speed.
-      RUNNING while farther than standoff; SUCCESS within standoff; FAILURE when
-      the contact is lost.
+      Closes on the focus contact at speed: pure pursuit aiming lead_time ahead
+      of it (guidance pure), or proportional navigation turning nav_gain times
+      the line-of-sight rate (guidance pn). RUNNING while farther than standoff;
+      SUCCESS within standoff; FAILURE when the contact is lost.
     execution_time: 15.0
     needs_safety: true
     ports:
@@ -186,7 +187,11 @@ actions:
       standoff: {type: double, default: 25.0, min: 5.0, max: 30.0,
                  description: "distance at which the pursuit ends, m (inside the 30 m strike range)"}
       lead_time: {type: double, default: 5.0, min: 0.0, max: 30.0,
-                  description: "how far ahead along the contact's track to aim, s"}
+                  description: "how far ahead along the contact's track to aim (pure guidance), s"}
+      guidance: {type: string, default: pure, choices: [pure, pn],
+                 description: "pure: pure/lead pursuit of the aim point; pn: proportional navigation"}
+      nav_gain: {type: double, default: 3.0, min: 2.0, max: 5.0,
+                 description: "navigation constant N of pn guidance (turn rate = N x LOS rate), dimensionless"}
 
   - id: Strike
     description: >-

@@ -312,8 +312,10 @@
         <Action ID="Pursue">
             <input_port name="speed" type="double" default="2.0">pursuit speed, m/s</input_port>
             <input_port name="standoff" type="double" default="25.0">distance at which the pursuit ends, m (inside the 30 m strike range)</input_port>
-            <input_port name="lead_time" type="double" default="5.0">how far ahead along the contact's track to aim, s</input_port>
-            <description>Pure pursuit of the focus contact, aiming lead_time ahead of it at speed. RUNNING while farther than standoff; SUCCESS within standoff; FAILURE when the contact is lost.</description>
+            <input_port name="lead_time" type="double" default="5.0">how far ahead along the contact's track to aim (pure guidance), s</input_port>
+            <input_port name="guidance" type="std::string" default="pure">pure: pure/lead pursuit of the aim point; pn: proportional navigation</input_port>
+            <input_port name="nav_gain" type="double" default="3.0">navigation constant N of pn guidance (turn rate = N x LOS rate), dimensionless</input_port>
+            <description>Closes on the focus contact at speed: pure pursuit aiming lead_time ahead of it (guidance pure), or proportional navigation turning nav_gain times the line-of-sight rate (guidance pn). RUNNING while farther than standoff; SUCCESS within standoff; FAILURE when the contact is lost.</description>
             <MetadataFields>
                 <Metadata time="15.0"/>
                 <Metadata needs_safety="true"/>
@@ -326,6 +328,10 @@
                 <Metadata lead_time.minimum="0.0"/>
                 <Metadata lead_time.maximum="30.0"/>
                 <Metadata lead_time.tunable="true"/>
+                <Metadata guidance.choices="pure;pn"/>
+                <Metadata nav_gain.minimum="2.0"/>
+                <Metadata nav_gain.maximum="5.0"/>
+                <Metadata nav_gain.tunable="true"/>
             </MetadataFields>
         </Action>
         <Action ID="ReturnHome">

@@ -348,41 +348,82 @@ class AdjustHeading:
 
 
 class Pursue:
-    """Pursue: pure pursuit of the focus contact, aiming `lead_time` s ahead of it.
+    """Pursue: close on the focus contact at `speed` by pure pursuit or proportional navigation.
 
-    - The aim point is the contact's position plus `lead_time` times its
-      estimated velocity (0 s: pure pursuit; more: lead pursuit).
-    - RUNNING while farther than `standoff`, at `speed`.
+    - `guidance="pure"` (the default): head for an aim point `lead_time` s
+      ahead of the contact along its estimated velocity (0 s: pure pursuit
+      proper; more: lead pursuit). Against a crossing target the heading
+      always lags the target, and the chase ends in a tail chase.
+    - `guidance="pn"`: proportional navigation. The line of sight (LOS) to
+      the contact is measured every tick and the heading set-point turns by
+      `nav_gain` times the LOS change since the last tick (the commanded
+      turn rate is N times the LOS rate, N = `nav_gain`, 2-5). The heading
+      thus leads a crossing target toward a collision course, on which the
+      LOS stops turning. A fresh pursuit (the node started, or a new focus
+      vehicle) starts aimed along the LOS; the set-point is kept within
+      `PN_MAX_LEAD` of the LOS, so it never turns its back on the target.
+      `lead_time` is not used.
+    - RUNNING while farther than `standoff`.
     - SUCCESS within `standoff`; the vehicle then takes the contact's
       course and speed (it shadows rather than rams; a contact at rest
       makes it stop), and keeps clear of it like of any other vehicle.
     - FAILURE when there is no vehicle focus contact (lost, or an obstacle).
 
         <Pursue speed="2.0" standoff="25.0" lead_time="5.0"/>
+        <Pursue speed="2.0" standoff="25.0" guidance="pn" nav_gain="3.0"/>
     """
 
     code = 0
+    PN_MAX_LEAD = 0.5 * np.pi   # rad: largest angle between the PN heading set-point and the LOS
 
     def __init__(self, setup=None):
-        pass
+        n = setup.n_agents if setup is not None else 0
+        self.los = np.zeros(n)                        # LOS angle at the last tick (PN memory)
+        self.aim = np.zeros(n)                        # PN heading set-point at the last tick
+        self.target = np.full(n, -1, dtype=np.int64)  # the vehicle the PN memory is about
 
-    def tick(self, agents, ctx, ports):
+    def on_start(self, agents, ctx, ports):
+        return self._pursue(agents, ctx.observations, ports, fresh=agents)
+
+    def on_running(self, agents, ctx, ports):
         obs = ctx.observations
+        return self._pursue(agents, obs, ports, fresh=agents & (self.target != obs.focus_vehicle))
+
+    def _pursue(self, agents, obs, ports, fresh):
         vehicle = obs.alive & obs.has_focus & (obs.focus_vehicle >= 0)
-        lead = ports["lead_time"]
-        ax = obs.focus_x + lead * obs.focus_vx
-        ay = obs.focus_y + lead * obs.focus_vy
         close = obs.focus_range <= ports["standoff"]
         target_speed = np.hypot(obs.focus_vx, obs.focus_vy)
         course = np.where(target_speed > 0.1, np.arctan2(obs.focus_vy, obs.focus_vx), obs.yaw)
         speed = np.where(close, np.minimum(target_speed, ports["speed"]), ports["speed"])
-        heading = np.where(close, course, bearing_to(obs, ax, ay))
+        go = agents & vehicle
+        pn = np.asarray(ports["guidance"]) == "pn"
+        if pn.any():
+            closing = self._navigate(go & pn, obs, ports["nav_gain"], fresh)
+            if not pn.all():
+                lead = ports["lead_time"]
+                closing = np.where(pn, closing, bearing_to(obs, obs.focus_x + lead * obs.focus_vx,
+                                                           obs.focus_y + lead * obs.focus_vy))
+        else:
+            lead = ports["lead_time"]
+            closing = bearing_to(obs, obs.focus_x + lead * obs.focus_vx, obs.focus_y + lead * obs.focus_vy)
+        heading = np.where(close, course, closing)
         # Closing in, the target is left out of the collision prediction; inside the standoff
         # it is a vehicle to keep clear of like any other.
         exempt = np.where(close, -1, obs.focus_vehicle)
-        drive(obs, agents & vehicle, speed=speed, heading=heading, code=self.code,
+        drive(obs, go, speed=speed, heading=heading, code=self.code,
               goal=(obs.focus_x, obs.focus_y), exempt=exempt)
         return status(close, running=True, failure=~vehicle)
+
+    def _navigate(self, agents, obs, nav_gain, fresh) -> np.ndarray:
+        """PN heading set-points (N,); the memory of `agents` moves on to this tick."""
+        los = bearing_to(obs, obs.focus_x, obs.focus_y)
+        turned = self.aim + nav_gain * wrap_angle(los - self.los)
+        lead = np.clip(wrap_angle(np.where(fresh, los, turned) - los), -self.PN_MAX_LEAD, self.PN_MAX_LEAD)
+        aim = wrap_angle(los + lead)
+        np.copyto(self.aim, aim, where=agents)
+        np.copyto(self.los, los, where=agents)
+        np.copyto(self.target, obs.focus_vehicle, where=agents)
+        return aim
 
 
 class Strike:
