@@ -1,0 +1,152 @@
+#!/usr/bin/env python3
+"""rostest checker for the closed loop (tests/rostest/exec_closed_loop.test).
+
+fleet_sim runs coop_search.yaml at 5x real time; one bt_executive per team
+ticks the shipped trees (red: coop_search_manual.xml, blue:
+moored_threat.xml). The red executive reads red_0's odometry through this
+checker (remapped to /exec_relay/red_0/odom), so the checker can cut it off.
+Checked, within a bounded wall time:
+
+- BTStatus flows for every vehicle, its uids are 1..n depth-first and every
+  status is a BT.CPP code; the red root is RUNNING (the search runs);
+- commands arrive on every red vehicle's /<v>/cmd;
+- the red team's coverage (/fleet/state) grows under the search tree and
+  the red vehicles move away from their starts;
+- stale odometry: with red_0's odometry cut for 3 s of sim time, the
+  executive commands red_0 zero speed within 0.5 s + one control period
+  (+ margin), keeps it at zero while the cut lasts, and commands it a
+  non-zero speed again once odometry returns.
+"""
+import math
+import threading
+import time
+import unittest
+
+import rospy
+import rostest
+from auv_dynamics_cpp.msg import FleetState, VehicleCommand
+from nav_msgs.msg import Odometry
+
+from auv_bt_exec.msg import BTStatus
+
+RED = ["red_0", "red_1", "red_2", "red_3", "red_4", "red_5"]
+BLUE = ["blue_0", "blue_1"]
+RELAYED = "red_0"
+
+
+class ClosedLoopCheck(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        rospy.init_node("exec_closed_loop_check")
+        cls.rtf = float(rospy.get_param("~real_time_factor", 5.0))
+        cls.period = float(rospy.get_param("~control_period", 1.0))
+        cls.lock = threading.Lock()
+        cls.status = {n: [] for n in RED + BLUE}
+        cls.cmds = {n: [] for n in RED}
+        cls.coverage = []
+        cls.first_odom = {}
+        cls.last_odom = {}
+        cls.relay_on = True
+        cls.relay_pub = rospy.Publisher("/exec_relay/%s/odom" % RELAYED, Odometry, queue_size=10)
+        for n in RED + BLUE:
+            rospy.Subscriber("/%s/bt/status" % n, BTStatus, cls.on_status, callback_args=n)
+        for n in RED:
+            rospy.Subscriber("/%s/cmd" % n, VehicleCommand, cls.on_cmd, callback_args=n)
+            rospy.Subscriber("/%s/odom" % n, Odometry, cls.on_odom, callback_args=n)
+        rospy.Subscriber("/fleet/state", FleetState, cls.on_state)
+
+    @classmethod
+    def on_status(cls, msg, name):
+        with cls.lock:
+            cls.status[name].append((rospy.Time.now().to_sec(), msg))
+
+    @classmethod
+    def on_cmd(cls, msg, name):
+        with cls.lock:
+            cls.cmds[name].append((rospy.Time.now().to_sec(), msg.speed, msg.heading))
+
+    @classmethod
+    def on_odom(cls, msg, name):
+        p = msg.pose.pose.position
+        with cls.lock:
+            cls.first_odom.setdefault(name, (p.x, p.y))
+            cls.last_odom[name] = (p.x, p.y)
+            relay = cls.relay_on and name == RELAYED
+        if relay:
+            cls.relay_pub.publish(msg)
+
+    @classmethod
+    def on_state(cls, msg):
+        if "red" in msg.teams:
+            with cls.lock:
+                cls.coverage.append((msg.header.stamp.to_sec(), msg.coverage[list(msg.teams).index("red")]))
+
+    def wait_sim(self, seconds, wall_limit):
+        """Sleep `seconds` of sim time, failing if that takes more than `wall_limit` wall seconds."""
+        start_wall = time.time()
+        start = rospy.Time.now().to_sec()
+        while rospy.Time.now().to_sec() - start < seconds:
+            self.assertLess(time.time() - start_wall, wall_limit,
+                            "sim time did not advance %.1f s within %.0f s wall" % (seconds, wall_limit))
+            time.sleep(0.02)
+
+    def test_closed_loop(self):
+        wall0 = time.time()
+        while not all(self.status[n] for n in RED + BLUE):
+            self.assertLess(time.time() - wall0, 30.0, "no BTStatus from %s within 30 s wall"
+                            % [n for n in RED + BLUE if not self.status[n]])
+            time.sleep(0.05)
+        self.wait_sim(25.0, 25.0 / self.rtf * 3 + 10)
+        with self.lock:
+            status = {n: list(v) for n, v in self.status.items()}
+            cmds = {n: list(v) for n, v in self.cmds.items()}
+            coverage = list(self.coverage)
+            moved = {n: math.hypot(self.last_odom[n][0] - self.first_odom[n][0],
+                                   self.last_odom[n][1] - self.first_odom[n][1]) for n in RED}
+        for n in RED + BLUE:
+            msgs = [m for _, m in status[n]]
+            self.assertGreaterEqual(len(msgs), 10, "%s: only %d BTStatus messages" % (n, len(msgs)))
+            last = msgs[-1]
+            self.assertEqual(last.vehicle, n)
+            self.assertEqual(list(last.uids), list(range(1, len(last.uids) + 1)))
+            self.assertEqual(len(bytearray(last.statuses)), len(last.uids))
+            self.assertTrue(all(s <= BTStatus.SKIPPED for s in bytearray(last.statuses)))
+            ticks = [m.tick for m in msgs]
+            self.assertEqual(ticks, sorted(ticks))
+        for n in RED:
+            self.assertEqual(status[n][-1][1].tree_id, "MainTree")
+            self.assertEqual(bytearray(status[n][-1][1].statuses)[0], BTStatus.RUNNING,
+                             "%s: the search tree's root is not RUNNING" % n)
+            self.assertGreaterEqual(len(cmds[n]), 10, "%s: only %d commands" % (n, len(cmds[n])))
+            self.assertGreater(max(s for _, s, _ in cmds[n]), 0.5, "%s was never commanded to move" % n)
+            self.assertGreater(moved[n], 10.0, "%s moved only %.1f m" % (n, moved[n]))
+        self.assertGreater(len(coverage), 5)
+        self.assertGreater(coverage[-1][1], coverage[0][1] + 0.01,
+                           "red coverage did not grow: %.4f -> %.4f" % (coverage[0][1], coverage[-1][1]))
+
+        # Stale odometry: cut red_0's relayed odometry for 3 s of sim time.
+        with self.lock:
+            self.__class__.relay_on = False
+            cut = rospy.Time.now().to_sec()
+        self.wait_sim(3.0, 3.0 / self.rtf * 3 + 5)
+        with self.lock:
+            during = [(t, s) for t, s, _ in self.cmds[RELAYED] if t > cut]
+            self.__class__.relay_on = True
+            restored = rospy.Time.now().to_sec()
+        deadline = cut + 0.5 + self.period + 0.3
+        late = [(t, s) for t, s in during if t > deadline]
+        self.assertTrue(late, "no command to %s during the odometry cut" % RELAYED)
+        self.assertTrue(all(s == 0.0 for _, s in late),
+                        "%s commanded %s after its odometry stopped" % (RELAYED, late))
+        zero_at = min(t for t, s in during if s == 0.0)
+        self.assertLessEqual(zero_at - cut, 0.5 + self.period + 0.3)
+        self.wait_sim(3.0, 3.0 / self.rtf * 3 + 5)
+        with self.lock:
+            after = [s for t, s, _ in self.cmds[RELAYED] if t > restored]
+        self.assertTrue(any(s > 0.5 for s in after),
+                        "%s not commanded to move again after its odometry returned: %s" % (RELAYED, after))
+        self.assertLess(time.time() - wall0, 60.0)
+
+
+if __name__ == "__main__":
+    rostest.rosrun("auv_bt_exec", "exec_closed_loop", ClosedLoopCheck)
