@@ -1,0 +1,91 @@
+"""`.btlog` files (BT.CPP FileLogger2 format) written by the executive."""
+import struct
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+TOP = Path(__file__).resolve().parents[2]
+for extra in (TOP / "catkin_ws/src/auv_bt_exec/src", TOP / "catkin_ws/src/bt_synth_py/src"):
+    if str(extra) not in sys.path:
+        sys.path.append(str(extra))
+
+import defusedxml.ElementTree as SafeET  # noqa: E402
+
+from bt_synth.groot import read_tree_text  # noqa: E402
+from bt_synth.library import load_library  # noqa: E402
+from bt_synth import paths  # noqa: E402
+
+from auv_bt_exec.btlog import (BtLogWriter, pack_transition, read_btlog, tree_xml_with_uids,  # noqa: E402
+                               unpack_transition)
+
+TREE = """<root BTCPP_format="4" main_tree_to_execute="Main">
+  <BehaviorTree ID="Main">
+    <Sequence name="top">
+      <SubTree ID="Leg"/>
+      <Hold/>
+    </Sequence>
+  </BehaviorTree>
+  <BehaviorTree ID="Leg">
+    <Fallback><Inverter><Hold/></Inverter><Hold/></Fallback>
+  </BehaviorTree>
+</root>"""
+
+
+@pytest.fixture(scope="module")
+def catalogue():
+    return load_library(paths.DEFAULT_LIBRARY).catalogue
+
+
+def test_transition_record_is_45_bit_time_16_bit_uid_3_bit_status_little_endian():
+    record = pack_transition(123456, 7, 2)
+    assert len(record) == 8
+    (word,) = struct.unpack("<Q", record)
+    assert word == 123456 | (7 << 45) | (2 << 61)
+    assert unpack_transition(record) == (123456, 7, 2)
+    with pytest.raises(ValueError):
+        pack_transition(0, 70000, 1)
+
+
+def test_header_xml_numbers_nodes_depth_first_with_subtree_bodies_after_their_subtree_node(catalogue):
+    tree = read_tree_text(TREE, catalogue)
+    root = SafeET.fromstring(tree_xml_with_uids(tree, catalogue))
+    trees = root.findall("BehaviorTree")
+    assert [t.get("ID") for t in trees] == ["Main", "Leg"]
+    main = [(e.tag, e.get("_uid")) for e in trees[0].iter() if e.tag != "BehaviorTree"]
+    assert main == [("Sequence", "1"), ("SubTree", "2"), ("Hold", "7")]
+    assert trees[1].get("_fullpath") == "Leg::2"
+    leg = [(e.tag, e.get("_uid")) for e in trees[1].iter() if e.tag != "BehaviorTree"]
+    assert leg == [("Fallback", "3"), ("Inverter", "4"), ("Hold", "5"), ("Hold", "6")]
+    assert root.find("TreeNodesModel") is not None
+
+
+def test_writer_logs_returned_status_then_reset_to_idle_and_reads_back(tmp_path, catalogue):
+    tree = read_tree_text(TREE, catalogue)
+    path = tmp_path / "red_0.btlog"
+    with BtLogWriter(path, tree=tree, catalogue=catalogue, n_nodes=7, sim_time=10.0, wall_time=1000.0) as log:
+        # Tick 1: root RUNNING; node 7 returned RUNNING.
+        running = np.array([1, 0, 0, 0, 0, 0, 1], dtype=np.uint8)
+        assert log.log_tick(sim_time=11.0, statuses=running, returned=running, ticked=running > 0) == 2
+        # Tick 2: the same statuses: nothing to write.
+        assert log.log_tick(sim_time=12.0, statuses=running, returned=running, ticked=running > 0) == 0
+        # Tick 3: node 7 returned SUCCESS, the root completed: everything shows IDLE.
+        idle = np.zeros(7, dtype=np.uint8)
+        returned = np.array([2, 0, 0, 0, 0, 0, 2], dtype=np.uint8)
+        assert log.log_tick(sim_time=12.5, statuses=idle, returned=returned, ticked=returned > 0) == 4
+    xml, first, records = read_btlog(path)
+    assert first == 1000 * 1_000_000
+    assert "_uid" in xml
+    assert records == [(1_000_000, 1, 1), (1_000_000, 7, 1),
+                       (2_500_000, 1, 2), (2_500_000, 1, 0), (2_500_000, 7, 2), (2_500_000, 7, 0)]
+
+
+def test_log_file_must_end_in_btlog_and_truncated_files_are_refused(tmp_path, catalogue):
+    tree = read_tree_text(TREE, catalogue)
+    with pytest.raises(ValueError, match="btlog"):
+        BtLogWriter(tmp_path / "x.log", tree=tree, catalogue=catalogue, n_nodes=7, sim_time=0.0)
+    bad = tmp_path / "bad.btlog"
+    bad.write_bytes(struct.pack("<i", 500) + b"<root/>" + bytes(16))
+    with pytest.raises(ValueError, match="not a .btlog"):
+        read_btlog(bad)
