@@ -260,13 +260,25 @@ class Rollout:
 
     @staticmethod
     def _snapshot(batch, now: float, st: dict) -> WorldSnapshot:
+        """This tick's world facts; contact arrays cut to the slots some vehicle fills.
+
+        The world reports a fixed number of contact slots per vehicle (16),
+        nearest first, and rarely more than a few are filled: every contact
+        computation of the tick (observations, leaves, tallies) then works
+        on the filled slots only. The slots cut off are invalid for every
+        vehicle, so no result depends on the cut.
+        """
         ct = batch.contacts()
+        count = ct["count"]
+        filled = max(int(count.max()), 1) if count.size else 1
+        cut = slice(0, filled)
         return WorldSnapshot(
             time=now, x=st["x"], y=st["y"], yaw=st["yaw"], speed=st["u"], depth=st["depth"],
             alive=st["alive"], survival=st["survival"], capacity=st["capacity"], energy=st["energy"],
-            contact_count=ct["count"], contact_kind=ct["kind"], contact_range=ct["range"],
-            contact_bearing=ct["bearing"], contact_x=ct["x"], contact_y=ct["y"], contact_radius=ct["radius"],
-            contact_vehicle=ct["vehicle"], contact_obstacle=ct["obstacle"], coverage=None)
+            contact_count=count, contact_kind=ct["kind"][:, :, cut], contact_range=ct["range"][:, :, cut],
+            contact_bearing=ct["bearing"][:, :, cut], contact_x=ct["x"][:, :, cut], contact_y=ct["y"][:, :, cut],
+            contact_radius=ct["radius"][:, :, cut], contact_vehicle=ct["vehicle"][:, :, cut],
+            contact_obstacle=ct["obstacle"][:, :, cut], coverage=None)
 
     @staticmethod
     def _team_snapshot(snap: WorldSnapshot, coverage: "_CoverageReader", team: TeamRun) -> WorldSnapshot:

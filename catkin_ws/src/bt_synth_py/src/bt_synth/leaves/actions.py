@@ -62,6 +62,20 @@ def status(success, running=None, failure=None) -> np.ndarray:
     return np.asarray(out, dtype=np.int8)
 
 
+def per_agent(value, n: int, *, copy: bool = False) -> np.ndarray:
+    """A scalar or (n,) port value as an (n,) float array (a fresh one with `copy`).
+
+    The hot paths of the leaves call this many times a tick; a scalar
+    becomes `np.full`, an array is used as it is, which is several times
+    cheaper than broadcasting views.
+    """
+    if isinstance(value, np.ndarray) and value.shape == (n,):
+        return np.array(value, dtype=float) if copy or value.dtype != np.float64 else value
+    if isinstance(value, (float, int, np.floating, np.integer)):
+        return np.full(n, float(value))
+    return np.array(np.broadcast_to(np.asarray(value, dtype=float), (n,)))
+
+
 def bearing_to(obs, x, y) -> np.ndarray:
     return np.arctan2(y - obs.y, x - obs.x)
 
@@ -90,8 +104,8 @@ def deconflict(obs, heading, speed, exempt=None) -> np.ndarray:
     if not np.count_nonzero(near):
         return heading
     rows = np.flatnonzero(row_any(near))
-    heading = np.array(np.broadcast_to(np.asarray(heading, dtype=float), (obs.n_agents,)))
-    speed = np.maximum(np.broadcast_to(np.asarray(speed, dtype=float), (obs.n_agents,))[rows], 0.3)
+    heading = per_agent(heading, obs.n_agents, copy=True)
+    speed = np.maximum(per_agent(speed, obs.n_agents)[rows], 0.3)
     vehicle = near[rows]
     close = vehicle & (obs.contact_range[rows] < VEHICLE_CLEARANCE)
     predicted = vehicle & ~close
@@ -167,13 +181,13 @@ def clear_heading(obs, wanted, lookahead, margin, rows=None) -> np.ndarray:
     `wanted` itself is not clear.
     """
     N = obs.n_agents
-    wanted = np.array(np.broadcast_to(np.asarray(wanted, dtype=float), (N,)))
+    wanted = per_agent(wanted, N, copy=True)
     if rows is None:
         rows = np.arange(N)
     if len(rows) == 0:
         return wanted
-    look = np.broadcast_to(np.asarray(lookahead, dtype=float), (N,))
-    marg = np.broadcast_to(np.asarray(margin, dtype=float), (N,))
+    look = per_agent(lookahead, N)
+    marg = per_agent(margin, N)
     blocked = _violations(obs, rows, wanted[rows, None], look, marg)[:, 0] > 0
     if blocked.any():
         rows = rows[blocked]
@@ -252,7 +266,7 @@ class GoTo:
         arrived = dist <= ports["acceptance_radius"]
         moving = agents & ~arrived
         drive(obs, moving, speed=ports["speed"], heading=bearing_to(obs, gx, gy), code=self.code,
-              goal=(np.broadcast_to(gx, dist.shape), np.broadcast_to(gy, dist.shape)))
+              goal=(per_agent(gx, len(dist)), per_agent(gy, len(dist))))
         return status(arrived, running=True, failure=~obs.alive)
 
 

@@ -45,7 +45,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from bt_synth.leaves.actions import distance_to, drive, status
+from bt_synth.leaves.actions import distance_to, drive, per_agent, status
 from bt_synth.observation import ENEMY, row_any
 
 COVERED = 0.5           # a search cell counts as covered at this fraction of its map cells
@@ -172,7 +172,7 @@ class Search:
         lane[live & ~keeps] = -1
         choose = live & (lane < 0)
         if choose.any():
-            separation = np.broadcast_to(np.asarray(ports["separation"], dtype=float), (obs.n_agents,))
+            separation = per_agent(ports["separation"], obs.n_agents)
             for _ in range(obs.team_size):
                 # Vehicles that lost a lane to a teammate choose again, knowing its choice.
                 self._choose(obs, cells, open_cells, np.flatnonzero(choose), separation, ports["lookahead"])
@@ -235,7 +235,7 @@ class Search:
         dy = cells.y[None, :] - py
         dist = np.hypot(dx, dy)                                        # (M, C)
         turn = np.abs(np.angle(np.exp(1j * (np.arctan2(dy, dx) - obs.yaw[who, None]))))
-        look = np.broadcast_to(np.asarray(lookahead, dtype=float), (obs.n_agents,))[who, None]
+        look = per_agent(lookahead, obs.n_agents)[who, None]
         cost = (dist + TURN_COST * turn + np.where(dist > look, BEYOND_LOOKAHEAD, 0.0)
                 - EAST_BIAS * cells.lane[None, :])
         allowed = open_cells[run].reshape(M, cells.count) & (dist > MIN_GOAL_DISTANCE)
@@ -328,7 +328,7 @@ class ZSearch:
     def _geometry(self, obs, lane_spacing):
         strip = self._layout(obs)
         width = (obs.x_max - obs.x_min) / obs.team_size
-        spacing_wanted = np.broadcast_to(np.asarray(lane_spacing, dtype=float), (obs.n_agents,))
+        spacing_wanted = per_agent(lane_spacing, obs.n_agents)
         lanes = np.maximum(1, np.ceil(width / spacing_wanted - 1e-9)).astype(np.int64)
         spacing = width / lanes
         x0 = obs.x_min + strip * width
