@@ -13,5 +13,7 @@
   <exec_depend>rospy</exec_depend>
   <exec_depend>auv_dynamics_cpp</exec_depend>
   <exec_depend>bt_synth_py</exec_depend>
+  <exec_depend>nav_msgs</exec_depend>
+  <exec_depend>rosbag</exec_depend>
   <test_depend>rostest</test_depend>
 </package>
