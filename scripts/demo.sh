@@ -27,6 +27,8 @@ auv-bt demo: scenario $scenario, MCTS-QPSO, $budget fitness evaluations of $runs
   2. design a tree with MCTS-QPSO and write it as Groot (BT.CPP v4) XML: $tree
   3. evaluate it and the scenario's hand-designed tree on 16 unseen runs (seed 1000)
   4. analyse the designed tree: τ per action, safety verdict, node counts, condition checks
+  5. run it in closed loop on the simulated fleet over ROS (fleet_sim + bt_executive, ${MISSION_SECONDS:-120} s
+     of sim time at 10x), record a bag and .btlogs, and analyse the bag: $out/mission/
 MSG
 
 echo; echo "== 1. validate"
@@ -47,4 +49,8 @@ bt-synth evaluate "$manual" --scenario "$scenario" --runs 16 --seed 1000
 
 echo; echo "== 4. analyse the designed tree"
 bt-synth analyze "$tree" --library "$lib"
-echo; echo "Open $tree in Groot2 to inspect the designed tree."
+
+echo; echo "== 5. closed loop over ROS"
+bash scripts/run_mission.sh -s "$scenario" -t "${MISSION_SECONDS:-120}" -r 10 -o "$out/mission" --red-tree "$top/$tree"
+
+echo; echo "Open $tree in Groot2 to inspect the designed tree; replay $out/mission/btlogs/*.btlog in Groot2."
