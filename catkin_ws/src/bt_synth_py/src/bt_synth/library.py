@@ -39,6 +39,7 @@ from typing import Any
 import yaml
 
 from bt_synth.errors import InputError, InputErrors
+from bt_synth.yaml_nodes import kind_of as _kind, line_of as _line, mapping_value as _mapping_value
 from bt_synth.nodes import (ACTION, BUILTIN_NODES, CONDITION, PORT_TYPES, V3_ALIASES,
                             NodeCatalogue, NodeSpec, PortSpec, PortValueError, blackboard_key)
 
@@ -165,27 +166,6 @@ def parse_library(text: str, *, path: Path | str | None = None) -> Library:
 
 
 # --------------------------------------------------------------------------- reading
-
-
-def _line(node: yaml.Node) -> int:
-    return node.start_mark.line + 1
-
-
-_SCALAR_TAGS = {
-    "tag:yaml.org,2002:str": "a string",
-    "tag:yaml.org,2002:int": "an integer",
-    "tag:yaml.org,2002:float": "a number",
-    "tag:yaml.org,2002:bool": "true/false",
-    "tag:yaml.org,2002:null": "nothing",
-}
-
-
-def _kind(node: yaml.Node) -> str:
-    if isinstance(node, yaml.MappingNode):
-        return "a mapping"
-    if isinstance(node, yaml.SequenceNode):
-        return "a list"
-    return _SCALAR_TAGS.get(node.tag, f"a value tagged {node.tag}")
 
 
 class _Abort(Exception):
@@ -741,14 +721,6 @@ class _LibraryReader:
             except _Abort:
                 continue
         return references
-
-
-def _mapping_value(node: yaml.Node, key: str) -> yaml.Node | None:
-    if isinstance(node, yaml.MappingNode):
-        for key_node, value_node in node.value:
-            if isinstance(key_node, yaml.ScalarNode) and key_node.value == key:
-                return value_node
-    return None
 
 
 def _num(value: float | None) -> str:

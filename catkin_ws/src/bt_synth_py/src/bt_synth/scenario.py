@@ -57,6 +57,7 @@ import yaml
 
 from bt_synth import paths
 from bt_synth.errors import InputError
+from bt_synth.yaml_nodes import kind_of as _kind, mapping_value as _mapping_get
 
 METRICS = ("search", "adversarial", "tracking", "hunting")
 
@@ -321,28 +322,6 @@ def _compose(text: str, name: str) -> yaml.Node:
     if not isinstance(root, yaml.MappingNode):
         raise InputError("a scenario must be a mapping at the top level", name, root.start_mark.line + 1)
     return root
-
-
-def _mapping_get(node: yaml.Node, key: str) -> yaml.Node | None:
-    for k, v in node.value:
-        if isinstance(k, yaml.ScalarNode) and k.value == key:
-            return v
-    return None
-
-
-_SCALAR_KINDS = {
-    "tag:yaml.org,2002:str": "a string", "tag:yaml.org,2002:int": "an integer",
-    "tag:yaml.org,2002:float": "a number", "tag:yaml.org,2002:bool": "true/false",
-    "tag:yaml.org,2002:null": "nothing",
-}
-
-
-def _kind(node: yaml.Node) -> str:
-    if isinstance(node, yaml.MappingNode):
-        return "a mapping"
-    if isinstance(node, yaml.SequenceNode):
-        return "a list"
-    return _SCALAR_KINDS.get(node.tag, f"a value tagged {node.tag}")
 
 
 class _MissionReader:
