@@ -66,6 +66,10 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
 def _cmd_synth(args: argparse.Namespace) -> int:
     from bt_synth.search.synth import synth_scenario
 
+    # Refuse an unwritable destination before a search of many minutes, not after it.
+    directory = Path(args.output).parent
+    if not directory.is_dir():
+        raise InputError(f"output directory {directory} does not exist", args.output)
     report = synth_scenario(args.scenario, output=Path(args.output), algorithm=args.algorithm, budget=args.budget,
                             seed=args.seed, library=args.library, runs=args.runs, horizon=args.horizon,
                             rollout_seed=args.rollout_seed)
@@ -117,7 +121,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("tree", metavar="TREE.xml")
     p.add_argument("--scenario", required=True, metavar="S",
                    help="a shipped scenario name (coop_search, adversarial, tracking, hunting) or a path")
-    p.add_argument("--runs", type=int, default=None, metavar="N",
+    p.add_argument("--runs", type=_positive_int, default=None, metavar="N",
                    help="seeded runs of the scenario (default: the scenario's mission.runs)")
     p.add_argument("--seed", type=int, default=0, metavar="K", help="seed of the runs (default 0)")
     p.add_argument("--json", action="store_true", help="print JSON instead of text")
