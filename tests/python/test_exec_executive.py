@@ -198,3 +198,57 @@ def test_strike_requests_are_answered_unavailable(coop):
     codes = red.observation.effectors.strike(np.array([0, 2]), np.array([6, 7]))
     assert codes.tolist() == [STRIKE_UNAVAILABLE] * 2
     assert red.strike_requests == 2
+
+
+def test_tree_completing_every_tick_reports_what_its_nodes_returned_not_the_idle_reset(coop):
+    scenario, library = coop
+    aw = world_module()
+    blue, view = make_executive(coop, tree=read_tree_file(scenario.mission.opponent_trees["blue"],
+                                                          library.catalogue), team="blue")
+    batch = aw.Batch(str(scenario.path), [3], dt=0.05)
+    # MooredThreat: ReactiveFallback(Sequence(TargetDetected, IsEnemy, CapacityLeft, InStrikeRange,
+    # Strike), Hold). No intruder: TargetDetected fails, Hold succeeds, the root succeeds.
+    for k in range(5):
+        feed(view, batch, float(k))
+        out = blue.tick(float(k))
+        assert (out.statuses == 0).all()                 # BT.CPP reset the completed tree to IDLE
+        assert out.root_status.tolist() == [SUCCESS, SUCCESS]
+        for v in range(2):
+            assert out.tick_statuses[:, v].tolist() == [SUCCESS, FAILURE, FAILURE, 0, 0, 0, 0, SUCCESS]
+        batch.step(20)
+
+
+def test_designed_tree_root_never_shows_idle_in_closed_loop(coop):
+    scenario, library = coop
+    aw = world_module()
+    tree = read_tree_file(TOP / "results/demo/coop_search_mcts_qpso_seed1.xml", library.catalogue)
+    red, view = make_executive(coop, tree=tree)
+    batch = aw.Batch(str(scenario.path), [1], dt=0.05)
+    roots = []
+    for k in range(40):
+        feed(view, batch, float(k))
+        out = red.tick(float(k))
+        assert (out.tick_statuses[0] == out.root_status).all()
+        roots.append(out.tick_statuses[0].copy())
+        apply(batch, out, view.member_index)
+        batch.step(20)
+    roots = np.array(roots)
+    assert (roots != 0).all()
+    assert (roots == SUCCESS).any()                      # Accelerate at max speed completes the tree
+
+
+def test_vehicle_not_ticked_repeats_the_statuses_of_its_last_tick(coop):
+    scenario, library = coop
+    hold = read_tree_text('<root BTCPP_format="4"><BehaviorTree ID="Stop"><ReactiveFallback>'
+                          '<Inverter><Hold/></Inverter><Hold/></ReactiveFallback></BehaviorTree></root>',
+                          library.catalogue)
+    red, view = make_executive(coop, tree=hold)
+    for v in scenario.team_vehicles("red"):
+        view.update_odom(v.name, 0.0, OdomReading(v.start[0], v.start[1], v.start[2], 0.0, 0.0))
+        view.update_status(v.name, StatusReading(True, 1.0, v.capacity, 1.0))
+    first = red.tick(0.0)
+    assert first.tick_statuses[:, 0].tolist() == [SUCCESS, FAILURE, SUCCESS, SUCCESS]
+    later = red.tick(5.0)                                # nobody's odometry is fresh any more
+    assert not later.ticked.any()
+    assert (later.tick_statuses == first.tick_statuses).all()
+    assert (later.root_status == 0).all()

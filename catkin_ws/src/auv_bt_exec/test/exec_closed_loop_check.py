@@ -9,13 +9,20 @@ Checked, within a bounded wall time:
 
 - BTStatus flows for every vehicle, its uids are 1..n depth-first and every
   status is a BT.CPP code; the red root is RUNNING (the search runs);
+- through the whole run (every message, up to the end of the test), every
+  ticked vehicle's root shows what its tree returned, never IDLE (SUCCESS
+  for the blue moored threat, whose tree completes every tick, so that
+  BT.CPP's statuses after the tick are all IDLE); the ticks are
+  consecutive, none missing; a vehicle is not ticked only before its first
+  odometry and, for red_0, during the cut;
 - commands arrive on every red vehicle's /<v>/cmd;
 - the red team's coverage (/fleet/state) grows under the search tree and
   the red vehicles move away from their starts;
 - stale odometry: with red_0's odometry cut for 3 s of sim time, the
   executive commands red_0 zero speed within 0.5 s + one control period
   (+ margin), keeps it at zero while the cut lasts, and commands it a
-  non-zero speed again once odometry returns.
+  non-zero speed again once odometry returns; during the cut its BTStatus
+  says it was not ticked.
 """
 import math
 import threading
@@ -145,7 +152,33 @@ class ClosedLoopCheck(unittest.TestCase):
             after = [s for t, s, _ in self.cmds[RELAYED] if t > restored]
         self.assertTrue(any(s > 0.5 for s in after),
                         "%s not commanded to move again after its odometry returned: %s" % (RELAYED, after))
+        self.check_every_root_status(cut, restored)
         self.assertLess(time.time() - wall0, 60.0)
+
+    def check_every_root_status(self, cut, restored):
+        expected = {n: (BTStatus.RUNNING, BTStatus.SUCCESS, BTStatus.FAILURE) for n in RED}
+        expected.update({n: (BTStatus.SUCCESS,) for n in BLUE})
+        with self.lock:
+            status = {n: list(v) for n, v in self.status.items()}
+        for n in RED + BLUE:
+            msgs = [m for _, m in status[n]]
+            self.assertGreaterEqual(len(msgs), 25, "%s: only %d BTStatus messages" % (n, len(msgs)))
+            ticks = [m.tick for m in msgs]
+            self.assertEqual(ticks, list(range(ticks[0], ticks[0] + len(ticks))), "%s: ticks missing" % n)
+            for m in msgs:
+                root = bytearray(m.statuses)[0]
+                if m.ticked:
+                    self.assertIn(root, expected[n], "%s tick %d: root shows %d, not one of %s (statuses %s)"
+                                  % (n, m.tick, root, expected[n], list(bytearray(m.statuses))))
+            first = next((k for k, (_, m) in enumerate(status[n]) if m.ticked), None)
+            self.assertIsNotNone(first, "%s was never ticked" % n)
+            frozen = [t for t, m in status[n][first:] if not m.ticked]
+            if n == RELAYED:
+                self.assertTrue(frozen, "%s: no BTStatus says its tree was frozen during the cut" % n)
+                self.assertTrue(all(cut < t <= restored + self.period + 0.3 for t in frozen),
+                                "%s not ticked outside the odometry cut: %s" % (n, frozen))
+            else:
+                self.assertEqual(frozen, [], "%s was not ticked at %s" % (n, frozen))
 
 
 if __name__ == "__main__":

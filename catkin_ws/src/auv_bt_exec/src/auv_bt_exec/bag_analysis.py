@@ -3,8 +3,10 @@
 `analyse_bag(path)` reads a bag recorded by `launch/mission.launch
 record:=true` and returns a `MissionSummary`: coverage over time per team
 (`/fleet/state`), world events by type (`/fleet/events`), and per vehicle
-the BT ticks (`/<v>/bt/status`: how many, how often the root was RUNNING /
-SUCCESS / FAILURE, which nodes were RUNNING most), the commands
+the BT ticks (`/<v>/bt/status`: how many, how often the root returned
+RUNNING / SUCCESS / FAILURE, and showed IDLE, so that the four add up to
+the ticks; how many were not ticked for stale odometry; which nodes were
+RUNNING most), the commands
 (`/<v>/cmd`: how many, mean commanded speed, how many were zero-speed
 stops) and the distance travelled (`/<v>/odom`). `plot_summary` writes a
 PNG with the coverage curves and the per-vehicle root statuses over time.
@@ -32,7 +34,8 @@ _VEHICLE_TOPIC = re.compile(r"^/([a-z]+_[0-9]+)/(odom|cmd|bt/status)$")
 @dataclass
 class VehicleRecord:
     ticks: int = 0
-    root: Counter = field(default_factory=Counter)            # root status name -> ticks
+    root: Counter = field(default_factory=Counter)            # root status name -> ticks (sums to ticks)
+    not_ticked: int = 0                                       # BTStatus with ticked false (frozen tree)
     running: Counter = field(default_factory=Counter)         # uid -> ticks it showed RUNNING
     root_series: list = field(default_factory=list)           # (time, root status)
     commands: int = 0
@@ -57,14 +60,14 @@ class MissionSummary:
             final = series[-1][1] if series else float("nan")
             lines.append(f"  coverage {team}: {100 * final:.1f} % at the end")
         lines.append("  events: " + (", ".join(f"{k} {v}" for k, v in sorted(self.events.items())) or "none"))
-        lines.append(f"  {'vehicle':<8} {'ticks':>5} {'root RUNNING/SUCCESS/FAILURE':>30} {'cmds':>5} "
-                     f"{'stops':>5} {'mean v':>7} {'dist m':>7}")
+        lines.append(f"  {'vehicle':<8} {'ticks':>5} {'root RUNNING/SUCCESS/FAILURE/IDLE':>34} {'frozen':>6} "
+                     f"{'cmds':>5} {'stops':>5} {'mean v':>7} {'dist m':>7}")
         for name in sorted(self.vehicles):
             r = self.vehicles[name]
-            roots = f"{r.root['RUNNING']}/{r.root['SUCCESS']}/{r.root['FAILURE']}"
+            roots = f"{r.root['RUNNING']}/{r.root['SUCCESS']}/{r.root['FAILURE']}/{r.root['IDLE']}"
             mean = r.speed_sum / r.commands if r.commands else float("nan")
-            lines.append(f"  {name:<8} {r.ticks:>5} {roots:>30} {r.commands:>5} {r.zero_speed_commands:>5} "
-                         f"{mean:>7.2f} {r.distance:>7.0f}")
+            lines.append(f"  {name:<8} {r.ticks:>5} {roots:>34} {r.not_ticked:>6} {r.commands:>5} "
+                         f"{r.zero_speed_commands:>5} {mean:>7.2f} {r.distance:>7.0f}")
         return "\n".join(lines)
 
 
@@ -101,8 +104,9 @@ def analyse_bag(path: str | Path) -> MissionSummary:
             if kind == "bt/status":
                 statuses = bytes(msg.statuses)
                 rec.ticks += 1
-                root = STATUS_NAMES.get(statuses[0], "?") if statuses else "IDLE"
+                root = STATUS_NAMES.get(statuses[0], str(statuses[0])) if statuses else "IDLE"
                 rec.root[root] += 1
+                rec.not_ticked += not getattr(msg, "ticked", True)
                 rec.root_series.append((t, statuses[0] if statuses else 0))
                 for uid, s in zip(msg.uids, statuses):
                     if s == 1:

@@ -24,6 +24,20 @@ publishes what it returns. Each tick:
    set a speed this tick gets no command at all (`None`), as in the
    rollout: the simulator's 1 s command-hold limit then stops it.
 
+What a tick reports. BehaviorTree.CPP resets a node to IDLE when its
+parent completes, and the whole tree when the root completes, so the
+statuses *after* a tick of a reactive tree whose root returns SUCCESS or
+FAILURE every tick (a fallback ending in `Hold`, an `Accelerate` that
+reached its speed) are all IDLE: they say nothing about what ran. What
+the executive publishes (`TeamTick.tick_statuses`, the BTStatus message)
+is, per node, the status it returned when it was ticked in this tick, and
+for a node not ticked this tick its status after the tick (a
+SequenceWithMemory's completed children keep SUCCESS). So the root shows
+what the tree returned, every tick. This is also what Groot2 shows: its
+monitor keeps the last status a node had before it was reset to IDLE. A
+vehicle that was not ticked repeats the statuses of its last tick (IDLE
+before its first).
+
 Strikes. The fleet simulator node offers no strike request (no service or
 topic in `fleet_sim_node.cpp`), so the executive's strike effector answers
 every request with STRIKE_UNAVAILABLE and counts the requests; a Strike
@@ -64,7 +78,8 @@ class TeamTick:
     tick: int
     time: float
     commands: list            # per team vehicle: Command or None (no command this tick)
-    statuses: np.ndarray      # (n_nodes, Vt) uint8 node statuses after the tick, uid = row + 1
+    statuses: np.ndarray      # (n_nodes, Vt) uint8 node statuses after the tick (BT.CPP's status()), uid = row + 1
+    tick_statuses: np.ndarray  # (n_nodes, Vt) uint8 what the tick showed (module docstring): returned if ticked, else statuses
     returned: np.ndarray      # (n_nodes, Vt) uint8 what each node returned when ticked this tick
     node_ticked: np.ndarray   # (n_nodes, Vt) bool: the node was ticked this tick
     root_status: np.ndarray   # (Vt,) uint8
@@ -113,6 +128,7 @@ class TeamExecutive:
         self.tree = tree
         self.compiled = compiled
         self.instance = compiled.instantiate(self.team_size)
+        self.last_tick_statuses = np.zeros((compiled.size, self.team_size), dtype=np.uint8)
         self.observation = Observation(self.layout, StrikeChannel(self._fire))
         self.tree_version += 1
 
@@ -144,6 +160,9 @@ class TeamExecutive:
             returned = np.zeros((self.compiled.size, n), dtype=np.uint8)
             node_ticked = np.zeros((self.compiled.size, n), dtype=bool)
         statuses = self.instance.status()
+        shown = np.where(node_ticked, returned, statuses).astype(np.uint8)
+        tick_statuses = np.where(ticked[None, :], shown, self.last_tick_statuses)
+        self.last_tick_statuses = tick_statuses
         _, _, yaw = view.team_positions()
         depth_now = view.depth[view.member_index]
         commands: list = []
@@ -167,6 +186,7 @@ class TeamExecutive:
             self.last_depth[k] = depth
             commands.append(Command(speed=float(speed), heading=float(heading), depth=float(depth)))
         out = TeamTick(tick=self.tick_count, time=float(now), commands=commands, statuses=statuses,
+                       tick_statuses=tick_statuses,
                        returned=returned, node_ticked=node_ticked, root_status=root, ticked=ticked, stale=stale,
                        action_code=np.where(ticked, obs.action_code, 0).astype(np.int16))
         self.tick_count += 1
