@@ -122,3 +122,24 @@ def test_z_search_covers_at_least_90_percent_given_enough_time(coop):
 def test_a_vehicle_left_without_commands_is_stopped_by_the_worlds_hold_limit(collision_course):
     metrics = rollout(collision_course, "<Hold/>", runs=1, time_budget=30.0).metrics
     assert metrics.collisions.sum() == 0 and metrics.coverage[0] < 0.02
+
+
+def test_the_worlds_contact_bit_sets_equal_the_sets_worked_out_from_the_contact_arrays(coop):
+    from bt_synth.rollout import _Tally
+    from bt_synth.scenario import world_module
+
+    batch = world_module().Batch(str(coop.path), world_seeds(2, coop.seed, 3), dt=coop.mission.physics_dt)
+    everyone = slice(0, batch.num_vehicles)
+    tally = _Tally(coop, coop.mission, 3, everyone)
+    seen_any = False
+    for _ in range(40):
+        batch.step(20)
+        snap = Rollout._snapshot(batch, 0.0, batch.states())
+        assert snap.contact_sets is not None
+        from_world = tally._contacts_seen(snap)
+        snap.contact_sets = None
+        from_arrays = tally._contacts_seen(snap)
+        for world_set, array_set in zip(from_world, from_arrays):
+            np.testing.assert_array_equal(world_set, array_set)
+        seen_any |= bool(from_world[0].any())
+    assert seen_any

@@ -289,6 +289,12 @@ class PyBatch {
     auto range = zeros<double>(svk), bearing = zeros<double>(svk), cx = zeros<double>(svk), cy = zeros<double>(svk);
     auto radius = zeros<double>(svk), held = zeros<double>(svk);
     std::vector<Contact> buf(K);
+    // Target sets of the reported contacts (bit v: vehicle v, bit V + o: obstacle o), when they fit in
+    // 64 bits: what a rollout tallies detections and classifications from, without a pass over the slots.
+    const bool sets = v_n + static_cast<int>(sc_->obstacles.size()) <= 64;
+    auto held_set = zeros<std::uint64_t>(sets ? sv : std::vector<py::ssize_t>{0});
+    auto classified_set = zeros<std::uint64_t>(sets ? sv : std::vector<py::ssize_t>{0});
+    auto enemy_set = zeros<std::uint64_t>(sets ? sv : std::vector<py::ssize_t>{0});
     for (int s = 0; s < s_n; ++s) {
       const World& w = batch_->world(s);
       for (int i = 0; i < v_n; ++i) {
@@ -296,6 +302,19 @@ class PyBatch {
         const int n = w.contacts(i, buf.data(), K);
         count.mutable_data()[k] = n;
         total.mutable_data()[k] = w.contactCount(i);
+        if (sets) {
+          std::uint64_t h = 0, c_set = 0, e_set = 0;
+          for (int c = 0; c < n; ++c) {
+            const int target = buf[c].vehicle >= 0 ? buf[c].vehicle : v_n + buf[c].obstacle;
+            const std::uint64_t bit = std::uint64_t{1} << target;
+            h |= bit;
+            if (buf[c].kind != kUnknown) c_set |= bit;
+            if (buf[c].kind == kEnemy) e_set |= bit;
+          }
+          held_set.mutable_data()[k] = h;
+          classified_set.mutable_data()[k] = c_set;
+          enemy_set.mutable_data()[k] = e_set;
+        }
         for (int c = 0; c < n; ++c) {
           const py::ssize_t q = k * K + c;
           vehicle.mutable_data()[q] = buf[c].vehicle;
@@ -322,6 +341,11 @@ class PyBatch {
     d["y"] = cy;
     d["radius"] = radius;
     d["held_time"] = held;
+    if (sets) {
+      d["held_set"] = held_set;
+      d["classified_set"] = classified_set;
+      d["enemy_set"] = enemy_set;
+    }
     return d;
   }
 
@@ -581,7 +605,9 @@ reference.)doc";
            "Sonar contacts, nearest first, K = max_contacts (default sensors.max_contacts). Dict: count, total "
            "(S, V) int32 (reported, held); vehicle, obstacle (S, V, K) int32 target index or -1; kind (S, V, "
            "K) uint8 CONTACT_*; range (to an obstacle's edge), bearing (absolute), x, y, radius, held_time "
-           "(S, V, K) float64. Entries past count are zero / -1.")
+           "(S, V, K) float64. Entries past count are zero / -1. When vehicles + obstacles <= 64 also held_set, "
+           "classified_set, enemy_set (S, V) uint64: the targets of the reported contacts as bit sets (bit v "
+           "vehicle v, bit V + o obstacle o), all of them, those classified, those classified enemy.")
       .def("events", &PyBatch::events, py::arg("clear") = true,
            "Events since the last call, as a structured array of EVENT_DTYPE (world, time, type, vehicle, "
            "other_vehicle, other_obstacle, x, y, value), world by world in time order. clear=False peeks.")

@@ -90,6 +90,12 @@ class WorldSnapshot:
     `grid()` returns it (read only if a leaf needs the map this tick);
     `coverage_fraction` (S,) the team's covered fraction, computed from the
     grid when not given.
+
+    `contact_sets`, optional, is the world's own summary of the same
+    contacts: a dict of (S, V) uint64 bit sets `held_set`,
+    `classified_set`, `enemy_set` (bit v: vehicle v, bit V + o: obstacle
+    o), as the C++ batch world reports them. Readers that can use it (the
+    rollout's tallies) fall back to the contact arrays when it is None.
     """
 
     time: float
@@ -113,6 +119,7 @@ class WorldSnapshot:
     contact_obstacle: np.ndarray
     coverage: object = None
     coverage_fraction: np.ndarray | None = None
+    contact_sets: dict | None = None
 
 
 @dataclass(frozen=True)

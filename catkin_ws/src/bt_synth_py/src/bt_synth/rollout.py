@@ -50,7 +50,6 @@ classifications answered (`reactions` counts them).
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -65,6 +64,7 @@ from bt_synth.observation import (ENEMY, STRIKE_DESTROYED, STRIKE_HIT, STRIKE_MI
 from bt_synth.scenario import Scenario, world_module
 from bt_synth.tree import BehaviorTree
 
+_SET_NAMES = ("held_set", "classified_set", "enemy_set")
 REACTION_CODES = frozenset(ACTION_CODES[a] for a in ("Pursue", "Strike", "Track", "EvadeThreat"))
 
 
@@ -266,7 +266,9 @@ class Rollout:
         nearest first, and rarely more than a few are filled: every contact
         computation of the tick (observations, leaves, tallies) then works
         on the filled slots only. The slots cut off are invalid for every
-        vehicle, so no result depends on the cut.
+        vehicle, so no result depends on the cut. The world's bit-set
+        summary of the contacts (`contact_sets`) comes along when it has
+        one, so the tallies need no pass over the slots.
         """
         ct = batch.contacts()
         count = ct["count"]
@@ -278,12 +280,18 @@ class Rollout:
             contact_count=count, contact_kind=ct["kind"][:, :, cut], contact_range=ct["range"][:, :, cut],
             contact_bearing=ct["bearing"][:, :, cut], contact_x=ct["x"][:, :, cut], contact_y=ct["y"][:, :, cut],
             contact_radius=ct["radius"][:, :, cut], contact_vehicle=ct["vehicle"][:, :, cut],
-            contact_obstacle=ct["obstacle"][:, :, cut], coverage=None)
+            contact_obstacle=ct["obstacle"][:, :, cut], coverage=None,
+            contact_sets={name: ct[name] for name in _SET_NAMES} if "held_set" in ct else None)
 
     @staticmethod
     def _team_snapshot(snap: WorldSnapshot, coverage: "_CoverageReader", team: TeamRun) -> WorldSnapshot:
-        return dataclasses.replace(snap, coverage=coverage.team(team.team_index),
-                                   coverage_fraction=coverage.fractions[:, team.team_index])
+        # A shallow copy with the team's coverage (what dataclasses.replace gives, without
+        # running __init__ again: this is done for every team in every tick).
+        view = WorldSnapshot.__new__(WorldSnapshot)
+        view.__dict__.update(snap.__dict__)
+        view.coverage = coverage.team(team.team_index)
+        view.coverage_fraction = coverage.fractions[:, team.team_index]
+        return view
 
 
 class _Tally:
@@ -336,10 +344,7 @@ class _Tally:
         if target < 0:
             return
         own = self.own
-        K = snap.contact_vehicle.shape[2]
-        on_sonar = (snap.contact_vehicle[:, own] == target) & (
-            np.arange(K)[None, None, :] < snap.contact_count[:, own, None])
-        self.held_ticks += on_sonar.any(axis=(1, 2))
+        self.held_ticks += ((held & np.uint64(1 << target)) != 0).any(axis=1)
         d = np.hypot(snap.x[:, own] - snap.x[:, target:target + 1], snap.y[:, own] - snap.y[:, target:target + 1])
         d = np.where(snap.alive[:, own], d, np.inf)
         d = d[np.arange(self.S), np.argmin(d, axis=1)]
@@ -395,8 +400,15 @@ class _Tally:
             reactions=self.reactions, duration=duration)
 
     def _contacts_seen(self, snap: WorldSnapshot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(held, classified, classified enemy), each (S, Vo) target bit sets of the own vehicles' sonar."""
+        """(held, classified, classified enemy), each (S, Vo) target bit sets of the own vehicles' sonar.
+
+        Read from the world's own summary when the snapshot has one,
+        otherwise worked out from the contact arrays (the same sets).
+        """
         own = self.own
+        sets = snap.contact_sets
+        if sets is not None:
+            return sets["held_set"][:, own], sets["classified_set"][:, own], sets["enemy_set"][:, own]
         count = snap.contact_count[:, own]
         kind = snap.contact_kind[:, own]
         K = kind.shape[2]
