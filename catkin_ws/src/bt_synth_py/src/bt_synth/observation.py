@@ -260,6 +260,7 @@ class Observation:
         self.cache: dict = {}   # per-tick derived data leaves share (cleared by update())
         self.static: dict = {}  # derived data that never changes during a run (layouts)
         self._rows = np.arange(N)
+        self._slot_numbers: dict = {}   # K -> (1, K) slot numbers 0..K-1
         self._previous = None    # (contact_vehicle, contact_x, contact_y) of the last update
         self._snapshot = None
         self.started = False
@@ -300,7 +301,10 @@ class Observation:
         K = snap.contact_kind.shape[2]
         self.n_slots = K
         count = snap.contact_count[:, sel].reshape(N)
-        valid = np.arange(K)[None, :] < count[:, None]
+        slots = self._slot_numbers.get(K)
+        if slots is None:
+            slots = self._slot_numbers[K] = np.arange(K)[None, :]
+        valid = slots < count[:, None]
         self.contact_valid = valid
         self.contact_kind = snap.contact_kind[:, sel].reshape(N, K)          # UNKNOWN past count
         self.contact_range = np.where(valid, snap.contact_range[:, sel].reshape(N, K), _FAR)
@@ -341,18 +345,21 @@ class Observation:
         key = np.where(self.contact_kind == FRIEND, rng + 2.0 * _FAR, rng)
         key = np.where(self.contact_valid, key, 4.0 * _FAR)
         slot = np.argmin(key, axis=1)
-        take = (self._rows, slot)
-        has = self.contact_valid[take]
+        # The focus slot's entries gathered by flat index into the (N, K) arrays (take reads them
+        # in row-major order whatever their strides): one index array instead of a pair, about
+        # half the cost of each gather.
+        flat = self._rows * K + slot
+        has = self.contact_valid.take(flat)
         self.has_focus = has
         self.focus_slot = np.where(has, slot, -1)
-        self._focus_take = take
-        self.focus_range = rng[take]
-        self.focus_bearing = self.contact_bearing[take]
-        self.focus_kind = np.where(has, self.contact_kind[take], UNKNOWN)
-        self.focus_x = self.contact_x[take]
-        self.focus_y = self.contact_y[take]
-        self.focus_radius = self.contact_radius[take]
-        self.focus_vehicle = np.where(has, self.contact_vehicle[take], -1)
+        self._focus_take = (self._rows, slot)
+        self.focus_range = rng.take(flat)
+        self.focus_bearing = self.contact_bearing.take(flat)
+        self.focus_kind = np.where(has, self.contact_kind.take(flat), UNKNOWN)
+        self.focus_x = self.contact_x.take(flat)
+        self.focus_y = self.contact_y.take(flat)
+        self.focus_radius = self.contact_radius.take(flat)
+        self.focus_vehicle = np.where(has, self.contact_vehicle.take(flat), -1)
 
     # -- derived on first use -------------------------------------------------------------
 

@@ -209,18 +209,18 @@ def _violations(obs, rows, cand, look, marg) -> np.ndarray:
     inside = ((ex >= obs.x_min + marg) & (ex <= obs.x_max - marg)
               & (ey >= obs.y_min + marg) & (ey <= obs.y_max - marg))
     violations = (~inside).astype(np.int64) * 2
-    solid_rows, solid_slots = np.nonzero(obs.obstacle_like[rows])
-    if len(solid_rows):
-        # One (candidate fan x obstacle) block per obstacle-like contact of the rows.
-        agent = rows[solid_rows]
-        cx = obs.contact_x[agent, solid_slots][:, None] - px[solid_rows]
-        cy = obs.contact_y[agent, solid_slots][:, None] - py[solid_rows]
-        fx, fy = ux[solid_rows], uy[solid_rows]
-        t = np.minimum(np.maximum(cx * fx + cy * fy, 0.0), look[solid_rows])
+    solid = obs.obstacle_like[rows]                                     # (M, K)
+    if np.count_nonzero(solid):
+        # One dense (rows x candidates x slots) block, the slots that are not obstacle-like
+        # masked out: a few array operations, however many obstacles the rows hold.
+        cx = (obs.contact_x[rows] - px)[:, None, :]
+        cy = (obs.contact_y[rows] - py)[:, None, :]
+        fx, fy = ux[:, :, None], uy[:, :, None]
+        t = np.minimum(np.maximum(cx * fx + cy * fy, 0.0), look[:, :, None])
         dx, dy = cx - t * fx, cy - t * fy
-        limit = obs.contact_radius[agent, solid_slots][:, None] + marg[solid_rows]
-        hit = (dx * dx + dy * dy < limit * limit).astype(np.int64)
-        np.add.at(violations, solid_rows, hit)
+        limit = obs.contact_radius[rows][:, None, :] + marg[:, :, None]
+        hit = (dx * dx + dy * dy < limit * limit) & solid[:, None, :]
+        violations += hit.sum(axis=2)
     return violations
 
 
