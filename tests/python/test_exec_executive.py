@@ -16,6 +16,7 @@ for extra in (TOP / "catkin_ws/src/auv_bt_exec/src", TOP / "catkin_ws/src/bt_syn
     if str(extra) not in sys.path:
         sys.path.append(str(extra))
 
+from bt_synth import paths  # noqa: E402
 from bt_synth.groot import read_tree_file, read_tree_text  # noqa: E402
 from bt_synth.library import load_library  # noqa: E402
 from bt_synth.scenario import load_scenario, resolve_scenario, world_module  # noqa: E402
@@ -193,7 +194,7 @@ def test_a_new_tree_replaces_the_running_one_for_the_whole_team(coop):
     assert out.statuses.shape == (1, 6)
 
 
-def test_strike_requests_are_answered_unavailable(coop):
+def test_strike_requests_are_answered_unavailable_without_a_strike_service(coop):
     red, _ = make_executive(coop)
     codes = red.observation.effectors.strike(np.array([0, 2]), np.array([6, 7]))
     assert codes.tolist() == [STRIKE_UNAVAILABLE] * 2
@@ -252,3 +253,28 @@ def test_vehicle_not_ticked_repeats_the_statuses_of_its_last_tick(coop):
     assert not later.ticked.any()
     assert (later.tick_statuses == first.tick_statuses).all()
     assert (later.root_status == 0).all()
+
+
+def test_strike_requests_go_to_the_strike_service_by_vehicle_name_and_return_its_codes():
+    scenario = load_scenario(TOP / "catkin_ws/src/auv_bt_exec/test/exec_strike_world.yaml")
+    library = load_library(paths.DEFAULT_LIBRARY)
+    aw = world_module()
+    batch = aw.Batch(str(scenario.path), [1], dt=0.05)
+    index = {name: k for k, name in enumerate(batch.names)}
+    calls = []
+
+    def service(shooter, target):                        # what fleet_sim's /fleet/strike does
+        calls.append((shooter, target))
+        grid = np.full((1, batch.num_vehicles), -1, dtype=np.int64)
+        grid[0, index[shooter]] = index[target]
+        return int(np.asarray(batch.strike(grid))[0, index[shooter]])
+
+    tree = read_tree_file(TOP / "catkin_ws/src/bt_synth_py/trees/moored_threat.xml", library.catalogue)
+    red = TeamExecutive(scenario=scenario, catalogue=library.catalogue, team="red", tree=tree,
+                        view=FleetView(scenario, "red"), strike_service=service)
+    blue_0, blue_1 = scenario.vehicle("blue_0").index, scenario.vehicle("blue_1").index
+    codes = red.observation.effectors.strike(np.array([0, 0]), np.array([blue_1, blue_0]))
+    assert calls == [("red_0", "blue_1"), ("red_0", "blue_0")]
+    assert codes.tolist() == [-4, 1]                      # out of range (300 m), then a hit (20 m)
+    assert batch.states()["survival"][0, blue_0] == pytest.approx(0.5)
+    assert red.strike_requests == 2 and red.strike_results == {-4: 1, 1: 1}

@@ -17,7 +17,7 @@ find_package(yaml-cpp REQUIRED)
 
 add_message_files(FILES
   VehicleCommand.msg Contact.msg ContactArray.msg VehicleStatus.msg FleetState.msg WorldEvent.msg)
-add_service_files(FILES Reset.srv)
+add_service_files(FILES Reset.srv Strike.srv)
 generate_messages(DEPENDENCIES std_msgs geometry_msgs)
 
 catkin_package(

@@ -2,7 +2,8 @@
 // steps one auv::World at its physics step paced to ~real_time_factor, and
 // publishes /clock (sim time), per-vehicle odometry, contacts and status, the
 // fleet state, events, coverage grids and RViz markers. Subscribes to each
-// vehicle's /<v>/cmd. See README.md of this package for topics and
+// vehicle's /<v>/cmd; serves /fleet/strike (a strike decided by the world's
+// engagement rules) and ~reset. See README.md of this package for topics and
 // parameters.
 #include <geometry_msgs/Pose2D.h>
 #include <nav_msgs/OccupancyGrid.h>
@@ -21,11 +22,13 @@
 #include <memory>
 #include <string>
 #include <thread>
+#include <unordered_map>
 #include <vector>
 
 #include "auv_dynamics_cpp/ContactArray.h"
 #include "auv_dynamics_cpp/FleetState.h"
 #include "auv_dynamics_cpp/Reset.h"
+#include "auv_dynamics_cpp/Strike.h"
 #include "auv_dynamics_cpp/VehicleCommand.h"
 #include "auv_dynamics_cpp/VehicleStatus.h"
 #include "auv_dynamics_cpp/WorldEvent.h"
@@ -91,6 +94,8 @@ class FleetSim {
       team_coverage_pub_.push_back(nh_.advertise<nav_msgs::OccupancyGrid>("/fleet/coverage/" + t, 1, true));
     markers_pub_ = nh_.advertise<visualization_msgs::MarkerArray>("/fleet/markers", 1, true);
     reset_srv_ = pnh.advertiseService("reset", &FleetSim::onReset, this);
+    for (int i = 0; i < nv; ++i) index_of_[sc_->vehicles[i].name] = i;
+    strike_srv_ = nh_.advertiseService("/fleet/strike", &FleetSim::onStrike, this);
     ROS_INFO("fleet_sim: scenario '%s' (%s), %d vehicles, dt %.3f s, seed %llu, real-time factor %s",
              sc_->name.c_str(), sc_->file.c_str(), nv, dt, static_cast<unsigned long long>(world_.seed()),
              rtf_ > 0.0 ? std::to_string(rtf_).c_str() : "as fast as possible");
@@ -211,6 +216,23 @@ class FleetSim {
     ROS_INFO("fleet_sim: %s", res.message.c_str());
     publishClock();
     publishAll(true);
+    return true;
+  }
+
+  // Served from ros::spinOnce() in run(), between physics steps: the strike
+  // happens at the current sim time, and its events go out with the next step.
+  bool onStrike(auv_dynamics_cpp::Strike::Request& req, auv_dynamics_cpp::Strike::Response& res) {
+    const auto shooter = index_of_.find(req.shooter);
+    const auto target = index_of_.find(req.target);
+    if (shooter == index_of_.end() || target == index_of_.end()) {
+      ROS_WARN_THROTTLE(5.0, "fleet_sim: strike request %s -> %s names an unknown vehicle", req.shooter.c_str(),
+                        req.target.c_str());
+      res.result = auv::kStrikeInvalidTarget;
+      return true;
+    }
+    res.result = static_cast<std::int8_t>(world_.strike(shooter->second, target->second));
+    ROS_DEBUG("fleet_sim: strike %s -> %s at t=%.2f: %d", req.shooter.c_str(), req.target.c_str(), world_.time(),
+              res.result);
     return true;
   }
 
@@ -485,7 +507,8 @@ class FleetSim {
   ros::Publisher clock_pub_, state_pub_, events_pub_, coverage_pub_, markers_pub_;
   std::vector<ros::Publisher> odom_pub_, contacts_pub_, status_pub_, team_coverage_pub_;
   std::vector<ros::Subscriber> cmd_sub_;
-  ros::ServiceServer reset_srv_;
+  ros::ServiceServer reset_srv_, strike_srv_;
+  std::unordered_map<std::string, int> index_of_;
 };
 
 }  // namespace

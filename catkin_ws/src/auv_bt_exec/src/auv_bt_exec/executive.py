@@ -38,15 +38,21 @@ monitor keeps the last status a node had before it was reset to IDLE. A
 vehicle that was not ticked repeats the statuses of its last tick (IDLE
 before its first).
 
-Strikes. The fleet simulator node offers no strike request (no service or
-topic in `fleet_sim_node.cpp`), so the executive's strike effector answers
-every request with STRIKE_UNAVAILABLE and counts the requests; a Strike
-leaf then fails, as it does for a shot the world refuses.
+Strikes. A Strike leaf's request (shooter: a team vehicle, target: a
+scenario vehicle index) goes to `strike_service(shooter_name,
+target_name)`, which returns the world's result code; the rospy node
+passes a call of fleet_sim's `/fleet/strike` service, so the simulator's
+engagement rules (range, capacity, reload, hit draw) decide, as the batch
+world's do in a rollout. Without a service (none given, or the call
+fails) a request is answered STRIKE_UNAVAILABLE, the world's code for a
+shot it refuses, and the Strike leaf fails. `strike_requests` counts
+requests, `strike_results` the codes returned.
 """
 
 from __future__ import annotations
 
 import math
+from collections import Counter
 from dataclasses import dataclass
 
 import numpy as np
@@ -92,7 +98,7 @@ class TeamExecutive:
     """A team's tree, its observation and its command memory (see the module docstring)."""
 
     def __init__(self, *, scenario, catalogue, team: str, tree: BehaviorTree, view: FleetView,
-                 registry=None):
+                 registry=None, strike_service=None):
         self.scenario = scenario
         self.catalogue = catalogue
         self.team = team
@@ -101,7 +107,9 @@ class TeamExecutive:
         self.layout = TeamLayout.from_scenario(scenario, team, 1)
         self.names = list(view.names)
         n = self.layout.team_size
+        self.strike_service = strike_service
         self.strike_requests = 0
+        self.strike_results: Counter = Counter()
         self.tick_count = 0
         self.last_heading = np.full(n, np.nan)
         self.last_depth = np.full(n, np.nan)
@@ -134,7 +142,14 @@ class TeamExecutive:
 
     def _fire(self, agents: np.ndarray, targets: np.ndarray) -> np.ndarray:
         self.strike_requests += int(len(agents))
-        return np.full(len(agents), STRIKE_UNAVAILABLE, dtype=np.int64)
+        codes = np.full(len(agents), STRIKE_UNAVAILABLE, dtype=np.int64)
+        if self.strike_service is not None:
+            vehicles = self.scenario.vehicles
+            for k, (agent, target) in enumerate(zip(agents.tolist(), targets.tolist())):
+                if 0 <= target < len(vehicles):
+                    codes[k] = int(self.strike_service(self.names[agent], vehicles[target].name))
+        self.strike_results.update(codes.tolist())
+        return codes
 
     @property
     def uids(self) -> np.ndarray:
