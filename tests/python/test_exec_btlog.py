@@ -1,6 +1,7 @@
 """`.btlog` files (BT.CPP FileLogger2 format) written by the executive."""
 import struct
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -38,11 +39,10 @@ def catalogue():
     return load_library(paths.DEFAULT_LIBRARY).catalogue
 
 
-def test_transition_record_is_45_bit_time_16_bit_uid_3_bit_status_little_endian():
+def test_transition_record_is_48_bit_time_16_bit_uid_8_bit_status_little_endian():
     record = pack_transition(123456, 7, 2)
-    assert len(record) == 8
-    (word,) = struct.unpack("<Q", record)
-    assert word == 123456 | (7 << 45) | (2 << 61)
+    assert len(record) == 9
+    assert record == (123456).to_bytes(6, "little") + struct.pack("<HB", 7, 2)
     assert unpack_transition(record) == (123456, 7, 2)
     with pytest.raises(ValueError):
         pack_transition(0, 70000, 1)
@@ -86,6 +86,66 @@ def test_log_file_must_end_in_btlog_and_truncated_files_are_refused(tmp_path, ca
     with pytest.raises(ValueError, match="btlog"):
         BtLogWriter(tmp_path / "x.log", tree=tree, catalogue=catalogue, n_nodes=7, sim_time=0.0)
     bad = tmp_path / "bad.btlog"
-    bad.write_bytes(struct.pack("<i", 500) + b"<root/>" + bytes(16))
+    bad.write_bytes(b"BTCPP4-FileLogger2\x01" + struct.pack("<i", 500) + b"<root/>" + bytes(16))
     with pytest.raises(ValueError, match="not a .btlog"):
         read_btlog(bad)
+    bad.write_bytes(struct.pack("<i", 7) + b"<root/>" + bytes(8))       # no magic: an older layout
+    with pytest.raises(ValueError, match="BTCPP4-FileLogger2"):
+        read_btlog(bad)
+
+
+SMALL = """<root BTCPP_format="4" main_tree_to_execute="Main">
+  <BehaviorTree ID="Main">
+    <Sequence name="top"><Hold/><Inverter><Hold/></Inverter></Sequence>
+  </BehaviorTree>
+</root>"""
+
+
+def test_our_file_has_the_layout_of_behaviortree_cpp_file_logger2(tmp_path, catalogue):
+    bt = pytest.importorskip("behaviortreepy")
+    theirs = tmp_path / "bt_cpp.btlog"
+    factory = bt.BehaviorTreeFactory()
+    factory.register_simple_action("Hold", lambda node: bt.NodeStatus.SUCCESS)   # Hold always succeeds
+    tree = factory.create_tree_from_text(SMALL)
+    logger = bt.FileLogger(tree, str(theirs))
+    assert tree.tick_once() == bt.NodeStatus.FAILURE
+    # FileLogger2 writes from a thread: flush, then wait until its twelve records are in the file.
+    header = 19 + 4 + struct.unpack_from("<i", theirs.read_bytes(), 19)[0] + 8
+    deadline = time.monotonic() + 5.0
+    while theirs.stat().st_size < header + 12 * 9 and time.monotonic() < deadline:
+        logger.flush()
+        time.sleep(0.02)
+    del logger
+    # BT.CPP: Sequence RUNNING, Hold RUNNING then SUCCESS, Inverter RUNNING, its child RUNNING,
+    # SUCCESS then IDLE, Inverter FAILURE, the Sequence resets its children and fails, then the
+    # tree resets it.
+    their_xml, their_first, their_records = read_btlog(theirs)
+    assert [(uid, status) for _, uid, status in their_records] == [
+        (1, 1), (2, 1), (2, 2), (3, 1), (4, 1), (4, 2), (4, 0), (3, 3), (2, 0), (3, 0), (1, 3), (1, 0)]
+
+    ours = tmp_path / "ours.btlog"
+    with BtLogWriter(ours, tree=read_tree_text(SMALL, catalogue), catalogue=catalogue, n_nodes=4,
+                     sim_time=0.0) as log:
+        returned = np.array([3, 2, 3, 2], dtype=np.uint8)
+        log.log_tick(sim_time=0.001, statuses=np.zeros(4, dtype=np.uint8), returned=returned,
+                     ticked=np.ones(4, dtype=bool))
+    our_xml, our_first, our_records = read_btlog(ours)
+    assert ours.read_bytes()[:19] == theirs.read_bytes()[:19] == b"BTCPP4-FileLogger2\x01"
+    assert abs(our_first - their_first) < 600 * 1_000_000         # both: wall clock, microseconds
+
+    def nodes(xml):
+        root = SafeET.fromstring(xml)
+        main = root.find("BehaviorTree")
+        return main.get("ID"), main.get("_fullpath"), [
+            (e.tag, e.get("name"), e.get("_uid")) for e in main.iter() if e.tag != "BehaviorTree"]
+
+    assert nodes(our_xml) == nodes(their_xml) == ("Main", "", [
+        ("Sequence", "top", "1"), ("Hold", "Hold", "2"), ("Inverter", "Inverter", "3"), ("Hold", "Hold", "4")])
+    # The same transitions per node (the order within a tick and the RUNNING steps of a tick that
+    # completes at once aside): each node's last status is IDLE, after what it returned.
+    for records in (our_records, their_records):
+        last = {}
+        for _, uid, status in records:
+            last.setdefault(uid, []).append(status)
+        assert {uid: s[-2:] for uid, s in last.items()} == {1: [3, 0], 2: [2, 0], 3: [3, 0], 4: [2, 0]}
+    assert {usec for usec, _, _ in our_records} == {1000}

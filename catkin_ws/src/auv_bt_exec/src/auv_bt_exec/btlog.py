@@ -4,16 +4,22 @@ Users of BehaviorTree.CPP record runs with its `FileLogger2` and replay
 them in Groot2; the executive writes the same file format for the trees
 our Python engine runs, one file per vehicle:
 
+- 18 bytes: the magic `BTCPP4-FileLogger2`, then 1 byte: the protocol
+  version, 1;
 - 4 bytes: N, the length of the tree XML (little-endian int32);
-- N bytes: the tree XML, every node carrying its `_uid` (and SubTree
-  instances their `_fullpath`), so that the viewer maps records to nodes,
-  followed by the `<TreeNodesModel>` of the custom nodes;
+- N bytes: the tree XML, every node carrying its `name` (the ID when it
+  has none) and `_uid`, each `<BehaviorTree>` and SubTree node its
+  `_fullpath`, so that the viewer maps records to nodes, followed by the
+  `<TreeNodesModel>` of the custom nodes;
 - 8 bytes: the first timestamp, microseconds since the Unix epoch
   (little-endian int64);
-- then one 8-byte little-endian record per status transition, bit fields
-  from the least significant bit: 45 bits time in microseconds since the
-  first timestamp, 16 bits node uid, 3 bits the new status (BT.CPP codes:
-  IDLE 0, RUNNING 1, SUCCESS 2, FAILURE 3, SKIPPED 4).
+- then one 9-byte record per status transition, little-endian: 6 bytes
+  time in microseconds since the first timestamp, 2 bytes node uid, 1 byte
+  the new status (BT.CPP codes: IDLE 0, RUNNING 1, SUCCESS 2, FAILURE 3,
+  SKIPPED 4).
+
+`tests/python/test_exec_btlog.py` checks this layout against a file that
+BT.CPP's own FileLogger2 writes (through `behaviortreepy`).
 
 Design choices:
 
@@ -44,26 +50,26 @@ import numpy as np
 from bt_synth.groot import write_nodes_model
 from bt_synth.tree import BehaviorTree, Node
 
-_TIME_BITS = 45
-_UID_BITS = 16
-_TIME_MASK = (1 << _TIME_BITS) - 1
-_UID_MASK = (1 << _UID_BITS) - 1
+MAGIC = b"BTCPP4-FileLogger2"
+PROTOCOL = 1
+RECORD_SIZE = 9
+_TIME_MASK = (1 << 48) - 1
+_HEADER = len(MAGIC) + 1
 
 
 def pack_transition(usec: int, uid: int, status: int) -> bytes:
-    """One 8-byte record (see the module docstring)."""
-    if not 0 <= uid <= _UID_MASK:
+    """One 9-byte record (see the module docstring)."""
+    if not 0 <= uid <= 0xFFFF:
         raise ValueError(f"node uid {uid} does not fit in 16 bits")
-    if not 0 <= status <= 7:
-        raise ValueError(f"status {status} does not fit in 3 bits")
-    word = (int(usec) & _TIME_MASK) | (int(uid) << _TIME_BITS) | (int(status) << (_TIME_BITS + _UID_BITS))
-    return struct.pack("<Q", word)
+    if not 0 <= status <= 0xFF:
+        raise ValueError(f"status {status} does not fit in 8 bits")
+    return (int(usec) & _TIME_MASK).to_bytes(6, "little") + struct.pack("<HB", int(uid), int(status))
 
 
 def unpack_transition(record: bytes) -> tuple[int, int, int]:
     """(microseconds, uid, status) of one record."""
-    (word,) = struct.unpack("<Q", record)
-    return word & _TIME_MASK, (word >> _TIME_BITS) & _UID_MASK, (word >> (_TIME_BITS + _UID_BITS)) & 7
+    uid, status = struct.unpack_from("<HB", record, 6)
+    return int.from_bytes(record[:6], "little"), uid, status
 
 
 def tree_xml_with_uids(tree: BehaviorTree, catalogue) -> str:
@@ -79,8 +85,7 @@ def tree_xml_with_uids(tree: BehaviorTree, catalogue) -> str:
         attrs = {}
         if node.id == "SubTree":
             attrs["ID"] = node.subtree
-        if node.name:
-            attrs["name"] = node.name
+        attrs["name"] = node.name or (node.subtree if node.id == "SubTree" else node.id)
         for key, value in node.ports:
             attrs[key] = value
         attrs["_uid"] = str(uid)
@@ -92,7 +97,6 @@ def tree_xml_with_uids(tree: BehaviorTree, catalogue) -> str:
             body = ET.SubElement(root, "BehaviorTree", {"ID": node.subtree, "_fullpath": fullpath})
             emit(trees[node.subtree], body, fullpath + "/")
             return
-        attrs["_fullpath"] = prefix + (node.name or node.id)
         element = ET.SubElement(parent, tag, attrs)
         for child in node.children:
             emit(child, element, prefix)
@@ -119,6 +123,7 @@ class BtLogWriter:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         xml = tree_xml_with_uids(tree, catalogue).encode("utf-8")
         self._file = open(self.path, "wb")
+        self._file.write(MAGIC + bytes([PROTOCOL]))
         self._file.write(struct.pack("<i", len(xml)))
         self._file.write(xml)
         start = wallclock.time() if wall_time is None else wall_time
@@ -147,7 +152,7 @@ class BtLogWriter:
                 out += pack_transition(usec, uid, int(statuses[row]))
         self.previous = np.array(statuses, dtype=np.uint8)
         self._file.write(out)
-        n = len(out) // 8
+        n = len(out) // RECORD_SIZE
         self.records += n
         return n
 
@@ -168,13 +173,18 @@ class BtLogWriter:
 def read_btlog(path: str | Path) -> tuple[str, int, list[tuple[int, int, int]]]:
     """(tree XML, first timestamp in microseconds, [(microseconds, uid, status), ...]) of a `.btlog`."""
     data = Path(path).read_bytes()
-    if len(data) < 12:
-        raise ValueError(f"{path}: too short for a .btlog file")
-    (n,) = struct.unpack_from("<i", data, 0)
-    if n < 0 or 4 + n + 8 > len(data) or (len(data) - 12 - n) % 8:
+    if not data.startswith(MAGIC):
+        raise ValueError(f"{path}: not a .btlog file (it does not start with {MAGIC.decode()})")
+    if len(data) < _HEADER + 12:
+        raise ValueError(f"{path}: not a .btlog file (too short: {len(data)} bytes)")
+    if data[len(MAGIC)] != PROTOCOL:
+        raise ValueError(f"{path}: .btlog protocol {data[len(MAGIC)]} is not the supported {PROTOCOL}")
+    (n,) = struct.unpack_from("<i", data, _HEADER)
+    start = _HEADER + 4
+    if n < 0 or start + n + 8 > len(data) or (len(data) - start - n - 8) % RECORD_SIZE:
         raise ValueError(f"{path}: not a .btlog file (XML length {n}, file size {len(data)})")
-    xml = data[4:4 + n].decode("utf-8")
-    (first,) = struct.unpack_from("<q", data, 4 + n)
-    body = data[12 + n:]
-    records = [unpack_transition(body[k:k + 8]) for k in range(0, len(body), 8)]
+    xml = data[start:start + n].decode("utf-8")
+    (first,) = struct.unpack_from("<q", data, start + n)
+    body = data[start + n + 8:]
+    records = [unpack_transition(body[k:k + RECORD_SIZE]) for k in range(0, len(body), RECORD_SIZE)]
     return xml, first, records
