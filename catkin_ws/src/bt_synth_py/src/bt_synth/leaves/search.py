@@ -104,8 +104,6 @@ class SearchCells:
         else:
             covered = cov > 0
             ny, nx = cov.shape[1], cov.shape[2]
-            fx = self.lane_width / obs.cell_size
-            fy = self.row_height / obs.cell_size
             if self._pool_rows is None:
                 self._pooling(obs, ny, nx)
             # Covered map cells summed per search cell: (rows x ny) @ covered (ny x nx) @ (nx x lanes)
@@ -320,7 +318,7 @@ class ZSearch:
 
     def _layout(self, obs):
         if self._strip is None:
-            S, Vt = obs.n_runs, obs.team_size
+            S = obs.n_runs
             order = np.argsort(np.argsort(obs.layout.home_x, kind="stable"), kind="stable")
             self._strip = np.tile(order, S)
         return self._strip
