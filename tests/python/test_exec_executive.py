@@ -222,7 +222,10 @@ def test_tree_completing_every_tick_reports_what_its_nodes_returned_not_the_idle
 def test_designed_tree_root_never_shows_idle_in_closed_loop(coop):
     scenario, library = coop
     aw = world_module()
-    tree = read_tree_file(TOP / "results/demo/coop_search_mcts_qpso_seed1.xml", library.catalogue)
+    # Like a designed tree: a branch that completes (Hold at top speed), otherwise Accelerate.
+    tree = read_tree_text('<root BTCPP_format="4"><BehaviorTree ID="Designed"><ReactiveFallback>'
+                          '<ReactiveSequence><Inverter><BelowMaxVelocity/></Inverter><Hold/></ReactiveSequence>'
+                          '<Accelerate/></ReactiveFallback></BehaviorTree></root>', library.catalogue)
     red, view = make_executive(coop, tree=tree)
     batch = aw.Batch(str(scenario.path), [1], dt=0.05)
     roots = []
@@ -235,7 +238,7 @@ def test_designed_tree_root_never_shows_idle_in_closed_loop(coop):
         batch.step(20)
     roots = np.array(roots)
     assert (roots != 0).all()
-    assert (roots == SUCCESS).any()                      # Accelerate at max speed completes the tree
+    assert (roots == SUCCESS).any()                      # at top speed the Hold branch completes the tree
 
 
 def test_vehicle_not_ticked_repeats_the_statuses_of_its_last_tick(coop):
