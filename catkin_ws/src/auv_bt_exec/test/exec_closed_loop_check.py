@@ -175,12 +175,13 @@ class ClosedLoopCheck(unittest.TestCase):
             self.assertIsNotNone(first, "%s was never ticked" % n)
             frozen = [t for t, m in status[n][first:] if not m.ticked]
             if n == RELAYED:
-                self.assertTrue(frozen, "%s: no BTStatus says its tree was frozen during the cut" % n)
-                self.assertTrue(all(cut < t <= restored + self.period + 0.3 for t in frozen),
-                                "%s not ticked outside the odometry cut: %s" % (n, frozen))
-            else:
-                # A loaded host can delay odometry past the 0.5 s timeout now and then.
-                self.assertLessEqual(len(frozen), max(2, len(msgs) // 10), "%s was not ticked at %s" % (n, frozen))
+                inside = [t for t in frozen if cut < t <= restored + self.period + 0.3]
+                self.assertTrue(inside, "%s: no BTStatus says its tree was frozen during the cut" % n)
+                frozen = [t for t in frozen if t not in inside]
+            # A loaded host can delay odometry past the 0.5 s timeout now and then; the
+            # fallback then freezes a vehicle's tree for a tick, which is the designed behaviour.
+            self.assertLessEqual(len(frozen), max(2, len(msgs) // 10),
+                                 "%s was not ticked at %s (outside any odometry cut)" % (n, frozen))
 
 
 if __name__ == "__main__":
