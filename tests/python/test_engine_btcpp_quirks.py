@@ -148,7 +148,7 @@ def test_btcpp_timeout_with_zero_msec_never_times_out(btcpp):
             f'<root BTCPP_format="4"><BehaviorTree ID="M"><Timeout msec="{msec}"><Busy/>'
             '</Timeout></BehaviorTree></root>')
         tree.tick_exactly_once()
-        time.sleep(0.02)
+        time.sleep(0.25)            # BT.CPP's timer thread fires after 1 ms; wide margin for a loaded host
         statuses[msec] = tree.tick_exactly_once()
     assert statuses[0] == bt.NodeStatus.RUNNING
     assert statuses[1] == bt.NodeStatus.FAILURE
