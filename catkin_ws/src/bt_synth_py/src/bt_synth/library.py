@@ -591,6 +591,19 @@ class _LibraryReader:
             return None
         return self._soft(lambda: self.identifier(id_node, what, GROUP_ID), None)
 
+    def _declare_entry(self, item: yaml.Node, kind: str, declared: dict[str, int]) -> tuple[str | None, str]:
+        """Peek at a group/subtask entry's id, refuse a duplicate, record its line.
+
+        Returns the id (None if absent or bad) and how messages name the entry.
+        """
+        entry_id = self._peek_id(item, f"{kind} id")
+        if entry_id is not None:
+            id_node = _mapping_value(item, "id")
+            if entry_id in declared:
+                self.fail(f"duplicate {kind} id '{entry_id}' (first at line {declared[entry_id]})", id_node)
+            declared[entry_id] = _line(id_node)
+        return entry_id, (f"{kind} '{entry_id}'" if entry_id else kind)
+
     def _groups(self, node: yaml.Node, leaves: dict[str, NodeSpec]) -> dict[str, Group]:
         groups: dict[str, Group] = {}
         items = self.sequence(node, "groups")
@@ -598,14 +611,7 @@ class _LibraryReader:
             self.fail("groups: the library declares no groups", node)
         for item in items:
             try:
-                group_id = self._peek_id(item, "group id")
-                what = f"group '{group_id}'" if group_id else "group"
-                if group_id is not None:
-                    id_node = _mapping_value(item, "id")
-                    if group_id in self.declared_groups:
-                        self.fail(f"duplicate group id '{group_id}' (first at line "
-                                  f"{self.declared_groups[group_id]})", id_node)
-                    self.declared_groups[group_id] = _line(id_node)
+                group_id, what = self._declare_entry(item, "group", self.declared_groups)
                 keys = self.mapping(item, what, GROUP_KEYS_REQUIRED, GROUP_KEYS_OPTIONAL)
                 if group_id is None:
                     continue
@@ -656,14 +662,7 @@ class _LibraryReader:
             self.fail("subtasks: the library declares no subtasks", node)
         for item in items:
             try:
-                subtask_id = self._peek_id(item, "subtask id")
-                what = f"subtask '{subtask_id}'" if subtask_id else "subtask"
-                if subtask_id is not None:
-                    id_node = _mapping_value(item, "id")
-                    if subtask_id in declared:
-                        self.fail(f"duplicate subtask id '{subtask_id}' (first at line "
-                                  f"{declared[subtask_id]})", id_node)
-                    declared[subtask_id] = _line(id_node)
+                subtask_id, what = self._declare_entry(item, "subtask", declared)
                 keys = self.mapping(item, what, SUBTASK_KEYS_REQUIRED, SUBTASK_KEYS_OPTIONAL)
                 if subtask_id is None:
                     continue
