@@ -7,8 +7,11 @@ set -euo pipefail
 top=$(cd "$(dirname "$0")/.." && pwd)
 cd "$top"
 
+# Every command and Python module the scripts, launch files and tests use comes from one of these
+# or from a package they depend on; tests/python/test_setup_packages.py checks that from the code.
 apt_packages=(
-  ros-base-dev catkin python3-rostest python3-rosbag python3-roslaunch
+  ros-base-dev catkin rosbash python3-rostest python3-rosbag python3-roslaunch python3-rospy
+  python3-rosgraph python3-std-msgs python3-catkin-pkg
   libnav-msgs-dev libgeometry-msgs-dev libvisualization-msgs-dev libsensor-msgs-dev
   libros-rosgraph-msgs-dev libstd-srvs-dev
   python3-nav-msgs python3-geometry-msgs python3-sensor-msgs python3-visualization-msgs
