@@ -164,10 +164,9 @@ def test_wrong_value_types_are_rejected_one_message_per_value():
     ]
 
 
-def test_empty_groups_and_subtasks_without_groups_are_rejected():
+def test_groups_without_actions_and_subtasks_without_groups_are_rejected_groups_without_conditions_are_not():
     assert errors_of("empty_group.yaml") == [
         "empty_group.yaml:15: group 'chase' is empty: it needs at least one action",
-        "empty_group.yaml:17: group 'idle' is empty: it needs at least one condition",
         "empty_group.yaml:22: subtask 'PT' has no groups",
     ]
 
@@ -204,7 +203,7 @@ def test_a_single_problem_is_a_plain_input_error_and_several_are_input_errors():
     ("", "<library>:1: library is empty"),
     ("- a\n- b\n", "<library>:1: library must be a mapping, got a list"),
     ("t_c: 0.01\n", "<library>:1: library: missing required keys 'conditions', 'actions', "
-                    "'safety_conditions', 'groups', 'subtasks'"),
+                    "'safety_conditions'"),
     ("a: 1\n---\nb: 2\n", "<library>:2: YAML syntax error: expected a single document in the stream, "
                            "but found another document"),
 ])
@@ -343,3 +342,18 @@ def test_default_library_has_the_table_2_groups_and_the_fig_8_checks(default):
 def test_every_default_leaf_belongs_to_a_group(default):
     grouped = {i for g in default.groups.values() for i in g.conditions + g.actions}
     assert grouped == {s.id for s in default.catalogue.custom}
+
+
+def test_a_library_without_groups_and_subtasks_loads_and_only_the_flat_grammar_accepts_it():
+    from bt_synth.search.grammar import IMPLICIT_SUBTASK, Grammar, GrammarConfig
+    text = ("t_c: 0.01\nconditions:\n  - {id: Near, description: near, judgment_time: 1.0}\n"
+            "actions:\n  - {id: Chase, description: chase, execution_time: 1.0, needs_safety: false}\n"
+            "safety_conditions: []\n")
+    library = parse_library(text)
+    assert library.groups == {} and library.subtasks == {}
+    grammar = Grammar(library, config=GrammarConfig(grouped=False))
+    assert grammar.subtasks == (IMPLICIT_SUBTASK,)
+    with pytest.raises(InputError, match="declares no groups and subtasks"):
+        Grammar(library)
+    with pytest.raises(InputError, match="groups are declared but no subtasks use them"):
+        parse_library(text + "groups:\n  - {id: g, conditions: [], actions: [Chase]}\n")

@@ -110,3 +110,66 @@ def test_results_of_other_evaluators_are_converted_and_nan_is_refused():
 def test_a_budget_below_one_is_refused():
     with pytest.raises(ValueError):
         EvaluationBudget(Counting(), 0)
+
+
+class Batching(Counting):
+    """`Counting` with an evaluate_many that records the batches it was handed."""
+
+    def __init__(self):
+        super().__init__()
+        self.batches = []
+
+    def evaluate_many(self, trees):
+        self.batches.append([t.canonical() for t in trees])
+        return [self.evaluate(t) for t in trees]
+
+
+def batch_of(*speeds):
+    return [tree("Go", s) for s in speeds]
+
+
+def test_evaluate_many_charges_caches_and_records_as_evaluate_in_order_would():
+    speeds = ("2.0", "1.0", "2.0", "5.0", "1.0", "3.0", "4.0", "6.0")
+    sequential = EvaluationBudget(Counting(), 6)
+    expected = []
+    for t in batch_of(*speeds):
+        try:
+            expected.append(sequential.evaluate(t))
+        except BudgetExhausted:
+            expected.append(None)
+    batched = EvaluationBudget(Batching(), 6)
+    batched.evaluate(tree("Go", "3.0"))                     # already known before the batch
+    sequential_pre = EvaluationBudget(Counting(), 6)
+    sequential_pre.evaluate(tree("Go", "3.0"))
+    expected_pre = []
+    for t in batch_of(*speeds):
+        try:
+            expected_pre.append(sequential_pre.evaluate(t))
+        except BudgetExhausted:
+            expected_pre.append(None)
+    got = batched.evaluate_many(batch_of(*speeds))
+    assert [None if e is None else e.f for e in got] == [None if e is None else e.f for e in expected_pre]
+    assert batched.used == sequential_pre.used == 6 and batched.cache_hits == sequential_pre.cache_hits
+    assert [(p.evaluations, p.best_f, p.f) for p in batched.record] == \
+        [(p.evaluations, p.best_f, p.f) for p in sequential_pre.record]
+    assert batched._evaluate.__self__.batches == [[tree("Go", s).canonical() for s in ("2.0", "1.0", "5.0",
+                                                                                       "4.0", "6.0")]]
+    assert expected[-1] is not None and got[-1] is not None       # 6 distinct fit the fresh budget of 6
+
+
+def test_evaluate_many_answers_none_beyond_the_budget_and_never_calls_the_evaluator_for_them():
+    evaluator = Batching()
+    budget = EvaluationBudget(evaluator, 2)
+    got = budget.evaluate_many(batch_of("1.0", "2.0", "3.0", "1.0"))
+    assert [None if e is None else e.f for e in got] == [1.0, 2.0, None, 1.0]
+    assert budget.used == 2 and budget.exhausted and len(evaluator.calls) == 2
+    assert budget.evaluate_many(batch_of("4.0")) == [None]
+
+
+def test_evaluate_many_without_a_batch_evaluator_evaluates_one_by_one():
+    evaluator = Counting()
+    budget = EvaluationBudget(evaluator, 10)
+    got = budget.evaluate_many(batch_of("1.0", "1.0", "2.0"))
+    assert [e.f for e in got] == [1.0, 1.0, 2.0] and evaluator.calls == [tree("Go", s).canonical()
+                                                                         for s in ("1.0", "2.0")]
+    assert budget.cache_hits == 1

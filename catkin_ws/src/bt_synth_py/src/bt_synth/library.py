@@ -25,6 +25,10 @@ Design choices:
   failing means the way ahead is clear, used as `Inverter(ObstacleAhead)`).
   `Library.safety_conditions` maps each such condition to the status that
   makes it a guard ("success" or "failure"); the analysis reads it.
+- Groups and subtasks are what pre-grouped search needs, and only that: a
+  library for the flat algorithms (No-Group, GP, flat random search) may
+  leave both out, and a group may have no conditions (a default branch,
+  "otherwise do this").
 """
 
 from __future__ import annotations
@@ -54,8 +58,8 @@ RESERVED_PORT_NAMES = frozenset({"name", "ID"})
 PORT_DIRECTIONS = ("input", "output", "inout")
 NUMERIC_TYPES = ("int", "unsigned", "double")
 
-TOP_KEYS_REQUIRED = ("t_c", "conditions", "actions", "safety_conditions", "groups", "subtasks")
-TOP_KEYS_OPTIONAL = ("name", "description", "reference_trees")
+TOP_KEYS_REQUIRED = ("t_c", "conditions", "actions", "safety_conditions")
+TOP_KEYS_OPTIONAL = ("groups", "subtasks", "name", "description", "reference_trees")
 CONDITION_KEYS_REQUIRED = ("id", "description", "judgment_time")
 CONDITION_KEYS_OPTIONAL = ("ports", "safety")
 ACTION_KEYS_REQUIRED = ("id", "description", "execution_time", "needs_safety")
@@ -71,7 +75,7 @@ SAFETY_KEYS_REQUIRED = ("id", "safe_when")
 
 @dataclass(frozen=True)
 class Group:
-    """A pre-group g = [a_g, c_g]: actions and the conditions that may gate them."""
+    """A pre-group g = [a_g, c_g]: actions and the conditions that may gate them (possibly none)."""
 
     id: str
     conditions: tuple[str, ...]
@@ -317,8 +321,16 @@ class _LibraryReader:
                     leaves[spec.id] = spec
 
         safety = self._soft(lambda: self._safety(top["safety_conditions"][1], leaves, safety_flags), {})
-        groups = self._soft(lambda: self._groups(top["groups"][1], leaves), {})
-        subtasks = self._soft(lambda: self._subtasks(top["subtasks"][1], groups), {})
+        groups: dict[str, Group] = {}
+        subtasks: dict[str, Subtask] = {}
+        if "groups" in top:
+            groups = self._soft(lambda: self._groups(top["groups"][1], leaves), {})
+        if "subtasks" in top:
+            subtasks = self._soft(lambda: self._subtasks(top["subtasks"][1], groups), {})
+        elif "groups" in top:
+            self.error("groups are declared but no subtasks use them: add 'subtasks'", top["groups"][0])
+        if "subtasks" in top and "groups" not in top:
+            self.error("subtasks need groups: add 'groups'", top["subtasks"][0])
         references: dict[str, Path] = {}
         if "reference_trees" in top:
             references = self._soft(lambda: self._references(top["reference_trees"][1]), {})
@@ -622,7 +634,8 @@ class _LibraryReader:
                 ok = True
                 for key, category in (("conditions", CONDITION), ("actions", ACTION)):
                     try:
-                        members[key] = self._members(keys[key][1], category, leaves, what, key)
+                        members[key] = self._members(keys[key][1], category, leaves, what, key,
+                                                     allow_empty=category == CONDITION)
                     except _Abort:
                         ok = False
                 if not ok:
@@ -635,9 +648,9 @@ class _LibraryReader:
         return groups
 
     def _members(self, node: yaml.Node, category: str, leaves: dict[str, NodeSpec],
-                 what: str, key: str) -> tuple[str, ...]:
+                 what: str, key: str, *, allow_empty: bool = False) -> tuple[str, ...]:
         items = self.sequence(node, f"{what}: {key}")
-        if not items:
+        if not items and not allow_empty:
             self.fail(f"{what} is empty: it needs at least one {category}", node)
         ids: list[str] = []
         ok = True

@@ -14,11 +14,23 @@ directly; it calls `EvaluationBudget.evaluate(tree)`, which
   so far and the normalised income of the tree that has it, with the time
   spent (all of it, and the part inside the evaluator).
 
+`evaluate_many(trees)` is the batched form (an algorithm's ask/tell step: a
+swarm generation, a batch of MCTS simulations, a GP generation): it charges,
+caches and records exactly as `evaluate` called on each tree in order would,
+cached and repeated trees free, but hands the distinct uncached trees to the
+evaluator's own `evaluate_many` in one call when it has one (a population
+evaluated in one batch world), else to `evaluate` one by one. A tree beyond
+the remaining budget is answered None instead of raising mid-batch, so the
+caller keeps every answer that was paid for.
+
 The evaluator is anything with `evaluate(tree) -> result` whose result has
 `f` (float, -inf when unsafe), `reward` (f mapped to [0, 1] for MCTS
 statistics, unsafe -> 0; DESIGN §6), `safe` and optionally `income`
-(f / f_manual) and `components` (a mapping for reports). `Evaluation` is
-the project's own form of it; `Evaluation.of` converts any such result.
+(f / f_manual), `components` (a mapping for reports) and `reached` (the
+names of the named nodes the evaluation ticked, None when the evaluator
+does not say; search uses it to tell a subtree that ran from one that was
+shadowed). `Evaluation` is the project's own form of it; `Evaluation.of`
+converts any such result.
 
 Ranking uses f with -inf kept (an unsafe tree is never preferred to a safe
 one); ties keep the tree found first, so the record is reproducible.
@@ -47,6 +59,7 @@ class Evaluation:
     safe: bool
     income: float | None = None
     components: Mapping[str, Any] = field(default_factory=dict)
+    reached: frozenset[str] | None = None
 
     @staticmethod
     def of(result: Any) -> "Evaluation":
@@ -58,8 +71,14 @@ class Evaluation:
             raise ValueError("an evaluator returned NaN")
         income = getattr(result, "income", None)
         components = getattr(result, "components", None) or {}
+        reached = getattr(result, "reached", None)
         return Evaluation(f=f, reward=min(max(reward, 0.0), 1.0), safe=bool(result.safe),
-                          income=None if income is None else float(income), components=dict(components))
+                          income=None if income is None else float(income), components=dict(components),
+                          reached=None if reached is None else frozenset(reached))
+
+    def ran(self, name: str) -> bool:
+        """Whether the node named `name` was ticked (True when the evaluator does not report it)."""
+        return self.reached is None or name in self.reached
 
 
 class TreeEvaluator(Protocol):
@@ -90,6 +109,7 @@ class EvaluationBudget:
         if limit < 1:
             raise ValueError("the evaluation budget must be at least 1")
         self._evaluate = evaluator.evaluate if hasattr(evaluator, "evaluate") else evaluator
+        self._evaluate_many = getattr(evaluator, "evaluate_many", None)
         self.limit = int(limit)
         self.clock = clock
         self.used = 0
@@ -125,11 +145,48 @@ class EvaluationBudget:
         start = self.clock()
         result = Evaluation.of(self._evaluate(tree))
         self.fitness_seconds += self.clock() - start
+        return self._charge(key, tree, result)
+
+    def _charge(self, key: str, tree: BehaviorTree, result: Evaluation) -> Evaluation:
         self._cache[key] = result
         if self.best is None or result.f > self.best.f:
             self.best, self.best_tree = result, tree
         self.record.append(RecordPoint(self.used, self.best.f, self.best.income, result.f, self.elapsed))
         return result
+
+    def evaluate_many(self, trees) -> list[Evaluation | None]:
+        """`evaluate` for each tree in order, the new ones in one batch (see the module docstring)."""
+        trees = list(trees)
+        keys = [tree.canonical() for tree in trees]
+        fresh: dict[str, BehaviorTree] = {}           # key -> first tree with it, in order
+        for key, tree in zip(keys, trees):
+            if key not in self._cache and key not in fresh and len(fresh) < self.remaining:
+                fresh[key] = tree
+        if fresh:
+            batch = list(fresh.values())
+            start = self.clock()
+            if self._evaluate_many is not None:
+                results = list(self._evaluate_many(batch))
+                if len(results) != len(batch):
+                    raise ValueError(f"evaluate_many answered {len(results)} results for {len(batch)} trees")
+            else:
+                results = [self._evaluate(tree) for tree in batch]
+            # the batch's time is shared evenly, so the record's clock stays monotone
+            share = (self.clock() - start) / len(batch)
+            answers = dict(zip(fresh, (Evaluation.of(r) for r in results)))
+        out: list[Evaluation | None] = []
+        for key, tree in zip(keys, trees):
+            cached = self._cache.get(key)
+            if cached is not None:
+                self.cache_hits += 1
+                out.append(cached)
+            elif key in fresh:
+                self.used += 1
+                self.fitness_seconds += share
+                out.append(self._charge(key, tree, answers[key]))
+            else:
+                out.append(None)                      # beyond the budget
+        return out
 
     @property
     def search_seconds(self) -> float:

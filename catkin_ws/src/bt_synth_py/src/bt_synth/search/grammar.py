@@ -42,6 +42,14 @@ Shape of the nodes written (DESIGN §4 semantics):
   search tuned (`TunablePort`). Equal choices give byte-equal XML and
   equal cache keys.
 
+Limits: `GrammarConfig.max_branches` and `max_conditions` are derived from
+the library unless given (`derived_limits`: as many conditions as a group
+holds, up to 3; one branch more than a subtask has groups, 3 to 6), so the
+grammar admits the answers a library's groups describe. A library without
+groups and subtasks has one implicit subtask (`Main`) for the flat grammar;
+the grouped grammar refuses it with a message naming the flat algorithms.
+A group without conditions gives bare-action branches (a default branch).
+
 Leaves that search cannot instantiate are left out and reported in
 `Grammar.excluded`: a required port with no default is given the middle of
 its bounds when it has bounds; without bounds (e.g. `GoTo`'s waypoint) no
@@ -173,19 +181,52 @@ class TunablePort:
 
 @dataclass(frozen=True)
 class GrammarConfig:
-    """Limits and shape of the subtrees (see the module docstring)."""
+    """Limits and shape of the subtrees (see the module docstring).
+
+    `max_branches` (branches of one subtask's subtree) and `max_conditions`
+    (conditions of one branch) default to None: derived from the library
+    (`derived_limits`), so that the grammar admits what the library's
+    groups can say. A number given here overrides the library.
+    """
 
     grouped: bool = True
-    max_branches: int = 3
-    max_conditions: int = 2
+    max_branches: int | None = None
+    max_conditions: int | None = None
     reactive: bool = True
     inverters: bool = True
 
     def __post_init__(self) -> None:
-        if self.max_branches < 1:
+        if self.max_branches is not None and self.max_branches < 1:
             raise ValueError("max_branches must be at least 1")
-        if self.max_conditions < 0:
+        if self.max_conditions is not None and self.max_conditions < 0:
             raise ValueError("max_conditions must not be negative")
+
+
+MAX_DERIVED_CONDITIONS = 3
+MAX_DERIVED_BRANCHES = 6
+MIN_DERIVED_BRANCHES = 3
+
+
+def derived_limits(library: Library, grouped: bool) -> tuple[int, int]:
+    """(max_branches, max_conditions) a library's structure calls for.
+
+    Conditions: as many as the largest group has (grouped) or the library
+    has (flat), at most 3 — a branch gated by more is rare and costly to
+    search. Branches: one more than the largest subtask has groups, so a
+    subtree can use every group and still add a default branch, at least 3
+    and at most 6.
+    """
+    if grouped and library.groups:
+        conditions = max(len(g.conditions) for g in library.groups.values())
+        branches = max((len(t.groups) for t in library.subtasks.values()), default=1) + 1
+    else:
+        conditions = len(library.conditions)
+        branches = MIN_DERIVED_BRANCHES
+    return (min(max(branches, MIN_DERIVED_BRANCHES), MAX_DERIVED_BRANCHES),
+            min(conditions, MAX_DERIVED_CONDITIONS))
+
+
+IMPLICIT_SUBTASK = "Main"
 
 
 class Grammar:
@@ -194,17 +235,28 @@ class Grammar:
     def __init__(self, library: Library, *, config: GrammarConfig | None = None,
                  subtasks: Iterable[str] | None = None):
         self.library = library
-        self.config = config or GrammarConfig()
-        self.catalogue = library.catalogue
+        config = config or GrammarConfig()
         where = str(library.path) if library.path else "<library>"
+        if config.grouped and not library.subtasks:
+            raise InputError("the library declares no groups and subtasks, which pre-grouped search needs; "
+                             "use an algorithm that ignores them (no-group, gp, random-flat)", where)
+        branches, conditions = derived_limits(library, config.grouped)
+        self.config = replace(config,
+                              max_branches=branches if config.max_branches is None else config.max_branches,
+                              max_conditions=conditions if config.max_conditions is None else config.max_conditions)
+        self.catalogue = library.catalogue
         self.excluded: tuple[tuple[str, str], ...] = ()
         variants, excluded = self._variants()
         self.excluded = tuple(excluded)
-        self.subtasks: tuple[str, ...] = tuple(subtasks) if subtasks is not None else tuple(library.subtasks)
+        if subtasks is not None:
+            self.subtasks: tuple[str, ...] = tuple(subtasks)
+        else:
+            self.subtasks = tuple(library.subtasks) or (IMPLICIT_SUBTASK,)
         self._pools: dict[str, tuple[Pool, ...]] = {}
         self.notes: list[str] = [f"leaf {leaf} is not used by search: {why}" for leaf, why in excluded]
         for subtask_id in self.subtasks:
-            if subtask_id not in library.subtasks:
+            if subtask_id not in library.subtasks and not (subtask_id == IMPLICIT_SUBTASK and
+                                                           not library.subtasks and not config.grouped):
                 raise InputError(f"the library has no subtask '{subtask_id}'", where)
             if self.config.grouped:
                 pools = []
@@ -223,8 +275,9 @@ class Grammar:
                 if not pools[0].actions:
                     pools = []
             if not pools:
+                line = library.subtasks[subtask_id].line if subtask_id in library.subtasks else None
                 raise InputError(f"subtask '{subtask_id}' has no group with an action search can use",
-                                 where, library.subtasks[subtask_id].line)
+                                 where, line)
             self._pools[subtask_id] = tuple(pools)
         self._ports_of_leaf: dict[str, tuple[TunablePort, ...]] = {}
         for spec in library.conditions + library.actions:
