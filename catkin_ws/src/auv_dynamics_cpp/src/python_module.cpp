@@ -103,6 +103,7 @@ py::dict scenarioDict(const Scenario& s) {
   ve["rudder_max"] = s.vehicle.rudder_max;
   ve["actuator_tau"] = s.vehicle.actuator_tau;
   ve["max_depth_rate"] = s.vehicle.max_depth_rate;
+  ve["max_depth"] = s.vehicle.max_depth;
   d["vehicle"] = ve;
   py::dict ra;
   ra["position_sigma"] = s.randomize.position_sigma;

@@ -1,5 +1,6 @@
 #include "auv_dynamics_cpp/scenario.hpp"
 
+#include <yaml-cpp/depthguard.h>
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
@@ -125,14 +126,56 @@ class MapReader {
   bool empty_ = false;
 };
 
-void requirePositive(const MapReader& r, const std::string& key, double v) {
-  if (!(v > 0.0)) r.fail(r.at(key), "must be > 0 (got " + std::to_string(v) + ")");
+// Every numeric field has a range (scenarios/FORMAT.md lists them): finite, and bounded so that
+// no product or quotient the world computes from them (steps per period, cells, energy per step)
+// can overflow, divide by zero or turn into NaN.
+constexpr double kMaxCoordinate = 1e7;  // m, area corners, obstacle centres (10,000 km)
+constexpr double kMaxLength = 1e6;      // m, ranges, radii, cell size, sigmas
+constexpr double kMaxDuration = 1e6;    // s, time budget, dwell, reload, revisit, command timeout
+constexpr double kMaxPeriod = 3600.0;   // s, sample and update periods
+constexpr double kMaxGain = 1e6;        // PID gains
+constexpr double kMaxSpeed = 100.0;     // m/s
+constexpr std::size_t kMaxTeams = 16;
+constexpr std::size_t kMaxObstacles = 10000;
+constexpr std::size_t kMaxVehicles = 4096;
+
+struct Range {
+  double lo, hi;
+  bool lo_open = false;  // (lo, hi] instead of [lo, hi]
+};
+constexpr Range kPositiveLength{0.0, kMaxLength, true};
+constexpr Range kLength{0.0, kMaxLength};
+constexpr Range kDuration{0.0, kMaxDuration};
+constexpr Range kPeriod{0.0, kMaxPeriod, true};
+constexpr Range kUnit{0.0, 1.0};
+
+std::string fmt(double v) {
+  std::ostringstream o;
+  o << v;
+  return o.str();
 }
-void requireNonNegative(const MapReader& r, const std::string& key, double v) {
-  if (!(v >= 0.0)) r.fail(r.at(key), "must be >= 0 (got " + std::to_string(v) + ")");
+
+void requireIn(const MapReader& r, const std::string& key, double v, Range range) {
+  const bool low_ok = range.lo_open ? v > range.lo : v >= range.lo;
+  if (!(low_ok && v <= range.hi))
+    r.fail(r.at(key), "must be in " + std::string(range.lo_open ? "(" : "[") + fmt(range.lo) + ", " +
+                          fmt(range.hi) + "] (got " + fmt(v) + ")");
 }
-void requireUnit(const MapReader& r, const std::string& key, double v) {
-  if (!(v >= 0.0 && v <= 1.0)) r.fail(r.at(key), "must be in [0, 1] (got " + std::to_string(v) + ")");
+double ranged(MapReader& r, const std::string& key, double def, Range range) {
+  const double v = r.number(key, def);
+  requireIn(r, key, v, range);
+  return v;
+}
+double rangedRequired(MapReader& r, const std::string& key, Range range) {
+  const double v = r.number(key);
+  requireIn(r, key, v, range);
+  return v;
+}
+long long rangedInteger(MapReader& r, const std::string& key, long long def, long long lo, long long hi) {
+  const long long v = r.integer(key, def);
+  if (v < lo || v > hi) r.fail(r.at(key), "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) +
+                                              "] (got " + std::to_string(v) + ")");
+  return v;
 }
 
 PidGains readGains(MapReader& parent, const std::string& key, const PidGains& def) {
@@ -142,9 +185,9 @@ PidGains readGains(MapReader& parent, const std::string& key, const PidGains& de
   }
   MapReader r(parent.get(key), parent.at(key), parent.file());
   PidGains g;
-  g.kp = r.number("kp", def.kp);
-  g.ki = r.number("ki", def.ki);
-  g.kd = r.number("kd", def.kd);
+  g.kp = ranged(r, "kp", def.kp, {0.0, kMaxGain});
+  g.ki = ranged(r, "ki", def.ki, {0.0, kMaxGain});
+  g.kd = ranged(r, "kd", def.kd, {0.0, kMaxGain});
   r.finish();
   return g;
 }
@@ -169,19 +212,17 @@ Scenario parseNode(const YAML::Node& root, const std::string& file) {
     if (seed < 0) top.fail("seed", "must be >= 0");
     s.seed = static_cast<std::uint64_t>(seed);
   }
-  s.time_budget = top.number("time_budget");
-  requirePositive(top, "time_budget", s.time_budget);
-  s.dt = top.number("dt", 0.02);
-  requirePositive(top, "dt", s.dt);
-  if (s.dt > 1.0) top.fail("dt", "must be <= 1 s (got " + std::to_string(s.dt) + ")");
+  s.time_budget = rangedRequired(top, "time_budget", {0.0, kMaxDuration, true});
+  s.dt = ranged(top, "dt", 0.02, {kMinDt, kMaxDt});
 
   {  // area
     if (!top.has("area")) top.fail("area", "missing required field");
     MapReader r(top.get("area"), "area", file);
-    s.area.x_min = r.number("x_min");
-    s.area.x_max = r.number("x_max");
-    s.area.y_min = r.number("y_min");
-    s.area.y_max = r.number("y_max");
+    const Range coordinate{-kMaxCoordinate, kMaxCoordinate};
+    s.area.x_min = rangedRequired(r, "x_min", coordinate);
+    s.area.x_max = rangedRequired(r, "x_max", coordinate);
+    s.area.y_min = rangedRequired(r, "y_min", coordinate);
+    s.area.y_max = rangedRequired(r, "y_max", coordinate);
     r.finish();
     if (!(s.area.x_max > s.area.x_min)) r.fail("area.x_max", "must be greater than area.x_min");
     if (!(s.area.y_max > s.area.y_min)) r.fail("area.y_max", "must be greater than area.y_min");
@@ -190,15 +231,15 @@ Scenario parseNode(const YAML::Node& root, const std::string& file) {
   if (top.has("obstacles")) {  // obstacles
     const YAML::Node list = top.get("obstacles");
     if (!list.IsSequence()) top.fail("obstacles", "expected a list, got " + nodeKindName(list));
+    if (list.size() > kMaxObstacles) top.fail("obstacles", "more than " + std::to_string(kMaxObstacles) + " obstacles");
     for (std::size_t i = 0; i < list.size(); ++i) {
       const std::string p = "obstacles[" + std::to_string(i) + "]";
       MapReader r(list[i], p, file);
       ObstacleSpec o;
-      o.x = r.number("x");
-      o.y = r.number("y");
-      o.radius = r.number("radius");
+      o.x = rangedRequired(r, "x", {-kMaxCoordinate, kMaxCoordinate});
+      o.y = rangedRequired(r, "y", {-kMaxCoordinate, kMaxCoordinate});
+      o.radius = rangedRequired(r, "radius", kPositiveLength);
       r.finish();
-      requirePositive(r, "radius", o.radius);
       s.obstacles.push_back(o);
     }
   } else {
@@ -208,52 +249,34 @@ Scenario parseNode(const YAML::Node& root, const std::string& file) {
   {  // sensors
     MapReader r(top.get("sensors"), "sensors", file, true);
     auto& p = s.sensors;
-    p.sonar_range = r.number("sonar_range", p.sonar_range);
-    requireNonNegative(r, "sonar_range", p.sonar_range);
-    p.detection_prob_per_s = r.number("detection_prob_per_s", p.detection_prob_per_s);
-    requireUnit(r, "detection_prob_per_s", p.detection_prob_per_s);
-    p.classification_dwell = r.number("classification_dwell", p.classification_dwell);
-    requireNonNegative(r, "classification_dwell", p.classification_dwell);
-    p.swath_half_width = r.number("swath_half_width", p.swath_half_width);
-    requireNonNegative(r, "swath_half_width", p.swath_half_width);
-    p.comms_range = r.number("comms_range", p.comms_range);
-    requireNonNegative(r, "comms_range", p.comms_range);
-    p.update_period = r.number("update_period", p.update_period);
-    requirePositive(r, "update_period", p.update_period);
-    const long long k = r.integer("max_contacts", p.max_contacts);
-    if (k < 1 || k > 1024) r.fail(r.at("max_contacts"), "must be in [1, 1024]");
-    p.max_contacts = static_cast<int>(k);
+    p.sonar_range = ranged(r, "sonar_range", p.sonar_range, kLength);
+    p.detection_prob_per_s = ranged(r, "detection_prob_per_s", p.detection_prob_per_s, kUnit);
+    p.classification_dwell = ranged(r, "classification_dwell", p.classification_dwell, kDuration);
+    p.swath_half_width = ranged(r, "swath_half_width", p.swath_half_width, kLength);
+    p.comms_range = ranged(r, "comms_range", p.comms_range, {0.0, 2.0 * kMaxCoordinate});
+    p.update_period = ranged(r, "update_period", p.update_period, kPeriod);
+    p.max_contacts = static_cast<int>(rangedInteger(r, "max_contacts", p.max_contacts, 1, 1024));
     r.finish();
   }
 
   {  // engagement
     MapReader r(top.get("engagement"), "engagement", file, true);
     auto& p = s.engagement;
-    p.strike_range = r.number("strike_range", p.strike_range);
-    requireNonNegative(r, "strike_range", p.strike_range);
-    p.hit_probability = r.number("hit_probability", p.hit_probability);
-    requireUnit(r, "hit_probability", p.hit_probability);
-    const long long c = r.integer("capacity", p.capacity);
-    if (c < 0 || c > 1000000) r.fail(r.at("capacity"), "must be in [0, 1000000]");
-    p.capacity = static_cast<int>(c);
-    p.damage = r.number("damage", p.damage);
-    requireUnit(r, "damage", p.damage);
-    p.destroy_below = r.number("destroy_below", p.destroy_below);
-    requireUnit(r, "destroy_below", p.destroy_below);
-    p.reload_time = r.number("reload_time", p.reload_time);
-    requireNonNegative(r, "reload_time", p.reload_time);
+    p.strike_range = ranged(r, "strike_range", p.strike_range, kLength);
+    p.hit_probability = ranged(r, "hit_probability", p.hit_probability, kUnit);
+    p.capacity = static_cast<int>(rangedInteger(r, "capacity", p.capacity, 0, 1000000));
+    p.damage = ranged(r, "damage", p.damage, kUnit);
+    p.destroy_below = ranged(r, "destroy_below", p.destroy_below, kUnit);
+    p.reload_time = ranged(r, "reload_time", p.reload_time, kDuration);
     r.finish();
   }
 
   {  // coverage
     MapReader r(top.get("coverage"), "coverage", file, true);
     auto& p = s.coverage;
-    p.cell_size = r.number("cell_size", p.cell_size);
-    requirePositive(r, "cell_size", p.cell_size);
-    p.update_period = r.number("update_period", p.update_period);
-    requirePositive(r, "update_period", p.update_period);
-    p.revisit_time = r.number("revisit_time", p.revisit_time);
-    requireNonNegative(r, "revisit_time", p.revisit_time);
+    p.cell_size = ranged(r, "cell_size", p.cell_size, kPositiveLength);
+    p.update_period = ranged(r, "update_period", p.update_period, kPeriod);
+    p.revisit_time = ranged(r, "revisit_time", p.revisit_time, kDuration);
     r.finish();
     const double nx = std::ceil((s.area.x_max - s.area.x_min) / p.cell_size);
     const double ny = std::ceil((s.area.y_max - s.area.y_min) / p.cell_size);
@@ -265,55 +288,37 @@ Scenario parseNode(const YAML::Node& root, const std::string& file) {
     auto& p = s.control;
     p.speed_gains = readGains(r, "speed_gains", p.speed_gains);
     p.heading_gains = readGains(r, "heading_gains", p.heading_gains);
-    p.speed_period = r.number("speed_period", p.speed_period);
-    requirePositive(r, "speed_period", p.speed_period);
-    p.heading_period = r.number("heading_period", p.heading_period);
-    requirePositive(r, "heading_period", p.heading_period);
-    p.heading_rate_lead = r.number("heading_rate_lead", p.heading_rate_lead);
-    requireNonNegative(r, "heading_rate_lead", p.heading_rate_lead);
-    p.command_timeout = r.number("command_timeout", p.command_timeout);
+    p.speed_period = ranged(r, "speed_period", p.speed_period, kPeriod);
+    p.heading_period = ranged(r, "heading_period", p.heading_period, kPeriod);
+    p.heading_rate_lead = ranged(r, "heading_rate_lead", p.heading_rate_lead, {0.0, 100.0});
+    p.command_timeout = ranged(r, "command_timeout", p.command_timeout, {-kMaxDuration, kMaxDuration});
     r.finish();
   }
 
   {  // vehicle
     MapReader r(top.get("vehicle"), "vehicle", file, true);
     auto& p = s.vehicle;
-    p.collision_radius = r.number("collision_radius", p.collision_radius);
-    requireNonNegative(r, "collision_radius", p.collision_radius);
-    p.max_speed = r.number("max_speed", p.max_speed);
-    requirePositive(r, "max_speed", p.max_speed);
-    p.energy_capacity = r.number("energy_capacity", p.energy_capacity);
-    requirePositive(r, "energy_capacity", p.energy_capacity);
-    p.hotel_power = r.number("hotel_power", p.hotel_power);
-    requireNonNegative(r, "hotel_power", p.hotel_power);
-    p.propulsion_efficiency = r.number("propulsion_efficiency", p.propulsion_efficiency);
-    requirePositive(r, "propulsion_efficiency", p.propulsion_efficiency);
-    if (p.propulsion_efficiency > 1.0) r.fail(r.at("propulsion_efficiency"), "must be in (0, 1]");
-    p.thrust_min = r.number("thrust_min", p.thrust_min);
-    p.thrust_max = r.number("thrust_max", p.thrust_max);
-    if (!(p.thrust_max > p.thrust_min)) r.fail(r.at("thrust_max"), "must be greater than thrust_min");
-    if (p.thrust_min > 0.0) r.fail(r.at("thrust_min"), "must be <= 0");
-    p.rudder_max = r.number("rudder_max", p.rudder_max);
-    requirePositive(r, "rudder_max", p.rudder_max);
-    if (p.rudder_max > 1.0) r.fail(r.at("rudder_max"), "must be <= 1 rad");
-    p.actuator_tau = r.number("actuator_tau", p.actuator_tau);
-    requirePositive(r, "actuator_tau", p.actuator_tau);
-    p.max_depth_rate = r.number("max_depth_rate", p.max_depth_rate);
-    requireNonNegative(r, "max_depth_rate", p.max_depth_rate);
+    p.collision_radius = ranged(r, "collision_radius", p.collision_radius, {0.0, 1000.0});
+    p.max_speed = ranged(r, "max_speed", p.max_speed, {0.0, kMaxSpeed, true});
+    p.energy_capacity = ranged(r, "energy_capacity", p.energy_capacity, {1.0, 1e15});
+    p.hotel_power = ranged(r, "hotel_power", p.hotel_power, {0.0, 1e9});
+    p.propulsion_efficiency = ranged(r, "propulsion_efficiency", p.propulsion_efficiency, {0.01, 1.0});
+    p.thrust_min = ranged(r, "thrust_min", p.thrust_min, {-1e6, 0.0});
+    p.thrust_max = ranged(r, "thrust_max", p.thrust_max, {0.0, 1e6, true});
+    p.rudder_max = ranged(r, "rudder_max", p.rudder_max, {0.0, 1.0, true});
+    p.actuator_tau = ranged(r, "actuator_tau", p.actuator_tau, {kMinDt, 1e4});
+    p.max_depth_rate = ranged(r, "max_depth_rate", p.max_depth_rate, {0.0, 100.0});
+    p.max_depth = ranged(r, "max_depth", p.max_depth, {0.0, 1.2e4, true});
     r.finish();
   }
 
   {  // randomize
     MapReader r(top.get("randomize"), "randomize", file, true);
     auto& p = s.randomize;
-    p.position_sigma = r.number("position_sigma", p.position_sigma);
-    requireNonNegative(r, "position_sigma", p.position_sigma);
-    p.yaw_sigma = r.number("yaw_sigma", p.yaw_sigma);
-    requireNonNegative(r, "yaw_sigma", p.yaw_sigma);
-    p.speed_sigma = r.number("speed_sigma", p.speed_sigma);
-    requireNonNegative(r, "speed_sigma", p.speed_sigma);
-    p.obstacle_sigma = r.number("obstacle_sigma", p.obstacle_sigma);
-    requireNonNegative(r, "obstacle_sigma", p.obstacle_sigma);
+    p.position_sigma = ranged(r, "position_sigma", p.position_sigma, kLength);
+    p.yaw_sigma = ranged(r, "yaw_sigma", p.yaw_sigma, {0.0, 2.0 * 3.14159265358979323846});
+    p.speed_sigma = ranged(r, "speed_sigma", p.speed_sigma, {0.0, kMaxSpeed});
+    p.obstacle_sigma = ranged(r, "obstacle_sigma", p.obstacle_sigma, kLength);
     r.finish();
   }
 
@@ -321,6 +326,7 @@ Scenario parseNode(const YAML::Node& root, const std::string& file) {
     if (!top.has("teams")) top.fail("teams", "missing required field");
     const YAML::Node teams = top.get("teams");
     if (!teams.IsMap() || teams.size() == 0) top.fail("teams", "expected a non-empty mapping of team name to team");
+    if (teams.size() > kMaxTeams) top.fail("teams", "more than " + std::to_string(kMaxTeams) + " teams");
     for (const auto& kv : teams) {
       const std::string team = kv.first.as<std::string>();
       const std::string tp = "teams." + team;
@@ -331,6 +337,8 @@ Scenario parseNode(const YAML::Node& root, const std::string& file) {
       if (!tr.has("vehicles")) tr.fail(tr.at("vehicles"), "missing required field");
       const YAML::Node list = tr.get("vehicles");
       if (!list.IsSequence() || list.size() == 0) tr.fail(tr.at("vehicles"), "expected a non-empty list");
+      if (s.vehicles.size() + list.size() > kMaxVehicles)
+        tr.fail(tr.at("vehicles"), "more than " + std::to_string(kMaxVehicles) + " vehicles in the scenario");
       tr.finish();
       for (std::size_t i = 0; i < list.size(); ++i) {
         const std::string vp = tp + ".vehicles[" + std::to_string(i) + "]";
@@ -347,23 +355,17 @@ Scenario parseNode(const YAML::Node& root, const std::string& file) {
           double val = 0.0;
           if (!st[k].IsScalar() || !YAML::convert<double>::decode(st[k], val) || !std::isfinite(val))
             r.fail(r.at("start"), "expected 3 numbers [x, y, yaw]");
+          if (k == 2 && std::fabs(val) > 100.0) r.fail(r.at("start"), "yaw must be in [-100, 100] rad");
           (k == 0 ? v.x : k == 1 ? v.y : v.yaw) = val;
         }
         v.role = r.string("role", v.role);
-        v.L = r.number("L", v.L);
-        v.max_speed = r.number("max_speed", s.vehicle.max_speed);
-        requirePositive(r, "max_speed", v.max_speed);
-        v.speed = r.number("speed", 0.0);
-        if (v.speed < 0.0 || v.speed > v.max_speed) r.fail(r.at("speed"), "must be in [0, max_speed]");
-        const long long cap = r.integer("capacity", s.engagement.capacity);
-        if (cap < 0 || cap > 1000000) r.fail(r.at("capacity"), "must be in [0, 1000000]");
-        v.capacity = static_cast<int>(cap);
-        v.survival = r.number("survival", 1.0);
-        requireUnit(r, "survival", v.survival);
-        v.depth = r.number("depth", 0.0);
-        requireNonNegative(r, "depth", v.depth);
-        v.energy = r.number("energy", 1.0);
-        requireUnit(r, "energy", v.energy);
+        v.L = ranged(r, "L", v.L, {-1e6, 1e6});
+        v.max_speed = ranged(r, "max_speed", s.vehicle.max_speed, {0.0, kMaxSpeed, true});
+        v.speed = ranged(r, "speed", 0.0, {0.0, v.max_speed});
+        v.capacity = static_cast<int>(rangedInteger(r, "capacity", s.engagement.capacity, 0, 1000000));
+        v.survival = ranged(r, "survival", 1.0, kUnit);
+        v.depth = ranged(r, "depth", 0.0, {0.0, s.vehicle.max_depth});
+        v.energy = ranged(r, "energy", 1.0, kUnit);
         r.finish();
         if (!s.area.contains(v.x, v.y)) r.fail(r.at("start"), "start position is outside the area");
         for (std::size_t k = 0; k < s.obstacles.size(); ++k) {
@@ -374,7 +376,6 @@ Scenario parseNode(const YAML::Node& root, const std::string& file) {
         s.vehicles.push_back(v);
       }
     }
-    if (s.vehicles.size() > 4096) top.fail("teams", "more than 4096 vehicles");
   }
 
   if (top.has("mission")) {  // Python-only; C++ only checks its shape
@@ -402,11 +403,25 @@ int Scenario::vehicleIndex(const std::string& n) const {
 }
 
 int stepsPerPeriod(double period, double dt) {
-  if (period <= dt * (1.0 + 1e-9)) return 1;
-  return static_cast<int>(std::lround(period / dt));
+  if (!(period > dt * (1.0 + 1e-9))) return 1;
+  const double n = std::round(period / dt);
+  // checkPeriods bounds n far below this; the clamp only keeps the cast defined for any input.
+  return n >= static_cast<double>(kMaxStepsPerPeriod) ? kMaxStepsPerPeriod : static_cast<int>(n);
 }
 
 void checkPeriods(const Scenario& s, double dt, bool sensors, bool coverage) {
+  if (!(dt >= kMinDt && dt <= kMaxDt)) {
+    std::ostringstream m;
+    m << "the physics step must be in [" << kMinDt << ", " << kMaxDt << "] s (got " << dt << ")";
+    throw ScenarioError(s.file, "dt", m.str());
+  }
+  // RK4 integrates the actuator lag stably while dt / tau stays below 2.78.
+  if (s.vehicle.actuator_tau < dt / 2.0) {
+    std::ostringstream m;
+    m << s.vehicle.actuator_tau << " s is shorter than half the physics step dt = " << dt
+      << " s (the actuator lag would be unstable)";
+    throw ScenarioError(s.file, "vehicle.actuator_tau", m.str());
+  }
   struct P {
     const char* path;
     double v;
@@ -418,6 +433,11 @@ void checkPeriods(const Scenario& s, double dt, bool sensors, bool coverage) {
   for (const auto& p : periods) {
     if (!p.on || p.v <= dt * (1.0 + 1e-9)) continue;
     const double n = p.v / dt;
+    if (n > kMaxStepsPerPeriod) {
+      std::ostringstream m;
+      m << p.v << " s is more than " << kMaxStepsPerPeriod << " physics steps of dt = " << dt << " s";
+      throw ScenarioError(s.file, p.path, m.str());
+    }
     if (std::fabs(n - std::round(n)) > 1e-6 * n) {
       std::ostringstream m;
       m << p.v << " s is not a whole multiple of the physics step dt = " << dt << " s";
@@ -426,16 +446,49 @@ void checkPeriods(const Scenario& s, double dt, bool sensors, bool coverage) {
   }
 }
 
+namespace {
+
+// Nesting and size limits of a scenario file: far above what a scenario needs (its deepest field
+// is 5 levels down), far below what would exhaust memory or the stack.
+constexpr std::size_t kMaxFileBytes = 16u << 20;
+constexpr int kMaxNesting = 64;
+
+void checkNesting(const YAML::Node& n, int depth, const std::string& label) {
+  if (!n.IsMap() && !n.IsSequence()) return;
+  if (depth > kMaxNesting) {
+    std::ostringstream m;
+    m << "line " << (n.Mark().line + 1) << ": nesting deeper than " << kMaxNesting << " levels";
+    throw ScenarioError(label, "", m.str());
+  }
+  for (const auto& item : n) {
+    if (n.IsMap()) {
+      checkNesting(item.first, depth + 1, label);
+      checkNesting(item.second, depth + 1, label);
+    } else {
+      checkNesting(item, depth + 1, label);
+    }
+  }
+}
+
+}  // namespace
+
 Scenario parseScenario(const std::string& text, const std::string& label) {
+  if (text.size() > kMaxFileBytes)
+    throw ScenarioError(label, "", "the file is larger than " + std::to_string(kMaxFileBytes >> 20) + " MiB");
   YAML::Node root;
   try {
     root = YAML::Load(text);
+  } catch (const YAML::DeepRecursion& e) {
+    std::ostringstream m;
+    m << "line " << (e.mark.line + 1) << ": nesting deeper than " << kMaxNesting << " levels";
+    throw ScenarioError(label, "", m.str());
   } catch (const YAML::ParserException& e) {
     std::ostringstream m;
     m << "line " << (e.mark.line + 1) << ", column " << (e.mark.column + 1) << ": YAML syntax error: " << e.msg;
     throw ScenarioError(label, "", m.str());
   }
   try {
+    checkNesting(root, 1, label);
     return parseNode(root, label);
   } catch (const ScenarioError&) {
     throw;

@@ -140,9 +140,10 @@ void World::reset(std::uint64_t seed) {
 
 void World::setCommand(int i, double speed, double heading, double depth) {
   VehicleState& v = veh_[i];
-  v.speed_cmd = std::min(std::max(speed, 0.0), sc_->vehicles[i].max_speed);
-  v.heading_cmd = wrapAngle(heading);
-  v.depth_cmd = std::max(depth, 0.0);
+  // A NaN part (or an infinite heading) keeps the previous set-point, so NaN never enters the state.
+  if (!std::isnan(speed)) v.speed_cmd = std::min(std::max(speed, 0.0), sc_->vehicles[i].max_speed);
+  if (std::isfinite(heading)) v.heading_cmd = wrapAngle(heading);
+  if (!std::isnan(depth)) v.depth_cmd = std::min(std::max(depth, 0.0), sc_->vehicle.max_depth);
   v.cmd_time = time();
   v.cmd_stale = false;
 }

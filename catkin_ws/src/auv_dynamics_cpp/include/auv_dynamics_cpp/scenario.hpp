@@ -86,6 +86,7 @@ struct VehicleParams {
   double rudder_max = 0.3490658503988659;  // rad (20 deg)
   double actuator_tau = 1.0;            // s
   double max_depth_rate = 0.5;          // m/s
+  double max_depth = 100.0;             // m; depth set-points are clamped to [0, max_depth]
 };
 
 struct RandomizeParams {
@@ -138,10 +139,17 @@ Scenario loadScenario(const std::string& path);
 // Same, from YAML text; `label` names the source in messages.
 Scenario parseScenario(const std::string& yaml_text, const std::string& label);
 
-// Checks that a world with physics step dt can honour the scenario's periods:
-// each period must be <= dt (then it runs every step) or a whole multiple of
-// dt. The sonar and coverage periods are only checked when those are on.
-// Throws ScenarioError naming the offending field.
+// Range of the physics step (the file's dt, or a world's own).
+constexpr double kMinDt = 1e-4;  // s
+constexpr double kMaxDt = 1.0;   // s
+// A periodic task runs at most every this many steps (far inside int).
+constexpr int kMaxStepsPerPeriod = 100000000;
+
+// Checks that a world with physics step dt can run the scenario: dt in
+// [kMinDt, kMaxDt]; each period either <= dt (then it runs every step) or a
+// whole multiple of dt of at most kMaxStepsPerPeriod steps; the actuator lag
+// at least dt / 2 (stable RK4). The sonar and coverage periods are only
+// checked when those are on. Throws ScenarioError naming the offending field.
 void checkPeriods(const Scenario& s, double dt, bool sensors = true, bool coverage = true);
 
 // Number of physics steps between two runs of a periodic task.

@@ -96,7 +96,8 @@ class World {
   void reset(std::uint64_t seed);
 
   // Sets vehicle i's set-points (speed m/s clamped to [0, max_speed], heading
-  // rad, depth m clamped >= 0) and stamps them with the current sim time.
+  // rad, depth m clamped to [0, vehicle.max_depth]; a NaN part, or an infinite
+  // heading, keeps the previous one) and stamps them with the current sim time.
   void setCommand(int i, double speed, double heading, double depth);
 
   // Advances n physics steps.

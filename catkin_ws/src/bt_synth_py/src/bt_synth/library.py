@@ -43,7 +43,7 @@ from typing import Any
 import yaml
 
 from bt_synth.errors import InputError, InputErrors
-from bt_synth.yaml_nodes import kind_of as _kind, line_of as _line, mapping_value as _mapping_value
+from bt_synth.yaml_nodes import compose_limited, kind_of as _kind, line_of as _line, mapping_value as _mapping_value
 from bt_synth.nodes import (ACTION, BUILTIN_NODES, CONDITION, PORT_TYPES, V3_ALIASES,
                             NodeCatalogue, NodeSpec, PortSpec, PortValueError, blackboard_key)
 
@@ -287,7 +287,9 @@ class _LibraryReader:
 
     def _compose(self) -> yaml.Node:
         try:
-            root = yaml.compose(self.text, Loader=yaml.SafeLoader)
+            root = compose_limited(self.text, self.where)
+        except InputError as err:
+            self.fail(err.message, err.line)
         except yaml.MarkedYAMLError as err:
             mark = err.problem_mark or err.context_mark
             problem = err.problem or err.context or "malformed YAML"

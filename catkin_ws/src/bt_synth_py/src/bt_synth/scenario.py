@@ -57,7 +57,7 @@ import yaml
 
 from bt_synth import paths
 from bt_synth.errors import InputError
-from bt_synth.yaml_nodes import kind_of as _kind, mapping_value as _mapping_get
+from bt_synth.yaml_nodes import compose_limited, kind_of as _kind, mapping_value as _mapping_get
 
 METRICS = ("search", "adversarial", "tracking", "hunting")
 
@@ -310,7 +310,7 @@ def _world_facts(world: dict) -> dict[str, Any]:
 
 def _compose(text: str, name: str) -> yaml.Node:
     try:
-        root = yaml.compose(text, Loader=yaml.SafeLoader)
+        root = compose_limited(text, name)
     except yaml.MarkedYAMLError as err:
         mark = err.problem_mark or err.context_mark
         raise InputError(f"YAML syntax error: {err.problem or err.context or 'malformed YAML'}", name,
@@ -382,6 +382,7 @@ class _MissionReader:
             physics_dt = self._number(entries["physics_dt"], "physics_dt", positive=True)
             if physics_dt > 1.0:
                 self.fail("physics_dt", "must be <= 1 s", entries["physics_dt"])
+            self._check_world_step(physics_dt, entries["physics_dt"])
         steps = control_period / physics_dt
         if abs(steps - round(steps)) > 1e-6 * steps or round(steps) < 1:
             self.fail("control_period", f"{control_period:g} s is not a whole multiple of the rollout physics "
@@ -423,6 +424,17 @@ class _MissionReader:
                        control_period=control_period, physics_dt=physics_dt, runs=runs, weights=weights,
                        library=library, overlap_penalty=overlap_penalty, target=target,
                        intercept_range=intercept_range)
+
+    def _check_world_step(self, physics_dt: float, node: yaml.Node) -> None:
+        """The C++ world must accept the rollout step (its range, the periods as whole steps): one
+        world is built at that step, so a file that validates can be evaluated."""
+        try:
+            world_module().Batch(str(self.path), 1, dt=physics_dt)
+        except (ValueError, RuntimeError) as err:
+            text = str(err)
+            prefix = f"{self.path}: "
+            self.fail("physics_dt", f"the world cannot run at this step: "
+                      f"{text[len(prefix):] if text.startswith(prefix) else text}", node)
 
     @staticmethod
     def _check_trees(library_path: Path, trees: list[Path]) -> None:

@@ -28,6 +28,7 @@ import yaml
 from bt_synth import paths
 from bt_synth.errors import InputError
 from bt_synth.groot_read import read_document_file
+from bt_synth.yaml_nodes import compose_limited
 
 TREE_SUFFIXES = (".xml",)
 YAML_SUFFIXES = (".yaml", ".yml")
@@ -79,8 +80,8 @@ def yaml_kind(path: Path) -> str:
     """'library' or 'scenario', from the top-level keys of a YAML file."""
     name = str(path)
     try:
-        with open(path, "rb") as handle:
-            data = yaml.safe_load(handle)
+        text = path.read_bytes().decode("utf-8")
+        root = compose_limited(text, name)
     except yaml.MarkedYAMLError as err:
         mark = err.problem_mark or err.context_mark
         line = mark.line + 1 if mark is not None else None
@@ -89,10 +90,12 @@ def yaml_kind(path: Path) -> str:
         raise InputError(f"malformed YAML: {err}", name) from None
     except UnicodeDecodeError:
         raise InputError("the file is not UTF-8 text", name) from None
-    if not isinstance(data, dict):
+    except OSError as err:
+        raise InputError(f"cannot read the file: {err.strerror or err}", name) from None
+    if not isinstance(root, yaml.MappingNode):
         raise InputError("expected a mapping at the top level (a library with conditions/actions or a "
                          "scenario with teams)", name, 1)
-    keys = {str(k) for k in data}
+    keys = {str(key.value) for key, _ in root.value if isinstance(key, yaml.ScalarNode)}
     is_library = any(k in keys for k in LIBRARY_KEYS)
     is_scenario = any(k in keys for k in SCENARIO_KEYS)
     if is_library and is_scenario:
