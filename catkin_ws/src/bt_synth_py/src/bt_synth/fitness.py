@@ -45,8 +45,19 @@ actually simulated. A statically unsafe tree has f = -inf whatever its
 rollouts show, so by default it is not simulated (`simulate_unsafe=False`;
 its M_r is then NaN); the CLI simulates it anyway to show what it does.
 
+Batches. `evaluate_many(trees)` gives exactly `[evaluate(t) for t in
+trees]` (the same results, the same counting, a tree repeated in the batch
+being a cache hit), but the distinct uncached trees that need a rollout
+are simulated together, up to `population` of them in one batch world of
+`population` x `runs` worlds (`Rollout`, population): the world step, its
+read-out, the other teams' trees and the tallies are then paid once per
+tick for all of them, and trees that differ only in port values tick as
+one tree. `evaluate` is a batch of one. Search hands its candidates over in
+batches for that reason; `bt_synth.parallel` spreads batches over worker
+processes.
+
 Everything is seeded: the same scenario, runs and seed give the same
-numbers bit for bit.
+numbers bit for bit, whatever the batch a tree was evaluated in.
 """
 
 from __future__ import annotations
@@ -55,6 +66,7 @@ import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Sequence
 
 import numpy as np
 
@@ -132,7 +144,7 @@ class FitnessEvaluator:
     def __init__(self, scenario: Scenario, *, runs: int | None = None, seed: int = 0,
                  library: Library | None = None, simulate_unsafe: bool = False,
                  control_period: float | None = None, physics_dt: float | None = None,
-                 time_budget: float | None = None):
+                 time_budget: float | None = None, population: int = 32):
         mission = scenario.require_mission()
         self.scenario = scenario
         self.mission = mission
@@ -142,6 +154,9 @@ class FitnessEvaluator:
         self.seed = int(seed)
         self.library = library if library is not None else load_library(mission.library)
         self.simulate_unsafe = simulate_unsafe
+        if population < 1:
+            raise ValueError("population must be at least 1")
+        self.population = int(population)
         self.control_period = control_period
         self.physics_dt = physics_dt
         self.time_budget = float(time_budget or scenario.time_budget)
@@ -163,48 +178,89 @@ class FitnessEvaluator:
 
     def evaluate(self, tree: BehaviorTree) -> Fitness:
         """The fitness of `tree` (cached by its canonical form; every call is counted)."""
-        self.evaluations += 1
-        key = tree.canonical()
-        cached = self._cache.get(key)
-        if cached is not None:
-            self.cache_hits += 1
-            return cached
-        result = self._evaluate(tree)
-        self._cache[key] = result
-        return result
+        return self.evaluate_many([tree])[0]
 
-    def _evaluate(self, tree: BehaviorTree) -> Fitness:
-        start = time.perf_counter()
+    def evaluate_many(self, trees: Sequence[BehaviorTree]) -> list[Fitness]:
+        """The fitness of each tree, equal to `[self.evaluate(t) for t in trees]` bit for bit.
+
+        Counting is the same as one `evaluate` per tree in order (a tree
+        met earlier in the same batch is a cache hit); the distinct trees
+        that need a rollout are simulated together, `population` at a time,
+        in one batch world (`Rollout`, population).
+        """
+        results: list[Fitness | None] = [None] * len(trees)
+        waiting: dict[str, list[int]] = {}
+        for i, tree in enumerate(trees):
+            self.evaluations += 1
+            key = tree.canonical()
+            cached = self._cache.get(key)
+            if cached is not None:
+                self.cache_hits += 1
+                results[i] = cached
+            elif key in waiting:
+                self.cache_hits += 1
+                waiting[key].append(i)
+            else:
+                waiting[key] = [i]
+        keys = list(waiting)
+        fresh = self._evaluate_all([trees[waiting[key][0]] for key in keys])
+        for key, fitness in zip(keys, fresh):
+            self._cache[key] = fitness
+            for i in waiting[key]:
+                results[i] = fitness
+        return results
+
+    def _evaluate_all(self, trees: list[BehaviorTree]) -> list[Fitness]:
+        """Fitness of distinct trees, not cached or counted as evaluations (rollouts are counted)."""
         mission = self.mission
-        analysis = analyze(tree, self.library)
-        T_r = float(time_benefit(analysis))
-        static_safe = bool(analysis.safe)
-        unguarded = tuple(a.label for a in analysis.unguarded)
-        if not static_safe and not self.simulate_unsafe:
-            return Fitness(M_r=math.nan, T_r=T_r, S_r=-math.inf, f=-math.inf, statically_safe=False,
-                           unsafe_runs=0, unguarded=unguarded, simulated=False,
-                           seconds=time.perf_counter() - start)
-        metrics = self.rollout(tree)
-        self.rollouts += 1
-        M_r = task_benefit(mission.metric, metrics, overlap_penalty=mission.overlap_penalty,
-                           time_budget=self.time_budget)
-        unsafe_runs = int(metrics.unsafe_runs().sum())
-        S_r = 1.0 if static_safe and unsafe_runs == 0 else -math.inf
+        out: list[Fitness | None] = [None] * len(trees)
+        simulate: list[tuple[int, float, tuple[str, ...], bool, float]] = []
+        for i, tree in enumerate(trees):
+            start = time.perf_counter()
+            analysis = analyze(tree, self.library)
+            T_r = float(time_benefit(analysis))
+            static_safe = bool(analysis.safe)
+            unguarded = tuple(a.label for a in analysis.unguarded)
+            if not static_safe and not self.simulate_unsafe:
+                out[i] = Fitness(M_r=math.nan, T_r=T_r, S_r=-math.inf, f=-math.inf, statically_safe=False,
+                                 unsafe_runs=0, unguarded=unguarded, simulated=False,
+                                 seconds=time.perf_counter() - start)
+            else:
+                simulate.append((i, T_r, unguarded, static_safe, time.perf_counter() - start))
         w = mission.weights
-        f = w.task * M_r + w.time * T_r + S_r
-        return Fitness(M_r=M_r, T_r=T_r, S_r=S_r, f=f, statically_safe=static_safe, unsafe_runs=unsafe_runs,
-                       unguarded=unguarded, metrics=metrics.summary(), simulated=True,
-                       seconds=time.perf_counter() - start)
+        for first in range(0, len(simulate), self.population):
+            chunk = simulate[first:first + self.population]
+            start = time.perf_counter()
+            all_metrics = self._rollouts([trees[i] for i, *_ in chunk])
+            share = (time.perf_counter() - start) / len(chunk)
+            self.rollouts += len(chunk)
+            for (i, T_r, unguarded, static_safe, seconds), metrics in zip(chunk, all_metrics):
+                M_r = task_benefit(mission.metric, metrics, overlap_penalty=mission.overlap_penalty,
+                                   time_budget=self.time_budget)
+                unsafe_runs = int(metrics.unsafe_runs().sum())
+                S_r = 1.0 if static_safe and unsafe_runs == 0 else -math.inf
+                f = w.task * M_r + w.time * T_r + S_r
+                out[i] = Fitness(M_r=M_r, T_r=T_r, S_r=S_r, f=f, statically_safe=static_safe,
+                                 unsafe_runs=unsafe_runs, unguarded=unguarded, metrics=metrics.summary(),
+                                 simulated=True, seconds=seconds + share)
+        return out
 
     def rollout(self, tree: BehaviorTree) -> RunMetrics:
         """Run the scenario with `tree` for the designed team (no caching, no counting)."""
+        return self._rollouts([tree])[0]
+
+    def _rollouts(self, trees: list[BehaviorTree]) -> list[RunMetrics]:
+        """The run metrics of each tree, all simulated in one batch world."""
         catalogue = self.library.catalogue
         compiled = dict(self.opponents)
-        compiled[self.mission.team] = compile_tree(tree, catalogue=catalogue, leaves=self.registry)
-        trees = {team: c.tree for team, c in compiled.items()}
-        return Rollout(self.scenario, trees, catalogue, runs=self.runs, seed=self.seed,
-                       control_period=self.control_period, physics_dt=self.physics_dt,
-                       time_budget=self.time_budget, registry=self.registry, compiled=compiled).run().metrics
+        compiled[self.mission.team] = [compile_tree(t, catalogue=catalogue, leaves=self.registry) for t in trees]
+        team_trees = {team: (c.tree if not isinstance(c, list) else [x.tree for x in c])
+                      for team, c in compiled.items()}
+        results = Rollout(self.scenario, team_trees, catalogue, runs=self.runs, seed=self.seed,
+                          control_period=self.control_period, physics_dt=self.physics_dt,
+                          time_budget=self.time_budget, registry=self.registry,
+                          compiled=compiled).run_population()
+        return [r.metrics for r in results]
 
     # -- yardstick and rewards ----------------------------------------------------------
 
@@ -213,7 +269,7 @@ class FitnessEvaluator:
         if self._manual is None:
             tree = read_tree_file(self.mission.manual_tree, self.library.catalogue)
             key = tree.canonical()
-            self._manual = self._cache.get(key) or self._evaluate(tree)
+            self._manual = self._cache.get(key) or self._evaluate_all([tree])[0]
             self._cache.setdefault(key, self._manual)
         return self._manual
 

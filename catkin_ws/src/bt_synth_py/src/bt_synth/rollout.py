@@ -32,6 +32,11 @@ Seeds. Run k of a rollout with seed K uses world seed
 `SeedSequence([K, scenario.seed]).generate_state(S)[k]`: the same (K, S)
 give the same worlds, bit for bit, and different K give unrelated worlds.
 
+Population. The designed team may run K trees at once, each on its own
+S runs of one batch world of K x S runs (`Rollout`'s class docstring):
+every tree gets the results it gets alone, bit for bit, because nothing in
+a run depends on another run of the batch.
+
 `on_tick(k, time, snapshot, teams)`, if given, is called after the trees
 have been ticked and before the world steps (plots, traces, debugging).
 
@@ -126,14 +131,19 @@ class RolloutResult:
 
 @dataclass
 class TeamRun:
-    """One team in a rollout: its tree instance, observation and world indices."""
+    """One team's trees over a block of the batch world's runs: a tree instance and its observation.
+
+    A team has one `TeamRun` per group of trees it runs (see `Rollout`): the
+    runs `runs` of the world, its columns `vehicles` in (R, V) world arrays.
+    """
 
     name: str
     team_index: int
-    vehicles: slice               # the team's columns in (S, V) world arrays
+    vehicles: slice               # the team's columns in (R, V) world arrays
+    runs: slice                   # the world runs this group ticks
     observation: Observation
     instance: object
-    strikes: np.ndarray           # (S,) strikes fired by the team, per run
+    strikes: np.ndarray           # (R,) strikes fired by the team, per world run (shared by its groups)
     hits: np.ndarray
 
 
@@ -146,10 +156,38 @@ def load_team_trees(scenario: Scenario, tree: BehaviorTree, catalogue) -> dict[s
     return trees
 
 
-class Rollout:
-    """S seeded runs of a scenario with the given trees (see the module docstring)."""
+def tree_shape(compiled) -> tuple:
+    """What two compiled trees must share to run as one instance: everything but leaf literal values.
 
-    def __init__(self, scenario: Scenario, trees: dict[str, BehaviorTree], catalogue, *, runs: int, seed: int,
+    Node types, structure, built-in parameters, SubTree scopes and blackboard
+    references; the literal values of leaf ports may differ (they become
+    per-agent values, `TreeInstance`).
+    """
+    nodes = tuple((n.id, n.kind, n.children, n.scope, n.subtree, repr(sorted(n.params.items())),
+                   tuple((b.name, b.key) for b in n.ports)) for n in compiled.nodes)
+    return nodes, compiled.scopes
+
+
+class Rollout:
+    """S seeded runs of a scenario with the given trees (see the module docstring).
+
+    Population. The designed team's entry of `trees` (and of `compiled`)
+    may be a sequence of K trees: the rollout then runs the S seeded runs
+    for each of them in one batch world of K x S runs (tree k's runs have
+    the same seeds as when it runs alone), with one world step, one read-out
+    and one tally per tick for all. The designed team's trees are grouped
+    by `tree_shape`; a group of trees differing only in leaf literals ticks
+    as one tree instance with per-agent port values, over one observation of
+    its runs, so its leaves run once per tick for the whole group. The
+    other teams' trees tick once for all K x S runs. `run_population()`
+    returns one `RolloutResult` per tree, in order, each equal bit for bit
+    to what that tree gives alone: every leaf, observation and tally works
+    run by run, and a hunting tree's rollout ends when all of its own runs
+    have ended (its metrics are taken then; the world goes on for the
+    others). `run()` is the case K = 1.
+    """
+
+    def __init__(self, scenario: Scenario, trees: dict, catalogue, *, runs: int, seed: int,
                  control_period: float | None = None, physics_dt: float | None = None,
                  time_budget: float | None = None, registry=None, record: bool = False,
                  compiled: dict | None = None, on_tick=None):
@@ -175,25 +213,71 @@ class Rollout:
             raise ValueError("no tree for team(s) " + ", ".join(missing))
         self.trees = trees
         self.catalogue = catalogue
-        self.compiled = compiled or {team: compile_tree(t, catalogue=catalogue, leaves=self.registry)
-                                     for team, t in trees.items()}
+        compiled = dict(compiled or {})
+        for team, t in trees.items():
+            if team not in compiled:
+                compiled[team] = ([compile_tree(x, catalogue=catalogue, leaves=self.registry) for x in t]
+                                  if isinstance(t, (list, tuple)) else
+                                  compile_tree(t, catalogue=catalogue, leaves=self.registry))
+        self.compiled = compiled
+        population = compiled[mission.team]
+        self.population = list(population) if isinstance(population, (list, tuple)) else [population]
+        if not self.population:
+            raise ValueError("a rollout needs at least one tree for the designed team")
+        for team, c in compiled.items():
+            if team != mission.team and isinstance(c, (list, tuple)):
+                raise ValueError(f"team '{team}': only the designed team ('{mission.team}') runs a population")
+        if len(self.population) > 1 and (record or on_tick is not None):
+            raise ValueError("record and on_tick work on a rollout of one tree")
 
     # -- running ----------------------------------------------------------------------------
 
     def run(self) -> RolloutResult:
+        """The rollout of the designed team's one tree."""
+        if len(self.population) != 1:
+            raise ValueError(f"run() is for one tree; this rollout has {len(self.population)}: "
+                             "use run_population()")
+        return self.run_population()[0]
+
+    def run_population(self) -> list[RolloutResult]:
+        """One `RolloutResult` per designed-team tree, in order (see the class docstring)."""
         auv_world = world_module()
         sc = self.scenario
-        S = self.runs
+        S, K = self.runs, len(self.population)
+        R = K * S
         seeds = world_seeds(self.seed, sc.seed, S)
-        batch = auv_world.Batch(str(sc.path), seeds, dt=self.physics_dt)
+        designed = sc.teams.index(self.mission.team)
+        # Trees of one shape side by side: block b of S world runs holds tree order[b].
+        shapes: dict = {}
+        for k, c in enumerate(self.population):
+            shapes.setdefault(tree_shape(c), []).append(k)
+        order = [k for members in shapes.values() for k in members]
+        batch = auv_world.Batch(str(sc.path), seeds * K, dt=self.physics_dt)
         ops: list = []
         V = batch.num_vehicles
-        designed = sc.teams.index(self.mission.team)
-        teams = [self._team(batch, name, index, ops) for index, name in enumerate(sc.teams)]
-        tally = _Tally(sc, self.mission, S, teams[designed].vehicles)
-        speed = np.full((S, V), np.nan)
-        heading = np.full((S, V), np.nan)
-        depth = np.full((S, V), np.nan)
+        teams: list[list[TeamRun]] = []
+        for index, name in enumerate(sc.teams):
+            strikes, hits = np.zeros(R), np.zeros(R)
+            if index != designed:
+                teams.append([self._group(batch, name, index, [self.compiled[name]], slice(0, R),
+                                          strikes, hits, ops)])
+                continue
+            groups, start = [], 0
+            for members in shapes.values():
+                runs = slice(start * S, (start + len(members)) * S)
+                groups.append(self._group(batch, name, index, [self.population[k] for k in members], runs,
+                                          strikes, hits, ops))
+                start += len(members)
+            teams.append(groups)
+        own = teams[designed]
+        tally = _Tally(sc, self.mission, R, own[0].vehicles)
+        speed = np.full((R, V), np.nan)
+        heading = np.full((R, V), np.nan)
+        depth = np.full((R, V), np.nan)
+        codes = np.zeros((R, own[0].observation.team_size), dtype=np.int16)
+        flat = [g for groups in teams for g in groups]
+        flat_reversed = [g for groups in teams[::-1] for g in groups]
+        results: list[RolloutResult | None] = [None] * K
         ticks = 0
         for k in range(self.n_ticks):
             now = k * self.control_period
@@ -201,62 +285,88 @@ class Rollout:
             snap = self._snapshot(batch, now, states)
             tally.observe(snap, states, now)
             coverage = _CoverageReader(batch)
-            for team in (teams if k % 2 == 0 else teams[::-1]):
-                team.observation.update(self._team_snapshot(snap, coverage, team))
-                team.instance.tick_once(time=now, observations=team.observation)
-                finish_commands(team.observation)
-            for team in teams:
-                obs, columns = team.observation, team.vehicles
-                speed[:, columns] = obs.cmd_speed.reshape(S, -1)
-                heading[:, columns] = obs.cmd_heading.reshape(S, -1)
-                depth[:, columns] = obs.cmd_depth.reshape(S, -1)
-            tally.actions(teams[designed].observation.action_code, now)
+            for group in (flat if k % 2 == 0 else flat_reversed):
+                group.observation.update(self._team_snapshot(snap, coverage, group, R))
+                group.instance.tick_once(time=now, observations=group.observation)
+                finish_commands(group.observation)
+            for group in flat:
+                obs, runs, columns = group.observation, group.runs, group.vehicles
+                speed[runs, columns] = obs.cmd_speed.reshape(obs.n_runs, -1)
+                heading[runs, columns] = obs.cmd_heading.reshape(obs.n_runs, -1)
+                depth[runs, columns] = obs.cmd_depth.reshape(obs.n_runs, -1)
+            if len(own) == 1:
+                tally.actions(own[0].observation.action_code, now)
+            else:
+                for group in own:
+                    codes[group.runs] = group.observation.action_code.reshape(group.observation.n_runs, -1)
+                tally.actions(codes, now)
             speed[tally.finished] = 0.0     # a run that has ended (interception) is stopped
             if self.on_tick is not None:
-                self.on_tick(k, now, snap, teams)
+                self.on_tick(k, now, snap, flat)
             batch.set_commands(speed, heading, depth)
             batch.step(self.steps_per_tick)
             if self.record:
                 ops.append(("commands", speed.copy(), heading.copy(), depth.copy()))
                 ops.append(("step", self.steps_per_tick))
             ticks += 1
-            if tally.all_intercepted():
-                break
+            ended = [b for b, done in enumerate(tally.finished.reshape(K, S).all(axis=1))
+                     if done and results[order[b]] is None]
+            if ended:
+                self._collect(results, ended, order, batch, tally, own[0].strikes, own[0].hits, designed,
+                              ticks, seeds, ops)
+                if all(r is not None for r in results):
+                    break
+        left = [b for b in range(K) if results[order[b]] is None]
+        if left:
+            self._collect(results, left, order, batch, tally, own[0].strikes, own[0].hits, designed,
+                          ticks, seeds, ops)
+        return results
+
+    def _collect(self, results, blocks, order, batch, tally, strikes, hits, designed, ticks, seeds, ops) -> None:
+        """The results of the trees in `blocks` (block b: world runs b*S..(b+1)*S-1) as the world is now."""
+        S = self.runs
         cov, ovl = batch.coverage_fractions()
         metrics = tally.metrics(batch.states(), np.asarray(cov)[:, designed], np.asarray(ovl)[:, designed],
-                                teams[designed], ticks * self.control_period, ticks)
-        return RolloutResult(metrics=metrics, seeds=seeds, ticks=ticks,
-                             vehicle_steps=ticks * self.steps_per_tick * S * V, operations=ops,
-                             batch=batch if self.record else None)
+                                strikes, hits, ticks * self.control_period, ticks)
+        V = batch.num_vehicles
+        for b in blocks:
+            part = RunMetrics(**{name: np.array(values[b * S:(b + 1) * S])
+                                 for name, values in metrics.__dict__.items()})
+            results[order[b]] = RolloutResult(metrics=part, seeds=list(seeds), ticks=ticks,
+                                              vehicle_steps=ticks * self.steps_per_tick * S * V,
+                                              operations=ops, batch=batch if self.record else None)
 
-    def _team(self, batch, name: str, index: int, ops: list) -> TeamRun:
+    def _group(self, batch, name: str, index: int, compiled: list, runs: slice, strikes: np.ndarray,
+               hits: np.ndarray, ops: list) -> TeamRun:
+        """The team `name` running the trees `compiled` (one shape) on world runs `runs`, S runs each."""
         sc = self.scenario
-        layout = TeamLayout.from_scenario(sc, name, self.runs)
-        S, V = self.runs, len(sc.vehicles)
+        n_runs = runs.stop - runs.start
+        layout = TeamLayout.from_scenario(sc, name, n_runs)
+        V = len(sc.vehicles)
         indices = layout.vehicle_indices
         vehicles = slice(int(indices[0]), int(indices[-1]) + 1)   # the C++ parser lists vehicles team by team
         record = self.record
-
-        strikes = np.zeros(S)
-        hits = np.zeros(S)
+        first_run = runs.start
+        total_runs = strikes.shape[0]
 
         def fire(agents: np.ndarray, targets: np.ndarray) -> np.ndarray:
-            runs = agents // layout.team_size
+            local = agents // layout.team_size
             shooters = indices[agents % layout.team_size]
-            grid = np.full((S, V), -1, dtype=np.int64)
-            grid[runs, shooters] = targets
+            grid = np.full((total_runs, V), -1, dtype=np.int64)
+            grid[first_run + local, shooters] = targets
             result = np.asarray(batch.strike(grid))
             if record:
                 ops.append(("strike", grid))
-            mine = result[runs, shooters]
-            np.add.at(strikes, runs, (mine >= STRIKE_MISS) & (mine <= STRIKE_DESTROYED))
-            np.add.at(hits, runs, (mine == STRIKE_HIT) | (mine == STRIKE_DESTROYED))
+            mine = result[first_run + local, shooters]
+            np.add.at(strikes, first_run + local, (mine >= STRIKE_MISS) & (mine <= STRIKE_DESTROYED))
+            np.add.at(hits, first_run + local, (mine == STRIKE_HIT) | (mine == STRIKE_DESTROYED))
             return mine
 
         obs = Observation(layout, StrikeChannel(fire))
-        instance = self.compiled[name].instantiate(layout.n_agents)
-        return TeamRun(name=name, team_index=index, vehicles=vehicles, observation=obs, instance=instance,
-                       strikes=strikes, hits=hits)
+        instance = compiled[0].instantiate(layout.n_agents,
+                                           port_values=_per_agent_ports(compiled, layout.n_agents // len(compiled)))
+        return TeamRun(name=name, team_index=index, vehicles=vehicles, runs=runs, observation=obs,
+                       instance=instance, strikes=strikes, hits=hits)
 
     @staticmethod
     def _snapshot(batch, now: float, st: dict) -> WorldSnapshot:
@@ -284,14 +394,45 @@ class Rollout:
             contact_sets={name: ct[name] for name in _SET_NAMES} if "held_set" in ct else None)
 
     @staticmethod
-    def _team_snapshot(snap: WorldSnapshot, coverage: "_CoverageReader", team: TeamRun) -> WorldSnapshot:
-        # A shallow copy with the team's coverage (what dataclasses.replace gives, without
-        # running __init__ again: this is done for every team in every tick).
+    def _team_snapshot(snap: WorldSnapshot, coverage: "_CoverageReader", group: TeamRun,
+                       total_runs: int) -> WorldSnapshot:
+        """The snapshot of the group's runs with its team's coverage.
+
+        A shallow copy (what dataclasses.replace gives, without running
+        __init__ again: this is done for every group in every tick), the
+        world arrays cut to the group's runs when it has not all of them.
+        """
         view = WorldSnapshot.__new__(WorldSnapshot)
-        view.__dict__.update(snap.__dict__)
-        view.coverage = coverage.team(team.team_index)
-        view.coverage_fraction = coverage.fractions[:, team.team_index]
+        runs = group.runs
+        if runs.start == 0 and runs.stop == total_runs:
+            view.__dict__.update(snap.__dict__)
+        else:
+            for name, value in snap.__dict__.items():
+                if isinstance(value, np.ndarray):
+                    value = value[runs]
+                elif name == "contact_sets" and value is not None:
+                    value = {key: array[runs] for key, array in value.items()}
+                view.__dict__[name] = value
+        view.coverage = coverage.team(group.team_index, runs)
+        view.coverage_fraction = coverage.fractions[runs, group.team_index]
         return view
+
+
+def _per_agent_ports(compiled: list, agents_per_tree: int) -> dict:
+    """{node index: {port: (K * agents_per_tree,) values}} for the leaf literals the K trees disagree on."""
+    if len(compiled) == 1:
+        return {}
+    out: dict = {}
+    for node in compiled[0].nodes:
+        if node.kind != "leaf":
+            continue
+        for p, binding in enumerate(node.ports):
+            if binding.key is not None:
+                continue
+            values = [c.nodes[node.index].ports[p].value for c in compiled]
+            if any(v != values[0] or type(v) is not type(values[0]) for v in values[1:]):
+                out.setdefault(node.index, {})[binding.name] = np.repeat(np.array(values), agents_per_tree)
+    return out
 
 
 class _Tally:
@@ -372,7 +513,8 @@ class _Tally:
     def all_intercepted(self) -> bool:
         return bool(self.finished.all())
 
-    def metrics(self, final: dict, coverage, overlap, designed: TeamRun, elapsed: float, ticks: int) -> RunMetrics:
+    def metrics(self, final: dict, coverage, overlap, strikes: np.ndarray, hits: np.ndarray, elapsed: float,
+                ticks: int) -> RunMetrics:
         own, mask = self.own, self.own_mask
         alive = final["alive"].astype(bool)
         v = np.where(alive, final["survival"], 0.0)
@@ -387,7 +529,7 @@ class _Tally:
             coverage=np.array(coverage, dtype=float), overlap=np.array(overlap, dtype=float),
             eq2=eq2, target_held=self.held_ticks / max(ticks, 1),
             detections=self.detections, classifications=self.classifications,
-            strikes=designed.strikes.copy(), hits=designed.hits.copy(),
+            strikes=strikes.copy(), hits=hits.copy(),
             survival=final["survival"][:, own].mean(axis=1),
             disabled=(~alive[:, own]).sum(axis=1).astype(float),
             enemies_disabled=(~alive[:, ~mask]).sum(axis=1).astype(float),
@@ -435,19 +577,20 @@ class _CoverageReader:
             self._grids = np.asarray(self.batch.coverage())
         return self._grids
 
-    def team(self, index: int) -> "_TeamCoverage":
-        return _TeamCoverage(self, index)
+    def team(self, index: int, runs: slice) -> "_TeamCoverage":
+        return _TeamCoverage(self, index, runs)
 
 
 class _TeamCoverage:
-    __slots__ = ("reader", "index")
+    __slots__ = ("reader", "index", "runs")
 
-    def __init__(self, reader: _CoverageReader, index: int):
+    def __init__(self, reader: _CoverageReader, index: int, runs: slice):
         self.reader = reader
         self.index = index
+        self.runs = runs
 
     def grid(self) -> np.ndarray:
-        return self.reader.grids()[:, self.index]
+        return self.reader.grids()[self.runs, self.index]
 
 
 def replay(scenario: Scenario, seeds: list[int], physics_dt: float, operations: list):

@@ -128,10 +128,16 @@ class CompiledTree:
     def node_by_uid(self, uid: int) -> CompiledNode:
         return self.nodes[uid - 1]
 
-    def instantiate(self, n_agents: int, *, count_ticks: bool = False) -> "TreeInstance":
-        """A `TreeInstance` for `n_agents`; `count_ticks` keeps running tick totals."""
+    def instantiate(self, n_agents: int, *, count_ticks: bool = False,
+                    port_values: dict | None = None) -> "TreeInstance":
+        """A `TreeInstance` for `n_agents`; `count_ticks` keeps running tick totals.
+
+        `port_values` ({node index: {port: (n_agents,) array}}) gives literal
+        leaf ports a value per agent instead of the tree's own literal (see
+        `TreeInstance`).
+        """
         from bt_synth.engine.instance import TreeInstance
-        return TreeInstance(self, n_agents=n_agents, count_ticks=count_ticks)
+        return TreeInstance(self, n_agents=n_agents, count_ticks=count_ticks, port_values=port_values)
 
 
 def compile_tree(tree: BehaviorTree | Node, *, catalogue: NodeCatalogue, leaves) -> CompiledTree:

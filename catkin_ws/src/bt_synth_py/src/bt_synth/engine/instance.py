@@ -19,6 +19,13 @@ Ticking mirrors BT.CPP's two entry points:
 
 When the root completes, its status is reset to IDLE (`Tree::tickRoot`).
 
+Per-agent literals. Trees that differ only in the literal values of leaf
+ports (a swarm of one structure, say) can run as one instance: the caller
+passes `port_values` ({node index: {port name: (N,) array}}) and each of
+those ports reads as a read-only (N,) array, as a `{key}` input does, so a
+leaf sees agent i's tree's value in entry i. Leaves must then accept arrays
+wherever a literal is allowed, which the library's do.
+
 Every tick returns a `TickResult` with per-tick node tick counts. Running
 totals per node and agent (`node_tick_counts`) cost a little on every tick,
 so an instance keeps them only when made with `count_ticks=True`.
@@ -44,7 +51,8 @@ _FOLD_THRESHOLD = 65536  # pending log entries before folding into the cumulativ
 class TreeInstance:
     """State, blackboard and leaves of one compiled tree for `n_agents` agents."""
 
-    def __init__(self, compiled: CompiledTree, *, n_agents: int, count_ticks: bool = False):
+    def __init__(self, compiled: CompiledTree, *, n_agents: int, count_ticks: bool = False,
+                 port_values: dict | None = None):
         self.compiled = compiled
         self.n_agents = n_agents
         self.count_ticks = count_ticks
@@ -68,7 +76,8 @@ class TreeInstance:
                 leaf = compiled.leaves.create(LeafSetup(node=node, n_agents=n_agents,
                                                         blackboard=scope))
                 self.leaves[node.index] = leaf
-                tick, halt = build_leaf(node, rt, leaf, make_ports(node, scope))
+                ports = make_ports(node, scope, (port_values or {}).get(node.index), n_agents)
+                tick, halt = build_leaf(node, rt, leaf, ports)
             else:
                 tick, halt = _BUILDERS[node.kind](node, rt)
                 memory = getattr(tick, "memory", None)

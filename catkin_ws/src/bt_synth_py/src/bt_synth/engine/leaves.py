@@ -185,11 +185,27 @@ class Ports(Mapping):
         entry.write(values, np.asarray(agents, dtype=bool))
 
 
-def make_ports(node: CompiledNode, scope: BlackboardScope) -> Ports:
+def make_ports(node: CompiledNode, scope: BlackboardScope, per_agent: dict | None = None,
+               n_agents: int | None = None) -> Ports:
+    """The node's `Ports`; `per_agent` ({port: (n_agents,) array}) replaces literals by per-agent values."""
     literals, inputs, outputs = {}, {}, {}
+    per_agent = per_agent or {}
+    unknown = set(per_agent) - {b.name for b in node.ports if b.key is None}
+    if unknown:
+        raise EngineError(f"{node.label}: per-agent values for ports that are not literals: "
+                          + ", ".join(sorted(unknown)))
     for binding in node.ports:
         if binding.key is None:
-            literals[binding.name] = binding.value
+            if binding.name in per_agent:
+                values = np.asarray(per_agent[binding.name])
+                if values.shape != (n_agents,):
+                    raise EngineError(f"{node.label}: per-agent values of port '{binding.name}' have shape "
+                                      f"{values.shape}, expected ({n_agents},)")
+                values = values.view()
+                values.flags.writeable = False
+                literals[binding.name] = values
+            else:
+                literals[binding.name] = binding.value
             continue
         entry = scope.entry(binding.key)
         entry.declare(binding.spec.type)

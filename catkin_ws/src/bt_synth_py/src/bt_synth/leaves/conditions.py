@@ -50,7 +50,8 @@ def judge_target_type(agents, ctx, ports):
     if isinstance(wanted, str):
         code = KIND_NAMES[wanted]
     else:
-        code = np.array([KIND_NAMES[str(w)] for w in wanted])
+        names, where = np.unique(np.asarray(wanted, dtype=str), return_inverse=True)
+        code = np.array([KIND_NAMES[str(w)] for w in names])[where.reshape(-1)]
     return obs.alive & obs.has_focus & (obs.focus_shared_kind == code)
 
 

@@ -88,30 +88,42 @@ class SearchCells:
         self.end_margin = END_MARGIN * swath
         self._pool_rows = None
 
-    def fractions(self, obs) -> np.ndarray:
-        """(S, cells): covered fraction of each search cell, per run, as last shared.
+    def fractions(self, obs, runs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """((S, cells) covered fraction of each search cell per run as last shared, runs refreshed now).
 
-        The team's map is exchanged every MAP_SHARE_PERIOD seconds, so the
-        fractions are recomputed from the coverage map only that often.
+        The team's map is exchanged every MAP_SHARE_PERIOD seconds, so a
+        run's fractions are recomputed from the coverage map only that often:
+        when a Search leaf of that run asks (`runs`, bool (S,)) and the run's
+        last exchange is at least MAP_SHARE_PERIOD old. Each run keeps its own
+        exchange times, so a run's search never depends on the other runs of
+        the batch (a run simulated alone or beside others searches alike).
+        Rows of runs not asked for may be stale; the second value lists the
+        runs whose rows were recomputed in this call.
         """
-        cached = obs.static.get("search_cell_fractions")
-        if cached is not None and obs.time - cached[0] < MAP_SHARE_PERIOD - 1e-9 and obs.time >= cached[0]:
-            return cached[1]
+        state = obs.static.get("search_cell_fractions")
+        if state is None:
+            state = obs.static["search_cell_fractions"] = (np.full(obs.n_runs, -np.inf),
+                                                           np.zeros((obs.n_runs, self.count)))
+        times, frac = state
+        now = obs.time
+        stale = runs & ~((now - times < MAP_SHARE_PERIOD - 1e-9) & (now >= times))
+        which = np.flatnonzero(stale)
+        if not len(which):
+            return frac, which
         cov = obs.coverage
-        S = obs.n_runs
         if cov is None:
-            frac = np.zeros((S, self.count))
+            frac[which] = 0.0
         else:
-            covered = cov > 0
-            ny, nx = cov.shape[1], cov.shape[2]
+            covered = cov[which] > 0
+            ny, nx = covered.shape[1], covered.shape[2]
             if self._pool_rows is None:
                 self._pooling(obs, ny, nx)
             # Covered map cells summed per search cell: (rows x ny) @ covered (ny x nx) @ (nx x lanes)
             # per run, with 0/1 pooling matrices (the fastest way numpy has to do it).
             counts = self._pool_rows @ covered.view(np.uint8).astype(np.float32) @ self._pool_lanes
-            frac = counts.transpose(0, 2, 1).reshape(S, self.count) / self._cells_per
-        obs.static["search_cell_fractions"] = (obs.time, frac)
-        return frac
+            frac[which] = counts.transpose(0, 2, 1).reshape(len(which), self.count) / self._cells_per
+        times[which] = now
+        return frac, which
 
     def _pooling(self, obs, ny: int, nx: int) -> None:
         """0/1 matrices assigning each map cell (by its centre) to its search-cell row and lane."""
@@ -161,7 +173,8 @@ class Search:
         obs = ctx.observations
         cells = _cells(obs)
         lane, direction = obs.static["search_lane"], obs.static["search_dir"]
-        open_cells, open_runs = self._open(obs, cells)
+        asking = (agents & obs.alive).reshape(obs.n_runs, obs.team_size).any(axis=1)
+        open_cells, open_runs = self._open(obs, cells, asking)
         run = obs.agent_run
         any_open = open_runs[run]
         live = agents & obs.alive & any_open
@@ -174,7 +187,7 @@ class Search:
             for _ in range(obs.team_size):
                 # Vehicles that lost a lane to a teammate choose again, knowing its choice.
                 self._choose(obs, cells, open_cells, np.flatnonzero(choose), separation, ports["lookahead"])
-                lost = self._resolve(obs) & choose
+                lost = self._resolve(obs, choose) & choose
                 if not lost.any():
                     break
                 choose = lost
@@ -200,15 +213,19 @@ class Search:
         return status(obs.alive & ~any_open, running=obs.alive & any_open)
 
     @staticmethod
-    def _open(obs, cells) -> tuple[np.ndarray, np.ndarray]:
-        """(S, lanes, rows) uncovered search cells and (S,) runs with any, as of the last map exchange."""
-        frac = cells.fractions(obs)                          # (S, C)
+    def _open(obs, cells, runs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(S, lanes, rows) uncovered search cells and (S,) runs with any, as of each run's last map exchange."""
         view = obs.static.get("search_open")
-        if view is None or view[0] is not frac:
-            open_cells = (frac < COVERED).reshape(obs.n_runs, cells.lanes, cells.rows)
-            view = (frac, open_cells, open_cells.reshape(obs.n_runs, -1).any(axis=1))
-            obs.static["search_open"] = view
-        return view[1], view[2]
+        if view is None:
+            view = obs.static["search_open"] = (np.zeros((obs.n_runs, cells.lanes, cells.rows), dtype=bool),
+                                                np.zeros(obs.n_runs, dtype=bool))
+        frac, refreshed = cells.fractions(obs, runs)         # (S, C)
+        if len(refreshed):
+            open_cells, open_runs = view
+            fresh = (frac[refreshed] < COVERED).reshape(len(refreshed), cells.lanes, cells.rows)
+            open_cells[refreshed] = fresh
+            open_runs[refreshed] = fresh.reshape(len(refreshed), -1).any(axis=1)
+        return view
 
     @staticmethod
     def _work_left(obs, cells, open_cells, lane, direction) -> np.ndarray:
@@ -285,13 +302,18 @@ class Search:
         obs.search_goal_y[who] = np.where(found, cells.y[best], np.nan)
 
     @staticmethod
-    def _resolve(obs) -> np.ndarray:
-        """Two vehicles of a run on one lane: the one with the lower index keeps it; (N,) losers."""
+    def _resolve(obs, choosing: np.ndarray) -> np.ndarray:
+        """Two vehicles of a run on one lane: the one with the lower index keeps it; (N,) losers.
+
+        Only runs in which some vehicle is choosing (`choosing`, bool (N,))
+        are resolved: a run's lanes change only through its own choices.
+        """
         S, Vt = obs.n_runs, obs.team_size
         lane = obs.static["search_lane"].reshape(S, Vt)
         same = (lane[:, :, None] == lane[:, None, :]) & (lane[:, :, None] >= 0)
         lower = np.tril(np.ones((Vt, Vt), dtype=bool), k=-1)           # [i, j]: j < i
         lose = (same & lower[None] & obs.comms).any(axis=2)
+        lose &= choosing.reshape(S, Vt).any(axis=1)[:, None]
         lane[lose] = -1
         return lose.reshape(S * Vt)
 

@@ -15,6 +15,7 @@ f <= 0 there is no meaningful income; the objective then reports none
 from __future__ import annotations
 
 import math
+from typing import Sequence
 
 from bt_synth.search.budget import Evaluation
 from bt_synth.tree import BehaviorTree
@@ -32,7 +33,13 @@ class ScenarioObjective:
                                 "income needs a safe manual tree with f > 0")
 
     def evaluate(self, tree: BehaviorTree) -> Evaluation:
-        fitness = self.evaluator.evaluate(tree)
+        return self.evaluate_many([tree])[0]
+
+    def evaluate_many(self, trees: Sequence[BehaviorTree]) -> list[Evaluation]:
+        """`[self.evaluate(t) for t in trees]`, the rollouts of the batch run together."""
+        return [self._evaluation(fitness) for fitness in self.evaluator.evaluate_many(trees)]
+
+    def _evaluation(self, fitness) -> Evaluation:
         income = None if self.income_note else self.evaluator.normalised_income(fitness)
         components = {"M_r": fitness.M_r, "T_r": fitness.T_r, "S_r": fitness.S_r,
                       "statically_safe": fitness.statically_safe, "unsafe_runs": fitness.unsafe_runs,
