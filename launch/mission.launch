@@ -4,18 +4,22 @@
        roslaunch launch/mission.launch
        roslaunch launch/mission.launch real_time_factor:=5 red_tree:=/tmp/designed.xml
        roslaunch launch/mission.launch record:=true bag:=/tmp/mission.bag btlog_dir:=/tmp/btlogs
-     An empty *_tree arg starts no executive for that team (its vehicles then stop: the simulator
-     holds a command for at most 1 s). -->
+       roslaunch launch/mission.launch blue_tree:=none
+     *_tree:=none (or an empty value) starts no executive for that team (its vehicles then stop:
+     the simulator holds a command for at most 1 s).
+     Groot2 attaches to each running vehicle ("Monitor", localhost): red's k-th vehicle on port
+     groot_port + 2 k, blue's on groot_port + 100 + 2 k. -->
 <launch>
   <arg name="scenario" default="coop_search" doc="name of a scenario shipped in auv_dynamics_cpp/scenarios"/>
   <arg name="scenario_file" default="$(find auv_dynamics_cpp)/scenarios/$(arg scenario).yaml"
        doc="path of the scenario YAML file (overrides scenario)"/>
   <arg name="seed" default="-1" doc="seed of the run; -1 uses the scenario's seed"/>
   <arg name="real_time_factor" default="1.0" doc="sim seconds per wall second"/>
-  <arg name="red_tree" default="$(find bt_synth_py)/trees/coop_search_manual.xml" doc="red team's tree ('' = none)"/>
-  <arg name="blue_tree" default="$(find bt_synth_py)/trees/moored_threat.xml" doc="blue team's tree ('' = none)"/>
+  <arg name="red_tree" default="$(find bt_synth_py)/trees/coop_search_manual.xml" doc="red team's tree (none: no executive)"/>
+  <arg name="blue_tree" default="$(find bt_synth_py)/trees/moored_threat.xml" doc="blue team's tree (none: no executive)"/>
   <arg name="control_period" default="1.0" doc="s of sim time between ticks (the scenario's rollout period)"/>
   <arg name="odom_timeout" default="0.5" doc="s of sim time without odometry before a vehicle is stopped"/>
+  <arg name="groot_port" default="1667" doc="Groot2 live monitor port of red's first vehicle; 0: off"/>
   <arg name="btlog_dir" default="" doc="if set, one Groot2 replay file per vehicle: DIR/VEHICLE.btlog"/>
   <arg name="record" default="false" doc="record a bag of the run"/>
   <arg name="bag" default="$(env HOME)/.ros/mission.bag" doc="bag file written when record:=true"/>
@@ -28,7 +32,7 @@
     <arg name="output" value="$(arg output)"/>
   </include>
 
-  <node if="$(eval arg('red_tree') != '')" pkg="auv_bt_exec" type="bt_executive" name="bt_executive_red"
+  <node if="$(eval arg('red_tree') not in ('', 'none'))" pkg="auv_bt_exec" type="bt_executive" name="bt_executive_red"
         output="$(arg output)" required="true">
     <param name="scenario" value="$(arg scenario_file)"/>
     <param name="team" value="red"/>
@@ -36,8 +40,9 @@
     <param name="control_period" value="$(arg control_period)"/>
     <param name="odom_timeout" value="$(arg odom_timeout)"/>
     <param name="btlog_dir" value="$(arg btlog_dir)"/>
+    <param name="groot_port" value="$(arg groot_port)"/>
   </node>
-  <node if="$(eval arg('blue_tree') != '')" pkg="auv_bt_exec" type="bt_executive" name="bt_executive_blue"
+  <node if="$(eval arg('blue_tree') not in ('', 'none'))" pkg="auv_bt_exec" type="bt_executive" name="bt_executive_blue"
         output="$(arg output)" required="true">
     <param name="scenario" value="$(arg scenario_file)"/>
     <param name="team" value="blue"/>
@@ -45,6 +50,7 @@
     <param name="control_period" value="$(arg control_period)"/>
     <param name="odom_timeout" value="$(arg odom_timeout)"/>
     <param name="btlog_dir" value="$(arg btlog_dir)"/>
+    <param name="groot_port" value="$(eval int(arg('groot_port')) + 100 if int(arg('groot_port')) else 0)"/>
   </node>
 
   <node if="$(arg record)" pkg="rosbag" type="record" name="mission_recorder" output="log"

@@ -18,6 +18,7 @@ apt_packages=(
   python3-rosgraph-msgs python3-std-srvs
   libeigen3-dev pybind11-dev libgtest-dev libyaml-cpp-dev
   python3-venv python3-dev python3-yaml python3-setuptools build-essential cmake
+  python3-zmq
 )
 missing=()
 for p in "${apt_packages[@]}"; do

@@ -24,16 +24,25 @@ Checked, within a bounded wall time:
   (+ margin), keeps it at zero while the cut lasts, and commands it a
   non-zero speed again once odometry returns; during the cut its BTStatus
   says it was not ticked.
+
+Observation (a second test): every red vehicle's /<v>/bt/running_xml (latched)
+numbers the nodes its BTStatus refers to, and a Groot2 client (ZeroMQ, the
+protocol of BT.CPP's Groot2Publisher) on red_1's port (~groot_port + 2) gets
+that same XML and a status buffer whose root shows the search RUNNING.
 """
 import math
+import struct
 import threading
 import time
 import unittest
+import xml.etree.ElementTree as ET
 
 import rospy
 import rostest
+import zmq
 from auv_dynamics_cpp.msg import FleetState, VehicleCommand
 from nav_msgs.msg import Odometry
+from std_msgs.msg import String
 
 from auv_bt_exec.msg import BTStatus
 
@@ -48,6 +57,8 @@ class ClosedLoopCheck(unittest.TestCase):
         rospy.init_node("exec_closed_loop_check")
         cls.rtf = float(rospy.get_param("~real_time_factor", 5.0))
         cls.period = float(rospy.get_param("~control_period", 1.0))
+        cls.groot_port = int(rospy.get_param("~groot_port"))
+        cls.running_xml = {}
         cls.lock = threading.Lock()
         cls.status = {n: [] for n in RED + BLUE}
         cls.cmds = {n: [] for n in RED}
@@ -62,6 +73,13 @@ class ClosedLoopCheck(unittest.TestCase):
             rospy.Subscriber("/%s/cmd" % n, VehicleCommand, cls.on_cmd, callback_args=n)
             rospy.Subscriber("/%s/odom" % n, Odometry, cls.on_odom, callback_args=n)
         rospy.Subscriber("/fleet/state", FleetState, cls.on_state)
+        for n in RED:
+            rospy.Subscriber("/%s/bt/running_xml" % n, String, cls.on_running_xml, callback_args=n)
+
+    @classmethod
+    def on_running_xml(cls, msg, name):
+        with cls.lock:
+            cls.running_xml[name] = msg.data
 
     @classmethod
     def on_status(cls, msg, name):
@@ -182,6 +200,46 @@ class ClosedLoopCheck(unittest.TestCase):
             # fallback then freezes a vehicle's tree for a tick, which is the designed behaviour.
             self.assertLessEqual(len(frozen), max(2, len(msgs) // 10),
                                  "%s was not ticked at %s (outside any odometry cut)" % (n, frozen))
+
+
+    def test_groot2_monitor_and_running_xml(self):
+        wall0 = time.time()
+        while not (len(self.running_xml) == len(RED) and all(self.status[n] for n in RED)):
+            self.assertLess(time.time() - wall0, 30.0, "no running_xml / BTStatus for %s within 30 s wall"
+                            % [n for n in RED if n not in self.running_xml])
+            time.sleep(0.05)
+        with self.lock:
+            xmls = dict(self.running_xml)
+            last = {n: self.status[n][-1][1] for n in RED}
+        for n in RED:
+            uids = sorted(int(e.get("_uid")) for e in ET.fromstring(xmls[n]).iter() if e.get("_uid"))
+            self.assertEqual(uids, list(last[n].uids), "%s: running_xml does not number BTStatus's nodes" % n)
+        context = zmq.Context()
+        try:
+            client = context.socket(zmq.REQ)
+            client.setsockopt(zmq.RCVTIMEO, 5000)
+            client.setsockopt(zmq.LINGER, 0)
+            client.connect("tcp://127.0.0.1:%d" % (self.groot_port + 2))      # red_1
+
+            def ask(kind, request_id):
+                client.send_multipart([struct.pack("<BBI", 2, ord(kind), request_id)])
+                reply = client.recv_multipart()
+                self.assertEqual(reply[0][:6], struct.pack("<BBI", 2, ord(kind), request_id))
+                return reply[1]
+
+            self.assertEqual(ask("T", 1).decode(), xmls["red_1"])
+            n_nodes = len(last["red_1"].uids)
+            roots = []
+            for k in range(10):
+                buffer = ask("S", 2 + k)
+                self.assertEqual(len(buffer), 3 * n_nodes)
+                by_uid = {struct.unpack_from("<H", buffer, 3 * i)[0]: buffer[3 * i + 2] for i in range(n_nodes)}
+                self.assertEqual(sorted(by_uid), list(range(1, n_nodes + 1)))
+                roots.append(by_uid[1])
+                time.sleep(0.1)
+            self.assertIn(BTStatus.RUNNING, roots, "Groot2 status of red_1's root: %s" % roots)
+        finally:
+            context.destroy(0)
 
 
 if __name__ == "__main__":

@@ -9,8 +9,9 @@ our Python engine runs, one file per vehicle:
 - 4 bytes: N, the length of the tree XML (little-endian int32);
 - N bytes: the tree XML, every node carrying its `name` (the ID when it
   has none) and `_uid`, each `<BehaviorTree>` and SubTree node its
-  `_fullpath`, so that the viewer maps records to nodes, followed by the
-  `<TreeNodesModel>` of the custom nodes;
+  `_fullpath` (BT.CPP's instance path: the SubTree's `name`, else
+  `ID::uid`, below its parent instance's path), so that the viewer maps
+  records to nodes, followed by the `<TreeNodesModel>` of the custom nodes;
 - 8 bytes: the first timestamp, microseconds since the Unix epoch
   (little-endian int64);
 - then one 9-byte record per status transition, little-endian: 6 bytes
@@ -91,7 +92,8 @@ def tree_xml_with_uids(tree: BehaviorTree, catalogue) -> str:
         attrs["_uid"] = str(uid)
         tag = node.id
         if node.id == "SubTree":
-            fullpath = f"{prefix}{node.subtree}::{uid}"
+            # BT.CPP names a SubTree instance by its `name`, else by `ID::uid`, below its parent's path.
+            fullpath = f"{prefix}{node.name or f'{node.subtree}::{uid}'}"
             attrs["_fullpath"] = fullpath
             element = ET.SubElement(parent, tag, attrs)
             body = ET.SubElement(root, "BehaviorTree", {"ID": node.subtree, "_fullpath": fullpath})
