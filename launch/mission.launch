@@ -13,7 +13,7 @@
   <arg name="scenario" default="coop_search" doc="name of a scenario shipped in auv_dynamics_cpp/scenarios"/>
   <arg name="scenario_file" default="$(find auv_dynamics_cpp)/scenarios/$(arg scenario).yaml"
        doc="path of the scenario YAML file (overrides scenario)"/>
-  <arg name="seed" default="-1" doc="seed of the run; -1 uses the scenario's seed"/>
+  <arg name="seed" default="-1" doc="world seed (up to 64 bits; scripts/run_mission.sh --seed K gives run 0 of evaluate --seed K); -1: the scenario's"/>
   <arg name="real_time_factor" default="1.0" doc="sim seconds per wall second"/>
   <arg name="red_tree" default="$(find bt_synth_py)/trees/coop_search_manual.xml" doc="red team's tree (none: no executive)"/>
   <arg name="blue_tree" default="$(find bt_synth_py)/trees/moored_threat.xml" doc="blue team's tree (none: no executive)"/>
@@ -54,5 +54,5 @@
   </node>
 
   <node if="$(arg record)" pkg="rosbag" type="record" name="mission_recorder" output="log"
-        args="-O $(arg bag) /clock /fleet/state /fleet/events /fleet/coverage -e '/[a-z]+_[0-9]+/(odom|cmd|status|bt/status)'"/>
+        args="-O $(arg bag) -e '/clock|/fleet/(state|events|markers|coverage(/.*)?)|/[a-z]+_[0-9]+/(odom|cmd|status|contacts|bt/status|bt/running_xml)'"/>
 </launch>

@@ -6,7 +6,7 @@
   <arg name="scenario" default="default" doc="name of a scenario shipped in auv_dynamics_cpp/scenarios"/>
   <arg name="scenario_file" default="$(find auv_dynamics_cpp)/scenarios/$(arg scenario).yaml"
        doc="path of the scenario YAML file (overrides scenario)"/>
-  <arg name="seed" default="-1" doc="seed of the run; -1 uses the scenario's seed"/>
+  <arg name="seed" default="-1" doc="world seed (up to 64 bits); -1 uses the scenario's seed"/>
   <arg name="real_time_factor" default="1.0" doc="sim seconds per wall second; 0 runs as fast as possible"/>
   <arg name="use_sim_time" default="true"/>
   <arg name="output" default="screen"/>
@@ -14,7 +14,7 @@
   <param name="/use_sim_time" value="$(arg use_sim_time)"/>
   <node pkg="auv_dynamics_cpp" type="fleet_sim" name="fleet_sim" output="$(arg output)" required="true">
     <param name="scenario" value="$(arg scenario_file)"/>
-    <param name="seed" value="$(arg seed)"/>
+    <param name="seed" type="str" value="$(arg seed)"/>
     <param name="real_time_factor" value="$(arg real_time_factor)"/>
   </node>
 </launch>

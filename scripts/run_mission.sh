@@ -1,15 +1,17 @@
 #!/usr/bin/env bash
 # Runs a closed-loop mission headless (fleet_sim + one bt_executive per team), records a bag and
 # one .btlog per vehicle, then analyses the bag without ROS (rosbags): prints a summary and writes
-# a PNG (coverage over time, root status per tick per vehicle).
+# mission.png (coverage over time, root status per tick per vehicle) and mission_map.png (the
+# paper's Fig. 7 style: area, obstacles, threats, tracks, cells searched once and again).
 #
 #   scripts/run_mission.sh [-s scenario] [-t sim_seconds] [-r real_time_factor] [-o out_dir]
-#                          [--red-tree file.xml] [--blue-tree file.xml]
-# Defaults: coop_search, 120 s, 5x, out/mission. Uses its own ROS master port (11411 unless
-# ROS_MISSION_PORT is set), so it does not disturb another running ROS graph.
+#                          [--red-tree file.xml] [--blue-tree file.xml] [--seed K]
+# Defaults: coop_search, 120 s, 5x, out/mission, the scenario's own seed. --seed K runs the world
+# of run 0 of `bt-synth evaluate --seed K` (the same obstacles, starts and noise). Uses its own ROS
+# master port (11411 unless ROS_MISSION_PORT is set), so it does not disturb another ROS graph.
 set -eo pipefail
 top=$(cd "$(dirname "$0")/.." && pwd)
-scenario=coop_search; duration=120; rtf=5; out="$top/out/mission"; red_tree=""; blue_tree=""
+scenario=coop_search; duration=120; rtf=5; out="$top/out/mission"; red_tree=""; blue_tree=""; seed=""
 while [ $# -gt 0 ]; do
   case "$1" in
     -s) scenario=$2; shift 2;;
@@ -18,7 +20,8 @@ while [ $# -gt 0 ]; do
     -o) out=$2; shift 2;;
     --red-tree) red_tree=$2; shift 2;;
     --blue-tree) blue_tree=$2; shift 2;;
-    -h|--help) sed -n 2,9p "$0"; exit 0;;
+    --seed) seed=$2; shift 2;;
+    -h|--help) sed -n 2,12p "$0"; exit 0;;
     *) echo "run_mission.sh: unknown argument '$1' (see --help)" >&2; exit 2;;
   esac
 done
@@ -32,6 +35,24 @@ args=(scenario:="$scenario" real_time_factor:="$rtf" record:=true bag:="$out/mis
       btlog_dir:="$out/btlogs" output:=log)
 [ -n "$red_tree" ] && args+=(red_tree:="$red_tree")
 [ -n "$blue_tree" ] && args+=(blue_tree:="$blue_tree")
+if [ -n "$seed" ]; then
+  world_seed=$(python - "$scenario" "$seed" <<'PY'
+import sys
+from bt_synth.errors import InputError
+from bt_synth.rollout import world_seeds
+from bt_synth.scenario import load_scenario, resolve_scenario
+try:
+    seed = int(sys.argv[2])
+    scenario = load_scenario(resolve_scenario(sys.argv[1]))
+except ValueError:
+    sys.exit(f"run_mission.sh: --seed must be an integer, not '{sys.argv[2]}'")
+except InputError as err:
+    sys.exit(f"run_mission.sh: {err}")
+print(world_seeds(seed, scenario.seed, 1)[0])
+PY
+)
+  args+=(seed:="$world_seed")
+fi
 roslaunch -p "$port" "$top/launch/mission.launch" "${args[@]}" >"$out/roslaunch.log" 2>&1 &
 launch_pid=$!
 trap 'kill -INT $launch_pid 2>/dev/null || true' EXIT
@@ -78,4 +99,5 @@ print(summary.text())
 plot_summary(summary, sys.argv[2], title=f"{sys.argv[3]}: closed loop through ROS")
 print(f"plot: {sys.argv[2]}")
 PY
+python -m auv_bt_exec.mission_map "$bag" -o "$out/mission_map.png" --title "$scenario${seed:+, seed $seed}"
 echo "bag: $bag; Groot2 replay files: $out/btlogs/*.btlog"

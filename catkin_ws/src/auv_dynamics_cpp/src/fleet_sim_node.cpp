@@ -16,8 +16,10 @@
 #include <sys/resource.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <cmath>
 #include <memory>
 #include <string>
@@ -49,6 +51,20 @@ double cpuSeconds() {
 int everyFor(double rate_hz, double dt) {
   if (rate_hz <= 0.0) return 0;
   return std::max(1, static_cast<int>(std::lround(1.0 / (rate_hz * dt))));
+}
+
+// A decimal seed of up to 64 bits into `seed`; a negative one leaves `seed` as it is.
+bool parseSeed(const std::string& text, std::uint64_t& seed) {
+  if (text.empty()) return false;
+  const bool negative = text[0] == '-';
+  const std::string digits = negative ? text.substr(1) : text;
+  if (digits.empty() || digits.find_first_not_of("0123456789") != std::string::npos) return false;
+  if (negative) return true;
+  errno = 0;
+  const unsigned long long value = std::strtoull(digits.c_str(), nullptr, 10);
+  if (errno == ERANGE) return false;
+  seed = static_cast<std::uint64_t>(value);
+  return true;
 }
 
 class FleetSim {
@@ -525,9 +541,21 @@ int main(int argc, char** argv) {
   std::shared_ptr<const auv::Scenario> sc;
   try {
     sc = std::make_shared<const auv::Scenario>(auv::loadScenario(path));
-    int seed = -1;
-    pnh.param("seed", seed, -1);
-    FleetSim sim(nh, pnh, sc, seed >= 0 ? static_cast<std::uint64_t>(seed) : sc->seed);
+    // ~seed: the world seed, an int or (for the full 64 bits, as the rollouts derive them) a
+    // decimal string; negative or absent: the scenario's seed.
+    std::uint64_t seed = sc->seed;
+    std::string seed_text;
+    int seed_int = -1;
+    if (pnh.getParam("seed", seed_text)) {
+      if (!parseSeed(seed_text, seed)) {
+        ROS_FATAL("fleet_sim: ~seed must be an integer of at most 64 bits (negative: the scenario's), not '%s'",
+                  seed_text.c_str());
+        return 2;
+      }
+    } else if (pnh.getParam("seed", seed_int) && seed_int >= 0) {
+      seed = static_cast<std::uint64_t>(seed_int);
+    }
+    FleetSim sim(nh, pnh, sc, seed);
     sim.run();
   } catch (const auv::ScenarioError& e) {
     ROS_FATAL("fleet_sim: bad scenario: %s", e.what());
