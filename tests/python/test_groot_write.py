@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import stat
 from pathlib import Path
@@ -9,8 +10,8 @@ from pathlib import Path
 import behaviortreepy
 import pytest
 
-from bt_synth import groot_write
-from bt_synth.groot import (catalogue_from_model, parse_document, read_tree_file, read_tree_text,
+from bt_synth import atomic
+from bt_synth.groot import (catalogue_from_model, parse_document, read_provenance, read_tree_file, read_tree_text,
                             write_nodes_model, write_tree, write_tree_file)
 from bt_synth.nodes import NodeCatalogue, NodeSpec, PortSpec
 from bt_synth.tree import BehaviorTree, Node
@@ -181,7 +182,7 @@ def test_failed_write_leaves_the_old_file_intact_and_no_temporary_file(tmp_path,
     def broken_replace(src, dst):
         raise OSError(28, "No space left on device")
 
-    monkeypatch.setattr(groot_write.os, "replace", broken_replace)
+    monkeypatch.setattr(atomic.os, "replace", broken_replace)
     with pytest.raises(OSError):
         write_tree_file(target, engagement(), catalogue())
     assert target.read_text() == "old tree"
@@ -227,3 +228,38 @@ def test_v4_output_loads_in_behaviortree_cpp():
     factory.register_behavior_tree_from_text(write_tree(tree, port_free))
     bt = factory.create_tree("Main")
     assert bt.tick_once() == behaviortreepy.NodeStatus.SUCCESS
+
+
+# --------------------------------------------------------------------------- provenance comment
+
+PROVENANCE = {"algorithm": "mcts-qpso", "seed": 3, "budget": 200, "f": 1.2345678901, "income": -math.inf,
+              "scenario": "my scenario.yaml", "version": "0.1.0"}
+
+
+def test_provenance_is_one_comment_after_the_declaration_and_reads_back():
+    text = write_tree(engagement(), catalogue(), provenance=PROVENANCE)
+    lines = text.splitlines()
+    assert lines[0] == '<?xml version="1.0" encoding="UTF-8"?>'
+    assert lines[1] == ('<!-- bt-synth provenance: algorithm=mcts-qpso seed=3 budget=200 f=1.2345678901 '
+                        'income=-inf scenario="my scenario.yaml" version=0.1.0 -->')
+    assert lines[2].startswith("<root ")
+    assert read_provenance(text) == {k: str(v) if not isinstance(v, float) else repr(v)
+                                     for k, v in PROVENANCE.items()}
+    assert read_tree_text(text, catalogue()) == engagement()          # our reader skips the comment
+    assert text.replace(lines[1] + "\n", "") == write_tree(engagement(), catalogue())
+
+
+def test_provenance_cannot_end_the_comment_early():
+    with pytest.raises(ValueError, match="cannot go into an XML comment"):
+        write_tree(engagement(), catalogue(), provenance={"note": "a -- b"})
+    with pytest.raises(ValueError, match="cannot go into an XML comment"):
+        write_tree(engagement(), catalogue(), provenance={"bad key": 1})
+
+
+def test_a_tree_with_provenance_loads_in_behaviortree_cpp():
+    port_free = NodeCatalogue([NodeSpec(id="ObstacleDetected", category="condition"),
+                               NodeSpec(id="Evade", category="action")])
+    tree = BehaviorTree.single(Node.make("Fallback", Node.make("ObstacleDetected"), Node.make("Evade")))
+    factory = bt_cpp_factory(port_free)
+    factory.register_behavior_tree_from_text(write_tree(tree, port_free, provenance=PROVENANCE))
+    assert factory.create_tree("MainTree").tick_once() == behaviortreepy.NodeStatus.SUCCESS

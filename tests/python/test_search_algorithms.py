@@ -12,7 +12,7 @@ from bt_synth import paths
 from bt_synth.analysis import analyze
 from bt_synth.groot import check_tree, read_tree_file, write_tree
 from bt_synth.library import load_library, parse_library
-from bt_synth.search import ALGORITHMS, SearchSettings, synthesize
+from bt_synth.search import ALGORITHMS, SearchInterrupted, SearchSettings, synthesize
 from bt_synth.search.baselines import GeneticProgramming
 from bt_synth.search.grammar import GrammarConfig
 from bt_synth.search.mcts import SubtreeSearch
@@ -175,3 +175,41 @@ def test_the_result_reports_the_cost_and_the_search_statistics():
 def test_an_unknown_algorithm_is_refused():
     with pytest.raises(ValueError, match="unknown algorithm 'sa'"):
         synthesize(LIBRARY, OBJECTIVE, algorithm="sa", budget=10, seed=0)
+
+
+@pytest.mark.parametrize("algorithm", list(ALGORITHMS))
+def test_every_algorithm_stops_at_the_target_income_as_at_the_end_of_its_budget(algorithm):
+    full = synthesize(LIBRARY, OBJECTIVE, algorithm=algorithm, budget=60, seed=2)
+    safe = [p.best_income for p in full.record if p.best_income is not None and math.isfinite(p.best_income)]
+    target = safe[len(safe) // 2]                                         # reached somewhere in the run
+    first = next(p.evaluations for p in full.record if p.best_income is not None and p.best_income >= target)
+    seen = []
+    result = synthesize(LIBRARY, OBJECTIVE, algorithm=algorithm, budget=60, seed=2, target_income=target,
+                        on_record=seen.append)
+    assert result.stop == "target" and result.target_income == target
+    def trace(record):
+        return [(p.evaluations, p.best_f, p.f) for p in record]
+
+    assert result.evaluations == first == len(seen) and seen == result.record
+    assert trace(result.record) == trace(full.record[:first])
+    assert full.stop == "budget"
+
+
+def test_an_interrupted_search_hands_back_its_best_so_far():
+    calls = []
+
+    class Interrupting:
+        def evaluate(self, tree):
+            calls.append(tree)
+            if len(calls) == 5:
+                raise KeyboardInterrupt
+            return OBJECTIVE.evaluate(tree)
+
+    with pytest.raises(SearchInterrupted) as info:
+        synthesize(LIBRARY, Interrupting(), algorithm="mcts-qpso", budget=60, seed=2)
+    result = info.value.result
+    assert result.stop == "interrupted" and len(result.record) == 4
+    assert result.evaluation.f == max(p.f for p in result.record)
+    with pytest.raises(KeyboardInterrupt):                    # nothing evaluated yet: nothing to hand back
+        synthesize(LIBRARY, type("Stop", (), {"evaluate": lambda self, t: (_ for _ in ()).throw(KeyboardInterrupt)})(),
+                   algorithm="random", budget=5, seed=0)

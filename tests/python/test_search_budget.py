@@ -173,3 +173,58 @@ def test_evaluate_many_without_a_batch_evaluator_evaluates_one_by_one():
     assert [e.f for e in got] == [1.0, 1.0, 2.0] and evaluator.calls == [tree("Go", s).canonical()
                                                                          for s in ("1.0", "2.0")]
     assert budget.cache_hits == 1
+
+
+# --------------------------------------------------------------------------- hooks: on_record, target_income
+
+
+def test_on_record_sees_every_charged_evaluation_once_and_never_a_cache_hit():
+    seen = []
+    budget = EvaluationBudget(Counting(), 10, on_record=seen.append)
+    for speed in ("1.0", "3.0", "1.0", "2.0", "3.0"):
+        budget.evaluate(tree("Go", speed))
+    assert seen == budget.record and [p.evaluations for p in seen] == [1, 2, 3]
+    assert [p.best_income for p in seen] == [0.5, 1.5, 1.5]
+
+
+def test_reaching_the_target_income_spends_the_budget_and_the_record_says_so():
+    evaluator = Counting()                                  # income = speed / 2
+    budget = EvaluationBudget(evaluator, 10, target_income=1.5)
+    for speed in ("1.0", "2.0"):
+        budget.evaluate(tree("Go", speed))
+    assert not budget.exhausted and budget.stop_reason is None and budget.remaining == 8
+    budget.evaluate(tree("Go", "3.0"))                      # income 1.5 reaches the target
+    assert budget.exhausted and budget.remaining == 0
+    assert budget.stop_reason == "target" and budget.target_reached_at == 3
+    with pytest.raises(BudgetExhausted, match="target income 1.5 was reached after 3 evaluations"):
+        budget.evaluate(tree("Go", "9.0"))
+    assert budget.evaluate(tree("Go", "2.0")).f == 2.0       # cached trees are still answered
+    assert len(evaluator.calls) == 3 and budget.used == 3
+
+
+def test_an_unsafe_tree_or_a_missing_income_never_reaches_a_target():
+    budget = EvaluationBudget(Counting(income_scale=None), 5, target_income=0.0)
+    budget.evaluate(tree("Go", "4.0"))
+    assert budget.stop_reason is None
+    budget = EvaluationBudget(Counting(), 5, target_income=-1.0)
+    budget.evaluate(tree("Crash"))                           # best income None: no safe tree yet
+    assert budget.stop_reason is None
+    budget.evaluate(tree("Go", "0.5"))
+    assert budget.stop_reason == "target"
+
+
+def test_the_budget_without_a_target_stops_for_the_budget():
+    budget = EvaluationBudget(Counting(), 2, target_income=100.0)
+    budget.evaluate(tree("Go", "1.0"))
+    budget.evaluate(tree("Go", "2.0"))
+    assert budget.stop_reason == "budget"
+    with pytest.raises(ValueError, match="finite"):
+        EvaluationBudget(Counting(), 2, target_income=math.inf)
+
+
+def test_a_batch_that_crosses_the_target_is_charged_in_full_and_the_next_is_refused():
+    budget = EvaluationBudget(Counting(), 10, target_income=1.0)      # income = speed / 2
+    got = budget.evaluate_many(batch_of("1.0", "2.0", "3.0"))
+    assert [e.f for e in got] == [1.0, 2.0, 3.0] and budget.used == 3
+    assert budget.stop_reason == "target" and budget.target_reached_at == 2
+    assert budget.evaluate_many(batch_of("4.0", "2.0"))[0] is None      # nothing new after the target

@@ -8,18 +8,28 @@ a problem in their files.
     bt-synth validate PATH...                       trees (.xml), libraries and scenarios (.yaml)
     bt-synth analyze TREE.xml --library LIB [--json]
     bt-synth evaluate TREE.xml --scenario S --runs N --seed K [--json]   f = M_r + T_r + S_r in a scenario
-    bt-synth synth --scenario S --algorithm A --budget N --seed K -o OUT.xml [--json]   design a tree
+    bt-synth synth --scenario S --algorithm A --budget N --seed K -o OUT.xml | --out DIR
+                   [--target-income X] [--progress] [--json]                       design a tree
+
+Long commands show a progress bar on stderr (when it is a terminal, or with
+--progress). Ctrl-C or SIGTERM ends them with status 130 and no traceback;
+`synth` first writes the best tree found so far.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
+import signal
 import sys
+import threading
 from pathlib import Path
 
 from bt_synth.errors import InputError
 from bt_synth import paths
+
+INTERRUPTED = 130          # exit status after Ctrl-C or SIGTERM, as a shell reports death by SIGINT
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
@@ -64,20 +74,30 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
 
 
 def _cmd_synth(args: argparse.Namespace) -> int:
-    from bt_synth.search.synth import synth_scenario
+    from bt_synth.progress import SearchProgress, progress_wanted
+    from bt_synth.search.synth import SynthInterrupted, check_destinations, synth_scenario
 
     # Refuse an unwritable destination before a search of many minutes, not after it.
-    directory = Path(args.output).parent
-    if not directory.is_dir():
-        raise InputError(f"output directory {directory} does not exist", args.output)
-    report = synth_scenario(args.scenario, output=Path(args.output), algorithm=args.algorithm, budget=args.budget,
-                            seed=args.seed, library=args.library, runs=args.runs, horizon=args.horizon,
-                            rollout_seed=args.rollout_seed)
+    if args.output is None and args.out is None:
+        raise InputError("say where to write the tree: -o OUT.xml and/or --out DIR", "bt-synth synth")
+    check_destinations(args.output, args.out)
+    status = 0
+    with SearchProgress(args.budget, enabled=progress_wanted(args.progress), label=args.algorithm) as progress:
+        try:
+            report = synth_scenario(args.scenario, output=args.output, out_dir=args.out, algorithm=args.algorithm,
+                                    budget=args.budget, seed=args.seed, library=args.library, runs=args.runs,
+                                    horizon=args.horizon, rollout_seed=args.rollout_seed,
+                                    target_income=args.target_income, on_record=progress)
+        except SynthInterrupted as stop:
+            report, status = stop.report, INTERRUPTED
     if args.json:
         print(json.dumps(report.to_dict(), indent=2, sort_keys=False))
     else:
         print(report.format_text())
-    return 0
+    if status == INTERRUPTED:
+        print(f"bt-synth synth: interrupted after {report.result.evaluations} evaluations; the best tree so far "
+              f"is in {report.output}", file=sys.stderr)
+    return status
 
 
 def _positive_int(text: str) -> int:
@@ -97,6 +117,16 @@ def _positive_float(text: str) -> float:
         raise argparse.ArgumentTypeError(f"expected a number of seconds, got '{text}'") from None
     if not value > 0 or value == float("inf"):
         raise argparse.ArgumentTypeError(f"expected a positive number of seconds, got {text}")
+    return value
+
+
+def _finite_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got '{text}'") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text}")
     return value
 
 
@@ -145,22 +175,41 @@ def build_parser() -> argparse.ArgumentParser:
                    help="seeded runs per evaluation (default: the scenario's mission.runs)")
     p.add_argument("--horizon", type=_positive_float, default=None, metavar="SECONDS",
                    help="simulated time per run (default: the scenario's time_budget)")
-    p.add_argument("-o", "--output", required=True, metavar="OUT.xml", help="where to write the best tree")
+    p.add_argument("--target-income", type=_finite_float, default=None, metavar="X",
+                   help="stop once the best tree reaches this normalised income f / f_manual")
+    p.add_argument("-o", "--output", default=None, metavar="OUT.xml", help="where to write the best tree")
+    p.add_argument("--out", default=None, metavar="DIR",
+                   help="directory for tree.xml, report.json and convergence.png (made if missing)")
+    p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                   help="progress bar on stderr (default: when stderr is a terminal)")
     p.add_argument("--json", action="store_true", help="print JSON instead of text")
     p.set_defaults(func=_cmd_synth)
     return parser
 
 
+def _terminate_as_interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    previous = None
+    if threading.current_thread() is threading.main_thread():
+        previous = signal.signal(signal.SIGTERM, _terminate_as_interrupt)    # SIGTERM ends work like Ctrl-C
     try:
         return args.func(args)
+    except KeyboardInterrupt:
+        print(f"bt-synth {args.command}: interrupted, nothing written", file=sys.stderr)
+        return INTERRUPTED
     except InputError as err:
         print(str(err), file=sys.stderr)
         return 1
     except OSError as err:
         print(f"{getattr(err, 'filename', '') or ''}: {err.strerror or err}", file=sys.stderr)
         return 1
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

@@ -9,7 +9,9 @@ set of rules (the node specs of `nodes.py`, the checks of `groot_read`):
   BT.CPP formats, both node forms, one `InputError` with file and line per
   problem, `Node.line` from the source.
 - `groot_write`: deterministic, pretty-printed v4 (default) or v3 text with
-  a `<TreeNodesModel>` that makes the file self-describing; atomic writes.
+  a `<TreeNodesModel>` that makes the file self-describing; atomic writes;
+  an optional `<!-- bt-synth provenance: ... -->` comment saying where a
+  designed tree came from (`read_provenance` gives its fields back).
 
 The round trip is exact for format 4: `read_tree_text(write_tree(t, c), c)
 == t`. For format 3 it is exact up to the Parallel thresholds, which the v3
@@ -23,8 +25,9 @@ Typical use:
 """
 
 from bt_synth.groot_read import (MAX_DEPTH, GrootDocument, catalogue_from_model, check_tree,
-                                 parse_document, read_document_file, read_tree_file, read_tree_text)
-from bt_synth.groot_write import write_nodes_model, write_tree, write_tree_file
+                                 parse_document, read_document_file, read_provenance, read_tree_file,
+                                 read_tree_text)
+from bt_synth.groot_write import provenance_comment, write_nodes_model, write_tree, write_tree_file
 
 __all__ = [
     "MAX_DEPTH",
@@ -32,7 +35,9 @@ __all__ = [
     "catalogue_from_model",
     "check_tree",
     "parse_document",
+    "provenance_comment",
     "read_document_file",
+    "read_provenance",
     "read_tree_file",
     "read_tree_text",
     "write_nodes_model",

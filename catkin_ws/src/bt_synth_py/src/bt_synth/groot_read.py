@@ -48,6 +48,7 @@ engine does not run scripts.
 from __future__ import annotations
 
 import difflib
+import json
 import math
 import re
 from dataclasses import dataclass, field
@@ -270,6 +271,24 @@ def _parse_root(source: str | bytes, path: str) -> tuple[Element, int]:
     if format_text.strip() in ("3", "4"):
         return root, int(format_text)
     raise InputError(f"BTCPP_format must be \"3\" or \"4\", found \"{format_text}\"", path, root.line)
+
+
+_PROVENANCE = re.compile(r"<!-- bt-synth provenance: (.*?) -->")
+_PROVENANCE_FIELD = re.compile(r'([A-Za-z_][A-Za-z0-9_]*)=("(?:[^"\\]|\\.)*"|\S+)')
+
+
+def read_provenance(source: str | bytes) -> dict[str, str]:
+    """The fields of the `bt-synth provenance` comment a designed tree carries ({} if none).
+
+    Values come back as the text written (quoted ones unquoted); the comment
+    itself is ignored by the tree reader, BT.CPP and Groot2 alike.
+    """
+    text = source.decode("utf-8", "replace") if isinstance(source, bytes) else source
+    found = _PROVENANCE.search(text)
+    if found is None:
+        return {}
+    return {key: json.loads(value) if value.startswith('"') else value
+            for key, value in _PROVENANCE_FIELD.findall(found.group(1))}
 
 
 def parse_document(source: str | bytes, *, path: str = "<string>") -> GrootDocument:

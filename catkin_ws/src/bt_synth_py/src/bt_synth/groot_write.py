@@ -50,11 +50,12 @@ alphabetical order Groot 1 saves them in.
 
 from __future__ import annotations
 
-import os
+import json
 import re
-import tempfile
 from pathlib import Path
+from typing import Mapping
 
+from bt_synth.atomic import write_text_atomic
 from bt_synth.errors import InputError
 from bt_synth.groot_read import RESERVED_TAGS, XML_NAME, check_tree
 from bt_synth.nodes import (BUILTIN_NODES, SUBTREE, V3_NAMES, V3_PORT_NAMES, NodeCatalogue, NodeSpec,
@@ -71,8 +72,12 @@ _MODEL_TAGS = {"action": "Action", "condition": "Condition", "control": "Control
 _XML_INVALID = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f\ufffe\uffff]")
 
 
-def write_tree(tree: BehaviorTree, catalogue: NodeCatalogue, *, format: int = 4) -> str:
-    """The XML text of `tree` (and the TreeNodesModel of `catalogue`) in BT.CPP format 4 or 3."""
+def write_tree(tree: BehaviorTree, catalogue: NodeCatalogue, *, format: int = 4,
+               provenance: Mapping[str, object] | None = None) -> str:
+    """The XML text of `tree` (and the TreeNodesModel of `catalogue`) in BT.CPP format 4 or 3.
+
+    `provenance` (field -> value, in the order given) becomes one XML comment
+    after the declaration (see `provenance_comment`)."""
     if format not in FORMATS:
         raise ValueError(f"format must be 3 or 4, not {format!r}")
     try:
@@ -82,6 +87,8 @@ def write_tree(tree: BehaviorTree, catalogue: NodeCatalogue, *, format: int = 4)
         raise ValueError(f"cannot write an invalid tree: {where}{err.message}") from None
     out = _Printer()
     out.line(0, '<?xml version="1.0" encoding="UTF-8"?>')
+    if provenance:
+        out.line(0, provenance_comment(provenance))
     out.open(0, "root", [("BTCPP_format", str(format)), ("main_tree_to_execute", tree.main)])
     for tree_id, root in tree.trees:
         out.open(1, "BehaviorTree", [("ID", tree_id)])
@@ -90,6 +97,26 @@ def write_tree(tree: BehaviorTree, catalogue: NodeCatalogue, *, format: int = 4)
     _write_model(out, 1, catalogue, format)
     out.close(0, "root")
     return out.text()
+
+
+def provenance_comment(fields: Mapping[str, object]) -> str:
+    """`<!-- bt-synth provenance: key=value ... -->`: where a designed tree came from.
+
+    A comment, because BT.CPP, Groot2 and our reader all skip comments, so the
+    file stays a plain tree for every tool. Values are written as given
+    (floats with repr, a value with spaces or quotes JSON-quoted), so the same
+    fields give the same bytes; no value may hold "--" (which would end an
+    XML comment) or a line break.
+    """
+    parts = []
+    for key, value in fields.items():
+        text = repr(value) if isinstance(value, float) else str(value)
+        if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", key) or "--" in text or "\n" in text:
+            raise ValueError(f"provenance field {key}={text!r} cannot go into an XML comment")
+        if re.search(r'[\s"]', text):
+            text = json.dumps(text)
+        parts.append(f"{key}={text}")
+    return "<!-- bt-synth provenance: " + " ".join(parts) + " -->"
 
 
 def write_nodes_model(catalogue: NodeCatalogue, *, format: int = 4) -> str:
@@ -105,40 +132,10 @@ def write_nodes_model(catalogue: NodeCatalogue, *, format: int = 4) -> str:
 
 
 def write_tree_file(path: str | Path, tree: BehaviorTree, catalogue: NodeCatalogue, *,
-                    format: int = 4) -> None:
-    """Write `write_tree(...)` to `path` atomically: a temporary file, then os.replace.
-
-    A reader (the executive, Groot) sees either the old file or the new one,
-    never a half-written tree. The file gets the mode of the file it
-    replaces, or the usual umask-derived mode for a new file.
-    """
-    text = write_tree(tree, catalogue, format=format)
-    target = Path(path)
-    directory = target.parent if str(target.parent) else Path(".")
-    if target.exists():
-        mode = target.stat().st_mode & 0o777
-    else:
-        umask = os.umask(0)
-        os.umask(umask)
-        mode = 0o666 & ~umask
-    try:
-        fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=directory)
-    except OSError as err:
-        raise OSError(err.errno, f"cannot write into {directory}: {err.strerror}", str(target)) from None
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as handle:
-            handle.write(text)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.chmod(tmp_name, mode)
-        os.replace(tmp_name, target)
-    except BaseException:
-        if os.path.exists(tmp_name):
-            os.unlink(tmp_name)
-        raise
-
-
-# --------------------------------------------------------------------------- tree
+                    format: int = 4, provenance: Mapping[str, object] | None = None) -> None:
+    """Write `write_tree(...)` to `path` atomically (`bt_synth.atomic`): a reader (the executive,
+    Groot) sees either the old file or the new one, never a half-written tree."""
+    write_text_atomic(path, write_tree(tree, catalogue, format=format, provenance=provenance))
 
 
 def _write_node(out: "_Printer", depth: int, node: Node, catalogue: NodeCatalogue, fmt: int) -> None:

@@ -15,10 +15,16 @@ The modules, one concept each:
 
 `synthesize(library, evaluator, algorithm=..., budget=..., seed=...)` runs
 one of `ALGORITHMS` and returns a `SearchResult`; the same arguments give
-the same tree.
+the same tree. `on_record` is called after every charged evaluation (a
+progress bar), `target_income` ends the run once the best income reaches
+it. A KeyboardInterrupt during the run (Ctrl-C, or SIGTERM turned into
+one) comes out as `SearchInterrupted` carrying the best result so far, or
+as the KeyboardInterrupt itself when no tree was evaluated yet.
 """
 
 from __future__ import annotations
+
+from typing import Callable
 
 from bt_synth.library import Library
 from bt_synth.search import baselines, mcts_qpso
@@ -36,17 +42,33 @@ ALGORITHMS = {
 }
 
 
+class SearchInterrupted(Exception):
+    """The run was interrupted; `result` is the best found so far (`result.stop == "interrupted"`)."""
+
+    def __init__(self, result: SearchResult):
+        super().__init__(f"interrupted after {result.evaluations} evaluations")
+        self.result = result
+
+
 def synthesize(library: Library, evaluator: TreeEvaluator, *, algorithm: str = "mcts-qpso", budget: int,
-               seed: int, settings: SearchSettings | None = None) -> SearchResult:
+               seed: int, settings: SearchSettings | None = None,
+               on_record: Callable[[RecordPoint], None] | None = None,
+               target_income: float | None = None) -> SearchResult:
     """Run one algorithm with an evaluation budget; see `SearchResult` for what comes back."""
     try:
         run, grouped = ALGORITHMS[algorithm]
     except KeyError:
         raise ValueError(f"unknown algorithm '{algorithm}'; choose one of {', '.join(ALGORITHMS)}") from None
-    session = SearchSession(library, evaluator, budget=budget, seed=seed, settings=settings, grouped=grouped)
-    run(session)
+    session = SearchSession(library, evaluator, budget=budget, seed=seed, settings=settings, grouped=grouped,
+                            on_record=on_record, target_income=target_income)
+    try:
+        run(session)
+    except KeyboardInterrupt:
+        if session.budget.best_tree is None:
+            raise
+        raise SearchInterrupted(session.result(algorithm, interrupted=True)) from None
     return session.result(algorithm)
 
 
-__all__ = ["ALGORITHMS", "BudgetExhausted", "Evaluation", "EvaluationBudget", "RecordPoint", "SearchResult",
-           "SearchSession", "SearchSettings", "TreeEvaluator", "synthesize"]
+__all__ = ["ALGORITHMS", "BudgetExhausted", "Evaluation", "EvaluationBudget", "RecordPoint", "SearchInterrupted",
+           "SearchResult", "SearchSession", "SearchSettings", "TreeEvaluator", "synthesize"]

@@ -32,6 +32,15 @@ does not say; search uses it to tell a subtree that ran from one that was
 shadowed). `Evaluation` is the project's own form of it; `Evaluation.of`
 converts any such result.
 
+Two hooks for the people and programs watching a run: `on_record` is
+called with each new `RecordPoint` (a progress bar, a live plot), and
+`target_income` ends the search once the best income reaches it: from
+then on the budget counts as spent (`exhausted`, `BudgetExhausted` for any
+new tree, cached ones still answered), so every algorithm stops as it does
+at the end of its budget, and `stop_reason` says "target" instead of
+"budget". A batch (`evaluate_many`) that crosses the target is charged in
+full: its trees were evaluated.
+
 Ranking uses f with -inf kept (an unsafe tree is never preferred to a safe
 one); ties keep the tree found first, so the record is reproducible.
 """
@@ -105,9 +114,12 @@ class EvaluationBudget:
     """A cached, counted, bounded view of an evaluator (see the module docstring)."""
 
     def __init__(self, evaluator: TreeEvaluator | Callable[[BehaviorTree], Any], limit: int, *,
-                 clock: Callable[[], float] = time.perf_counter):
+                 clock: Callable[[], float] = time.perf_counter,
+                 on_record: Callable[[RecordPoint], None] | None = None, target_income: float | None = None):
         if limit < 1:
             raise ValueError("the evaluation budget must be at least 1")
+        if target_income is not None and not math.isfinite(target_income):
+            raise ValueError("the target income must be a finite number")
         self._evaluate = evaluator.evaluate if hasattr(evaluator, "evaluate") else evaluator
         self._evaluate_many = getattr(evaluator, "evaluate_many", None)
         self.limit = int(limit)
@@ -119,15 +131,25 @@ class EvaluationBudget:
         self.best_tree: BehaviorTree | None = None
         self.best: Evaluation | None = None
         self._cache: dict[str, Evaluation] = {}
+        self.on_record = on_record
+        self.target_income = None if target_income is None else float(target_income)
+        self.target_reached_at: int | None = None
         self._started = clock()
 
     @property
     def remaining(self) -> int:
-        return self.limit - self.used
+        return 0 if self.target_reached_at is not None else self.limit - self.used
 
     @property
     def exhausted(self) -> bool:
-        return self.used >= self.limit
+        return self.target_reached_at is not None or self.used >= self.limit
+
+    @property
+    def stop_reason(self) -> str | None:
+        """"target" once the target income is reached, "budget" once every evaluation is used, else None."""
+        if self.target_reached_at is not None:
+            return "target"
+        return "budget" if self.used >= self.limit else None
 
     @property
     def elapsed(self) -> float:
@@ -139,6 +161,9 @@ class EvaluationBudget:
         if cached is not None:
             self.cache_hits += 1
             return cached
+        if self.target_reached_at is not None:
+            raise BudgetExhausted(f"the target income {self.target_income:g} was reached after "
+                                  f"{self.target_reached_at} evaluations")
         if self.exhausted:
             raise BudgetExhausted(f"the budget of {self.limit} evaluations is spent")
         self.used += 1
@@ -151,7 +176,13 @@ class EvaluationBudget:
         self._cache[key] = result
         if self.best is None or result.f > self.best.f:
             self.best, self.best_tree = result, tree
-        self.record.append(RecordPoint(self.used, self.best.f, self.best.income, result.f, self.elapsed))
+        point = RecordPoint(self.used, self.best.f, self.best.income, result.f, self.elapsed)
+        self.record.append(point)
+        if (self.target_income is not None and self.target_reached_at is None and point.best_income is not None
+                and point.best_income >= self.target_income):
+            self.target_reached_at = self.used
+        if self.on_record is not None:
+            self.on_record(point)
         return result
 
     def evaluate_many(self, trees) -> list[Evaluation | None]:

@@ -22,7 +22,7 @@ from __future__ import annotations
 import math
 import zlib
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -78,7 +78,13 @@ class SearchSettings:
 
 @dataclass
 class SearchResult:
-    """What a search run found and what it cost."""
+    """What a search run found and what it cost.
+
+    `stop` says why the run ended: "budget" (every evaluation used),
+    "target" (the best income reached `target_income`), "converged" (the
+    algorithm stopped on its own before the budget) or "interrupted"
+    (Ctrl-C or SIGTERM; the result is the best found so far).
+    """
 
     algorithm: str
     seed: int
@@ -93,6 +99,8 @@ class SearchResult:
     record: list[RecordPoint]
     notes: list[str] = field(default_factory=list)
     stats: dict[str, Any] = field(default_factory=dict)
+    stop: str = "budget"
+    target_income: float | None = None
 
     @property
     def search_seconds(self) -> float:
@@ -114,6 +122,8 @@ class SearchResult:
             "time_s": round(self.elapsed, 3),
             "fitness_time_s": round(self.fitness_seconds, 3),
             "search_time_s": round(self.search_seconds, 3),
+            "stop": self.stop,
+            "target_income": self.target_income,
             "stats": self.stats,
             "notes": list(self.notes),
             "convergence": [p.to_dict() for p in self.record],
@@ -124,13 +134,14 @@ class SearchSession:
     """Shared state of one search run (see the module docstring)."""
 
     def __init__(self, library: Library, evaluator: TreeEvaluator, *, budget: int, seed: int,
-                 settings: SearchSettings | None = None, grouped: bool = True):
+                 settings: SearchSettings | None = None, grouped: bool = True,
+                 on_record: Callable[[RecordPoint], None] | None = None, target_income: float | None = None):
         self.settings = settings or SearchSettings()
         self.library = library
         self.seed = int(seed)
         self.grammar = Grammar(library, config=replace(self.settings.grammar, grouped=grouped))
         self.assembler = Assembler(self.grammar)
-        self.budget = EvaluationBudget(evaluator, budget)
+        self.budget = EvaluationBudget(evaluator, budget, on_record=on_record, target_income=target_income)
         self.incumbent: Design | None = None
         self.incumbent_f = -math.inf
         self.stats: dict[str, Any] = {}
@@ -166,7 +177,7 @@ class SearchSession:
     def evaluate_items(self, items: list[Node]) -> Evaluation:
         return self.budget.evaluate(self.assembler.wrap(items))
 
-    def result(self, algorithm: str) -> SearchResult:
+    def result(self, algorithm: str, *, interrupted: bool = False) -> SearchResult:
         budget = self.budget
         if budget.best_tree is None:
             raise RuntimeError("the search evaluated no tree")
@@ -178,7 +189,9 @@ class SearchSession:
                             design=design, evaluations=budget.used, budget=budget.limit,
                             cache_hits=budget.cache_hits, elapsed=budget.elapsed,
                             fitness_seconds=budget.fitness_seconds, record=list(budget.record),
-                            notes=list(self.grammar.notes), stats=dict(self.stats))
+                            notes=list(self.grammar.notes), stats=dict(self.stats),
+                            stop="interrupted" if interrupted else (budget.stop_reason or "converged"),
+                            target_income=budget.target_income)
 
 
 def _json_number(value: Any) -> Any:

@@ -13,18 +13,49 @@ and in the search) and how the best f grew.
 Seeds: `seed` drives the search; the rollouts use `rollout_seed` (the same
 number unless given), so one seed fixes the whole run and the same command
 writes the same file.
+
+For people: `on_record` feeds a progress bar; `target_income` ends the
+search once the best tree reaches that normalised income; the tree file
+carries a provenance comment (algorithm, seeds, budget, evaluations, f,
+income, why it stopped, version; nothing time-dependent, so the bytes
+repeat); `out_dir` receives `tree.xml`, `report.json` (settings, seeds,
+package versions, fitness components, counters, wall time, the convergence
+record) and `convergence.png`. A KeyboardInterrupt during the search
+(Ctrl-C, or SIGTERM turned into one by the CLI) still writes all of that
+for the best tree so far, with further interrupts held off while writing,
+and comes out as `SynthInterrupted` carrying the report.
 """
 
 from __future__ import annotations
 
+import contextlib
+import dataclasses
+import json
 import math
-from dataclasses import dataclass
+import platform
+import signal
+import threading
+from dataclasses import dataclass, field
+from importlib import metadata
 from pathlib import Path
+from typing import Callable
 
+from bt_synth.atomic import write_text_atomic
 from bt_synth.errors import InputError
 from bt_synth.groot import check_tree, write_tree_file
-from bt_synth.search import ALGORITHMS, SearchResult, SearchSettings, synthesize
+from bt_synth.search import ALGORITHMS, RecordPoint, SearchInterrupted, SearchResult, SearchSettings, synthesize
 from bt_synth.search.objective import ScenarioObjective
+
+TREE_FILE, REPORT_FILE, PLOT_FILE = "tree.xml", "report.json", "convergence.png"
+VERSIONED_PACKAGES = ("bt_synth", "numpy", "PyYAML", "matplotlib", "tqdm")
+
+
+class SynthInterrupted(Exception):
+    """The search was interrupted; `report` describes the best tree so far, already written."""
+
+    def __init__(self, report: "SynthReport"):
+        super().__init__(f"interrupted after {report.result.evaluations} evaluations")
+        self.report = report
 
 
 @dataclass
@@ -39,6 +70,8 @@ class SynthReport:
     manual_f: float
     income_note: str
     result: SearchResult
+    settings: SearchSettings = field(default_factory=SearchSettings)
+    out_dir: str | None = None
 
     def to_dict(self) -> dict:
         out = {"scenario": self.scenario, "library": self.library, "output": self.output, "runs": self.runs,
@@ -50,6 +83,22 @@ class SynthReport:
         if self.income_note:
             out["notes"] = out["notes"] + [self.income_note]
         return out
+
+    def full_dict(self) -> dict:
+        """`to_dict` plus the search settings and package versions: what report.json holds."""
+        out = {"command": "bt-synth synth", "versions": package_versions(),
+               "search_settings": _json_ready(dataclasses.asdict(self.settings))}
+        out.update(self.to_dict())
+        return out
+
+    def provenance(self) -> dict:
+        """The fields of the tree file's provenance comment (nothing time-dependent)."""
+        r = self.result
+        return {"algorithm": r.algorithm, "seed": r.seed, "rollout_seed": self.rollout_seed, "budget": r.budget,
+                "evaluations": r.evaluations, "stop": r.stop, "scenario": self.scenario, "library": self.library,
+                "runs": self.runs, "horizon_s": float(self.horizon), "f": float(r.evaluation.f),
+                "income": "none" if r.evaluation.income is None else float(r.evaluation.income),
+                "version": package_versions()["bt_synth"]}
 
     def format_text(self) -> str:
         r = self.result
@@ -78,7 +127,7 @@ class SynthReport:
                          f"{_text(self.manual_f)})")
         elif self.income_note:
             lines.append(f"  {self.income_note}")
-        lines.append(f"  evaluations {r.evaluations} of {r.budget}, cache hits {r.cache_hits}")
+        lines.append(f"  evaluations {r.evaluations} of {r.budget}, cache hits {r.cache_hits}; {_stop_text(r)}")
         lines.append(f"  time {r.elapsed:.2f} s (fitness {r.fitness_seconds:.2f} s, search {r.search_seconds:.2f} s)")
         if r.stats:
             lines.append("  " + ", ".join(f"{k.replace('_', ' ')} {v}" for k, v in r.stats.items()))
@@ -87,14 +136,21 @@ class SynthReport:
             lines.append("  best f after " + ", ".join(f"{n} evaluations: {_text(f)}" for n, f in marks))
         for note in r.notes:
             lines.append(f"  note: {note}")
+        if self.out_dir:
+            lines.append(f"  report and convergence plot in {self.out_dir}/ ({REPORT_FILE}, {PLOT_FILE})")
         return "\n".join(lines)
 
 
-def synth_scenario(scenario: str, *, output: Path | str, algorithm: str = "mcts-qpso", budget: int,
-                   seed: int = 0, library: Path | str | None = None, runs: int | None = None,
-                   horizon: float | None = None, rollout_seed: int | None = None,
-                   settings: SearchSettings | None = None) -> SynthReport:
-    """Run the search for a scenario and write the best tree (see the module docstring)."""
+def synth_scenario(scenario: str, *, output: Path | str | None = None, out_dir: Path | str | None = None,
+                   algorithm: str = "mcts-qpso", budget: int, seed: int = 0, library: Path | str | None = None,
+                   runs: int | None = None, horizon: float | None = None, rollout_seed: int | None = None,
+                   settings: SearchSettings | None = None, target_income: float | None = None,
+                   on_record: Callable[[RecordPoint], None] | None = None) -> SynthReport:
+    """Run the search for a scenario and write the best tree (see the module docstring).
+
+    The tree goes to `output` and/or `out_dir`/tree.xml (at least one is
+    needed); `out_dir` is made if its parent exists.
+    """
     from bt_synth.fitness import FitnessEvaluator
     from bt_synth.library import load_library
     from bt_synth.scenario import load_scenario, resolve_scenario
@@ -107,19 +163,119 @@ def synth_scenario(scenario: str, *, output: Path | str, algorithm: str = "mcts-
         raise InputError(f"runs must be at least 1, got {runs}")
     if horizon is not None and not (math.isfinite(horizon) and horizon > 0):
         raise InputError(f"the horizon must be a positive number of seconds, got {horizon}")
+    if target_income is not None and not math.isfinite(target_income):
+        raise InputError(f"the target income must be a finite number, got {target_income}")
+    if output is None and out_dir is None:
+        raise InputError("say where to write the tree: an output file (-o) or an output directory (--out)")
+    check_destinations(output, out_dir)
     loaded = load_scenario(resolve_scenario(scenario))
     mission = loaded.require_mission()
     lib = load_library(Path(library)) if library is not None else load_library(mission.library)
     rollout_seed = seed if rollout_seed is None else rollout_seed
     evaluator = FitnessEvaluator(loaded, runs=runs, seed=rollout_seed, library=lib, time_budget=horizon)
     objective = ScenarioObjective(evaluator)
-    result = synthesize(lib, objective, algorithm=algorithm, budget=budget, seed=seed, settings=settings)
-    check_tree(result.tree, lib.catalogue)
-    write_tree_file(Path(output), result.tree, lib.catalogue)
-    return SynthReport(scenario=loaded.name, library=lib.name or str(lib.path), output=str(output),
-                       runs=evaluator.runs, horizon=evaluator.time_budget, rollout_seed=rollout_seed,
-                       weights=(mission.weights.task, mission.weights.time), manual_f=objective.manual.f,
-                       income_note=objective.income_note, result=result)
+    if target_income is not None and objective.income_note:
+        raise InputError(f"--target-income needs a normalised income, and there is none here: {objective.income_note}")
+    settings = settings or SearchSettings()
+    if out_dir is not None:
+        Path(out_dir).mkdir(exist_ok=True)
+    interrupted = False
+    try:
+        result = synthesize(lib, objective, algorithm=algorithm, budget=budget, seed=seed, settings=settings,
+                            on_record=on_record, target_income=target_income)
+    except SearchInterrupted as stop:
+        result, interrupted = stop.result, True
+    tree_file = Path(output) if output is not None else Path(out_dir) / TREE_FILE
+    report = SynthReport(scenario=loaded.name, library=lib.name or str(lib.path), output=str(tree_file),
+                         runs=evaluator.runs, horizon=evaluator.time_budget, rollout_seed=rollout_seed,
+                         weights=(mission.weights.task, mission.weights.time), manual_f=objective.manual.f,
+                         income_note=objective.income_note, result=result, settings=settings,
+                         out_dir=None if out_dir is None else str(out_dir))
+    with _interrupts_held() if interrupted else contextlib.nullcontext():
+        write_outputs(report, lib.catalogue, output=output, out_dir=out_dir)
+    if interrupted:
+        raise SynthInterrupted(report)
+    return report
+
+
+def check_destinations(output: Path | str | None, out_dir: Path | str | None) -> None:
+    """Refuse destinations that cannot be written before a search of many minutes, not after it."""
+    if output is not None:
+        target = Path(output)
+        directory = target.parent if str(target.parent) else Path(".")
+        if not directory.is_dir():
+            raise InputError(f"output directory {directory} does not exist", str(output))
+        if target.is_dir():
+            raise InputError("is a directory; give a file name for the tree (or use --out DIR)", str(output))
+    if out_dir is not None:
+        target = Path(out_dir)
+        if target.exists() and not target.is_dir():
+            raise InputError("exists and is not a directory", str(out_dir))
+        if not target.exists() and not (target.parent if str(target.parent) else Path(".")).is_dir():
+            raise InputError(f"cannot make the output directory: {target.parent} does not exist", str(out_dir))
+
+
+def write_outputs(report: SynthReport, catalogue, *, output: Path | str | None, out_dir: Path | str | None) -> None:
+    """The tree (with provenance) to `output` and/or `out_dir`, plus report.json and convergence.png there."""
+    from bt_synth.convergence_plot import income_curve, plot_convergence
+
+    result = report.result
+    check_tree(result.tree, catalogue)
+    provenance = report.provenance()
+    if output is not None:
+        write_tree_file(Path(output), result.tree, catalogue, provenance=provenance)
+    if out_dir is not None:
+        directory = Path(out_dir)
+        write_tree_file(directory / TREE_FILE, result.tree, catalogue, provenance=provenance)
+        write_text_atomic(directory / REPORT_FILE, json.dumps(report.full_dict(), indent=2) + "\n")
+        record = [p.to_dict() for p in result.record]
+        title = (f"{result.algorithm} on {report.scenario}, seed {result.seed}: "
+                 f"{result.evaluations} of {result.budget} evaluations ({result.stop})")
+        plot_convergence(directory / PLOT_FILE, {result.algorithm: [income_curve(record, result.budget)]},
+                         title=title)
+
+
+def package_versions() -> dict[str, str]:
+    """Python and the versions of the packages a result depends on (as installed)."""
+    versions = {"python": platform.python_version()}
+    for name in VERSIONED_PACKAGES:
+        try:
+            versions[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            versions[name] = "not installed"
+    return versions
+
+
+@contextlib.contextmanager
+def _interrupts_held():
+    """Ignore SIGINT and SIGTERM while the best-so-far files are written (main thread only)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {sig: signal.signal(sig, signal.SIG_IGN) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+def _stop_text(result: SearchResult) -> str:
+    if result.stop == "target":
+        return f"stopped at the target income {result.target_income:g}"
+    if result.stop == "interrupted":
+        return "INTERRUPTED: the best tree so far"
+    if result.stop == "converged":
+        return "the search stopped on its own before the budget"
+    return "budget spent"
+
+
+def _json_ready(value):
+    if isinstance(value, dict):
+        return {k: _json_ready(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple, set, frozenset)):
+        return [_json_ready(v) for v in value]
+    return _number(value) if isinstance(value, float) else value
 
 
 def _milestones(result: SearchResult) -> list[tuple[int, float]]:
