@@ -13,7 +13,7 @@ apt_packages=(
   ros-base-dev catkin rosbash python3-rostest python3-rosbag python3-roslaunch python3-rospy
   python3-rosgraph python3-std-msgs python3-catkin-pkg
   libnav-msgs-dev libgeometry-msgs-dev libvisualization-msgs-dev libsensor-msgs-dev
-  libros-rosgraph-msgs-dev libstd-srvs-dev
+  libros-rosgraph-msgs-dev libstd-srvs-dev libtf2-msgs-dev python3-tf2-msgs
   python3-nav-msgs python3-geometry-msgs python3-sensor-msgs python3-visualization-msgs
   python3-rosgraph-msgs python3-std-srvs
   libeigen3-dev pybind11-dev libgtest-dev libyaml-cpp-dev

@@ -11,7 +11,7 @@ set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
 add_compile_options(-Wall -Wextra)
 
 find_package(catkin REQUIRED COMPONENTS
-  roscpp std_msgs std_srvs geometry_msgs nav_msgs visualization_msgs rosgraph_msgs message_generation)
+  roscpp std_msgs std_srvs geometry_msgs nav_msgs visualization_msgs rosgraph_msgs tf2_msgs message_generation)
 find_package(Eigen3 REQUIRED)
 find_package(yaml-cpp REQUIRED)
 

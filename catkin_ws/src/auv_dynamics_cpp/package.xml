@@ -18,6 +18,7 @@
   <depend>nav_msgs</depend>
   <depend>visualization_msgs</depend>
   <depend>rosgraph_msgs</depend>
+  <depend>tf2_msgs</depend>
   <exec_depend>message_runtime</exec_depend>
   <test_depend>rostest</test_depend>
   <test_depend>rosunit</test_depend>

@@ -1,15 +1,19 @@
 // fleet_sim: the ROS face of the fleet simulator. Loads a scenario (~scenario),
 // steps one auv::World at its physics step paced to ~real_time_factor, and
 // publishes /clock (sim time), per-vehicle odometry, contacts and status, the
-// fleet state, events, coverage grids and RViz markers. Subscribes to each
-// vehicle's /<v>/cmd; serves /fleet/strike (a strike decided by the world's
-// engagement rules) and ~reset. See README.md of this package for topics and
+// fleet state, events, coverage grids, RViz markers and each vehicle's pose on
+// tf (map -> <v>/base_link). Subscribes to each vehicle's <v>/cmd; serves
+// fleet/strike (a strike decided by the world's engagement rules) and ~reset.
+// Topic and service names are relative, resolved in the node's namespace (at
+// the root: /<v>/odom, /fleet/state, /tf, ...), so <group ns> and remaps
+// apply; /clock is global. See README.md of this package for topics and
 // parameters.
 #include <geometry_msgs/Pose2D.h>
 #include <nav_msgs/OccupancyGrid.h>
 #include <nav_msgs/Odometry.h>
 #include <ros/ros.h>
 #include <rosgraph_msgs/Clock.h>
+#include <tf2_msgs/TFMessage.h>
 #include <visualization_msgs/MarkerArray.h>
 
 #include <sys/prctl.h>
@@ -73,8 +77,9 @@ class FleetSim {
       : nh_(nh), sc_(std::move(sc)), world_(sc_, seed) {
     pnh.param("real_time_factor", rtf_, 1.0);
     pnh.param("frame_id", frame_, std::string("map"));
-    double odom_rate, contacts_rate, status_rate, state_rate, coverage_rate, markers_rate;
+    double odom_rate, contacts_rate, status_rate, state_rate, coverage_rate, markers_rate, tf_rate;
     pnh.param("odom_rate", odom_rate, 20.0);
+    pnh.param("tf_rate", tf_rate, 20.0);
     pnh.param("contacts_rate", contacts_rate, 10.0);
     pnh.param("status_rate", status_rate, 2.0);
     pnh.param("state_rate", state_rate, 10.0);
@@ -91,27 +96,29 @@ class FleetSim {
     state_every_ = everyFor(state_rate, dt);
     coverage_every_ = everyFor(coverage_rate, dt);
     markers_every_ = everyFor(markers_rate, dt);
+    tf_every_ = everyFor(tf_rate, dt);
 
     clock_pub_ = nh_.advertise<rosgraph_msgs::Clock>("/clock", 10);
     was_stale_.assign(world_.vehicleCount(), 0);
     const int nv = world_.vehicleCount();
     for (int i = 0; i < nv; ++i) {
       const std::string& name = sc_->vehicles[i].name;
-      odom_pub_.push_back(nh_.advertise<nav_msgs::Odometry>("/" + name + "/odom", 10));
-      contacts_pub_.push_back(nh_.advertise<auv_dynamics_cpp::ContactArray>("/" + name + "/contacts", 10));
-      status_pub_.push_back(nh_.advertise<auv_dynamics_cpp::VehicleStatus>("/" + name + "/status", 10));
+      odom_pub_.push_back(nh_.advertise<nav_msgs::Odometry>(name + "/odom", 10));
+      contacts_pub_.push_back(nh_.advertise<auv_dynamics_cpp::ContactArray>(name + "/contacts", 10));
+      status_pub_.push_back(nh_.advertise<auv_dynamics_cpp::VehicleStatus>(name + "/status", 10));
       cmd_sub_.push_back(nh_.subscribe<auv_dynamics_cpp::VehicleCommand>(
-          "/" + name + "/cmd", 10, [this, i](const auv_dynamics_cpp::VehicleCommand::ConstPtr& m) { onCommand(i, *m); }));
+          name + "/cmd", 10, [this, i](const auv_dynamics_cpp::VehicleCommand::ConstPtr& m) { onCommand(i, *m); }));
     }
-    state_pub_ = nh_.advertise<auv_dynamics_cpp::FleetState>("/fleet/state", 10);
-    events_pub_ = nh_.advertise<auv_dynamics_cpp::WorldEvent>("/fleet/events", 1000);
-    coverage_pub_ = nh_.advertise<nav_msgs::OccupancyGrid>("/fleet/coverage", 1, true);
+    state_pub_ = nh_.advertise<auv_dynamics_cpp::FleetState>("fleet/state", 10);
+    events_pub_ = nh_.advertise<auv_dynamics_cpp::WorldEvent>("fleet/events", 1000);
+    coverage_pub_ = nh_.advertise<nav_msgs::OccupancyGrid>("fleet/coverage", 1, true);
     for (const auto& t : sc_->teams)
-      team_coverage_pub_.push_back(nh_.advertise<nav_msgs::OccupancyGrid>("/fleet/coverage/" + t, 1, true));
-    markers_pub_ = nh_.advertise<visualization_msgs::MarkerArray>("/fleet/markers", 1, true);
+      team_coverage_pub_.push_back(nh_.advertise<nav_msgs::OccupancyGrid>("fleet/coverage/" + t, 1, true));
+    markers_pub_ = nh_.advertise<visualization_msgs::MarkerArray>("fleet/markers", 1, true);
+    tf_pub_ = nh_.advertise<tf2_msgs::TFMessage>("tf", 10);
     reset_srv_ = pnh.advertiseService("reset", &FleetSim::onReset, this);
     for (int i = 0; i < nv; ++i) index_of_[sc_->vehicles[i].name] = i;
-    strike_srv_ = nh_.advertiseService("/fleet/strike", &FleetSim::onStrike, this);
+    strike_srv_ = nh_.advertiseService("fleet/strike", &FleetSim::onStrike, this);
     ROS_INFO("fleet_sim: scenario '%s' (%s), %d vehicles, dt %.3f s, seed %llu, real-time factor %s",
              sc_->name.c_str(), sc_->file.c_str(), nv, dt, static_cast<unsigned long long>(world_.seed()),
              rtf_ > 0.0 ? std::to_string(rtf_).c_str() : "as fast as possible");
@@ -269,6 +276,28 @@ class FleetSim {
     if (force || due(state_every_, k)) publishState();
     if (force || due(coverage_every_, k)) publishCoverage();
     if (force || due(markers_every_, k)) publishMarkers();
+    if (force || due(tf_every_, k)) publishTf();
+  }
+
+  // map -> <v>/base_link for every vehicle, in one message (the frames of the odometry).
+  void publishTf() {
+    if (tf_pub_.getNumSubscribers() == 0) return;
+    const ros::Time t = stamp();
+    tf2_msgs::TFMessage m;
+    m.transforms.resize(world_.vehicleCount());
+    for (int i = 0; i < world_.vehicleCount(); ++i) {
+      const auv::VehicleState& v = world_.vehicle(i);
+      auto& tr = m.transforms[i];
+      tr.header.stamp = t;
+      tr.header.frame_id = frame_;
+      tr.child_frame_id = sc_->vehicles[i].name + "/base_link";
+      tr.transform.translation.x = v.dyn.x;
+      tr.transform.translation.y = v.dyn.y;
+      tr.transform.translation.z = -v.dyn.depth;
+      tr.transform.rotation.z = std::sin(0.5 * v.dyn.yaw);
+      tr.transform.rotation.w = std::cos(0.5 * v.dyn.yaw);
+    }
+    tf_pub_.publish(m);
   }
 
   std::string targetName(int vehicle, int obstacle) const {
@@ -512,7 +541,7 @@ class FleetSim {
   std::string frame_;
   double report_period_ = 10.0;
   int odom_every_ = 1, contacts_every_ = 1, status_every_ = 1, state_every_ = 1, coverage_every_ = 1,
-      markers_every_ = 1;
+      markers_every_ = 1, tf_every_ = 1;
   double time_offset_ = 0.0;
   bool rebase_ = false;
   long behind_ = 0;
@@ -520,7 +549,7 @@ class FleetSim {
   double catchup_ = 2.0;
   std::vector<auv::Contact> buf_;
   std::vector<char> was_stale_;
-  ros::Publisher clock_pub_, state_pub_, events_pub_, coverage_pub_, markers_pub_;
+  ros::Publisher clock_pub_, state_pub_, events_pub_, coverage_pub_, markers_pub_, tf_pub_;
   std::vector<ros::Publisher> odom_pub_, contacts_pub_, status_pub_, team_coverage_pub_;
   std::vector<ros::Subscriber> cmd_sub_;
   ros::ServiceServer reset_srv_, strike_srv_;
