@@ -11,6 +11,9 @@ a problem in their files.
     bt-synth synth --scenario S --algorithm A --budget N --seed K -o OUT.xml | --out DIR
                    [--target-income X] [--progress] [--json]                       design a tree
 
+Options before the subcommand: --version; -v (debugging detail) and -q (warnings and errors
+only) for the diagnostics, which go to stderr through `logging` (bt_synth.logs).
+
 Long commands show a progress bar on stderr (when it is a terminal, or with
 --progress). Ctrl-C or SIGTERM ends them with status 130 and no traceback;
 `synth` first writes the best tree found so far.
@@ -20,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import math
 import signal
 import sys
@@ -27,7 +31,9 @@ import threading
 from pathlib import Path
 
 from bt_synth.errors import InputError
-from bt_synth import paths
+from bt_synth import logs, paths
+
+log = logging.getLogger(logs.LOGGER)
 
 INTERRUPTED = 130          # exit status after Ctrl-C or SIGTERM, as a shell reports death by SIGINT
 
@@ -40,7 +46,7 @@ def _cmd_validate(args: argparse.Namespace) -> int:
         try:
             kind = validate_path(Path(path), library_path=args.library)
         except InputError as err:
-            print(str(err), file=sys.stderr)
+            log.error("%s", err)
             failed += 1
         else:
             print(f"{path}: valid {kind}")
@@ -132,6 +138,12 @@ def _finite_float(text: str) -> float:
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="bt-synth", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
+    loud = parser.add_mutually_exclusive_group()
+    loud.add_argument("-v", "--verbose", dest="verbosity", action="store_const", const=1, default=0,
+                      help="debugging detail on stderr")
+    loud.add_argument("-q", "--quiet", dest="verbosity", action="store_const", const=-1,
+                      help="only warnings and errors on stderr")
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("validate", help="validate trees (.xml), libraries and scenarios (.yaml)")
@@ -187,25 +199,35 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version  # noqa: PLC0415
+    try:
+        return version("bt_synth")
+    except PackageNotFoundError:
+        return "unknown (not installed)"
+
+
 def _terminate_as_interrupt(signum, frame) -> None:
     raise KeyboardInterrupt
 
 
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    logs.configure(args.verbosity)
+    log.debug("bt-synth %s: %s", _version(), {k: v for k, v in vars(args).items() if k != "func"})
     previous = None
     if threading.current_thread() is threading.main_thread():
         previous = signal.signal(signal.SIGTERM, _terminate_as_interrupt)    # SIGTERM ends work like Ctrl-C
     try:
         return args.func(args)
     except KeyboardInterrupt:
-        print(f"bt-synth {args.command}: interrupted, nothing written", file=sys.stderr)
+        log.error("bt-synth %s: interrupted, nothing written", args.command)
         return INTERRUPTED
     except InputError as err:
-        print(str(err), file=sys.stderr)
+        log.error("%s", err)
         return 1
     except OSError as err:
-        print(f"{getattr(err, 'filename', '') or ''}: {err.strerror or err}", file=sys.stderr)
+        log.error("%s: %s", getattr(err, "filename", "") or "", err.strerror or err)
         return 1
     finally:
         if previous is not None:
