@@ -4,7 +4,9 @@
 Sections (all by default; pick with --only):
   batch       vehicle-steps per second of the pybind11 batch module, one core,
               64 worlds x 12 vehicles, with sonar and coverage on and physics
-              only;
+              only; per second of wall time and per second of this thread's
+              CPU time (the figure to compare on a machine shared with other
+              jobs);
   node        fleet_sim, 12 vehicles at 50 Hz: highest real-time factor and
               CPU use (starts its own roscore on a free port);
   rk4         largest physics step whose closed-loop trajectory stays within
@@ -46,13 +48,13 @@ def bench_batch(worlds=64, seconds=4.0, trials=3):
     headings = np.linspace(-math.pi, math.pi, 12, endpoint=False)
     for label, sensors in (("sonar + coverage on", True), ("physics only", False)):
         for mode in ("step only", "rollout loop"):
-            rates = []
+            rates, cpu_rates = [], []
             for _ in range(trials):
                 b = auv_world.Batch(DEFAULT, seeds=list(range(worlds)), sensors=sensors, coverage=sensors)
                 b.set_commands(1.5, headings)
                 b.step(50)
                 steps = 0
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), time.thread_time()
                 while time.perf_counter() - t0 < seconds:
                     if mode == "rollout loop":
                         # What a rollout does every 0.5 s of sim time: read the
@@ -66,10 +68,12 @@ def bench_batch(worlds=64, seconds=4.0, trials=3):
                         b.set_commands(1.5, headings)
                     b.step(25)
                     steps += 25
-                el = time.perf_counter() - t0
+                el, cpu = time.perf_counter() - t0, time.thread_time() - c0
                 rates.append(steps * worlds * 12 / el)
-            print("  %-20s %-13s %6.2f M vehicle-steps/s (best of %d; %.0fx real time per vehicle)"
-                  % (label, mode, max(rates) / 1e6, trials, max(rates) * 0.02 / (worlds * 12)))
+                cpu_rates.append(steps * worlds * 12 / cpu)
+            print("  %-20s %-13s %6.2f M vehicle-steps/s, %6.2f M per CPU second (best of %d; %.0fx real time "
+                  "per vehicle)" % (label, mode, max(rates) / 1e6, max(cpu_rates) / 1e6, trials,
+                                    max(rates) * 0.02 / (worlds * 12)))
 
 
 # ------------------------------------------------------------------------------ node

@@ -8,7 +8,10 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 # Release even when a caller passes nothing; -O3 for the physics hot loops.
 set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
-add_compile_options(-Wall -Wextra)
+# -ffp-contract=off: no fused multiply-add, so the SIMD and scalar physics
+# give the same bits on every x86-64 (see include/auv_dynamics_cpp/lane_math.hpp).
+# -Wno-psabi: the 32-byte vectors of lane_math.hpp only cross inlined calls.
+add_compile_options(-Wall -Wextra -ffp-contract=off -Wno-psabi)
 
 find_package(catkin REQUIRED COMPONENTS
   roscpp std_msgs std_srvs geometry_msgs nav_msgs visualization_msgs rosgraph_msgs tf2_msgs message_generation)
@@ -27,7 +30,7 @@ catkin_package(
 
 # ROS-free core: model, controllers, scenario, sensors, coverage, world, batch.
 add_library(auv_world_core STATIC
-  src/scenario.cpp src/coverage.cpp src/world.cpp src/batch.cpp)
+  src/scenario.cpp src/coverage.cpp src/lanes.cpp src/world.cpp src/batch.cpp)
 set_target_properties(auv_world_core PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_include_directories(auv_world_core PUBLIC include ${EIGEN3_INCLUDE_DIR} ${YAML_CPP_INCLUDE_DIR})
 target_link_libraries(auv_world_core PUBLIC ${YAML_CPP_LIBRARIES} pthread)

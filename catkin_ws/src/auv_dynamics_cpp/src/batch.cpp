@@ -11,8 +11,10 @@ Batch::Batch(std::shared_ptr<const Scenario> scenario, const std::vector<std::ui
              const WorldOptions& opt)
     : sc_(std::move(scenario)), nv_(static_cast<int>(sc_->vehicles.size())) {
   if (seeds.empty()) throw std::invalid_argument("a batch needs at least one seed");
+  lanes_ = std::make_unique<VehicleLanes>(seeds.size() * static_cast<std::size_t>(nv_));
   worlds_.reserve(seeds.size());
-  for (std::uint64_t s : seeds) worlds_.emplace_back(sc_, s, opt);
+  for (std::size_t s = 0; s < seeds.size(); ++s)
+    worlds_.emplace_back(sc_, seeds[s], opt, *lanes_, s * static_cast<std::size_t>(nv_));
 }
 
 void Batch::setCommands(const double* speed, const double* heading, const double* depth) {
@@ -22,11 +24,20 @@ void Batch::setCommands(const double* speed, const double* heading, const double
       const std::size_t k = static_cast<std::size_t>(s) * nv_ + v;
       const double sp = speed[k];
       if (std::isnan(sp)) continue;
-      const VehicleState& st = w.vehicle(v);
-      const double hd = std::isnan(heading[k]) ? st.heading_cmd : heading[k];
-      const double dp = std::isnan(depth[k]) ? st.depth_cmd : depth[k];
+      const double hd = std::isnan(heading[k]) ? w.vehicle(v).heading_cmd : heading[k];
+      const double dp = std::isnan(depth[k]) ? lanes_->depth_cmd[k] : depth[k];
       w.setCommand(v, sp, hd, dp);
     }
+  }
+}
+
+void Batch::stepWorlds(int first, int last, int k) {
+  const World& w0 = worlds_[first];
+  const std::size_t begin = static_cast<std::size_t>(first) * nv_, end = static_cast<std::size_t>(last) * nv_;
+  for (int n = 0; n < k; ++n) {
+    for (int s = first; s < last; ++s) worlds_[s].beginStep();
+    stepLanes(w0.model(), w0.energyParams(), w0.dt(), *lanes_, begin, end);
+    for (int s = first; s < last; ++s) worlds_[s].endStep();
   }
 }
 
@@ -35,15 +46,15 @@ void Batch::step(int k, int threads) {
   const int n = worlds();
   threads = std::max(1, std::min(threads, n));
   if (threads == 1) {
-    for (auto& w : worlds_) w.step(k);
+    stepWorlds(0, n, k);
     return;
   }
   std::vector<std::thread> pool;
   pool.reserve(threads);
   for (int t = 0; t < threads; ++t) {
-    pool.emplace_back([this, t, threads, n, k]() {
-      for (int s = t; s < n; s += threads) worlds_[s].step(k);
-    });
+    const int first = static_cast<int>(static_cast<long long>(n) * t / threads);
+    const int last = static_cast<int>(static_cast<long long>(n) * (t + 1) / threads);
+    pool.emplace_back([this, first, last, k]() { stepWorlds(first, last, k); });
   }
   for (auto& th : pool) th.join();
 }

@@ -11,25 +11,24 @@ CoverageGrid::CoverageGrid(const Area& area, double cell_size)
   nx_ = std::max(1, static_cast<int>(std::ceil((area.x_max - area.x_min) / cell_size - 1e-9)));
   ny_ = std::max(1, static_cast<int>(std::ceil((area.y_max - area.y_min) / cell_size - 1e-9)));
   count_.assign(static_cast<std::size_t>(nx_) * ny_, 0);
-  last_vehicle_.assign(count_.size(), -1);
-  last_time_.assign(count_.size(), 0.0f);
+  last_.assign(count_.size(), LastSweep());
 }
 
 void CoverageGrid::clear() {
   std::fill(count_.begin(), count_.end(), 0);
-  std::fill(last_vehicle_.begin(), last_vehicle_.end(), -1);
-  std::fill(last_time_.begin(), last_time_.end(), 0.0f);
+  std::fill(last_.begin(), last_.end(), LastSweep());
   covered_ = overlap_ = 0;
   visits_ = 0;
 }
 
 inline void CoverageGrid::visit(int c, int vehicle, double t, double revisit_time) {
-  if (last_vehicle_[c] == vehicle && t - last_time_[c] < revisit_time) {
-    last_time_[c] = static_cast<float>(t);
+  LastSweep& last = last_[c];
+  if (last.vehicle == vehicle && t - last.time < revisit_time) {
+    last.time = static_cast<float>(t);
     return;
   }
-  last_vehicle_[c] = vehicle;
-  last_time_[c] = static_cast<float>(t);
+  last.vehicle = vehicle;
+  last.time = static_cast<float>(t);
   std::uint16_t& n = count_[c];
   if (n == 0) ++covered_;
   if (n == 1) ++overlap_;
@@ -39,65 +38,84 @@ inline void CoverageGrid::visit(int c, int vehicle, double t, double revisit_tim
 
 namespace {
 
-// x-interval where the horizontal line y = yc crosses triangle (p0, p1, p2).
-// Returns false if the line misses the triangle.
-inline bool rowSpan(const double* px, const double* py, double yc, double& lo, double& hi) {
-  lo = std::numeric_limits<double>::infinity();
-  hi = -lo;
-  bool any = false;
-  for (int e = 0; e < 3; ++e) {
-    const int f = (e + 1) % 3;
-    const double ya = py[e], yb = py[f];
-    if ((yc < std::min(ya, yb)) || (yc > std::max(ya, yb))) continue;
-    double x;
-    if (ya == yb) {
-      // Horizontal edge on the line: both ends are on it.
-      lo = std::min(lo, std::min(px[e], px[f]));
-      hi = std::max(hi, std::max(px[e], px[f]));
-      any = true;
-      continue;
-    }
-    x = px[e] + (yc - ya) * (px[f] - px[e]) / (yb - ya);
-    lo = std::min(lo, x);
-    hi = std::max(hi, x);
-    any = true;
+// One edge of the swept polygon in sweep-line coordinates: a line at
+// a = const within [a_lo, a_hi] meets it over [lo, hi] with
+// lo = b_lo + (a - a0) slope, hi = b_hi + (a - a0) slope: a point
+// (b_lo = b_hi) for a slanted edge, its whole extent for one parallel to
+// the lines (slope 0). Branch-free, so that the per-line loop does not
+// mispredict.
+struct Edge {
+  double a_lo, a_hi, a0, b_lo, b_hi, slope;
+};
+
+inline Edge makeEdge(double pa, double pb, double qa, double qb) {
+  Edge e;
+  e.a_lo = std::min(pa, qa);
+  e.a_hi = std::max(pa, qa);
+  e.a0 = pa;
+  if (pa == qa) {
+    e.slope = 0.0;
+    e.b_lo = std::min(pb, qb);
+    e.b_hi = std::max(pb, qb);
+  } else {
+    e.slope = (qb - pb) / (qa - pa);
+    e.b_lo = e.b_hi = pb;
   }
-  return any;
+  return e;
 }
 
 }  // namespace
 
 void CoverageGrid::sweep(int vehicle, double a0x, double a0y, double b0x, double b0y, double b1x,
                          double b1y, double a1x, double a1y, double t, double revisit_time) {
-  // Two triangles sharing the diagonal a0-b1; per cell row the union of their
-  // spans (exact for a convex quadrilateral).
-  const double tx[2][3] = {{a0x, b0x, b1x}, {a0x, b1x, a1x}};
-  const double ty[2][3] = {{a0y, b0y, b1y}, {a0y, b1y, a1y}};
+  // Cells whose centre lies in the polygon (a0, b0, b1, a1), found line by
+  // line: per line of cell centres, the interval between the outermost
+  // crossings of its four sides and of the diagonal a0-b1 (exact for a
+  // convex quadrilateral; for a folded one, in a sharp turn, the hull of
+  // the two triangles on either side of the diagonal). The lines run along
+  // rows or along columns, whichever the polygon spans fewer of: a swath
+  // moving 0.3 m per update across 10 m cells crosses 10 rows or 10
+  // columns one way and 0 or 1 the other.
+  const double xmin = std::min(std::min(a0x, b0x), std::min(a1x, b1x));
+  const double xmax = std::max(std::max(a0x, b0x), std::max(a1x, b1x));
   const double ymin = std::min(std::min(a0y, b0y), std::min(a1y, b1y));
   const double ymax = std::max(std::max(a0y, b0y), std::max(a1y, b1y));
   const double inv = 1.0 / cell_;
-  // Rows whose centre y0 + (j + 0.5) c lies in [ymin, ymax].
-  int j0 = static_cast<int>(std::ceil((ymin - y0_) * inv - 0.5));
-  int j1 = static_cast<int>(std::floor((ymax - y0_) * inv - 0.5));
-  j0 = std::max(j0, 0);
-  j1 = std::min(j1, ny_ - 1);
-  for (int j = j0; j <= j1; ++j) {
-    const double yc = y0_ + (j + 0.5) * cell_;
+  // Lines of centres inside [lo, hi] along an axis of origin o and n cells.
+  auto lines = [inv](double lo, double hi, double o, int n, int& k0, int& k1) {
+    k0 = std::max(static_cast<int>(std::ceil((lo - o) * inv - 0.5)), 0);
+    k1 = std::min(static_cast<int>(std::floor((hi - o) * inv - 0.5)), n - 1);
+  };
+  int j0, j1, i0, i1;
+  lines(ymin, ymax, y0_, ny_, j0, j1);
+  lines(xmin, xmax, x0_, nx_, i0, i1);
+  if (j1 < j0 || i1 < i0) return;
+  const bool by_rows = (j1 - j0) <= (i1 - i0);
+  // Sweep axis a (y for rows, x for columns), span axis b.
+  const double pa[4] = {by_rows ? a0y : a0x, by_rows ? b0y : b0x, by_rows ? b1y : b1x, by_rows ? a1y : a1x};
+  const double pb[4] = {by_rows ? a0x : a0y, by_rows ? b0x : b0y, by_rows ? b1x : b1y, by_rows ? a1x : a1y};
+  const Edge edges[5] = {makeEdge(pa[0], pb[0], pa[1], pb[1]), makeEdge(pa[1], pb[1], pa[2], pb[2]),
+                         makeEdge(pa[2], pb[2], pa[3], pb[3]), makeEdge(pa[3], pb[3], pa[0], pb[0]),
+                         makeEdge(pa[0], pb[0], pa[2], pb[2])};
+  const int k0 = by_rows ? j0 : i0, k1 = by_rows ? j1 : i1;
+  const double oa = by_rows ? y0_ : x0_, ob = by_rows ? x0_ : y0_;
+  const int nb = by_rows ? nx_ : ny_;
+  const int stride_a = by_rows ? nx_ : 1, stride_b = by_rows ? 1 : nx_;
+  for (int k = k0; k <= k1; ++k) {
+    const double ac = oa + (k + 0.5) * cell_;
     double lo = std::numeric_limits<double>::infinity(), hi = -lo;
-    for (int k = 0; k < 2; ++k) {
-      double l, h;
-      if (rowSpan(tx[k], ty[k], yc, l, h)) {
-        lo = std::min(lo, l);
-        hi = std::max(hi, h);
-      }
+    for (const Edge& e : edges) {
+      const bool on = ac >= e.a_lo && ac <= e.a_hi;
+      const double d = (ac - e.a0) * e.slope;
+      const double el = e.b_lo + d, eh = e.b_hi + d;
+      lo = on && el < lo ? el : lo;
+      hi = on && eh > hi ? eh : hi;
     }
     if (!(hi >= lo)) continue;
-    int i0 = static_cast<int>(std::ceil((lo - x0_) * inv - 0.5));
-    int i1 = static_cast<int>(std::floor((hi - x0_) * inv - 0.5));
-    i0 = std::max(i0, 0);
-    i1 = std::min(i1, nx_ - 1);
-    const int row = j * nx_;
-    for (int i = i0; i <= i1; ++i) visit(row + i, vehicle, t, revisit_time);
+    int m0, m1;
+    lines(lo, hi, ob, nb, m0, m1);
+    const int base = k * stride_a;
+    for (int m = m0; m <= m1; ++m) visit(base + m * stride_b, vehicle, t, revisit_time);
   }
 }
 

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
+#include <stdexcept>
 
 namespace auv {
 
@@ -30,11 +32,28 @@ std::uint64_t streamSeed(std::uint64_t seed, std::uint64_t stream) {
 
 World::World(std::shared_ptr<const Scenario> scenario, std::uint64_t seed, const WorldOptions& opt)
     : sc_(std::move(scenario)), opt_(opt) {
+  own_lanes_ = std::make_unique<VehicleLanes>(sc_->vehicles.size());
+  L_ = own_lanes_.get();
+  off_ = 0;
+  init(opt, seed);
+}
+
+World::World(std::shared_ptr<const Scenario> scenario, std::uint64_t seed, const WorldOptions& opt,
+             VehicleLanes& lanes, std::size_t offset)
+    : sc_(std::move(scenario)), opt_(opt), L_(&lanes), off_(offset) {
+  if (offset + sc_->vehicles.size() > lanes.size()) throw std::invalid_argument("World: lane range out of bounds");
+  init(opt, seed);
+}
+
+void World::init(const WorldOptions& opt, std::uint64_t seed) {
   const Scenario& s = *sc_;
   dt_ = opt.dt > 0.0 ? opt.dt : s.dt;
   if (dt_ > 1.0) throw ScenarioError(s.file, "dt", "the physics step must be <= 1 s");
   checkPeriods(s, dt_, opt.sensors, opt.coverage);
   model_.setParams(modelParams(s.vehicle));
+  energy_.hotel_power = s.vehicle.hotel_power;
+  energy_.inv_efficiency = 1.0 / s.vehicle.propulsion_efficiency;
+  energy_.inv_capacity = 1.0 / s.vehicle.energy_capacity;
   speed_every_ = stepsPerPeriod(s.control.speed_period, dt_);
   heading_every_ = stepsPerPeriod(s.control.heading_period, dt_);
   sensor_every_ = stepsPerPeriod(s.sensors.update_period, dt_);
@@ -43,15 +62,19 @@ World::World(std::shared_ptr<const Scenario> scenario, std::uint64_t seed, const
   // Classified once held for at least the dwell, counted in sonar updates.
   dwell_updates_ = static_cast<int>(std::ceil(s.sensors.classification_dwell / (sensor_every_ * dt_) - 1e-9));
 
-  const int nv = static_cast<int>(s.vehicles.size());
-  veh_.resize(nv);
+  nv_ = static_cast<int>(s.vehicles.size());
+  book_.resize(nv_);
   const double rmax = model_.params().rudder_max;
-  speed_pid_.assign(nv, IncrementalPid(s.control.speed_gains, s.vehicle.thrust_min, s.vehicle.thrust_max, false));
-  heading_pid_.assign(nv, IncrementalPid(s.control.heading_gains, -rmax, rmax, true));
+  speed_pid_.assign(nv_, IncrementalPid(s.control.speed_gains, s.vehicle.thrust_min, s.vehicle.thrust_max, false));
+  heading_pid_.assign(nv_, IncrementalPid(s.control.heading_gains, -rmax, rmax, true));
   obs_ = s.obstacles;
-  sonar_.resize(nv, static_cast<int>(obs_.size()));
+  sonar_.resize(nv_, static_cast<int>(obs_.size()));
   for (std::size_t t = 0; t < s.teams.size(); ++t) cov_.emplace_back(s.area, s.coverage.cell_size);
-  cov_prev_.assign(3 * nv, 0.0);
+  cov_prev_.assign(4 * nv_, 0.0);
+  by_x_.resize(nv_);
+  for (int i = 0; i < nv_; ++i) by_x_[i] = i;
+  rank_.assign(nv_, 0);
+  held_vehicles_.assign(nv_, {});
   events_.reserve(std::min<std::size_t>(opt_.max_events, 1024));
   reset(seed);
 }
@@ -91,9 +114,9 @@ void World::reset(std::uint64_t seed) {
     return true;
   };
 
-  for (std::size_t i = 0; i < veh_.size(); ++i) {
+  VehicleLanes& L = *L_;
+  for (int i = 0; i < nv_; ++i) {
     const VehicleSpec& spec = s.vehicles[i];
-    VehicleState v;
     double x = spec.x, y = spec.y;
     if (s.randomize.position_sigma > 0.0) {
       bool ok = false;
@@ -112,40 +135,94 @@ void World::reset(std::uint64_t seed) {
     double speed = spec.speed;
     if (s.randomize.speed_sigma > 0.0)
       speed = std::min(std::max(speed + s.randomize.speed_sigma * init.normal(), 0.0), spec.max_speed);
-    v.dyn.x = x;
-    v.dyn.y = y;
-    v.dyn.yaw = wrapAngle(yaw);
-    v.dyn.u = speed;
-    v.dyn.thrust = model_.clampThrust(-model_.params().Xuu * speed * speed);
-    v.dyn.depth = spec.depth;
-    v.survival = spec.survival;
-    v.capacity = spec.capacity;
-    v.energy = spec.energy;
-    v.speed_cmd = speed;
-    v.heading_cmd = v.dyn.yaw;
-    v.depth_cmd = spec.depth;
-    v.cmd_time = 0.0;
-    v.thrust_cmd = v.dyn.thrust;
-    v.outside = !s.area.contains(x, y);
-    veh_[i] = v;
-    speed_pid_[i].reset(v.dyn.thrust);
+    const std::size_t k = off_ + i;
+    L.x[k] = x;
+    L.y[k] = y;
+    L.yaw[k] = wrapAngle(yaw);
+    L.u[k] = speed;
+    L.v[k] = L.r[k] = 0.0;
+    L.thrust[k] = model_.clampThrust(-model_.params().Xuu * speed * speed);
+    L.rudder[k] = 0.0;
+    L.depth[k] = spec.depth;
+    L.energy[k] = spec.energy;
+    L.live[k] = 1.0;
+    L.thrust_cmd[k] = L.thrust[k];
+    L.rudder_cmd[k] = 0.0;
+    L.depth_cmd[k] = spec.depth;
+    Book b;
+    b.survival = spec.survival;
+    b.capacity = spec.capacity;
+    b.speed_cmd = speed;
+    b.heading_cmd = L.yaw[k];
+    b.cmd_time = 0.0;
+    b.outside = !s.area.contains(x, y);
+    book_[i] = b;
+    speed_pid_[i].reset(L.thrust[k]);
     heading_pid_[i].reset(0.0);
-    cov_prev_[3 * i] = x;
-    cov_prev_[3 * i + 1] = y;
-    cov_prev_[3 * i + 2] = v.dyn.yaw;
+    double sn, c;
+    sinCos(L.yaw[k], sn, c);
+    const double w = s.sensors.swath_half_width;
+    cov_prev_[4 * i] = x;
+    cov_prev_[4 * i + 1] = y;
+    cov_prev_[4 * i + 2] = -sn * w;
+    cov_prev_[4 * i + 3] = c * w;
   }
   sonar_.clear();
+  for (auto& h : held_vehicles_) h.clear();
   for (auto& c : cov_) c.clear();
+  sortByX();
+}
+
+VehicleState World::vehicle(int i) const {
+  const VehicleLanes& L = *L_;
+  const std::size_t k = off_ + i;
+  const Book& b = book_[i];
+  VehicleState v;
+  v.dyn.u = L.u[k];
+  v.dyn.v = L.v[k];
+  v.dyn.r = L.r[k];
+  v.dyn.x = L.x[k];
+  v.dyn.y = L.y[k];
+  v.dyn.yaw = L.yaw[k];
+  v.dyn.thrust = L.thrust[k];
+  v.dyn.rudder = L.rudder[k];
+  v.dyn.depth = L.depth[k];
+  v.alive = L.live[k] != 0.0;
+  v.survival = b.survival;
+  v.capacity = b.capacity;
+  v.energy = L.energy[k];
+  v.speed_cmd = b.speed_cmd;
+  v.heading_cmd = b.heading_cmd;
+  v.depth_cmd = L.depth_cmd[k];
+  v.cmd_time = b.cmd_time;
+  v.cmd_stale = b.cmd_stale;
+  v.thrust_cmd = L.thrust_cmd[k];
+  v.rudder_cmd = L.rudder_cmd[k];
+  v.collisions = b.collisions;
+  v.out_of_bounds = b.out_of_bounds;
+  v.outside = b.outside;
+  v.touching_obstacle = b.touching_obstacle;
+  v.touching_vehicle = b.touching_vehicle;
+  v.last_strike_time = b.last_strike_time;
+  v.strikes_made = b.strikes_made;
+  return v;
+}
+
+std::vector<VehicleState> World::vehicles() const {
+  std::vector<VehicleState> out;
+  out.reserve(nv_);
+  for (int i = 0; i < nv_; ++i) out.push_back(vehicle(i));
+  return out;
 }
 
 void World::setCommand(int i, double speed, double heading, double depth) {
-  VehicleState& v = veh_[i];
+  Book& b = book_[i];
   // A NaN part (or an infinite heading) keeps the previous set-point, so NaN never enters the state.
-  if (!std::isnan(speed)) v.speed_cmd = std::min(std::max(speed, 0.0), sc_->vehicles[i].max_speed);
-  if (std::isfinite(heading)) v.heading_cmd = wrapAngle(heading);
-  if (!std::isnan(depth)) v.depth_cmd = std::min(std::max(depth, 0.0), sc_->vehicle.max_depth);
-  v.cmd_time = time();
-  v.cmd_stale = false;
+  if (!std::isnan(speed)) b.speed_cmd = std::min(std::max(speed, 0.0), sc_->vehicles[i].max_speed);
+  if (std::isfinite(heading)) b.heading_cmd = wrapAngle(heading);
+  if (!std::isnan(depth)) L_->depth_cmd[off_ + i] = std::min(std::max(depth, 0.0), sc_->vehicle.max_depth);
+  b.cmd_time = time();
+  b.cmd_stale = false;
 }
 
 void World::pushEvent(std::uint8_t type, int vehicle, int other_vehicle, int other_obstacle, double value) {
@@ -160,8 +237,8 @@ void World::pushEvent(std::uint8_t type, int vehicle, int other_vehicle, int oth
   e.other_vehicle = other_vehicle;
   e.other_obstacle = other_obstacle;
   if (vehicle >= 0) {
-    e.x = veh_[vehicle].dyn.x;
-    e.y = veh_[vehicle].dyn.y;
+    e.x = X(vehicle);
+    e.y = Y(vehicle);
   }
   e.value = value;
   events_.push_back(e);
@@ -169,72 +246,97 @@ void World::pushEvent(std::uint8_t type, int vehicle, int other_vehicle, int oth
 
 void World::step(int n) {
   for (int k = 0; k < n; ++k) {
-    const bool speed_due = (steps_ % speed_every_) == 0;
-    const bool heading_due = (steps_ % heading_every_) == 0;
-    controlStep(speed_due, heading_due);
-    physicsStep();
-    ++steps_;
-    safetyStep();
-    if (opt_.sensors && steps_ % sensor_every_ == 0) sonarStep();
-    if (opt_.coverage && steps_ % coverage_every_ == 0) coverageStep();
+    beginStep();
+    stepLanes(model_, energy_, dt_, *L_, off_, off_ + nv_);
+    endStep();
   }
+}
+
+void World::beginStep() {
+  const bool speed_due = (steps_ % speed_every_) == 0;
+  const bool heading_due = (steps_ % heading_every_) == 0;
+  controlStep(speed_due, heading_due);
+}
+
+void World::endStep() {
+  ++steps_;
+  safetyStep();
+  if (opt_.sensors && steps_ % sensor_every_ == 0) sonarStep();
+  if (opt_.coverage && steps_ % coverage_every_ == 0) coverageStep();
 }
 
 void World::controlStep(bool speed_due, bool heading_due) {
   const ControlParams& c = sc_->control;
   const double t = time();
-  const int nv = static_cast<int>(veh_.size());
-  for (int i = 0; i < nv; ++i) {
-    VehicleState& v = veh_[i];
-    if (!v.alive) continue;
-    if (c.command_timeout > 0.0 && !v.cmd_stale && t - v.cmd_time > c.command_timeout + 1e-9) {
-      v.cmd_stale = true;
-      v.speed_cmd = 0.0;
+  VehicleLanes& L = *L_;
+  for (int i = 0; i < nv_; ++i) {
+    const std::size_t k = off_ + i;
+    if (L.live[k] == 0.0) continue;
+    Book& b = book_[i];
+    if (c.command_timeout > 0.0 && !b.cmd_stale && t - b.cmd_time > c.command_timeout + 1e-9) {
+      b.cmd_stale = true;
+      b.speed_cmd = 0.0;
     }
     if (speed_due) {
-      if (v.energy <= 0.0) {
+      if (L.energy[k] <= 0.0) {
         speed_pid_[i].reset(0.0);
-        v.thrust_cmd = 0.0;
+        L.thrust_cmd[k] = 0.0;
       } else {
-        v.thrust_cmd = speed_pid_[i].update(v.speed_cmd - v.dyn.u);
+        L.thrust_cmd[k] = speed_pid_[i].update(b.speed_cmd - L.u[k]);
       }
     }
     if (heading_due) {
       // Predicted heading error; the PID wraps it. Positive error needs a
       // positive yaw rate, which needs a NEGATIVE rudder angle (N_uudr < 0).
-      const double e = v.heading_cmd - v.dyn.yaw - c.heading_rate_lead * v.dyn.r;
-      v.rudder_cmd = -heading_pid_[i].update(e);
+      const double e = b.heading_cmd - L.yaw[k] - c.heading_rate_lead * L.r[k];
+      L.rudder_cmd[k] = -heading_pid_[i].update(e);
     }
   }
 }
 
-void World::physicsStep() {
-  const VehicleParams& vp = sc_->vehicle;
-  const double inv_cap = 1.0 / vp.energy_capacity;
-  const double inv_eta = 1.0 / vp.propulsion_efficiency;
-  for (auto& v : veh_) {
-    if (!v.alive) continue;
-    model_.step(v.dyn, v.thrust_cmd, v.rudder_cmd, v.depth_cmd, dt_);
-    if (v.energy > 0.0) {
-      const double power = vp.hotel_power + std::fabs(v.dyn.thrust * v.dyn.u) * inv_eta;
-      v.energy = std::max(0.0, v.energy - power * dt_ * inv_cap);
+void World::sortByX() {
+  // Insertion sort: between two steps the order barely changes, so this is
+  // about one comparison per vehicle.
+  const double* x = L_->x.data() + off_;
+  for (int a = 1; a < nv_; ++a) {
+    const int i = by_x_[a];
+    const double xi = x[i];
+    int b = a;
+    while (b > 0 && x[by_x_[b - 1]] > xi) {
+      by_x_[b] = by_x_[b - 1];
+      --b;
     }
+    by_x_[b] = i;
   }
 }
 
 void World::safetyStep() {
   const Scenario& s = *sc_;
   const double rc = s.vehicle.collision_radius;
-  const int nv = static_cast<int>(veh_.size());
   const int no = static_cast<int>(obs_.size());
-  for (int i = 0; i < nv; ++i) {
-    VehicleState& v = veh_[i];
-    if (!v.alive) continue;
-    RemusState& d = v.dyn;
+  VehicleLanes& L = *L_;
+  double* x = L.x.data() + off_;
+  double* y = L.y.data() + off_;
+  const double* live = L.live.data() + off_;
+  for (int i = 0; i < nv_; ++i) {
+    if (live[i] == 0.0) continue;
+    Book& v = book_[i];
+    // Quick test first: is any obstacle within its contact band?
+    bool near = false;
+    for (int k = 0; k < no; ++k) {
+      const double dx = x[i] - obs_[k].x, dy = y[i] - obs_[k].y;
+      const double band = obs_[k].radius + rc + kContactHysteresis;
+      near |= dx * dx + dy * dy < band * band;
+    }
+    if (!near) {
+      v.touching_obstacle = -1;
+      continue;
+    }
+    const std::size_t q = off_ + i;
     int touching = -1;
     for (int k = 0; k < no; ++k) {
       const ObstacleSpec& o = obs_[k];
-      const double dx = d.x - o.x, dy = d.y - o.y;
+      const double dx = x[i] - o.x, dy = y[i] - o.y;
       const double rr = o.radius + rc;
       const double d2 = dx * dx + dy * dy;
       const double band = rr + kContactHysteresis;
@@ -251,16 +353,17 @@ void World::safetyStep() {
       }
       // Put the hull back on the obstacle's surface and remove the inward
       // component of its velocity (inelastic contact).
-      d.x = o.x + rr * nx;
-      d.y = o.y + rr * ny;
-      const double c = std::cos(d.yaw), sn = std::sin(d.yaw);
-      double vx = d.u * c - d.v * sn, vy = d.u * sn + d.v * c;
+      x[i] = o.x + rr * nx;
+      y[i] = o.y + rr * ny;
+      double sn, c;
+      sinCos(L.yaw[q], sn, c);
+      double vx = L.u[q] * c - L.v[q] * sn, vy = L.u[q] * sn + L.v[q] * c;
       const double vn = vx * nx + vy * ny;
       if (vn < 0.0) {
         vx -= vn * nx;
         vy -= vn * ny;
-        d.u = vx * c + vy * sn;
-        d.v = -vx * sn + vy * c;
+        L.u[q] = vx * c + vy * sn;
+        L.v[q] = -vx * sn + vy * c;
       }
       if (v.touching_obstacle != k) {
         ++v.collisions;
@@ -269,49 +372,14 @@ void World::safetyStep() {
     }
     v.touching_obstacle = touching;
   }
-  if (rc > 0.0) {
-    const double lim2 = 4.0 * rc * rc;
-    const double band2 = (2.0 * rc + kContactHysteresis) * (2.0 * rc + kContactHysteresis);
-    for (int i = 0; i < nv; ++i) {
-      VehicleState& a = veh_[i];
-      if (!a.alive) continue;
-      int touching = -1;
-      for (int j = 0; j < nv; ++j) {
-        if (j == i) continue;
-        VehicleState& b = veh_[j];
-        if (!b.alive) continue;
-        const double dx = a.dyn.x - b.dyn.x, dy = a.dyn.y - b.dyn.y;
-        const double d2 = dx * dx + dy * dy;
-        if (d2 >= band2) continue;
-        if (a.touching_vehicle == j || d2 < lim2) touching = j;
-        if (d2 < lim2 && j > i) {
-          // Separate the pair symmetrically along the line of centres.
-          const double dist = std::sqrt(d2);
-          double nx = 1.0, ny = 0.0;
-          if (dist > 1e-12) {
-            nx = dx / dist;
-            ny = dy / dist;
-          }
-          const double push = 0.5 * (2.0 * rc - dist);
-          a.dyn.x += push * nx;
-          a.dyn.y += push * ny;
-          b.dyn.x -= push * nx;
-          b.dyn.y -= push * ny;
-          if (a.touching_vehicle != j && b.touching_vehicle != i) {
-            ++a.collisions;
-            ++b.collisions;
-            pushEvent(kCollision, i, j, -1, 0.0);
-          }
-        }
-      }
-      a.touching_vehicle = touching;
-    }
-  }
-  for (int i = 0; i < nv; ++i) {
-    VehicleState& v = veh_[i];
-    if (!v.alive) continue;
-    const bool out = !s.area.contains(v.dyn.x, v.dyn.y);
-    if (out && !v.outside) {
+  if (rc > 0.0) vehicleContacts();
+  const Area& area = s.area;
+  for (int i = 0; i < nv_; ++i) {
+    if (live[i] == 0.0) continue;
+    Book& v = book_[i];
+    const bool out = !area.contains(x[i], y[i]);
+    if (out == v.outside) continue;
+    if (out) {
       ++v.out_of_bounds;
       pushEvent(kOutOfBounds, i, -1, -1, 0.0);
     }
@@ -319,41 +387,120 @@ void World::safetyStep() {
   }
 }
 
+void World::vehicleContacts() {
+  const double rc = sc_->vehicle.collision_radius;
+  const double lim2 = 4.0 * rc * rc;
+  const double band = 2.0 * rc + kContactHysteresis;
+  const double band2 = band * band;
+  // Broad phase, sweep and prune: the pairs closer than the contact band plus
+  // one hull diameter (what the separations below can move a pair in one
+  // step), from the vehicles sorted by x.
+  sortByX();
+  const double reach = band + 2.0 * rc;
+  near_.clear();
+  for (int a = 0; a < nv_; ++a) {
+    const int i = by_x_[a];
+    if (!alive(i)) continue;
+    for (int b = a + 1; b < nv_; ++b) {
+      const int j = by_x_[b];
+      const double dx = X(j) - X(i);
+      if (dx >= reach) break;
+      if (!alive(j)) continue;
+      const double dy = Y(j) - Y(i);
+      if (dx * dx + dy * dy >= reach * reach) continue;
+      near_.emplace_back(i, j);
+      near_.emplace_back(j, i);
+    }
+  }
+  if (near_.empty()) {
+    for (int i = 0; i < nv_; ++i)
+      if (alive(i)) book_[i].touching_vehicle = -1;
+    return;
+  }
+  // Contacts of the previous step decide which touches are new.
+  prev_touching_.resize(nv_);
+  for (int i = 0; i < nv_; ++i) {
+    prev_touching_[i] = book_[i].touching_vehicle;
+    if (alive(i)) book_[i].touching_vehicle = -1;
+  }
+  // Narrow phase in vehicle order, partners in index order: each pair is
+  // separated once (by its lower index), as a full double loop would.
+  std::sort(near_.begin(), near_.end());
+  std::size_t p = 0;
+  while (p < near_.size()) {
+    const int i = near_[p].first;
+    Book& a = book_[i];
+    const int was_touching = prev_touching_[i];
+    int touching = -1;
+    for (; p < near_.size() && near_[p].first == i; ++p) {
+      const int j = near_[p].second;
+      Book& b = book_[j];
+      const double dx = X(i) - X(j), dy = Y(i) - Y(j);
+      const double d2 = dx * dx + dy * dy;
+      if (d2 >= band2) continue;
+      if (was_touching == j || d2 < lim2) touching = j;
+      if (d2 < lim2 && j > i) {
+        // Separate the pair symmetrically along the line of centres.
+        const double dist = std::sqrt(d2);
+        double nx = 1.0, ny = 0.0;
+        if (dist > 1e-12) {
+          nx = dx / dist;
+          ny = dy / dist;
+        }
+        const double push = 0.5 * (2.0 * rc - dist);
+        X(i) += push * nx;
+        Y(i) += push * ny;
+        X(j) -= push * nx;
+        Y(j) -= push * ny;
+        if (was_touching != j && prev_touching_[j] != i) {
+          ++a.collisions;
+          ++b.collisions;
+          pushEvent(kCollision, i, j, -1, 0.0);
+        }
+      }
+    }
+    a.touching_vehicle = touching;
+  }
+}
+
 void World::sonarStep() {
   const SensorParams& sp = sc_->sensors;
-  const double r2 = sp.sonar_range * sp.sonar_range;
-  const int nv = static_cast<int>(veh_.size());
+  const double range = sp.sonar_range;
+  const double r2 = range * range;
   const int no = static_cast<int>(obs_.size());
-  for (int i = 0; i < nv; ++i) {
-    const VehicleState& a = veh_[i];
-    if (!a.alive) continue;
+  // Vehicles in range are found in a window of the vehicles sorted by x;
+  // each observer's held vehicle targets are listed, so only those need a
+  // look when they leave the window.
+  sortByX();
+  for (int a = 0; a < nv_; ++a) rank_[by_x_[a]] = a;
+  for (int i = 0; i < nv_; ++i) {
+    if (!alive(i)) continue;
+    const double xi = X(i), yi = Y(i);
     const int team = sc_->vehicles[i].team_index;
-    for (int j = 0; j < nv + no; ++j) {
+    in_range_.clear();
+    for (int dir = -1; dir <= 1; dir += 2) {
+      for (int a = rank_[i] + dir; a >= 0 && a < nv_; a += dir) {
+        const int j = by_x_[a];
+        const double dx = X(j) - xi;
+        if (dx * dx > r2) break;
+        if (!alive(j)) continue;
+        const double dy = Y(j) - yi;
+        if (dx * dx + dy * dy <= r2) in_range_.push_back(j);
+      }
+    }
+    std::sort(in_range_.begin(), in_range_.end());
+    // Held targets out of range (or gone) are dropped.
+    std::vector<int>& held = held_vehicles_[i];
+    std::size_t p = 0;
+    for (int j : held) {
+      while (p < in_range_.size() && in_range_[p] < j) ++p;
+      if (p == in_range_.size() || in_range_[p] != j) sonar_.held(i, j) = -1;
+    }
+    held.clear();
+    // In-range targets in index order: vehicles, then obstacles.
+    auto sense = [&](int j, std::uint8_t kind) {
       std::int32_t& h = sonar_.held(i, j);
-      bool in_range;
-      std::uint8_t kind;
-      if (j < nv) {
-        if (j == i) continue;
-        const VehicleState& b = veh_[j];
-        if (!b.alive) {
-          h = -1;
-          continue;
-        }
-        const double dx = b.dyn.x - a.dyn.x, dy = b.dyn.y - a.dyn.y;
-        in_range = dx * dx + dy * dy <= r2;
-        kind = sc_->vehicles[j].team_index == team ? kFriend : kEnemy;
-      } else {
-        const ObstacleSpec& o = obs_[j - nv];
-        const double dx = o.x - a.dyn.x, dy = o.y - a.dyn.y;
-        const double edge = std::sqrt(dx * dx + dy * dy) - o.radius;
-        in_range = edge <= sp.sonar_range;
-        kind = kObstacle;
-      }
-      if (!in_range) {
-        h = -1;
-        continue;
-      }
-      const int ov = j < nv ? j : -1, oo = j < nv ? -1 : j - nv;
+      const int ov = j < nv_ ? j : -1, oo = j < nv_ ? -1 : j - nv_;
       if (h >= 0) {
         ++h;
         if (h == dwell_updates_) pushEvent(kClassification, i, ov, oo, kind);
@@ -362,6 +509,20 @@ void World::sonarStep() {
         pushEvent(kDetection, i, ov, oo, 0.0);
         if (dwell_updates_ == 0) pushEvent(kClassification, i, ov, oo, kind);
       }
+    };
+    for (int j : in_range_) {
+      sense(j, sc_->vehicles[j].team_index == team ? kFriend : kEnemy);
+      if (sonar_.held(i, j) >= 0) held.push_back(j);
+    }
+    // Obstacles: in range when the edge is, i.e. the centre within range + radius.
+    for (int k = 0; k < no; ++k) {
+      const ObstacleSpec& o = obs_[k];
+      const double dx = o.x - xi, dy = o.y - yi;
+      const double reach = range + o.radius;
+      if (dx * dx + dy * dy <= reach * reach)
+        sense(nv_ + k, kObstacle);
+      else
+        sonar_.held(i, nv_ + k) = -1;
     }
   }
 }
@@ -370,49 +531,50 @@ void World::coverageStep() {
   const double w = sc_->sensors.swath_half_width;
   const double t = time();
   const double revisit = sc_->coverage.revisit_time;
-  const int nv = static_cast<int>(veh_.size());
-  for (int i = 0; i < nv; ++i) {
-    const VehicleState& v = veh_[i];
-    double* prev = &cov_prev_[3 * i];
-    if (v.alive && w > 0.0) {
-      const double n0x = -std::sin(prev[2]) * w, n0y = std::cos(prev[2]) * w;
-      const double n1x = -std::sin(v.dyn.yaw) * w, n1y = std::cos(v.dyn.yaw) * w;
+  for (int i = 0; i < nv_; ++i) {
+    double* prev = &cov_prev_[4 * i];
+    double sn, c;
+    sinCos(L_->yaw[off_ + i], sn, c);
+    const double n1x = -sn * w, n1y = c * w;
+    const double x = X(i), y = Y(i);
+    if (alive(i) && w > 0.0) {
+      const double n0x = prev[2], n0y = prev[3];
       cov_[sc_->vehicles[i].team_index].sweep(i, prev[0] + n0x, prev[1] + n0y, prev[0] - n0x, prev[1] - n0y,
-                                              v.dyn.x - n1x, v.dyn.y - n1y, v.dyn.x + n1x, v.dyn.y + n1y, t,
-                                              revisit);
+                                              x - n1x, y - n1y, x + n1x, y + n1y, t, revisit);
     }
-    prev[0] = v.dyn.x;
-    prev[1] = v.dyn.y;
-    prev[2] = v.dyn.yaw;
+    prev[0] = x;
+    prev[1] = y;
+    prev[2] = n1x;
+    prev[3] = n1y;
   }
 }
 
 void World::disable(int i) {
-  VehicleState& v = veh_[i];
-  v.alive = false;
-  v.dyn.u = v.dyn.v = v.dyn.r = 0.0;
-  v.dyn.thrust = v.dyn.rudder = 0.0;
-  v.thrust_cmd = v.rudder_cmd = 0.0;
-  v.touching_obstacle = v.touching_vehicle = -1;
+  VehicleLanes& L = *L_;
+  const std::size_t k = off_ + i;
+  L.live[k] = 0.0;
+  L.u[k] = L.v[k] = L.r[k] = 0.0;
+  L.thrust[k] = L.rudder[k] = 0.0;
+  L.thrust_cmd[k] = L.rudder_cmd[k] = 0.0;
+  book_[i].touching_obstacle = book_[i].touching_vehicle = -1;
   const int n = sonar_.targets();
   for (int j = 0; j < n; ++j) sonar_.held(i, j) = -1;
-  for (int k = 0; k < vehicleCount(); ++k) sonar_.held(k, i) = -1;
+  for (int q = 0; q < nv_; ++q) sonar_.held(q, i) = -1;
 }
 
 int World::strike(int shooter, int target) {
-  const int nv = vehicleCount();
-  if (shooter < 0 || shooter >= nv) return kStrikeInvalidTarget;
-  VehicleState& a = veh_[shooter];
-  if (!a.alive) return kStrikeShooterDisabled;
-  if (target < 0 || target >= nv || target == shooter) return kStrikeInvalidTarget;
-  VehicleState& b = veh_[target];
-  if (!b.alive || sc_->vehicles[target].team_index == sc_->vehicles[shooter].team_index)
+  if (shooter < 0 || shooter >= nv_) return kStrikeInvalidTarget;
+  if (!alive(shooter)) return kStrikeShooterDisabled;
+  if (target < 0 || target >= nv_ || target == shooter) return kStrikeInvalidTarget;
+  if (!alive(target) || sc_->vehicles[target].team_index == sc_->vehicles[shooter].team_index)
     return kStrikeInvalidTarget;
+  Book& a = book_[shooter];
+  Book& b = book_[target];
   if (a.capacity <= 0) return kStrikeNoCapacity;
   const EngagementParams& e = sc_->engagement;
   const double t = time();
   if (t - a.last_strike_time < e.reload_time - 1e-9) return kStrikeReloading;
-  const double dist = std::hypot(a.dyn.x - b.dyn.x, a.dyn.y - b.dyn.y);
+  const double dist = std::hypot(X(shooter) - X(target), Y(shooter) - Y(target));
   if (dist > e.strike_range) return kStrikeOutOfRange;
   --a.capacity;
   ++a.strikes_made;
@@ -438,10 +600,9 @@ int World::contactCount(int i) const {
 }
 
 int World::contacts(int i, Contact* out, int max_n) const {
-  const int nv = vehicleCount();
-  const VehicleState& a = veh_[i];
   const double period = sensorPeriod();
   const int team = sc_->vehicles[i].team_index;
+  const double xi = X(i), yi = Y(i);
   // Insertion into a list kept sorted by range; max_n is small.
   int n = 0;
   for (int j = 0; j < sonar_.targets(); ++j) {
@@ -450,23 +611,22 @@ int World::contacts(int i, Contact* out, int max_n) const {
     Contact c;
     c.held_time = h * period;
     const bool classified = h >= dwell_updates_;
-    if (j < nv) {
-      const VehicleState& b = veh_[j];
+    if (j < nv_) {
       c.vehicle = j;
-      c.x = b.dyn.x;
-      c.y = b.dyn.y;
-      c.range = std::hypot(c.x - a.dyn.x, c.y - a.dyn.y);
+      c.x = X(j);
+      c.y = Y(j);
+      c.range = std::hypot(c.x - xi, c.y - yi);
       c.kind = classified ? (sc_->vehicles[j].team_index == team ? kFriend : kEnemy) : kUnknown;
     } else {
-      const ObstacleSpec& o = obs_[j - nv];
-      c.obstacle = j - nv;
+      const ObstacleSpec& o = obs_[j - nv_];
+      c.obstacle = j - nv_;
       c.x = o.x;
       c.y = o.y;
       c.radius = o.radius;
-      c.range = std::max(0.0, std::hypot(c.x - a.dyn.x, c.y - a.dyn.y) - o.radius);
+      c.range = std::max(0.0, std::hypot(c.x - xi, c.y - yi) - o.radius);
       c.kind = classified ? kObstacle : kUnknown;
     }
-    c.bearing = std::atan2(c.y - a.dyn.y, c.x - a.dyn.x);
+    c.bearing = std::atan2(c.y - yi, c.x - xi);
     int pos = n;
     while (pos > 0 && out[pos - 1].range > c.range) --pos;
     if (pos >= max_n) continue;
@@ -479,12 +639,10 @@ int World::contacts(int i, Contact* out, int max_n) const {
 }
 
 bool World::commsLink(int i, int j) const {
-  if (i == j) return veh_[i].alive;
-  const VehicleState& a = veh_[i];
-  const VehicleState& b = veh_[j];
-  if (!a.alive || !b.alive) return false;
+  if (i == j) return alive(i);
+  if (!alive(i) || !alive(j)) return false;
   const double r = sc_->sensors.comms_range;
-  const double dx = a.dyn.x - b.dyn.x, dy = a.dyn.y - b.dyn.y;
+  const double dx = X(i) - X(j), dy = Y(i) - Y(j);
   return dx * dx + dy * dy <= r * r;
 }
 

@@ -1,10 +1,15 @@
 // Vehicle model and controller unit tests (no world, no ROS).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstring>
+#include <vector>
 
 #include "auv_dynamics_cpp/incremental_pid.hpp"
+#include "auv_dynamics_cpp/lanes.hpp"
 #include "auv_dynamics_cpp/remus_model.hpp"
+#include "auv_dynamics_cpp/rng.hpp"
 
 using namespace auv;
 
@@ -120,6 +125,115 @@ TEST(Angles, WrapToHalfOpenInterval) {
   EXPECT_NEAR(wrapAngle(3.0 * kPi), kPi, 1e-12);
   EXPECT_NEAR(wrapAngle(deg2rad(350.0)), deg2rad(-10.0), 1e-12);
   EXPECT_NEAR(wrapAngle(-deg2rad(190.0)), deg2rad(170.0), 1e-12);
+}
+
+// Units in the last place between a and the reference b.
+double ulps(double a, double b) {
+  if (a == b) return 0.0;
+  return std::fabs(a - b) / (std::nextafter(std::fabs(b), INFINITY) - std::fabs(b));
+}
+
+TEST(LaneMath, SinCosWithinOneUlpOfTheCLibrary) {
+  // Every angle the world feeds it (within a few turns), densely and at the
+  // quadrant boundaries, scalar and in a pack.
+  double worst = 0.0;
+  for (int k = -400000; k <= 400000; ++k) {
+    const double x = k * 2.5e-5 + (k % 7) * 1e-9;
+    double s, c;
+    sinCos(x, s, c);
+    worst = std::max(worst, std::max(ulps(s, std::sin(x)), ulps(c, std::cos(x))));
+    const Pack xp{x, -x, x + 1e-3, 0.5 * x};
+    Pack sp, cp;
+    sinCos(xp, sp, cp);
+    ASSERT_EQ(0, std::memcmp(&s, &sp[0], sizeof s)) << x;
+    ASSERT_EQ(0, std::memcmp(&c, &cp[0], sizeof c)) << x;
+  }
+  for (int q = -8; q <= 8; ++q) {
+    const double x = q * kPi / 2;
+    double s, c;
+    sinCos(x, s, c);
+    EXPECT_NEAR(s, std::sin(x), 1e-15);
+    EXPECT_NEAR(c, std::cos(x), 1e-15);
+  }
+  EXPECT_LE(worst, 1.0);
+}
+
+TEST(LaneMath, WrapOnceMatchesWrapAngleOneTurnOut) {
+  for (int k = -1000; k <= 1000; ++k) {
+    const double a = k * (2.0 * kPi + 0.5) / 1000.0;
+    EXPECT_NEAR(wrapOnce(a), wrapAngle(a), 1e-15) << a;
+    EXPECT_GT(wrapOnce(a), -kPi);
+    EXPECT_LE(wrapOnce(a), kPi);
+  }
+}
+
+TEST(Lanes, PacksAndSingleLanesGiveTheSameBitsAsOneVehicleSteps) {
+  // 11 vehicles in varied states, stepped as lane ranges that start and end
+  // off the pack boundaries, against RemusModel::step one by one.
+  RemusModel m;
+  EnergyParams ep;
+  ep.hotel_power = 15.0;
+  ep.inv_efficiency = 2.0;
+  ep.inv_capacity = 1.0 / 3.6e6;
+  const int n = 11;
+  VehicleLanes lanes(n);
+  std::vector<RemusState> one(n);
+  std::vector<double> energy(n);
+  Rng rng(7);
+  for (int i = 0; i < n; ++i) {
+    RemusState& s = one[i];
+    s.u = 2.5 * rng.uniform();
+    s.v = 0.2 * (rng.uniform() - 0.5);
+    s.r = 0.3 * (rng.uniform() - 0.5);
+    s.x = 100.0 * rng.uniform();
+    s.y = -100.0 * rng.uniform();
+    s.yaw = kPi * (2.0 * rng.uniform() - 1.0);
+    s.thrust = 12.0 * rng.uniform();
+    s.rudder = 0.3 * (rng.uniform() - 0.5);
+    s.depth = 5.0 * rng.uniform();
+    energy[i] = i == 3 ? 0.0 : rng.uniform();
+    lanes.u[i] = s.u;
+    lanes.v[i] = s.v;
+    lanes.r[i] = s.r;
+    lanes.x[i] = s.x;
+    lanes.y[i] = s.y;
+    lanes.yaw[i] = s.yaw;
+    lanes.thrust[i] = s.thrust;
+    lanes.rudder[i] = s.rudder;
+    lanes.depth[i] = s.depth;
+    lanes.energy[i] = energy[i];
+    lanes.thrust_cmd[i] = 10.0 * rng.uniform() - 2.0;
+    lanes.rudder_cmd[i] = 0.6 * (rng.uniform() - 0.5);
+    lanes.depth_cmd[i] = 10.0 * rng.uniform();
+    lanes.live[i] = i == 5 ? 0.0 : 1.0;
+  }
+  const double dt = 0.02;
+  for (int k = 0; k < 500; ++k) {
+    // Ranges [0, 3), [3, 10), [10, 11) one step, [0, 11) the next.
+    if (k % 2 == 0) {
+      stepLanes(m, ep, dt, lanes, 0, 3);
+      stepLanes(m, ep, dt, lanes, 3, 10);
+      stepLanes(m, ep, dt, lanes, 10, 11);
+    } else {
+      stepLanes(m, ep, dt, lanes, 0, n);
+    }
+    for (int i = 0; i < n; ++i) {
+      if (i == 5) continue;  // not alive: left alone
+      m.step(one[i], lanes.thrust_cmd[i], lanes.rudder_cmd[i], lanes.depth_cmd[i], dt);
+      if (energy[i] > 0.0) {
+        const double power = ep.hotel_power + std::fabs(one[i].thrust * one[i].u) * ep.inv_efficiency;
+        energy[i] = std::max(0.0, energy[i] - power * dt * ep.inv_capacity);
+      }
+    }
+  }
+  for (int i = 0; i < n; ++i) {
+    const double a[] = {lanes.u[i], lanes.v[i], lanes.r[i], lanes.x[i], lanes.y[i], lanes.yaw[i],
+                        lanes.thrust[i], lanes.rudder[i], lanes.depth[i], lanes.energy[i]};
+    const RemusState& s = one[i];
+    const double b[] = {s.u, s.v, s.r, s.x, s.y, s.yaw, s.thrust, s.rudder, s.depth, energy[i]};
+    EXPECT_EQ(0, std::memcmp(a, b, sizeof a)) << "lane " << i;
+  }
+  EXPECT_EQ(lanes.energy[3], 0.0);  // an empty battery stays empty
 }
 
 int main(int argc, char** argv) {

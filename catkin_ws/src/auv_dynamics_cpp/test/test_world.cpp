@@ -8,6 +8,7 @@
 #include <cstring>
 #include <memory>
 #include <sstream>
+#include <utility>
 #include <vector>
 
 #include "auv_dynamics_cpp/batch.hpp"
@@ -452,21 +453,148 @@ TEST(Determinism, BatchIndependentOfThreadCount) {
   auto sc = std::make_shared<const Scenario>(loadScenario(std::string(AUV_SCENARIO_DIR) + "/default.yaml"));
   std::vector<std::uint64_t> seeds;
   for (int s = 0; s < 8; ++s) seeds.push_back(100 + s);
-  Batch one(sc, seeds), four(sc, seeds);
+  Batch one(sc, seeds), three(sc, seeds), four(sc, seeds);
   std::vector<double> sp(8 * one.vehicles(), 1.2), hd(8 * one.vehicles(), 0.5), dp(8 * one.vehicles(), 0.0);
   for (int k = 0; k < 10; ++k) {
     one.setCommands(sp.data(), hd.data(), dp.data());
+    three.setCommands(sp.data(), hd.data(), dp.data());
     four.setCommands(sp.data(), hd.data(), dp.data());
     one.step(50, 1);
+    three.step(50, 3);  // blocks of 3, 3 and 2 worlds: lane ranges off the pack boundaries
     four.step(50, 4);
   }
   for (int s = 0; s < 8; ++s) {
-    const auto a = snapshot(one.world(s)), b = snapshot(four.world(s));
+    const auto a = snapshot(one.world(s)), b = snapshot(four.world(s)), c = snapshot(three.world(s));
     ASSERT_EQ(a.size(), b.size());
+    ASSERT_EQ(a.size(), c.size());
     EXPECT_EQ(0, std::memcmp(a.data(), b.data(), a.size() * sizeof(double))) << s;
+    EXPECT_EQ(0, std::memcmp(a.data(), c.data(), a.size() * sizeof(double))) << s;
   }
   // Different seeds give different worlds.
   EXPECT_NE(snapshot(one.world(0)), snapshot(one.world(1)));
+}
+
+TEST(Determinism, BatchWorldsMatchWorldsOnTheirOwn) {
+  // The batch's shared lanes (every vehicle of every world in one array)
+  // give each world exactly what a World with lanes of its own gives; here
+  // with 6 vehicles per world, so worlds straddle the 4-lane packs.
+  auto sc = std::make_shared<const Scenario>(loadScenario(std::string(AUV_SCENARIO_DIR) + "/test_six.yaml"));
+  std::vector<std::uint64_t> seeds{5, 6, 7};
+  Batch batch(sc, seeds);
+  const int nv = batch.vehicles();
+  for (int k = 0; k < 60; ++k) {
+    std::vector<double> sp(3 * nv), hd(3 * nv), dp(3 * nv, 0.0);
+    for (int i = 0; i < 3 * nv; ++i) {
+      sp[i] = 1.0 + 0.1 * (i % nv);
+      hd[i] = 0.3 * k + i % nv;
+    }
+    batch.setCommands(sp.data(), hd.data(), dp.data());
+    batch.step(50);
+  }
+  for (int s = 0; s < 3; ++s) {
+    World alone(sc, seeds[s]);
+    drive(alone);
+    const auto a = snapshot(alone), b = snapshot(batch.world(s));
+    ASSERT_EQ(a.size(), b.size());
+    EXPECT_EQ(0, std::memcmp(a.data(), b.data(), a.size() * sizeof(double))) << s;
+  }
+}
+
+TEST(World, VehiclePairsFoundWhateverTheirOrderInX) {
+  // Overlapping pairs far apart in index, with equal x, and in reverse x
+  // order are all separated and reported once; vehicles close in x but far
+  // in y are not.
+  auto sc = makeScenario(
+      "      - {start: [100, 0, 0]}\n"       // 0 overlaps 4
+      "      - {start: [0, 50, 0]}\n"        // 1 overlaps 2 (same x)
+      "      - {start: [0, 51, 0]}\n"
+      "      - {start: [0.5, 300, 0]}\n",    // 3: same x as 1 and 2, far in y
+      "      - {start: [99, 0.5, 0]}\n",     // 4
+      "control: {command_timeout: 0}\n");
+  World w(sc, 1);
+  w.step();
+  std::vector<std::pair<int, int>> pairs;
+  for (const Event& e : w.events())
+    if (e.type == kCollision) pairs.emplace_back(e.vehicle, e.other_vehicle);
+  std::sort(pairs.begin(), pairs.end());
+  const std::vector<std::pair<int, int>> expected{{0, 4}, {1, 2}};
+  EXPECT_EQ(pairs, expected);
+  EXPECT_EQ(w.vehicle(3).collisions, 0);
+  for (auto p : expected)
+    EXPECT_GE(std::hypot(w.vehicle(p.first).dyn.x - w.vehicle(p.second).dyn.x,
+                         w.vehicle(p.first).dyn.y - w.vehicle(p.second).dyn.y),
+              2.0 - 1e-9);
+  // Still touching next step: no new event.
+  w.clearEvents();
+  w.step();
+  for (const Event& e : w.events()) EXPECT_NE(e.type, kCollision);
+}
+
+TEST(World, SonarWindowFindsExactlyTheVehiclesInRange) {
+  // 40 vehicles scattered over 1 km, certain detection: after each sonar
+  // update every observer holds exactly the vehicles within sonar range
+  // (checked against all pairs).
+  std::ostringstream red, blue;
+  Rng rng(3);
+  for (int i = 0; i < 40; ++i)
+    (i % 2 ? blue : red) << "      - {start: [" << 1000.0 * rng.uniform() << ", " << 1000.0 * rng.uniform()
+                         << ", " << 6.0 * rng.uniform() << "], speed: 1.5}\n";
+  auto sc = makeScenario(red.str(), blue.str(),
+                         "sensors: {sonar_range: 150, detection_prob_per_s: 1.0, update_period: 0.1}\n"
+                         "control: {command_timeout: 0}\n");
+  World w(sc, 1);
+  std::vector<Contact> buf(64);
+  int checked = 0;
+  for (int u = 0; u < 100; ++u) {
+    w.step(5);  // one sonar update
+    for (int i = 0; i < w.vehicleCount(); ++i) {
+      const int n = w.contacts(i, buf.data(), 64);
+      std::vector<int> held, truth;
+      for (int c = 0; c < n; ++c) held.push_back(buf[c].vehicle);
+      const VehicleState a = w.vehicle(i);
+      for (int j = 0; j < w.vehicleCount(); ++j) {
+        const VehicleState b = w.vehicle(j);
+        if (j != i && std::hypot(a.dyn.x - b.dyn.x, a.dyn.y - b.dyn.y) <= 150.0) truth.push_back(j);
+      }
+      std::sort(held.begin(), held.end());
+      ASSERT_EQ(held, truth) << "observer " << i << " update " << u;
+      checked += static_cast<int>(truth.size());
+    }
+  }
+  EXPECT_GT(checked, 1000);  // the vehicles did meet
+}
+
+TEST(ClosedLoop, RolloutStepWithinOnePercentOfFiftyHertz) {
+  // The documented bound for rollouts: over a 600 s manoeuvre whose speed
+  // and heading set-points change every 30 s, dt = 0.05 s stays within 1 %
+  // of the path length of the dt = 0.02 s trajectory (sampled every 0.4 s).
+  auto track = [](double dt) {
+    auto sc = makeScenario("      - {start: [0, 0, 0], speed: 1.5}\n", "", "control: {command_timeout: 0}\n");
+    WorldOptions opt;
+    opt.dt = dt;
+    opt.sensors = opt.coverage = false;
+    World w(sc, 1, opt);
+    Rng plan(5);
+    std::vector<std::pair<double, double>> legs;
+    for (int k = 0; k < 20; ++k) legs.emplace_back(0.8 + 1.6 * plan.uniform(), kPi * (2.0 * plan.uniform() - 1.0));
+    std::vector<std::pair<double, double>> xy;
+    const int per = static_cast<int>(std::lround(0.4 / dt));
+    for (int k = 0; k < 1500; ++k) {
+      const auto& leg = legs[static_cast<int>(k * 0.4 / 30.0)];
+      w.setCommand(0, leg.first, leg.second, 0.0);
+      w.step(per);
+      xy.emplace_back(w.vehicle(0).dyn.x, w.vehicle(0).dyn.y);
+    }
+    return xy;
+  };
+  const auto ref = track(0.02), coarse = track(0.05);
+  double path = 0.0, worst = 0.0;
+  for (std::size_t k = 0; k < ref.size(); ++k) {
+    if (k > 0) path += std::hypot(ref[k].first - ref[k - 1].first, ref[k].second - ref[k - 1].second);
+    worst = std::max(worst, std::hypot(ref[k].first - coarse[k].first, ref[k].second - coarse[k].second));
+  }
+  EXPECT_GT(path, 800.0);
+  EXPECT_LE(worst / path, 0.01) << worst << " m over " << path << " m";
 }
 
 int main(int argc, char** argv) {

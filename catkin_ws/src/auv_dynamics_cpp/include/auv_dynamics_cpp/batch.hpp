@@ -1,13 +1,19 @@
 // S independent worlds of the same scenario, each with its own seed, stepped
-// together (optionally on several threads; worlds never share state, so the
-// result does not depend on the thread count). Arrays are world-major:
-// element (s, v) of an S x V array is at s * V + v.
+// together (optionally on several threads). The integrated state of all S x V
+// vehicles is one structure of arrays (lanes.hpp), world-major, so the
+// physics of a step runs as one SIMD loop over every vehicle of every world;
+// controllers, collisions, sonar and coverage then run world by world.
+// Worlds never share state and every lane's arithmetic is the same whatever
+// range it is computed in, so the result does not depend on the thread
+// count. Arrays are world-major: element (s, v) of an S x V array is at
+// s * V + v.
 #pragma once
 
 #include <cstdint>
 #include <memory>
 #include <vector>
 
+#include "auv_dynamics_cpp/lanes.hpp"
 #include "auv_dynamics_cpp/world.hpp"
 
 namespace auv {
@@ -22,21 +28,27 @@ class Batch {
   World& world(int s) { return worlds_[s]; }
   const World& world(int s) const { return worlds_[s]; }
   const Scenario& scenario() const { return *sc_; }
+  // Every vehicle's state; world s, vehicle v is lane s * vehicles() + v.
+  const VehicleLanes& lanes() const { return *lanes_; }
 
   // S x V arrays; a NaN speed leaves that vehicle's command untouched
   // (and does not refresh its hold timer); NaN heading or depth keep the
   // vehicle's current heading or depth set-point.
   void setCommands(const double* speed, const double* heading, const double* depth);
 
-  // Advances every world by k physics steps using up to `threads` threads.
+  // Advances every world by k physics steps using up to `threads` threads
+  // (each takes a contiguous block of worlds).
   void step(int k, int threads = 1);
 
   // Restarts every world; seeds.size() must equal worlds().
   void reset(const std::vector<std::uint64_t>& seeds);
 
  private:
+  void stepWorlds(int first, int last, int k);
+
   std::shared_ptr<const Scenario> sc_;
   int nv_ = 0;
+  std::unique_ptr<VehicleLanes> lanes_;  // heap-held: the worlds point into it
   std::vector<World> worlds_;
 };
 

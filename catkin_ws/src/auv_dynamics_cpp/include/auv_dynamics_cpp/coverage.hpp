@@ -52,8 +52,11 @@ class CoverageGrid {
   int nx_ = 0, ny_ = 0;
   double cell_ = 1.0, x0_ = 0.0, y0_ = 0.0;
   std::vector<std::uint16_t> count_;
-  std::vector<std::int32_t> last_vehicle_;
-  std::vector<float> last_time_;
+  struct LastSweep {  // who swept a cell last, and when (one cache line access per visit)
+    std::int32_t vehicle = -1;
+    float time = 0.0f;
+  };
+  std::vector<LastSweep> last_;
   std::size_t covered_ = 0, overlap_ = 0;
   std::uint64_t visits_ = 0;
 };

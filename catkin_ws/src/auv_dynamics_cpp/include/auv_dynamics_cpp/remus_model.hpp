@@ -17,7 +17,9 @@
 // toward its set-point at no more than max_depth_rate.
 //
 // Integration: classical fixed-step RK4 over (u, v, r, x, y, yaw, thrust,
-// rudder); the commands are held constant over a step.
+// rudder); the commands are held constant over a step. The step is written
+// once for one vehicle or a pack of four (lane_math.hpp); the batch runs it
+// over a structure of arrays (lanes.hpp).
 #pragma once
 
 #include <Eigen/Dense>
@@ -26,6 +28,7 @@
 #include <cmath>
 
 #include "auv_dynamics_cpp/angles.hpp"
+#include "auv_dynamics_cpp/lane_math.hpp"
 
 namespace auv {
 
@@ -97,53 +100,69 @@ class RemusModel {
   double clampThrust(double t) const { return std::min(std::max(t, p_.thrust_min), p_.thrust_max); }
   double clampRudder(double d) const { return std::min(std::max(d, -p_.rudder_max), p_.rudder_max); }
 
-  // Time derivative of the 8 integrated states (u, v, r, x, y, yaw, thrust, rudder).
-  inline void derivative(const double* s, double thrust_cmd, double rudder_cmd, double* ds) const {
-    const double u = s[0], v = s[1], r = s[2], yaw = s[5], T = s[6], dr = s[7];
-    const double au = std::fabs(u), av = std::fabs(v), ar = std::fabs(r);
-    const double fx = p_.Xuu * u * au + p_.Xvr * v * r + p_.Xrr * r * r + p_.m * v * r + T;
-    const double uu = u * u;
-    const double fy = p_.Yvv * v * av + p_.Yrr * r * ar + p_.Yur * u * r + p_.Yuv * u * v +
-                      p_.Yuudr * uu * dr - p_.m * u * r;
-    const double fn = p_.Nvv * v * av + p_.Nrr * r * ar + p_.Nur * u * r + p_.Nuv * u * v +
-                      p_.Nuudr * uu * dr;
+  // Time derivative of the 8 integrated states (u, v, r, x, y, yaw, thrust,
+  // rudder), for one vehicle (T = double) or four (T = Pack): the same
+  // operations in the same order, so every lane gets the same bits.
+  template <typename T>
+  AUV_LANE_INLINE void derivative(const T* s, T thrust_cmd, T rudder_cmd, T* ds) const {
+    const T u = s[0], v = s[1], r = s[2], yaw = s[5], th = s[6], dr = s[7];
+    const T au = absLane(u), av = absLane(v), ar = absLane(r);
+    const T fx = p_.Xuu * u * au + p_.Xvr * v * r + p_.Xrr * r * r + p_.m * v * r + th;
+    const T uu = u * u;
+    const T fy = p_.Yvv * v * av + p_.Yrr * r * ar + p_.Yur * u * r + p_.Yuv * u * v +
+                 p_.Yuudr * uu * dr - p_.m * u * r;
+    const T fn = p_.Nvv * v * av + p_.Nrr * r * ar + p_.Nur * u * r + p_.Nuv * u * v +
+                 p_.Nuudr * uu * dr;
     ds[0] = fx * inv_m11_;
     ds[1] = i22_ * fy + i23_ * fn;
     ds[2] = i32_ * fy + i33_ * fn;
-    const double c = std::cos(yaw), sn = std::sin(yaw);
+    T sn, c;
+    sinCos(yaw, sn, c);
     ds[3] = u * c - v * sn;
     ds[4] = u * sn + v * c;
     ds[5] = r;
-    ds[6] = (thrust_cmd - T) * inv_tau_;
+    ds[6] = (thrust_cmd - th) * inv_tau_;
     ds[7] = (rudder_cmd - dr) * inv_tau_;
   }
 
-  // One RK4 step of length dt with the (already saturated) commands held.
-  // Depth moves kinematically toward depth_cmd. Yaw is wrapped to (-pi, pi].
-  inline void step(RemusState& st, double thrust_cmd, double rudder_cmd, double depth_cmd,
-                   double dt) const {
-    double s[8] = {st.u, st.v, st.r, st.x, st.y, st.yaw, st.thrust, st.rudder};
-    double k1[8], k2[8], k3[8], k4[8], t[8];
+  // One classical RK4 step of length dt of s = (u, v, r, x, y, yaw, thrust,
+  // rudder) with the commands held; yaw is wrapped to (-pi, pi] afterwards.
+  template <typename T>
+  AUV_LANE_INLINE void rk4(T* s, T thrust_cmd, T rudder_cmd, double dt) const {
+    T k1[8], k2[8], k3[8], k4[8], t[8];
+    const double h2 = 0.5 * dt, h6 = dt / 6.0;
     derivative(s, thrust_cmd, rudder_cmd, k1);
-    for (int i = 0; i < 8; ++i) t[i] = s[i] + 0.5 * dt * k1[i];
+    for (int i = 0; i < 8; ++i) t[i] = s[i] + h2 * k1[i];
     derivative(t, thrust_cmd, rudder_cmd, k2);
-    for (int i = 0; i < 8; ++i) t[i] = s[i] + 0.5 * dt * k2[i];
+    for (int i = 0; i < 8; ++i) t[i] = s[i] + h2 * k2[i];
     derivative(t, thrust_cmd, rudder_cmd, k3);
     for (int i = 0; i < 8; ++i) t[i] = s[i] + dt * k3[i];
     derivative(t, thrust_cmd, rudder_cmd, k4);
-    const double h6 = dt / 6.0;
     for (int i = 0; i < 8; ++i) s[i] += h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i]);
+    s[5] = wrapOnce(s[5]);
+  }
+
+  // Kinematic depth: moves toward depth_cmd by at most max_depth_rate * dt.
+  template <typename T>
+  AUV_LANE_INLINE T depthStep(T depth, T depth_cmd, double dt) const {
+    const double lim = p_.max_depth_rate * dt;
+    return depth + clampLane(depth_cmd - depth, -lim, lim);
+  }
+
+  // One step of one vehicle with the (already saturated) commands held.
+  inline void step(RemusState& st, double thrust_cmd, double rudder_cmd, double depth_cmd,
+                   double dt) const {
+    double s[8] = {st.u, st.v, st.r, st.x, st.y, st.yaw, st.thrust, st.rudder};
+    rk4(s, thrust_cmd, rudder_cmd, dt);
     st.u = s[0];
     st.v = s[1];
     st.r = s[2];
     st.x = s[3];
     st.y = s[4];
-    st.yaw = wrapAngle(s[5]);
+    st.yaw = s[5];
     st.thrust = s[6];
     st.rudder = s[7];
-    const double dz = depth_cmd - st.depth;
-    const double lim = p_.max_depth_rate * dt;
-    st.depth += std::min(std::max(dz, -lim), lim);
+    st.depth = depthStep(st.depth, depth_cmd, dt);
   }
 
  private:

@@ -2,6 +2,11 @@
 // sonar, engagement, collisions, out-of-bounds checks and per-team coverage.
 // ROS-free; the ROS node steps one World, the batch module steps many.
 //
+// The vehicles' integrated state lives in a structure of arrays (lanes.hpp):
+// the world's own, or a range of a Batch's lanes shared by all its worlds so
+// that the physics runs over every vehicle of every world in one loop.
+// vehicle(i) assembles a VehicleState snapshot from the lanes.
+//
 // Order of one physics step (length dt):
 //   1. command hold: a command older than control.command_timeout (sim time)
 //      is replaced by speed 0 (heading and depth kept);
@@ -9,7 +14,10 @@
 //      loop (rudder), incremental PIDs with the paper's gains;
 //   3. RK4 step of every live vehicle's dynamics, kinematic depth, energy;
 //   4. collisions (obstacles, other vehicles) and out-of-bounds, every step;
-//   5. sonar update and coverage update, each at its own period.
+//      vehicle pairs are found by sweep and prune over the vehicles kept
+//      sorted by x, not by testing every pair;
+//   5. sonar update and coverage update, each at its own period; the sonar
+//      looks for vehicles in range in a window of the x-sorted vehicles.
 // Time is step_count * dt, so worlds stepped with the same seed and commands
 // are bit-identical.
 #pragma once
@@ -17,10 +25,12 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "auv_dynamics_cpp/coverage.hpp"
 #include "auv_dynamics_cpp/incremental_pid.hpp"
+#include "auv_dynamics_cpp/lanes.hpp"
 #include "auv_dynamics_cpp/remus_model.hpp"
 #include "auv_dynamics_cpp/rng.hpp"
 #include "auv_dynamics_cpp/scenario.hpp"
@@ -59,6 +69,7 @@ enum StrikeResult : int {
   kStrikeInvalidTarget = -5,   // bad index, itself, same team, or target already disabled
 };
 
+// Snapshot of one vehicle (World::vehicle).
 struct VehicleState {
   RemusState dyn;
   bool alive = true;
@@ -89,7 +100,12 @@ struct WorldOptions {
 
 class World {
  public:
+  // A world with lanes of its own.
   World(std::shared_ptr<const Scenario> scenario, std::uint64_t seed, const WorldOptions& opt = WorldOptions());
+  // A world whose vehicles are lanes [offset, offset + V) of `lanes` (owned
+  // by the caller, who keeps it alive and at the same address).
+  World(std::shared_ptr<const Scenario> scenario, std::uint64_t seed, const WorldOptions& opt,
+        VehicleLanes& lanes, std::size_t offset);
 
   // Restarts the scenario: new random initial conditions from `seed`, time 0,
   // events, contacts and coverage cleared.
@@ -102,6 +118,12 @@ class World {
 
   // Advances n physics steps.
   void step(int n = 1);
+  // One physics step in three parts, for a Batch that runs the middle one
+  // over many worlds at once: beginStep() (command hold, controllers), the
+  // physics of this world's lanes (stepLanes), endStep() (time, collisions,
+  // out-of-bounds, sonar, coverage).
+  void beginStep();
+  void endStep();
 
   // Vehicle `shooter` strikes vehicle `target` now. See StrikeResult.
   int strike(int shooter, int target);
@@ -121,18 +143,23 @@ class World {
 
   const Scenario& scenario() const { return *sc_; }
   std::shared_ptr<const Scenario> scenarioPtr() const { return sc_; }
-  const std::vector<VehicleState>& vehicles() const { return veh_; }
-  const VehicleState& vehicle(int i) const { return veh_[i]; }
+  VehicleState vehicle(int i) const;
+  std::vector<VehicleState> vehicles() const;
+  bool alive(int i) const { return L_->live[off_ + i] != 0.0; }
   const std::vector<ObstacleSpec>& obstacles() const { return obs_; }
   const CoverageGrid& coverage(int team) const { return cov_[team]; }
   int teamCount() const { return static_cast<int>(sc_->teams.size()); }
-  int vehicleCount() const { return static_cast<int>(veh_.size()); }
+  int vehicleCount() const { return nv_; }
   double time() const { return static_cast<double>(steps_) * dt_; }
   std::int64_t stepCount() const { return steps_; }
   double dt() const { return dt_; }
   std::uint64_t seed() const { return seed_; }
   const RemusModel& model() const { return model_; }
+  const EnergyParams& energyParams() const { return energy_; }
   const WorldOptions& options() const { return opt_; }
+  // This world's lanes: vehicle i is lane laneOffset() + i of lanes().
+  const VehicleLanes& lanes() const { return *L_; }
+  std::size_t laneOffset() const { return off_; }
   // Effective periods (whole numbers of steps).
   double speedPeriod() const { return speed_every_ * dt_; }
   double headingPeriod() const { return heading_every_ * dt_; }
@@ -140,31 +167,64 @@ class World {
   double coveragePeriod() const { return coverage_every_ * dt_; }
 
  private:
+  // What a vehicle has besides its lanes: set-points, hold timer, safety
+  // and engagement bookkeeping.
+  struct Book {
+    double survival = 1.0;
+    int capacity = 0;
+    double speed_cmd = 0.0, heading_cmd = 0.0;
+    double cmd_time = 0.0;
+    bool cmd_stale = false;
+    int collisions = 0;
+    int out_of_bounds = 0;
+    bool outside = false;
+    int touching_obstacle = -1, touching_vehicle = -1;
+    double last_strike_time = -1e300;
+    int strikes_made = 0;
+  };
+
+  void init(const WorldOptions& opt, std::uint64_t seed);
   void pushEvent(std::uint8_t type, int vehicle, int other_vehicle, int other_obstacle, double value);
   void controlStep(bool speed_due, bool heading_due);
-  void physicsStep();
   void safetyStep();
+  void vehicleContacts();
+  void sortByX();
   void sonarStep();
   void coverageStep();
   void disable(int i);
+  double& X(int i) { return L_->x[off_ + i]; }
+  double& Y(int i) { return L_->y[off_ + i]; }
+  double X(int i) const { return L_->x[off_ + i]; }
+  double Y(int i) const { return L_->y[off_ + i]; }
 
   std::shared_ptr<const Scenario> sc_;
   WorldOptions opt_;
   double dt_ = 0.02;
   RemusModel model_;
+  EnergyParams energy_;
   Rng rng_;
   std::uint64_t seed_ = 0;
   std::int64_t steps_ = 0;
+  int nv_ = 0;
   int speed_every_ = 1, heading_every_ = 1, sensor_every_ = 1, coverage_every_ = 1;
   double p_detect_update_ = 0.0;
   int dwell_updates_ = 0;
 
-  std::vector<VehicleState> veh_;
+  std::unique_ptr<VehicleLanes> own_lanes_;  // null when the lanes are a Batch's
+  VehicleLanes* L_ = nullptr;
+  std::size_t off_ = 0;
+  std::vector<Book> book_;
   std::vector<IncrementalPid> speed_pid_, heading_pid_;
   std::vector<ObstacleSpec> obs_;
   SonarTracker sonar_;
   std::vector<CoverageGrid> cov_;
-  std::vector<double> cov_prev_;  // per vehicle: x, y, yaw at the previous coverage update
+  std::vector<double> cov_prev_;  // per vehicle: x, y and the swath half-vector at the previous coverage update
+  std::vector<int> by_x_;         // vehicle indices sorted by x (sweep and prune)
+  std::vector<int> rank_;         // position of each vehicle in by_x_ (sonar)
+  std::vector<std::vector<int>> held_vehicles_;  // per observer: vehicle targets held, ascending
+  std::vector<int> in_range_;     // scratch: vehicles in sonar range of one observer
+  std::vector<std::pair<int, int>> near_;  // scratch: vehicle pairs near enough to touch
+  std::vector<int> prev_touching_;         // scratch: touching_vehicle before this step
   std::vector<Event> events_;
   std::size_t dropped_events_ = 0;
 };
