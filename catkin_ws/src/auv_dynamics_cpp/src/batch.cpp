@@ -22,11 +22,8 @@ void Batch::setCommands(const double* speed, const double* heading, const double
     World& w = worlds_[s];
     for (int v = 0; v < nv_; ++v) {
       const std::size_t k = static_cast<std::size_t>(s) * nv_ + v;
-      const double sp = speed[k];
-      if (std::isnan(sp)) continue;
-      const double hd = std::isnan(heading[k]) ? w.vehicle(v).heading_cmd : heading[k];
-      const double dp = std::isnan(depth[k]) ? lanes_->depth_cmd[k] : depth[k];
-      w.setCommand(v, sp, hd, dp);
+      if (std::isnan(speed[k])) continue;
+      w.setCommand(v, speed[k], heading[k], depth[k]);  // NaN heading or depth: kept
     }
   }
 }
