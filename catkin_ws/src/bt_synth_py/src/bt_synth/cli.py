@@ -10,6 +10,8 @@ a problem in their files.
     bt-synth evaluate TREE.xml --scenario S --runs N --seed K [--json]   f = M_r + T_r + S_r in a scenario
     bt-synth synth --scenario S --algorithm A --budget N --seed K -o OUT.xml | --out DIR
                    [--target-income X] [--progress] [--json]                       design a tree
+    bt-synth compare --scenario S | --problem decision:SEED --algorithms all --seeds 10 --budget N --out DIR
+                   [--jobs J] [--scheduler ADDRESS] [--runs R] [--unseen-runs 16]   a campaign on Dask
 
 Options before the subcommand: --version; -v (debugging detail) and -q (warnings and errors
 only) for the diagnostics, which go to stderr through `logging` (bt_synth.logs).
@@ -106,6 +108,28 @@ def _cmd_synth(args: argparse.Namespace) -> int:
     return status
 
 
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from bt_synth.compare import CampaignInterrupted, make_settings, parse_algorithms, run_campaign
+    from bt_synth.progress import CampaignProgress, progress_wanted
+
+    algorithms = parse_algorithms(args.algorithms)
+    settings = make_settings(scenario=args.scenario, problem=args.problem, budget=args.budget, runs=args.runs,
+                             horizon=args.horizon, unseen_runs=args.unseen_runs, unseen_seed=args.unseen_seed)
+    show = progress_wanted(args.progress)
+    try:
+        report = run_campaign(settings, algorithms=algorithms, seeds=list(range(args.first_seed,
+                                                                                args.first_seed + args.seeds)),
+                              out=Path(args.out), jobs=args.jobs, scheduler=args.scheduler,
+                              progress=lambda total, done: CampaignProgress(total, done=done, enabled=show))
+    except CampaignInterrupted as stop:
+        print(f"bt-synth compare: {stop}", file=sys.stderr)
+        return INTERRUPTED
+    print((Path(args.out) / "results.md").read_text(encoding="utf-8"))
+    for name, why in report.failed:
+        print(f"bt-synth compare: run {name} failed: {why}", file=sys.stderr)
+    return 0 if report.complete else 1
+
+
 def _positive_int(text: str) -> int:
     try:
         value = int(text, 10)
@@ -196,6 +220,33 @@ def build_parser() -> argparse.ArgumentParser:
                    help="progress bar on stderr (default: when stderr is a terminal)")
     p.add_argument("--json", action="store_true", help="print JSON instead of text")
     p.set_defaults(func=_cmd_synth)
+
+    p = sub.add_parser("compare", help="a campaign: algorithms x seeds on a scenario or decision problem, on Dask")
+    target = p.add_mutually_exclusive_group(required=True)
+    target.add_argument("--scenario", metavar="S", help="a shipped scenario name or a path")
+    target.add_argument("--problem", metavar="decision:SEED[:CxA]",
+                        help="a decision problem with a known optimum, e.g. decision:3 or decision:4:5x10")
+    p.add_argument("--algorithms", default="all", metavar="all|A,B,...",
+                   help=f"algorithms to compare (default all: {', '.join(ALGORITHMS)})")
+    p.add_argument("--seeds", type=_positive_int, default=10, metavar="N", help="seeds per algorithm (default 10)")
+    p.add_argument("--first-seed", type=int, default=0, metavar="K", help="seeds K .. K+N-1 (default 0)")
+    p.add_argument("--budget", required=True, type=_positive_int, metavar="N", help="evaluations per run")
+    p.add_argument("--runs", type=_positive_int, default=None, metavar="R",
+                   help="scenario runs per evaluation (default: the scenario's mission.runs)")
+    p.add_argument("--horizon", type=_positive_float, default=None, metavar="SECONDS",
+                   help="simulated time per scenario run (default: the scenario's time_budget)")
+    p.add_argument("--unseen-runs", type=_positive_int, default=16, metavar="N",
+                   help="unseen runs each best tree is re-scored on (scenarios; default 16)")
+    p.add_argument("--unseen-seed", type=int, default=1000, metavar="K", help="seed of the unseen runs (default 1000)")
+    p.add_argument("--out", required=True, metavar="DIR",
+                   help="campaign directory: runs/ (resumable), results.csv, results.md, convergence.png")
+    p.add_argument("--jobs", type=_positive_int, default=None, metavar="J",
+                   help="worker processes of the local Dask cluster (default: one per core)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="an existing Dask scheduler (e.g. tcp://host:8786) instead of a local cluster")
+    p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
+                   help="progress bar on stderr (default: when stderr is a terminal)")
+    p.set_defaults(func=_cmd_compare)
     return parser
 
 
