@@ -8,7 +8,11 @@
      *_tree:=none (or an empty value) starts no executive for that team (its vehicles then stop:
      the simulator holds a command for at most 1 s).
      Groot2 attaches to each running vehicle ("Monitor", localhost): red's k-th vehicle on port
-     groot_port + 2 k, blue's on groot_port + 100 + 2 k. -->
+     groot_port + 2 k, blue's on groot_port + 100 + 2 k.
+     Faults: by default a dead fleet_sim ends the whole mission (it is required), and so does a dead
+     executive. respawn_sim:=true restarts fleet_sim instead (after 1 s): its clock starts again at
+     0, and the executives notice the jump back, drop their readings, restart their trees and
+     resume ticking as the new simulator's odometry arrives. -->
 <launch>
   <arg name="scenario" default="coop_search" doc="name of a scenario shipped in auv_dynamics_cpp/scenarios"/>
   <arg name="scenario_file" default="$(find auv_dynamics_cpp)/scenarios/$(arg scenario).yaml"
@@ -24,12 +28,14 @@
   <arg name="record" default="false" doc="record a bag of the run"/>
   <arg name="bag" default="$(env HOME)/.ros/mission.bag" doc="bag file written when record:=true"/>
   <arg name="output" default="screen"/>
+  <arg name="respawn_sim" default="false" doc="restart fleet_sim when it dies (false: a dead simulator ends the mission)"/>
 
   <include file="$(dirname)/sim.launch">
     <arg name="scenario_file" value="$(arg scenario_file)"/>
     <arg name="seed" value="$(arg seed)"/>
     <arg name="real_time_factor" value="$(arg real_time_factor)"/>
     <arg name="output" value="$(arg output)"/>
+    <arg name="respawn" value="$(arg respawn_sim)"/>
   </include>
 
   <node if="$(eval arg('red_tree') not in ('', 'none'))" pkg="auv_bt_exec" type="bt_executive" name="bt_executive_red"

@@ -10,9 +10,12 @@
   <arg name="real_time_factor" default="1.0" doc="sim seconds per wall second; 0 runs as fast as possible"/>
   <arg name="use_sim_time" default="true"/>
   <arg name="output" default="screen"/>
+  <arg name="respawn" default="false"
+       doc="restart fleet_sim when it dies (false: a dead simulator ends the launch, it is required)"/>
 
   <param name="/use_sim_time" value="$(arg use_sim_time)"/>
-  <node pkg="auv_dynamics_cpp" type="fleet_sim" name="fleet_sim" output="$(arg output)" required="true">
+  <node pkg="auv_dynamics_cpp" type="fleet_sim" name="fleet_sim" output="$(arg output)"
+        required="$(eval not arg('respawn'))" respawn="$(arg respawn)" respawn_delay="1.0">
     <param name="scenario" value="$(arg scenario_file)"/>
     <param name="seed" type="str" value="$(arg seed)"/>
     <param name="real_time_factor" value="$(arg real_time_factor)"/>

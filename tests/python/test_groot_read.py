@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from bt_synth.errors import InputError
 from bt_synth.groot import (MAX_DEPTH, catalogue_from_model, check_tree, parse_document,
                             read_tree_file, read_tree_text)
-from bt_synth.groot_read import port_type_from_cxx
+from bt_synth.groot_read import TreeLimits, port_type_from_cxx
 from bt_synth.nodes import NodeCatalogue, NodeSpec, PortSpec
 from bt_synth.tree import BehaviorTree, Node
 
@@ -381,7 +381,8 @@ def test_a_long_chain_of_subtrees_is_checked_without_exhausting_the_stack():
     chain = "".join(f'<BehaviorTree ID="T{i}"><SubTree ID="T{i + 1}"/></BehaviorTree>' for i in range(count))
     text = (f'<root BTCPP_format="4" main_tree_to_execute="T0">{chain}'
             f'<BehaviorTree ID="T{count}"><Evade/></BehaviorTree></root>')
-    assert len(read_tree_text(text, engagement_catalogue()).trees) == count + 1
+    assert len(read_tree_text(text, engagement_catalogue(), limits=TreeLimits(max_depth=10_000)).trees) == count + 1
+    assert "3001 levels deep with its SubTrees expanded" in error_of(text).message   # the default depth limit
     looped = text.replace(f'<BehaviorTree ID="T{count}"><Evade/>', f'<BehaviorTree ID="T{count}"><SubTree ID="T0"/>')
     err = error_of(looped)
     assert err.message.startswith("recursive SubTree: T0 -> T1 -> T2 -> ... 2996 more ... -> T2999 -> T3000 -> T0")

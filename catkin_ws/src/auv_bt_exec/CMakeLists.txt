@@ -15,6 +15,7 @@ catkin_package(CATKIN_DEPENDS message_runtime std_msgs)
 
 catkin_install_python(PROGRAMS scripts/bt_executive test/exec_closed_loop_check.py test/exec_strike_check.py
   test/exec_namespace_check.py
+  test/exec_faults_check.py
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 if(CATKIN_ENABLE_TESTING)

@@ -140,6 +140,13 @@ class TeamExecutive:
         self.observation = Observation(self.layout, StrikeChannel(self._fire))
         self.tree_version += 1
 
+    def restart(self) -> None:
+        """Run the current tree from IDLE with fresh memory, as after a simulator restart (the
+        tick count goes on, so published ticks stay in order)."""
+        self.load_tree(self.tree)
+        self.last_heading[:] = np.nan
+        self.last_depth[:] = np.nan
+
     def _fire(self, agents: np.ndarray, targets: np.ndarray) -> np.ndarray:
         self.strike_requests += int(len(agents))
         codes = np.full(len(agents), STRIKE_UNAVAILABLE, dtype=np.int64)

@@ -102,6 +102,11 @@ class FleetView:
         self.n_obstacles = len(scenario.obstacles)
         sensors = scenario.world.get("sensors", {}) if isinstance(scenario.world, dict) else {}
         self.max_contacts = int(max_contacts or sensors.get("max_contacts", 16))
+        self.forget()
+
+    def forget(self) -> None:
+        """Drop every reading (a restarted simulator): back to the scenario's start, nothing heard."""
+        scenario = self.scenario
         V, K = self.n_vehicles, self.max_contacts
         self.x = np.array([v.start[0] for v in scenario.vehicles], dtype=float)
         self.y = np.array([v.start[1] for v in scenario.vehicles], dtype=float)

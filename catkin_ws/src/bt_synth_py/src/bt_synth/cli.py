@@ -168,6 +168,15 @@ def build_parser() -> argparse.ArgumentParser:
                       help="debugging detail on stderr")
     loud.add_argument("-q", "--quiet", dest="verbosity", action="store_const", const=-1,
                       help="only warnings and errors on stderr")
+    from bt_synth.groot_read import DEFAULT_LIMITS
+
+    limits = parser.add_argument_group("tree size limits (every tree file read; before the subcommand)")
+    limits.add_argument("--max-tree-bytes", type=_positive_int, default=DEFAULT_LIMITS.max_bytes, metavar="N",
+                        help=f"bytes of XML (default {DEFAULT_LIMITS.max_bytes})")
+    limits.add_argument("--max-tree-nodes", type=_positive_int, default=DEFAULT_LIMITS.max_nodes, metavar="N",
+                        help=f"elements of a file and nodes with SubTrees expanded (default {DEFAULT_LIMITS.max_nodes})")
+    limits.add_argument("--max-tree-depth", type=_positive_int, default=DEFAULT_LIMITS.max_depth, metavar="N",
+                        help=f"element nesting, root included (default {DEFAULT_LIMITS.max_depth})")
     sub = parser.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("validate", help="validate trees (.xml), libraries and scenarios (.yaml)")
@@ -263,12 +272,22 @@ def _terminate_as_interrupt(signum, frame) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    from bt_synth.groot_read import TreeLimits, default_limits, set_default_limits
+
+    try:
+        limits = TreeLimits(max_bytes=args.max_tree_bytes, max_nodes=args.max_tree_nodes,
+                            max_depth=args.max_tree_depth)
+    except ValueError as err:
+        parser.error(str(err))
     logs.configure(args.verbosity)
     log.debug("bt-synth %s: %s", _version(), {k: v for k, v in vars(args).items() if k != "func"})
     previous = None
     if threading.current_thread() is threading.main_thread():
         previous = signal.signal(signal.SIGTERM, _terminate_as_interrupt)    # SIGTERM ends work like Ctrl-C
+    previous_limits = default_limits()
+    set_default_limits(limits)
     try:
         return args.func(args)
     except KeyboardInterrupt:
@@ -283,6 +302,7 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
+        set_default_limits(previous_limits)
 
 
 if __name__ == "__main__":

@@ -5,7 +5,7 @@ designs opens in Groot2 (or Groot 1), loads in BT.CPP and runs in our
 executive alike. Reading and writing live in two modules with one shared
 set of rules (the node specs of `nodes.py`, the checks of `groot_read`):
 
-- `groot_read`: safe parsing (no DTD, no entities, bounded depth), both
+- `groot_read`: safe parsing (no DTD, no entities, bounded depth and size), both
   BT.CPP formats, both node forms, one `InputError` with file and line per
   problem, `Node.line` from the source.
 - `groot_write`: deterministic, pretty-printed v4 (default) or v3 text with
@@ -24,13 +24,16 @@ Typical use:
     groot1_text = write_tree(tree, library.catalogue, format=3)       # Groot 1
 """
 
-from bt_synth.groot_read import (MAX_DEPTH, GrootDocument, catalogue_from_model, check_tree,
-                                 parse_document, read_document_file, read_provenance, read_tree_file,
-                                 read_tree_text)
+from bt_synth.groot_read import (DEFAULT_LIMITS, MAX_DEPTH, GrootDocument, TreeLimits, catalogue_from_model,
+                                 check_tree, parse_document, read_document_file, read_provenance, read_tree_file,
+                                 read_tree_text, set_default_limits)
 from bt_synth.groot_write import provenance_comment, write_nodes_model, write_tree, write_tree_file
 
 __all__ = [
+    "DEFAULT_LIMITS",
     "MAX_DEPTH",
+    "TreeLimits",
+    "set_default_limits",
     "GrootDocument",
     "catalogue_from_model",
     "check_tree",

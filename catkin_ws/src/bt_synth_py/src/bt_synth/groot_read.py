@@ -8,7 +8,14 @@ parser refuses any document type declaration outright. A behavior tree never
 needs a DTD, and without one there are no entity definitions, so entity
 expansion ("billion laughs"), external entities and external DTDs cannot
 happen; only the five predefined entities and character references remain.
-Nesting depth is bounded so a hostile file cannot exhaust the stack.
+Size is bounded too, so a hostile file can exhaust neither the stack nor
+memory nor the time of an executive that must keep ticking: `TreeLimits`
+caps the text's bytes (checked before parsing), its elements (counted while
+parsing), its nesting, and the nodes and depth of the tree with every
+SubTree expanded (a chain of small trees can stand for a huge one). The
+defaults are far above any designed or hand-written tree; the CLI's
+`--max-tree-*` options and the executive's `~max_tree_*` parameters change
+them.
 
 Reading is a pipeline of two steps with explicit inputs:
 
@@ -63,6 +70,44 @@ from bt_synth.tree import BehaviorTree, Node
 
 MAX_DEPTH = 128
 """Deepest element nesting accepted (root and BehaviorTree included)."""
+
+
+@dataclass(frozen=True)
+class TreeLimits:
+    """How large a tree file may be (the module docstring says why).
+
+    - `max_bytes`: bytes of XML text (UTF-8), checked before parsing;
+    - `max_nodes`: elements of the file, and nodes of the main tree with every
+      SubTree expanded;
+    - `max_depth`: element nesting (root and BehaviorTree included), also of
+      the expanded tree.
+    """
+
+    max_bytes: int = 1 << 20
+    max_nodes: int = 10_000
+    max_depth: int = MAX_DEPTH
+
+    def __post_init__(self):
+        for name in ("max_bytes", "max_nodes", "max_depth"):
+            value = getattr(self, name)
+            if not isinstance(value, int) or isinstance(value, bool) or value < 1:
+                raise ValueError(f"tree limit {name} must be a whole number >= 1, not {value!r}")
+        if self.max_depth < 3:
+            raise ValueError("tree limit max_depth must be >= 3 (root, BehaviorTree and one node)")
+
+
+DEFAULT_LIMITS = TreeLimits()
+_default_limits = DEFAULT_LIMITS
+
+
+def set_default_limits(limits: TreeLimits) -> None:
+    """The limits every read without explicit `limits` applies (the CLI's --max-tree-* options)."""
+    global _default_limits
+    _default_limits = limits
+
+
+def default_limits() -> TreeLimits:
+    return _default_limits
 
 # Element names with a fixed meaning; custom node IDs may not take them.
 EXPLICIT_TAGS: dict[str, str] = {"Action": ACTION, "Condition": CONDITION,
@@ -134,12 +179,13 @@ class _Refused(Exception):
         self.line = line
 
 
-def parse_xml(source: str | bytes, *, path: str) -> Element:
-    """Parse XML text into `Element`s, refusing DTDs and entities.
+def parse_xml(source: str | bytes, *, path: str, limits: TreeLimits | None = None) -> Element:
+    """Parse XML text into `Element`s, refusing DTDs, entities and text beyond `limits`.
 
     `bytes` are decoded as their XML declaration says (UTF-8 by default);
     `str` is taken as already decoded.
     """
+    limits = limits or _default_limits
     if isinstance(source, str):
         parser = expat.ParserCreate(encoding="utf-8")
         try:
@@ -151,7 +197,11 @@ def parse_xml(source: str | bytes, *, path: str) -> Element:
     else:
         parser = expat.ParserCreate()
         data = source
+    if len(data) > limits.max_bytes:
+        raise InputError(f"the tree is {len(data):,} bytes of XML, more than the limit of {limits.max_bytes:,} "
+                         "bytes (see TreeLimits: --max-tree-bytes, ~max_tree_bytes)", path)
     parser.buffer_text = True
+    elements = 0
     parser.SetParamEntityParsing(expat.XML_PARAM_ENTITY_PARSING_NEVER)
     stack: list[Element] = []
     top: list[Element] = []
@@ -170,8 +220,13 @@ def parse_xml(source: str | bytes, *, path: str) -> Element:
         raise _Refused("external entities are not accepted", line())
 
     def start(tag, attrs):
-        if len(stack) >= MAX_DEPTH:
-            raise _Refused(f"elements nested deeper than {MAX_DEPTH} levels", line())
+        nonlocal elements
+        if len(stack) >= limits.max_depth:
+            raise _Refused(f"elements nested deeper than {limits.max_depth} levels", line())
+        elements += 1
+        if elements > limits.max_nodes:
+            raise _Refused(f"more than {limits.max_nodes:,} elements, the limit of a tree file (see TreeLimits: "
+                           "--max-tree-nodes, ~max_tree_nodes)", line())
         element = Element(tag=tag, attrs=dict(attrs), line=line())
         if stack:
             stack[-1].children.append(element)
@@ -226,6 +281,7 @@ class GrootDocument:
     main: str
     tree_elements: list[tuple[str, Element]]
     model: list[NodeSpec] | None
+    limits: TreeLimits = DEFAULT_LIMITS
 
     @property
     def has_model(self) -> bool:
@@ -257,11 +313,12 @@ class GrootDocument:
                       for tid, element in self.tree_elements)
         tree = BehaviorTree(main=self.main, trees=trees)
         check_references(tree, path=self.path)
+        check_expanded_extent(tree, self.limits, path=self.path)
         return tree
 
 
-def _parse_root(source: str | bytes, path: str) -> tuple[Element, int]:
-    root = parse_xml(source, path=path)
+def _parse_root(source: str | bytes, path: str, limits: TreeLimits) -> tuple[Element, int]:
+    root = parse_xml(source, path=path, limits=limits)
     if root.tag != "root":
         raise InputError(f"the document element must be <root>, found <{root.tag}>", path, root.line)
     _refuse_text(root, path)
@@ -291,9 +348,10 @@ def read_provenance(source: str | bytes) -> dict[str, str]:
             for key, value in _PROVENANCE_FIELD.findall(found.group(1))}
 
 
-def parse_document(source: str | bytes, *, path: str = "<string>") -> GrootDocument:
+def parse_document(source: str | bytes, *, path: str = "<string>", limits: TreeLimits | None = None) -> GrootDocument:
     """Parse a tree file's text: XML, `<root>`, trees, main tree and TreeNodesModel."""
-    root, fmt = _parse_root(source, path)
+    limits = limits or _default_limits
+    root, fmt = _parse_root(source, path, limits)
 
     trees: list[tuple[str, Element]] = []
     model_element: Element | None = None
@@ -335,24 +393,30 @@ def parse_document(source: str | bytes, *, path: str = "<string>") -> GrootDocum
                          f"(defined: {', '.join(tree_ids)})", path, root.line)
 
     model = _read_model(model_element, path) if model_element is not None else None
-    return GrootDocument(path=path, format=fmt, main=main, tree_elements=trees, model=model)
+    return GrootDocument(path=path, format=fmt, main=main, tree_elements=trees, model=model, limits=limits)
 
 
 def read_tree_text(text: str | bytes, catalogue: NodeCatalogue | None = None, *,
-                   path: str = "<string>") -> BehaviorTree:
+                   path: str = "<string>", limits: TreeLimits | None = None) -> BehaviorTree:
     """Read a tree from XML text; `catalogue` None means the text's own TreeNodesModel."""
-    return parse_document(text, path=path).tree(catalogue)
+    return parse_document(text, path=path, limits=limits).tree(catalogue)
 
 
-def read_tree_file(path: str | Path, catalogue: NodeCatalogue | None = None) -> BehaviorTree:
+def read_tree_file(path: str | Path, catalogue: NodeCatalogue | None = None, *,
+                   limits: TreeLimits | None = None) -> BehaviorTree:
     """Read a tree file; `catalogue` None means the file's own TreeNodesModel."""
-    return read_document_file(path).tree(catalogue)
+    return read_document_file(path, limits=limits).tree(catalogue)
 
 
-def read_document_file(path: str | Path) -> GrootDocument:
+def read_document_file(path: str | Path, *, limits: TreeLimits | None = None) -> GrootDocument:
     """`parse_document` on a file's bytes (its XML declaration chooses the encoding)."""
     name = str(path)
+    limits = limits or _default_limits
     try:
+        size = Path(path).stat().st_size
+        if size > limits.max_bytes:
+            raise InputError(f"the tree file is {size:,} bytes, more than the limit of {limits.max_bytes:,} bytes "
+                             "(see TreeLimits: --max-tree-bytes, ~max_tree_bytes)", name)
         data = Path(path).read_bytes()
     except IsADirectoryError:
         raise InputError("is a directory, not a tree file", name) from None
@@ -360,7 +424,7 @@ def read_document_file(path: str | Path) -> GrootDocument:
         raise InputError("no such file", name) from None
     except OSError as err:
         raise InputError(f"cannot read the file: {err.strerror or err}", name) from None
-    return parse_document(data, path=name)
+    return parse_document(data, path=name, limits=limits)
 
 
 def catalogue_from_model(source: GrootDocument | str | bytes, *, path: str = "<string>") -> NodeCatalogue:
@@ -371,7 +435,7 @@ def catalogue_from_model(source: GrootDocument | str | bytes, *, path: str = "<s
     """
     if isinstance(source, GrootDocument):
         return source.catalogue_from_model()
-    root, _ = _parse_root(source, path)
+    root, _ = _parse_root(source, path, _default_limits)
     models = [child for child in root.children if child.tag == "TreeNodesModel"]
     if not models:
         raise InputError("the document has no <TreeNodesModel>", path, root.line)
@@ -765,6 +829,61 @@ def check_references(tree: BehaviorTree, *, path: str | None = None) -> None:
             if node.subtree not in done:
                 path_ids.append(node.subtree)
                 pending.append(iter(references[node.subtree]))
+
+
+def expanded_extent(tree: BehaviorTree) -> tuple[int, int]:
+    """(nodes, depth) of the main tree with every SubTree expanded, without expanding it.
+
+    Trees are visited dependencies first, iteratively (a long chain of trees must not exhaust the
+    stack); each tree's figures count a SubTree node as itself plus its tree's. The tree must have
+    passed `check_references` (no cycles, no missing trees).
+    """
+    trees = tree.tree_map
+    nodes: dict[str, int] = {}
+    depth: dict[str, int] = {}
+
+    def measure(root: Node) -> tuple[int, int]:
+        total, deepest = 0, 0
+        pending = [(root, 1)]
+        while pending:
+            node, level = pending.pop()
+            total += 1
+            below = level
+            if node.id == "SubTree":
+                total += nodes[node.subtree]
+                below = level + depth[node.subtree]
+            deepest = max(deepest, below)
+            pending.extend((child, level + 1) for child in node.children)
+        return total, deepest
+
+    for start in trees:
+        if start in nodes:
+            continue
+        stack = [(start, False)]
+        while stack:
+            tid, ready = stack.pop()
+            if tid in nodes:
+                continue
+            subtrees = {n.subtree for n in trees[tid].walk() if n.id == "SubTree"} - nodes.keys()
+            if ready or not subtrees:
+                nodes[tid], depth[tid] = measure(trees[tid])
+            else:
+                stack.append((tid, True))
+                stack.extend((sub, False) for sub in subtrees)
+    return nodes[tree.main], depth[tree.main]
+
+
+def check_expanded_extent(tree: BehaviorTree, limits: TreeLimits, *, path: str | None = None) -> None:
+    """The expanded main tree must fit `limits` (nodes, and depth below root and BehaviorTree)."""
+    nodes, depth = expanded_extent(tree)
+    if nodes > limits.max_nodes:
+        raise InputError(f"the main tree '{tree.main}' has {nodes:,} nodes with its SubTrees expanded, more than "
+                         f"the limit of {limits.max_nodes:,} (see TreeLimits: --max-tree-nodes, ~max_tree_nodes)",
+                         path, None)
+    if depth > limits.max_depth - 2:
+        raise InputError(f"the main tree '{tree.main}' is {depth} levels deep with its SubTrees expanded, more than "
+                         f"the limit of {limits.max_depth - 2} (see TreeLimits: --max-tree-depth, ~max_tree_depth)",
+                         path, None)
 
 
 def check_tree(tree: BehaviorTree, catalogue: NodeCatalogue, *, path: str | None = None) -> None:
