@@ -5,6 +5,12 @@
        roslaunch launch/mission.launch real_time_factor:=5 red_tree:=/tmp/designed.xml
        roslaunch launch/mission.launch record:=true bag:=/tmp/mission.bag btlog_dir:=/tmp/btlogs
        roslaunch launch/mission.launch blue_tree:=none
+       roslaunch launch/mission.launch synth:=true synth_budget:=200 synth_seed:=2
+     synth:=true designs the red team's tree over ROS instead of reading red_tree: bt_synthesizer
+     (bt_synth_py) runs MCTS-QPSO on the scenario at start (~auto) and publishes the tree, latched,
+     on /<v>/bt/xml of every red vehicle; the red executive holds the team until it arrives, then
+     runs it. The node keeps serving the action /bt_synthesizer/synthesize (bt_synth_py/Synthesize)
+     for new designs; its files go under synth_output_dir.
      *_tree:=none (or an empty value) starts no executive for that team (its vehicles then stop:
      the simulator holds a command for at most 1 s).
      Groot2 attaches to each running vehicle ("Monitor", localhost): red's k-th vehicle on port
@@ -27,6 +33,13 @@
   <arg name="btlog_dir" default="" doc="if set, one Groot2 replay file per vehicle: DIR/VEHICLE.btlog"/>
   <arg name="record" default="false" doc="record a bag of the run"/>
   <arg name="bag" default="$(env HOME)/.ros/mission.bag" doc="bag file written when record:=true"/>
+  <arg name="synth" default="false" doc="design red's tree at start with bt_synthesizer (red_tree is then unused)"/>
+  <arg name="synth_budget" default="200" doc="synth: fitness evaluations of the start-up design"/>
+  <arg name="synth_seed" default="0" doc="synth: seed of the search and its rollouts"/>
+  <arg name="synth_runs" default="0" doc="synth: seeded runs per evaluation; 0: the scenario's mission.runs"/>
+  <arg name="synth_algorithm" default="mcts-qpso" doc="synth: mcts-qpso, mcts, qpso, no-group, gp, random"/>
+  <arg name="synth_horizon" default="0" doc="synth: s of simulated time per rollout; 0: the scenario's time_budget"/>
+  <arg name="synth_output_dir" default="" doc="synth: where the designs are written; empty: ~/.ros/bt_synthesizer"/>
   <arg name="output" default="screen"/>
   <arg name="respawn_sim" default="false" doc="restart fleet_sim when it dies (false: a dead simulator ends the mission)"/>
 
@@ -38,7 +51,7 @@
     <arg name="respawn" value="$(arg respawn_sim)"/>
   </include>
 
-  <node if="$(eval arg('red_tree') not in ('', 'none'))" pkg="auv_bt_exec" type="bt_executive" name="bt_executive_red"
+  <node if="$(eval not synth and arg('red_tree') not in ('', 'none'))" pkg="auv_bt_exec" type="bt_executive" name="bt_executive_red"
         output="$(arg output)" required="true">
     <param name="scenario" value="$(arg scenario_file)"/>
     <param name="team" value="red"/>
@@ -48,6 +61,29 @@
     <param name="btlog_dir" value="$(arg btlog_dir)"/>
     <param name="groot_port" value="$(arg groot_port)"/>
   </node>
+  <group if="$(arg synth)">
+    <node pkg="auv_bt_exec" type="bt_executive" name="bt_executive_red" output="$(arg output)" required="true">
+      <param name="scenario" value="$(arg scenario_file)"/>
+      <param name="team" value="red"/>
+      <param name="tree" value=""/>
+      <param name="control_period" value="$(arg control_period)"/>
+      <param name="odom_timeout" value="$(arg odom_timeout)"/>
+      <param name="btlog_dir" value="$(arg btlog_dir)"/>
+      <param name="groot_port" value="$(arg groot_port)"/>
+    </node>
+    <!-- bt_synthesizer: ~auto designs at start with the ~scenario ... ~horizon goal below; see
+         catkin_ws/src/bt_synth_py/README.md for every parameter, the action and the topics. -->
+    <node pkg="bt_synth_py" type="bt_synthesizer" name="bt_synthesizer" output="$(arg output)" required="true">
+      <param name="auto" value="true"/>
+      <param name="scenario" value="$(arg scenario_file)"/>
+      <param name="algorithm" value="$(arg synth_algorithm)"/>
+      <param name="budget" value="$(arg synth_budget)"/>
+      <param name="seed" value="$(arg synth_seed)"/>
+      <param name="runs" value="$(arg synth_runs)"/>
+      <param name="horizon" value="$(arg synth_horizon)"/>
+      <param name="output_dir" value="$(arg synth_output_dir)"/>
+    </node>
+  </group>
   <node if="$(eval arg('blue_tree') not in ('', 'none'))" pkg="auv_bt_exec" type="bt_executive" name="bt_executive_blue"
         output="$(arg output)" required="true">
     <param name="scenario" value="$(arg scenario_file)"/>
