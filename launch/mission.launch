@@ -5,6 +5,7 @@
        roslaunch launch/mission.launch real_time_factor:=5 red_tree:=/tmp/designed.xml
        roslaunch launch/mission.launch record:=true bag:=/tmp/mission.bag btlog_dir:=/tmp/btlogs
        roslaunch launch/mission.launch blue_tree:=none
+       roslaunch launch/mission.launch rviz:=true real_time_factor:=5
        roslaunch launch/mission.launch synth:=true synth_budget:=200 synth_seed:=2
      synth:=true designs the red team's tree over ROS instead of reading red_tree: bt_synthesizer
      (bt_synth_py) runs MCTS-QPSO on the scenario at start (~auto) and publishes the tree, latched,
@@ -40,6 +41,7 @@
   <arg name="synth_algorithm" default="mcts-qpso" doc="synth: mcts-qpso, mcts, qpso, no-group, gp, random"/>
   <arg name="synth_horizon" default="0" doc="synth: s of simulated time per rollout; 0: the scenario's time_budget"/>
   <arg name="synth_output_dir" default="" doc="synth: where the designs are written; empty: ~/.ros/bt_synthesizer"/>
+  <arg name="rviz" default="false" doc="open RViz with launch/mission.rviz (needs Debian's rviz package)"/>
   <arg name="output" default="screen"/>
   <arg name="respawn_sim" default="false" doc="restart fleet_sim when it dies (false: a dead simulator ends the mission)"/>
 
@@ -94,6 +96,10 @@
     <param name="btlog_dir" value="$(arg btlog_dir)"/>
     <param name="groot_port" value="$(eval int(arg('groot_port')) + 100 if int(arg('groot_port')) else 0)"/>
   </node>
+
+  <!-- RViz is optional (apt-get install rviz): fleet markers with each vehicle's recent track and
+       its sonar contacts, the coverage grid of each team, the vehicles' tf frames. -->
+  <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" args="-d $(dirname)/mission.rviz" output="log"/>
 
   <node if="$(arg record)" pkg="rosbag" type="record" name="mission_recorder" output="log"
         args="-O $(arg bag) -e '/clock|/fleet/(state|events|markers|coverage(/.*)?)|/[a-z]+_[0-9]+/(odom|cmd|status|contacts|bt/status|bt/running_xml)'"/>

@@ -506,6 +506,42 @@ class FleetSim {
       label.text = sc_->vehicles[i].name + (v.alive ? "" : " (disabled)");
       arr.markers.push_back(label);
     }
+    // Each vehicle's recent track (the last kTrailPoints marker periods) and what its sonar holds.
+    constexpr std::size_t kTrailPoints = 240;
+    trails_.resize(world_.vehicleCount());
+    const int K = sc_->sensors.max_contacts;
+    buf_.resize(K);
+    for (int i = 0; i < world_.vehicleCount(); ++i) {
+      const auv::VehicleState& v = world_.vehicle(i);
+      auto& trail = trails_[i];
+      geometry_msgs::Point here;
+      here.x = v.dyn.x;
+      here.y = v.dyn.y;
+      here.z = -v.dyn.depth;
+      trail.push_back(here);
+      if (trail.size() > kTrailPoints) trail.erase(trail.begin());
+      auto path = base("paths", i, visualization_msgs::Marker::LINE_STRIP);
+      path.scale.x = 2.0;
+      path.color = arr.markers[2 * i].color;
+      path.color.a = 0.8f;
+      path.points.assign(trail.begin(), trail.end());
+      if (path.points.size() >= 2) arr.markers.push_back(path);
+      auto held = base("contacts", i, visualization_msgs::Marker::SPHERE_LIST);
+      held.scale.x = held.scale.y = held.scale.z = 12.0;
+      held.color.r = 1.0f;
+      held.color.g = 0.85f;
+      held.color.b = 0.0f;
+      held.color.a = 0.7f;
+      const int n = world_.contacts(i, buf_.data(), K);
+      for (int c = 0; c < n; ++c) {
+        geometry_msgs::Point p;
+        p.x = buf_[c].x;
+        p.y = buf_[c].y;
+        held.points.push_back(p);
+      }
+      held.action = held.points.empty() ? visualization_msgs::Marker::DELETE : visualization_msgs::Marker::ADD;
+      arr.markers.push_back(held);
+    }
     const auto& obs = world_.obstacles();
     for (std::size_t k = 0; k < obs.size(); ++k) {
       auto m = base("obstacles", static_cast<int>(k), visualization_msgs::Marker::CYLINDER);
@@ -548,6 +584,7 @@ class FleetSim {
   double max_lag_ = 1.0;
   double catchup_ = 2.0;
   std::vector<auv::Contact> buf_;
+  std::vector<std::vector<geometry_msgs::Point>> trails_;
   std::vector<char> was_stale_;
   ros::Publisher clock_pub_, state_pub_, events_pub_, coverage_pub_, markers_pub_, tf_pub_;
   std::vector<ros::Publisher> odom_pub_, contacts_pub_, status_pub_, team_coverage_pub_;
