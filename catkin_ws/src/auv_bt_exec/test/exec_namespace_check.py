@@ -7,7 +7,7 @@ fleet/markers is remapped to viz/fleet_markers. Checked, within a bounded wall t
 - the fleet's topics exist under /trial (odometry, fleet state, the remapped markers) and not
   at the root (no /red_0/odom, no /fleet/state, no /fleet/markers);
 - the executive found them: it publishes /trial/red_<k>/cmd and /trial/red_<k>/bt/status,
-  and the vehicles it commands move;
+  and the vehicles it commands move (more than 5 m each);
 - /trial/tf carries map -> red_<k>/base_link for every vehicle, at the pose the odometry reports
   at the same stamp.
 """
@@ -75,15 +75,25 @@ class NamespaceCheck(unittest.TestCase):
         with cls.lock:
             cls.status[name] += 1
 
+    @classmethod
+    def moved(cls, name):
+        """Metres between the first odometry and the latest tf pose of `name` (call with the lock held)."""
+        if name not in cls.first or not cls.tf[name]:
+            return 0.0
+        last = cls.tf[name][max(cls.tf[name])]
+        return math.hypot(last[0] - cls.first[name][0], last[1] - cls.first[name][1])
+
     def test_namespace_remap_and_tf(self):
         wall0 = time.time()
         while True:
             with self.lock:
-                ready = all(self.cmds[n] >= 5 and self.status[n] >= 5 and len(self.tf[n]) >= 20 for n in RED)
+                ready = all(self.cmds[n] >= 5 and self.status[n] >= 5 and len(self.tf[n]) >= 20
+                            and self.moved(n) > 5.0 for n in RED)
             if ready:
                 break
             self.assertLess(time.time() - wall0, 40.0, "the namespaced loop did not run: cmds %s, BTStatus %s, "
-                            "tf %s" % (self.cmds, self.status, {n: len(v) for n, v in self.tf.items()}))
+                            "tf %s, moved %s" % (self.cmds, self.status, {n: len(v) for n, v in self.tf.items()},
+                                                 {n: round(self.moved(n), 1) for n in RED}))
             time.sleep(0.1)
         topics = {name for name, _ in rosgraph.Master("/exec_namespace_check").getPublishedTopics("")}
         for wanted in ("/trial/fleet/state", "/trial/viz/fleet_markers", "/trial/red_0/odom", "/trial/tf",
@@ -100,9 +110,6 @@ class NamespaceCheck(unittest.TestCase):
             for stamp in common:
                 for a, b in zip(odom[n][stamp], tf[n][stamp]):
                     self.assertAlmostEqual(a, b, places=6)
-            last = tf[n][max(tf[n])]
-            self.assertGreater(math.hypot(last[0] - self.first[n][0], last[1] - self.first[n][1]), 2.0,
-                               "%s did not move under the namespaced executive" % n)
 
 
 if __name__ == "__main__":
