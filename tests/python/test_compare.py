@@ -182,3 +182,23 @@ def test_an_interrupted_campaign_exits_130_keeps_its_finished_runs_and_resumes(t
     settings = make_settings(problem=PROBLEM, budget=800)
     report = run_campaign(settings, algorithms=["random"], seeds=[0], out=out, jobs=1)
     assert (report.reused, report.ran) == (1, 0)
+
+
+def test_a_campaign_runs_the_same_way_on_an_existing_scheduler(resumed, tmp_path):
+    from distributed import LocalCluster
+
+    base = resumed[0]
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        settings = make_settings(problem=PROBLEM, budget=40)
+        report = run_campaign(settings, algorithms=["random"], seeds=[1], out=tmp_path / "remote",
+                              scheduler=cluster.scheduler_address)
+        assert cluster.scheduler_address                              # the cluster outlives the campaign's client
+    assert report.ran == 1
+    (row,) = untimed(rows(tmp_path / "remote"))
+    assert row == next(r for r in untimed(rows(base / "fresh")) if (r["algorithm"], r["seed"]) == ("random", "1"))
+
+
+def test_the_markdown_compares_mcts_qpso_with_the_best_baseline(resumed):
+    text = (resumed[0] / "resumed" / "results.md").read_text()
+    assert "## mcts-qpso against the best baseline" in text
+    assert "| 0.95 x optimum | " in text and "| 1 x optimum | " in text

@@ -25,7 +25,8 @@ measures it. Its pieces, in the order data flows:
   reuses every stored run whose settings match and runs only the missing
   ones; a stored run made with other settings (budget, runs, horizon,
   unseen runs, the scenario's or library's content, the search settings,
-  the version) is refused with the field that differs, never silently
+  the version, the code: a hash of the bt_synth sources and the compiled
+  simulator) is refused with the field that differs, never silently
   mixed in. `DIR/campaign.json` holds the settings, checked first.
 - Aggregation, once every requested run is stored: `results.csv` (one row
   per run), `results.md` (per algorithm: median and IQR of the final
@@ -92,6 +93,7 @@ class CampaignSettings:
     unseen_seed: int = DEFAULT_UNSEEN_SEED
     content: str = ""                  # sha256 of the scenario and library files (scenarios)
     version: str = ""
+    code: str = ""                     # sha256 of the bt_synth sources and the simulator module
     search_settings: str = ""          # the SearchSettings, as JSON
 
     def to_dict(self) -> dict:
@@ -116,6 +118,7 @@ def make_settings(*, scenario: str | None = None, problem: str | None = None, bu
         raise InputError(f"--unseen-runs must be at least 1, got {unseen_runs}", "bt-synth compare")
     search = json.dumps(dataclasses.asdict(SearchSettings()), sort_keys=True, default=str)
     version = metadata.version("bt_synth")
+    code = code_fingerprint()
     if problem is not None:
         from bt_synth.search.decision import parse_problem
 
@@ -124,7 +127,7 @@ def make_settings(*, scenario: str | None = None, problem: str | None = None, bu
                              "bt-synth compare")
         parse_problem(problem)                                   # refuses a bad spec now, not on a worker
         return CampaignSettings(kind="problem", target=problem, budget=budget, unseen_runs=unseen_runs,
-                                unseen_seed=unseen_seed, version=version, search_settings=search)
+                                unseen_seed=unseen_seed, version=version, code=code, search_settings=search)
     from bt_synth.scenario import load_scenario, resolve_scenario
 
     path = resolve_scenario(scenario)
@@ -136,7 +139,19 @@ def make_settings(*, scenario: str | None = None, problem: str | None = None, bu
         digest.update(Path(file).read_bytes())
     return CampaignSettings(kind="scenario", target=scenario, budget=budget, runs=runs, horizon=horizon,
                             unseen_runs=unseen_runs, unseen_seed=unseen_seed, content=digest.hexdigest(),
-                            version=version, search_settings=search)
+                            version=version, code=code, search_settings=search)
+
+
+def code_fingerprint() -> str:
+    """sha256 over the bt_synth sources and the compiled simulator: a run of other code is not reused."""
+    from bt_synth.scenario import world_module
+
+    package = Path(__file__).resolve().parent
+    digest = hashlib.sha256()
+    for path in sorted(package.rglob("*.py")):
+        digest.update(str(path.relative_to(package)).encode() + b"\0" + path.read_bytes() + b"\0")
+    digest.update(Path(world_module().__file__).read_bytes())
+    return digest.hexdigest()
 
 
 def parse_algorithms(text: str) -> list[str]:
@@ -324,7 +339,7 @@ class RunStore:
         for key, value in wanted.items():
             if stored.get(key) != value:
                 shown = {"content": "the scenario/library/tree files' content", "search_settings":
-                         "the search settings"}.get(key, key)
+                         "the search settings", "code": "the code (bt_synth sources or simulator)"}.get(key, key)
                 raise InputError(f"was made with other settings ({shown}: {_short(stored.get(key))} there, "
                                  f"{_short(value)} now); refused rather than mixed in: use another --out, or "
                                  f"delete {self.directory} to start over", str(path))
@@ -552,6 +567,7 @@ def format_markdown(report: CampaignReport) -> str:
             hits = [evaluations_to(r["search"]["convergence"], level) for r in records]
             cells += [_median_to(hits), f"{sum(h is not None for h in hits)}/{len(hits)}"]
         lines.append("| " + " | ".join(cells) + " |")
+    lines += _against_best_baseline(by_algorithm, yard)
     lines += ["", "## Cost", "", "| algorithm | evaluations (median) | stopped early | wall time per run, median [s] | "
               "fitness time, median [s] | wall time, all runs [s] |", "|---|---|---|---|---|---|"]
     for a, records in by_algorithm.items():
@@ -611,6 +627,35 @@ def format_markdown(report: CampaignReport) -> str:
 
 
 # --------------------------------------------------------------------------- helpers
+
+
+def _against_best_baseline(by_algorithm: dict[str, list[dict]], yard: str, proposed: str = "mcts-qpso") -> list[str]:
+    """MCTS-QPSO's median evaluations to each level against the best (lowest) baseline median."""
+    baselines = [a for a in by_algorithm if a != proposed and by_algorithm[a]]
+    if proposed not in by_algorithm or not by_algorithm[proposed] or not baselines:
+        return []
+
+    def median_to(records: list[dict], level: float) -> float:
+        return float(np.median([math.inf if h is None else h for h in
+                                (evaluations_to(r["search"]["convergence"], level) for r in records)]))
+
+    lines = ["", f"## {proposed} against the best baseline", "",
+             "| level | " + proposed + " median | best baseline (median) | evaluations saved |", "|---|---|---|---|"]
+    for level in TARGET_LEVELS:
+        ours = median_to(by_algorithm[proposed], level)
+        best_name = min(baselines, key=lambda a: median_to(by_algorithm[a], level))
+        best = median_to(by_algorithm[best_name], level)
+        if math.isinf(ours) and math.isinf(best):
+            saved = "neither reached it in half of the runs"
+        elif math.isinf(ours):
+            saved = f"{proposed} did not reach it in half of the runs"
+        elif math.isinf(best):
+            saved = "no baseline reached it in half of the runs"
+        else:
+            saved = f"{100.0 * (1.0 - ours / best):.0f} %"
+        lines.append(f"| {level:g} x {yard} | {_f(ours, 0).replace('inf', 'never')} | {best_name} "
+                     f"({_f(best, 0).replace('inf', 'never')}) | {saved} |")
+    return lines
 
 
 def _median_to(hits: list[int | None]) -> str:
