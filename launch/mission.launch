@@ -11,7 +11,9 @@
      (bt_synth_py) runs MCTS-QPSO on the scenario at start (~auto) and publishes the tree, latched,
      on /<v>/bt/xml of every red vehicle; the red executive holds the team until it arrives, then
      runs it. The node keeps serving the action /bt_synthesizer/synthesize (bt_synth_py/Synthesize)
-     for new designs; its files go under synth_output_dir.
+     for new designs; its files go under synth_output_dir. When a red vehicle is disabled or lost it
+     re-plans the tree for the mission that is left and publishes it to the survivors
+     (synth_reconstruct:=false turns that off).
      *_tree:=none (or an empty value) starts no executive for that team (its vehicles then stop:
      the simulator holds a command for at most 1 s).
      Groot2 attaches to each running vehicle ("Monitor", localhost): red's k-th vehicle on port
@@ -42,6 +44,9 @@
   <arg name="synth_horizon" default="0" doc="synth: s of simulated time per rollout; 0: the scenario's time_budget"/>
   <arg name="synth_output_dir" default="" doc="synth: where the designs are written; empty: ~/.ros/bt_synthesizer"/>
   <arg name="rviz" default="false" doc="open RViz with launch/mission.rviz (needs Debian's rviz package)"/>
+  <arg name="synth_reconstruct" default="true" doc="synth: re-plan red's tree when a red vehicle is disabled or lost"/>
+  <arg name="synth_reconstruct_budget" default="24" doc="synth: fitness evaluations of a re-plan"/>
+  <arg name="synth_reconstruct_runs" default="4" doc="synth: seeded runs per evaluation of a re-plan"/>
   <arg name="output" default="screen"/>
   <arg name="respawn_sim" default="false" doc="restart fleet_sim when it dies (false: a dead simulator ends the mission)"/>
 
@@ -84,6 +89,9 @@
       <param name="runs" value="$(arg synth_runs)"/>
       <param name="horizon" value="$(arg synth_horizon)"/>
       <param name="output_dir" value="$(arg synth_output_dir)"/>
+      <param name="reconstruct" value="$(arg synth_reconstruct)"/>
+      <param name="reconstruct_budget" value="$(arg synth_reconstruct_budget)"/>
+      <param name="reconstruct_runs" value="$(arg synth_reconstruct_runs)"/>
     </node>
   </group>
   <node if="$(eval arg('blue_tree') not in ('', 'none'))" pkg="auv_bt_exec" type="bt_executive" name="bt_executive_blue"
