@@ -10,26 +10,34 @@ CoverageGrid::CoverageGrid(const Area& area, double cell_size)
     : cell_(cell_size), x0_(area.x_min), y0_(area.y_min) {
   nx_ = std::max(1, static_cast<int>(std::ceil((area.x_max - area.x_min) / cell_size - 1e-9)));
   ny_ = std::max(1, static_cast<int>(std::ceil((area.y_max - area.y_min) / cell_size - 1e-9)));
-  count_.assign(static_cast<std::size_t>(nx_) * ny_, 0);
-  last_.assign(count_.size(), LastSweep());
+  cell_state_.assign(static_cast<std::size_t>(nx_) * ny_, Cell());
 }
 
 void CoverageGrid::clear() {
-  std::fill(count_.begin(), count_.end(), 0);
-  std::fill(last_.begin(), last_.end(), LastSweep());
+  std::fill(cell_state_.begin(), cell_state_.end(), Cell());
   covered_ = overlap_ = 0;
   visits_ = 0;
 }
 
-inline void CoverageGrid::visit(int c, int vehicle, double t, double revisit_time) {
-  LastSweep& last = last_[c];
-  if (last.vehicle == vehicle && t - last.time < revisit_time) {
-    last.time = static_cast<float>(t);
+std::vector<std::uint16_t> CoverageGrid::counts() const {
+  std::vector<std::uint16_t> out(cell_state_.size());
+  copyCounts(out.data());
+  return out;
+}
+
+void CoverageGrid::copyCounts(std::uint16_t* out) const {
+  for (std::size_t c = 0; c < cell_state_.size(); ++c) out[c] = cell_state_[c].count;
+}
+
+void CoverageGrid::visit(int c, int vehicle, double t, double revisit_time) {
+  Cell& cell = cell_state_[c];
+  if (cell.last_vehicle == vehicle && t - cell.last_time < revisit_time) {
+    cell.last_time = static_cast<float>(t);
     return;
   }
-  last.vehicle = vehicle;
-  last.time = static_cast<float>(t);
-  std::uint16_t& n = count_[c];
+  cell.last_vehicle = static_cast<std::int16_t>(vehicle);
+  cell.last_time = static_cast<float>(t);
+  std::uint16_t& n = cell.count;
   if (n == 0) ++covered_;
   if (n == 1) ++overlap_;
   if (n < std::numeric_limits<std::uint16_t>::max()) ++n;
@@ -37,6 +45,20 @@ inline void CoverageGrid::visit(int c, int vehicle, double t, double revisit_tim
 }
 
 namespace {
+
+// ceil and floor to int by truncation (std::ceil and std::floor are calls
+// without SSE4.1); arguments are first clamped into +-1e9, which the callers
+// clamp to the grid anyway. NaN gives the lower bound.
+inline int floorToInt(double v) {
+  v = v > -1e9 ? (v < 1e9 ? v : 1e9) : -1e9;
+  const int t = static_cast<int>(v);
+  return t - (static_cast<double>(t) > v);
+}
+inline int ceilToInt(double v) {
+  v = v > -1e9 ? (v < 1e9 ? v : 1e9) : -1e9;
+  const int t = static_cast<int>(v);
+  return t + (static_cast<double>(t) < v);
+}
 
 // One edge of the swept polygon in sweep-line coordinates: a line at
 // a = const within [a_lo, a_hi] meets it over [lo, hi] with
@@ -68,6 +90,13 @@ inline Edge makeEdge(double pa, double pb, double qa, double qb) {
 
 void CoverageGrid::sweep(int vehicle, double a0x, double a0y, double b0x, double b0y, double b1x,
                          double b1y, double a1x, double a1y, double t, double revisit_time) {
+  std::vector<std::int32_t> cells;
+  cellsIn(a0x, a0y, b0x, b0y, b1x, b1y, a1x, a1y, cells);
+  for (std::int32_t c : cells) visit(c, vehicle, t, revisit_time);
+}
+
+void CoverageGrid::cellsIn(double a0x, double a0y, double b0x, double b0y, double b1x, double b1y, double a1x,
+                           double a1y, std::vector<std::int32_t>& cells) const {
   // Cells whose centre lies in the polygon (a0, b0, b1, a1), found line by
   // line: per line of cell centres, the interval between the outermost
   // crossings of its four sides and of the diagonal a0-b1 (exact for a
@@ -83,8 +112,8 @@ void CoverageGrid::sweep(int vehicle, double a0x, double a0y, double b0x, double
   const double inv = 1.0 / cell_;
   // Lines of centres inside [lo, hi] along an axis of origin o and n cells.
   auto lines = [inv](double lo, double hi, double o, int n, int& k0, int& k1) {
-    k0 = std::max(static_cast<int>(std::ceil((lo - o) * inv - 0.5)), 0);
-    k1 = std::min(static_cast<int>(std::floor((hi - o) * inv - 0.5)), n - 1);
+    k0 = std::max(ceilToInt((lo - o) * inv - 0.5), 0);
+    k1 = std::min(floorToInt((hi - o) * inv - 0.5), n - 1);
   };
   int j0, j1, i0, i1;
   lines(ymin, ymax, y0_, ny_, j0, j1);
@@ -115,7 +144,11 @@ void CoverageGrid::sweep(int vehicle, double a0x, double a0y, double b0x, double
     int m0, m1;
     lines(lo, hi, ob, nb, m0, m1);
     const int base = k * stride_a;
-    for (int m = m0; m <= m1; ++m) visit(base + m * stride_b, vehicle, t, revisit_time);
+    for (int m = m0; m <= m1; ++m) {
+      const int c = base + m * stride_b;
+      __builtin_prefetch(&cell_state_[c], 1);
+      cells.push_back(c);
+    }
   }
 }
 

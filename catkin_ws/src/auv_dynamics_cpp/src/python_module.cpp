@@ -384,8 +384,7 @@ class PyBatch {
     const std::size_t cells = static_cast<std::size_t>(nx) * ny;
     for (int s = 0; s < S(); ++s)
       for (int t = 0; t < T; ++t) {
-        const auto& c = batch_->world(s).coverage(t).counts();
-        std::copy(c.begin(), c.end(), p + (static_cast<std::size_t>(s) * T + t) * cells);
+        batch_->world(s).coverage(t).copyCounts(p + (static_cast<std::size_t>(s) * T + t) * cells);
       }
     return a;
   }

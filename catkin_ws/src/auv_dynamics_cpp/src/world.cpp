@@ -107,6 +107,8 @@ void World::reset(std::uint64_t seed) {
     }
   }
 
+  buildObstacleMap();
+
   auto startOk = [&](double x, double y) {
     if (!s.area.contains(x, y)) return false;
     for (const auto& o : obs_)
@@ -294,6 +296,49 @@ void World::controlStep(bool speed_due, bool heading_due) {
   }
 }
 
+void World::buildObstacleMap() {
+  // Cells of 20 m over the area (a bit each); a cell is marked when any point of it
+  // is within an obstacle's contact band (radius + hull + hysteresis), with a
+  // margin for rounding. A vehicle outside the area is always checked.
+  const Area& a = sc_->area;
+  const double rc = sc_->vehicle.collision_radius;
+  obstacle_cell_ = 20.0;
+  obstacle_nx_ = std::max(1, static_cast<int>(std::ceil((a.x_max - a.x_min) / obstacle_cell_)));
+  obstacle_ny_ = std::max(1, static_cast<int>(std::ceil((a.y_max - a.y_min) / obstacle_cell_)));
+  if (static_cast<double>(obstacle_nx_) * obstacle_ny_ > 4e6) {  // a huge area: cells grow instead
+    obstacle_cell_ = std::max(a.x_max - a.x_min, a.y_max - a.y_min) / 2000.0;
+    obstacle_nx_ = std::max(1, static_cast<int>(std::ceil((a.x_max - a.x_min) / obstacle_cell_)));
+    obstacle_ny_ = std::max(1, static_cast<int>(std::ceil((a.y_max - a.y_min) / obstacle_cell_)));
+  }
+  obstacle_inv_cell_ = 1.0 / obstacle_cell_;
+  obstacle_map_.assign((static_cast<std::size_t>(obstacle_nx_) * obstacle_ny_ + 63) / 64, 0);
+  for (const ObstacleSpec& o : obs_) {
+    const double band = o.radius + rc + kContactHysteresis + 1e-6;
+    const int i0 = std::max(0, static_cast<int>(std::floor((o.x - band - a.x_min) / obstacle_cell_)));
+    const int i1 = std::min(obstacle_nx_ - 1, static_cast<int>(std::floor((o.x + band - a.x_min) / obstacle_cell_)));
+    const int j0 = std::max(0, static_cast<int>(std::floor((o.y - band - a.y_min) / obstacle_cell_)));
+    const int j1 = std::min(obstacle_ny_ - 1, static_cast<int>(std::floor((o.y + band - a.y_min) / obstacle_cell_)));
+    for (int j = j0; j <= j1; ++j)
+      for (int i = i0; i <= i1; ++i) {
+        const double cx0 = a.x_min + i * obstacle_cell_, cy0 = a.y_min + j * obstacle_cell_;
+        const double dx = std::max(0.0, std::max(cx0 - o.x, o.x - (cx0 + obstacle_cell_)));
+        const double dy = std::max(0.0, std::max(cy0 - o.y, o.y - (cy0 + obstacle_cell_)));
+        if (dx * dx + dy * dy > band * band) continue;
+        const std::size_t c = static_cast<std::size_t>(j) * obstacle_nx_ + i;
+        obstacle_map_[c / 64] |= std::uint64_t{1} << (c % 64);
+      }
+  }
+}
+
+bool World::nearObstacle(double x, double y) const {
+  if (obs_.empty()) return false;
+  const Area& a = sc_->area;
+  const double fx = (x - a.x_min) * obstacle_inv_cell_, fy = (y - a.y_min) * obstacle_inv_cell_;
+  if (!(fx >= 0.0 && fy >= 0.0 && fx < obstacle_nx_ && fy < obstacle_ny_)) return true;  // outside (or NaN)
+  const std::size_t c = static_cast<std::size_t>(fy) * obstacle_nx_ + static_cast<std::size_t>(fx);
+  return (obstacle_map_[c / 64] >> (c % 64)) & 1;
+}
+
 void World::sortByX() {
   // Insertion sort: between two steps the order barely changes, so this is
   // about one comparison per vehicle.
@@ -321,14 +366,7 @@ void World::safetyStep() {
   for (int i = 0; i < nv_; ++i) {
     if (live[i] == 0.0) continue;
     Book& v = book_[i];
-    // Quick test first: is any obstacle within its contact band?
-    bool near = false;
-    for (int k = 0; k < no; ++k) {
-      const double dx = x[i] - obs_[k].x, dy = y[i] - obs_[k].y;
-      const double band = obs_[k].radius + rc + kContactHysteresis;
-      near |= dx * dx + dy * dy < band * band;
-    }
-    if (!near) {
+    if (!nearObstacle(x[i], y[i])) {
       v.touching_obstacle = -1;
       continue;
     }
@@ -531,6 +569,10 @@ void World::coverageStep() {
   const double w = sc_->sensors.swath_half_width;
   const double t = time();
   const double revisit = sc_->coverage.revisit_time;
+  // Every vehicle's swept cells first (prefetched), then the visits in
+  // vehicle order, cell order: the same visits as sweeping vehicle by vehicle.
+  swept_cells_.clear();
+  swept_from_.assign(nv_ + 1, 0);
   for (int i = 0; i < nv_; ++i) {
     double* prev = &cov_prev_[4 * i];
     double sn, c;
@@ -539,13 +581,18 @@ void World::coverageStep() {
     const double x = X(i), y = Y(i);
     if (alive(i) && w > 0.0) {
       const double n0x = prev[2], n0y = prev[3];
-      cov_[sc_->vehicles[i].team_index].sweep(i, prev[0] + n0x, prev[1] + n0y, prev[0] - n0x, prev[1] - n0y,
-                                              x - n1x, y - n1y, x + n1x, y + n1y, t, revisit);
+      cov_[sc_->vehicles[i].team_index].cellsIn(prev[0] + n0x, prev[1] + n0y, prev[0] - n0x, prev[1] - n0y,
+                                                x - n1x, y - n1y, x + n1x, y + n1y, swept_cells_);
     }
+    swept_from_[i + 1] = static_cast<std::int32_t>(swept_cells_.size());
     prev[0] = x;
     prev[1] = y;
     prev[2] = n1x;
     prev[3] = n1y;
+  }
+  for (int i = 0; i < nv_; ++i) {
+    CoverageGrid& g = cov_[sc_->vehicles[i].team_index];
+    for (std::int32_t k = swept_from_[i]; k < swept_from_[i + 1]; ++k) g.visit(swept_cells_[k], i, t, revisit);
   }
 }
 

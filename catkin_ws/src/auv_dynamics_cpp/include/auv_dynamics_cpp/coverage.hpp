@@ -31,14 +31,22 @@ class CoverageGrid {
   // Sweeps the quadrilateral (a0, b0, b1, a1) for vehicle `vehicle` at time t.
   void sweep(int vehicle, double a0x, double a0y, double b0x, double b0y, double b1x, double b1y,
              double a1x, double a1y, double t, double revisit_time);
+  // The same in two halves, so that a caller sweeping for several vehicles
+  // can first find every cell (appended to `cells`, each prefetched) and
+  // then visit them in the same order, the memory accesses overlapping.
+  void cellsIn(double a0x, double a0y, double b0x, double b0y, double b1x, double b1y, double a1x, double a1y,
+               std::vector<std::int32_t>& cells) const;
+  void visit(int cell, int vehicle, double t, double revisit_time);
 
   int nx() const { return nx_; }
   int ny() const { return ny_; }
   double cellSize() const { return cell_; }
   double xMin() const { return x0_; }
   double yMin() const { return y0_; }
-  const std::vector<std::uint16_t>& counts() const { return count_; }
-  std::size_t cells() const { return count_.size(); }
+  // Visit counts, row-major.
+  std::vector<std::uint16_t> counts() const;
+  void copyCounts(std::uint16_t* out) const;
+  std::size_t cells() const { return cell_state_.size(); }
   std::size_t coveredCells() const { return covered_; }    // count >= 1
   std::size_t overlapCells() const { return overlap_; }    // count >= 2
   std::uint64_t totalVisits() const { return visits_; }
@@ -48,15 +56,16 @@ class CoverageGrid {
   double overlapFraction() const { return covered_ ? double(overlap_) / double(covered_) : 0.0; }
 
  private:
-  void visit(int cell, int vehicle, double t, double revisit_time);
   int nx_ = 0, ny_ = 0;
   double cell_ = 1.0, x0_ = 0.0, y0_ = 0.0;
-  std::vector<std::uint16_t> count_;
-  struct LastSweep {  // who swept a cell last, and when (one cache line access per visit)
-    std::int32_t vehicle = -1;
-    float time = 0.0f;
+  // A cell's count and who swept it last, and when, in 8 bytes: one memory
+  // access per visit (the grids of a large batch do not fit in the caches).
+  struct Cell {
+    std::uint16_t count = 0;
+    std::int16_t last_vehicle = -1;  // scenarios have at most 4096 vehicles
+    float last_time = 0.0f;
   };
-  std::vector<LastSweep> last_;
+  std::vector<Cell> cell_state_;
   std::size_t covered_ = 0, overlap_ = 0;
   std::uint64_t visits_ = 0;
 };

@@ -14,6 +14,7 @@
 //      loop (rudder), incremental PIDs with the paper's gains;
 //   3. RK4 step of every live vehicle's dynamics, kinematic depth, energy;
 //   4. collisions (obstacles, other vehicles) and out-of-bounds, every step;
+//      obstacles are only tested where a coarse grid says one is near;
 //      vehicle pairs are found by sweep and prune over the vehicles kept
 //      sorted by x, not by testing every pair;
 //   5. sonar update and coverage update, each at its own period; the sonar
@@ -189,6 +190,8 @@ class World {
   void safetyStep();
   void vehicleContacts();
   void sortByX();
+  void buildObstacleMap();
+  bool nearObstacle(double x, double y) const;
   void sonarStep();
   void coverageStep();
   void disable(int i);
@@ -219,10 +222,16 @@ class World {
   SonarTracker sonar_;
   std::vector<CoverageGrid> cov_;
   std::vector<double> cov_prev_;  // per vehicle: x, y and the swath half-vector at the previous coverage update
+  // Coarse grid over the area marking where a vehicle may touch an obstacle,
+  // so that the per-step obstacle test is one look-up, whatever their number.
+  std::vector<std::uint64_t> obstacle_map_;  // bit per cell, row-major
+  int obstacle_nx_ = 1, obstacle_ny_ = 1;
+  double obstacle_cell_ = 1.0, obstacle_inv_cell_ = 1.0;
   std::vector<int> by_x_;         // vehicle indices sorted by x (sweep and prune)
   std::vector<int> rank_;         // position of each vehicle in by_x_ (sonar)
   std::vector<std::vector<int>> held_vehicles_;  // per observer: vehicle targets held, ascending
   std::vector<int> in_range_;     // scratch: vehicles in sonar range of one observer
+  std::vector<std::int32_t> swept_cells_, swept_from_;  // scratch: cells swept this update, per vehicle
   std::vector<std::pair<int, int>> near_;  // scratch: vehicle pairs near enough to touch
   std::vector<int> prev_touching_;         // scratch: touching_vehicle before this step
   std::vector<Event> events_;
