@@ -288,8 +288,8 @@ def test_default_library_loads_with_the_leaves_of_search_threat_evasion_and_purs
                           "ThreatInRange", "InPursueRange", "InStrikeRange", "HeadingSatisfied",
                           "BelowMaxVelocity", "CapacityLeft", "AreaCovered", "ObstacleAhead",
                           "EnergyLow", "InSafeDomain"}
-    assert actions == {"Search", "ZSearch", "GoTo", "Pursue", "Strike", "EvadeThreat", "AvoidObstacle",
-                       "Accelerate", "AdjustHeading", "Track", "ReturnHome", "Hold"}
+    assert actions == {"Search", "ZSearch", "PartitionSearch", "GoTo", "Pursue", "Strike", "EvadeThreat",
+                       "AvoidObstacle", "Accelerate", "AdjustHeading", "Track", "ReturnHome", "Hold"}
     assert set(default.subtasks) == {"TS", "TE", "ME", "PT"}
 
 
@@ -321,7 +321,7 @@ def test_default_library_bounds_respect_the_vehicle_and_sensor_limits(default):
 
 def test_default_library_motion_actions_need_safety_and_recovery_actions_do_not(default):
     needs = {s.id for s in default.actions if s.needs_safety}
-    assert needs == {"Search", "ZSearch", "GoTo", "Pursue", "Accelerate", "AdjustHeading", "Track",
+    assert needs == {"Search", "ZSearch", "PartitionSearch", "GoTo", "Pursue", "Accelerate", "AdjustHeading", "Track",
                      "ReturnHome"}
     assert default.safety_conditions == {"InSafeDomain": SUCCESS, "ObstacleAhead": FAILURE}
 

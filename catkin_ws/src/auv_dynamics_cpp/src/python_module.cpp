@@ -110,6 +110,9 @@ py::dict scenarioDict(const Scenario& s) {
   ra["yaw_sigma"] = s.randomize.yaw_sigma;
   ra["speed_sigma"] = s.randomize.speed_sigma;
   ra["obstacle_sigma"] = s.randomize.obstacle_sigma;
+  ra["uniform_start_team"] = s.randomize.uniform_start_team;
+  ra["uniform_start_margin"] = s.randomize.uniform_start_margin;
+  ra["uniform_obstacles"] = s.randomize.uniform_obstacles;
   d["randomize"] = ra;
   d["teams"] = s.teams;
   py::list vs;
@@ -436,6 +439,22 @@ class PyBatch {
     return res;
   }
 
+  py::array_t<bool> lose(py::object which) {
+    auto m = py::array_t<bool, py::array::c_style | py::array::forcecast>::ensure(which);
+    if (!m || m.ndim() != 2 || m.shape(0) != S() || m.shape(1) != V())
+      throw py::value_error("which: expected a bool array of shape (S, V) = (" + std::to_string(S()) + ", " +
+                            std::to_string(V()) + ")");
+    py::array_t<bool> res({S(), V()});
+    const bool* mp = m.data();
+    bool* rp = res.mutable_data();
+    for (int s = 0; s < S(); ++s)
+      for (int i = 0; i < V(); ++i) {
+        const std::size_t k = static_cast<std::size_t>(s) * V() + i;
+        rp[k] = mp[k] && batch_->world(s).lose(i);
+      }
+    return res;
+  }
+
   void reset(py::object seeds) {
     if (!seeds.is_none()) {
       std::vector<std::uint64_t> list;
@@ -623,6 +642,10 @@ reference.)doc";
            "targets: (S, V) int array, the vehicle index each vehicle strikes now or -1. Returns (S, V) int32 "
            "STRIKE_* results (STRIKE_NONE where no strike was asked). Strikes are resolved world by world, "
            "vehicle by vehicle, in index order.")
+      .def("lose", &PyBatch::lose, py::arg("which"),
+           "which: (S, V) bool, the vehicles lost now (a failure, not a strike): each is disabled as a "
+           "destroyed vehicle is, with a DESTROYED event (other_vehicle -1). Returns (S, V) bool: lost now "
+           "(False where it was already disabled).")
       .def("reset", &PyBatch::reset, py::arg("seeds") = py::none(),
            "Restarts every world at time 0 with new random initial conditions: the given seeds (one per "
            "world) or the current ones.");

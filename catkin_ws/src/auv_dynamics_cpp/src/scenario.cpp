@@ -319,6 +319,15 @@ Scenario parseNode(const YAML::Node& root, const std::string& file) {
     p.yaw_sigma = ranged(r, "yaw_sigma", p.yaw_sigma, {0.0, 2.0 * 3.14159265358979323846});
     p.speed_sigma = ranged(r, "speed_sigma", p.speed_sigma, {0.0, kMaxSpeed});
     p.obstacle_sigma = ranged(r, "obstacle_sigma", p.obstacle_sigma, kLength);
+    p.uniform_start_team = r.string("uniform_start_team", "");
+    p.uniform_start_margin = ranged(r, "uniform_start_margin", 0.0, kLength);
+    p.uniform_obstacles = r.boolean("uniform_obstacles", false);
+    const double half = 0.5 * std::min(s.area.x_max - s.area.x_min, s.area.y_max - s.area.y_min);
+    if (p.uniform_start_margin >= half)
+      r.fail(r.at("uniform_start_margin"), "leaves no room: must be less than half the area's smaller side (" +
+                                               fmt(half) + " m)");
+    if (p.uniform_obstacles && p.obstacle_sigma > 0.0)
+      r.fail(r.at("uniform_obstacles"), "excludes obstacle_sigma > 0 (obstacles are drawn or jittered, not both)");
     r.finish();
   }
 
@@ -377,6 +386,10 @@ Scenario parseNode(const YAML::Node& root, const std::string& file) {
       }
     }
   }
+
+  if (!s.randomize.uniform_start_team.empty() && s.teamIndex(s.randomize.uniform_start_team) < 0)
+    throw ScenarioError(file, "randomize.uniform_start_team",
+                        "no team '" + s.randomize.uniform_start_team + "' in teams");
 
   if (top.has("mission")) {  // Python-only; C++ only checks its shape
     if (!top.get("mission").IsMap()) top.fail("mission", "expected a mapping");

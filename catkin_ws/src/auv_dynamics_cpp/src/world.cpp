@@ -90,6 +90,26 @@ void World::reset(std::uint64_t seed) {
 
   const double rc = s.vehicle.collision_radius;
   obs_ = s.obstacles;
+  const std::string& uniform_team = s.randomize.uniform_start_team;
+  if (s.randomize.uniform_obstacles) {
+    // Each centre drawn uniformly so the circle lies inside the area, clear of every start
+    // that is not itself drawn (those are drawn afterwards, clear of the obstacles); redrawn
+    // up to 100 times, else left where the file puts it.
+    for (auto& o : obs_) {
+      const ObstacleSpec nominal = o;
+      const double w = s.area.x_max - s.area.x_min, h = s.area.y_max - s.area.y_min;
+      const double ix = std::min(o.radius, 0.5 * w), iy = std::min(o.radius, 0.5 * h);
+      for (int attempt = 0; attempt < 100; ++attempt) {
+        o.x = s.area.x_min + ix + (w - 2.0 * ix) * init.uniform();
+        o.y = s.area.y_min + iy + (h - 2.0 * iy) * init.uniform();
+        bool clear = true;
+        for (const auto& v : s.vehicles)
+          if (v.team != uniform_team && std::hypot(v.x - o.x, v.y - o.y) < o.radius + rc) clear = false;
+        if (clear) break;
+        o = nominal;
+      }
+    }
+  }
   if (s.randomize.obstacle_sigma > 0.0) {
     // Jittered obstacles never cover a nominal start position (redrawn up to
     // 100 times, else left where the file puts them).
@@ -120,7 +140,24 @@ void World::reset(std::uint64_t seed) {
   for (int i = 0; i < nv_; ++i) {
     const VehicleSpec& spec = s.vehicles[i];
     double x = spec.x, y = spec.y;
-    if (s.randomize.position_sigma > 0.0) {
+    double yaw = spec.yaw;
+    const bool uniform = !uniform_team.empty() && spec.team == uniform_team;
+    if (uniform) {
+      // Position uniform in the area inset by uniform_start_margin (redrawn up to 100 times if
+      // in an obstacle, else the file's start), heading uniform in [-pi, pi).
+      const double m = s.randomize.uniform_start_margin;
+      const double x0 = s.area.x_min + m, y0 = s.area.y_min + m;
+      const double w = s.area.x_max - s.area.x_min - 2.0 * m, h = s.area.y_max - s.area.y_min - 2.0 * m;
+      for (int attempt = 0; attempt < 100; ++attempt) {
+        const double cx = x0 + w * init.uniform(), cy = y0 + h * init.uniform();
+        if (startOk(cx, cy)) {
+          x = cx;
+          y = cy;
+          break;
+        }
+      }
+      yaw = -kPi + 2.0 * kPi * init.uniform();
+    } else if (s.randomize.position_sigma > 0.0) {
       bool ok = false;
       for (int attempt = 0; attempt < 100 && !ok; ++attempt) {
         const double cx = spec.x + s.randomize.position_sigma * init.normal();
@@ -132,8 +169,7 @@ void World::reset(std::uint64_t seed) {
         }
       }
     }
-    double yaw = spec.yaw;
-    if (s.randomize.yaw_sigma > 0.0) yaw += s.randomize.yaw_sigma * init.normal();
+    if (!uniform && s.randomize.yaw_sigma > 0.0) yaw += s.randomize.yaw_sigma * init.normal();
     double speed = spec.speed;
     if (s.randomize.speed_sigma > 0.0)
       speed = std::min(std::max(speed + s.randomize.speed_sigma * init.normal(), 0.0), spec.max_speed);
@@ -607,6 +643,13 @@ void World::disable(int i) {
   const int n = sonar_.targets();
   for (int j = 0; j < n; ++j) sonar_.held(i, j) = -1;
   for (int q = 0; q < nv_; ++q) sonar_.held(q, i) = -1;
+}
+
+bool World::lose(int i) {
+  if (i < 0 || i >= nv_ || !alive(i)) return false;
+  disable(i);
+  pushEvent(kDestroyed, i, -1, -1, book_[i].survival);
+  return true;
 }
 
 int World::strike(int shooter, int target) {

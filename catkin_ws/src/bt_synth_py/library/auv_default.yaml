@@ -161,6 +161,23 @@ actions:
       lane_spacing: {type: double, default: 100.0, min: 50.0, max: 200.0,
                      description: "distance between legs, m (100 m leaves no gap with a 2 x 50 m swath)"}
 
+  - id: PartitionSearch
+    description: >-
+      Cooperative search by partition: the team's uncovered area (shared
+      coverage map) is split into one share per live vehicle, balanced so
+      the shares take about as long, and each vehicle sweeps its own share;
+      the split is made again every replan_period, when a teammate is lost,
+      or when a vehicle has finished its share. RUNNING while uncovered cells
+      remain; SUCCESS when none does.
+    execution_time: 10.0
+    needs_safety: true
+    ports:
+      speed: {type: double, default: 2.0, min: 0.5, max: 2.5, description: "search speed, m/s"}
+      replan_period: {type: double, default: 30.0, min: 5.0, max: 120.0,
+                      description: "time between two splits of the uncovered area, s"}
+      strip_bias: {type: double, default: 2.0, min: 1.0, max: 4.0,
+                   description: "stretch of the shares along the search lanes (1: round shares)"}
+
   - id: GoTo
     description: >-
       Drives to the waypoint (x, y) at speed. RUNNING on the way; SUCCESS within
@@ -325,7 +342,7 @@ groups:
   - id: search_area
     description: "Search the area until it is covered or a target is found"
     conditions: [AreaCovered, TargetDetected, InSafeDomain]
-    actions: [Search, ZSearch]
+    actions: [Search, ZSearch, PartitionSearch]
 
   - id: avoid_collision
     description: "An obstacle ahead -> steer around it or stop"

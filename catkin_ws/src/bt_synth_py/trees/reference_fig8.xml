@@ -334,6 +334,25 @@
                 <Metadata nav_gain.tunable="true"/>
             </MetadataFields>
         </Action>
+        <Action ID="PartitionSearch">
+            <input_port name="speed" type="double" default="2.0">search speed, m/s</input_port>
+            <input_port name="replan_period" type="double" default="30.0">time between two splits of the uncovered area, s</input_port>
+            <input_port name="strip_bias" type="double" default="2.0">stretch of the shares along the search lanes (1: round shares)</input_port>
+            <description>Cooperative search by partition: the team's uncovered area (shared coverage map) is split into one share per live vehicle, balanced so the shares take about as long, and each vehicle sweeps its own share; the split is made again every replan_period, when a teammate is lost, or when a vehicle has finished its share. RUNNING while uncovered cells remain; SUCCESS when none does.</description>
+            <MetadataFields>
+                <Metadata time="10.0"/>
+                <Metadata needs_safety="true"/>
+                <Metadata speed.minimum="0.5"/>
+                <Metadata speed.maximum="2.5"/>
+                <Metadata speed.tunable="true"/>
+                <Metadata replan_period.minimum="5.0"/>
+                <Metadata replan_period.maximum="120.0"/>
+                <Metadata replan_period.tunable="true"/>
+                <Metadata strip_bias.minimum="1.0"/>
+                <Metadata strip_bias.maximum="4.0"/>
+                <Metadata strip_bias.tunable="true"/>
+            </MetadataFields>
+        </Action>
         <Action ID="ReturnHome">
             <input_port name="speed" type="double" default="1.5">transit speed, m/s</input_port>
             <input_port name="acceptance_radius" type="double" default="10.0">distance at which home counts as reached, m</input_port>

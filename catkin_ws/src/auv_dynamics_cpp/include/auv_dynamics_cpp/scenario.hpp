@@ -94,6 +94,9 @@ struct RandomizeParams {
   double yaw_sigma = 0.0;        // rad, Gaussian jitter of start yaw
   double speed_sigma = 0.0;      // m/s, Gaussian jitter of the initial speed (clamped >= 0)
   double obstacle_sigma = 0.0;   // m, Gaussian jitter of obstacle centres
+  std::string uniform_start_team;     // this team's starts drawn uniformly in the area ("" none)
+  double uniform_start_margin = 0.0;  // m, inset of the area box uniform starts are drawn in
+  bool uniform_obstacles = false;     // obstacle centres drawn uniformly in the area
 };
 
 struct VehicleSpec {

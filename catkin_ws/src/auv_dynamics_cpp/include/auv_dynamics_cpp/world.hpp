@@ -128,6 +128,9 @@ class World {
 
   // Vehicle `shooter` strikes vehicle `target` now. See StrikeResult.
   int strike(int shooter, int target);
+  // Vehicle i is lost (a failure, not a strike): disabled as a destroyed vehicle is, with a
+  // kDestroyed event whose other_vehicle is -1. Returns false if i is no live vehicle.
+  bool lose(int i);
 
   // Writes up to max_n contacts of vehicle i (nearest first) into out and
   // returns how many were written.

@@ -10,8 +10,10 @@ fleet topics), because both fill the same `WorldSnapshot`.
 
 What an agent observes, and nothing more:
 
-- its own state (pose, speed, depth, survival, strikes left, energy) and
-  its home point (the start pose);
+- its own state (pose, speed, depth, survival, strikes left, energy), its
+  home point (the scenario's start pose) and where it actually began
+  (`start_x`, `start_y`: the pose of the first update, which differs from
+  home when the scenario randomises the starts);
 - its sonar contacts, nearest first (kind, range, bearing, position,
   radius), with the velocity of vehicle contacts estimated by differencing
   consecutive observations of the same contact;
@@ -296,6 +298,8 @@ class Observation:
         self.energy = snap.energy[:, sel].reshape(N)
         if not self.started:
             self.last_speed_cmd = self.speed.copy()
+            self.start_x = self.x.copy()       # the pose of the first update: where each run began
+            self.start_y = self.y.copy()
             self.started = True
 
         K = snap.contact_kind.shape[2]

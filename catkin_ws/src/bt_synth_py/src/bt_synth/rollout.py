@@ -37,6 +37,11 @@ S runs of one batch world of K x S runs (`Rollout`'s class docstring):
 every tree gets the results it gets alone, bit for bit, because nothing in
 a run depends on another run of the batch.
 
+A lost vehicle. `loss=(t, k)` loses vehicle k of the designed team in
+every run at the first tick at or after t seconds (`Batch.lose`: disabled
+as a destroyed vehicle is, a failure rather than a strike), to measure how
+a team copes with losing a member.
+
 `on_tick(k, time, snapshot, teams)`, if given, is called after the trees
 have been ticked and before the world steps (plots, traces, debugging).
 
@@ -190,7 +195,7 @@ class Rollout:
     def __init__(self, scenario: Scenario, trees: dict, catalogue, *, runs: int, seed: int,
                  control_period: float | None = None, physics_dt: float | None = None,
                  time_budget: float | None = None, registry=None, record: bool = False,
-                 compiled: dict | None = None, on_tick=None):
+                 compiled: dict | None = None, on_tick=None, loss: tuple[float, int] | None = None):
         mission = scenario.require_mission()
         self.scenario = scenario
         self.mission = mission
@@ -207,6 +212,14 @@ class Rollout:
         self.n_ticks = int(math.ceil(self.time_budget / self.control_period - 1e-9))
         self.record = record
         self.on_tick = on_tick
+        self.loss = None
+        if loss is not None:
+            at, vehicle = float(loss[0]), int(loss[1])
+            members = scenario.team_vehicles(mission.team)
+            if not 0 <= vehicle < len(members) or not math.isfinite(at) or at < 0.0:
+                raise ValueError(f"loss: vehicle {vehicle} of team '{mission.team}' ({len(members)} vehicles) "
+                                 f"at {at:g} s is not a vehicle and a time >= 0")
+            self.loss = (at, members[vehicle].index)
         self.registry = registry or default_registry()
         missing = [t for t in scenario.teams if t not in trees]
         if missing:
@@ -279,8 +292,16 @@ class Rollout:
         flat_reversed = [g for groups in teams[::-1] for g in groups]
         results: list[RolloutResult | None] = [None] * K
         ticks = 0
+        lost = False
         for k in range(self.n_ticks):
             now = k * self.control_period
+            if self.loss is not None and not lost and now >= self.loss[0] - 1e-9:
+                which = np.zeros((R, V), dtype=bool)
+                which[:, self.loss[1]] = True
+                batch.lose(which)
+                lost = True
+                if self.record:
+                    ops.append(("lose", which))
             states = batch.states()
             snap = self._snapshot(batch, now, states)
             tally.observe(snap, states, now)
@@ -604,6 +625,8 @@ def replay(scenario: Scenario, seeds: list[int], physics_dt: float, operations: 
             batch.set_commands(op[1], op[2], op[3])
         elif op[0] == "step":
             batch.step(op[1])
+        elif op[0] == "lose":
+            batch.lose(op[1])
         else:
             raise ValueError(f"unknown recorded operation {op[0]!r}")
     return batch

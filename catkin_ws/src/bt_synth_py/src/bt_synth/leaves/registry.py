@@ -37,6 +37,7 @@ ACTION_CLASSES = {
     "Track": actions.Track,
     "ReturnHome": actions.ReturnHome,
     "Hold": actions.Hold,
+    "PartitionSearch": search.PartitionSearch,
 }
 ACTION_CODES = {action_id: code for code, action_id in enumerate(ACTION_CLASSES, start=1)}
 ACTION_NAMES = {code: action_id for action_id, code in ACTION_CODES.items()}

@@ -33,20 +33,25 @@ taken up by the others. All agents that choose in a tick do so in one
 is left at all.
 
 Z search (`ZSearch`). The area is cut into as many vertical strips as the
-team has vehicles; the vehicle whose home is k-th from the west takes strip
-k and mows it with north-south legs about `lane_spacing` apart (the strip
-width divided evenly), starting with the end of the first lane nearest to
-its home. The pattern does not adapt: a teammate lost or a detour leaves
-its gap. Progress survives a halt, so after an avoidance manoeuvre the
-vehicle resumes the leg it was on.
+team has vehicles, each mowed with north-south legs about `lane_spacing`
+apart (the strip width divided evenly). Strips are assigned once, at the
+first tick of a run, from where the vehicles actually began: the
+assignment minimises the longest transit from a start to its strip's
+nearest corner (then the total; `coverage_allocation.assign_strips`), and
+each vehicle mows its strip from that corner, west to east or east to
+west. This is the fairest lawnmower start there is. The pattern does not
+adapt: a teammate lost or a detour leaves its gap. Progress survives a
+halt, so after an avoidance manoeuvre the vehicle resumes the leg it was
+on.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from bt_synth import coverage_allocation
 from bt_synth.leaves.actions import distance_to, drive, per_agent, status
-from bt_synth.observation import ENEMY, row_any
+from bt_synth.observation import ENEMY, row_any, wrap_angle
 
 COVERED = 0.5           # a search cell counts as covered at this fraction of its map cells
 TURN_COST = 60.0        # m per rad of heading change when choosing the next search cell
@@ -322,7 +327,7 @@ class ZSearch:
     """ZSearch: lawnmower search of the vehicle's own strip of the area.
 
     - Legs run north-south, about `lane_spacing` apart, in the strip of
-      the area assigned by the vehicle's home position (module docstring).
+      the area assigned from the start positions (module docstring).
     - RUNNING while legs remain, at `speed`; SUCCESS after the last leg.
     - FAILURE for a disabled vehicle.
 
@@ -338,54 +343,67 @@ class ZSearch:
         self.from_y = np.zeros(n)
         self._strip = None
 
-    def _layout(self, obs):
+    def _layout(self, obs, lanes, spacing, x0_of, y_lo, y_hi):
+        """(strip, reverse, first_end) per agent, assigned once per run from the start positions."""
         if self._strip is None:
-            S = obs.n_runs
-            order = np.argsort(np.argsort(obs.layout.home_x, kind="stable"), kind="stable")
-            self._strip = np.tile(order, S)
-        return self._strip
+            S, Vt = obs.n_runs, obs.team_size
+            sx = obs.start_x.reshape(S, Vt, 1)
+            sy = obs.start_y.reshape(S, Vt, 1)
+            k = np.arange(Vt)[None, None, :]
+            lanes3 = lanes.reshape(S, Vt)[:, :1, None]
+            spacing3 = spacing.reshape(S, Vt)[:, :1, None]
+            west = x0_of(k) + 0.5 * spacing3
+            east = x0_of(k) + (lanes3 - 0.5) * spacing3
+            corner = np.stack([np.hypot(sx - cx, sy - cy) for cx in (west, east) for cy in (y_lo, y_hi)])
+            best = np.argmin(corner, axis=0)                                # (S, Vt, Vt): 0 WS 1 WN 2 ES 3 EN
+            strip = coverage_allocation.assign_strips(corner.min(axis=0))    # (S, Vt)
+            pick = np.take_along_axis(best, strip[:, :, None], axis=2)[:, :, 0]
+            self._strip = strip.reshape(-1)
+            self._reverse = (pick >= 2).reshape(-1)
+            self._first_end = (pick % 2).reshape(-1).astype(np.int64)
+        return self._strip, self._reverse, self._first_end
 
     def _geometry(self, obs, lane_spacing):
-        strip = self._layout(obs)
         width = (obs.x_max - obs.x_min) / obs.team_size
         spacing_wanted = per_agent(lane_spacing, obs.n_agents)
         lanes = np.maximum(1, np.ceil(width / spacing_wanted - 1e-9)).astype(np.int64)
         spacing = width / lanes
-        x0 = obs.x_min + strip * width
         end = END_MARGIN * 2.0 * obs.swath_half_width
         y_lo = obs.y_min + end
         y_hi = obs.y_max - end
-        first_end = (np.abs(obs.home_y - y_hi) < np.abs(obs.home_y - y_lo)).astype(np.int64)
-        return lanes, spacing, x0, y_lo, y_hi, first_end
+        strip, reverse, first_end = self._layout(obs, lanes, spacing, lambda k: obs.x_min + k * width, y_lo, y_hi)
+        x0 = obs.x_min + strip * width
+        return lanes, spacing, x0, y_lo, y_hi, first_end, reverse
 
     @staticmethod
-    def _point(w, lanes, spacing, x0, y_lo, y_hi, first_end):
+    def _point(w, lanes, spacing, x0, y_lo, y_hi, first_end, reverse):
         lane = np.minimum(w // 2, lanes - 1)
         entry = first_end ^ (lane % 2)
         end = np.where(w % 2 == 0, entry, 1 - entry)
-        x = x0 + (lane + 0.5) * spacing
+        x = x0 + (np.where(reverse, lanes - 1 - lane, lane) + 0.5) * spacing
         y = np.where(end == 0, y_lo, y_hi)
         return x, y
 
     def tick(self, agents, ctx, ports):
         obs = ctx.observations
-        lanes, spacing, x0, y_lo, y_hi, first_end = self._geometry(obs, ports["lane_spacing"])
+        geometry = self._geometry(obs, ports["lane_spacing"])
+        lanes = geometry[0]
         live = agents & obs.alive
         starting = live & (self.waypoint < 0)
         if starting.any():
             # Start at the first lane end, or on the first leg if the vehicle is already on it.
-            ex, ey = self._point(np.zeros_like(self.waypoint), lanes, spacing, x0, y_lo, y_hi, first_end)
-            nx, ny = self._point(np.ones_like(self.waypoint), lanes, spacing, x0, y_lo, y_hi, first_end)
+            ex, ey = self._point(np.zeros_like(self.waypoint), *geometry)
+            nx, ny = self._point(np.ones_like(self.waypoint), *geometry)
             leg = np.maximum(np.hypot(nx - ex, ny - ey), 1e-9)
             along = ((obs.x - ex) * (nx - ex) + (obs.y - ey) * (ny - ey)) / leg
             lateral = np.abs((obs.x - ex) * (ny - ey) - (obs.y - ey) * (nx - ex)) / leg
-            on_leg = (along > -LEG_ACCEPT) & (lateral < 0.5 * spacing)
+            on_leg = (along > -LEG_ACCEPT) & (lateral < 0.5 * geometry[1])
             self.waypoint[starting] = np.where(on_leg, 1, 0)[starting]
             self.from_x[starting] = np.where(on_leg, ex, obs.x)[starting]
             self.from_y[starting] = np.where(on_leg, ey, obs.y)[starting]
         total = 2 * lanes
         w = self.waypoint
-        bx, by = self._point(w, lanes, spacing, x0, y_lo, y_hi, first_end)
+        bx, by = self._point(w, *geometry)
         ax, ay = self.from_x, self.from_y
         seg = np.maximum(np.hypot(bx - ax, by - ay), 1e-9)
         ux, uy = (bx - ax) / seg, (by - ay) / seg
@@ -396,7 +414,7 @@ class ZSearch:
             self.from_y[arrived] = by[arrived]
             self.waypoint[arrived] += 1
             w = self.waypoint
-            bx, by = self._point(w, lanes, spacing, x0, y_lo, y_hi, first_end)
+            bx, by = self._point(w, *geometry)
             ax, ay = self.from_x, self.from_y
             seg = np.maximum(np.hypot(bx - ax, by - ay), 1e-9)
             ux, uy = (bx - ax) / seg, (by - ay) / seg
@@ -408,3 +426,182 @@ class ZSearch:
         drive(obs, live & ~done, speed=ports["speed"], heading=heading, code=self.code, goal=(bx, by))
         return status(obs.alive & done, running=obs.alive & ~done)
 
+
+
+STICKY = 150.0          # m off the allocation cost of the cells ahead on the lane a vehicle sweeps
+BLOCK_OBSTACLE = 20.0   # m beyond a held obstacle's radius in which cells are left out of the shares
+BLOCK_THREAT = 70.0     # m around a held enemy in which cells are left out of the shares
+MAX_WAYPOINTS = 64      # route length kept per vehicle (32 lane segments)
+
+
+class PartitionSearch:
+    """PartitionSearch: cooperative search by a partition of the uncovered area.
+
+    - The team's uncovered search cells (shared map, as for Search) are
+      split into one share per live vehicle (`bt_synth.coverage_allocation`,
+      a balanced power diagram stretched `strip_bias` times along the
+      lanes); each vehicle sweeps its own share, lane segment after lane
+      segment (`coverage_allocation.plan_route`), at `speed`, with
+      line-of-sight guidance along each leg.
+    - The split (and every route) is made again every `replan_period`
+      seconds, when a teammate is lost, or when a vehicle has finished its
+      route while water is left: a lost or slowed vehicle's share goes to
+      the others. Cells near obstacles and enemies held on sonar by the team
+      are left out of the shares; cells a teammate is sweeping along a lane
+      line count as done before the next map exchange.
+    - RUNNING while an uncovered search cell remains; SUCCESS when none
+      remains; FAILURE for a disabled vehicle.
+
+    The split and the routes are made for a whole run at once from what the
+    team shares (map, positions, liveness), so every vehicle computes the
+    same plan; routes are built per vehicle at a replanning only (a short
+    loop over lane segments), the legs are followed for all agents in
+    array operations.
+
+        <PartitionSearch speed="2.0" replan_period="30.0" strip_bias="2.0"/>
+    """
+
+    code = 0
+
+    def __init__(self, setup):
+        n = setup.n_agents
+        self.route = np.full((n, MAX_WAYPOINTS, 2), np.nan)
+        self.length = np.zeros(n, dtype=np.int64)
+        self.waypoint = np.zeros(n, dtype=np.int64)
+        self.from_x = np.zeros(n)
+        self.from_y = np.zeros(n)
+        self._plan = None
+
+    def _state(self, obs, cells):
+        if self._plan is None:
+            S, Vt = obs.n_runs, obs.team_size
+            self._plan = {
+                "owner": np.full((S, cells.count), -1, dtype=np.int64),
+                "weights": np.zeros((S, Vt)),
+                "time": np.full(S, -np.inf),
+                "live": np.zeros((S, Vt), dtype=bool),
+                "blocked": np.zeros((S, cells.count), dtype=bool),
+                "swept": np.zeros((S, cells.count), dtype=bool),
+            }
+            self._edges = obs.y_min + np.arange(cells.rows + 1) * cells.row_height
+        return self._plan
+
+    def tick(self, agents, ctx, ports):
+        obs = ctx.observations
+        cells = _cells(obs)
+        plan = self._state(obs, cells)
+        S, Vt, N = obs.n_runs, obs.team_size, obs.n_agents
+        asking = (agents & obs.alive).reshape(S, Vt).any(axis=1)
+        open_view, open_runs = Search._open(obs, cells, asking)
+        newly = self._block(obs, cells, plan["blocked"], open_view.reshape(S, cells.count))
+        self._sweep(obs, cells, plan["swept"])
+        work = open_view.reshape(S, cells.count) & ~plan["blocked"] & ~plan["swept"]
+        run = obs.agent_run
+        live = agents & obs.alive & open_runs[run]
+        first = np.argmax(agents.reshape(S, Vt), axis=1) + np.arange(S) * Vt     # a ticked agent of each run
+        period = per_agent(ports["replan_period"], N)[first]
+        done = self.waypoint >= self.length
+        idle = (live & done).reshape(S, Vt).any(axis=1) & work.any(axis=1)
+        due = asking & ((obs.time - plan["time"] >= period - 1e-9) | (obs.team_alive != plan["live"]).any(axis=1)
+                        | idle | newly)
+        if due.any():
+            self._replan(obs, cells, plan, np.flatnonzero(due), work, ports)
+        self._follow(obs, live, ports)
+        any_open = open_runs[run]
+        return status(obs.alive & ~any_open, running=obs.alive & any_open)
+
+    def _follow(self, obs, live, ports) -> None:
+        """Line-of-sight guidance along the current leg of each live agent's route."""
+        rows = np.arange(obs.n_agents)
+        for _ in range(2):
+            w = np.minimum(self.waypoint, MAX_WAYPOINTS - 1)
+            bx, by = self.route[rows, w, 0], self.route[rows, w, 1]
+            ax, ay = self.from_x, self.from_y
+            seg = np.maximum(np.hypot(bx - ax, by - ay), 1e-9)
+            ux, uy = (bx - ax) / seg, (by - ay) / seg
+            along = (obs.x - ax) * ux + (obs.y - ay) * uy
+            active = live & (self.waypoint < self.length)
+            arrived = active & ((along >= seg - LEG_ACCEPT) | (distance_to(obs, bx, by) < LEG_ACCEPT))
+            if not arrived.any():
+                break
+            self.from_x[arrived] = bx[arrived]
+            self.from_y[arrived] = by[arrived]
+            self.waypoint[arrived] += 1
+        going = live & (self.waypoint < self.length)
+        aim = np.minimum(np.maximum(along, 0.0) + LOS_AHEAD, seg)
+        tx, ty = ax + aim * ux, ay + aim * uy
+        heading = np.arctan2(ty - obs.y, tx - obs.x)
+        np.copyto(obs.search_goal_x, np.where(going, bx, np.nan), where=live)
+        np.copyto(obs.search_goal_y, np.where(going, by, np.nan), where=live)
+        drive(obs, going, speed=ports["speed"], heading=heading, code=self.code, goal=(bx, by))
+
+    @staticmethod
+    def _block(obs, cells, blocked, open_cells) -> np.ndarray:
+        """Leave out of the shares, for good, the cells near obstacles and enemies the team holds.
+
+        Returns (S,) runs in which an uncovered cell was newly left out (their routes are replanned).
+        """
+        avoid = obs.obstacle_like | (obs.contact_valid & (obs.contact_kind == ENEMY))
+        rows, slots = np.nonzero(avoid & obs.alive[:, None])
+        if not len(rows):
+            return np.zeros(obs.n_runs, dtype=bool)
+        enemy = obs.contact_kind[rows, slots] == ENEMY
+        limit = np.where(enemy, BLOCK_THREAT, obs.contact_radius[rows, slots] + BLOCK_OBSTACLE)
+        inside = np.hypot(cells.x[None, :] - obs.contact_x[rows, slots][:, None],
+                          cells.y[None, :] - obs.contact_y[rows, slots][:, None]) < limit[:, None]
+        before = blocked.copy()
+        np.logical_or.at(blocked, obs.agent_run[rows], inside)
+        return ((blocked & ~before) & open_cells).any(axis=1)
+
+    @staticmethod
+    def _sweep(obs, cells, swept) -> None:
+        """Mark the cells the team's vehicles are sweeping now (on a lane's centre line) as done.
+
+        The shared map lags (it is exchanged every MAP_SHARE_PERIOD s), but
+        every vehicle knows where its teammates are: a cell a vehicle runs
+        through along its lane's centre is swept whole by its swath, so it
+        is nobody's goal any more, even before the next map exchange.
+        """
+        lane = np.minimum(np.maximum(((obs.x - obs.x_min) / cells.lane_width).astype(np.int64), 0), cells.lanes - 1)
+        centred = np.abs(obs.x - cells.lane_x[lane]) <= 0.15 * cells.lane_width
+        along = np.abs(np.sin(obs.yaw)) > 0.9
+        inside = (obs.y >= obs.y_min) & (obs.y <= obs.y_max)
+        rows = np.flatnonzero(obs.alive & centred & along & inside & (obs.speed > 0.5))
+        if len(rows):
+            swept[obs.agent_run[rows], lane[rows] * cells.rows + cells.row_of(obs, obs.y[rows])] = True
+
+    def _replan(self, obs, cells, plan, runs, work, ports) -> None:
+        """A new split of the uncovered cells among the live vehicles of `runs`, and new routes."""
+        Vt = obs.team_size
+        agents = (runs[:, None] * Vt + np.arange(Vt)[None, :])                 # (R, Vt)
+        R = len(runs)
+        # The rest of the lane segment a vehicle is sweeping stays with it (cells ahead on its leg).
+        bonus = np.zeros((R, Vt, cells.count))
+        rows_ = np.arange(obs.n_agents)
+        w = np.minimum(self.waypoint, MAX_WAYPOINTS - 1)
+        sweeping = (self.waypoint < self.length) & (self.waypoint % 2 == 1)
+        bx, by = self.route[rows_, w, 0], self.route[rows_, w, 1]
+        lo, hi = np.minimum(obs.y, by), np.maximum(obs.y, by)
+        ahead = (sweeping[:, None] & (np.abs(cells.x[None, :] - bx[:, None]) < 0.5 * cells.lane_width)
+                 & (cells.y[None, :] >= lo[:, None]) & (cells.y[None, :] <= hi[:, None]))
+        bonus[ahead[agents]] = STICKY
+        bias = per_agent(ports["strip_bias"], obs.n_agents)[agents]
+        owner, weights = coverage_allocation.allocate(
+            work[runs], cells.x, cells.y, obs.team_x[runs], obs.team_y[runs], obs.team_alive[runs],
+            cell_length=cells.row_height, strip_bias=bias, weights=plan["weights"][runs], bonus=bonus)
+        plan["owner"][runs] = owner
+        plan["weights"][runs] = weights
+        plan["time"][runs] = obs.time
+        plan["live"][runs] = obs.team_alive[runs]
+        low, high = obs.y_min + cells.end_margin, obs.y_max - cells.end_margin
+        for r, s in enumerate(runs):
+            for v in range(Vt):
+                a = agents[r, v]
+                own = ((owner[r] == v) & work[s]).reshape(cells.lanes, cells.rows)
+                route = coverage_allocation.plan_route(own, cells.lane_x, self._edges, obs.x[a], obs.y[a],
+                                                       obs.yaw[a], low, high)[:MAX_WAYPOINTS]
+                self.route[a] = np.nan
+                self.route[a, :len(route)] = route
+                self.length[a] = len(route)
+                self.waypoint[a] = 0
+                self.from_x[a], self.from_y[a] = obs.x[a], obs.y[a]

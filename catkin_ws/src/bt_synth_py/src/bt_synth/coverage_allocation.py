@@ -1,0 +1,241 @@
+"""Allocation of the uncovered area among the vehicles of a searching team.
+
+The cooperative search (`bt_synth.leaves.search.PartitionSearch`) splits
+the water still to be searched into one share per live vehicle and lets
+each vehicle sweep its own share. The split is a *balanced power diagram*
+over the uncovered search cells: cell c goes to the live vehicle v that
+minimises
+
+    d_v(c) - w_v,   d_v(c) = sqrt((strip_bias * dx)^2 + dy^2)
+
+(dx, dy from the vehicle to the cell centre), where the weights w_v are
+adjusted until every vehicle's load, its cells' sweep length plus the
+transit to the nearest of them, is about the same. Why this form:
+
+- every cell gets exactly one owner (no two vehicles are sent to the same
+  water), and a cell goes to a vehicle near it, so a vehicle starts
+  sweeping where it is, from any start position;
+- `strip_bias` > 1 stretches the shares north-south, along the search
+  lanes, so a share is a few long lane segments rather than a blob (fewer
+  turns between lanes);
+- the weights equalise finishing times: a vehicle that is far from
+  uncovered water, or was diverted, gets less of it;
+- re-run on the cells still uncovered and the vehicles still alive, it
+  hands a lost vehicle's share to the others, and an early finisher's
+  neighbours give it part of theirs. The weights of the last split are the
+  warm start of the next, and `bonus` (metres off the cost of cells a
+  vehicle is already sweeping) keeps a lane being swept with its sweeper,
+  so a replanning moves the borders, not the vehicles.
+
+The balance is found by moving each weight toward balance (a load above
+the mean lowers it) with its own step, halved whenever its error changes
+sign and grown while it keeps it (each share grows with its own weight, so
+this brackets every weight), keeping the most balanced split seen.
+
+The lawnmower ("Z") baseline gets its fairest start here too:
+`assign_strips` gives each vehicle one strip so that the longest transit
+from the actual start positions is as short as it can be (an assignment
+problem, solved exactly for teams of up to eight).
+
+Everything is vectorised over S independent runs: arrays are
+(S, V) per vehicle, (S, C) per cell. Plain numpy, no ROS: the same code
+serves the rollouts and the executive.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+
+ITERATIONS = 80        # weight updates per allocation
+STEP_START = 1.0       # first weight step, in cell lengths
+STEP_MAX = 8.0         # largest weight step, in cell lengths
+
+
+def allocate(open_cells: np.ndarray, cell_x: np.ndarray, cell_y: np.ndarray, vx: np.ndarray, vy: np.ndarray,
+             live: np.ndarray, *, cell_length: float, strip_bias: float | np.ndarray = 1.0,
+             weights: np.ndarray | None = None, bonus: np.ndarray | None = None,
+             iterations: int = ITERATIONS) -> tuple[np.ndarray, np.ndarray]:
+    """(owner (S, C) int, weights (S, V)): the share of each live vehicle (module docstring).
+
+    open_cells (S, C) bool: the cells to share out; cell_x, cell_y (C,)
+    their centres; vx, vy (S, V) the vehicles' positions; live (S, V)
+    bool: who takes a share; cell_length: the sweep length of one cell (m);
+    strip_bias: scalar or (S, V) stretch of the shares along the lanes;
+    weights (S, V): warm start (zeros if None); bonus (S, V, C): metres
+    taken off vehicle v's cost of cell c. owner is -1 for a cell that is
+    not open or in a run without a live vehicle.
+    """
+    open_cells = np.asarray(open_cells, dtype=bool)
+    live = np.asarray(live, dtype=bool)
+    S, C = open_cells.shape
+    V = live.shape[1]
+    if vx.shape != (S, V) or vy.shape != (S, V):
+        raise ValueError(f"vehicle positions must be (S, V) = ({S}, {V}), got {vx.shape} and {vy.shape}")
+    bias = np.broadcast_to(np.asarray(strip_bias, dtype=float), (S, V))
+    dx = cell_x[None, None, :] - vx[:, :, None]
+    dy = cell_y[None, None, :] - vy[:, :, None]
+    dist = np.sqrt((bias[:, :, None] * dx) ** 2 + dy ** 2)              # (S, V, C)
+    plain = np.hypot(dx, dy)
+    base = dist - (0.0 if bonus is None else bonus)
+    base = np.where(live[:, :, None], base, np.inf)
+    w = np.zeros((S, V)) if weights is None else np.where(live, np.asarray(weights, dtype=float), 0.0)
+    n_open = open_cells.sum(axis=1)                                      # (S,)
+    n_live = live.sum(axis=1)
+    active = (n_open > 0) & (n_live > 0)
+    best_owner = np.full((S, C), -1, dtype=np.int64)
+    best_spread = np.full(S, np.inf)
+    best_w = w.copy()
+    step = np.full((S, V), STEP_START * cell_length)
+    last_sign = np.zeros((S, V))
+    for _ in range(max(1, int(iterations))):
+        owner = np.argmin(base - w[:, :, None], axis=1)                  # (S, C)
+        load = _loads(owner, open_cells, plain, live, cell_length)      # (S, V)
+        mean = np.where(live, load, 0.0).sum(axis=1) / np.maximum(n_live, 1)
+        spread = np.where(live, np.abs(load - mean[:, None]), -np.inf).max(axis=1)
+        better = active & (spread < best_spread)
+        best_spread = np.where(better, spread, best_spread)
+        best_owner[better] = owner[better]
+        best_w[better] = w[better]
+        # Each weight moves toward balance with its own step (a share grows with its weight):
+        # the step shrinks when the error changes sign and grows while it keeps it.
+        sign = np.sign(mean[:, None] - load)
+        step = np.where(sign * last_sign < 0, step * 0.5, np.minimum(step * 1.2, STEP_MAX * cell_length))
+        w = np.where(live, w + sign * step, 0.0)
+        last_sign = sign
+    best_owner = np.where(open_cells & active[:, None], best_owner, -1)
+    return best_owner, best_w
+
+
+def _loads(owner: np.ndarray, open_cells: np.ndarray, dist: np.ndarray, live: np.ndarray,
+           cell_length: float) -> np.ndarray:
+    """(S, V) metres: each live vehicle's open cells x cell_length + the distance to its nearest one."""
+    S, V, C = dist.shape
+    mine = (owner[:, None, :] == np.arange(V)[None, :, None]) & open_cells[:, None, :]   # (S, V, C)
+    count = mine.sum(axis=2)
+    transit = np.where(mine, dist, np.inf).min(axis=2)
+    transit = np.where(count > 0, transit, 0.0)
+    return np.where(live, count * cell_length + transit, 0.0)
+
+
+def shares(owner: np.ndarray, n_vehicles: int) -> np.ndarray:
+    """(S, V) number of cells each vehicle owns."""
+    return (owner[:, None, :] == np.arange(n_vehicles)[None, :, None]).sum(axis=2)
+
+
+# -- the lawnmower baseline's strips -----------------------------------------------------------
+
+EXHAUSTIVE_LIMIT = 8    # teams up to this size get the exact assignment (8! = 40320 orders)
+
+
+def assign_strips(cost: np.ndarray) -> np.ndarray:
+    """(S, V) strip of each vehicle: the assignment minimising the longest, then the total, cost.
+
+    cost (S, V, V): cost[s, v, k] of vehicle v taking strip k (its transit
+    to the strip). This is the lawnmower ("Z") search's fair start: every
+    strip gets one vehicle and the last to arrive arrives as early as
+    possible. Exact (all V! orders) for V <= EXHAUSTIVE_LIMIT; beyond, a
+    greedy bottleneck assignment (cheapest remaining pair first).
+    """
+    cost = np.asarray(cost, dtype=float)
+    S, V, _ = cost.shape
+    if V <= EXHAUSTIVE_LIMIT:
+        orders = np.array(list(_permutations(V)), dtype=np.int64)          # (P, V): vehicle v -> strip
+        picked = cost[:, np.arange(V)[None, :], orders]                     # (S, P, V)
+        worst, total = picked.max(axis=2), picked.sum(axis=2)
+        scale = np.maximum(np.abs(total).max(axis=1, keepdims=True), 1.0) * 4.0
+        key = worst * scale + total
+        return orders[np.argmin(key, axis=1)]
+    out = np.full((S, V), -1, dtype=np.int64)
+    for s in range(S):
+        c = cost[s].copy()
+        for _ in range(V):
+            v, k = np.unravel_index(np.argmin(c), c.shape)
+            out[s, v] = k
+            c[v, :] = np.inf
+            c[:, k] = np.inf
+    return out
+
+
+def _permutations(n: int):
+    return itertools.permutations(range(n))
+
+
+# -- one vehicle's route through its share ------------------------------------------------------
+
+TURN_COST = 60.0        # m per rad of heading change when ordering the segments of a route
+MAX_GAP_ROWS = 1        # runs of a share in one lane this many rows apart are swept as one segment
+
+
+def lane_segments(own: np.ndarray, max_gap: int = MAX_GAP_ROWS) -> list[tuple[int, int, int]]:
+    """(lane, first row, last row) of each run of the share's cells along a lane (own: (lanes, rows) bool).
+
+    Runs separated by at most `max_gap` rows that are not in the share are
+    joined: sweeping through a short gap is cheaper than turning twice.
+    """
+    segments = []
+    for lane in np.flatnonzero(own.any(axis=1)):
+        rows = np.flatnonzero(own[lane])
+        start = prev = int(rows[0])
+        for r in rows[1:]:
+            if r - prev > max_gap + 1:
+                segments.append((int(lane), start, prev))
+                start = int(r)
+            prev = int(r)
+        segments.append((int(lane), start, prev))
+    return segments
+
+
+def plan_route(own: np.ndarray, lane_x: np.ndarray, row_edges: np.ndarray, x: float, y: float, yaw: float,
+               y_low: float, y_high: float) -> np.ndarray:
+    """(W, 2) waypoints sweeping a vehicle's share: entry, exit of each lane segment in turn.
+
+    A segment is swept from the outer edge of its first cell to the outer
+    edge of its last, in one direction (limited to [y_low, y_high], where
+    a vehicle can still turn inside the area). Segments are taken nearest
+    first, from the vehicle's pose: distance to the entry end plus
+    TURN_COST per radian of turn toward it, then the exit becomes the new
+    pose (heading along the lane). Empty share: no waypoint.
+    """
+    segments = lane_segments(np.asarray(own, dtype=bool))
+    if not segments:
+        return np.zeros((0, 2))
+    seg = np.array(segments, dtype=np.int64)
+    sx = lane_x[seg[:, 0]]
+    south = np.clip(row_edges[seg[:, 1]], y_low, y_high)
+    north = np.clip(row_edges[seg[:, 2] + 1], y_low, y_high)
+    px, py, heading = float(x), float(y), float(yaw)
+    points = []
+    # Already on a segment (within half a lane of its line, between its ends): sweep on from here
+    # the way it is heading; the part behind it stays a segment of its own.
+    half = 0.5 * (lane_x[1] - lane_x[0]) if len(lane_x) > 1 else np.inf
+    on = np.flatnonzero((np.abs(sx - px) < half) & (south <= py) & (py <= north))
+    if len(on):
+        k = on[np.argmin(np.abs(sx[on] - px))]
+        up = np.sin(heading) >= 0
+        points += [(sx[k], py), (sx[k], north[k] if up else south[k])]
+        if up:
+            north[k] = py
+        else:
+            south[k] = py
+        px, py = points[-1]
+        heading = np.pi / 2 if up else -np.pi / 2
+        keep = north - south > 0.5 * (row_edges[1] - row_edges[0])
+        sx, south, north = sx[keep], south[keep], north[keep]
+    ends = np.stack([south, north], axis=1)                 # (n, 2): end 0 south, end 1 north
+    left = np.ones(len(sx), dtype=bool)
+    for _ in range(len(sx)):
+        dx = sx[:, None] - px
+        dy = ends - py
+        dist = np.hypot(dx, dy)
+        turn = np.abs(np.angle(np.exp(1j * (np.arctan2(dy, dx) - heading))))
+        cost = np.where(left[:, None], dist + TURN_COST * np.where(dist > 1.0, turn, 0.0), np.inf)
+        k, end = np.unravel_index(np.argmin(cost), cost.shape)
+        entry, exit_ = ends[k, end], ends[k, 1 - end]
+        points.append((sx[k], entry))
+        points.append((sx[k], exit_))
+        left[k] = False
+        px, py = sx[k], exit_
+        heading = np.pi / 2 if exit_ >= entry else -np.pi / 2
+    return np.array(points, dtype=float)

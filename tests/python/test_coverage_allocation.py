@@ -1,0 +1,156 @@
+"""The cooperative search's allocation of the uncovered area, the lawnmower's strip assignment and a
+vehicle's route through its share (bt_synth.coverage_allocation)."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from bt_synth import coverage_allocation as ca
+
+LANES, ROWS = 12, 12                        # a 1200 m x 600 m area in 100 m x 50 m search cells
+LANE_X = 50.0 + 100.0 * np.arange(LANES)
+ROW_EDGES = 50.0 * np.arange(ROWS + 1)
+CELL_X = np.repeat(LANE_X, ROWS)
+CELL_Y = np.tile(25.0 + 50.0 * np.arange(ROWS), LANES)
+
+
+def split(open_cells, vx, vy, live, **kw):
+    return ca.allocate(open_cells, CELL_X, CELL_Y, vx, vy, live, cell_length=50.0, **kw)
+
+
+def random_team(rng, S, V, spread=1.0):
+    vx = rng.uniform(-200.0 * spread, 1200.0 + 200.0 * spread, (S, V))
+    vy = rng.uniform(-100.0 * spread, 600.0 + 100.0 * spread, (S, V))
+    return vx, vy
+
+
+def test_every_open_cell_has_exactly_one_live_owner_and_no_other_cell_has_one():
+    rng = np.random.default_rng(1)
+    S, V = 8, 6
+    open_cells = rng.random((S, LANES * ROWS)) < 0.7
+    live = rng.random((S, V)) < 0.8
+    live[:, 0] = True
+    vx, vy = random_team(rng, S, V)
+    owner, _ = split(open_cells, vx, vy, live)
+    assert np.all((owner >= 0) == open_cells)
+    runs, cells = np.nonzero(open_cells)
+    assert live[runs, owner[runs, cells]].all(), "a disabled vehicle was given cells"
+    # One owner per cell means the shares are disjoint: no two vehicles are sent to the same cells.
+    mine = owner[:, None, :] == np.arange(V)[None, :, None]
+    assert (mine.sum(axis=1) == open_cells).all()
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_shares_are_balanced_from_start_positions_anywhere(seed):
+    """Starts in a corner, in a line, outside the area or scattered: every share is near the mean."""
+    rng = np.random.default_rng(seed)
+    S, V = 4, 6
+    open_cells = np.ones((S, LANES * ROWS), dtype=bool)
+    vx, vy = random_team(rng, S, V, spread=1.0)
+    vx[0], vy[0] = rng.uniform(0, 60, V), rng.uniform(0, 60, V)          # all in the south-west corner
+    vx[1], vy[1] = np.linspace(0, 1200, V), np.full(V, 300.0)           # a line across the middle
+    owner, _ = split(open_cells, vx, vy, np.ones((S, V), dtype=bool), strip_bias=2.0)
+    counts = ca.shares(owner, V)
+    assert counts.sum(axis=1).tolist() == [LANES * ROWS] * S
+    mean = LANES * ROWS / V
+    assert counts.min() >= 0.6 * mean and counts.max() <= 1.4 * mean, counts
+
+
+def test_a_lost_vehicles_share_goes_to_the_others():
+    rng = np.random.default_rng(7)
+    S, V = 3, 6
+    open_cells = rng.random((S, LANES * ROWS)) < 0.8
+    vx, vy = random_team(rng, S, V, spread=0.0)
+    live = np.ones((S, V), dtype=bool)
+    before, weights = split(open_cells, vx, vy, live)
+    lost = 2
+    live[:, lost] = False
+    after, _ = split(open_cells, vx, vy, live, weights=weights)
+    was_its = before == lost
+    assert was_its.any()
+    assert (after[was_its] >= 0).all() and (after != lost).all()
+    assert np.all((after >= 0) == open_cells)
+    # The survivors share its cells out among several of them, not one takes all.
+    for s in range(S):
+        takers = set(after[s][was_its[s]].tolist())
+        assert len(takers) >= 2 or was_its[s].sum() <= 4
+
+
+def test_the_sweep_bonus_keeps_a_lane_with_its_sweeper():
+    S, V = 1, 2
+    open_cells = np.ones((S, LANES * ROWS), dtype=bool)
+    vx, vy = np.array([[590.0, 610.0]]), np.array([[300.0, 300.0]])
+    lane6 = (np.arange(LANES * ROWS) // ROWS) == 6
+    bonus = np.zeros((S, V, LANES * ROWS))
+    bonus[0, 1, lane6] = 150.0
+    owner, _ = split(open_cells, vx, vy, np.ones((S, V), dtype=bool), bonus=bonus)
+    assert (owner[0, lane6] == 1).all()
+
+
+def test_no_open_cell_or_no_live_vehicle_gives_no_owner():
+    S, V = 2, 3
+    open_cells = np.zeros((S, LANES * ROWS), dtype=bool)
+    open_cells[1, :10] = True
+    live = np.array([[True, True, True], [False, False, False]])
+    owner, _ = split(open_cells, np.zeros((S, V)), np.zeros((S, V)), live)
+    assert (owner == -1).all()
+
+
+def test_strip_assignment_minimises_the_longest_then_the_total_transit():
+    rng = np.random.default_rng(3)
+    S, V = 20, 5
+    cost = rng.uniform(0, 1000, (S, V, V))
+    strips = ca.assign_strips(cost)
+    for s in range(S):
+        assert sorted(strips[s].tolist()) == list(range(V))
+        best = min(itertools.permutations(range(V)),
+                   key=lambda p: (max(cost[s, v, p[v]] for v in range(V)), sum(cost[s, v, p[v]] for v in range(V))))
+        got = cost[s, np.arange(V), strips[s]]
+        want = cost[s, np.arange(V), list(best)]
+        assert got.max() == pytest.approx(want.max()) and got.sum() == pytest.approx(want.sum())
+
+
+def test_strip_assignment_of_vehicles_at_their_strip_mouths_is_theirs():
+    V = 6
+    x = 50.0 + 200.0 * np.arange(V)
+    corner = 50.0 + 200.0 * np.arange(V)
+    cost = np.abs(x[None, :, None] - corner[None, None, :]) + 5.0
+    assert ca.assign_strips(cost)[0].tolist() == list(range(V))
+    assert ca.assign_strips(np.repeat(cost, 9 // V + 1, axis=0)[:1, ::-1, :])[0].tolist() == list(range(V))[::-1]
+
+
+def test_greedy_strip_assignment_for_large_teams_is_a_permutation():
+    rng = np.random.default_rng(4)
+    strips = ca.assign_strips(rng.uniform(0, 1, (2, 10, 10)))
+    assert all(sorted(row.tolist()) == list(range(10)) for row in strips)
+
+
+def test_route_sweeps_every_cell_of_the_share_along_lane_lines():
+    rng = np.random.default_rng(5)
+    own = rng.random((LANES, ROWS)) < 0.3
+    route = ca.plan_route(own, LANE_X, ROW_EDGES, 333.0, 222.0, 0.4, 25.0, 575.0)
+    assert len(route) % 2 == 0 and len(route) > 0
+    legs = route.reshape(-1, 2, 2)                               # (legs, entry/exit, x/y)
+    assert np.all(legs[:, 0, 0] == legs[:, 1, 0]), "a sweep leg that is not along a lane"
+    lanes, rows = np.nonzero(own)
+    for lane, row in zip(lanes, rows):
+        on = legs[np.isclose(legs[:, 0, 0], LANE_X[lane])]
+        lo, hi = np.minimum(on[:, 0, 1], on[:, 1, 1]), np.maximum(on[:, 0, 1], on[:, 1, 1])
+        centre = 25.0 + 50.0 * row
+        assert np.any((lo <= max(centre, 25.0) + 1e-9) & (hi >= min(centre, 575.0) - 1e-9)), (lane, row)
+    assert np.all((route[:, 1] >= 25.0) & (route[:, 1] <= 575.0))
+
+
+def test_route_from_inside_a_segment_sweeps_on_the_way_the_vehicle_heads():
+    own = np.zeros((LANES, ROWS), dtype=bool)
+    own[3, :] = True
+    route = ca.plan_route(own, LANE_X, ROW_EDGES, 352.0, 300.0, np.pi / 2, 25.0, 575.0)
+    assert route[0].tolist() == [350.0, 300.0] and route[1].tolist() == [350.0, 575.0]
+    assert route[2:].tolist() == [[350.0, 300.0], [350.0, 25.0]] or route[3, 1] == 25.0
+
+
+def test_empty_share_gives_no_route():
+    assert ca.plan_route(np.zeros((LANES, ROWS), dtype=bool), LANE_X, ROW_EDGES, 0, 0, 0, 25, 575).shape == (0, 2)
