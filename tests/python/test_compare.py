@@ -150,12 +150,13 @@ def test_a_scenario_campaign_rescores_each_best_tree_on_unseen_runs_against_the_
         run_campaign(settings, algorithms=["random"], seeds=[1000], out=tmp_path / "s", jobs=1)
 
 
-def test_an_interrupted_campaign_exits_130_keeps_its_finished_runs_and_resumes(tmp_path):
+def test_ctrl_c_on_a_campaign_exits_130_keeps_its_finished_runs_and_resumes(tmp_path):
+    """Ctrl-C as a terminal sends it: to the whole process group, the Dask workers included."""
     out = tmp_path / "c"
     args = ["compare", "--problem", PROBLEM, "--algorithms", "random", "--seeds", "3", "--budget", "800",
             "--out", str(out), "--jobs", "1"]
     process = subprocess.Popen([sys.executable, "-m", "bt_synth.cli", *args, "--progress"],
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
     seen = b""
     try:
         deadline = time.monotonic() + 120
@@ -167,7 +168,7 @@ def test_an_interrupted_campaign_exits_130_keeps_its_finished_runs_and_resumes(t
                     break
                 seen += chunk
         assert b"1/3 runs" in seen, seen[-1000:]
-        process.send_signal(signal.SIGINT)
+        os.killpg(process.pid, signal.SIGINT)
         _, err = process.communicate(timeout=60)
     finally:
         if process.poll() is None:
@@ -175,7 +176,7 @@ def test_an_interrupted_campaign_exits_130_keeps_its_finished_runs_and_resumes(t
             process.wait()
     err = (seen + err).decode()
     assert process.returncode == 130, err[-2000:]
-    assert "Traceback" not in err and "run the same command again to resume" in err
+    assert "Traceback" not in err and "Error" not in err and "run the same command again to resume" in err
     stored = sorted(p.name for p in (out / "runs").glob("*.json"))
     assert "random-0.json" in stored and len(stored) < 3
     assert not list((out / "runs").glob(".*.tmp"))                 # no half-written run
@@ -188,7 +189,7 @@ def test_a_campaign_runs_the_same_way_on_an_existing_scheduler(resumed, tmp_path
     from distributed import LocalCluster
 
     base = resumed[0]
-    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster:
         settings = make_settings(problem=PROBLEM, budget=40)
         report = run_campaign(settings, algorithms=["random"], seeds=[1], out=tmp_path / "remote",
                               scheduler=cluster.scheduler_address)

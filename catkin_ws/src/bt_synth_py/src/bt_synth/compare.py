@@ -53,6 +53,8 @@ import json
 import logging
 import math
 import os
+import signal
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -396,8 +398,9 @@ def dask_client(*, jobs: int | None, scheduler: str | None) -> Iterator[Any]:
         finally:
             client.close()
         return
-    cluster = LocalCluster(n_workers=jobs or os.cpu_count() or 1, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=logging.ERROR)
+    with _workers_deaf_to_ctrl_c():
+        cluster = LocalCluster(n_workers=jobs or os.cpu_count() or 1, threads_per_worker=1, processes=True,
+                               dashboard_address=":0", silence_logs=logging.ERROR)   # any free port: no clash
     try:
         client = Client(cluster)
         try:
@@ -406,6 +409,24 @@ def dask_client(*, jobs: int | None, scheduler: str | None) -> Iterator[Any]:
             client.close()
     finally:
         cluster.close()
+
+
+@contextlib.contextmanager
+def _workers_deaf_to_ctrl_c() -> Iterator[None]:
+    """Start worker processes with SIGINT ignored (inherited through exec).
+
+    Ctrl-C in a terminal goes to the whole process group: without this every
+    worker would die with its own traceback. The campaign process alone
+    handles the interrupt, cancels the tasks and shuts the workers down.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def run_campaign(settings: CampaignSettings, *, algorithms: Sequence[str], seeds: Sequence[int], out: Path,
