@@ -9,7 +9,7 @@ a problem in their files.
     bt-synth analyze TREE.xml --library LIB [--json]
     bt-synth evaluate TREE.xml --scenario S --runs N --seed K [--json]   f = M_r + T_r + S_r in a scenario
     bt-synth synth --scenario S --algorithm A --budget N --seed K -o OUT.xml | --out DIR
-                   [--target-income X] [--progress] [--json]                       design a tree
+                   [--target-income X] [--progress] [--jobs J | --scheduler ADDR] [--json]                       design a tree
     bt-synth compare --scenario S | --problem decision:SEED --algorithms all --seeds 10 --budget N --out DIR
                    [--jobs J] [--scheduler ADDRESS] [--runs R] [--unseen-runs 16]   a campaign on Dask
 
@@ -228,6 +228,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                    help="progress bar on stderr (default: when stderr is a terminal)")
     p.add_argument("--json", action="store_true", help="print JSON instead of text")
+    p.add_argument("--jobs", type=_positive_int, default=None, metavar="J",
+                   help="worker processes for the fitness (default: every core; 1: no workers)")
+    p.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                   help="evaluate on the workers of this Dask scheduler (tcp://host:port) instead")
     p.set_defaults(func=_cmd_synth)
 
     p = sub.add_parser("compare", help="a campaign: algorithms x seeds on a scenario or decision problem, on Dask")

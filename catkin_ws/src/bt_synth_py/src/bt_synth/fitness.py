@@ -203,15 +203,19 @@ class FitnessEvaluator:
             else:
                 waiting[key] = [i]
         keys = list(waiting)
-        fresh = self._evaluate_all([trees[waiting[key][0]] for key in keys])
+        fresh = self.compute([trees[waiting[key][0]] for key in keys])
         for key, fitness in zip(keys, fresh):
             self._cache[key] = fitness
             for i in waiting[key]:
                 results[i] = fitness
         return results
 
-    def _evaluate_all(self, trees: list[BehaviorTree]) -> list[Fitness]:
-        """Fitness of distinct trees, not cached or counted as evaluations (rollouts are counted)."""
+    def compute(self, trees: list[BehaviorTree]) -> list[Fitness]:
+        """The fitness of each tree, computed afresh: neither cached nor counted as an evaluation.
+
+        What `evaluate_many` calls for the trees it has to work out (rollouts
+        are counted); `bt_synth.parallel` runs it on worker processes.
+        """
         mission = self.mission
         out: list[Fitness | None] = [None] * len(trees)
         simulate: list[tuple[int, float, tuple[str, ...], bool, float]] = []
@@ -269,7 +273,7 @@ class FitnessEvaluator:
         if self._manual is None:
             tree = read_tree_file(self.mission.manual_tree, self.library.catalogue)
             key = tree.canonical()
-            self._manual = self._cache.get(key) or self._evaluate_all([tree])[0]
+            self._manual = self._cache.get(key) or self.compute([tree])[0]
             self._cache.setdefault(key, self._manual)
         return self._manual
 

@@ -92,6 +92,7 @@ class SearchCells:
         self.count = self.lanes * self.rows
         self.end_margin = END_MARGIN * swath
         self._pool_rows = None
+        self._blocks = None       # (map rows, map columns) per search cell when they tile the map exactly
 
     def fractions(self, obs, runs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """((S, cells) covered fraction of each search cell per run as last shared, runs refreshed now).
@@ -120,13 +121,18 @@ class SearchCells:
             frac[which] = 0.0
         else:
             covered = cov[which] > 0
-            ny, nx = covered.shape[1], covered.shape[2]
+            n, ny, nx = covered.shape
             if self._pool_rows is None:
                 self._pooling(obs, ny, nx)
-            # Covered map cells summed per search cell: (rows x ny) @ covered (ny x nx) @ (nx x lanes)
-            # per run, with 0/1 pooling matrices (the fastest way numpy has to do it).
-            counts = self._pool_rows @ covered.view(np.uint8).astype(np.float32) @ self._pool_lanes
-            frac[which] = counts.transpose(0, 2, 1).reshape(len(which), self.count) / self._cells_per
+            if self._blocks is not None:
+                # Search cells tile the map in whole blocks of map cells: a sum over each block.
+                a, b = self._blocks
+                counts = covered.reshape(n, self.rows, a, self.lanes, b).sum(axis=(2, 4))   # (n, rows, lanes)
+            else:
+                # Covered map cells summed per search cell: (rows x ny) @ covered (ny x nx) @ (nx x lanes)
+                # per run, with 0/1 pooling matrices. Both ways count exactly, so they agree to the bit.
+                counts = self._pool_rows @ covered.view(np.uint8).astype(np.float32) @ self._pool_lanes
+            frac[which] = counts.transpose(0, 2, 1).reshape(n, self.count) / self._cells_per
         times[which] = now
         return frac, which
 
@@ -140,6 +146,10 @@ class SearchCells:
         self._pool_lanes = (lane[:, None] == np.arange(self.lanes)[None, :]).astype(np.float32)  # (nx, lanes)
         per = self._pool_lanes.sum(axis=0)[:, None] * self._pool_rows.sum(axis=1)[None, :]      # (lanes, rows)
         self._cells_per = np.maximum(per.reshape(self.count), 1.0)
+        a, b = ny // self.rows, nx // self.lanes
+        regular = (a * self.rows == ny and b * self.lanes == nx
+                   and np.array_equal(row, np.arange(ny) // max(a, 1)) and np.array_equal(lane, np.arange(nx) // max(b, 1)))
+        self._blocks = (a, b) if regular and a > 0 and b > 0 else None
 
     def row_of(self, obs, y) -> np.ndarray:
         return np.minimum(np.maximum(((y - obs.y_min) / self.row_height).astype(np.int64), 0), self.rows - 1)

@@ -145,14 +145,18 @@ def synth_scenario(scenario: str, *, output: Path | str | None = None, out_dir: 
                    algorithm: str = "mcts-qpso", budget: int, seed: int = 0, library: Path | str | None = None,
                    runs: int | None = None, horizon: float | None = None, rollout_seed: int | None = None,
                    settings: SearchSettings | None = None, target_income: float | None = None,
-                   on_record: Callable[[RecordPoint], None] | None = None) -> SynthReport:
+                   on_record: Callable[[RecordPoint], None] | None = None, jobs: int | None = 1,
+                   scheduler: str | None = None) -> SynthReport:
     """Run the search for a scenario and write the best tree (see the module docstring).
 
     The tree goes to `output` and/or `out_dir`/tree.xml (at least one is
-    needed); `out_dir` is made if its parent exists.
+    needed); `out_dir` is made if its parent exists. `jobs` worker
+    processes evaluate the search's batches (None: every core; 1: in this
+    process), or the workers of the Dask `scheduler` at that address
+    (`bt_synth.parallel`); the tree found is the same either way.
     """
-    from bt_synth.fitness import FitnessEvaluator
     from bt_synth.library import load_library
+    from bt_synth.parallel import EvaluatorSpec, make_evaluator
     from bt_synth.scenario import load_scenario, resolve_scenario
 
     if algorithm not in ALGORITHMS:
@@ -167,12 +171,31 @@ def synth_scenario(scenario: str, *, output: Path | str | None = None, out_dir: 
         raise InputError(f"the target income must be a finite number, got {target_income}")
     if output is None and out_dir is None:
         raise InputError("say where to write the tree: an output file (-o) or an output directory (--out)")
+    if jobs is not None and jobs < 1:
+        raise InputError(f"jobs must be at least 1, got {jobs}")
     check_destinations(output, out_dir)
-    loaded = load_scenario(resolve_scenario(scenario))
+    scenario_path = resolve_scenario(scenario)
+    loaded = load_scenario(scenario_path)
     mission = loaded.require_mission()
-    lib = load_library(Path(library)) if library is not None else load_library(mission.library)
+    library_path = Path(library) if library is not None else mission.library
+    lib = load_library(library_path)
     rollout_seed = seed if rollout_seed is None else rollout_seed
-    evaluator = FitnessEvaluator(loaded, runs=runs, seed=rollout_seed, library=lib, time_budget=horizon)
+    spec = EvaluatorSpec(scenario=str(scenario_path), library=str(library_path), runs=runs, seed=rollout_seed,
+                         time_budget=horizon)
+    evaluator = make_evaluator(spec, jobs=jobs, scheduler=scheduler)
+    try:
+        return _search_and_write(evaluator, lib, loaded, output=output, out_dir=out_dir, algorithm=algorithm,
+                                 budget=budget, seed=seed, rollout_seed=rollout_seed, settings=settings,
+                                 target_income=target_income, on_record=on_record)
+    finally:
+        close = getattr(evaluator, "close", None)
+        if close is not None:
+            close()
+
+
+def _search_and_write(evaluator, lib, loaded, *, output, out_dir, algorithm, budget, seed, rollout_seed, settings,
+                      target_income, on_record) -> SynthReport:
+    mission = loaded.require_mission()
     objective = ScenarioObjective(evaluator)
     if target_income is not None and objective.income_note:
         raise InputError(f"--target-income needs a normalised income, and there is none here: {objective.income_note}")

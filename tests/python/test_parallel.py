@@ -1,0 +1,59 @@
+"""Fitness on Dask workers: the same numbers and the same designed tree whatever the number of workers."""
+
+from __future__ import annotations
+
+import math
+
+from bt_synth import paths
+from bt_synth.fitness import FitnessEvaluator
+from bt_synth.groot import read_tree_file
+from bt_synth.parallel import EvaluatorSpec, ParallelEvaluator, make_evaluator
+from bt_synth.scenario import load_scenario
+from bt_synth.search.synth import synth_scenario
+from bt_synth.tree import BehaviorTree
+
+SCENARIO = paths.SCENARIOS_DIR / "adversarial.yaml"
+
+
+def variants(tree: BehaviorTree, count: int) -> list[BehaviorTree]:
+    def speed(node, value):
+        if "speed" in node.port_map and not node.port("speed").startswith("{"):
+            node = node.with_ports({**node.port_map, "speed": value})
+        return node.with_children(tuple(speed(c, value) for c in node.children)) if node.children else node
+    return [BehaviorTree(main=tree.main, trees=tuple((tid, speed(root, f"{2.0 - 0.1 * k:.1f}"))
+                                                     for tid, root in tree.trees)) for k in range(count)]
+
+
+def test_workers_give_what_the_evaluator_gives_in_process_in_order_with_the_same_counts():
+    spec = EvaluatorSpec(scenario=str(SCENARIO), runs=2, seed=4, time_budget=40.0)
+    local = spec.build()
+    manual = read_tree_file(local.mission.manual_tree, local.library.catalogue)
+    trees = variants(manual, 5) + [manual, variants(manual, 2)[1]]
+    expected = local.evaluate_many(trees)
+    with ParallelEvaluator(spec, jobs=2, processes=False) as pooled:
+        assert pooled.workers == 2
+        got = pooled.evaluate_many(trees)
+        assert pooled.stats() == local.stats()
+        assert pooled.manual().f == local.manual().f
+    for a, b in zip(expected, got):
+        assert (a.f, a.T_r, a.unsafe_runs, a.metrics) == (b.f, b.T_r, b.unsafe_runs, b.metrics)
+        assert a.M_r == b.M_r or (math.isnan(a.M_r) and math.isnan(b.M_r))
+
+
+def test_one_job_evaluates_in_this_process():
+    spec = EvaluatorSpec(scenario=str(SCENARIO), runs=1)
+    evaluator = make_evaluator(spec, jobs=1)
+    assert type(evaluator) is FitnessEvaluator and evaluator.runs == 1
+    assert evaluator.scenario.name == load_scenario(SCENARIO).name
+
+
+def test_the_same_seed_designs_the_same_tree_with_one_worker_process_or_two(tmp_path):
+    reports = []
+    for jobs in (1, 2):
+        out = tmp_path / f"jobs{jobs}.xml"
+        reports.append((out, synth_scenario("coop_search", output=out, algorithm="random", budget=8, seed=3,
+                                            runs=2, horizon=30.0, jobs=jobs)))
+    (one, a), (two, b) = reports
+    assert one.read_bytes() == two.read_bytes()
+    assert [(p.evaluations, p.best_f, p.f) for p in a.result.record] == \
+        [(p.evaluations, p.best_f, p.f) for p in b.result.record]
