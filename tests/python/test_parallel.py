@@ -57,3 +57,23 @@ def test_the_same_seed_designs_the_same_tree_with_one_worker_process_or_two(tmp_
     assert one.read_bytes() == two.read_bytes()
     assert [(p.evaluations, p.best_f, p.f) for p in a.result.record] == \
         [(p.evaluations, p.best_f, p.f) for p in b.result.record]
+
+
+def test_the_command_line_passes_jobs_to_the_workers(tmp_path, capsys, monkeypatch):
+    import bt_synth.parallel as parallel
+    from bt_synth.cli import main
+
+    made = []
+    real = parallel.make_evaluator
+    monkeypatch.setattr(parallel, "make_evaluator",
+                        lambda spec, jobs=None, scheduler=None: made.append((jobs, scheduler)) or real(
+                            spec, jobs=jobs, scheduler=scheduler))
+    outputs = []
+    for jobs in ("1", "2"):
+        out = tmp_path / f"cli{jobs}.xml"
+        assert main(["synth", "--scenario", "coop_search", "--runs", "1", "--horizon", "20", "--budget", "3",
+                     "--algorithm", "random", "--jobs", jobs, "-o", str(out)]) == 0
+        outputs.append(out.read_bytes())
+    capsys.readouterr()
+    assert made == [(1, None), (2, None)]
+    assert outputs[0] == outputs[1]

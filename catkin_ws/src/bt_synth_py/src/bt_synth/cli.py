@@ -95,7 +95,8 @@ def _cmd_synth(args: argparse.Namespace) -> int:
             report = synth_scenario(args.scenario, output=args.output, out_dir=args.out, algorithm=args.algorithm,
                                     budget=args.budget, seed=args.seed, library=args.library, runs=args.runs,
                                     horizon=args.horizon, rollout_seed=args.rollout_seed,
-                                    target_income=args.target_income, on_record=progress)
+                                    target_income=args.target_income, on_record=progress,
+                                    jobs=args.jobs, scheduler=args.scheduler)
         except SynthInterrupted as stop:
             report, status = stop.report, INTERRUPTED
     if args.json:

@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import logging
 import os
+import signal
 import threading
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -106,8 +107,21 @@ class ParallelEvaluator(FitnessEvaluator):
                 jobs = os.cpu_count() or 1
             if jobs < 1:
                 raise ValueError(f"jobs must be at least 1, got {jobs}")
-            self._cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=processes,
-                                         dashboard_address=None, silence_logs=logging.ERROR)
+            # Workers start with SIGINT ignored (they inherit it): a Ctrl-C reaches this process
+            # only, which stops the search and then the cluster, rather than killing workers
+            # under a search that would wait for them to come back.
+            quiet = threading.current_thread() is threading.main_thread()
+            previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if quiet else None
+            try:
+                # On this machine only, with the scheduler's HTTP routes on a free port (not 8787,
+                # which another cluster may hold); no dashboard.
+                where = {"host": "127.0.0.1"} if processes else {}
+                self._cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=processes,
+                                             dashboard_address=None, silence_logs=logging.ERROR,
+                                             scheduler_kwargs={"dashboard_address": "127.0.0.1:0"}, **where)
+            finally:
+                if previous is not None:
+                    signal.signal(signal.SIGINT, previous)
             self.client = Client(self._cluster)
         self.workers = max(1, len(self.client.scheduler_info().get("workers", {})))
 
@@ -123,7 +137,28 @@ class ParallelEvaluator(FitnessEvaluator):
             chunks.append(trees[start:stop])
             start = stop
         futures = [self.client.submit(compute_on_worker, self.spec, chunk, pure=False) for chunk in chunks]
-        results = [fitness for part in self.client.gather(futures) for fitness in part]
+        # Wait here rather than inside the client's gather: a Ctrl-C then interrupts this wait,
+        # the batch is cancelled on the workers and the client is left in order.
+        pending = len(futures)
+        all_done = threading.Event()
+        lock = threading.Lock()
+
+        def one_done(_future) -> None:
+            nonlocal pending
+            with lock:
+                pending -= 1
+                if pending == 0:
+                    all_done.set()
+
+        for future in futures:
+            future.add_done_callback(one_done)
+        try:
+            all_done.wait()
+        except BaseException:
+            self.client.cancel(futures)
+            raise
+        parts = self.client.gather(futures)
+        results = [fitness for part in parts for fitness in part]
         self.rollouts += sum(1 for fitness in results if fitness.simulated)
         return results
 
