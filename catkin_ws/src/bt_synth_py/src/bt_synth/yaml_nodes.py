@@ -61,14 +61,30 @@ def mapping_value(node: yaml.Node, key: str) -> yaml.Node | None:
 def compose_limited(text: str, name: str | None = None) -> yaml.Node | None:
     """`yaml.compose(text)` with the limits above; a limit crossed raises InputError(name, line).
 
-    YAML syntax errors propagate as PyYAML's MarkedYAMLError, as from yaml.compose.
+    libyaml's parser (PyYAML's C loader) does the work where PyYAML has it, a
+    hundred times faster than the pure-Python one; a file it refuses is read
+    again by the pure-Python loader, so that YAML syntax errors propagate as
+    the same MarkedYAMLError (same message, same mark) wherever PyYAML runs.
     """
     if len(text) > MAX_YAML_CHARACTERS:
         raise InputError(f"the file is larger than {MAX_YAML_CHARACTERS >> 20} MiB", name)
+    fast = getattr(yaml, "CSafeLoader", None)
+    if fast is not None:
+        try:
+            _check_events(text, name, fast)
+            return yaml.compose(text, Loader=fast)
+        except yaml.YAMLError:
+            pass
+    _check_events(text, name, yaml.SafeLoader)
+    return yaml.compose(text, Loader=yaml.SafeLoader)
+
+
+def _check_events(text: str, name: str | None, loader) -> None:
+    """Walk the event stream (iterative) and refuse excess nesting or alias expansion."""
     sizes: dict[str, int] = {}        # anchor -> nodes its subtree holds
     stack: list[list] = []            # open collections: [anchor, nodes so far]
     total = 0
-    for event in yaml.parse(text, Loader=yaml.SafeLoader):
+    for event in yaml.parse(text, Loader=loader):
         if isinstance(event, (yaml.MappingStartEvent, yaml.SequenceStartEvent)):
             if len(stack) >= MAX_YAML_DEPTH:
                 raise InputError(f"nesting deeper than {MAX_YAML_DEPTH} levels", name,
@@ -86,14 +102,15 @@ def compose_limited(text: str, name: str | None = None) -> yaml.Node | None:
             added = 1
             if event.anchor is not None:
                 sizes[event.anchor] = 1
+            if stack:
+                stack[-1][1] += 1
         elif isinstance(event, yaml.AliasEvent):
             added = sizes.get(event.anchor, 1)
+            if stack:
+                stack[-1][1] += added
         else:
             continue
-        if stack and not isinstance(event, (yaml.MappingStartEvent, yaml.SequenceStartEvent)):
-            stack[-1][1] += added
         total += added
         if total > MAX_YAML_NODES:
             raise InputError(f"the file stands for more than {MAX_YAML_NODES:,} values once its aliases are "
                              "expanded", name, event.start_mark.line + 1)
-    return yaml.compose(text, Loader=yaml.SafeLoader)
