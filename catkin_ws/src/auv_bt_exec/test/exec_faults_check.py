@@ -21,6 +21,9 @@ faults in turn, each followed by a check that the mission goes on:
 4. the blue executive killed (SIGKILL) and started again: blue commands
    resume.
 
+A bag recorded across the simulator restart (rosbag record, the clock
+jumping back in it) passes `rosbag check`.
+
 The checker measures in wall time: its own rospy sim-time clock jumps back
 with the simulator's.
 """
@@ -28,6 +31,7 @@ import math
 import os
 import signal
 import subprocess
+import tempfile
 import threading
 import time
 import unittest
@@ -227,6 +231,23 @@ class FaultCheck(unittest.TestCase):
         self.assertTrue(all(math.isfinite(d) and d <= MAX_DEPTH + 1e-6 for d in depths), max(depths))
 
     def check_simulator_restart(self):
+        bag_dir = tempfile.TemporaryDirectory(prefix="exec_faults_bag_")
+        bag = os.path.join(bag_dir.name, "restart.bag")
+        recorder = subprocess.Popen(["rosbag", "record", "-O", bag, "/clock", "/fleet/state", "/red_0/odom",
+                                     "/red_0/cmd", "/red_0/bt/status", "__name:=exec_faults_recorder"],
+                                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+        time.sleep(2.0)
+        try:
+            self.kill_and_check_restart()
+        finally:
+            os.killpg(recorder.pid, signal.SIGINT)
+            recorder.wait(timeout=20)
+        checked = subprocess.run(["rosbag", "check", bag], capture_output=True, text=True, timeout=60)
+        self.assertEqual(checked.returncode, 0, checked.stdout + checked.stderr)
+        self.assertIn("does not need any migrations", checked.stdout)
+        bag_dir.cleanup()
+
+    def kill_and_check_restart(self):
         pid = node_pid("/fleet_sim")
         with self.lock:
             last_stamp = self.odom["red_0"][-1][1]
