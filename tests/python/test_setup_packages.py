@@ -102,23 +102,35 @@ def certain_packages() -> frozenset[str]:
     return frozenset(seen)
 
 
-def dpkg_owners(path: str) -> set[str]:
-    """Packages owning a file (its path as given or resolved, with or without the /usr merge)."""
+def _path_variants(path: str) -> set[str]:
+    """A file's path as given and resolved, with and without the /usr merge (dpkg knows one of them)."""
     candidates = {path, os.path.realpath(path)}
     for c in list(candidates):
-        if c.startswith("/usr/"):
-            candidates.add(c[4:])
-        else:
-            candidates.add("/usr" + c)
-    owners: set[str] = set()
-    for c in sorted(candidates):
-        done = subprocess.run(["dpkg", "-S", c], capture_output=True, text=True)
-        if done.returncode == 0:
-            for line in done.stdout.splitlines():
-                pkgs, _, owned = line.rpartition(": ")
-                if owned == c:
-                    owners.update(p.strip().split(":")[0] for p in pkgs.split(","))
-    return owners
+        candidates.add(c[4:] if c.startswith("/usr/") else "/usr" + c)
+    return candidates
+
+
+_OWNERS: dict[str, set[str]] = {}
+
+
+def prefetch_owners(paths) -> None:
+    """Ask dpkg once for the owners of many files (one `dpkg -S` call instead of one per file)."""
+    wanted = sorted({v for p in paths for v in _path_variants(p)} - _OWNERS.keys())
+    if not wanted:
+        return
+    done = subprocess.run(["dpkg", "-S", *wanted], capture_output=True, text=True)
+    for c in wanted:
+        _OWNERS.setdefault(c, set())
+    for line in done.stdout.splitlines():
+        pkgs, _, owned = line.rpartition(": ")
+        if owned in _OWNERS:
+            _OWNERS[owned].update(p.strip().split(":")[0] for p in pkgs.split(","))
+
+
+def dpkg_owners(path: str) -> set[str]:
+    """Packages owning a file (under any of its path variants)."""
+    prefetch_owners([path])
+    return set().union(*(_OWNERS[c] for c in _path_variants(path)))
 
 
 # --------------------------------------------------------------------------- what the repo calls
@@ -521,7 +533,9 @@ def test_every_command_the_repository_calls_is_installed_by_setup():
     certain = certain_packages()
     skip = shell_builtins() | shell_functions()
     problems = []
-    for word, where in sorted(repo_commands().items()):
+    calls = repo_commands()
+    prefetch_owners(p for p in map(resolve_command, calls) if p and not provided_by_setup(p))
+    for word, where in sorted(calls.items()):
         if word in skip or word.startswith(("$", "\"$")) or "$" in word and "/" not in word:
             continue
         path = resolve_command(word)
@@ -563,6 +577,7 @@ def test_every_module_the_repository_imports_is_installed_by_setup():
     from importlib import metadata
 
     distributions_of = metadata.packages_distributions()
+    prefetch_owners(w for w in where_found.values() if w and not w.startswith("error") and not provided_by_setup(w))
     problems = []
     for name, where in sorted(where_found.items()):
         users = ", ".join(sorted(imports[name]))
