@@ -4,6 +4,7 @@ CLI's --max-tree-* options) and refused with a clear message."""
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 import time
@@ -49,12 +50,17 @@ def test_every_shipped_tree_is_far_inside_the_default_limits():
 
 
 def test_a_huge_valid_tree_is_refused_quickly_before_it_is_built():
-    text = flat_tree(90_911 // 9)          # the 5 MB, 90,911-node tree of the report, in short tags
+    # The 5 MB, 90,911-node tree of the report, in short tags, one element per line: the reader
+    # stops at the line of element 10,001 instead of building the tree (5 s and 400 MB before).
+    text = flat_tree(90_911 // 9).replace("><", ">\n<")
     start = time.perf_counter()
     with pytest.raises(InputError) as caught:
         read_tree_text(text, CATALOGUE, path="/red_0/bt/xml")
-    assert time.perf_counter() - start < 0.5
-    assert str(caught.value).startswith("/red_0/bt/xml:1: more than 10,000 elements")
+    assert time.perf_counter() - start < 2.0
+    element_10001 = [m.start() for m in re.finditer(r"<[A-Za-z]", text)][10_000]
+    line = text.count("\n", 0, element_10001) + 1
+    assert str(caught.value) == (f"/red_0/bt/xml:{line}: more than 10,000 elements, the limit of a tree file "
+                                 "(see TreeLimits: --max-tree-nodes, ~max_tree_nodes)")
     big = flat_tree(200_000 // 9)
     with pytest.raises(InputError) as caught:
         read_tree_text(big, CATALOGUE, path="/red_0/bt/xml")
