@@ -26,7 +26,7 @@ charged to the input after the last one answered, the worker is replaced
 and the run goes on. Findings are written to --keep as files named after
 their format and number.
 
-    scripts/fuzz.py --count 40000                  # per format, seed 1
+    scripts/fuzz.py --count 34000 --parallel --nice 10   # per format, seed 1: the long run
     scripts/fuzz.py --formats scenario --count 1000 --seed 7 --keep /tmp/findings
 
 Prints progress every --progress inputs, the counts per format and outcome,
@@ -49,6 +49,7 @@ import sys
 import tempfile
 import time
 from collections import Counter
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 TOP = Path(__file__).resolve().parents[1]
@@ -335,6 +336,14 @@ def _finding(fmt: str, seed: int, index: int, outcome: str, detail: str, keep: P
     return found
 
 
+def _write_report(path: Path | None, report: dict) -> None:
+    """The counts and findings so far, written atomically (after each format)."""
+    if path is not None:
+        tmp = path.with_suffix(path.suffix + ".tmp")
+        tmp.write_text(json.dumps(report, indent=2))
+        tmp.replace(path)
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if argv and argv[0] == "--worker":
@@ -351,6 +360,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--progress", type=int, default=5000, help="print progress every N inputs (0: never)")
     parser.add_argument("--nice", type=int, default=0, help="niceness of the workers")
     parser.add_argument("--json", type=Path, default=None, help="write the counts and findings here")
+    parser.add_argument("--parallel", action="store_true", help="fuzz the formats at the same time")
     args = parser.parse_args(argv)
     formats = [f.strip() for f in args.formats.split(",") if f.strip()]
     unknown = [f for f in formats if f not in FORMATS]
@@ -358,23 +368,28 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"unknown formats {unknown}" if unknown else "--count must be >= 1")
     report: dict = {"seed": args.seed, "start": args.start, "count": args.count, "formats": {}, "findings": []}
     began = time.monotonic()
+
+    def one(fmt: str) -> None:
+        t0 = time.monotonic()
+        counts, findings = run(fmt, seed=args.seed, count=args.count, start=args.start, timeout=args.timeout,
+                               keep=args.keep, progress=args.progress, nice=args.nice)
+        report["formats"][fmt] = dict(counts) | {"seconds": round(time.monotonic() - t0, 1)}
+        report["findings"] += findings
+        print(f"{fmt}: " + ", ".join(f"{k} {counts[k]}" for k in (*GOOD, *FINDINGS)) +
+              f" ({time.monotonic() - t0:.0f} s)", flush=True)
+        _write_report(args.json, report)
+
     try:
-        for fmt in formats:
-            t0 = time.monotonic()
-            counts, findings = run(fmt, seed=args.seed, count=args.count, start=args.start, timeout=args.timeout,
-                                   keep=args.keep, progress=args.progress, nice=args.nice)
-            report["formats"][fmt] = dict(counts) | {"seconds": round(time.monotonic() - t0, 1)}
-            report["findings"] += findings
-            print(f"{fmt}: " + ", ".join(f"{k} {counts[k]}" for k in (*GOOD, *FINDINGS)) +
-                  f" ({time.monotonic() - t0:.0f} s)", flush=True)
+        if args.parallel:
+            with ThreadPoolExecutor(max_workers=len(formats)) as pool:
+                for future in [pool.submit(one, fmt) for fmt in formats]:
+                    future.result()
+        else:
+            for fmt in formats:
+                one(fmt)
     except KeyboardInterrupt:
         print("fuzz: interrupted; counts of the finished formats above", file=sys.stderr)
         return 130
-    finally:
-        if args.json is not None:
-            tmp = args.json.with_suffix(args.json.suffix + ".tmp")
-            tmp.write_text(json.dumps(report, indent=2))
-            tmp.replace(args.json)
     total = sum(sum(v for k, v in c.items() if k != "seconds") for c in report["formats"].values())
     print(f"fuzz: {total} inputs in {time.monotonic() - began:.0f} s, {len(report['findings'])} findings")
     for f in report["findings"][:50]:
