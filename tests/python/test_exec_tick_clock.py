@@ -25,10 +25,10 @@ def drive(clock, samples):
     return [sim for sim, wall in samples if clock.poll(sim, wall).tick]
 
 
-def test_ticks_every_period_of_sim_time_from_the_first_clock():
+def test_ticks_every_period_of_sim_time_from_one_period_after_the_first_clock():
     clock = TickClock(1.0)
     samples = [(0.0, 0.0)] + [(0.1 * k, 0.02 * k) for k in range(1, 40)]
-    assert drive(clock, samples) == pytest.approx([0.1, 1.1, 2.1, 3.1])
+    assert drive(clock, samples) == pytest.approx([1.1, 2.1, 3.1])
 
 
 def test_no_tick_before_the_clock_starts():
@@ -38,18 +38,19 @@ def test_no_tick_before_the_clock_starts():
 
 def test_an_overrun_skips_the_missed_ticks_instead_of_bursting():
     clock = TickClock(1.0)
-    assert clock.poll(1.0, 0.0).tick
-    late = clock.poll(4.5, 0.1)          # the tick due at 2.0 comes at 4.5
+    assert not clock.poll(0.25, 0.0).tick   # first clock: the first tick is due at 1.25
+    assert clock.poll(1.25, 0.0).tick
+    late = clock.poll(4.5, 0.1)             # the tick due at 2.25 comes at 4.5: 3.25 and 4.25 are skipped
     assert late.tick and late.skipped == 2
-    assert not clock.poll(4.9, 0.2).tick
-    assert clock.poll(5.0, 0.3).tick
+    assert not clock.poll(5.0, 0.2).tick
+    assert clock.poll(5.25, 0.3).tick
 
 
 def test_a_clock_jumping_back_is_reported_once_and_restarts_the_schedule():
     clock = TickClock(1.0)
     drive(clock, [(100.0 + 0.1 * k, 0.01 * k) for k in range(30)])
     jump = clock.poll(0.05, 1.0)
-    assert jump.jumped_back == pytest.approx(102.85) and jump.tick       # first tick of the new run at once
+    assert jump.jumped_back == pytest.approx(102.85) and not jump.tick   # the new run's first tick: a period on
     polls = [clock.poll(0.05 + 0.1 * k, 1.0 + 0.01 * k) for k in range(1, 25)]
     assert not any(p.jumped_back for p in polls)
     assert [round(0.05 + 0.1 * (k + 1), 2) for k, p in enumerate(polls) if p.tick] == [1.05, 2.05]

@@ -10,12 +10,13 @@ simulator publishes. Two faults of the simulator show up only in that clock:
   in sim time (the stale-odometry stop among them) ever fires.
 
 `TickClock` is the ROS-free schedule the node polls with (sim time, wall
-time) pairs. It says when a tick is due (every `period` of sim time; a tick
-that overran skips the ticks it missed instead of bursting), when the clock
-went backwards (the node then forgets its readings and restarts the tree, so
-no timer, odometry stamp or leaf memory of the old run leaks into the new
-one; the first tick follows at once, and the vehicles are ticked again as
-soon as their odometry arrives), and when the clock has not moved for
+time) pairs. It says when a tick is due (every `period` of sim time, the first one
+period after the first clock, as rospy's Timer; a tick that overran skips
+the ticks it missed instead of bursting), when the clock went backwards
+(the node then forgets its readings and restarts the tree, so no timer,
+odometry stamp or leaf memory of the old run leaks into the new one; the
+schedule starts again one period after the new clock, by which time the new
+simulator's odometry is in), and when the clock has not moved for
 `stall_timeout` s of wall time (reported once, until it moves again).
 """
 
@@ -72,7 +73,7 @@ class TickClock:
         skipped = 0
         tick = False
         if self.next_tick is None:
-            self.next_tick = sim_now
+            self.next_tick = sim_now + self.period
         if sim_now >= self.next_tick:
             tick = True
             self.next_tick += self.period
