@@ -203,3 +203,9 @@ def test_the_markdown_compares_mcts_qpso_with_the_best_baseline(resumed):
     text = (resumed[0] / "resumed" / "results.md").read_text()
     assert "## mcts-qpso against the best baseline" in text
     assert "| 0.95 x optimum | " in text and "| 1 x optimum | " in text
+
+
+def test_runs_are_made_seed_by_seed_so_a_campaign_stopped_early_is_balanced(resumed):
+    base = resumed[0]
+    stored = sorted((base / "fresh" / "runs").glob("*.json"), key=lambda p: p.stat().st_mtime_ns)  # one worker
+    assert [p.stem for p in stored] == ["mcts-qpso-0", "random-0", "mcts-qpso-1", "random-1"]

@@ -9,7 +9,9 @@ measures it. Its pieces, in the order data flows:
   manual tree, income = f / f_manual on the search's runs) or a decision
   problem with a known optimum (`--problem decision:SEED[:CxA]`; the
   yardstick is its optimal tree, income = f / optimum).
-- One task per (algorithm, seed), run on Dask distributed: a
+- One task per (algorithm, seed), run on Dask distributed, seed by seed
+  (every algorithm's first seed before any second seed, so a campaign
+  stopped early has the same seeds for every algorithm): a
   `LocalCluster` of `jobs` single-threaded worker processes by default, or
   the workers of an existing scheduler (`scheduler` address); the same
   submit / as-completed path either way. A task builds its own objective
@@ -458,9 +460,11 @@ def run_campaign(settings: CampaignSettings, *, algorithms: Sequence[str], seeds
             from distributed import as_completed
 
             with dask_client(jobs=jobs, scheduler=scheduler) as client:
-                futures = {client.submit(run_one, settings, a, s, pure=False, retries=0,
+                # seed by seed (every algorithm's seed 0 first), so a campaign stopped early is balanced
+                order = sorted(missing, key=lambda key: (seeds.index(key[1]), algorithms.index(key[0])))
+                futures = {client.submit(run_one, settings, a, s, pure=False, retries=0, priority=-k,
                                          key=f"compare-{run_name(a, s)}-{os.getpid()}-{time.time_ns()}"): (a, s)
-                           for a, s in missing}
+                           for k, (a, s) in enumerate(order)}
                 try:
                     for future in as_completed(futures):
                         key = futures[future]
