@@ -13,6 +13,7 @@ generate_messages(DEPENDENCIES actionlib_msgs std_msgs)
 catkin_package(CATKIN_DEPENDS actionlib_msgs message_runtime std_msgs)
 
 catkin_install_python(PROGRAMS scripts/bt_synthesizer test/synth_node_check.py test/synth_reconstruct_check.py
+  test/synth_mission_check.py
   DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 if(CATKIN_ENABLE_TESTING)
