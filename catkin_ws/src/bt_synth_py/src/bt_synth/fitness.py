@@ -56,6 +56,19 @@ one tree. `evaluate` is a batch of one. Search hands its candidates over in
 batches for that reason; `bt_synth.parallel` spreads batches over worker
 processes.
 
+Roles. For a mission with roles (`mission.roles`), `role=R` with
+`role_trees` (a tree for every other role) makes the evaluator score trees
+of role R jointly: each rollout runs the tree under test on R's vehicles
+and the other roles' trees on theirs, in the same runs (`Rollout`, role),
+and the components are the team's: M_r from the whole team's runs, T_r the
+mean over the team's vehicles of their role's tree's T_r, statically safe
+when every role's tree is (the unguarded actions are named
+`role:action`). The cache holds for the evaluator's fixed `role_trees`;
+another set of fixed trees is another evaluator. The yardstick `manual()`
+is then every role on its own hand-designed tree (`mission.roles[r]
+.manual_tree`), whatever `role_trees` holds. Without `role` the tree runs
+for the whole team, as in a mission without roles, bit for bit.
+
 Everything is seeded: the same scenario, runs and seed give the same
 numbers bit for bit, whatever the batch a tree was evaluated in.
 """
@@ -144,7 +157,8 @@ class FitnessEvaluator:
     def __init__(self, scenario: Scenario, *, runs: int | None = None, seed: int = 0,
                  library: Library | None = None, simulate_unsafe: bool = False,
                  control_period: float | None = None, physics_dt: float | None = None,
-                 time_budget: float | None = None, population: int = 32):
+                 time_budget: float | None = None, population: int = 32, role: str | None = None,
+                 role_trees: dict | None = None):
         mission = scenario.require_mission()
         self.scenario = scenario
         self.mission = mission
@@ -165,6 +179,22 @@ class FitnessEvaluator:
         self.opponents = {team: compile_tree(read_tree_file(path, catalogue), catalogue=catalogue,
                                              leaves=self.registry)
                           for team, path in mission.opponent_trees.items()}
+        self.role = role
+        self.role_trees: dict[str, BehaviorTree] = dict(role_trees or {})
+        self._fixed_analysis: dict = {}
+        if role is not None:
+            if role not in mission.roles:
+                raise ValueError(f"role '{role}': not a role of scenario '{scenario.name}' "
+                                 f"({', '.join(mission.roles) or 'it declares no roles'})")
+            wanted = sorted(r for r in mission.roles if r != role)
+            if sorted(self.role_trees) != wanted:
+                raise ValueError(f"role_trees must give a tree for every role but '{role}' "
+                                 f"({', '.join(wanted) or 'none'}), got {', '.join(sorted(self.role_trees)) or 'none'}")
+            team_size = len(scenario.team_vehicles(mission.team))
+            self._role_share = {r: len(mission.roles[r].vehicles) / team_size for r in mission.roles}
+            self._fixed_analysis = {r: self._role_analysis(r, t) for r, t in self.role_trees.items()}
+        elif self.role_trees:
+            raise ValueError("role_trees needs the role the evaluated trees play (role=...)")
         self.evaluations = 0
         self.cache_hits = 0
         self.rollouts = 0
@@ -216,15 +246,30 @@ class FitnessEvaluator:
         What `evaluate_many` calls for the trees it has to work out (rollouts
         are counted); `bt_synth.parallel` runs it on worker processes.
         """
+        return self._compute(trees, self.role_trees, self._fixed_analysis)
+
+    def _role_analysis(self, role: str, tree: BehaviorTree) -> tuple[float, bool, tuple[str, ...]]:
+        """(T_r, statically safe, unguarded labels prefixed `role:`) of one role's tree."""
+        analysis = analyze(tree, self.library)
+        return (float(time_benefit(analysis)), bool(analysis.safe),
+                tuple(f"{role}:{a.label}" for a in analysis.unguarded))
+
+    def _compute(self, trees: list[BehaviorTree], role_trees: dict, fixed_analysis: dict) -> list[Fitness]:
         mission = self.mission
         out: list[Fitness | None] = [None] * len(trees)
         simulate: list[tuple[int, float, tuple[str, ...], bool, float]] = []
         for i, tree in enumerate(trees):
             start = time.perf_counter()
-            analysis = analyze(tree, self.library)
-            T_r = float(time_benefit(analysis))
-            static_safe = bool(analysis.safe)
-            unguarded = tuple(a.label for a in analysis.unguarded)
+            if self.role is None:
+                analysis = analyze(tree, self.library)
+                T_r = float(time_benefit(analysis))
+                static_safe = bool(analysis.safe)
+                unguarded = tuple(a.label for a in analysis.unguarded)
+            else:
+                parts = {self.role: self._role_analysis(self.role, tree), **fixed_analysis}
+                T_r = float(sum(self._role_share[r] * parts[r][0] for r in mission.roles))
+                static_safe = all(parts[r][1] for r in mission.roles)
+                unguarded = tuple(label for r in mission.roles for label in parts[r][2])
             if not static_safe and not self.simulate_unsafe:
                 out[i] = Fitness(M_r=math.nan, T_r=T_r, S_r=-math.inf, f=-math.inf, statically_safe=False,
                                  unsafe_runs=0, unguarded=unguarded, simulated=False,
@@ -235,7 +280,7 @@ class FitnessEvaluator:
         for first in range(0, len(simulate), self.population):
             chunk = simulate[first:first + self.population]
             start = time.perf_counter()
-            all_metrics = self._rollouts([trees[i] for i, *_ in chunk])
+            all_metrics = self._rollouts([trees[i] for i, *_ in chunk], role_trees)
             share = (time.perf_counter() - start) / len(chunk)
             self.rollouts += len(chunk)
             for (i, T_r, unguarded, static_safe, seconds), metrics in zip(chunk, all_metrics):
@@ -251,10 +296,10 @@ class FitnessEvaluator:
 
     def rollout(self, tree: BehaviorTree) -> RunMetrics:
         """Run the scenario with `tree` for the designed team (no caching, no counting)."""
-        return self._rollouts([tree])[0]
+        return self._rollouts([tree], self.role_trees)[0]
 
-    def _rollouts(self, trees: list[BehaviorTree]) -> list[RunMetrics]:
-        """The run metrics of each tree, all simulated in one batch world."""
+    def _rollouts(self, trees: list[BehaviorTree], role_trees: dict | None = None) -> list[RunMetrics]:
+        """The run metrics of each tree, all simulated in one batch world (with the other roles' trees)."""
         catalogue = self.library.catalogue
         compiled = dict(self.opponents)
         compiled[self.mission.team] = [compile_tree(t, catalogue=catalogue, leaves=self.registry) for t in trees]
@@ -263,13 +308,20 @@ class FitnessEvaluator:
         results = Rollout(self.scenario, team_trees, catalogue, runs=self.runs, seed=self.seed,
                           control_period=self.control_period, physics_dt=self.physics_dt,
                           time_budget=self.time_budget, registry=self.registry,
-                          compiled=compiled).run_population()
+                          compiled=compiled, role=self.role,
+                          role_trees=role_trees if self.role is not None else None).run_population()
         return [r.metrics for r in results]
 
     # -- yardstick and rewards ----------------------------------------------------------
 
     def manual(self) -> Fitness:
         """The fitness of the scenario's hand-designed tree (evaluated once, not counted)."""
+        if self._manual is None and self.role is not None:
+            catalogue = self.library.catalogue
+            manual = {r: read_tree_file(role.manual_tree, catalogue) for r, role in self.mission.roles.items()}
+            others = {r: t for r, t in manual.items() if r != self.role}
+            self._manual = self._compute([manual[self.role]], others,
+                                         {r: self._role_analysis(r, t) for r, t in others.items()})[0]
         if self._manual is None:
             tree = read_tree_file(self.mission.manual_tree, self.library.catalogue)
             key = tree.canonical()

@@ -49,6 +49,8 @@ class EvaluatorSpec:
     control_period: float | None = None
     physics_dt: float | None = None
     population: int = 32
+    role: str | None = None            # the role the trees play (scenarios with roles)
+    role_trees: tuple = ()             # ((role, Groot XML text), ...) of every other role
 
     def evaluator_options(self) -> dict:
         return {"runs": self.runs, "seed": self.seed, "time_budget": self.time_budget,
@@ -59,8 +61,16 @@ class EvaluatorSpec:
         from bt_synth.library import load_library
         from bt_synth.scenario import load_scenario
 
-        library = load_library(Path(self.library)) if self.library else None
-        return FitnessEvaluator(load_scenario(Path(self.scenario)), library=library, **self.evaluator_options())
+        scenario = load_scenario(Path(self.scenario))
+        library = load_library(Path(self.library) if self.library else scenario.require_mission().library)
+        return FitnessEvaluator(scenario, library=library, **self.role_options(library), **self.evaluator_options())
+
+    def role_options(self, library) -> dict:
+        """`role` and `role_trees` (read against `library`) for the evaluator."""
+        from bt_synth.groot import read_tree_text
+
+        role_trees = {role: read_tree_text(text, library.catalogue) for role, text in self.role_trees}
+        return {"role": self.role, "role_trees": role_trees or None}
 
 
 _worker = threading.local()
@@ -96,8 +106,9 @@ class ParallelEvaluator(FitnessEvaluator):
 
         spec = replace(spec, scenario=str(Path(spec.scenario).resolve()),
                        library=str(Path(spec.library).resolve()) if spec.library else None)
-        library = load_library(Path(spec.library)) if spec.library else None
-        super().__init__(load_scenario(Path(spec.scenario)), library=library, **spec.evaluator_options())
+        scenario = load_scenario(Path(spec.scenario))
+        library = load_library(Path(spec.library) if spec.library else scenario.require_mission().library)
+        super().__init__(scenario, library=library, **spec.role_options(library), **spec.evaluator_options())
         self.spec = spec
         self._cluster = None
         if scheduler:

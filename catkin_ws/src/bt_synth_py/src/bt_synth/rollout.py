@@ -37,6 +37,16 @@ S runs of one batch world of K x S runs (`Rollout`'s class docstring):
 every tree gets the results it gets alone, bit for bit, because nothing in
 a run depends on another run of the batch.
 
+Roles. When the mission declares roles (`mission.roles`), `role=R`
+makes the designed team's trees (one or a population) the trees of role R
+only: they tick R's vehicles, and every other role's vehicles tick that
+role's tree from `role_trees` in the same runs, the same observation and
+the same tick (one tree instance per role and group, ticked with the
+agent mask of its role's vehicles; the leaves write commands only for the
+agents ticked, so the roles' commands never mix). The metrics are the
+whole team's: the roles are evaluated jointly. Without `role` the whole
+team runs the designed tree, roles or not.
+
 A lost vehicle. `loss=(t, k)` loses vehicle k of the designed team in
 every run at the first tick at or after t seconds (`Batch.lose`: disabled
 as a destroyed vehicle is, a failure rather than a strike), to measure how
@@ -150,6 +160,14 @@ class TeamRun:
     instance: object
     strikes: np.ndarray           # (R,) strikes fired by the team, per world run (shared by its groups)
     hits: np.ndarray
+    agents: np.ndarray | None = None   # the agents `instance` ticks (a role's vehicles); None: all
+    role_instances: list = field(default_factory=list)   # [(instance, agent mask)] of the other roles
+
+    def tick(self, now: float) -> None:
+        """Tick the group's tree(s) once on its observation (updated by the caller)."""
+        self.instance.tick_once(time=now, observations=self.observation, agents=self.agents)
+        for instance, agents in self.role_instances:
+            instance.tick_once(time=now, observations=self.observation, agents=agents)
 
 
 def load_team_trees(scenario: Scenario, tree: BehaviorTree, catalogue) -> dict[str, BehaviorTree]:
@@ -195,7 +213,8 @@ class Rollout:
     def __init__(self, scenario: Scenario, trees: dict, catalogue, *, runs: int, seed: int,
                  control_period: float | None = None, physics_dt: float | None = None,
                  time_budget: float | None = None, registry=None, record: bool = False,
-                 compiled: dict | None = None, on_tick=None, loss: tuple[float, int] | None = None):
+                 compiled: dict | None = None, on_tick=None, loss: tuple[float, int] | None = None,
+                 role: str | None = None, role_trees: dict | None = None):
         mission = scenario.require_mission()
         self.scenario = scenario
         self.mission = mission
@@ -242,6 +261,26 @@ class Rollout:
                 raise ValueError(f"team '{team}': only the designed team ('{mission.team}') runs a population")
         if len(self.population) > 1 and (record or on_tick is not None):
             raise ValueError("record and on_tick work on a rollout of one tree")
+        self.role = role
+        self.role_members: dict[str, np.ndarray] = {}
+        self.role_compiled: dict = {}
+        if role is not None:
+            roles = mission.roles
+            if role not in roles:
+                raise ValueError(f"role '{role}': not a role of the mission "
+                                 f"({', '.join(roles) or 'it declares no roles'})")
+            others = {r: t for r, t in (role_trees or {}).items()}
+            if sorted(others) != sorted(r for r in roles if r != role):
+                raise ValueError(f"role_trees must give a tree for every role but '{role}' "
+                                 f"({', '.join(r for r in roles if r != role) or 'none'}), got "
+                                 f"{', '.join(sorted(others)) or 'none'}")
+            members = [v.name for v in scenario.team_vehicles(mission.team)]
+            self.role_members = {r: np.array([m in roles[r].vehicles for m in members]) for r in roles}
+            self.role_compiled = {r: (t if not isinstance(t, BehaviorTree) else
+                                      compile_tree(t, catalogue=catalogue, leaves=self.registry))
+                                  for r, t in others.items()}
+        elif role_trees:
+            raise ValueError("role_trees needs the role the designed trees play (role=...)")
 
     # -- running ----------------------------------------------------------------------------
 
@@ -308,7 +347,7 @@ class Rollout:
             coverage = _CoverageReader(batch)
             for group in (flat if k % 2 == 0 else flat_reversed):
                 group.observation.update(self._team_snapshot(snap, coverage, group, R))
-                group.instance.tick_once(time=now, observations=group.observation)
+                group.tick(now)
                 finish_commands(group.observation)
             for group in flat:
                 obs, runs, columns = group.observation, group.runs, group.vehicles
@@ -386,8 +425,13 @@ class Rollout:
         obs = Observation(layout, StrikeChannel(fire))
         instance = compiled[0].instantiate(layout.n_agents,
                                            port_values=_per_agent_ports(compiled, layout.n_agents // len(compiled)))
-        return TeamRun(name=name, team_index=index, vehicles=vehicles, runs=runs, observation=obs,
-                       instance=instance, strikes=strikes, hits=hits)
+        group = TeamRun(name=name, team_index=index, vehicles=vehicles, runs=runs, observation=obs,
+                        instance=instance, strikes=strikes, hits=hits)
+        if self.role is not None and name == self.mission.team:
+            group.agents = np.tile(self.role_members[self.role], n_runs)
+            group.role_instances = [(tree.instantiate(layout.n_agents), np.tile(self.role_members[r], n_runs))
+                                    for r, tree in self.role_compiled.items()]
+        return group
 
     @staticmethod
     def _snapshot(batch, now: float, st: dict) -> WorldSnapshot:

@@ -24,6 +24,9 @@ mapping). It says how a run of the world is scored and who drives whom:
       overlap_penalty: 0.5        # search: M_r = coverage - penalty * overlap
       target: blue_0              # tracking, hunting: the vehicle to hold / catch
       intercept_range: 30.0       # hunting: distance that counts as an interception
+      roles:                      # optional: one tree per role of the designed team
+        patrol: {vehicles: [red_0, red_1], manual_tree: hunting_patrol.xml}
+        trap: {vehicles: [red_2], manual_tree: hunting_trap.xml}
 
 Design choices:
 
@@ -33,6 +36,12 @@ Design choices:
   C++ parser reports by field path (`teams.red.vehicles[2].start`) are
   given the line of that field too. Nothing is defaulted silently: the
   optional keys and their defaults are the ones listed above.
+- Roles. `roles` splits the designed team into named roles, each with its
+  vehicles and its hand-designed tree; synthesis then designs one tree per
+  role, evaluated jointly (`bt_synth.fitness`, `bt_synth.search.roles`).
+  Every vehicle of the team must be in exactly one role (there is no
+  implicit "the rest" role: a vehicle left out is an error, so a file says
+  what every vehicle runs). Without `roles` the whole team runs one tree.
 - A scenario without `mission:` is a world only (the simulator's test
   worlds): it loads, validates, and has `mission = None`; evaluating a
   tree on it is refused with a clear message.
@@ -63,7 +72,8 @@ METRICS = ("search", "adversarial", "tracking", "hunting")
 
 MISSION_REQUIRED = ("metric", "team", "manual_tree", "weights")
 MISSION_OPTIONAL = ("opponent_trees", "control_period", "physics_dt", "runs", "overlap_penalty",
-                    "target", "intercept_range", "library")
+                    "target", "intercept_range", "library", "roles")
+ROLE_KEYS = ("vehicles", "manual_tree")
 METRIC_KEYS = {
     "search": {"required": ("overlap_penalty",), "forbidden": ("target", "intercept_range")},
     "adversarial": {"required": (), "forbidden": ("target", "intercept_range", "overlap_penalty")},
@@ -87,6 +97,15 @@ class Weights:
 
 
 @dataclass(frozen=True)
+class Role:
+    """A role of the designed team: its vehicles (by name, in team order) and its hand-designed tree."""
+
+    name: str
+    vehicles: tuple[str, ...]
+    manual_tree: Path
+
+
+@dataclass(frozen=True)
 class Mission:
     """How runs of the world are driven and scored (the `mission:` section)."""
 
@@ -102,6 +121,7 @@ class Mission:
     overlap_penalty: float = 0.0
     target: str = ""
     intercept_range: float = 0.0
+    roles: dict[str, Role] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -419,11 +439,50 @@ class _MissionReader:
         intercept_range = 0.0
         if "intercept_range" in entries:
             intercept_range = self._number(entries["intercept_range"], "intercept_range", positive=True)
-        self._check_trees(library, [manual_tree, *opponents.values()])
+        roles = self._roles(entries["roles"], team) if "roles" in entries else {}
+        self._check_trees(library, [manual_tree, *opponents.values(), *(r.manual_tree for r in roles.values())])
         return Mission(metric=metric, team=team, manual_tree=manual_tree, opponent_trees=opponents,
                        control_period=control_period, physics_dt=physics_dt, runs=runs, weights=weights,
                        library=library, overlap_penalty=overlap_penalty, target=target,
-                       intercept_range=intercept_range)
+                       intercept_range=intercept_range, roles=roles)
+
+    def _roles(self, node: yaml.Node, team: str) -> dict[str, Role]:
+        """`roles`: name -> {vehicles, manual_tree}; every vehicle of the team in exactly one role."""
+        if not isinstance(node, yaml.MappingNode) or not node.value:
+            self.fail("roles", f"expected a non-empty mapping of role name to {{vehicles, manual_tree}}, "
+                      f"got {_kind(node)}", node)
+        members = [v.name for v in self.facts["vehicles"] if v.team == team]
+        owner: dict[str, str] = {}
+        roles: dict[str, Role] = {}
+        for key_node, value_node in node.value:
+            name = str(key_node.value)
+            if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
+                self.fail(f"roles.{name}", "a role name is a letter or _ then letters, digits or _", key_node)
+            if name in roles:
+                self.fail(f"roles.{name}", "appears twice", key_node)
+            entries = self._entries(value_node, f"roles.{name}.", ROLE_KEYS, ())
+            listed = entries["vehicles"]
+            if not isinstance(listed, yaml.SequenceNode) or not listed.value:
+                self.fail(f"roles.{name}.vehicles", f"expected a non-empty list of vehicle names, got {_kind(listed)}",
+                          listed)
+            names = []
+            for item in listed.value:
+                vehicle = self._string(item, f"roles.{name}.vehicles")
+                if vehicle not in members:
+                    self.fail(f"roles.{name}.vehicles", f"'{vehicle}' is not a vehicle of the designed team "
+                              f"'{team}' ({', '.join(members)})", item)
+                if vehicle in owner:
+                    self.fail(f"roles.{name}.vehicles", f"'{vehicle}' is already in role '{owner[vehicle]}' "
+                              "(a vehicle has one role)", item)
+                owner[vehicle] = name
+                names.append(vehicle)
+            tree = self._tree_path(entries["manual_tree"], f"roles.{name}.manual_tree")
+            roles[name] = Role(name=name, vehicles=tuple(v for v in members if v in names), manual_tree=tree)
+        missing = [v for v in members if v not in owner]
+        if missing:
+            self.fail("roles", "every vehicle of the designed team needs a role; without one: "
+                      + ", ".join(missing), node)
+        return roles
 
     def _check_world_step(self, physics_dt: float, node: yaml.Node) -> None:
         """The C++ world must accept the rollout step (its range, the periods as whole steps): one

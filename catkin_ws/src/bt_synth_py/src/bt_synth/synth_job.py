@@ -27,6 +27,13 @@ Design choices:
   Ctrl-C does in the CLI; synth then writes the best tree so far, which
   comes back with `preempted` set. At least one tree has been evaluated by
   then, so a cancelled job always has a tree.
+- Roles: for a scenario with roles, an empty `role` designs every role (one
+  tree per role, `bt_synth.search.roles`), a named one that role only,
+  the other roles fixed to the trees given to `run` (what their vehicles
+  run now) or their hand-designed trees. The result then carries every
+  designed role's tree with its vehicles (`JobResult.roles`); `xml` is the
+  first designed role's tree and `report_path` the roles' summary
+  (`roles.json`, beside one directory per role).
 - Progress: after every charged evaluation the evaluations made, the best
   f and its income, and an ETA from the mean rate so far (wall seconds per
   evaluation times the evaluations left).
@@ -94,6 +101,7 @@ class JobResult:
     seconds: float
     vehicles: tuple[str, ...]  # who runs the tree: the team's (or the role's) vehicles
     preempted: bool
+    roles: tuple = ()          # ((role, xml, vehicles), ...) of the roles designed; () without roles
 
 
 @dataclass
@@ -109,9 +117,10 @@ class SynthJob:
     vehicles: tuple[str, ...]
     out_dir: Path
     horizon: float | None
+    roles: dict = None        # role -> vehicles of the roles to design; None: no roles
 
     def run(self, *, on_progress: Callable[[Progress], None] | None = None,
-            should_stop: Callable[[], bool] | None = None) -> JobResult:
+            should_stop: Callable[[], bool] | None = None, role_trees: dict | None = None) -> JobResult:
         """Search, write the tree and report, and say what was found (see the module docstring)."""
         from bt_synth.search.synth import SynthInterrupted, synth_scenario
 
@@ -128,9 +137,12 @@ class SynthJob:
         try:
             report = synth_scenario(str(self.scenario_path), out_dir=self.out_dir, algorithm=self.algorithm,
                                     budget=request.budget, seed=request.seed, library=self.library_path,
-                                    runs=request.runs or None, horizon=self.horizon, on_record=on_record)
+                                    runs=request.runs or None, horizon=self.horizon, on_record=on_record,
+                                    role=request.role or None, role_trees=role_trees)
         except SynthInterrupted as stop:
             report, preempted = stop.report, True
+        if self.roles is not None:
+            return self._roles_result(report, started, preempted)
         result = report.result
         ev = result.evaluation
         tree_path = Path(report.output)
@@ -139,6 +151,19 @@ class SynthJob:
                          income=math.nan if ev.income is None else float(ev.income), safe=bool(ev.safe),
                          evaluations=result.evaluations, stop=result.stop,
                          seconds=time.monotonic() - started, vehicles=self.vehicles, preempted=preempted)
+
+
+    def _roles_result(self, report, started: float, preempted: bool) -> JobResult:
+        ev = report.result.evaluation
+        roles = tuple((role, Path(path).read_text(encoding="utf-8"), self.roles[role])
+                      for role, path in report.outputs.items())
+        return JobResult(xml=roles[0][1], tree_path=report.outputs[roles[0][0]],
+                         report_path=str(self.out_dir / "roles.json"), f=float(ev.f),
+                         income=math.nan if ev.income is None else float(ev.income), safe=bool(ev.safe),
+                         evaluations=sum(stage.result.evaluations for stage in report.stages),
+                         stop=report.result.stop, seconds=time.monotonic() - started,
+                         vehicles=tuple(v for _, _, vehicles in roles for v in vehicles), preempted=preempted,
+                         roles=roles)
 
 
 def progress_of(point: RecordPoint, budget: int) -> Progress:
@@ -184,16 +209,27 @@ def prepare(request: SynthRequest, *, output_dir: Path | str, horizon: float | N
         raise RequestError("team", f"scenario {scenario.name} designs team '{mission.team}' (its mission.team); "
                                    f"'{team}' runs the mission's opponent tree" if team in scenario.teams else
                            f"no team '{team}' in scenario {scenario.name} (teams: {', '.join(scenario.teams)})")
-    if request.role:
+    if request.role and not mission.roles:
         raise RequestError("role", f"scenario {scenario.name} declares no roles; leave role empty for the "
                                    "whole team")
-    vehicles = tuple(v.name for v in scenario.team_vehicles(team))
-    out_dir = Path(output_dir) / f"{_file_word(scenario.name)}_{team}_seed{request.seed}"
+    if request.role and request.role not in mission.roles:
+        raise RequestError("role", f"no role '{request.role}' in scenario {scenario.name} "
+                                   f"(roles: {', '.join(mission.roles)}; empty: every role)")
+    roles = None
+    if mission.roles:
+        roles = {r: mission.roles[r].vehicles for r in ([request.role] if request.role else mission.roles)}
+        if request.budget < len(roles):
+            raise RequestError("budget", f"{request.budget} evaluations cannot be split between the "
+                                         f"{len(roles)} roles {', '.join(roles)}: give at least {len(roles)}")
+    vehicles = (tuple(v for vs in roles.values() for v in vs) if roles is not None
+                else tuple(v.name for v in scenario.team_vehicles(team)))
+    role_word = f"_{_file_word(request.role)}" if request.role else ""
+    out_dir = Path(output_dir) / f"{_file_word(scenario.name)}_{team}{role_word}_seed{request.seed}"
     if not Path(output_dir).is_dir():
         raise RequestError("output_dir", f"{output_dir} is not a directory")
     return SynthJob(request=request, scenario_path=Path(scenario.path), scenario_name=scenario.name,
                     library_path=library_path, algorithm=algorithm, team=team, vehicles=vehicles,
-                    out_dir=out_dir, horizon=horizon)
+                    out_dir=out_dir, horizon=horizon, roles=roles)
 
 
 def _one_line(err: Exception) -> str:

@@ -10,6 +10,13 @@ tree scored (f and its components, safety, normalised income), what the
 search cost (evaluations of the budget, cache hits, time in the fitness
 and in the search) and how the best f grew.
 
+Roles: for a mission with roles the command designs one tree per role
+(`bt_synth.search.roles`: coordinate-wise, the budget split between the
+roles) and writes one file per role: `-o out.xml` gives `out.<role>.xml`,
+`--out DIR` gives `DIR/<role>/` (tree.xml, report.json, convergence.png);
+`role` designs that role only, the others fixed to `role_trees` (or their
+hand-designed trees). The report is then a `RolesReport`.
+
 Seeds: `seed` drives the search; the rollouts use `rollout_seed` (the same
 number unless given), so one seed fixes the whole run and the same command
 writes the same file.
@@ -72,12 +79,15 @@ class SynthReport:
     result: SearchResult
     settings: SearchSettings = field(default_factory=SearchSettings)
     out_dir: str | None = None
+    role: str = ""                 # the role the tree is for ("": the whole team)
 
     def to_dict(self) -> dict:
         out = {"scenario": self.scenario, "library": self.library, "output": self.output, "runs": self.runs,
                "horizon_s": self.horizon, "rollout_seed": self.rollout_seed,
                "weights": {"task": self.weights[0], "time": self.weights[1]},
                "manual_f": _number(self.manual_f)}
+        if self.role:
+            out["role"] = self.role
         out.update(self.result.to_dict())
         out["nodes"] = self.result.tree.root.size()
         if self.income_note:
@@ -94,7 +104,8 @@ class SynthReport:
     def provenance(self) -> dict:
         """The fields of the tree file's provenance comment (nothing time-dependent)."""
         r = self.result
-        return {"algorithm": r.algorithm, "seed": r.seed, "rollout_seed": self.rollout_seed, "budget": r.budget,
+        role = {"role": self.role} if self.role else {}
+        return {**role, "algorithm": r.algorithm, "seed": r.seed, "rollout_seed": self.rollout_seed, "budget": r.budget,
                 "evaluations": r.evaluations, "stop": r.stop, "scenario": self.scenario, "library": self.library,
                 "runs": self.runs, "horizon_s": float(self.horizon), "f": float(r.evaluation.f),
                 "income": "none" if r.evaluation.income is None else float(r.evaluation.income),
@@ -106,7 +117,7 @@ class SynthReport:
         c = ev.components
         w_task, w_time = self.weights
         root = r.tree.root
-        lines = [f"{r.algorithm} on {self.scenario} (library {self.library}), budget {r.budget}, seed {r.seed}; "
+        lines = [f"{r.algorithm} on {self.scenario}{f' role {self.role}' if self.role else ''} (library {self.library}), budget {r.budget}, seed {r.seed}; "
                  f"{self.runs} run{'' if self.runs == 1 else 's'} of {self.horizon:g} s per evaluation "
                  f"(rollout seed {self.rollout_seed})",
                  f"  best tree written to {self.output}: {root.size()} nodes, depth {root.depth()}"]
@@ -146,7 +157,8 @@ def synth_scenario(scenario: str, *, output: Path | str | None = None, out_dir: 
                    runs: int | None = None, horizon: float | None = None, rollout_seed: int | None = None,
                    settings: SearchSettings | None = None, target_income: float | None = None,
                    on_record: Callable[[RecordPoint], None] | None = None, jobs: int | None = 1,
-                   scheduler: str | None = None) -> SynthReport:
+                   scheduler: str | None = None, role: str | None = None,
+                   role_trees: dict | None = None):
     """Run the search for a scenario and write the best tree (see the module docstring).
 
     The tree goes to `output` and/or `out_dir`/tree.xml (at least one is
@@ -180,6 +192,17 @@ def synth_scenario(scenario: str, *, output: Path | str | None = None, out_dir: 
     library_path = Path(library) if library is not None else mission.library
     lib = load_library(library_path)
     rollout_seed = seed if rollout_seed is None else rollout_seed
+    if role and not mission.roles:
+        raise InputError(f"role '{role}': scenario '{loaded.name}' declares no roles")
+    if mission.roles:
+        if role and role not in mission.roles:
+            raise InputError(f"role '{role}': not a role of scenario '{loaded.name}' "
+                             f"(roles: {', '.join(mission.roles)})")
+        return _synth_roles(loaded, lib, scenario_path, library_path, output=output, out_dir=out_dir,
+                            algorithm=algorithm, budget=budget, seed=seed, runs=runs, horizon=horizon,
+                            rollout_seed=rollout_seed, settings=settings, target_income=target_income,
+                            on_record=on_record, jobs=jobs, scheduler=scheduler, role=role or None,
+                            role_trees=role_trees or {})
     spec = EvaluatorSpec(scenario=str(scenario_path), library=str(library_path), runs=runs, seed=rollout_seed,
                          time_budget=horizon)
     evaluator = make_evaluator(spec, jobs=jobs, scheduler=scheduler)
@@ -193,8 +216,57 @@ def synth_scenario(scenario: str, *, output: Path | str | None = None, out_dir: 
             close()
 
 
+def _synth_roles(loaded, lib, scenario_path, library_path, *, output, out_dir, algorithm, budget, seed, runs,
+                 horizon, rollout_seed, settings, target_income, on_record, jobs, scheduler, role, role_trees):
+    """One tree per role (`bt_synth.search.roles`), each stage searched and written like a team's tree."""
+    from bt_synth.groot import read_tree_file, write_tree
+    from bt_synth.parallel import EvaluatorSpec, make_evaluator
+    from bt_synth.search.roles import design_roles, role_outputs
+
+    mission = loaded.require_mission()
+    unknown = sorted(set(role_trees) - set(mission.roles))
+    if unknown:
+        raise InputError(f"role_trees: not roles of scenario '{loaded.name}': {', '.join(unknown)}")
+    start = {r: role_trees.get(r) or read_tree_file(mission.roles[r].manual_tree, lib.catalogue)
+             for r in mission.roles}
+    if out_dir is not None:
+        Path(out_dir).mkdir(exist_ok=True)
+
+    def run_stage(this_role, others, share, stage_record):
+        spec = EvaluatorSpec(scenario=str(scenario_path), library=str(library_path), runs=runs, seed=rollout_seed,
+                             time_budget=horizon, role=this_role,
+                             role_trees=tuple((r, write_tree(t, lib.catalogue)) for r, t in others.items()))
+        evaluator = make_evaluator(spec, jobs=jobs, scheduler=scheduler)
+        stage_output, stage_dir = role_outputs(this_role, output, out_dir)
+        try:
+            return _search_and_write(evaluator, lib, loaded, output=stage_output, out_dir=stage_dir,
+                                     algorithm=algorithm, budget=share, seed=seed, rollout_seed=rollout_seed,
+                                     settings=settings, target_income=target_income, on_record=stage_record,
+                                     role=this_role)
+        finally:
+            close = getattr(evaluator, "close", None)
+            if close is not None:
+                close()
+
+    from bt_synth.search.roles import SUMMARY_FILE
+
+    def summary(report):
+        if out_dir is not None:
+            write_text_atomic(Path(out_dir) / SUMMARY_FILE, json.dumps(report.to_dict(), indent=2) + "\n")
+
+    try:
+        report = design_roles(loaded, lib, design=[role] if role else list(mission.roles), start_trees=start,
+                              budget=budget, run_stage=run_stage, on_record=on_record)
+    except SynthInterrupted as stop:
+        with _interrupts_held():
+            summary(stop.report)
+        raise
+    summary(report)
+    return report
+
+
 def _search_and_write(evaluator, lib, loaded, *, output, out_dir, algorithm, budget, seed, rollout_seed, settings,
-                      target_income, on_record) -> SynthReport:
+                      target_income, on_record, role: str = "") -> SynthReport:
     mission = loaded.require_mission()
     objective = ScenarioObjective(evaluator)
     if target_income is not None and objective.income_note:
@@ -213,7 +285,7 @@ def _search_and_write(evaluator, lib, loaded, *, output, out_dir, algorithm, bud
                          runs=evaluator.runs, horizon=evaluator.time_budget, rollout_seed=rollout_seed,
                          weights=(mission.weights.task, mission.weights.time), manual_f=objective.manual.f,
                          income_note=objective.income_note, result=result, settings=settings,
-                         out_dir=None if out_dir is None else str(out_dir))
+                         out_dir=None if out_dir is None else str(out_dir), role=role)
     with _interrupts_held() if interrupted else contextlib.nullcontext():
         write_outputs(report, lib.catalogue, output=output, out_dir=out_dir)
     if interrupted:
