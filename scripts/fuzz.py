@@ -42,7 +42,7 @@ import math
 import os
 import random
 import re
-import selectors
+import select
 import signal
 import subprocess
 import sys
@@ -253,13 +253,14 @@ class _NonFinite(Exception):
 def worker(fmt: str, seed: int, start: int, stop: int, directory: str) -> None:
     checker = _Checker()
     path = Path(directory) / f"input{SUFFIX[fmt]}"
-    # The harness's own test: AUVBT_FUZZ_SELFTEST="crash:N" or "hang:N" makes input N die by SIGFPE or stall.
+    # The harness's own test: AUVBT_FUZZ_SELFTEST="crash:N", "hang:N" or "slow:N" makes input N die by
+    # SIGFPE, stall, or take 2 s.
     selftest, _, at = os.environ.get("AUVBT_FUZZ_SELFTEST", "").partition(":")
     for index in range(start, stop):
         if selftest and index == int(at):
             if selftest == "crash":
                 os.kill(os.getpid(), signal.SIGFPE)
-            time.sleep(3600)
+            time.sleep(2.0 if selftest == "slow" else 3600)
         path.write_bytes(make_input(fmt, seed, index))
         outcome, detail = checker.check(fmt, path)
         print(json.dumps([index, outcome, detail]), flush=True)
@@ -280,26 +281,23 @@ def run(fmt: str, *, seed: int, count: int, start: int = 0, timeout: float = 20.
             end = min(stop, index + chunk)
             cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", fmt, str(seed), str(index), str(end),
                    directory]
-            proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
+            proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
                                     preexec_fn=(lambda: os.nice(nice)) if nice else None)
-            selector = selectors.DefaultSelector()
-            selector.register(proc.stdout, selectors.EVENT_READ)
+            answers = _Lines(proc.stdout.fileno())
             last_answer = time.monotonic()
             first = True
             try:
                 while index < end:
-                    wait = (timeout + 30.0 if first else timeout) - (time.monotonic() - last_answer)
-                    if wait <= 0 or not selector.select(timeout=wait):
-                        if time.monotonic() - last_answer < (timeout + 30.0 if first else timeout):
-                            continue
+                    limit = timeout + 30.0 if first else timeout     # the first answer includes the imports
+                    line = answers.next(limit - (time.monotonic() - last_answer))
+                    if line is None:
                         proc.kill()
                         proc.wait()
                         findings.append(_finding(fmt, seed, index, "hang", f"no answer in {timeout:g} s", keep))
                         counts["hang"] += 1
                         index += 1
                         break
-                    line = proc.stdout.readline()
-                    if not line:
+                    if line == b"":
                         code = proc.wait()
                         outcome = "crash" if code != 0 else "error"
                         detail = (f"killed by signal {-code}" if code < 0 else f"worker exited with {code}")
@@ -324,8 +322,37 @@ def run(fmt: str, *, seed: int, count: int, start: int = 0, timeout: float = 20.
                     proc.kill()
                 proc.wait()
                 proc.stdout.close()
-                selector.close()
     return counts, findings
+
+
+class _Lines:
+    """Lines from a pipe with a timeout, read unbuffered: a buffered reader would hold answers the
+    worker already sent while select() waits for more, and charge a slow input's wait to the one
+    before it."""
+
+    def __init__(self, fd: int):
+        self.fd = fd
+        self.buffer = b""
+        self.closed = False
+
+    def next(self, wait: float) -> bytes | None:
+        """The next line; b"" when the worker closed the pipe; None when `wait` s passed first."""
+        deadline = time.monotonic() + max(wait, 0.0)
+        while b"\n" not in self.buffer:
+            if self.closed:
+                return b""
+            left = deadline - time.monotonic()
+            if left <= 0 or not select.select([self.fd], [], [], left)[0]:
+                return None
+            data = os.read(self.fd, 65536)
+            if not data:
+                self.closed = True
+                if not self.buffer:
+                    return b""
+                self.buffer += b"\n"
+            self.buffer += data
+        line, _, self.buffer = self.buffer.partition(b"\n")
+        return line + b"\n"
 
 
 def _finding(fmt: str, seed: int, index: int, outcome: str, detail: str, keep: Path | None) -> dict:

@@ -42,3 +42,9 @@ def test_a_crashing_or_hanging_input_is_caught_and_the_run_goes_on(monkeypatch, 
     assert [(f["index"], f["outcome"]) for f in findings] == [(5, outcome)]
     assert counts[outcome] == 1 and counts["valid"] + counts["rejected"] == 11
     assert (tmp_path / f"xml_{SEED}_5_{outcome}.xml").read_bytes() == fuzz.make_input("xml", SEED, 5)
+
+
+def test_a_slow_input_is_not_charged_to_the_one_before_it(monkeypatch):
+    monkeypatch.setenv("AUVBT_FUZZ_SELFTEST", "slow:6")
+    counts, findings = fuzz.run("xml", seed=SEED, count=10, timeout=3.0, chunk=10)
+    assert findings == [] and counts["valid"] + counts["rejected"] == 10
