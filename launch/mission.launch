@@ -28,6 +28,7 @@
        doc="path of the scenario YAML file (overrides scenario)"/>
   <arg name="seed" default="-1" doc="world seed (up to 64 bits; scripts/run_mission.sh --seed K gives run 0 of evaluate --seed K); -1: the scenario's"/>
   <arg name="real_time_factor" default="1.0" doc="sim seconds per wall second"/>
+  <arg name="physics_dt" default="0" doc="fleet_sim's physics step (s); 0: the scenario's dt (run_mission.sh: the mission's physics_dt)"/>
   <arg name="red_tree" default="$(find bt_synth_py)/trees/coop_search_manual.xml" doc="red team's tree (none: no executive)"/>
   <arg name="blue_tree" default="$(find bt_synth_py)/trees/moored_threat.xml" doc="blue team's tree (none: no executive)"/>
   <arg name="control_period" default="1.0" doc="s of sim time between ticks (the scenario's rollout period)"/>
@@ -56,6 +57,11 @@
     <arg name="real_time_factor" value="$(arg real_time_factor)"/>
     <arg name="output" value="$(arg output)"/>
     <arg name="respawn" value="$(arg respawn_sim)"/>
+    <arg name="dt" value="$(arg physics_dt)"/>
+    <!-- Sim time starts once the executives started from tree files command their vehicles, so
+         the closed loop ticks from t = 0 as the rollouts do. -->
+    <arg name="wait_for_teams" value="$(eval ' '.join(([] if synth or red_tree in ('', 'none') else ['red'])
+                                                     + ([] if blue_tree in ('', 'none') else ['blue'])))"/>
   </include>
 
   <node if="$(eval not synth and arg('red_tree') not in ('', 'none'))" pkg="auv_bt_exec" type="bt_executive" name="bt_executive_red"

@@ -9,6 +9,8 @@
   <arg name="seed" default="-1" doc="world seed (up to 64 bits); -1 uses the scenario's seed"/>
   <arg name="real_time_factor" default="1.0" doc="sim seconds per wall second; 0 runs as fast as possible"/>
   <arg name="use_sim_time" default="true"/>
+  <arg name="dt" default="0" doc="physics step (s); 0: the scenario's dt"/>
+  <arg name="wait_for_teams" default="" doc="teams whose vehicles must all have a commander before sim time starts"/>
   <arg name="output" default="screen"/>
   <arg name="respawn" default="false"
        doc="restart fleet_sim when it dies (false: a dead simulator ends the launch, it is required)"/>
@@ -19,5 +21,7 @@
     <param name="scenario" value="$(arg scenario_file)"/>
     <param name="seed" type="str" value="$(arg seed)"/>
     <param name="real_time_factor" value="$(arg real_time_factor)"/>
+    <param name="wait_for_teams" value="$(arg wait_for_teams)"/>
+    <param name="dt" value="$(arg dt)"/>
   </node>
 </launch>

@@ -133,7 +133,7 @@ def main() -> int:
     horizon = args.horizon or scenario.time_budget
     trees = args.trees or [Path(scenario.mission.manual_tree), paths.TREES_DIR / "z_search.xml",
                            paths.TREES_DIR / "reference_fig8.xml"]
-    trees = [t if t.is_absolute() or t.exists() else paths.TREES_DIR / t for t in trees]
+    trees = [(t if t.is_absolute() or t.exists() else paths.TREES_DIR / t).resolve() for t in trees]
     for tree in trees:
         if not tree.is_file():
             print(f"reality_gap: {tree}: no such tree file", file=sys.stderr)

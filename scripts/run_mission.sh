@@ -7,7 +7,8 @@
 #   scripts/run_mission.sh [-s scenario] [-t sim_seconds] [-r real_time_factor] [-o out_dir]
 #                          [--red-tree file.xml] [--blue-tree file.xml] [--seed K]
 # Defaults: coop_search, 120 s, 5x, out/mission, the scenario's own seed. --seed K runs the world
-# of run 0 of `bt-synth evaluate --seed K` (the same obstacles, starts and noise). Uses its own ROS
+# of run 0 of `bt-synth evaluate --seed K` (the same obstacles, starts and noise), and fleet_sim
+# steps at the mission's physics_dt, as the rollouts do. Uses its own ROS
 # master port (11411 unless ROS_MISSION_PORT is set), so it does not disturb another ROS graph.
 set -eo pipefail
 top=$(cd "$(dirname "$0")/.." && pwd)
@@ -26,6 +27,11 @@ while [ $# -gt 0 ]; do
   esac
 done
 source "$top/env.sh"
+# roslaunch runs nodes in ~/.ros: tree paths must be absolute.
+absolute() { [ -f "$1" ] || { echo "run_mission.sh: $1: no such tree file" >&2; exit 2; }
+             echo "$(cd "$(dirname "$1")" && pwd)/$(basename "$1")"; }
+[ -n "$red_tree" ] && [ "$red_tree" != none ] && red_tree=$(absolute "$red_tree")
+[ -n "$blue_tree" ] && [ "$blue_tree" != none ] && blue_tree=$(absolute "$blue_tree")
 mkdir -p "$out"
 out=$(cd "$out" && pwd)
 rm -rf "$out/btlogs" "$out/mission.bag"
@@ -35,24 +41,25 @@ args=(scenario:="$scenario" real_time_factor:="$rtf" record:=true bag:="$out/mis
       btlog_dir:="$out/btlogs" output:=log)
 [ -n "$red_tree" ] && args+=(red_tree:="$red_tree")
 [ -n "$blue_tree" ] && args+=(blue_tree:="$blue_tree")
-if [ -n "$seed" ]; then
-  world_seed=$(python - "$scenario" "$seed" <<'PY'
+# The world of the rollouts: their physics step and, with --seed K, run 0's world seed of K.
+world=$(python - "$scenario" "$seed" <<'PY'
 import sys
 from bt_synth.errors import InputError
 from bt_synth.rollout import world_seeds
 from bt_synth.scenario import load_scenario, resolve_scenario
 try:
-    seed = int(sys.argv[2])
+    seed = int(sys.argv[2]) if sys.argv[2] else None
     scenario = load_scenario(resolve_scenario(sys.argv[1]))
 except ValueError:
     sys.exit(f"run_mission.sh: --seed must be an integer, not '{sys.argv[2]}'")
 except InputError as err:
     sys.exit(f"run_mission.sh: {err}")
-print(world_seeds(seed, scenario.seed, 1)[0])
+dt = scenario.mission.physics_dt if scenario.mission else 0
+print(dt, -1 if seed is None else world_seeds(seed, scenario.seed, 1)[0])
 PY
 )
-  args+=(seed:="$world_seed")
-fi
+read -r physics_dt world_seed <<<"$world"
+args+=(physics_dt:="$physics_dt" seed:="$world_seed")
 roslaunch -p "$port" "$top/launch/mission.launch" "${args[@]}" >"$out/roslaunch.log" 2>&1 &
 launch_pid=$!
 trap 'kill -INT $launch_pid 2>/dev/null || true' EXIT

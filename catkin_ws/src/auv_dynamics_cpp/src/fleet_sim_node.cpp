@@ -26,6 +26,8 @@
 #include <cstdlib>
 #include <cmath>
 #include <memory>
+#include <sstream>
+#include <stdexcept>
 #include <string>
 #include <thread>
 #include <unordered_map>
@@ -73,8 +75,9 @@ bool parseSeed(const std::string& text, std::uint64_t& seed) {
 
 class FleetSim {
  public:
-  FleetSim(ros::NodeHandle& nh, ros::NodeHandle& pnh, std::shared_ptr<const auv::Scenario> sc, std::uint64_t seed)
-      : nh_(nh), sc_(std::move(sc)), world_(sc_, seed) {
+  FleetSim(ros::NodeHandle& nh, ros::NodeHandle& pnh, std::shared_ptr<const auv::Scenario> sc, std::uint64_t seed,
+           const auv::WorldOptions& options)
+      : nh_(nh), sc_(std::move(sc)), world_(sc_, seed, options) {
     pnh.param("real_time_factor", rtf_, 1.0);
     pnh.param("frame_id", frame_, std::string("map"));
     double odom_rate, contacts_rate, status_rate, state_rate, coverage_rate, markers_rate, tf_rate;
@@ -88,6 +91,20 @@ class FleetSim {
     pnh.param("report_period", report_period_, 10.0);
     pnh.param("max_lag", max_lag_, 1.0);
     pnh.param("catchup_factor", catchup_, 2.0);
+    // ~wait_for_teams: names of teams (space or comma separated) whose every vehicle's <v>/cmd
+    // must have a publisher (its executive is up, tree loaded) before sim time starts, so that a
+    // closed loop ticks from t = 0 as a rollout does; ~wait_timeout s of wall time at most.
+    std::string wait_teams;
+    pnh.param("wait_for_teams", wait_teams, std::string());
+    pnh.param("wait_timeout", wait_timeout_, 60.0);
+    for (char& c : wait_teams)
+      if (c == ',') c = ' ';
+    std::istringstream words(wait_teams);
+    for (std::string team; words >> team;) {
+      if (std::find(sc_->teams.begin(), sc_->teams.end(), team) == sc_->teams.end())
+        throw std::runtime_error("~wait_for_teams: '" + team + "' is not a team of the scenario");
+      wait_teams_.push_back(team);
+    }
     if (catchup_ < 1.0) catchup_ = 1.0;
     const double dt = world_.dt();
     odom_every_ = everyFor(odom_rate, dt);
@@ -124,9 +141,41 @@ class FleetSim {
              rtf_ > 0.0 ? std::to_string(rtf_).c_str() : "as fast as possible");
   }
 
+  // Holds sim time at its start until every vehicle of ~wait_for_teams has a command publisher.
+  void waitForCommanders() {
+    if (wait_teams_.empty()) return;
+    const auto start = Clock::now();
+    auto last_publish = start - std::chrono::seconds(1);
+    while (ros::ok()) {
+      ros::spinOnce();
+      bool ready = true;
+      for (int i = 0; i < world_.vehicleCount(); ++i)
+        if (std::find(wait_teams_.begin(), wait_teams_.end(), sc_->vehicles[i].team) != wait_teams_.end() &&
+            cmd_sub_[i].getNumPublishers() == 0)
+          ready = false;
+      const double waited = std::chrono::duration<double>(Clock::now() - start).count();
+      if (ready) {
+        ROS_INFO("fleet_sim: every vehicle of the awaited teams has a commander after %.1f s wall: starting",
+                 waited);
+        return;
+      }
+      if (waited > wait_timeout_) {
+        ROS_WARN("fleet_sim: still no commander for some vehicle after %.0f s wall: starting anyway", waited);
+        return;
+      }
+      if (Clock::now() - last_publish > std::chrono::milliseconds(200)) {  // keep the start state visible
+        publishClock();
+        publishAll(true);
+        last_publish = Clock::now();
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+  }
+
   void run() {
     publishClock();
     publishAll(true);
+    waitForCommanders();
     auto wall0 = Clock::now();
     double sim0 = world_.time();
     const double cpu0 = cpuSeconds();
@@ -583,6 +632,8 @@ class FleetSim {
   long behind_ = 0;
   double max_lag_ = 1.0;
   double catchup_ = 2.0;
+  std::vector<std::string> wait_teams_;
+  double wait_timeout_ = 60.0;
   std::vector<auv::Contact> buf_;
   std::vector<std::vector<geometry_msgs::Point>> trails_;
   std::vector<char> was_stale_;
@@ -621,7 +672,11 @@ int main(int argc, char** argv) {
     } else if (pnh.getParam("seed", seed_int) && seed_int >= 0) {
       seed = static_cast<std::uint64_t>(seed_int);
     }
-    FleetSim sim(nh, pnh, sc, seed);
+    // ~dt: the physics step (s); <= 0 or absent: the scenario's dt. The rollouts step at the
+    // mission's physics_dt; scripts/run_mission.sh passes that, so both integrate alike.
+    auv::WorldOptions options;
+    pnh.param("dt", options.dt, 0.0);
+    FleetSim sim(nh, pnh, sc, seed, options);
     sim.run();
   } catch (const auv::ScenarioError& e) {
     ROS_FATAL("fleet_sim: bad scenario: %s", e.what());
