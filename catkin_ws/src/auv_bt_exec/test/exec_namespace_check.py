@@ -9,7 +9,10 @@ fleet/markers is remapped to viz/fleet_markers. Checked, within a bounded wall t
 - the executive found them: it publishes /trial/red_<k>/cmd and /trial/red_<k>/bt/status,
   and the vehicles it commands move (more than 5 m each);
 - /trial/tf carries map -> red_<k>/base_link for every vehicle, at the pose the odometry reports
-  at the same stamp.
+  at the same stamp;
+- fleet_sim held sim time until the executive was up (~wait_for_teams): tick k of the red tree
+  comes within one control period after sim time k periods (the first tick in the first second,
+  as in a rollout, not seconds late).
 """
 import math
 import threading
@@ -39,6 +42,7 @@ class NamespaceCheck(unittest.TestCase):
         cls.first = {}
         cls.cmds = {n: 0 for n in RED}
         cls.status = {n: 0 for n in RED}
+        cls.tick_lag = []                      # stamp - tick * period of every BTStatus
         for n in RED:
             rospy.Subscriber("%s/%s/odom" % (NS, n), Odometry, cls.on_odom, callback_args=n)
             rospy.Subscriber("%s/%s/cmd" % (NS, n), VehicleCommand, cls.on_cmd, callback_args=n)
@@ -74,6 +78,7 @@ class NamespaceCheck(unittest.TestCase):
     def on_status(cls, msg, name):
         with cls.lock:
             cls.status[name] += 1
+            cls.tick_lag.append(msg.header.stamp.to_sec() - msg.tick * 1.0)
 
     @classmethod
     def moved(cls, name):
@@ -101,6 +106,11 @@ class NamespaceCheck(unittest.TestCase):
             self.assertIn(wanted, topics)
         for unwanted in ("/red_0/odom", "/fleet/state", "/fleet/markers", "/trial/fleet/markers", "/red_0/cmd"):
             self.assertNotIn(unwanted, topics)
+        with self.lock:
+            lags = list(self.tick_lag)
+        self.assertTrue(0.0 <= min(lags) and max(lags) <= 1.0 + 1e-6,
+                        "tick k of the red tree comes %.2f..%.2f s after k control periods, not within one "
+                        "period (sim time started before the executive?)" % (min(lags), max(lags)))
         with self.lock:
             odom = {n: dict(v) for n, v in self.odom.items()}
             tf = {n: dict(v) for n, v in self.tf.items()}
