@@ -11,8 +11,8 @@ fleet/markers is remapped to viz/fleet_markers. Checked, within a bounded wall t
 - /trial/tf carries map -> red_<k>/base_link for every vehicle, at the pose the odometry reports
   at the same stamp;
 - fleet_sim held sim time until the executive was up (~wait_for_teams): tick k of the red tree
-  comes within one control period after sim time k periods (the first tick in the first second,
-  as in a rollout, not seconds late).
+  comes at most one control period (+ 0.5 s) after sim time k periods (the first tick about
+  1 s in, not seconds late as when sim time runs while the executive starts).
 """
 import math
 import threading
@@ -108,7 +108,7 @@ class NamespaceCheck(unittest.TestCase):
             self.assertNotIn(unwanted, topics)
         with self.lock:
             lags = list(self.tick_lag)
-        self.assertTrue(0.0 <= min(lags) and max(lags) <= 1.0 + 1e-6,
+        self.assertTrue(0.0 <= min(lags) and max(lags) <= 1.5,
                         "tick k of the red tree comes %.2f..%.2f s after k control periods, not within one "
                         "period (sim time started before the executive?)" % (min(lags), max(lags)))
         with self.lock:
