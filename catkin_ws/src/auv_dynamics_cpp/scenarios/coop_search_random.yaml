@@ -2,7 +2,8 @@
 # search a 1.2 km x 0.6 km area within the time budget, from a randomly
 # generated initial context. Each run's seed draws
 #   - every red start position uniformly in the area inset 30 m from its
-#     edges (redrawn if in an obstacle) and every red start heading uniformly
+#     edges, 30 m or more from every obstacle's edge (redrawn until so),
+#     and every red start heading uniformly
 #     in [-pi, pi): the vehicles are anywhere, facing anywhere;
 #   - the four obstacles' centres uniformly in the area (each circle wholly
 #     inside it, clear of the two threats), radii as listed.

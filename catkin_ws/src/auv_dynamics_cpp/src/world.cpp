@@ -143,14 +143,18 @@ void World::reset(std::uint64_t seed) {
     double yaw = spec.yaw;
     const bool uniform = !uniform_team.empty() && spec.team == uniform_team;
     if (uniform) {
-      // Position uniform in the area inset by uniform_start_margin (redrawn up to 100 times if
-      // in an obstacle, else the file's start), heading uniform in [-pi, pi).
+      // Position uniform in the area inset by uniform_start_margin, at least that far from every
+      // obstacle's edge too (redrawn up to 100 times, else the file's start), heading uniform in
+      // [-pi, pi).
       const double m = s.randomize.uniform_start_margin;
       const double x0 = s.area.x_min + m, y0 = s.area.y_min + m;
       const double w = s.area.x_max - s.area.x_min - 2.0 * m, h = s.area.y_max - s.area.y_min - 2.0 * m;
       for (int attempt = 0; attempt < 100; ++attempt) {
         const double cx = x0 + w * init.uniform(), cy = y0 + h * init.uniform();
-        if (startOk(cx, cy)) {
+        bool clear = startOk(cx, cy);
+        for (const auto& o : obs_)
+          if (std::hypot(cx - o.x, cy - o.y) < o.radius + rc + m) clear = false;
+        if (clear) {
           x = cx;
           y = cy;
           break;
