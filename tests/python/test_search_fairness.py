@@ -52,8 +52,9 @@ def test_z_strips_are_the_assignment_with_the_shortest_longest_transit():
 
 
 def test_partition_search_covers_a_lost_vehicles_share():
-    full = rollout("coop_search_random_manual.xml", runs=2, horizon=300.0)
-    lost = rollout("coop_search_random_manual.xml", runs=2, horizon=300.0, loss=(60.0, 0))
-    assert (lost.metrics.disabled >= 1).all()
-    # Five vehicles from 60 s on: at least the work of five full-time vehicles gets done.
-    assert (lost.metrics.coverage >= full.metrics.coverage * (60 + 5 / 6 * 240) / 300 * 0.97).all()
+    """Vehicle 1 lost at a third of the horizon: the five others take up its share, so the team still
+    covers at least 90 % of what all six cover (a pattern that left the share would keep ~85 %)."""
+    full = rollout("coop_search_random_manual.xml", runs=1, horizon=1000.0)
+    lost = rollout("coop_search_random_manual.xml", runs=1, horizon=1000.0, loss=(333.0, 1))
+    assert lost.metrics.disabled[0] == full.metrics.disabled[0] + 1
+    assert lost.metrics.coverage[0] >= 0.9 * full.metrics.coverage[0]

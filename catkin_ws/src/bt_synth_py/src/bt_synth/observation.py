@@ -12,8 +12,9 @@ What an agent observes, and nothing more:
 
 - its own state (pose, speed, depth, survival, strikes left, energy), its
   home point (the scenario's start pose) and where it actually began
-  (`start_x`, `start_y`: the pose of the first update, which differs from
-  home when the scenario randomises the starts);
+  (`start_x`, `start_y`: its position in the first update in which it is
+  alive, NaN before; it differs from home when the scenario randomises
+  the starts);
 - its sonar contacts, nearest first (kind, range, bearing, position,
   radius), with the velocity of vehicle contacts estimated by differencing
   consecutive observations of the same contact;
@@ -259,6 +260,8 @@ class Observation:
         # Search goals, shared with the team (the cooperative search's intent messages).
         self.search_goal_x = np.full(N, np.nan)
         self.search_goal_y = np.full(N, np.nan)
+        self.start_x = np.full(N, np.nan)   # where each vehicle began (update())
+        self.start_y = np.full(N, np.nan)
         self.cache: dict = {}   # per-tick derived data leaves share (cleared by update())
         self.static: dict = {}  # derived data that never changes during a run (layouts)
         self._rows = np.arange(N)
@@ -298,9 +301,13 @@ class Observation:
         self.energy = snap.energy[:, sel].reshape(N)
         if not self.started:
             self.last_speed_cmd = self.speed.copy()
-            self.start_x = self.x.copy()       # the pose of the first update: where each run began
-            self.start_y = self.y.copy()
             self.started = True
+        # Where each vehicle began: its position in the first update in which it is alive (the
+        # executive's view holds a vehicle it has not heard from yet as not alive).
+        first = self.alive & np.isnan(self.start_x)
+        if first.any():
+            self.start_x[first] = self.x[first]
+            self.start_y[first] = self.y[first]
 
         K = snap.contact_kind.shape[2]
         self.n_slots = K

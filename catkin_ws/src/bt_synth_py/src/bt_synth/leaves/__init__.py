@@ -9,7 +9,8 @@ the batch in a few numpy operations; there is no per-vehicle Python loop.
 
 - `conditions`: the conditions, stateless functions observation -> bool;
 - `actions`: the motion, engagement and safety-restoring actions;
-- `search`: the cooperative search and the lawnmower ("Z") search;
+- `search`: the cooperative searches (greedy lanes `Search`, shares of a
+  partition `PartitionSearch`) and the lawnmower ("Z") search;
 - `registry`: `default_registry()` binds every library node ID to its
   implementation through the engine's `LeafRegistry`.
 

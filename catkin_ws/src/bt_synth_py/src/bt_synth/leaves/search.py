@@ -1,4 +1,4 @@
-"""Area search: the cooperative search and the lawnmower ("Z") search it is compared with.
+"""Area search: the cooperative searches and the lawnmower ("Z") search they are compared with.
 
 Both sweep the operating area with the sonar swath (2 x `swath_half_width`)
 along north-south lanes one swath wide, with line-of-sight guidance (aim
@@ -31,6 +31,18 @@ adapts: water left by a vehicle that was slowed down, diverted or lost is
 taken up by the others. All agents that choose in a tick do so in one
 (agents x cells) array operation. SUCCESS only when no uncovered search cell
 is left at all.
+
+Cooperative search by partition (`PartitionSearch`). Instead of each
+vehicle picking its next lane greedily, the team's uncovered search cells
+are split into balanced shares, one per live vehicle
+(`bt_synth.coverage_allocation`: a power diagram whose weights equalise
+the shares' sweep time), and each vehicle sweeps its own share lane
+segment by lane segment. The split is made again every `replan_period`,
+when a teammate is lost, when an obstacle or threat the team now holds
+takes cells out, or when a vehicle has swept its share: water left by a
+vehicle lost or slowed is taken up by the others. The split and the
+routes depend only on what the team shares (map, positions, liveness),
+so every vehicle would compute the same plan.
 
 Z search (`ZSearch`). The area is cut into as many vertical strips as the
 team has vehicles, each mowed with north-south legs about `lane_spacing`
@@ -66,6 +78,7 @@ ON_LANE = 0.5           # a vehicle within this many lane widths of the centre l
 END_MARGIN = 0.25       # lanes end this many swath widths short of the area edge (room to turn)
 EAST_BIAS = 2.0         # m of cost taken off per lane eastward: near-ties go east, consistently
 MAP_SHARE_PERIOD = 5.0  # s between two exchanges of the team's coverage map over acoustic comms
+START_WAIT = 10.0       # s ZSearch waits at most for every teammate's start position
 
 
 class SearchCells:
@@ -352,13 +365,25 @@ class ZSearch:
         self.from_x = np.zeros(n)
         self.from_y = np.zeros(n)
         self._strip = None
+        self._first_seen = None
 
     def _layout(self, obs, lanes, spacing, x0_of, y_lo, y_hi):
-        """(strip, reverse, first_end) per agent, assigned once per run from the start positions."""
+        """(strip, reverse, first_end) per agent, assigned once per run from the start positions.
+
+        The assignment waits until every vehicle of the team has a start
+        position (None until then: in the executive, a vehicle not heard
+        from yet has none), for at most START_WAIT seconds.
+        """
         if self._strip is None:
             S, Vt = obs.n_runs, obs.team_size
-            sx = obs.start_x.reshape(S, Vt, 1)
-            sy = obs.start_y.reshape(S, Vt, 1)
+            if self._first_seen is None:
+                self._first_seen = obs.time
+            known = np.isfinite(obs.start_x)
+            if not known.all() and obs.time - self._first_seen < START_WAIT:
+                return None
+            far = 1.0e9                                                       # never heard: any strip
+            sx = np.where(known, obs.start_x, far).reshape(S, Vt, 1)
+            sy = np.where(known, obs.start_y, far).reshape(S, Vt, 1)
             k = np.arange(Vt)[None, None, :]
             lanes3 = lanes.reshape(S, Vt)[:, :1, None]
             spacing3 = spacing.reshape(S, Vt)[:, :1, None]
@@ -381,7 +406,10 @@ class ZSearch:
         end = END_MARGIN * 2.0 * obs.swath_half_width
         y_lo = obs.y_min + end
         y_hi = obs.y_max - end
-        strip, reverse, first_end = self._layout(obs, lanes, spacing, lambda k: obs.x_min + k * width, y_lo, y_hi)
+        layout = self._layout(obs, lanes, spacing, lambda k: obs.x_min + k * width, y_lo, y_hi)
+        if layout is None:
+            return None
+        strip, reverse, first_end = layout
         x0 = obs.x_min + strip * width
         return lanes, spacing, x0, y_lo, y_hi, first_end, reverse
 
@@ -397,6 +425,8 @@ class ZSearch:
     def tick(self, agents, ctx, ports):
         obs = ctx.observations
         geometry = self._geometry(obs, ports["lane_spacing"])
+        if geometry is None:                               # waiting for the team's start positions
+            return status(np.zeros(obs.n_agents, dtype=bool), running=obs.alive)
         lanes = geometry[0]
         live = agents & obs.alive
         starting = live & (self.waypoint < 0)
