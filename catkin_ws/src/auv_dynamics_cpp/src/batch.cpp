@@ -29,12 +29,22 @@ void Batch::setCommands(const double* speed, const double* heading, const double
 }
 
 void Batch::stepWorlds(int first, int last, int k) {
+  // Blocks of worlds with about kBlockLanes vehicles go through all k steps
+  // one block after the other: a block's lanes, books and recently swept
+  // coverage cells stay in the caches from one step to the next, and the
+  // physics loop still runs over many packs at once. Worlds are independent,
+  // so the blocking changes nothing in the results.
+  constexpr int kBlockLanes = 64;
+  const int per_block = std::max(1, kBlockLanes / std::max(1, nv_));
   const World& w0 = worlds_[first];
-  const std::size_t begin = static_cast<std::size_t>(first) * nv_, end = static_cast<std::size_t>(last) * nv_;
-  for (int n = 0; n < k; ++n) {
-    for (int s = first; s < last; ++s) worlds_[s].beginStep();
-    stepLanes(w0.model(), w0.energyParams(), w0.dt(), *lanes_, begin, end);
-    for (int s = first; s < last; ++s) worlds_[s].endStep();
+  for (int b0 = first; b0 < last; b0 += per_block) {
+    const int b1 = std::min(last, b0 + per_block);
+    const std::size_t begin = static_cast<std::size_t>(b0) * nv_, end = static_cast<std::size_t>(b1) * nv_;
+    for (int n = 0; n < k; ++n) {
+      for (int s = b0; s < b1; ++s) worlds_[s].beginStep();
+      stepLanes(w0.model(), w0.energyParams(), w0.dt(), *lanes_, begin, end);
+      for (int s = b0; s < b1; ++s) worlds_[s].endStep();
+    }
   }
 }
 

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <stdexcept>
 
@@ -209,6 +210,7 @@ void World::reset(std::uint64_t seed) {
     cov_prev_[4 * i + 2] = -sn * w;
     cov_prev_[4 * i + 3] = c * w;
   }
+  oldest_cmd_time_ = 0.0;
   sonar_.clear();
   for (auto& h : held_vehicles_) h.clear();
   for (auto& c : cov_) c.clear();
@@ -265,6 +267,7 @@ void World::setCommand(int i, double speed, double heading, double depth) {
   if (!std::isnan(depth)) L_->depth_cmd[off_ + i] = std::min(std::max(depth, 0.0), sc_->vehicle.max_depth);
   b.cmd_time = time();
   b.cmd_stale = false;
+  oldest_cmd_time_ = std::min(oldest_cmd_time_, b.cmd_time);
 }
 
 void World::pushEvent(std::uint8_t type, int vehicle, int other_vehicle, int other_obstacle, double value) {
@@ -310,14 +313,24 @@ void World::endStep() {
 void World::controlStep(bool speed_due, bool heading_due) {
   const ControlParams& c = sc_->control;
   const double t = time();
+  // No set-point can be older than the hold limit while the oldest one is
+  // not (oldest_cmd_time_ is a lower bound of the live ones): most steps
+  // skip the per-vehicle hold check, and many have nothing else due.
+  const bool hold_due = c.command_timeout > 0.0 && t - oldest_cmd_time_ > c.command_timeout + 1e-9;
+  if (!speed_due && !heading_due && !hold_due) return;
+  if (hold_due) oldest_cmd_time_ = std::numeric_limits<double>::infinity();
   VehicleLanes& L = *L_;
   for (int i = 0; i < nv_; ++i) {
     const std::size_t k = off_ + i;
     if (L.live[k] == 0.0) continue;
     Book& b = book_[i];
-    if (c.command_timeout > 0.0 && !b.cmd_stale && t - b.cmd_time > c.command_timeout + 1e-9) {
-      b.cmd_stale = true;
-      b.speed_cmd = 0.0;
+    if (hold_due && !b.cmd_stale) {
+      if (t - b.cmd_time > c.command_timeout + 1e-9) {
+        b.cmd_stale = true;
+        b.speed_cmd = 0.0;
+      } else {
+        oldest_cmd_time_ = std::min(oldest_cmd_time_, b.cmd_time);
+      }
     }
     if (speed_due) {
       if (L.energy[k] <= 0.0) {

@@ -94,6 +94,19 @@ class RemusModel {
     i32_ = Mi(2, 1);
     i33_ = Mi(2, 2);
     inv_tau_ = 1.0 / p.actuator_tau;
+    // Surge: (X_u|u| u|u| + (X_vr + m) v r + X_rr r^2 + T) / m11.
+    cx_uu_ = p.Xuu * inv_m11_;
+    cx_vr_ = (p.Xvr + p.m) * inv_m11_;
+    cx_rr_ = p.Xrr * inv_m11_;
+    cx_t_ = inv_m11_;
+    // Sway force Y and yaw moment N on v|v|, r|r|, u r, u v, u^2 rudder
+    // (the -m u r of Y in the u r term), then [dv; dr] = M^-1 [Y; N].
+    const double Y[5] = {p.Yvv, p.Yrr, p.Yur - p.m, p.Yuv, p.Yuudr};
+    const double N[5] = {p.Nvv, p.Nrr, p.Nur, p.Nuv, p.Nuudr};
+    for (int k = 0; k < 5; ++k) {
+      cy_[k] = i22_ * Y[k] + i23_ * N[k];
+      cn_[k] = i32_ * Y[k] + i33_ * N[k];
+    }
   }
   const RemusParams& params() const { return p_; }
 
@@ -106,16 +119,12 @@ class RemusModel {
   template <typename T>
   AUV_LANE_INLINE void derivative(const T* s, T thrust_cmd, T rudder_cmd, T* ds) const {
     const T u = s[0], v = s[1], r = s[2], yaw = s[5], th = s[6], dr = s[7];
-    const T au = absLane(u), av = absLane(v), ar = absLane(r);
-    const T fx = p_.Xuu * u * au + p_.Xvr * v * r + p_.Xrr * r * r + p_.m * v * r + th;
-    const T uu = u * u;
-    const T fy = p_.Yvv * v * av + p_.Yrr * r * ar + p_.Yur * u * r + p_.Yuv * u * v +
-                 p_.Yuudr * uu * dr - p_.m * u * r;
-    const T fn = p_.Nvv * v * av + p_.Nrr * r * ar + p_.Nur * u * r + p_.Nuv * u * v +
-                 p_.Nuudr * uu * dr;
-    ds[0] = fx * inv_m11_;
-    ds[1] = i22_ * fy + i23_ * fn;
-    ds[2] = i32_ * fy + i33_ * fn;
+    // The sway and yaw forces share five products; the inverse mass matrix
+    // is folded into their coefficients (setParams).
+    const T vv = v * absLane(v), rr = r * absLane(r), ur = u * r, uv = u * v, uud = (u * u) * dr;
+    ds[0] = (cx_uu_ * (u * absLane(u)) + cx_vr_ * (v * r) + cx_rr_ * (r * r)) + cx_t_ * th;
+    ds[1] = ((cy_[0] * vv + cy_[1] * rr) + (cy_[2] * ur + cy_[3] * uv)) + cy_[4] * uud;
+    ds[2] = ((cn_[0] * vv + cn_[1] * rr) + (cn_[2] * ur + cn_[3] * uv)) + cn_[4] * uud;
     T sn, c;
     sinCos(yaw, sn, c);
     ds[3] = u * c - v * sn;
@@ -168,6 +177,7 @@ class RemusModel {
  private:
   RemusParams p_;
   double inv_m11_ = 0, i22_ = 0, i23_ = 0, i32_ = 0, i33_ = 0, inv_tau_ = 1;
+  double cx_uu_ = 0, cx_vr_ = 0, cx_rr_ = 0, cx_t_ = 0, cy_[5] = {}, cn_[5] = {};
 };
 
 }  // namespace auv

@@ -220,6 +220,7 @@ class World {
   VehicleLanes* L_ = nullptr;
   std::size_t off_ = 0;
   std::vector<Book> book_;
+  double oldest_cmd_time_ = 0.0;  // <= every live, fresh vehicle's cmd_time
   std::vector<IncrementalPid> speed_pid_, heading_pid_;
   std::vector<ObstacleSpec> obs_;
   SonarTracker sonar_;
