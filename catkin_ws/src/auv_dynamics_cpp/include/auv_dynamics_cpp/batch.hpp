@@ -1,8 +1,10 @@
 // S independent worlds of the same scenario, each with its own seed, stepped
 // together (optionally on several threads). The integrated state of all S x V
 // vehicles is one structure of arrays (lanes.hpp), world-major, so the
-// physics of a step runs as one SIMD loop over every vehicle of every world;
-// controllers, collisions, sonar and coverage then run world by world.
+// physics of a step runs as one SIMD loop over the vehicles of many worlds
+// (blocks of about 64 lanes, each block taken through all k steps before the
+// next, so that its state stays in the caches); controllers, collisions,
+// sonar and coverage run world by world between the physics steps.
 // Worlds never share state and every lane's arithmetic is the same whatever
 // range it is computed in, so the result does not depend on the thread
 // count. Arrays are world-major: element (s, v) of an S x V array is at
@@ -37,7 +39,7 @@ class Batch {
   void setCommands(const double* speed, const double* heading, const double* depth);
 
   // Advances every world by k physics steps using up to `threads` threads
-  // (each takes a contiguous block of worlds).
+  // (each takes a contiguous range of worlds).
   void step(int k, int threads = 1);
 
   // Restarts every world; seeds.size() must equal worlds().
