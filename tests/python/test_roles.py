@@ -169,3 +169,28 @@ def test_synth_of_one_role_keeps_the_others_and_an_unknown_role_is_refused(tmp_p
         synth_scenario("hunting", output=tmp_path / "t.xml", budget=2, role="trap")
     with pytest.raises(InputError, match="cannot be split between 2 roles"):
         synth_scenario("hunting_roles", output=tmp_path / "t.xml", budget=1, runs=1, horizon=30.0)
+
+
+def test_a_goal_on_a_scenario_with_roles_gives_each_roles_tree_with_its_vehicles(tmp_path):
+    from bt_synth.synth_job import RequestError, SynthRequest, prepare
+
+    def request(**fields):
+        return SynthRequest(**{"scenario": "hunting_roles", "algorithm": "random", "budget": 2, "seed": 1,
+                               "runs": 1, **fields})
+    with pytest.raises(RequestError, match="^role: no role 'guard' in scenario hunting_roles"):
+        prepare(request(role="guard"), output_dir=tmp_path)
+    with pytest.raises(RequestError, match="^budget: 1 evaluations cannot be split between the 2 roles"):
+        prepare(request(budget=1), output_dir=tmp_path)
+    hold = ('<root BTCPP_format="4" main_tree_to_execute="MainTree"><BehaviorTree ID="MainTree"><Hold/>'
+            '</BehaviorTree></root>')
+    job = prepare(request(role="trap"), output_dir=tmp_path, horizon=20.0)
+    assert job.vehicles == ("red_2",) and job.out_dir.name == "hunting_roles_red_trap_seed1"
+    result = job.run(current_xml={"patrol": hold})
+    assert [(role, vehicles) for role, _, vehicles in result.roles] == [("trap", ("red_2",))]
+    assert result.xml == result.roles[0][1] and "role=trap" in result.xml
+    summary = json.loads(Path(result.report_path).read_text())
+    assert list(summary["roles"]) == ["trap"] and summary["f"] == pytest.approx(result.f)
+    whole = prepare(request(budget=2), output_dir=tmp_path, horizon=20.0).run()
+    assert [(role, vehicles) for role, _, vehicles in whole.roles] == [("patrol", ("red_0", "red_1")),
+                                                                       ("trap", ("red_2",))]
+    assert whole.vehicles == ("red_0", "red_1", "red_2") and whole.evaluations == 2

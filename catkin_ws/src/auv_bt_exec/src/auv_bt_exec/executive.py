@@ -7,6 +7,17 @@ same compiled tree, the same `Observation`, the same
 as in the rollouts and in what the synthesizer designs; a new tree (from a
 file or the `/<v>/bt/xml` topic) replaces it for the whole team.
 
+Trees per vehicle (roles). The vehicles of a team may run different
+trees (a scenario's roles: patrol and trap). `TeamTrees` groups the team's
+vehicles by the tree they run (by its canonical text) and keeps one
+`TeamExecutive` per distinct tree, made with the agent mask of its
+vehicles (`members`): it ticks only them, over its own observation of the
+whole team (teammates, shared coverage), and commands only them, so every
+vehicle gets its own tree's commands and a group's tree runs once for all
+its vehicles. A tree sent for some vehicles moves them to that tree's
+group (made when new, starting from IDLE for them); a group left without
+vehicles is dropped.
+
 `TeamExecutive.tick(now)` is ROS-free; the rospy node feeds a
 `FleetView` from the topics, calls `tick` every control period and
 publishes what it returns. Each tick:
@@ -98,7 +109,7 @@ class TeamExecutive:
     """A team's tree, its observation and its command memory (see the module docstring)."""
 
     def __init__(self, *, scenario, catalogue, team: str, tree: BehaviorTree, view: FleetView,
-                 registry=None, strike_service=None):
+                 registry=None, strike_service=None, members: np.ndarray | None = None):
         self.scenario = scenario
         self.catalogue = catalogue
         self.team = team
@@ -107,6 +118,9 @@ class TeamExecutive:
         self.layout = TeamLayout.from_scenario(scenario, team, 1)
         self.names = list(view.names)
         n = self.layout.team_size
+        self.members = np.ones(n, dtype=bool) if members is None else np.array(members, dtype=bool)
+        if self.members.shape != (n,):
+            raise ValueError(f"members must be a ({n},) mask of the team's vehicles, got {self.members.shape}")
         self.strike_service = strike_service
         self.strike_requests = 0
         self.strike_results: Counter = Counter()
@@ -168,7 +182,7 @@ class TeamExecutive:
         obs = self.observation
         stale = view.stale(now)
         alive = view.alive[view.member_index]
-        ticked = ~stale & alive
+        ticked = ~stale & alive & self.members
         obs.update(view.snapshot(now))
         n = self.team_size
         if ticked.any():
@@ -189,6 +203,9 @@ class TeamExecutive:
         depth_now = view.depth[view.member_index]
         commands: list = []
         for k in range(n):
+            if not self.members[k]:
+                commands.append(None)         # another tree's vehicle (TeamTrees)
+                continue
             if not ticked[k]:
                 heading = self.last_heading[k] if np.isfinite(self.last_heading[k]) else yaw[k]
                 depth = self.last_depth[k] if np.isfinite(self.last_depth[k]) else depth_now[k]
@@ -213,3 +230,64 @@ class TeamExecutive:
                        action_code=np.where(ticked, obs.action_code, 0).astype(np.int16))
         self.tick_count += 1
         return out
+
+
+class TeamTrees:
+    """The team's vehicles grouped by tree: one `TeamExecutive` per distinct tree (module docstring)."""
+
+    def __init__(self, *, scenario, catalogue, team: str, view: FleetView, registry=None, strike_service=None):
+        self.scenario = scenario
+        self.catalogue = catalogue
+        self.team = team
+        self.view = view
+        self.registry = registry or default_registry()
+        self.strike_service = strike_service
+        self.names = list(view.names)
+        self.groups: dict[str, TeamExecutive] = {}      # canonical tree text -> its executive
+
+    def executive_of(self, name: str) -> TeamExecutive | None:
+        k = self.names.index(name)
+        for executive in self.groups.values():
+            if executive.members[k]:
+                return executive
+        return None
+
+    def assign(self, names, tree: BehaviorTree) -> bool:
+        """Run `tree` on the vehicles `names` from now; False if they all run it already.
+
+        A tree that does not fit the catalogue or the leaves raises
+        InputError and changes nothing.
+        """
+        key = tree.canonical()
+        moving = np.array([n in set(names) for n in self.names])
+        unknown = sorted(set(names) - set(self.names))
+        if unknown:
+            raise ValueError(f"not vehicles of team {self.team}: {', '.join(unknown)}")
+        target = self.groups.get(key)
+        if target is not None and target.members[moving].all():
+            return False
+        if target is None:
+            target = TeamExecutive(scenario=self.scenario, catalogue=self.catalogue, team=self.team, tree=tree,
+                                   view=self.view, registry=self.registry, strike_service=self.strike_service,
+                                   members=moving)
+        else:
+            joining = moving & ~target.members
+            target.instance.halt(agents=joining)
+            target.members = target.members | moving
+        for other_key, executive in list(self.groups.items()):
+            if other_key == key:
+                continue
+            executive.instance.halt(agents=executive.members & moving)
+            executive.members = executive.members & ~moving
+            if not executive.members.any():
+                del self.groups[other_key]
+        self.groups[key] = target
+        return True
+
+    def restart(self) -> None:
+        for executive in self.groups.values():
+            executive.restart()
+
+    def tick(self, now: float) -> list[tuple[TeamExecutive, TeamTick]]:
+        """Tick every group once; each vehicle's results are in its group's TeamTick."""
+        return [(executive, executive.tick(now)) for executive in self.groups.values()]

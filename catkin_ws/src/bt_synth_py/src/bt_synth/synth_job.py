@@ -120,8 +120,13 @@ class SynthJob:
     roles: dict = None        # role -> vehicles of the roles to design; None: no roles
 
     def run(self, *, on_progress: Callable[[Progress], None] | None = None,
-            should_stop: Callable[[], bool] | None = None, role_trees: dict | None = None) -> JobResult:
-        """Search, write the tree and report, and say what was found (see the module docstring)."""
+            should_stop: Callable[[], bool] | None = None, current_xml: dict | None = None) -> JobResult:
+        """Search, write the tree and report, and say what was found (see the module docstring).
+
+        `current_xml` ({role: Groot XML}) holds the trees the roles' vehicles
+        run now: a role not designed by this job keeps its tree from there
+        (else its hand-designed tree).
+        """
         from bt_synth.search.synth import SynthInterrupted, synth_scenario
 
         request = self.request
@@ -133,6 +138,7 @@ class SynthJob:
             if should_stop is not None and should_stop():
                 raise KeyboardInterrupt          # synth's interrupt path: the best tree so far is written
 
+        role_trees = self._fixed_role_trees(current_xml or {})
         preempted = False
         try:
             report = synth_scenario(str(self.scenario_path), out_dir=self.out_dir, algorithm=self.algorithm,
@@ -152,6 +158,20 @@ class SynthJob:
                          evaluations=result.evaluations, stop=result.stop,
                          seconds=time.monotonic() - started, vehicles=self.vehicles, preempted=preempted)
 
+
+    def _fixed_role_trees(self, current_xml: dict) -> dict:
+        """The trees of the roles this job does not design, read from `current_xml` (bad XML: InputError)."""
+        if self.roles is None:
+            return {}
+        from bt_synth.groot import read_tree_text
+        from bt_synth.library import load_library
+        from bt_synth.scenario import load_scenario
+
+        fixed = {r: xml for r, xml in current_xml.items() if r not in self.roles}
+        if not fixed:
+            return {}
+        library = load_library(self.library_path or load_scenario(self.scenario_path).require_mission().library)
+        return {r: read_tree_text(xml, library.catalogue) for r, xml in fixed.items()}
 
     def _roles_result(self, report, started: float, preempted: bool) -> JobResult:
         ev = report.result.evaluation
