@@ -127,7 +127,7 @@ def test_bad_roles_are_refused_with_file_line_and_field(tmp_path, old, new, mess
     assert message in text and "roles.yaml:" in text
 
 
-SYNTH = ["synth", "--scenario", "hunting_roles", "--runs", "1", "--horizon", "30", "--budget", "5",
+SYNTH = ["synth", "--scenario", "hunting_roles", "--runs", "1", "--horizon", "20", "--budget", "5",
          "--algorithm", "random", "--seed", "2"]
 
 
@@ -150,7 +150,7 @@ def test_synth_on_a_scenario_with_roles_writes_one_tree_per_role_and_says_which(
     # the last stage's f is the final pair of trees' f, jointly evaluated
     patrol = read_tree_file(tmp_path / "out.patrol.xml", CATALOGUE)
     trap = read_tree_file(tmp_path / "out.trap.xml", CATALOGUE)
-    joint = FitnessEvaluator(load_scenario(ROLES), runs=1, seed=2, time_budget=30.0, role="trap",
+    joint = FitnessEvaluator(load_scenario(ROLES), runs=1, seed=2, time_budget=20.0, role="trap",
                              role_trees={"patrol": patrol}).evaluate(trap)
     assert report["f"] == pytest.approx(joint.f)
 
@@ -194,3 +194,15 @@ def test_a_goal_on_a_scenario_with_roles_gives_each_roles_tree_with_its_vehicles
     assert [(role, vehicles) for role, _, vehicles in whole.roles] == [("patrol", ("red_0", "red_1")),
                                                                        ("trap", ("red_2",))]
     assert whole.vehicles == ("red_0", "red_1", "red_2") and whole.evaluations == 2
+
+
+def test_the_mission_left_after_a_loss_drops_the_roles_and_loads(tmp_path):
+    from bt_synth.reconstruction import Pose, derived_scenario
+
+    scenario = load_scenario(ROLES)
+    survivors = {"red_0": Pose(100.0, 100.0, 0.5, 1.0), "red_2": Pose(400.0, 600.0, -1.0, 1.0)}
+    text, renamed, _ = derived_scenario(scenario, "red", survivors, elapsed=50.0)
+    assert renamed == {"red_0": "red_0", "red_2": "red_1"}
+    path = tmp_path / "left.yaml"
+    path.write_text(text)
+    assert load_scenario(path).require_mission().roles == {}

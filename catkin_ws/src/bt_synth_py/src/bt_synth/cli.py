@@ -223,9 +223,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="simulated time per run (default: the scenario's time_budget)")
     p.add_argument("--target-income", type=_finite_float, default=None, metavar="X",
                    help="stop once the best tree reaches this normalised income f / f_manual")
-    p.add_argument("-o", "--output", default=None, metavar="OUT.xml", help="where to write the best tree")
+    p.add_argument("-o", "--output", default=None, metavar="OUT.xml",
+                   help="where to write the best tree (a scenario with roles: OUT.<role>.xml per role)")
     p.add_argument("--out", default=None, metavar="DIR",
-                   help="directory for tree.xml, report.json and convergence.png (made if missing)")
+                   help="directory for tree.xml, report.json and convergence.png (made if missing; a scenario "
+                        "with roles: DIR/<role>/ per role and DIR/roles.json)")
     p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
                    help="progress bar on stderr (default: when stderr is a terminal)")
     p.add_argument("--json", action="store_true", help="print JSON instead of text")

@@ -26,6 +26,10 @@ Design choices:
   team worse on the mission that is left. The search starts from scratch:
   MCTS-QPSO has no entry point for an initial design, so the running
   tree's part is to be the bar the redesign must clear.
+- Roles (`mission.roles`) are not carried over: the derived mission has
+  one tree for all survivors (their names change with the renaming, and a
+  role may be left empty), so a re-plan of a team with roles designs one
+  team tree; re-allocating roles among the survivors is not done.
 - Every reconstruction gets a directory (derived scenario.yaml, tree.xml,
   report.json, convergence.png, reconstruction.json); everything is
   written atomically and seeded, so the same loss at the same poses gives
@@ -169,6 +173,7 @@ def derived_scenario(scenario, team: str, survivors: dict, *, elapsed: float,
     m["library"] = str(mission.library)
     if mission.opponent_trees:
         m["opponent_trees"] = {t: str(p) for t, p in mission.opponent_trees.items()}
+    m.pop("roles", None)          # one tree for the survivors (module docstring)
     return yaml.safe_dump(data, sort_keys=False), renamed, horizon
 
 

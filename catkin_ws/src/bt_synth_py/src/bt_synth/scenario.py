@@ -18,7 +18,7 @@ mapping). It says how a run of the world is scored and who drives whom:
       manual_tree: coop_search_manual.xml   # the yardstick (normalised income)
       opponent_trees: {blue: coop_search_blue.xml}   # every other team's tree
       control_period: 1.0         # s between two ticks of the trees
-      physics_dt: 0.1             # s, rollout physics step (default: dt)
+      physics_dt: 0.1             # s, rollout physics step, at most 0.5 (default: dt)
       runs: 16                    # rollouts per evaluation (default of the CLI)
       weights: {task: 1.0, time: 0.1}
       overlap_penalty: 0.5        # search: M_r = coverage - penalty * overlap
@@ -82,6 +82,7 @@ METRIC_KEYS = {
 }
 WEIGHT_KEYS = ("task", "time")
 DEFAULT_CONTROL_PERIOD = 1.0
+MAX_PHYSICS_DT = 0.5      # s: at 1 s the world's states go non-finite under extreme commands (fuzz finding)
 DEFAULT_RUNS = 16
 
 _FIELD_PATH = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*(\.[A-Za-z0-9_]+|\[\d+\])*$")
@@ -400,8 +401,9 @@ class _MissionReader:
         physics_dt = world_dt
         if "physics_dt" in entries:
             physics_dt = self._number(entries["physics_dt"], "physics_dt", positive=True)
-            if physics_dt > 1.0:
-                self.fail("physics_dt", "must be <= 1 s", entries["physics_dt"])
+            if physics_dt > MAX_PHYSICS_DT:
+                self.fail("physics_dt", f"must be <= {MAX_PHYSICS_DT:g} s (the vehicle model's RK4 step "
+                          "diverges at 1 s under extreme commands)", entries["physics_dt"])
             self._check_world_step(physics_dt, entries["physics_dt"])
         steps = control_period / physics_dt
         if abs(steps - round(steps)) > 1e-6 * steps or round(steps) < 1:
