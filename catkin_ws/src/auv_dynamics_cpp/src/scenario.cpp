@@ -1,5 +1,7 @@
 #include "auv_dynamics_cpp/scenario.hpp"
 
+#include "auv_dynamics_cpp/remus_model.hpp"
+
 #include <yaml-cpp/depthguard.h>
 #include <yaml-cpp/yaml.h>
 
@@ -434,6 +436,16 @@ void checkPeriods(const Scenario& s, double dt, bool sensors, bool coverage) {
     m << s.vehicle.actuator_tau << " s is shorter than half the physics step dt = " << dt
       << " s (the actuator lag would be unstable)";
     throw ScenarioError(s.file, "vehicle.actuator_tau", m.str());
+  }
+  // RK4 on the hull dynamics stays stable while dt times the top speed (thrust_max against the
+  // surge drag) stays below about 1.1 m (measured over thrust_max 12 .. 1000 N); 0.8 m keeps a margin.
+  const double top_speed = std::sqrt(s.vehicle.thrust_max / -RemusParams().Xuu);
+  if (top_speed * dt > kMaxStepTravel) {
+    std::ostringstream m;
+    m << "the physics step " << dt << " s is too long for a top speed of " << top_speed
+      << " m/s (vehicle.thrust_max " << s.vehicle.thrust_max << " N): dt x top speed must be <= "
+      << kMaxStepTravel << " m, i.e. dt <= " << kMaxStepTravel / top_speed << " s, or the integration diverges";
+    throw ScenarioError(s.file, "dt", m.str());
   }
   struct P {
     const char* path;

@@ -158,6 +158,10 @@ TEST(Scenario, NumbersOutsideTheirRangeNameTheField) {
        "teams.red.vehicles[0].L: expected a number"},
       {base_no_dt + "dt: 0.5\nvehicle: {actuator_tau: 0.2}\n" + kTeams,
        "vehicle.actuator_tau: 0.2 s is shorter than half the physics step dt = 0.5 s"},
+      // dt x top speed beyond the stable RK4 step (NaN states at dt 0.8 s, or at 0.1 s with 1000 N).
+      {base_no_dt + "dt: 0.5\n" + kTeams, "dt: the physics step 0.5 s is too long for a top speed of 2.72"},
+      {base_no_dt + "dt: 0.1\nvehicle: {thrust_max: 1000}\n" + kTeams,
+       "dt: the physics step 0.1 s is too long for a top speed of 24.8"},
   };
   for (const auto& c : cases) {
     const std::string e = errorOf(c.text);
@@ -172,6 +176,10 @@ TEST(Scenario, WorldRefusesAStepOutsideTheRange) {
   EXPECT_THROW(World(s, 1, o), ScenarioError);
   o.dt = 2.0;
   EXPECT_THROW(World(s, 1, o), ScenarioError);
+  o.dt = 1.0;  // inside [1e-4, 1] s, but 2.7 m per step at top speed: the integration would diverge
+  EXPECT_THROW(World(s, 1, o), ScenarioError);
+  o.dt = 0.2;
+  World ok(s, 1, o);
 }
 
 TEST(Scenario, StepsPerPeriodStaysInsideInt) {

@@ -145,13 +145,16 @@ Scenario parseScenario(const std::string& yaml_text, const std::string& label);
 // Range of the physics step (the file's dt, or a world's own).
 constexpr double kMinDt = 1e-4;  // s
 constexpr double kMaxDt = 1.0;   // s
+// Longest distance a vehicle at top speed may travel in one physics step (stable RK4).
+constexpr double kMaxStepTravel = 0.8;  // m
 // A periodic task runs at most every this many steps (far inside int).
 constexpr int kMaxStepsPerPeriod = 100000000;
 
 // Checks that a world with physics step dt can run the scenario: dt in
 // [kMinDt, kMaxDt]; each period either <= dt (then it runs every step) or a
 // whole multiple of dt of at most kMaxStepsPerPeriod steps; the actuator lag
-// at least dt / 2 (stable RK4). The sonar and coverage periods are only
+// at least dt / 2 and dt x top speed (from vehicle.thrust_max) at most
+// kMaxStepTravel (stable RK4). The sonar and coverage periods are only
 // checked when those are on. Throws ScenarioError naming the offending field.
 void checkPeriods(const Scenario& s, double dt, bool sensors = true, bool coverage = true);
 
