@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
-# The main job on the shipped default mission scenario (coop_search, the
-# paper's six-AUV cooperative search): design a tree with MCTS-QPSO, write it
+# The main job on the shipped default mission scenario (coop_search_random,
+# the paper's six-AUV cooperative search from a randomly generated initial
+# context: starts, headings and obstacles drawn from each run's seed; its
+# hand-designed tree searches with PartitionSearch): design a tree with MCTS-QPSO, write it
 # as Groot XML, score it against the hand-designed tree on unseen seeds and
 # analyse it statically. Data flows one way: library + scenario -> search ->
 # XML -> evaluation -> analysis.
@@ -8,16 +10,18 @@
 #   make demo                                   default settings below
 #   make demo SCENARIO=hunting BUDGET=200       any shipped scenario, larger budget
 #
-# The search's result depends strongly on its seed at this budget: on
-# coop_search, seeds 1, 2, 3 reach 0.88, 1.08, 0.88 of the manual tree's
-# fitness. Seed 2 is the default so the demo shows a search that succeeded;
-# try SEED=1 to see one that did not.
+# The search's result depends strongly on its seed and budget: on
+# coop_search_random, seed 2 with 80 evaluations reached 0.69 of the manual
+# tree's fitness (a tree without a search action: a cooperative search is
+# hard to assemble in a small budget); on the earlier default, coop_search
+# (vehicles at the mouths of their lawnmower strips), seeds 1, 2, 3 reach
+# 0.88, 1.08, 0.88 with 200. SCENARIO=coop_search runs that one.
 set -eo pipefail
 top=$(cd "$(dirname "$0")/.." && pwd)
 cd "$top"
 source env.sh
 
-scenario=${SCENARIO:-coop_search}
+scenario=${SCENARIO:-coop_search_random}
 budget=${BUDGET:-200}
 runs=${RUNS:-4}
 seed=${SEED:-2}
