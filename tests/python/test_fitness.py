@@ -140,3 +140,24 @@ def test_cli_evaluate_names_an_unknown_scenario_without_a_traceback():
                            "--scenario", "nowhere"], capture_output=True, text=True)
     assert done.returncode == 1
     assert "no scenario named 'nowhere'" in done.stderr and "Traceback" not in done.stderr
+
+
+def test_cli_evaluate_with_an_unsafe_manual_tree_reports_no_income_without_a_traceback(tmp_path):
+    unsafe = tmp_path / "unguarded_goto.xml"
+    unsafe.write_text('<root BTCPP_format="4"><BehaviorTree ID="MainTree"><GoTo x="600.0" y="300.0"/>'
+                      '</BehaviorTree></root>')
+    text = (paths.SCENARIOS_DIR / "tracking.yaml").read_text()
+    assert "manual_tree: tracking_manual.xml" in text
+    scenario = tmp_path / "tracking_unsafe_manual.yaml"
+    scenario.write_text(text.replace("manual_tree: tracking_manual.xml", f"manual_tree: {unsafe}"))
+    done = subprocess.run([sys.executable, "-m", "bt_synth.cli", "evaluate", str(paths.TREES_DIR / "z_search.xml"),
+                           "--scenario", str(scenario), "--runs", "1", "--seed", "1"],
+                          capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert "Traceback" not in done.stderr
+    assert "no normalised income: the manual tree has f = -inf" in done.stdout
+    as_json = subprocess.run([sys.executable, "-m", "bt_synth.cli", "evaluate", str(paths.TREES_DIR / "z_search.xml"),
+                              "--scenario", str(scenario), "--runs", "1", "--seed", "1", "--json"],
+                             capture_output=True, text=True)
+    assert as_json.returncode == 0, as_json.stderr
+    assert json.loads(as_json.stdout)["normalised_income"] is None

@@ -363,7 +363,7 @@ class EvaluationReport:
     weights: tuple[float, float]
     fitness: Fitness
     manual: Fitness
-    normalised_income: float
+    normalised_income: float | None
     reward: float
     seconds: float
 
@@ -391,7 +391,10 @@ class EvaluationReport:
             f"  T_r (time)    {fit.T_r:.4f}    mean t_a / tau_a over the actions",
             f"  S_r (safety)  {safety}",
             f"  f = {w_task:g}*M_r + {w_time:g}*T_r + S_r = {fit.f:.4f}",
-            f"  normalised income f / f_manual = {self.normalised_income:.4f}   (manual tree: f = {self.manual.f:.4f})",
+            (f"  normalised income f / f_manual = {self.normalised_income:.4f}   (manual tree: f = {self.manual.f:.4f})"
+             if self.normalised_income is not None else
+             f"  no normalised income: the manual tree has f = {self.manual.f:.4f} (income needs a safe manual tree "
+             "with f > 0)"),
             f"  reward for search statistics (0..1) = {self.reward:.4f}",
         ]
         if fit.metrics:
@@ -412,10 +415,11 @@ def evaluate_file(tree_path: Path, scenario: str, *, runs: int | None = None, se
     tree = read_tree_file(tree_path, evaluator.library.catalogue)
     fitness = evaluator.evaluate(tree)
     manual = evaluator.manual()
+    income = evaluator.normalised_income(fitness) if math.isfinite(manual.f) and manual.f > 0 else None
     return EvaluationReport(tree=str(tree_path), scenario=loaded.name, metric=evaluator.mission.metric,
                             runs=evaluator.runs, seed=evaluator.seed,
                             weights=(evaluator.mission.weights.task, evaluator.mission.weights.time),
-                            fitness=fitness, manual=manual, normalised_income=evaluator.normalised_income(fitness),
+                            fitness=fitness, manual=manual, normalised_income=income,
                             reward=evaluator.reward(fitness), seconds=time.perf_counter() - start)
 
 
