@@ -19,7 +19,8 @@ ASSEMBLER = Assembler(GRAMMAR)
 
 
 def subtree(subtask: str, *moves: Move) -> Node:
-    return GRAMMAR.decode(GRAMMAR.play(subtask, list(moves) + [Move(STOP)]))
+    state = GRAMMAR.play(subtask, moves)
+    return GRAMMAR.decode(state if state.done else GRAMMAR.apply(state, Move(STOP)))
 
 
 # ME: Sequence(ObstacleAhead, AvoidObstacle) -- needs no guard (a reflex)

@@ -2,12 +2,18 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from bt_synth.errors import InputError
+from bt_synth.groot import write_tree
+from bt_synth.library import parse_library
+from bt_synth.search import ALGORITHMS, synthesize
 from bt_synth.search.assembly import Assembler
+from bt_synth.search.budget import Evaluation
 from bt_synth.search.decision import parse_problem
 from bt_synth.search.grammar import Grammar
+from bt_synth.search.mcts import SubtreeSearch
 from bt_synth.tree import BehaviorTree, Node
 
 SPECS = [f"decision:{seed}" for seed in range(5)] + [f"decision:{seed}:5x10" for seed in range(5)] + \
@@ -79,3 +85,65 @@ def test_a_bad_spec_is_an_input_error_naming_it(spec, message):
     with pytest.raises(InputError) as info:
         parse_problem(spec)
     assert message in str(info.value)
+
+
+# --------------------------------------------------------------------------- search on decision problems
+
+
+class OneByOne:
+    """The problem without its evaluate_many: the budget must fall back to evaluate, one by one."""
+
+    def __init__(self, problem):
+        self.problem = problem
+
+    def evaluate(self, tree):
+        return self.problem.evaluate(tree)
+
+
+def evaluations_to_optimum(result, optimum):
+    return next((p.evaluations for p in result.record if p.best_f >= optimum), None)
+
+
+def test_mcts_qpso_finds_the_optimum_of_small_random_instances():
+    found = []
+    for seed in range(3):
+        problem = parse_problem(f"decision:{seed}:3x4")
+        result = synthesize(problem.library, problem, algorithm="mcts-qpso", budget=1000, seed=seed)
+        found.append(evaluations_to_optimum(result, problem.optimum_f))
+        assert result.evaluations <= 1000
+    assert sum(n is not None for n in found) >= 2, found
+
+
+@pytest.mark.parametrize("algorithm", list(ALGORITHMS))
+def test_a_run_is_the_same_whether_the_evaluator_takes_batches_or_single_trees(algorithm):
+    problem = parse_problem("decision:5:4x6")
+    batched = synthesize(problem.library, problem, algorithm=algorithm, budget=150, seed=3)
+    single = synthesize(problem.library, OneByOne(problem), algorithm=algorithm, budget=150, seed=3)
+    assert write_tree(batched.tree, problem.library.catalogue) == write_tree(single.tree, problem.library.catalogue)
+    assert [(p.evaluations, p.best_f, p.f) for p in batched.record] == \
+        [(p.evaluations, p.best_f, p.f) for p in single.record]
+    assert batched.evaluations == single.evaluations <= 150 and batched.cache_hits == single.cache_hits
+
+
+def test_random_search_runs_on_the_flat_grammar_of_a_library_without_groups():
+    problem = parse_problem("decision:2")
+    flat = parse_library("\n".join(line for line in problem.library_yaml.split("groups:")[0].splitlines()) + "\n")
+    assert not flat.groups
+    result = synthesize(flat, problem, algorithm="random-flat", budget=60, seed=1)
+    assert result.evaluations == 60 and result.evaluation.f > 0
+    with pytest.raises(InputError, match="no groups and subtasks"):
+        synthesize(flat, problem, algorithm="random", budget=60, seed=1)
+
+
+def test_an_unreached_subtree_gets_neither_credit_nor_blame_in_the_mcts_statistics():
+    problem = parse_problem("decision:0")
+    grammar = Grammar(problem.library)
+    search = SubtreeSearch(grammar, np.random.default_rng(0))
+    for _ in range(5):
+        search.iterate(lambda st, sub: Evaluation(f=0.5, reward=0.5, safe=True))
+    means = {k: (c.visits, c.mean) for k, c in search.root.children.items()}
+    (simulation,) = search.ask(1)
+    search.tell(simulation, Evaluation(f=0.0, reward=0.0, safe=True, reached=frozenset({"Mission"})))
+    node = simulation.path[1]
+    assert node.visits == means.get(node.key, (0, 0.5))[0] + 1 and node.mean == pytest.approx(0.5)
+    assert search.unreached == 1

@@ -112,14 +112,14 @@ def test_an_illegal_move_is_refused():
 
 def test_single_child_controls_are_not_written():
     grammar = Grammar(LIBRARY)
-    state = grammar.play("ME", [Move(GROUP, 0), Move(ACTION_MOVE, 1), Move(END), Move(STOP)])
+    state = grammar.play("ME", [Move(GROUP, 0), Move(ACTION_MOVE, 1), Move(END)])   # a bare action ends it
     assert grammar.decode(state).canonical() == "AvoidObstacle[clearance=40.0,speed=1.0,turn_angle=0.8]"
 
 
 def test_plain_mode_writes_the_papers_sequence_and_fallback():
     grammar = Grammar(LIBRARY, config=GrammarConfig(reactive=False))
     state = grammar.play("ME", [Move(GROUP, 0), Move(ACTION_MOVE, 0), Move(CONDITION_MOVE, 0), Move(END),
-                                Move(GROUP, 1), Move(ACTION_MOVE, 1), Move(END), Move(STOP)])
+                                Move(GROUP, 1), Move(ACTION_MOVE, 1), Move(END)])
     subtree = grammar.decode(state)
     assert subtree.id == "Fallback" and subtree.children[0].id == "Sequence"
 
@@ -210,3 +210,13 @@ def test_a_subtask_with_no_usable_group_is_an_error_naming_the_library_line():
     assert str(info.value) == "tiny.yaml:20: subtask 'MOVE' has no group with an action search can use"
     grammar = Grammar(library, subtasks=["STAY"])
     assert [(leaf.id, negated) for leaf, negated in grammar.guard] == [("Clear", True)]   # guards by failing
+
+
+def test_a_repeated_branch_is_dropped_and_a_branch_without_conditions_ends_the_subtree():
+    grammar = Grammar(LIBRARY)
+    gated = [Move(GROUP, 0), Move(ACTION_MOVE, 0), Move(CONDITION_MOVE, 0), Move(END)]
+    state = grammar.play("ME", gated + gated)
+    assert len(state.branches) == 1 and not state.done
+    state = grammar.play("ME", gated + [Move(GROUP, 1), Move(ACTION_MOVE, 0), Move(END)])
+    assert state.done and len(state.branches) == 2
+    assert Move(STOP) not in grammar.moves(grammar.play("ME", gated[:3])) and grammar.moves(state) == ()

@@ -39,6 +39,7 @@ ALGORITHMS = {
     "no-group": (mcts_qpso.run, False),
     "gp": (baselines.run_gp, False),
     "random": (baselines.run_random, True),
+    "random-flat": (baselines.run_random, False),
 }
 
 

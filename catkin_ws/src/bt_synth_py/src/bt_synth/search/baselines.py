@@ -29,8 +29,14 @@
   subtask's subtree drawn from the grammar, random order, fusion, omission
   and port values (a uniform point of a one-candidate fusion space).
 
-Each baseline stops at the budget or after `idle_limit` evaluations in a
-row that the cache answered (it has stopped finding new trees).
+Each baseline hands its evaluations over in batches (random designs
+`batch` at a time, a GP generation, a QPSO generation, MCTS simulations
+`batch` at a time), which the budget passes to a batching evaluator in one
+call; a batch is drawn before any of its results are known, so the run is
+the same whatever the evaluator does with it. Each baseline stops at the
+budget or after `idle_limit` evaluations in a row that the cache answered
+(it has stopped finding new trees). `random` runs on the grouped grammar,
+`random-flat` on the flat one (every branch from the whole library).
 """
 
 from __future__ import annotations
@@ -43,7 +49,7 @@ import numpy as np
 from bt_synth.search.budget import BudgetExhausted
 from bt_synth.search.grammar import Grammar, Leaf
 from bt_synth.search.mcts import SubtreeSearch
-from bt_synth.search.mcts_qpso import fusion_phase, mcts_phase
+from bt_synth.search.mcts_qpso import fusion_phase, mcts_phase, swarm_size
 from bt_synth.search.qpso import FusionSpace
 from bt_synth.search.session import SearchSession
 from bt_synth.tree import Node
@@ -82,8 +88,9 @@ def run_qpso(session: SearchSession) -> None:
     try:
         while not session.budget.exhausted:
             swarms += 1
-            updates = max(0, math.ceil(session.budget.remaining / settings.particles) - 1)
-            if fusion_phase(session, None, space, rng, updates=updates) == 0:
+            particles = swarm_size(session, space)
+            updates = max(0, math.ceil(session.budget.remaining / particles) - 1)
+            if fusion_phase(session, None, space, rng, updates=updates, particles=particles) == 0:
                 break
     except BudgetExhausted:
         pass
@@ -98,14 +105,17 @@ def run_random(session: SearchSession) -> None:
     samples = 0
     try:
         while idle < session.settings.idle_limit and not session.budget.exhausted:
-            candidates = {s: [grammar.decode(grammar.random_subtree(s, rng))] for s in grammar.subtasks}
-            space = FusionSpace(grammar, candidates)
+            designs = []
+            for _ in range(session.settings.batch):
+                candidates = {s: [grammar.decode(grammar.random_subtree(s, rng))] for s in grammar.subtasks}
+                space = FusionSpace(grammar, candidates)
+                designs.append(space.decode(space.random_position(rng)))
             before = session.budget.used
-            session.evaluate_design(space.decode(space.random_position(rng)))
-            samples += 1
-            idle = idle + 1 if session.budget.used == before else 0
-    except BudgetExhausted:
-        pass
+            evaluations = session.evaluate_designs(designs)
+            samples += sum(e is not None for e in evaluations)
+            idle = idle + len(designs) if session.budget.used == before else 0
+            if any(e is None for e in evaluations):
+                break
     finally:
         session.stats.update(samples=samples)
 
@@ -227,18 +237,21 @@ class GeneticProgramming:
         budget = session.budget
         idle = 0
 
-        def fitness(genome: Node) -> float:
+        def fitness(genomes: list[Node]) -> list[float]:
+            """One generation as one batch; BudgetExhausted once the budget refused a genome."""
             nonlocal idle
             before = budget.used
-            value = session.evaluate_items(list(genome.children)).f
-            idle = idle + 1 if budget.used == before else 0
-            return value
+            evaluations = session.evaluate_items_many([list(g.children) for g in genomes])
+            idle = idle + len(genomes) if budget.used == before else 0
+            if any(e is None for e in evaluations):
+                raise BudgetExhausted(f"the budget of {budget.limit} evaluations is spent")
+            return [e.f for e in evaluations]
 
         population = []
         for _ in range(settings.gp_population):
             genome = self.random_genome()
             population.append(genome if self.valid(genome) else Node.make(self.root_id, self.random_leaf("action")))
-        scores = [fitness(g) for g in population]
+        scores = fitness(population)
         while idle < settings.idle_limit and not budget.exhausted:
             self.generations += 1
             ranked = sorted(range(len(population)), key=lambda i: (-scores[i], i))
@@ -252,7 +265,7 @@ class GeneticProgramming:
                     child = self.mutate(child)
                 offspring.append(child if self.valid(child) else parent)
             population = offspring
-            scores = [fitness(g) for g in population]
+            scores = fitness(population)
 
     def _tournament(self, population: list[Node], scores: list[float]) -> Node:
         size = min(self.settings.gp_tournament, len(population))

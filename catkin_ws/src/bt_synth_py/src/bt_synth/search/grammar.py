@@ -18,7 +18,17 @@ random. So a subtree is the end of a short walk of moves:
 1. choose a group for the next branch (or `stop`, once one branch exists);
 2. choose the branch's action from that group;
 3. add conditions of the group one at a time, plain or inverted, then `end`
-   (a condition appears at most once in a branch).
+   (a condition appears at most once in a branch). A branch equal to an
+   earlier one of the subtree is dropped (it could never run), and a
+   branch without conditions ends the subtree (it always acts, so any
+   branch after it would be dead code: a default branch stands last). With
+   `ordered_conditions` (the default) they are added in the group's
+   order: a branch's conditions are a set whose order means little (it
+   changes only which condition is judged first), and without the rule
+   every set of k conditions would be searched k! times over. A tree with
+   conditions in another order still encodes if some group lists them in
+   that order; otherwise `encode` refuses it like any tree outside the
+   grammar.
 
 Moves are small values (`Move(kind, index, negated)`, indices into the
 subtask's pools), states are frozen (`BuildState`), so search trees can key
@@ -194,6 +204,7 @@ class GrammarConfig:
     max_conditions: int | None = None
     reactive: bool = True
     inverters: bool = True
+    ordered_conditions: bool = True
 
     def __post_init__(self) -> None:
         if self.max_branches is not None and self.max_branches < 1:
@@ -377,9 +388,10 @@ class Grammar:
         out = []
         if len(state.conditions) < self.config.max_conditions:
             used = {pool.conditions[i].id for i, _ in state.conditions}      # one variant of a leaf per branch
+            after = state.conditions[-1][0] if state.conditions and self.config.ordered_conditions else -1
             signs = (False, True) if self.config.inverters else (False,)
-            out = [Move(CONDITION_MOVE, i, neg) for i, leaf in enumerate(pool.conditions) if leaf.id not in used
-                   for neg in signs]
+            out = [Move(CONDITION_MOVE, i, neg) for i, leaf in enumerate(pool.conditions)
+                   if leaf.id not in used and i > after for neg in signs]
         out.append(Move(END))
         return tuple(out)
 
@@ -397,9 +409,16 @@ class Grammar:
         if move.kind == CONDITION_MOVE:
             return replace(state, conditions=state.conditions + ((move.index, move.negated),), moves=moves)
         branch = BranchChoice(state.pool, state.action, state.conditions)
+        leaves = self._branch_key(state.subtask, branch)
+        if any(self._branch_key(state.subtask, b) == leaves for b in state.branches):
+            return BuildState(subtask=state.subtask, branches=state.branches, moves=moves)   # a repeat: dropped
         branches = state.branches + (branch,)
-        return BuildState(subtask=state.subtask, branches=branches,
-                          done=len(branches) >= self.config.max_branches, moves=moves)
+        return BuildState(subtask=state.subtask, branches=branches, moves=moves,
+                          done=len(branches) >= self.config.max_branches or not branch.conditions)
+
+    def _branch_key(self, subtask: str, branch: BranchChoice) -> tuple:
+        pool = self._pools[subtask][branch.pool]
+        return (pool.actions[branch.action], tuple((pool.conditions[i], neg) for i, neg in branch.conditions))
 
     def play(self, subtask: str, moves: Iterable[Move]) -> BuildState:
         state = self.initial_state(subtask)
@@ -463,7 +482,8 @@ class Grammar:
                     leaf_node = cond.children[0] if negated else cond
                     c = _leaf_index(pool.conditions, leaf_node)
                     if c is None or (negated and not self.config.inverters) or \
-                            pool.conditions[c].id in [pool.conditions[i].id for i, _ in picked]:
+                            pool.conditions[c].id in [pool.conditions[i].id for i, _ in picked] or \
+                            (self.config.ordered_conditions and picked and c <= picked[-1][0]):
                         break
                     picked.append((c, negated))
                 else:
@@ -476,7 +496,9 @@ class Grammar:
             moves.append(Move(ACTION_MOVE, a))
             moves.extend(Move(CONDITION_MOVE, c, neg) for c, neg in picked)
             moves.append(Move(END))
-        if len(branches) < self.config.max_branches:
+            if not picked and branch is not branches[-1]:
+                raise ValueError(f"a branch without conditions ({branch.canonical()}) must be the last")
+        if len(branches) < self.config.max_branches and moves[-2].kind == CONDITION_MOVE:
             moves.append(Move(STOP))
         return tuple(moves)
 

@@ -28,6 +28,20 @@ from: along the moves that build the subtree, as far as the search tree
 reaches. The output is the top-K complete subtrees of each subtask
 (`top(subtask, k)`), ranked by best f, then mean reward, then age.
 
+Three changes on top of Alg. 4, for evaluations that are deterministic
+and rewards that sit close together (MCTS-QPSO's docstring lists why):
+
+- `ask(count)` / `tell(simulation, evaluation)` split an iteration so that
+  a batch of simulations can be evaluated at once; an asked path counts
+  as visited (pending) until it is told, so a batch spreads out.
+- A complete subtree simulated once is exhausted and never selected
+  again; a node whose moves are all tried and whose children are all
+  exhausted is exhausted too. `select` returns None when everything is.
+- Eq. 1 uses the mean rescaled to the range of rewards seen in the
+  subtask (all subtasks at the root); optionally blended with the best
+  reward (`best_weight`). An evaluation that says the subtree did not run
+  (`Evaluation.ran`) backs up a neutral visit.
+
 Everything random draws from the `numpy.random.Generator` passed in, and
 ties in Eq. 1 go to the first child in move order, so a seed fixes the run.
 """
@@ -58,7 +72,9 @@ class SearchNode:
     untried: list = field(default_factory=list)
     visits: int = 0
     total: float = 0.0
-    best: float = 0.0
+    best: float = -math.inf
+    pending: int = 0                         # simulations asked for and not yet told
+    exhausted: bool = False                  # every subtree below has been simulated
 
     @property
     def mean(self) -> float:
@@ -73,11 +89,29 @@ class SearchNode:
         self.total += reward
         self.best = max(self.best, reward)
 
-    def uct(self, parent_visits: int, exploration: float) -> float:
-        """Eq. 1; an unvisited child is infinitely attractive."""
-        if self.visits == 0:
+    def add_neutral(self, fallback: float) -> None:
+        """A visit that neither credits nor blames: the mean stays (`fallback` if there is none)."""
+        value = self.mean if self.visits else fallback
+        self.visits += 1
+        self.total += value
+
+    def uct(self, parent_visits: int, exploration: float, low: float = 0.0, high: float = 1.0,
+            best_weight: float = 0.0) -> float:
+        """Eq. 1 on the value rescaled from [low, high] to [0, 1]; an unvisited child is infinitely attractive.
+
+        The value is the mean reward, or with `best_weight` w the blend
+        (1 - w)·mean + w·best. Pending simulations count as visits (a batch
+        spreads over the tree).
+        """
+        visits = self.visits + self.pending
+        if visits == 0:
             return math.inf
-        return self.mean + exploration * math.sqrt(math.log(max(parent_visits, 1)) / self.visits)
+        if self.visits:
+            value = self.mean if best_weight == 0.0 else (1.0 - best_weight) * self.mean + best_weight * self.best
+        else:
+            value = 0.5 * (low + high)
+        scaled = (value - low) / (high - low) if high > low else 0.5
+        return scaled + exploration * math.sqrt(math.log(max(parent_visits, 1)) / visits)
 
 
 @dataclass(eq=False)
@@ -104,6 +138,17 @@ class Candidate:
         self.best_f = max(self.best_f, evaluation.f)
 
 
+@dataclass(eq=False)
+class Simulation:
+    """One asked-for simulation: the selected path and the completed subtree to evaluate."""
+
+    path: list[SearchNode]
+    subtask: str
+    subtree: Node
+    moves: tuple[Move, ...]
+    baseline: float = 0.0                    # subtracted from the reward before it is backed up
+
+
 SubtreeEvaluator = Callable[[str, Node], Evaluation]
 
 
@@ -111,29 +156,55 @@ class SubtreeSearch:
     """MCTS over the subtrees of every subtask of a grammar (see the module docstring)."""
 
     def __init__(self, grammar: Grammar, rng: np.random.Generator, *,
-                 exploration: float = DEFAULT_EXPLORATION, subtasks: Iterable[str] | None = None):
+                 exploration: float = DEFAULT_EXPLORATION, subtasks: Iterable[str] | None = None,
+                 best_weight: float = 0.0):
         self.grammar = grammar
         self.rng = rng
         self.exploration = float(exploration)
+        self.best_weight = float(best_weight)
         self.subtasks = tuple(subtasks) if subtasks is not None else grammar.subtasks
         self.root = SearchNode(key=None, state=None)
         self.root.untried = list(self.subtasks)
         self.candidates: dict[str, dict[str, Candidate]] = {s: {} for s in self.subtasks}
         self.iterations = 0
+        self.unreached = 0
+        self._range: dict[object, list[float]] = {}        # subtask (None: all) -> [lowest, highest] reward
 
     # -- the four steps -------------------------------------------------------------
 
-    def select(self) -> list[SearchNode]:
-        """Steps 1-2: the path from the root to the node to simulate from."""
-        node = self.root
-        path = [node]
-        while not node.untried and not node.complete:
-            node = max(node.children.values(), key=lambda c: c.uct(node.visits, self.exploration))
-            path.append(node)
-        if node.untried:
-            node = self._expand(node)
-            path.append(node)
-        return path
+    def select(self) -> list[SearchNode] | None:
+        """Steps 1-2: the path from the root to the node to simulate from; None once all is exhausted.
+
+        Evaluations are deterministic, so a complete subtree that has been
+        simulated once has nothing more to tell: it is marked exhausted,
+        and so is every node whose moves are all tried and whose children
+        are all exhausted. Selection passes exhausted children by.
+        """
+        while not self.root.exhausted:
+            node = self.root
+            path = [node]
+            while not node.untried and not node.complete:
+                open_children = [c for c in node.children.values() if not c.exhausted]
+                if not open_children:
+                    break
+                low, high = self._range.get(None if node is self.root else path[1].key, (0.0, 1.0))
+                parent_visits = node.visits + node.pending
+                node = max(open_children,
+                           key=lambda c: c.uct(parent_visits, self.exploration, low, high, self.best_weight))
+                path.append(node)
+            if node.untried:
+                path.append(self._expand(node))
+                return path
+            if node.complete and not node.exhausted:
+                return path
+            self._exhaust(node)                              # nothing open below: try again from the root
+        return None
+
+    def _exhaust(self, node: SearchNode | None) -> None:
+        while node is not None and not node.untried and \
+                (node.complete or all(c.exhausted for c in node.children.values())):
+            node.exhausted = True
+            node = node.parent
 
     def _expand(self, node: SearchNode) -> SearchNode:
         key = node.untried.pop(int(self.rng.integers(len(node.untried))))
@@ -146,28 +217,92 @@ class SubtreeSearch:
         node.children[key] = child
         return child
 
-    def iterate(self, evaluate: SubtreeEvaluator) -> tuple[Candidate, Evaluation]:
+    def ask(self, count: int = 1, baseline: float = 0.0) -> list[Simulation]:
+        """Steps 1-3 for `count` simulations, each path marked pending so the next one looks elsewhere.
+
+        `baseline` (the context's own reward) is subtracted from each
+        simulation's reward when it is told: what is backed up is what the
+        subtree adds to the context it was tried in.
+        """
+        out = []
+        for _ in range(count):
+            path = self.select()
+            if path is None:
+                break                                        # the whole tree has been simulated
+            final = self.grammar.random_completion(path[-1].state, self.rng)
+            for node in path:
+                node.pending += 1
+            if path[-1].complete:
+                self._exhaust(path[-1])
+            out.append(Simulation(path, final.subtask, self.grammar.decode(final), final.moves, baseline))
+        return out
+
+    def tell(self, simulation: Simulation, evaluation: Evaluation | None) -> Candidate | None:
+        """Step 4 for one asked simulation.
+
+        `evaluation` None, or one that says the subtree's slot was never
+        ticked (`Evaluation.ran`), backs up a neutral visit: the path is
+        counted as tried but its means do not move, so an unreached
+        subtree earns neither credit nor blame.
+        """
+        self._release(simulation)
+        subtask = simulation.subtask
+        if evaluation is None or not evaluation.ran(subtask):
+            self.unreached += 1
+            fallback = self.root.mean
+            for node in simulation.path:
+                node.add_neutral(fallback)
+                fallback = node.mean
+            self.iterations += 1
+            return None
+        reward = evaluation.reward - simulation.baseline
+        self._note(subtask, reward)
+        for node in simulation.path:
+            node.add(reward)
+        candidate = self._candidate(subtask, simulation.subtree, simulation.moves)
+        candidate.add(evaluation)
+        self.iterations += 1
+        return candidate
+
+    def cancel(self, simulation: Simulation) -> None:
+        """Forget an asked simulation that was never evaluated (the budget ran out)."""
+        self._release(simulation)
+
+    def iterate(self, evaluate: SubtreeEvaluator) -> tuple[Candidate | None, Evaluation] | None:
         """One selection-expansion-simulation-backup; `evaluate` may raise BudgetExhausted.
 
         If it does, nothing is backed up: the statistics only ever hold
-        evaluations that happened.
+        evaluations that happened. None when the whole tree is exhausted.
         """
-        path = self.select()
-        leaf = path[-1]
-        final = self.grammar.random_completion(leaf.state, self.rng)
-        subtree = self.grammar.decode(final)
-        evaluation = evaluate(final.subtask, subtree)
-        for node in path:
-            node.add(evaluation.reward)
-        candidate = self._candidate(final.subtask, subtree, final.moves)
-        candidate.add(evaluation)
-        self.iterations += 1
-        return candidate, evaluation
+        simulations = self.ask(1)
+        if not simulations:
+            return None
+        (simulation,) = simulations
+        try:
+            evaluation = evaluate(simulation.subtask, simulation.subtree)
+        except BaseException:
+            self.cancel(simulation)
+            raise
+        return self.tell(simulation, evaluation), evaluation
+
+    def _release(self, simulation: Simulation) -> None:
+        for node in simulation.path:
+            node.pending -= 1
+
+    def _note(self, subtask: str, reward: float) -> None:
+        for key in (None, subtask):
+            span = self._range.setdefault(key, [reward, reward])
+            span[0], span[1] = min(span[0], reward), max(span[1], reward)
 
     # -- results from outside ----------------------------------------------------------
 
-    def back_up(self, subtask: str, subtree: Node, evaluation: Evaluation) -> None:
-        """Credit a result obtained with `subtree` in `subtask`'s slot (e.g. a fused tree)."""
+    def back_up(self, subtask: str, subtree: Node, evaluation: Evaluation, baseline: float = 0.0) -> None:
+        """Credit a result obtained with `subtree` in `subtask`'s slot (e.g. a fused tree).
+
+        Nothing is credited if the evaluation says the slot never ran.
+        """
+        if not evaluation.ran(subtask):
+            return
         candidate = self._find(subtask, subtree)
         if candidate is None:
             try:
@@ -176,7 +311,9 @@ class SubtreeSearch:
                 return                                       # not a subtree of this grammar
             candidate = self._candidate(subtask, subtree, moves)
         candidate.add(evaluation)
-        self.root.add(evaluation.reward)
+        reward = evaluation.reward - baseline
+        self._note(subtask, reward)
+        self.root.add(reward)
         node = self.root.children.get(subtask)
         for move in (None,) + candidate.moves:
             if node is None:
@@ -185,7 +322,7 @@ class SubtreeSearch:
                 node = node.children.get(move)
                 if node is None:
                     break
-            node.add(evaluation.reward)
+            node.add(reward)
 
     # -- output ---------------------------------------------------------------------
 

@@ -1,37 +1,66 @@
-"""MCTS-QPSO: subtree search and subtree fusion, alternating (paper §4.3-4.4, DESIGN §7).
+"""MCTS-QPSO: subtree search and subtree fusion, alternating (paper §4.3-4.4).
 
-One round is
+One round is the paper's method:
 
-1. an MCTS phase (`mcts.py`): iterations of selection, expansion,
+1. an MCTS phase (`mcts.py`): simulations of selection, expansion,
    simulation and backup over the subtask subtrees, each simulated
    subtree evaluated in the context of the incumbent (the best full design
    so far), until `mcts_per_round` evaluations have been charged;
 2. a fusion phase (`qpso.py`): the top-K subtrees of every subtask are the
-   candidates of a `FusionSpace`; a swarm of `particles` searches
-   candidate choice, order, Sequence / Fallback fusion and port values for
-   `qpso_updates` updates. One particle starts at the incumbent, half of
-   the others near it (each coordinate redrawn with probability 0.3), the
-   rest uniformly: the swarm refines what MCTS found and still explores;
+   candidates of a `FusionSpace`; a swarm searches candidate choice,
+   order, Sequence / Fallback fusion and port values for `qpso_updates`
+   generations. One particle starts at the incumbent, half of the others
+   near it (each coordinate redrawn with probability 0.3), the rest
+   uniformly: the swarm refines what MCTS found and still explores;
 3. feedback: the fused tree, the best the swarm found, has its reward
    backed up into the MCTS statistics of each subtree it was built from
    (along the subtree's moves, as far as the search tree reaches), so the
    next MCTS phase leans toward subtrees that fuse well; and the best
    design so far becomes the context of the next phase. Only the swarm's
-   best is backed up: the other particles are trial combinations (wrong
-   orders, subtasks left out), and their rewards say little about the
-   subtrees in them; averaged in, they would drag every subtree's mean
-   toward the swarm's exploration noise.
+   best is backed up: the other particles are trial combinations, and
+   their rewards say little about the subtrees in them.
 
-Rounds repeat until the evaluation budget is spent or a round charges no
-evaluation at all (everything it proposed was already known: converged).
+Improvements on top of the paper (each a fix of a defect seen on decision
+problems with known optima, `decision.py`; docs/SEARCH.md has the figures):
 
-The incumbent's subtrees are always among the fusion candidates and the
-incumbent is a particle, so a fusion phase can only keep or improve the
-best tree.
+- Credit only where a subtree ran. Evaluators may say which named nodes a
+  tick reached (`Evaluation.reached`); a subtree whose slot no placement
+  ticked (shadowed by an earlier slot that always acts) is tried once more
+  in first place, and if it still did not run its simulation backs up a
+  neutral visit (no credit, no blame). The feedback of step 3 skips slots
+  that did not run.
+- Placement of a subtask new to the context: first only if its subtree
+  declines (every branch gated) and is safe alone, and also just before
+  the first slot that always acts; the better of the two is its answer
+  (`SearchSession.placements`).
+- Deterministic evaluations: a complete subtree simulated once is never
+  selected again (`mcts.py`, exhausted nodes), and the UCT value is the
+  mean rescaled to the range of rewards seen in that subtask, so that
+  exploitation still means something when all rewards lie close together.
+- A reorder step after each fusion: steepest ascent over the incumbent's
+  slot order, omissions and fusions, one batch per step
+  (`reorder_phase`), because a swarm of a few particles rarely lands on
+  the one swap that is still wrong.
+- The whole budget is used: a phase that only meets known trees ends
+  early, but the run goes on; after `restart_after` rounds without a
+  better incumbent the MCTS statistics start afresh (a new tree, its own
+  random stream) and, with `fresh_restarts`, so does the context (the
+  best design so far is kept). The run stops before the budget only when
+  `stale_rounds` rounds in a row charge nothing at all (the space is
+  spent). Swarms have two particles per slot when that is more than
+  `particles`.
+- Batches: MCTS simulations are asked `batch` at a time (pending visits
+  spread a batch over the tree), QPSO generations are synchronous and
+  evaluated as one batch, reorder neighbourhoods too; the budget hands a
+  batch to a batching evaluator in one call. The same seed gives the same
+  run whatever the evaluator does with a batch.
 """
 
 from __future__ import annotations
 
+from dataclasses import replace
+
+from bt_synth.search.assembly import FALLBACK, SEQUENCE, Design, Slot
 from bt_synth.search.budget import BudgetExhausted
 from bt_synth.search.mcts import SubtreeSearch
 from bt_synth.search.qpso import FusionSpace, QuantumSwarm
@@ -41,10 +70,12 @@ REDRAW_NEAR_INCUMBENT = 0.3        # chance that a particle started near the inc
 
 
 def mcts_phase(session: SearchSession, search: SubtreeSearch, evaluations: int | None) -> int:
-    """MCTS iterations until `evaluations` are charged (None: the whole budget) or it is idle.
+    """MCTS simulations, `batch` at a time, until `evaluations` are charged (None: the whole budget).
 
-    Returns the evaluations charged. Idle means `idle_limit` iterations in
-    a row answered from the cache.
+    Returns the evaluations charged. The phase also ends when `idle_limit`
+    simulations in a row were answered from the cache (nothing new to
+    learn in this context); it raises BudgetExhausted once the budget
+    refused a simulation, after backing up every one that was evaluated.
     """
     budget = session.budget
     start = budget.used
@@ -52,8 +83,19 @@ def mcts_phase(session: SearchSession, search: SubtreeSearch, evaluations: int |
     idle = 0
     while budget.used < target and idle < session.settings.idle_limit:
         before = budget.used
-        search.iterate(session.evaluate_subtree)
-        idle = idle + 1 if budget.used == before else 0
+        count = max(1, min(session.settings.batch, target - budget.used))
+        simulations = search.ask(count, baseline=session.incumbent_reward if session.settings.advantage else 0.0)
+        if not simulations:
+            break                                        # every subtree of the search tree is known
+        answers = session.evaluate_subtrees([(sim.subtask, sim.subtree) for sim in simulations])
+        for simulation, evaluation in zip(simulations, answers):
+            if evaluation is None:
+                search.cancel(simulation)
+            else:
+                search.tell(simulation, evaluation)
+        if any(evaluation is None for evaluation in answers):
+            raise BudgetExhausted(f"the budget of {budget.limit} evaluations is spent")
+        idle = idle + count if budget.used == before else 0
     return budget.used - start
 
 
@@ -69,11 +111,22 @@ def fusion_candidates(session: SearchSession, search: SubtreeSearch) -> dict:
     return {s: c for s, c in candidates.items() if c}
 
 
+def swarm_size(session: SearchSession, space: FusionSpace) -> int:
+    """Particles of a fusion phase: `particles`, or two per slot when the space has more slots."""
+    return max(session.settings.particles, 2 * len(space.slots))
+
+
 def fusion_phase(session: SearchSession, search: SubtreeSearch | None, space: FusionSpace, rng, *,
-                 updates: int) -> int:
-    """One QPSO run over `space` (incumbent as the first particle); returns evaluations charged."""
+                 updates: int, particles: int | None = None) -> int:
+    """One QPSO run over `space` (incumbent as the first particle); returns evaluations charged.
+
+    Each generation is evaluated as one batch. Raises BudgetExhausted when
+    the budget refused a particle, after backing up the swarm's best.
+    """
     budget = session.budget
     start = budget.used
+    baseline = session.incumbent_reward if session.settings.advantage else 0.0
+    particles = swarm_size(session, space) if particles is None else particles
     seeds = []
     if session.incumbent is not None:
         try:
@@ -82,48 +135,132 @@ def fusion_phase(session: SearchSession, search: SubtreeSearch | None, space: Fu
             home = None                            # the incumbent is not expressible in this space
         if home is not None:
             seeds.append(home)
-            for _ in range(session.settings.particles // 2):
+            for _ in range(particles // 2):
                 x = home.copy()
                 mask = rng.random(space.dimension) < REDRAW_NEAR_INCUMBENT
                 x[mask] = space.random_position(rng)[mask]
                 seeds.append(x)
 
     best: list = []
+    refused = []
 
-    def objective(x):
-        design = space.decode(x)
-        evaluation = session.evaluate_design(design)
-        if not best or evaluation.f > best[1].f:
-            best[:] = [design, evaluation]
-        return evaluation.f
+    def many(positions):
+        designs = [space.decode(x) for x in positions]
+        evaluations = session.evaluate_designs(designs)
+        for design, evaluation in zip(designs, evaluations):
+            if evaluation is None:
+                refused.append(design)
+            elif not best or evaluation.f > best[1].f:
+                best[:] = [design, evaluation]
+        return [None if e is None else e.f for e in evaluations]
 
-    swarm = QuantumSwarm(space.lower, space.upper, rng, particles=session.settings.particles)
+    swarm = QuantumSwarm(space.lower, space.upper, rng, particles=particles)
     try:
-        swarm.run(objective, updates, initial=seeds)
+        swarm.run(None, updates, initial=seeds, many=many)
     finally:
         if search is not None and best:
             design, evaluation = best
             for subtask, subtree in design.subtrees():
-                search.back_up(subtask, subtree, evaluation)
+                search.back_up(subtask, subtree, evaluation, baseline)
+    if refused:
+        raise BudgetExhausted(f"the budget of {budget.limit} evaluations is spent")
     return budget.used - start
 
 
+def reordered(design: Design, order: list[Slot]) -> Design:
+    """`design` with its slots standing in `order` (priorities renumbered, fusions kept)."""
+    count = len(order)
+    return replace(design, slots=tuple(replace(slot, priority=float(count - k)) for k, slot in enumerate(order)))
+
+
+def neighbours(design: Design) -> list[Design]:
+    """Designs one step from `design` in slot order and fusion.
+
+    Every slot moved to every other rank, every slot left out (while two or
+    more remain), and the fusion of every slot but the first switched
+    (Sequence <-> Fallback). Subtrees and port values stay as they are.
+    """
+    order = design.ordered()
+    out: list[Design] = []
+    for k, slot in enumerate(order):
+        rest = order[:k] + order[k + 1:]
+        for rank in range(len(order)):
+            if rank != k:
+                out.append(reordered(design, rest[:rank] + [slot] + rest[rank:]))
+        if len(order) > 1:
+            out.append(reordered(design, rest))
+        if k > 0:
+            switched = replace(slot, fusion=FALLBACK if slot.fusion == SEQUENCE else SEQUENCE)
+            out.append(reordered(design, order[:k] + [switched] + order[k + 1:]))
+    return out
+
+
+def reorder_phase(session: SearchSession, search: SubtreeSearch | None) -> int:
+    """Steepest ascent over `neighbours` of the incumbent, one batch per step; returns evaluations charged.
+
+    Stops when no neighbour is better (a local optimum in order and
+    fusion). The best neighbour's result is backed up like a fused tree's.
+    """
+    budget = session.budget
+    start = budget.used
+    while session.incumbent is not None:
+        baseline = session.incumbent_reward if session.settings.advantage else 0.0
+        before = session.incumbent_f
+        designs = neighbours(session.incumbent)
+        if not designs:
+            break
+        evaluations = session.evaluate_designs(designs)
+        if search is not None and session.incumbent_f > before:
+            for subtask, subtree in session.incumbent.subtrees():
+                search.back_up(subtask, subtree, _evaluation_of(evaluations, designs, session.incumbent), baseline)
+        if any(e is None for e in evaluations):
+            raise BudgetExhausted(f"the budget of {budget.limit} evaluations is spent")
+        if session.incumbent_f <= before:
+            break
+    return budget.used - start
+
+
+def _evaluation_of(evaluations, designs, design):
+    for d, e in zip(designs, evaluations):
+        if d is design:
+            return e
+    raise ValueError("design not in the batch")
+
+
 def run(session: SearchSession) -> None:
-    """MCTS-QPSO rounds until the budget is spent or a round charges nothing."""
+    """MCTS-QPSO rounds until the budget is spent (see the module docstring for restarts and the stop)."""
     settings = session.settings
-    search = SubtreeSearch(session.grammar, session.stream("mcts"), exploration=settings.exploration)
+    restarts = 0
+    search = SubtreeSearch(session.grammar, session.stream("mcts"), exploration=settings.exploration,
+                           best_weight=settings.best_weight)
     fusion_rng = session.stream("qpso")
     rounds = 0
+    iterations = 0
+    stale = flat = 0
     try:
         while not session.budget.exhausted:
             rounds += 1
+            before = session.incumbent_f
             charged = mcts_phase(session, search, settings.mcts_per_round)
             candidates = fusion_candidates(session, search)
             space = FusionSpace(session.grammar, candidates)
             charged += fusion_phase(session, search, space, fusion_rng, updates=settings.qpso_updates)
-            if charged == 0:
-                break
+            if settings.reorder:
+                charged += reorder_phase(session, search)
+            stale = stale + 1 if charged == 0 else 0
+            if stale >= settings.stale_rounds:
+                break                                       # nothing new even after restarts: spent
+            flat = 0 if session.incumbent_f > before else flat + 1
+            if flat >= settings.restart_after:
+                restarts += 1
+                iterations += search.iterations
+                search = SubtreeSearch(session.grammar, session.stream(f"mcts-restart-{restarts}"),
+                                       exploration=settings.exploration, best_weight=settings.best_weight)
+                if settings.fresh_restarts:
+                    session.restart()
+                flat = 0
     except BudgetExhausted:
         pass
     finally:
-        session.stats.update(rounds=rounds, mcts_iterations=search.iterations, mcts_nodes=search.size)
+        session.stats.update(rounds=rounds, restarts=restarts, mcts_iterations=iterations + search.iterations,
+                             mcts_nodes=search.size)

@@ -33,11 +33,14 @@ which converges on P_i (inside the bounds, being a mix of feasible points);
 after `max_repairs` draws it is clipped. So every position evaluated lies
 in the feasible space.
 
-Positions are evaluated in particle order and pbest/gbest updated after
-each evaluation (a particle later in an iteration already sees an
-improvement found earlier in it). The objective may raise (the evaluation
-budget running out); the swarm keeps its state up to the last completed
-evaluation.
+The swarm is synchronous: each generation's positions are all drawn from
+the swarm as the previous generation left it (`propose`), then scored as
+one batch (`run(many=...)`, one call to the evaluator for the whole
+generation) or one by one, and recorded in particle order (`tell`). The
+paper does not say which; the synchronous form lets a generation be
+evaluated as one population and gives the same run either way. The
+objective may raise (the evaluation budget running out); the swarm keeps
+its state up to the last completed evaluation.
 """
 
 from __future__ import annotations
@@ -120,13 +123,8 @@ class QuantumSwarm:
         if self.gbest is None or f > self.gbest_f:
             self.gbest, self.gbest_f = x.copy(), f
 
-    def run(self, objective: Callable[[np.ndarray], float], updates: int,
-            initial: Sequence[Sequence[float]] = ()) -> tuple[np.ndarray, float]:
-        """Evaluate the initial swarm, then `updates` rounds of Eq. 8-11; return gbest and its value.
-
-        `initial` seeds the first particles (clipped to the bounds); the rest
-        start uniformly at random.
-        """
+    def start(self, initial: Sequence[Sequence[float]] = ()) -> np.ndarray:
+        """The initial swarm: `initial` first (clipped to the bounds), the rest uniformly at random."""
         n, d = self.particles, self.dimension
         start = self.lower + self.rng.random((n, d)) * (self.upper - self.lower)
         for i, x in enumerate(list(initial)[:n]):
@@ -135,22 +133,53 @@ class QuantumSwarm:
         self.pbest = np.full((n, d), np.nan)
         self.pbest_f = np.full(n, -math.inf)
         self._has_best = np.zeros(n, dtype=bool)
+        return start
+
+    def propose(self, update: int, updates: int) -> np.ndarray:
+        """The next position of every particle (Eq. 8-11), from the swarm as the last generation left it."""
+        n, d = self.particles, self.dimension
+        alpha = alpha_schedule(update, updates, self.alpha_start, self.alpha_end)
+        self.alphas.append(alpha)
+        mbest = self.pbest.mean(axis=0)                                                # Eq. 8
+        out = np.empty((n, d))
         for i in range(n):
-            self._tell(i, start[i], float(objective(start[i])))
-        for k in range(updates):
-            alpha = alpha_schedule(k, updates, self.alpha_start, self.alpha_end)
-            self.alphas.append(alpha)
-            for i in range(n):
-                mbest = self.pbest.mean(axis=0)                                        # Eq. 8
-                r = self.rng.random(d)
-                attractor = r * self.pbest[i] + (1.0 - r) * self.gbest                  # Eq. 9
-                u = 1.0 - self.rng.random(d)
-                signs = np.where(self.rng.random(d) < 0.5, -1.0, 1.0)
-                spread = alpha * np.abs(mbest - self.positions[i])
-                proposal = attractor + signs * spread * np.log(1.0 / u)                 # Eq. 10
-                x = return_to_bounds(proposal, attractor, spread, signs, self.lower, self.upper,
-                                     self.rng, max_repairs=self.max_repairs)            # Eq. 11
-                self._tell(i, x, float(objective(x)))
+            r = self.rng.random(d)
+            attractor = r * self.pbest[i] + (1.0 - r) * self.gbest                      # Eq. 9
+            u = 1.0 - self.rng.random(d)
+            signs = np.where(self.rng.random(d) < 0.5, -1.0, 1.0)
+            spread = alpha * np.abs(mbest - self.positions[i])
+            proposal = attractor + signs * spread * np.log(1.0 / u)                     # Eq. 10
+            out[i] = return_to_bounds(proposal, attractor, spread, signs, self.lower, self.upper,
+                                      self.rng, max_repairs=self.max_repairs)          # Eq. 11
+        return out
+
+    def tell(self, positions: np.ndarray, values: Sequence[float | None]) -> bool:
+        """Record one generation's values in particle order; False if one is missing (None: not evaluated)."""
+        for i, (x, f) in enumerate(zip(positions, values)):
+            if f is None:
+                return False
+            self._tell(i, np.asarray(x, dtype=float), float(f))
+        return len(values) >= len(positions)
+
+    def run(self, objective: Callable[[np.ndarray], float] | None, updates: int,
+            initial: Sequence[Sequence[float]] = (), *,
+            many: Callable[[list[np.ndarray]], Sequence[float | None]] | None = None) -> tuple[np.ndarray, float]:
+        """Evaluate the initial swarm, then `updates` generations of Eq. 8-11; return gbest and its value.
+
+        `objective(x)` scores one position; or `many(positions)` scores a
+        whole generation at once, None for a position it could not score
+        (the run then ends with what it has). Both give the same run.
+        """
+        positions = self.start(initial)
+        for k in range(updates + 1):
+            if k > 0:
+                positions = self.propose(k - 1, updates)
+            if many is not None:
+                if not self.tell(positions, list(many(list(positions)))):
+                    break
+            else:
+                for i, x in enumerate(positions):
+                    self._tell(i, x, float(objective(x)))
         return self.gbest.copy(), self.gbest_f
 
 

@@ -28,7 +28,7 @@ import numpy as np
 
 from bt_synth.library import Library
 from bt_synth.search.assembly import FALLBACK, Assembler, Design, Slot
-from bt_synth.search.budget import Evaluation, EvaluationBudget, RecordPoint, TreeEvaluator
+from bt_synth.search.budget import BudgetExhausted, Evaluation, EvaluationBudget, RecordPoint, TreeEvaluator
 from bt_synth.search.grammar import Grammar, GrammarConfig
 from bt_synth.search.mcts import DEFAULT_EXPLORATION
 from bt_synth.tree import BehaviorTree, Node
@@ -45,8 +45,17 @@ class SearchSettings:
     - `particles`, `qpso_updates`: swarm size and position updates of a
       fusion phase (a phase costs at most particles x (1 + updates)).
     - `qpso_pool`: random subtrees per subtask QPSO-only fuses.
+    - `batch`: MCTS simulations (and random designs) handed over at once.
     - `idle_limit`: evaluations in a row answered from the cache after which
       a phase (or a whole baseline) counts as converged.
+    - `restart_after`: MCTS-QPSO rounds without a better incumbent after
+      which MCTS starts a fresh search tree (and, with `fresh_restarts`, a
+      fresh context); `stale_rounds`: rounds in a row that charge nothing
+      after which the run stops before its budget.
+    - `advantage`: back up reward minus the context's reward (off by
+      default: it did not pay on decision problems); `best_weight`: blend of
+      best and mean reward in Eq. 1 (0: the mean); `reorder`: the reorder
+      step after each fusion phase.
     - GP: population, tournament size, elites kept, crossover and mutation
       probabilities, size limits of a genome.
     """
@@ -55,10 +64,17 @@ class SearchSettings:
     top_k: int = 3
     exploration: float = DEFAULT_EXPLORATION
     mcts_per_round: int = 48
-    particles: int = 6
-    qpso_updates: int = 3
+    batch: int = 8
+    particles: int = 8
+    qpso_updates: int = 4
     qpso_pool: int = 8
     idle_limit: int = 200
+    restart_after: int = 4
+    stale_rounds: int = 3
+    advantage: bool = False
+    best_weight: float = 0.0
+    reorder: bool = True
+    fresh_restarts: bool = True
     gp_population: int = 16
     gp_tournament: int = 3
     gp_elite: int = 2
@@ -68,7 +84,8 @@ class SearchSettings:
     gp_max_depth: int = 6
 
     def __post_init__(self) -> None:
-        for name in ("top_k", "mcts_per_round", "particles", "qpso_pool", "idle_limit", "gp_population",
+        for name in ("top_k", "mcts_per_round", "batch", "particles", "qpso_pool", "idle_limit",
+                     "restart_after", "stale_rounds", "gp_population",
                      "gp_tournament", "gp_max_nodes", "gp_max_depth"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be at least 1")
@@ -144,6 +161,9 @@ class SearchSession:
         self.budget = EvaluationBudget(evaluator, budget, on_record=on_record, target_income=target_income)
         self.incumbent: Design | None = None
         self.incumbent_f = -math.inf
+        self.incumbent_reward = 0.0
+        self.best_design: Design | None = None
+        self.best_f = -math.inf
         self.stats: dict[str, Any] = {}
 
     def stream(self, name: str) -> np.random.Generator:
@@ -156,35 +176,121 @@ class SearchSession:
     def evaluate_design(self, design: Design) -> Evaluation:
         """Assemble, evaluate through the budget, and keep the design if it is the best so far."""
         evaluation = self.budget.evaluate(self.assembler.tree(design))
-        if self.incumbent is None or evaluation.f > self.incumbent_f:
-            self.incumbent, self.incumbent_f = design, evaluation.f
+        self._keep(design, evaluation)
         return evaluation
 
-    def evaluate_subtree(self, subtask: str, subtree: Node) -> Evaluation:
-        """A subtree in context: the incumbent with `subtask`'s slot holding it.
+    def evaluate_designs(self, designs: list[Design]) -> list[Evaluation | None]:
+        """`evaluate_design` for each design in order, as one batch; None beyond the budget."""
+        evaluations = self.budget.evaluate_many([self.assembler.tree(d) for d in designs])
+        for design, evaluation in zip(designs, evaluations):
+            if evaluation is not None:
+                self._keep(design, evaluation)
+        return evaluations
 
-        A subtask the incumbent does not have yet joins it first if its
-        subtree is safe on its own (a reflex such as obstacle avoidance needs
-        no guard, and pre-empting is what it is for), last otherwise.
+    def _keep(self, design: Design, evaluation: Evaluation) -> None:
+        if self.incumbent is None or evaluation.f > self.incumbent_f:
+            self.incumbent, self.incumbent_f, self.incumbent_reward = design, evaluation.f, evaluation.reward
+        if self.best_design is None or evaluation.f > self.best_f:
+            self.best_design, self.best_f = design, evaluation.f
+
+    def restart(self) -> None:
+        """Start the context afresh (a restart of the search); the best design so far is kept."""
+        self.incumbent, self.incumbent_f, self.incumbent_reward = None, -math.inf, 0.0
+
+    def placements(self, subtask: str, subtree: Node, context: Design | None = None) -> list[Design]:
+        """Where a subtree is tried in context: the incumbent (or `context`) with `subtask`'s slot holding it.
+
+        A subtask the context already has keeps its slot's place. A new one
+        is tried in two places: first, if its subtree declines (every
+        branch is gated by a condition, so it passes the tick on when its
+        conditions fail) and is safe on its own (a reflex such as obstacle
+        avoidance needs no guard, and pre-empting is what it is for), and
+        just before the first slot that always acts (or last) — the place
+        of a rule that must yield to the others without being shadowed.
+        """
+        context = self.context if context is None else context
+        if context.slot(subtask) is not None or not context.slots:
+            return [context.with_subtree(subtask, subtree)]
+        out = []
+        if self.assembler.safe_alone(subtree) and declines(subtree, self.grammar):
+            out.append(self.moved_first(context, subtask, subtree))
+        order = context.ordered()
+        rank = next((k for k, slot in enumerate(order) if not declines(slot.subtree, self.grammar)), len(order))
+        late = self.placed(context, subtask, subtree, rank)
+        if not out or rank > 0:
+            out.append(late)
+        return out
+
+    @staticmethod
+    def placed(context: Design, subtask: str, subtree: Node, rank: int) -> Design:
+        """`context` with `subtask`'s slot holding `subtree` at `rank` of the order (by Fallback)."""
+        order = [s for s in context.ordered() if s.subtask != subtask]
+        order.insert(min(rank, len(order)), Slot(subtask, subtree, 0.0, FALLBACK))
+        count = len(order)
+        return replace(context, slots=tuple(replace(s, priority=float(count - k)) for k, s in enumerate(order)))
+
+    @classmethod
+    def moved_first(cls, context: Design, subtask: str, subtree: Node) -> Design:
+        """`context` with `subtask`'s slot holding `subtree` and standing first (by Fallback)."""
+        return cls.placed(context, subtask, subtree, 0)
+
+    def evaluate_subtree(self, subtask: str, subtree: Node) -> Evaluation:
+        """`evaluate_subtrees` for one subtree (may raise BudgetExhausted)."""
+        (evaluation,) = self.evaluate_subtrees([(subtask, subtree)])
+        if evaluation is None:
+            raise BudgetExhausted(f"the budget of {self.budget.limit} evaluations is spent")
+        return evaluation
+
+    def evaluate_subtrees(self, items: list[tuple[str, Node]]) -> list[Evaluation | None]:
+        """Subtrees in the incumbent's context, as one batch (`placements`); None beyond the budget.
+
+        Each subtree's answer is the best of its placements whose
+        evaluation ticked its slot. A subtree whose slot no placement ticked
+        (shadowed by an earlier slot that always answers, as the evaluator's
+        `reached` says) is evaluated once more with its slot moved first,
+        so that what is backed up for it is about it. Every evaluation is
+        charged.
         """
         context = self.context
-        if context.slot(subtask) is None and context.slots and self.assembler.safe_alone(subtree):
-            top = max(s.priority for s in context.slots)
-            context = replace(context, slots=context.slots + (Slot(subtask, subtree, top + 1.0, FALLBACK),))
-            return self.evaluate_design(context)
-        return self.evaluate_design(context.with_subtree(subtask, subtree))
+        tried = [self.placements(s, t, context) for s, t in items]
+        flat = self.evaluate_designs([d for designs in tried for d in designs])
+        answers: list[Evaluation | None] = []
+        retry = []
+        at = 0
+        for k, ((subtask, _), designs) in enumerate(zip(items, tried)):
+            results = flat[at:at + len(designs)]
+            at += len(designs)
+            ran = [e for e in results if e is not None and e.ran(subtask)]
+            if ran:
+                answers.append(max(ran, key=lambda e: e.f))
+            elif any(e is None for e in results):
+                answers.append(None)
+            else:
+                answers.append(results[0])
+                if context.slots:
+                    retry.append(k)
+        if retry:
+            moved = self.evaluate_designs([self.moved_first(context, *items[k]) for k in retry])
+            for k, evaluation in zip(retry, moved):
+                if evaluation is not None:
+                    answers[k] = evaluation
+        return answers
 
     def evaluate_items(self, items: list[Node]) -> Evaluation:
         return self.budget.evaluate(self.assembler.wrap(items))
+
+    def evaluate_items_many(self, batch: list[list[Node]]) -> list[Evaluation | None]:
+        """`evaluate_items` for each list of root items, as one batch; None beyond the budget."""
+        return self.budget.evaluate_many([self.assembler.wrap(items) for items in batch])
 
     def result(self, algorithm: str, *, interrupted: bool = False) -> SearchResult:
         budget = self.budget
         if budget.best_tree is None:
             raise RuntimeError("the search evaluated no tree")
         design = None
-        if self.incumbent is not None and self.assembler.tree(self.incumbent).canonical() == \
+        if self.best_design is not None and self.assembler.tree(self.best_design).canonical() == \
                 budget.best_tree.canonical():
-            design = self.incumbent
+            design = self.best_design
         return SearchResult(algorithm=algorithm, seed=self.seed, tree=budget.best_tree, evaluation=budget.best,
                             design=design, evaluations=budget.used, budget=budget.limit,
                             cache_hits=budget.cache_hits, elapsed=budget.elapsed,
@@ -192,6 +298,15 @@ class SearchSession:
                             notes=list(self.grammar.notes), stats=dict(self.stats),
                             stop="interrupted" if interrupted else (budget.stop_reason or "converged"),
                             target_income=budget.target_income)
+
+
+def declines(subtree: Node, grammar: Grammar) -> bool:
+    """Whether every branch of a grammar subtree starts with a condition (so it can fail and pass on)."""
+    branches = subtree.children if subtree.id == grammar.fallback_id and subtree.children else (subtree,)
+    for branch in branches:
+        if not (branch.id == grammar.sequence_id and len(branch.children) > 1):
+            return False
+    return True
 
 
 def _json_number(value: Any) -> Any:
