@@ -211,7 +211,7 @@ class EvaluationBudget:
             if cached is not None:
                 self.cache_hits += 1
                 out.append(cached)
-            elif key in fresh:
+            elif key in fresh and self.target_reached_at is None:      # as `evaluate` would refuse it
                 self.used += 1
                 self.fitness_seconds += share
                 out.append(self._charge(key, tree, answers[key]))
