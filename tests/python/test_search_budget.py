@@ -222,9 +222,10 @@ def test_the_budget_without_a_target_stops_for_the_budget():
         EvaluationBudget(Counting(), 2, target_income=math.inf)
 
 
-def test_a_batch_that_crosses_the_target_is_charged_in_full_and_the_next_is_refused():
-    budget = EvaluationBudget(Counting(), 10, target_income=1.0)      # income = speed / 2
-    got = budget.evaluate_many(batch_of("1.0", "2.0", "3.0"))
-    assert [e.f for e in got] == [1.0, 2.0, 3.0] and budget.used == 3
-    assert budget.stop_reason == "target" and budget.target_reached_at == 2
+def test_a_batch_that_crosses_the_target_is_charged_up_to_the_target_as_one_by_one_calls_would_be():
+    for evaluator in (Counting(), Batching()):
+        budget = EvaluationBudget(evaluator, 10, target_income=1.0)      # income = speed / 2
+        got = budget.evaluate_many(batch_of("1.0", "2.0", "3.0", "1.0"))
+        assert [None if e is None else e.f for e in got] == [1.0, 2.0, None, 1.0] and budget.used == 2
+        assert budget.stop_reason == "target" and budget.target_reached_at == 2
     assert budget.evaluate_many(batch_of("4.0", "2.0"))[0] is None      # nothing new after the target

@@ -193,18 +193,35 @@ class EvaluationBudget:
         for key, tree in zip(keys, trees):
             if key not in self._cache and key not in fresh and len(fresh) < self.remaining:
                 fresh[key] = tree
-        if fresh:
+        answers: dict[str, Evaluation] = {}
+        share = 0.0
+        if fresh and self._evaluate_many is not None:
             batch = list(fresh.values())
             start = self.clock()
-            if self._evaluate_many is not None:
-                results = list(self._evaluate_many(batch))
-                if len(results) != len(batch):
-                    raise ValueError(f"evaluate_many answered {len(results)} results for {len(batch)} trees")
-            else:
-                results = [self._evaluate(tree) for tree in batch]
+            results = list(self._evaluate_many(batch))
+            if len(results) != len(batch):
+                raise ValueError(f"evaluate_many answered {len(results)} results for {len(batch)} trees")
             # the batch's time is shared evenly, so the record's clock stays monotone
             share = (self.clock() - start) / len(batch)
             answers = dict(zip(fresh, (Evaluation.of(r) for r in results)))
+        elif fresh:
+            # one by one, each charged as it is answered (an interrupt keeps what was paid for)
+            out = []
+            for key, tree in zip(keys, trees):
+                if key in self._cache or key not in fresh:
+                    cached = self._cache.get(key)
+                    if cached is not None:
+                        self.cache_hits += 1
+                    out.append(cached)
+                elif self.target_reached_at is not None:
+                    out.append(None)                   # as `evaluate` would refuse it
+                else:
+                    self.used += 1
+                    start = self.clock()
+                    result = Evaluation.of(self._evaluate(tree))
+                    self.fitness_seconds += self.clock() - start
+                    out.append(self._charge(key, tree, result))
+            return out
         out: list[Evaluation | None] = []
         for key, tree in zip(keys, trees):
             cached = self._cache.get(key)

@@ -67,7 +67,7 @@ class SearchSettings:
     batch: int = 8
     particles: int = 8
     qpso_updates: int = 4
-    qpso_pool: int = 8
+    qpso_pool: int = 16
     idle_limit: int = 200
     restart_after: int = 4
     stale_rounds: int = 3
