@@ -10,12 +10,14 @@
 #   make demo                                   default settings below
 #   make demo SCENARIO=hunting BUDGET=200       any shipped scenario, larger budget
 #
-# The search's result depends strongly on its seed and budget: on
-# coop_search_random, seed 2 with 80 evaluations reached 0.69 of the manual
-# tree's fitness (a tree without a search action: a cooperative search is
-# hard to assemble in a small budget); on the earlier default, coop_search
-# (vehicles at the mouths of their lawnmower strips), seeds 1, 2, 3 reach
-# 0.88, 1.08, 0.88 with 200. SCENARIO=coop_search runs that one.
+# The search's result depends strongly on its seed and budget. Measured with
+# the current search (make demo defaults, seed 2, 200 evaluations x 4 runs):
+# on coop_search_random the designed tree reached 0.71 of the manual tree's
+# fitness on its own runs and collided in 5 of the 16 unseen runs (unsafe:
+# a cooperative search is hard to assemble in this budget, and 4 runs do not
+# show every hazard); on the earlier default, coop_search (vehicles at the
+# mouths of their lawnmower strips), the same seed reached 0.95, safe in all
+# 16 unseen runs. SCENARIO=coop_search runs that one.
 set -eo pipefail
 top=$(cd "$(dirname "$0")/.." && pwd)
 cd "$top"
