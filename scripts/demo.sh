@@ -12,12 +12,12 @@
 #
 # The search's result depends strongly on its seed and budget. Measured with
 # the current search (make demo defaults, seed 2, 200 evaluations x 4 runs):
-# on coop_search_random the designed tree reached 0.71 of the manual tree's
-# fitness on its own runs and collided in 5 of the 16 unseen runs (unsafe:
-# a cooperative search is hard to assemble in this budget, and 4 runs do not
-# show every hazard); on the earlier default, coop_search (vehicles at the
-# mouths of their lawnmower strips), the same seed reached 0.95, safe in all
-# 16 unseen runs. SCENARIO=coop_search runs that one.
+# on coop_search_random the designed tree reached 1.03 of the manual tree's
+# fitness on its own 4 runs, but on the 16 unseen runs it covered 84.9 %
+# (manual 95.2 %) and collided in 2 of them (unsafe: 4 runs do not show every
+# hazard of a random start); on the earlier default, coop_search (vehicles at
+# the mouths of their lawnmower strips), the same seed reached 0.95, safe in
+# all 16 unseen runs. SCENARIO=coop_search runs that one.
 set -eo pipefail
 top=$(cd "$(dirname "$0")/.." && pwd)
 cd "$top"
