@@ -44,7 +44,7 @@
   <arg name="synth_algorithm" default="mcts-qpso" doc="synth: mcts-qpso, mcts, qpso, no-group, gp, random"/>
   <arg name="synth_horizon" default="0" doc="synth: s of simulated time per rollout; 0: the scenario's time_budget"/>
   <arg name="synth_output_dir" default="" doc="synth: where the designs are written; empty: ~/.ros/bt_synthesizer"/>
-  <arg name="rviz" default="false" doc="open RViz with launch/mission.rviz (needs Debian's rviz package)"/>
+  <arg name="rviz" default="false" doc="open RViz with launch/mission.rviz (scripts/setup.sh installs rviz)"/>
   <arg name="synth_reconstruct" default="true" doc="synth: re-plan red's tree when a red vehicle is disabled or lost"/>
   <arg name="synth_reconstruct_budget" default="24" doc="synth: fitness evaluations of a re-plan"/>
   <arg name="synth_reconstruct_runs" default="4" doc="synth: seeded runs per evaluation of a re-plan"/>
@@ -111,7 +111,7 @@
     <param name="groot_port" value="$(eval int(arg('groot_port')) + 100 if int(arg('groot_port')) else 0)"/>
   </node>
 
-  <!-- RViz is optional (apt-get install rviz): fleet markers with each vehicle's recent track and
+  <!-- RViz (installed by scripts/setup.sh): fleet markers with each vehicle's recent track and
        its sonar contacts, the coverage grid of each team, the vehicles' tf frames. -->
   <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" args="-d $(dirname)/mission.rviz" output="log"/>
 

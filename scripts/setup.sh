@@ -19,6 +19,7 @@ apt_packages=(
   libeigen3-dev pybind11-dev libgtest-dev libyaml-cpp-dev
   python3-venv python3-dev python3-yaml python3-setuptools build-essential cmake
   python3-zmq
+  rviz
   python3-actionlib python3-actionlib-msgs libactionlib-msgs-dev ros-actionlib-msgs
 )
 missing=()

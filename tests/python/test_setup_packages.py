@@ -360,21 +360,13 @@ def launch_files() -> list[Path]:
     return sorted((TOP / "launch").glob("*.launch")) + sorted((TOP / "tests" / "rostest").glob("*.test"))
 
 
-# Viewers a launch file starts only on request (an `if=` attribute, e.g. mission.launch rviz:=true):
-# optional for users, who install them themselves (the launch file says how); nothing runs them.
-OPTIONAL_VIEWERS = {("rviz", "rviz")}
-
-
 def launch_nodes() -> set[tuple[str, str]]:
-    """(pkg, type) of every <node> and <test> of the launch and rostest files (optional viewers aside)."""
+    """(pkg, type) of every <node> and <test> of the launch and rostest files, conditional ones included."""
     found = set()
     for path in launch_files():
         for element in ET.parse(path).iter():
             if element.tag in ("node", "test"):
-                key = (element.get("pkg"), element.get("type"))
-                if key in OPTIONAL_VIEWERS and element.get("if"):
-                    continue
-                found.add(key)
+                found.add((element.get("pkg"), element.get("type")))
     return found
 
 
