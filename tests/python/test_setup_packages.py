@@ -79,6 +79,18 @@ def _dependency_names(field: str) -> list[str]:
     return names
 
 
+def closure(start, neighbours) -> set[str]:
+    """Every name reachable from `start` through `neighbours(name)`, the starts included."""
+    todo = list(start)
+    seen: set[str] = set()
+    while todo:
+        name = todo.pop()
+        if name not in seen:
+            seen.add(name)
+            todo.extend(neighbours(name))
+    return seen
+
+
 @lru_cache(maxsize=1)
 def certain_packages() -> frozenset[str]:
     """Installed packages certain to be on any machine after setup (see the module docstring)."""
@@ -91,15 +103,7 @@ def certain_packages() -> frozenset[str]:
         deps[name] = _dependency_names(pre) + _dependency_names(dep)
         if ess == "yes":
             essential.append(name)
-    todo = essential + BASE_PACKAGES + setup_apt_packages()
-    seen: set[str] = set()
-    while todo:
-        name = todo.pop()
-        if name in seen:
-            continue
-        seen.add(name)
-        todo.extend(deps.get(name, ()))
-    return frozenset(seen)
+    return frozenset(closure(essential + BASE_PACKAGES + setup_apt_packages(), lambda name: deps.get(name, ())))
 
 
 def _path_variants(path: str) -> set[str]:
@@ -489,23 +493,16 @@ def requirement_distributions() -> set[str]:
     def norm(name: str) -> str:
         return re.sub(r"[-_.]+", "-", name).lower()
 
-    todo = [norm(line.split("==")[0]) for line in (TOP / "requirements.txt").read_text().splitlines()
-            if line.strip() and not line.startswith("#")]
-    seen: set[str] = set()
-    while todo:
-        name = todo.pop()
-        if name in seen:
-            continue
-        seen.add(name)
+    def requires(name: str) -> list[str]:
         try:
-            requires = metadata.distribution(name).requires or []
+            found = metadata.distribution(name).requires or []
         except metadata.PackageNotFoundError:
-            continue
-        for req in requires:
-            if "extra ==" in req:
-                continue
-            todo.append(norm(re.split(r"[\s;<>=!~\[(]", req, maxsplit=1)[0]))
-    return seen
+            return []
+        return [norm(re.split(r"[\s;<>=!~\[(]", req, maxsplit=1)[0]) for req in found if "extra ==" not in req]
+
+    pinned = [norm(line.split("==")[0]) for line in (TOP / "requirements.txt").read_text().splitlines()
+              if line.strip() and not line.startswith("#")]
+    return closure(pinned, requires)
 
 
 # --------------------------------------------------------------------------- the tests
