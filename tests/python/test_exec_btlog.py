@@ -116,6 +116,14 @@ def test_our_file_has_the_layout_of_behaviortree_cpp_file_logger2(tmp_path, cata
         logger.flush()
         time.sleep(0.02)
     del logger
+    # Its thread may still be writing a record: wait until the file holds whole records and stops growing.
+    settled, last = time.monotonic() + 5.0, -1
+    while time.monotonic() < settled:
+        size = theirs.stat().st_size
+        if size == last and (size - header) % 9 == 0:
+            break
+        last = size
+        time.sleep(0.05)
     # BT.CPP: Sequence RUNNING, Hold RUNNING then SUCCESS, Inverter RUNNING, its child RUNNING,
     # SUCCESS then IDLE, Inverter FAILURE, the Sequence resets its children and fails, then the
     # tree resets it.
