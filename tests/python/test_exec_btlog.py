@@ -103,27 +103,29 @@ SMALL = """<root BTCPP_format="4" main_tree_to_execute="Main">
 
 def test_our_file_has_the_layout_of_behaviortree_cpp_file_logger2(tmp_path, catalogue):
     bt = pytest.importorskip("behaviortreepy")
-    theirs = tmp_path / "bt_cpp.btlog"
     factory = bt.BehaviorTreeFactory()
     factory.register_simple_action("Hold", lambda node: bt.NodeStatus.SUCCESS)   # Hold always succeeds
-    tree = factory.create_tree_from_text(SMALL)
-    logger = bt.FileLogger(tree, str(theirs))
-    assert tree.tick_once() == bt.NodeStatus.FAILURE
-    # FileLogger2 writes from a thread: flush, then wait until its twelve records are in the file.
-    header = 19 + 4 + struct.unpack_from("<i", theirs.read_bytes(), 19)[0] + 8
-    deadline = time.monotonic() + 5.0
-    while theirs.stat().st_size < header + 12 * 9 and time.monotonic() < deadline:
-        logger.flush()
-        time.sleep(0.02)
-    del logger
-    # Its thread may still be writing a record: wait until the file holds whole records and stops growing.
-    settled, last = time.monotonic() + 5.0, -1
-    while time.monotonic() < settled:
-        size = theirs.stat().st_size
-        if size == last and (size - header) % 9 == 0:
+
+    def log_one_tick(theirs):
+        tree = factory.create_tree_from_text(SMALL)
+        logger = bt.FileLogger(tree, str(theirs))
+        assert tree.tick_once() == bt.NodeStatus.FAILURE
+        # FileLogger2 writes from a thread: flush, then wait until its twelve records are in the file.
+        header = 19 + 4 + struct.unpack_from("<i", theirs.read_bytes(), 19)[0] + 8
+        deadline = time.monotonic() + 5.0
+        while theirs.stat().st_size < header + 12 * 9 and time.monotonic() < deadline:
+            logger.flush()
+            time.sleep(0.02)
+        del logger
+        return (theirs.stat().st_size - header) % 9 == 0
+
+    # About one file in seven, BT.CPP's logger thread leaves 8 stray bytes after the records (seen with
+    # behaviortreepy 0.1.4 when flush races its writer); such a file is not the layout under test, so it
+    # is made again (at most five times).
+    for attempt in range(5):
+        theirs = tmp_path / f"bt_cpp_{attempt}.btlog"
+        if log_one_tick(theirs):
             break
-        last = size
-        time.sleep(0.05)
     # BT.CPP: Sequence RUNNING, Hold RUNNING then SUCCESS, Inverter RUNNING, its child RUNNING,
     # SUCCESS then IDLE, Inverter FAILURE, the Sequence resets its children and fails, then the
     # tree resets it.
