@@ -28,8 +28,8 @@ Design choices:
   (teammates neither count it nor link to it); its pose is its nominal
   start so that no NaN reaches a leaf.
 - Staleness is measured in sim time on the odometry's arrival time: a
-  vehicle whose last odometry is older than `odom_timeout` (0.5 s, DESIGN
-  section 2) is stale, and the executive commands it zero speed.
+  vehicle whose last odometry is older than `odom_timeout` (0.5 s, docs/ARCHITECTURE.md,
+  runtime graph) is stale, and the executive commands it zero speed.
 """
 
 from __future__ import annotations

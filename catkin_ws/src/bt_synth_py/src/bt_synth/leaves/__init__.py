@@ -2,7 +2,7 @@
 
 The conditions and actions declared in `library/auv_default.yaml` are
 implemented here once and used by the batched rollouts of the fitness and
-by the rospy executive alike (DESIGN §1: no second copy "for speed" or
+by the rospy executive alike (docs/ARCHITECTURE.md: no second copy "for speed" or
 "for tests"). Every leaf is vectorised: it reads an `Observation`
 (`bt_synth.observation`, per-agent arrays) and answers for all agents of
 the batch in a few numpy operations; there is no per-vehicle Python loop.

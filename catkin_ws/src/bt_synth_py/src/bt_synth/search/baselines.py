@@ -1,4 +1,4 @@
-"""The algorithms MCTS-QPSO is compared with, on the same evaluator and budget (DESIGN §7).
+"""The algorithms MCTS-QPSO is compared with, on the same evaluator and budget.
 
 - **MCTS only** (`run_mcts`): the subtree search of `mcts.py` alone. Each
   simulated subtree is evaluated in the incumbent design (a subtask new to

@@ -1,7 +1,7 @@
 """The evaluation budget: every algorithm pays for fitness evaluations from one account.
 
 The paper compares algorithms by convergence against the number of fitness
-evaluations (Fig. 9-11), and DESIGN §7 puts every baseline on the same
+evaluations (Fig. 9-11), and auv-bt puts every baseline on the same
 evaluator and the same budget. So search never calls a fitness function
 directly; it calls `EvaluationBudget.evaluate(tree)`, which
 
@@ -25,7 +25,7 @@ caller keeps every answer that was paid for.
 
 The evaluator is anything with `evaluate(tree) -> result` whose result has
 `f` (float, -inf when unsafe), `reward` (f mapped to [0, 1] for MCTS
-statistics, unsafe -> 0; DESIGN §6), `safe` and optionally `income`
+statistics, unsafe -> 0, see `bt_synth.fitness`), `safe` and optionally `income`
 (f / f_manual), `components` (a mapping for reports) and `reached` (the
 names of the named nodes the evaluation ticked, None when the evaluator
 does not say; search uses it to tell a subtree that ran from one that was

@@ -1,6 +1,6 @@
 """The grammar of subtask subtrees, as a sequence of decisions search can make.
 
-A subtask's subtree (paper §4.2-4.3, DESIGN §7) is built from
+A subtask's subtree (paper §4.2-4.3) is built from
 
     subtree -> Fallback(branch+)
     branch  -> Sequence(condition*, action)
@@ -37,7 +37,7 @@ finished state into a `Node`; `encode` parses a node back into the walk
 that builds it (the first group that admits each branch), which lets
 fused trees found by QPSO be backed up into MCTS statistics.
 
-Shape of the nodes written (DESIGN §4 semantics):
+Shape of the nodes written (BehaviorTree.CPP v4 semantics):
 
 - With `reactive=True` (the default) branches are `ReactiveSequence` and
   subtrees `ReactiveFallback`: conditions are judged again on every tick

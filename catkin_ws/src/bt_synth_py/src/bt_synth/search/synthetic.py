@@ -22,7 +22,7 @@ ranges as the real one:
   -inf otherwise.
 
 `reward` maps f to [0, 1] by the largest attainable f (unsafe -> 0), and
-`income` is f / f_manual when a manual tree is given, as in DESIGN §6.
+`income` is f / f_manual when a manual tree is given, as for the scenario fitness.
 `coop_search_like(library)` is the instance the tests and the benchmark
 use with the default library.
 """
