@@ -4,21 +4,15 @@ The bag is written with `rosbags` from the project's .msg files (no ROS
 needed), with hand-picked messages whose summary figures are known.
 """
 import struct
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from auv_bt_exec.bag_analysis import analyse_bag
+from rosbags.rosbag1 import Writer
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 TOP = Path(__file__).resolve().parents[2]
-for extra in (TOP / "catkin_ws/src/auv_bt_exec/src", TOP / "catkin_ws/src/bt_synth_py/src"):
-    if str(extra) not in sys.path:
-        sys.path.append(str(extra))
-
-from rosbags.rosbag1 import Writer  # noqa: E402
-from rosbags.typesys import Stores, get_types_from_msg, get_typestore  # noqa: E402
-
-from auv_bt_exec.bag_analysis import analyse_bag  # noqa: E402
 
 MSG_DIRS = {"auv_dynamics_cpp": TOP / "catkin_ws/src/auv_dynamics_cpp/msg",
             "auv_bt_exec": TOP / "catkin_ws/src/auv_bt_exec/msg"}
@@ -170,7 +164,7 @@ def write_map_bag(ts, path, *, red_tracks, counts, blue_alive=True):
 
 
 def test_map_reads_area_obstacles_tracks_threats_and_coverage_counts(store, tmp_path):
-    from auv_bt_exec.mission_map import read_map  # noqa: PLC0415
+    from auv_bt_exec.mission_map import read_map
     counts = np.zeros((5, 10), dtype=np.int64)
     counts[0, :] = 1          # 10 cells once
     counts[1, :4] = 3         # 4 cells three times
@@ -194,7 +188,7 @@ def test_map_reads_area_obstacles_tracks_threats_and_coverage_counts(store, tmp_
 
 
 def test_map_of_two_bags_side_by_side_states_each_ones_coverage_and_overlap(store, tmp_path):
-    from auv_bt_exec.mission_map import main as map_main  # noqa: PLC0415
+    from auv_bt_exec.mission_map import main as map_main
     coop_counts = np.zeros((5, 10), dtype=np.int64)
     coop_counts[:4, :] = 1
     z_counts = np.zeros((5, 10), dtype=np.int64)
@@ -217,7 +211,7 @@ def test_map_of_two_bags_side_by_side_states_each_ones_coverage_and_overlap(stor
 
 
 def test_map_command_prints_the_worlds_figures(store, tmp_path, capsys):
-    from auv_bt_exec.mission_map import main as map_main  # noqa: PLC0415
+    from auv_bt_exec.mission_map import main as map_main
     counts = np.zeros((5, 10), dtype=np.int64)
     counts[0, :] = 1
     counts[1, :5] = 2

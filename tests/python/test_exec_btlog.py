@@ -1,25 +1,20 @@
 """`.btlog` files (BT.CPP FileLogger2 format) written by the executive."""
 import struct
-import sys
 import time
-from pathlib import Path
 
+import defusedxml.ElementTree as SafeET
 import numpy as np
 import pytest
-
-TOP = Path(__file__).resolve().parents[2]
-for extra in (TOP / "catkin_ws/src/auv_bt_exec/src", TOP / "catkin_ws/src/bt_synth_py/src"):
-    if str(extra) not in sys.path:
-        sys.path.append(str(extra))
-
-import defusedxml.ElementTree as SafeET  # noqa: E402
-
-from bt_synth.groot import read_tree_text  # noqa: E402
-from bt_synth.library import load_library  # noqa: E402
-from bt_synth import paths  # noqa: E402
-
-from auv_bt_exec.btlog import (BtLogWriter, pack_transition, read_btlog, tree_xml_with_uids,  # noqa: E402
-                               unpack_transition)
+from auv_bt_exec.btlog import (
+    BtLogWriter,
+    pack_transition,
+    read_btlog,
+    tree_xml_with_uids,
+    unpack_transition,
+)
+from bt_synth import paths
+from bt_synth.groot import read_tree_text
+from bt_synth.library import load_library
 
 TREE = """<root BTCPP_format="4" main_tree_to_execute="Main">
   <BehaviorTree ID="Main">
@@ -102,7 +97,7 @@ SMALL = """<root BTCPP_format="4" main_tree_to_execute="Main">
 
 
 def test_our_file_has_the_layout_of_behaviortree_cpp_file_logger2(tmp_path, catalogue):
-    bt = pytest.importorskip("behaviortreepy")
+    import behaviortreepy as bt
     factory = bt.BehaviorTreeFactory()
     factory.register_simple_action("Hold", lambda node: bt.NodeStatus.SUCCESS)   # Hold always succeeds
 

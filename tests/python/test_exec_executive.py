@@ -5,25 +5,24 @@ tick its states, contacts and coverage are copied into a FleetView as the
 rospy node copies messages, and the executive's commands are sent back.
 """
 import math
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from auv_bt_exec.executive import STRIKE_UNAVAILABLE, TeamExecutive
+from auv_bt_exec.snapshot_from_topics import (
+    ContactReading,
+    FleetView,
+    OdomReading,
+    StatusReading,
+    yaw_from_quaternion,
+)
+from bt_synth import paths
+from bt_synth.groot import read_tree_file, read_tree_text
+from bt_synth.library import load_library
+from bt_synth.scenario import load_scenario, resolve_scenario, world_module
 
 TOP = Path(__file__).resolve().parents[2]
-for extra in (TOP / "catkin_ws/src/auv_bt_exec/src", TOP / "catkin_ws/src/bt_synth_py/src"):
-    if str(extra) not in sys.path:
-        sys.path.append(str(extra))
-
-from bt_synth import paths  # noqa: E402
-from bt_synth.groot import read_tree_file, read_tree_text  # noqa: E402
-from bt_synth.library import load_library  # noqa: E402
-from bt_synth.scenario import load_scenario, resolve_scenario, world_module  # noqa: E402
-
-from auv_bt_exec.executive import STRIKE_UNAVAILABLE, TeamExecutive  # noqa: E402
-from auv_bt_exec.snapshot_from_topics import (ContactReading, FleetView, OdomReading, StatusReading,  # noqa: E402
-                                              yaw_from_quaternion)
 
 RUNNING, SUCCESS, FAILURE = 1, 2, 3
 

@@ -9,26 +9,20 @@ byte for byte after every tick, the blackboard dump's shape.
 import os
 import socket
 import struct
-import sys
-from pathlib import Path
 
-import numpy as np
+import defusedxml.ElementTree as SafeET
+import msgpack
 import pytest
-
-TOP = Path(__file__).resolve().parents[2]
-for extra in (TOP / "catkin_ws/src/auv_bt_exec/src", TOP / "catkin_ws/src/bt_synth_py/src", Path(__file__).parent):
-    if str(extra) not in sys.path:
-        sys.path.append(str(extra))
-
-zmq = pytest.importorskip("zmq")
-msgpack = pytest.importorskip("msgpack")
-import defusedxml.ElementTree as SafeET  # noqa: E402
-
-from bt_synth.engine import compile_tree  # noqa: E402
-from bt_synth.groot import read_tree_text  # noqa: E402
-
-from auv_bt_exec.groot2_server import Groot2Server, VehicleMonitor, instance_groups  # noqa: E402
-from btcpp_reference import SCRIPTED_ACTION, SCRIPTED_CONDITION, scripted_catalogue, scripted_registry  # noqa: E402
+import zmq
+from auv_bt_exec.groot2_server import Groot2Server, VehicleMonitor, instance_groups
+from bt_synth.engine import compile_tree
+from bt_synth.groot import read_tree_text
+from btcpp_reference import (
+    SCRIPTED_ACTION,
+    SCRIPTED_CONDITION,
+    scripted_catalogue,
+    scripted_registry,
+)
 
 RUNNING, SUCCESS, FAILURE = 1, 2, 3
 
@@ -114,7 +108,7 @@ def status_pairs(buffer):
 
 @pytest.fixture()
 def both():
-    bt = pytest.importorskip("behaviortreepy")
+    import behaviortreepy as bt
     if not getattr(bt, "GROOT2_AVAILABLE", False):
         pytest.skip("behaviortreepy built without Groot2")
     context = zmq.Context()

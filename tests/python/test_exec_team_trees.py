@@ -7,23 +7,14 @@ commands only, a group ticks its tree once for all its vehicles, and
 sending a vehicle another tree moves it between groups.
 """
 
-import sys
-from pathlib import Path
 
 import numpy as np
-
-TOP = Path(__file__).resolve().parents[2]
-for extra in (TOP / "catkin_ws/src/auv_bt_exec/src", TOP / "catkin_ws/src/bt_synth_py/src"):
-    if str(extra) not in sys.path:
-        sys.path.append(str(extra))
-
-from bt_synth.groot import read_tree_file, read_tree_text  # noqa: E402
-from bt_synth.library import load_library  # noqa: E402
-from bt_synth.scenario import load_scenario, resolve_scenario, world_module  # noqa: E402
-
-from auv_bt_exec.executive import TeamExecutive, TeamTrees  # noqa: E402
-from auv_bt_exec.snapshot_from_topics import FleetView  # noqa: E402
-from test_exec_executive import apply_both, feed  # noqa: E402
+from auv_bt_exec.executive import TeamExecutive, TeamTrees
+from auv_bt_exec.snapshot_from_topics import FleetView
+from bt_synth.groot import read_tree_file, read_tree_text
+from bt_synth.library import load_library
+from bt_synth.scenario import load_scenario, resolve_scenario, world_module
+from test_exec_executive import apply_both, feed
 
 SCENARIO = load_scenario(resolve_scenario("hunting_roles"))
 CATALOGUE = load_library(SCENARIO.mission.library).catalogue

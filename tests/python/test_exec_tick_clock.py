@@ -1,23 +1,14 @@
 """The executive's fault handling without ROS: the tick schedule over a sim clock that jumps back
 (a restarted simulator) or stops (a dead one), and the reset that follows a jump."""
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
-
-TOP = Path(__file__).resolve().parents[2]
-for extra in (TOP / "catkin_ws/src/auv_bt_exec/src", TOP / "catkin_ws/src/bt_synth_py/src"):
-    if str(extra) not in sys.path:
-        sys.path.append(str(extra))
-
-from bt_synth.groot import read_tree_file  # noqa: E402
-from bt_synth.library import load_library  # noqa: E402
-from bt_synth.scenario import load_scenario, resolve_scenario  # noqa: E402
-
-from auv_bt_exec.executive import TeamExecutive  # noqa: E402
-from auv_bt_exec.snapshot_from_topics import FleetView, OdomReading  # noqa: E402
-from auv_bt_exec.tick_clock import TickClock  # noqa: E402
+from auv_bt_exec.executive import TeamExecutive
+from auv_bt_exec.snapshot_from_topics import FleetView, OdomReading
+from auv_bt_exec.tick_clock import TickClock
+from bt_synth.groot import read_tree_file
+from bt_synth.library import load_library
+from bt_synth.scenario import load_scenario, resolve_scenario
 
 
 def drive(clock, samples):

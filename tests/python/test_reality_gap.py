@@ -1,15 +1,12 @@
 """scripts/reality_gap.py: its rank correlation and its reading of a closed-loop bag at the horizon."""
 import importlib.util
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+from test_exec_bag_analysis import header, store, write_map_bag  # noqa: F401  (store is a fixture)
 
 TOP = Path(__file__).resolve().parents[2]
-sys.path.append(str(Path(__file__).parent))
-
-from test_exec_bag_analysis import header, store, write_map_bag  # noqa: E402,F401  (store is a fixture)
 
 
 def load_script():
@@ -30,7 +27,7 @@ def test_spearman_is_one_for_the_same_order_minus_one_reversed_and_averages_ties
         gap.spearman([1], [1])
 
 
-def test_closed_loop_figures_are_the_last_ones_at_or_before_the_horizon(store, tmp_path):  # noqa: F811
+def test_closed_loop_figures_are_the_last_ones_at_or_before_the_horizon(store, tmp_path):
     gap = load_script()
     counts = np.zeros((5, 10), dtype=np.int64)
     counts[0, :] = 1

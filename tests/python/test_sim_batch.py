@@ -2,17 +2,12 @@
 by catkin into catkin_ws/devel/lib/python3/dist-packages (source env.sh)."""
 import math
 import pathlib
-import sys
 
+import auv_world as aw
 import numpy as np
 import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
-DEVEL = ROOT / "catkin_ws" / "devel" / "lib" / "python3" / "dist-packages"
-if str(DEVEL) not in sys.path:
-    sys.path.append(str(DEVEL))
-
-aw = pytest.importorskip("auv_world", reason="build the catkin workspace first (make setup)")
 
 SCENARIOS = ROOT / "catkin_ws" / "src" / "auv_dynamics_cpp" / "scenarios"
 DEFAULT = str(SCENARIOS / "default.yaml")
