@@ -7,7 +7,7 @@ PY := $(VENV)/bin/python
 # venv first on PATH: rospy-based scripts must not run under a pyenv python3.
 RUN := source $(TOP)/env.sh &&
 
-.PHONY: setup test test-python test-ros demo bench clean
+.PHONY: setup test test-python test-ros demo bench lint clean
 
 setup:
 	@bash scripts/setup.sh
@@ -20,6 +20,9 @@ test-python: setup
 
 demo: setup
 	@$(RUN) bash scripts/demo.sh
+
+lint: setup
+	@bash scripts/lint.sh
 
 bench: setup
 	@$(RUN) bash scripts/bench_all.sh

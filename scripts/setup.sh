@@ -20,6 +20,7 @@ apt_packages=(
   python3-venv python3-dev python3-yaml python3-setuptools build-essential cmake
   python3-zmq
   rviz
+  clang-format
   python3-actionlib python3-actionlib-msgs libactionlib-msgs-dev ros-actionlib-msgs
 )
 missing=()
