@@ -119,3 +119,32 @@ def test_parallel_count_larger_than_its_children_is_refused():
 def test_pre_and_post_condition_attributes_are_refused():
     rejects(Node.make("Check", ports={"_skipIf": "x > 1"}, line=17),
             "attribute '_skipIf'", 17)
+
+
+def test_every_builtin_control_and_decorator_has_an_engine_implementation():
+    from bt_synth.engine.instance import _BUILDERS
+    from bt_synth.nodes import BUILTIN_NODES
+    assert sorted(s.id for s in BUILTIN_NODES.values() if s.category != "subtree") == \
+        sorted(k for k in _BUILDERS if k != "SubTree")
+
+
+def test_a_custom_control_is_refused_because_only_builtins_have_an_implementation():
+    catalogue = NodeCatalogue([NodeSpec(id="MyControl", category="control", min_children=1,
+                                        max_children=None, family="sequence"),
+                               NodeSpec(id="Check", category="condition")])
+    with pytest.raises(InputError, match="implements only the built-in control") as caught:
+        compile_tree(Node.make("MyControl", Node.make("Check"), line=4), catalogue=catalogue,
+                     leaves=LEAVES)
+    assert caught.value.line == 4
+
+
+def test_control_families_say_how_the_children_outcomes_combine():
+    from bt_synth.nodes import BUILTIN_NODES, FALLBACK, PARALLEL, SEQUENCE
+    families = {s.id: (s.family, s.reactive) for s in BUILTIN_NODES.values() if s.category == "control"}
+    assert families == {
+        "Sequence": (SEQUENCE, False), "SequenceWithMemory": (SEQUENCE, False),
+        "ReactiveSequence": (SEQUENCE, True), "Fallback": (FALLBACK, False),
+        "ReactiveFallback": (FALLBACK, True), "Parallel": (PARALLEL, False)}
+    assert all(not s.family for s in BUILTIN_NODES.values() if s.category != "control")
+    with pytest.raises(ValueError, match="cannot have family"):
+        NodeCatalogue([NodeSpec(id="Odd", category="action", family="sequence")])

@@ -93,16 +93,13 @@ from typing import Iterable
 
 from bt_synth.errors import InputError
 from bt_synth.library import FAILURE, SUCCESS, Library
-from bt_synth.nodes import (ACTION, CONDITION, CONTROL, DECORATOR, SUBTREE, NodeSpec,
-                            PortValueError, UnknownNodeError, blackboard_key)
+from bt_synth.nodes import (ACTION, CONDITION, CONTROL, DECORATOR, FALLBACK, PARALLEL, SEQUENCE, SUBTREE,
+                            NodeSpec, PortValueError, UnknownNodeError, blackboard_key)
 from bt_synth.tree import BehaviorTree, Node
 
-SEQUENCES = frozenset({"Sequence", "SequenceWithMemory", "ReactiveSequence"})
-FALLBACKS = frozenset({"Fallback", "ReactiveFallback"})
-PARALLELS = frozenset({"Parallel"})
-REACTIVE = frozenset({"ReactiveSequence", "ReactiveFallback"})
-DECORATORS = frozenset({"Inverter", "ForceSuccess", "ForceFailure", "Repeat", "RetryUntilSuccessful",
-                        "Timeout", "KeepRunningUntilFailure"})
+# The decorators whose outcome rules `_compute_ways` and `_compute_facts` implement.
+ANALYSED_DECORATORS = frozenset({"Inverter", "ForceSuccess", "ForceFailure", "Repeat", "RetryUntilSuccessful",
+                                 "Timeout", "KeepRunningUntilFailure"})
 
 _FLIP = {SUCCESS: FAILURE, FAILURE: SUCCESS}
 
@@ -548,7 +545,7 @@ class _Analyzer:
             site.children.append(self._expand(trees[node.subtree], site, inner,
                                               stack + (node.subtree,), trees))
             return site
-        if spec.id not in SEQUENCES | FALLBACKS | PARALLELS | DECORATORS:
+        if spec.family not in (SEQUENCE, FALLBACK, PARALLEL) and spec.id not in ANALYSED_DECORATORS:
             raise self.error(f"the analysis does not know the semantics of '{node.id}'", node)
         if not node.children:
             raise self.error(f"'{node.id}' needs at least one child", node)
@@ -633,8 +630,8 @@ class _Analyzer:
         kids = site.children
         if spec.category == SUBTREE:
             return tuple(_chain(tick, w) for w in self.ways(kids[0], outcome))
-        if kind in SEQUENCES or kind in FALLBACKS:
-            through = SUCCESS if kind in SEQUENCES else FAILURE
+        if spec.family in (SEQUENCE, FALLBACK):
+            through = SUCCESS if spec.family == SEQUENCE else FAILURE
             result = []
             for pick in (0, 1):
                 if outcome == through:
@@ -646,7 +643,7 @@ class _Analyzer:
                                                    self.ways(child, outcome)[pick]))
                     result.append(best)
             return tuple(result)
-        if kind in PARALLELS:
+        if spec.family == PARALLEL:
             return tuple(_chain(tick, *(self._either(c)[pick] for c in kids)) for pick in (0, 1))
         child = kids[0]
         if kind == "Inverter":
@@ -713,8 +710,8 @@ class _Analyzer:
         kids = site.children
         if spec.category == SUBTREE:
             return self.facts(kids[0], outcome)
-        if kind in SEQUENCES or kind in FALLBACKS:
-            through = SUCCESS if kind in SEQUENCES else FAILURE
+        if spec.family in (SEQUENCE, FALLBACK):
+            through = SUCCESS if spec.family == SEQUENCE else FAILURE
             if outcome == through:
                 total: frozenset = frozenset()
                 for child in kids:
@@ -734,7 +731,7 @@ class _Analyzer:
                 passed = self.facts(child, through)
                 before = None if passed is None else before | passed
             return _intersection(options)
-        if kind in PARALLELS:
+        if spec.family == PARALLEL:
             return frozenset()
         child = kids[0]
         if kind == "Inverter":
@@ -776,9 +773,9 @@ class _Analyzer:
         guards: list[Guard] = []
         seen: set = set()
         for parent, child in zip(chain[:-1], chain[1:]):
-            if parent.spec.id in SEQUENCES:
+            if parent.spec.family == SEQUENCE:
                 required = SUCCESS
-            elif parent.spec.id in FALLBACKS:
+            elif parent.spec.family == FALLBACK:
                 required = FAILURE
             else:
                 continue
@@ -788,7 +785,7 @@ class _Analyzer:
                         seen.add((cond_id, parent.index))
                         guards.append(Guard(condition=cond_id, safe_when=status,
                                             at=parent.step.label, line=parent.node.line,
-                                            rechecked=parent.spec.id in REACTIVE))
+                                            rechecked=parent.spec.reactive))
         return ActionReport(
             action=action.node.id, name=action.node.name, line=action.node.line,
             needs_safety=action.spec.needs_safety,
@@ -803,11 +800,11 @@ class _Analyzer:
         for parent, child in zip(chain[:-1], chain[1:]):
             total = _chain(total, _Way(value=self.t_c, ticks=1))
             earlier = parent.children[:parent.children.index(child)]
-            if parent.spec.id in SEQUENCES:
+            if parent.spec.family == SEQUENCE:
                 total = _chain(total, *(self.preferred(s, SUCCESS) for s in earlier))
-            elif parent.spec.id in FALLBACKS:
+            elif parent.spec.family == FALLBACK:
                 total = _chain(total, *(self.preferred(s, FAILURE) for s in earlier))
-            elif parent.spec.id in PARALLELS:
+            elif parent.spec.family == PARALLEL:
                 total = _chain(total, *(_pick(self._either(s)) for s in earlier))
             if total is None:
                 break

@@ -32,6 +32,14 @@ ACTION = "action"
 SUBTREE = "subtree"
 CATEGORIES = (CONTROL, DECORATOR, CONDITION, ACTION, SUBTREE)
 
+# Families of controls: the rule by which the children's outcomes make the
+# control's. Code that reasons about trees (analysis, objectives) asks a
+# spec for its family instead of keeping its own lists of IDs.
+SEQUENCE = "sequence"   # children in order; the first FAILURE fails it, all SUCCESS succeed
+FALLBACK = "fallback"   # children in order; the first SUCCESS succeeds it, all FAILURE fail
+PARALLEL = "parallel"   # all children ticked; success/failure by counting
+FAMILIES = (SEQUENCE, FALLBACK, PARALLEL)
+
 PORT_TYPES = ("int", "unsigned", "double", "bool", "string")
 _BLACKBOARD_REF = re.compile(r"^\{([A-Za-z_@][A-Za-z0-9_.\-]*)\}$")
 
@@ -124,10 +132,18 @@ class NodeSpec:
     judgment time T_i (conditions) or execution time t_i (actions) in
     seconds, and `needs_safety` marks actions that must be guarded by a
     safety condition (paper Def. 4).
+
+    `family` is a control's rule for combining its children's outcomes
+    (`SEQUENCE`, `FALLBACK`, `PARALLEL`; empty for other categories), and
+    `reactive` marks the controls that tick their earlier children again on
+    every tick, so a condition among them is re-judged while a later child
+    runs.
     """
 
     id: str
     category: str
+    family: str = ""
+    reactive: bool = False
     ports: tuple[PortSpec, ...] = ()
     min_children: int = 0
     max_children: int | None = 0
@@ -160,9 +176,10 @@ class NodeSpec:
         return out
 
 
-def _control(id: str, description: str, *ports: PortSpec) -> NodeSpec:
-    return NodeSpec(id=id, category=CONTROL, ports=tuple(ports), min_children=1,
-                    max_children=None, description=description, builtin=True)
+def _control(id: str, family: str, description: str, *ports: PortSpec,
+             reactive: bool = False) -> NodeSpec:
+    return NodeSpec(id=id, category=CONTROL, family=family, reactive=reactive, ports=tuple(ports),
+                    min_children=1, max_children=None, description=description, builtin=True)
 
 
 def _decorator(id: str, description: str, *ports: PortSpec) -> NodeSpec:
@@ -171,16 +188,19 @@ def _decorator(id: str, description: str, *ports: PortSpec) -> NodeSpec:
 
 
 BUILTIN_NODES: dict[str, NodeSpec] = {spec.id: spec for spec in (
-    _control("Sequence", "Ticks children in order; resumes at a RUNNING child; fails on the first FAILURE."),
-    _control("SequenceWithMemory",
+    _control("Sequence", SEQUENCE,
+             "Ticks children in order; resumes at a RUNNING child; fails on the first FAILURE."),
+    _control("SequenceWithMemory", SEQUENCE,
              "Like Sequence, but a child that succeeded is not ticked again until the whole sequence "
              "succeeds or fails (or is halted)."),
-    _control("ReactiveSequence",
-             "Ticks every child from the first on every tick; a child that fails halts the running one."),
-    _control("Fallback", "Ticks children in order until one succeeds; resumes at a RUNNING child."),
-    _control("ReactiveFallback",
-             "Ticks every child from the first on every tick; a child that succeeds halts the running one."),
-    _control("Parallel", "Ticks all children; succeeds or fails when enough children have.",
+    _control("ReactiveSequence", SEQUENCE,
+             "Ticks every child from the first on every tick; a child that fails halts the running one.",
+             reactive=True),
+    _control("Fallback", FALLBACK, "Ticks children in order until one succeeds; resumes at a RUNNING child."),
+    _control("ReactiveFallback", FALLBACK,
+             "Ticks every child from the first on every tick; a child that succeeds halts the running one.",
+             reactive=True),
+    _control("Parallel", PARALLEL, "Ticks all children; succeeds or fails when enough children have.",
              PortSpec("success_count", "int", "-1",
                       "children that must succeed; negative counts from the number of children (-1: all)"),
              PortSpec("failure_count", "int", "1",
@@ -236,6 +256,8 @@ class NodeCatalogue:
             raise ValueError(f"node ID '{spec.id}' is already defined")
         if spec.category not in CATEGORIES:
             raise ValueError(f"node '{spec.id}' has unknown category '{spec.category}'")
+        if spec.family and (spec.category != CONTROL or spec.family not in FAMILIES):
+            raise ValueError(f"node '{spec.id}' ({spec.category}) cannot have family '{spec.family}'")
         self._specs[spec.id] = spec
 
     def __contains__(self, node_id: str) -> bool:

@@ -34,11 +34,6 @@ from bt_synth.tree import BehaviorTree, Node
 if TYPE_CHECKING:  # the instance module imports this one
     from bt_synth.engine.instance import TreeInstance
 
-# Built-in node types the engine implements, by canonical (v4) ID.
-CONTROL_TYPES = ("Sequence", "SequenceWithMemory", "ReactiveSequence", "Fallback",
-                 "ReactiveFallback", "Parallel")
-DECORATOR_TYPES = ("Inverter", "ForceSuccess", "ForceFailure", "Repeat", "RetryUntilSuccessful",
-                   "Timeout", "KeepRunningUntilFailure")
 AUTOREMAP_PORT = "_autoremap"
 
 
@@ -196,9 +191,9 @@ class _Builder:
         else:
             if spec.category in (CONTROL, DECORATOR):
                 kind = spec.id
-                if kind not in CONTROL_TYPES + DECORATOR_TYPES:
-                    raise InputError(f"{describe}: the engine does not implement the built-in "
-                                     f"node '{spec.id}'", line=node.line)
+                if not spec.builtin:
+                    raise InputError(f"{describe}: the engine implements only the built-in "
+                                     f"{spec.category} nodes", line=node.line)
                 params = self._builtin_params(node, spec, describe)
             elif spec.category in (CONDITION, ACTION):
                 kind = "leaf"

@@ -35,11 +35,9 @@ from typing import Iterable
 
 from bt_synth.analysis import analyze, time_benefit
 from bt_synth.library import Library
-from bt_synth.nodes import ACTION, CONDITION
+from bt_synth.nodes import ACTION, CONDITION, SEQUENCE
 from bt_synth.search.budget import Evaluation
 from bt_synth.tree import BehaviorTree, Node
-
-SEQUENCE_IDS = frozenset({"Sequence", "ReactiveSequence", "SequenceWithMemory"})
 
 
 @dataclass(frozen=True)
@@ -106,7 +104,7 @@ class SyntheticObjective:
         order: list[tuple[str, frozenset, Node]] = []           # (action, gating conditions, node) depth first
 
         def visit(node: Node) -> None:
-            if node.id in SEQUENCE_IDS:
+            if node.id in catalogue and catalogue.get(node.id).family == SEQUENCE:
                 gates: list[tuple[str, bool]] = []
                 for child in node.children:
                     condition = _condition(child, catalogue)
