@@ -171,6 +171,28 @@ def test_synth_of_one_role_keeps_the_others_and_an_unknown_role_is_refused(tmp_p
         synth_scenario("hunting_roles", output=tmp_path / "t.xml", budget=1, runs=1, horizon=30.0)
 
 
+def test_an_interrupt_in_a_later_role_keeps_the_earlier_roles_and_the_best_tree_so_far(tmp_path):
+    from bt_synth.search.synth import SynthInterrupted, synth_scenario
+
+    seen = []
+
+    def interrupt_in_the_trap_stage(point):
+        seen.append(point.evaluations)
+        if point.evaluations == 4:          # patrol has its 2, trap its 2: the last charge
+            raise KeyboardInterrupt
+
+    with pytest.raises(SynthInterrupted) as stop:
+        synth_scenario("hunting_roles", output=tmp_path / "t.xml", out_dir=tmp_path / "dir", algorithm="random",
+                       budget=4, seed=0, runs=1, horizon=20.0, on_record=interrupt_in_the_trap_stage)
+    report = stop.value.report
+    assert seen == [1, 2, 3, 4]
+    assert [(s.role, s.result.evaluations, s.result.stop) for s in report.stages] == [
+        ("patrol", 2, "budget"), ("trap", 2, "interrupted")]
+    assert set(report.outputs) == {"patrol", "trap"}
+    assert "stop=interrupted" in (tmp_path / "t.trap.xml").read_text()
+    assert json.loads((tmp_path / "dir" / "roles.json").read_text())["stages"][1]["role"] == "trap"
+
+
 def test_a_goal_on_a_scenario_with_roles_gives_each_roles_tree_with_its_vehicles(tmp_path):
     from bt_synth.synth_job import RequestError, SynthRequest, prepare
 

@@ -43,6 +43,14 @@ from bt_synth.search.budget import RecordPoint
 SUMMARY_FILE = "roles.json"
 
 
+class StageInterrupted(Exception):
+    """A stage's search was interrupted; `report` is that stage's report, then the whole design's so far."""
+
+    def __init__(self, report):
+        super().__init__("role design interrupted")
+        self.report = report
+
+
 @dataclass
 class RolesReport:
     """The stages of a role design, in order: `stages[i]` is the SynthReport of role `roles[i]`."""
@@ -103,10 +111,10 @@ def design_roles(loaded, lib, *, design: list[str], start_trees: dict, budget: i
 
     `start_trees` holds every role's starting tree; `run_stage(role,
     role_trees, budget, on_record)` runs one stage's search and writes its
-    files (a SynthReport with `.role`; SynthInterrupted when interrupted).
+    files (a SynthReport with `.role`); an interrupted stage raises
+    `StageInterrupted` with its report, which leaves here carrying the
+    RolesReport of the stages so far.
     """
-    from bt_synth.search.synth import SynthInterrupted
-
     mission = loaded.require_mission()
     report = RolesReport(scenario=loaded.name, roles=list(design),
                          vehicles={r: mission.roles[r].vehicles for r in mission.roles})
@@ -121,7 +129,7 @@ def design_roles(loaded, lib, *, design: list[str], start_trees: dict, budget: i
         others = {r: t for r, t in current.items() if r != role}
         try:
             stage = run_stage(role, others, share, shifted)
-        except SynthInterrupted as stop:
+        except StageInterrupted as stop:
             report.stages.append(stop.report)
             report.outputs[role] = stop.report.output
             stop.report = report

@@ -52,6 +52,7 @@ from bt_synth.errors import InputError
 from bt_synth.groot import check_tree, write_tree_file
 from bt_synth.search import ALGORITHMS, RecordPoint, SearchInterrupted, SearchResult, SearchSettings, synthesize
 from bt_synth.search.objective import ScenarioObjective
+from bt_synth.search.roles import SUMMARY_FILE, StageInterrupted, design_roles, role_outputs
 
 TREE_FILE, REPORT_FILE, PLOT_FILE = "tree.xml", "report.json", "convergence.png"
 VERSIONED_PACKAGES = ("bt_synth", "numpy", "PyYAML", "matplotlib", "tqdm")
@@ -221,7 +222,6 @@ def _synth_roles(loaded, lib, scenario_path, library_path, *, output, out_dir, a
     """One tree per role (`bt_synth.search.roles`), each stage searched and written like a team's tree."""
     from bt_synth.groot import read_tree_file, write_tree
     from bt_synth.parallel import EvaluatorSpec, make_evaluator
-    from bt_synth.search.roles import design_roles, role_outputs
 
     mission = loaded.require_mission()
     unknown = sorted(set(role_trees) - set(mission.roles))
@@ -243,12 +243,12 @@ def _synth_roles(loaded, lib, scenario_path, library_path, *, output, out_dir, a
                                      algorithm=algorithm, budget=share, seed=seed, rollout_seed=rollout_seed,
                                      settings=settings, target_income=target_income, on_record=stage_record,
                                      role=this_role)
+        except SynthInterrupted as stop:
+            raise StageInterrupted(stop.report) from None
         finally:
             close = getattr(evaluator, "close", None)
             if close is not None:
                 close()
-
-    from bt_synth.search.roles import SUMMARY_FILE
 
     def summary(report):
         if out_dir is not None:
@@ -257,10 +257,10 @@ def _synth_roles(loaded, lib, scenario_path, library_path, *, output, out_dir, a
     try:
         report = design_roles(loaded, lib, design=[role] if role else list(mission.roles), start_trees=start,
                               budget=budget, run_stage=run_stage, on_record=on_record)
-    except SynthInterrupted as stop:
+    except StageInterrupted as stop:
         with _interrupts_held():
             summary(stop.report)
-        raise
+        raise SynthInterrupted(stop.report) from None
     summary(report)
     return report
 
