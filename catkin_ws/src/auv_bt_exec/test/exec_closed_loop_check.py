@@ -30,7 +30,6 @@ numbers the nodes its BTStatus refers to, and a Groot2 client (ZeroMQ, the
 protocol of BT.CPP's Groot2Publisher) on red_1's port (~groot_port + 2) gets
 that same XML and a status buffer whose root shows the search RUNNING.
 """
-import math
 import struct
 import threading
 import time
@@ -45,10 +44,15 @@ from nav_msgs.msg import Odometry
 from std_msgs.msg import String
 
 from auv_bt_exec.msg import BTStatus
+from auv_bt_exec.topic_record import TopicRecord, distance_moved, odom_xy, sim_now, wait_sim, wait_until
 
 RED = ["red_0", "red_1", "red_2", "red_3", "red_4", "red_5"]
 BLUE = ["blue_0", "blue_1"]
 RELAYED = "red_0"
+
+
+def red_coverage(msg):
+    return msg.coverage[list(msg.teams).index("red")] if "red" in msg.teams else None
 
 
 class ClosedLoopCheck(unittest.TestCase):
@@ -58,77 +62,43 @@ class ClosedLoopCheck(unittest.TestCase):
         cls.rtf = float(rospy.get_param("~real_time_factor", 5.0))
         cls.period = float(rospy.get_param("~control_period", 1.0))
         cls.groot_port = int(rospy.get_param("~groot_port"))
-        cls.running_xml = {}
-        cls.lock = threading.Lock()
-        cls.status = {n: [] for n in RED + BLUE}
-        cls.cmds = {n: [] for n in RED}
-        cls.coverage = []
-        cls.first_odom = {}
-        cls.last_odom = {}
-        cls.relay_on = True
-        cls.relay_pub = rospy.Publisher("/exec_relay/%s/odom" % RELAYED, Odometry, queue_size=10)
+        cls.record = TopicRecord()
         for n in RED + BLUE:
-            rospy.Subscriber("/%s/bt/status" % n, BTStatus, cls.on_status, callback_args=n)
+            cls.record.follow("/%s/bt/status" % n, BTStatus)
         for n in RED:
-            rospy.Subscriber("/%s/cmd" % n, VehicleCommand, cls.on_cmd, callback_args=n)
-            rospy.Subscriber("/%s/odom" % n, Odometry, cls.on_odom, callback_args=n)
-        rospy.Subscriber("/fleet/state", FleetState, cls.on_state)
-        for n in RED:
-            rospy.Subscriber("/%s/bt/running_xml" % n, String, cls.on_running_xml, callback_args=n)
+            cls.record.follow("/%s/cmd" % n, VehicleCommand, lambda msg: (msg.speed, msg.heading))
+            cls.record.follow("/%s/odom" % n, Odometry, odom_xy)
+            cls.record.follow("/%s/bt/running_xml" % n, String, lambda msg: msg.data)
+        cls.record.follow("/fleet/state", FleetState, red_coverage)
+        # red_0's executive reads its odometry from /exec_relay/red_0/odom: this check relays it, and cuts it.
+        cls.relay_on = threading.Event()
+        cls.relay_on.set()
+        cls.relay_pub = rospy.Publisher("/exec_relay/%s/odom" % RELAYED, Odometry, queue_size=10)
+        rospy.Subscriber("/%s/odom" % RELAYED, Odometry, cls.relay)
 
     @classmethod
-    def on_running_xml(cls, msg, name):
-        with cls.lock:
-            cls.running_xml[name] = msg.data
-
-    @classmethod
-    def on_status(cls, msg, name):
-        with cls.lock:
-            cls.status[name].append((rospy.Time.now().to_sec(), msg))
-
-    @classmethod
-    def on_cmd(cls, msg, name):
-        with cls.lock:
-            cls.cmds[name].append((rospy.Time.now().to_sec(), msg.speed, msg.heading))
-
-    @classmethod
-    def on_odom(cls, msg, name):
-        p = msg.pose.pose.position
-        with cls.lock:
-            cls.first_odom.setdefault(name, (p.x, p.y))
-            cls.last_odom[name] = (p.x, p.y)
-            relay = cls.relay_on and name == RELAYED
-        if relay:
+    def relay(cls, msg):
+        if cls.relay_on.is_set():
             cls.relay_pub.publish(msg)
 
-    @classmethod
-    def on_state(cls, msg):
-        if "red" in msg.teams:
-            with cls.lock:
-                cls.coverage.append((msg.header.stamp.to_sec(), msg.coverage[list(msg.teams).index("red")]))
+    def status(self, name):
+        return self.record.series("/%s/bt/status" % name)
+
+    def cmds(self, name):
+        """(sim time, speed, heading) of every command to `name`."""
+        return [(t, speed, heading) for t, (speed, heading) in self.record.series("/%s/cmd" % name)]
 
     def wait_sim(self, seconds, wall_limit):
-        """Sleep `seconds` of sim time, failing if that takes more than `wall_limit` wall seconds."""
-        start_wall = time.time()
-        start = rospy.Time.now().to_sec()
-        while rospy.Time.now().to_sec() - start < seconds:
-            self.assertLess(time.time() - start_wall, wall_limit,
-                            "sim time did not advance %.1f s within %.0f s wall" % (seconds, wall_limit))
-            time.sleep(0.02)
+        wait_sim(seconds, wall_seconds=wall_limit)
 
     def test_closed_loop(self):
         wall0 = time.time()
-        while not all(self.status[n] for n in RED + BLUE):
-            self.assertLess(time.time() - wall0, 30.0, "no BTStatus from %s within 30 s wall"
-                            % [n for n in RED + BLUE if not self.status[n]])
-            time.sleep(0.05)
+        wait_until("BTStatus from every vehicle", lambda: all(self.status(n) for n in RED + BLUE), wall_seconds=30.0)
         self.wait_sim(25.0, 25.0 / self.rtf * 3 + 10)
-        with self.lock:
-            status = {n: list(v) for n, v in self.status.items()}
-            cmds = {n: list(v) for n, v in self.cmds.items()}
-            coverage = list(self.coverage)
-            moved = {n: math.hypot(self.last_odom[n][0] - self.first_odom[n][0],
-                                   self.last_odom[n][1] - self.first_odom[n][1]) for n in RED}
+        status = {n: self.status(n) for n in RED + BLUE}
+        cmds = {n: self.cmds(n) for n in RED}
+        coverage = [(t, c) for t, c in self.record.series("/fleet/state") if c is not None]
+        moved = {n: distance_moved(self.record.values("/%s/odom" % n)) for n in RED}
         for n in RED + BLUE:
             msgs = [m for _, m in status[n]]
             self.assertGreaterEqual(len(msgs), 10, "%s: only %d BTStatus messages" % (n, len(msgs)))
@@ -151,14 +121,12 @@ class ClosedLoopCheck(unittest.TestCase):
                            "red coverage did not grow: %.4f -> %.4f" % (coverage[0][1], coverage[-1][1]))
 
         # Stale odometry: cut red_0's relayed odometry for 3 s of sim time.
-        with self.lock:
-            self.__class__.relay_on = False
-            cut = rospy.Time.now().to_sec()
+        self.relay_on.clear()
+        cut = sim_now()
         self.wait_sim(3.0, 3.0 / self.rtf * 3 + 5)
-        with self.lock:
-            during = [(t, s) for t, s, _ in self.cmds[RELAYED] if t > cut]
-            self.__class__.relay_on = True
-            restored = rospy.Time.now().to_sec()
+        during = [(t, s) for t, s, _ in self.cmds(RELAYED) if t > cut]
+        self.relay_on.set()
+        restored = sim_now()
         deadline = cut + 0.5 + self.period + 0.3
         late = [(t, s) for t, s in during if t > deadline]
         self.assertTrue(late, "no command to %s during the odometry cut" % RELAYED)
@@ -167,8 +135,7 @@ class ClosedLoopCheck(unittest.TestCase):
         zero_at = min(t for t, s in during if s == 0.0)
         self.assertLessEqual(zero_at - cut, 0.5 + self.period + 0.3)
         self.wait_sim(3.0, 3.0 / self.rtf * 3 + 5)
-        with self.lock:
-            after = [s for t, s, _ in self.cmds[RELAYED] if t > restored]
+        after = [s for t, s, _ in self.cmds(RELAYED) if t > restored]
         self.assertTrue(any(s > 0.5 for s in after),
                         "%s not commanded to move again after its odometry returned: %s" % (RELAYED, after))
         self.check_every_root_status(cut, restored)
@@ -177,8 +144,7 @@ class ClosedLoopCheck(unittest.TestCase):
     def check_every_root_status(self, cut, restored):
         expected = {n: (BTStatus.RUNNING, BTStatus.SUCCESS, BTStatus.FAILURE) for n in RED}
         expected.update({n: (BTStatus.SUCCESS,) for n in BLUE})
-        with self.lock:
-            status = {n: list(v) for n, v in self.status.items()}
+        status = {n: self.status(n) for n in RED + BLUE}
         for n in RED + BLUE:
             msgs = [m for _, m in status[n]]
             self.assertGreaterEqual(len(msgs), 25, "%s: only %d BTStatus messages" % (n, len(msgs)))
@@ -203,14 +169,11 @@ class ClosedLoopCheck(unittest.TestCase):
 
 
     def test_groot2_monitor_and_running_xml(self):
-        wall0 = time.time()
-        while not (len(self.running_xml) == len(RED) and all(self.status[n] for n in RED)):
-            self.assertLess(time.time() - wall0, 30.0, "no running_xml / BTStatus for %s within 30 s wall"
-                            % [n for n in RED if n not in self.running_xml])
-            time.sleep(0.05)
-        with self.lock:
-            xmls = dict(self.running_xml)
-            last = {n: self.status[n][-1][1] for n in RED}
+        wait_until("running_xml and BTStatus of every red vehicle",
+                   lambda: all(self.record.latest("/%s/bt/running_xml" % n) and self.status(n) for n in RED),
+                   wall_seconds=30.0)
+        xmls = {n: self.record.latest("/%s/bt/running_xml" % n) for n in RED}
+        last = {n: self.status(n)[-1][1] for n in RED}
         for n in RED:
             uids = sorted(int(e.get("_uid")) for e in ET.fromstring(xmls[n]).iter() if e.get("_uid"))
             self.assertEqual(uids, list(last[n].uids), "%s: running_xml does not number BTStatus's nodes" % n)

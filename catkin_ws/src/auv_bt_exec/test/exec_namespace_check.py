@@ -15,8 +15,6 @@ fleet/markers is remapped to viz/fleet_markers. Checked, within a bounded wall t
   1 s in, not seconds late as when sim time runs while the executive starts).
 """
 import math
-import threading
-import time
 import unittest
 
 import rospy
@@ -27,93 +25,86 @@ from nav_msgs.msg import Odometry
 from tf2_msgs.msg import TFMessage
 
 from auv_bt_exec.msg import BTStatus
+from auv_bt_exec.topic_record import TopicRecord, wait_until
 
 NS = "/trial"
 RED = ["red_%d" % k for k in range(6)]
+
+
+def yaw(q):
+    return 2.0 * math.atan2(q.z, q.w)
+
+
+def odom_pose(msg):
+    p = msg.pose.pose.position
+    return msg.header.stamp.to_nsec(), (p.x, p.y, yaw(msg.pose.pose.orientation))
+
+
+def base_link_poses(msg):
+    """(vehicle, stamp, pose) of every map -> <vehicle>/base_link transform of a tf message."""
+    poses = []
+    for tr in msg.transforms:
+        if tr.header.frame_id == "map" and tr.child_frame_id.endswith("/base_link"):
+            t = tr.transform.translation
+            poses.append((tr.child_frame_id.split("/")[0], tr.header.stamp.to_nsec(),
+                          (t.x, t.y, yaw(tr.transform.rotation))))
+    return poses
 
 
 class NamespaceCheck(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         rospy.init_node("exec_namespace_check")
-        cls.lock = threading.Lock()
-        cls.odom = {n: {} for n in RED}        # stamp -> (x, y, yaw)
-        cls.tf = {n: {} for n in RED}
-        cls.first = {}
-        cls.cmds = {n: 0 for n in RED}
-        cls.status = {n: 0 for n in RED}
-        cls.tick_lag = []                      # stamp - tick * period of every BTStatus
+        cls.record = TopicRecord()
         for n in RED:
-            rospy.Subscriber("%s/%s/odom" % (NS, n), Odometry, cls.on_odom, callback_args=n)
-            rospy.Subscriber("%s/%s/cmd" % (NS, n), VehicleCommand, cls.on_cmd, callback_args=n)
-            rospy.Subscriber("%s/%s/bt/status" % (NS, n), BTStatus, cls.on_status, callback_args=n)
-        rospy.Subscriber(NS + "/tf", TFMessage, cls.on_tf)
+            cls.record.follow("%s/%s/odom" % (NS, n), Odometry, odom_pose)
+            cls.record.follow("%s/%s/cmd" % (NS, n), VehicleCommand, lambda msg: None)
+            # the lag of every BTStatus: its stamp - tick x the control period (1 s)
+            cls.record.follow("%s/%s/bt/status" % (NS, n), BTStatus,
+                              lambda msg: msg.header.stamp.to_sec() - msg.tick * 1.0)
+        cls.record.follow(NS + "/tf", TFMessage, base_link_poses)
 
-    @staticmethod
-    def yaw(q):
-        return 2.0 * math.atan2(q.z, q.w)
+    def odom(self, name):
+        """stamp -> (x, y, yaw) of `name`'s odometry."""
+        return dict(self.record.values("%s/%s/odom" % (NS, name)))
 
-    @classmethod
-    def on_odom(cls, msg, name):
-        p = msg.pose.pose.position
-        with cls.lock:
-            cls.odom[name][msg.header.stamp.to_nsec()] = (p.x, p.y, cls.yaw(msg.pose.pose.orientation))
-            cls.first.setdefault(name, (p.x, p.y))
+    def tf(self, name):
+        """stamp -> (x, y, yaw) of `name`'s base_link in /trial/tf."""
+        return {stamp: pose for poses in self.record.values(NS + "/tf") for who, stamp, pose in poses if who == name}
 
-    @classmethod
-    def on_tf(cls, msg):
-        with cls.lock:
-            for tr in msg.transforms:
-                name = tr.child_frame_id.split("/")[0]
-                if tr.header.frame_id == "map" and tr.child_frame_id.endswith("/base_link") and name in cls.tf:
-                    t = tr.transform.translation
-                    cls.tf[name][tr.header.stamp.to_nsec()] = (t.x, t.y, cls.yaw(tr.transform.rotation))
-
-    @classmethod
-    def on_cmd(cls, msg, name):
-        with cls.lock:
-            cls.cmds[name] += 1
-
-    @classmethod
-    def on_status(cls, msg, name):
-        with cls.lock:
-            cls.status[name] += 1
-            cls.tick_lag.append(msg.header.stamp.to_sec() - msg.tick * 1.0)
-
-    @classmethod
-    def moved(cls, name):
-        """Metres between the first odometry and the latest tf pose of `name` (call with the lock held)."""
-        if name not in cls.first or not cls.tf[name]:
+    def moved(self, name):
+        """Metres between the first odometry and the latest tf pose of `name`."""
+        odom, tf = self.record.values("%s/%s/odom" % (NS, name)), self.tf(name)
+        if not odom or not tf:
             return 0.0
-        last = cls.tf[name][max(cls.tf[name])]
-        return math.hypot(last[0] - cls.first[name][0], last[1] - cls.first[name][1])
+        first, last = odom[0][1], tf[max(tf)]
+        return math.hypot(last[0] - first[0], last[1] - first[1])
+
+    def progress(self):
+        return {n: (self.record.count("%s/%s/cmd" % (NS, n)), self.record.count("%s/%s/bt/status" % (NS, n)),
+                    len(self.tf(n)), round(self.moved(n), 1)) for n in RED}
 
     def test_namespace_remap_and_tf(self):
-        wall0 = time.time()
-        while True:
-            with self.lock:
-                ready = all(self.cmds[n] >= 5 and self.status[n] >= 5 and len(self.tf[n]) >= 20
-                            and self.moved(n) > 5.0 for n in RED)
-            if ready:
-                break
-            self.assertLess(time.time() - wall0, 40.0, "the namespaced loop did not run: cmds %s, BTStatus %s, "
-                            "tf %s, moved %s" % (self.cmds, self.status, {n: len(v) for n, v in self.tf.items()},
-                                                 {n: round(self.moved(n), 1) for n in RED}))
-            time.sleep(0.1)
+        try:
+            wait_until("the namespaced loop running",
+                       lambda: all(cmds >= 5 and status >= 5 and tf >= 20 and moved > 5.0
+                                   for cmds, status, tf, moved in self.progress().values()),
+                       wall_seconds=40.0, poll=0.1)
+        except AssertionError as late:
+            raise AssertionError("%s; (commands, BTStatus, tf poses, metres moved) per vehicle: %s"
+                                 % (late, self.progress())) from None
         topics = {name for name, _ in rosgraph.Master("/exec_namespace_check").getPublishedTopics("")}
         for wanted in ("/trial/fleet/state", "/trial/viz/fleet_markers", "/trial/red_0/odom", "/trial/tf",
                        "/trial/red_0/cmd", "/trial/red_0/bt/status", "/trial/red_0/bt/running_xml"):
             self.assertIn(wanted, topics)
         for unwanted in ("/red_0/odom", "/fleet/state", "/fleet/markers", "/trial/fleet/markers", "/red_0/cmd"):
             self.assertNotIn(unwanted, topics)
-        with self.lock:
-            lags = list(self.tick_lag)
+        lags = [lag for n in RED for lag in self.record.values("%s/%s/bt/status" % (NS, n))]
         self.assertTrue(0.0 <= min(lags) and max(lags) <= 1.5,
                         "tick k of the red tree comes %.2f..%.2f s after k control periods, not within one "
                         "period (sim time started before the executive?)" % (min(lags), max(lags)))
-        with self.lock:
-            odom = {n: dict(v) for n, v in self.odom.items()}
-            tf = {n: dict(v) for n, v in self.tf.items()}
+        odom = {n: self.odom(n) for n in RED}
+        tf = {n: self.tf(n) for n in RED}
         for n in RED:
             common = sorted(set(odom[n]) & set(tf[n]))
             self.assertGreaterEqual(len(common), 5, "%s: tf and odometry share no stamps" % n)

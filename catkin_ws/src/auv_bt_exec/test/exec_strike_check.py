@@ -16,14 +16,14 @@ moored_threat.xml. Checked, in this order:
   falls to 0.5 (0.25 after its second strike) with a STRIKE event whose
   shooter is blue_0.
 """
-import threading
-import time
 import unittest
 
 import rospy
 import rostest
 from auv_dynamics_cpp.msg import VehicleStatus, WorldEvent
 from auv_dynamics_cpp.srv import Strike, StrikeResponse
+
+from auv_bt_exec.topic_record import TopicRecord, wait_until
 
 NAMES = ["red_0", "blue_0", "blue_1"]
 
@@ -33,37 +33,25 @@ class StrikeCheck(unittest.TestCase):
     def setUpClass(cls):
         rospy.init_node("exec_strike_check")
         cls.rtf = float(rospy.get_param("~real_time_factor", 5.0))
-        cls.lock = threading.Lock()
-        cls.survival = {}
-        cls.events = []
+        cls.record = TopicRecord()
         for n in NAMES:
-            rospy.Subscriber("/%s/status" % n, VehicleStatus, cls.on_status, callback_args=n)
-        rospy.Subscriber("/fleet/events", WorldEvent, cls.on_event)
+            cls.record.follow("/%s/status" % n, VehicleStatus, lambda msg: msg.survival_probability)
+        cls.record.follow("/fleet/events", WorldEvent, lambda msg: (msg.type, msg.vehicle, msg.other, msg.value))
 
-    @classmethod
-    def on_status(cls, msg, name):
-        with cls.lock:
-            cls.survival[name] = msg.survival_probability
+    def survival(self, name):
+        return self.record.latest("/%s/status" % name)
 
-    @classmethod
-    def on_event(cls, msg):
-        with cls.lock:
-            cls.events.append((msg.type, msg.vehicle, msg.other, msg.value))
+    def events(self):
+        return self.record.values("/fleet/events")
 
     def wait_for(self, what, predicate, sim_seconds):
         """Wait until `predicate()` holds, failing after `sim_seconds` of sim time (bounded in wall time)."""
-        start_wall = time.time()
-        start = rospy.Time.now().to_sec()
-        while not predicate():
-            self.assertLess(rospy.Time.now().to_sec() - start, sim_seconds, "%s: not within %.1f s of sim time"
-                            % (what, sim_seconds))
-            self.assertLess(time.time() - start_wall, sim_seconds / self.rtf * 3 + 10, "%s: sim time stalled" % what)
-            time.sleep(0.02)
+        wait_until(what, predicate, sim_seconds=sim_seconds, wall_seconds=sim_seconds / self.rtf * 3 + 10, poll=0.02)
 
     def test_strikes(self):
         rospy.wait_for_service("/fleet/strike", timeout=30.0)
         strike = rospy.ServiceProxy("/fleet/strike", Strike)
-        self.wait_for("status of every vehicle", lambda: len(self.survival) == len(NAMES), 5.0)
+        self.wait_for("status of every vehicle", lambda: all(self.survival(n) is not None for n in NAMES), 5.0)
 
         far = strike(shooter="red_0", target="blue_1").result
         self.assertEqual(far, StrikeResponse.OUT_OF_RANGE)
@@ -71,23 +59,23 @@ class StrikeCheck(unittest.TestCase):
 
         near = strike(shooter="red_0", target="blue_0").result
         self.assertEqual(near, StrikeResponse.HIT)
-        self.wait_for("blue_0's survival halved", lambda: abs(self.survival["blue_0"] - 0.5) < 1e-9, 1.0)
+        self.wait_for("blue_0's survival halved", lambda: abs(self.survival("blue_0") - 0.5) < 1e-9, 1.0)
         self.wait_for("STRIKE and HIT events of red_0 on blue_0",
-                      lambda: (WorldEvent.STRIKE, "red_0", "blue_0", 1.0) in self.events
-                      and any(e[:3] == (WorldEvent.HIT, "blue_0", "red_0") for e in self.events), 1.0)
-        self.assertEqual(self.survival["blue_1"], 1.0)
+                      lambda: (WorldEvent.STRIKE, "red_0", "blue_0", 1.0) in self.events()
+                      and any(e[:3] == (WorldEvent.HIT, "blue_0", "red_0") for e in self.events()), 1.0)
+        self.assertEqual(self.survival("blue_1"), 1.0)
 
         self.assertEqual(strike(shooter="red_0", target="green_7").result, StrikeResponse.INVALID_TARGET)
         self.assertEqual(strike(shooter="nobody", target="blue_0").result, StrikeResponse.INVALID_TARGET)
 
         # The blue executive's moored threat strikes red_0 once it has classified it.
-        self.wait_for("red_0 struck by blue_0's tree", lambda: self.survival["red_0"] < 1.0, 20.0)
-        self.assertIn(round(self.survival["red_0"], 9), (0.5, 0.25))    # one or both of its two strikes
-        with self.lock:
-            by_blue = [e for e in self.events if e[0] == WorldEvent.STRIKE and e[1] == "blue_0"]
-        self.assertTrue(by_blue, "no STRIKE event from blue_0: %s" % self.events)
+        self.wait_for("red_0 struck by blue_0's tree", lambda: self.survival("red_0") < 1.0, 20.0)
+        self.assertIn(round(self.survival("red_0"), 9), (0.5, 0.25))    # one or both of its two strikes
+        events = self.events()
+        by_blue = [e for e in events if e[0] == WorldEvent.STRIKE and e[1] == "blue_0"]
+        self.assertTrue(by_blue, "no STRIKE event from blue_0: %s" % events)
         self.assertEqual(by_blue[0][2], "red_0")
-        self.assertEqual(self.survival["blue_1"], 1.0)
+        self.assertEqual(self.survival("blue_1"), 1.0)
 
 
 if __name__ == "__main__":

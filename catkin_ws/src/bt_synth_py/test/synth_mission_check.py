@@ -6,8 +6,6 @@ The launch file's own wiring: the red executive starts without a tree, so the re
 red vehicle's /<v>/bt/xml; the red executive then runs exactly that tree (running_xml), ticks it
 and the red vehicles move; the blue executive runs its shipped tree throughout.
 """
-import math
-import threading
 import time
 import unittest
 
@@ -18,6 +16,7 @@ from nav_msgs.msg import Odometry
 from std_msgs.msg import String
 
 from auv_bt_exec.msg import BTStatus
+from auv_bt_exec.topic_record import TopicRecord, distance_moved, odom_xy, wait_sim, wait_until
 from bt_synth.groot import read_tree_text
 from bt_synth.library import load_library
 from bt_synth import paths
@@ -29,82 +28,38 @@ class SynthMissionCheck(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         rospy.init_node("synth_mission_check")
-        cls.lock = threading.Lock()
         cls.catalogue = load_library(paths.DEFAULT_LIBRARY).catalogue
-        cls.events = []             # (sim time, kind, vehicle)
-        cls.odom = {n: [] for n in RED}
-        cls.designed = {}
-        cls.running = {}
+        cls.record = TopicRecord()
         for n in RED:
-            rospy.Subscriber("/%s/bt/status" % n, BTStatus, cls.on_status, callback_args=n)
-            rospy.Subscriber("/%s/cmd" % n, VehicleCommand, cls.on_cmd, callback_args=n)
-            rospy.Subscriber("/%s/odom" % n, Odometry, cls.on_odom, callback_args=n)
-            rospy.Subscriber("/%s/bt/xml" % n, String, cls.on_designed, callback_args=n)
-            rospy.Subscriber("/%s/bt/running_xml" % n, String, cls.on_running, callback_args=n)
-        cls.blue = []
-        rospy.Subscriber("/blue_0/bt/status", BTStatus, lambda m: cls.blue.append(m))
-
-    @classmethod
-    def on_status(cls, msg, name):
-        with cls.lock:
-            cls.events.append((rospy.Time.now().to_sec(), "status" if msg.ticked else "frozen", name))
-
-    @classmethod
-    def on_cmd(cls, msg, name):
-        with cls.lock:
-            cls.events.append((rospy.Time.now().to_sec(), "cmd", name))
-
-    @classmethod
-    def on_odom(cls, msg, name):
-        p = msg.pose.pose.position
-        with cls.lock:
-            cls.odom[name].append((rospy.Time.now().to_sec(), p.x, p.y))
-
-    @classmethod
-    def on_designed(cls, msg, name):
-        with cls.lock:
-            cls.designed.setdefault(name, (rospy.Time.now().to_sec(), msg.data))
-
-    @classmethod
-    def on_running(cls, msg, name):
-        with cls.lock:
-            cls.running[name] = msg.data
+            cls.record.follow("/%s/bt/status" % n, BTStatus, lambda msg: msg.ticked)
+            cls.record.follow("/%s/cmd" % n, VehicleCommand, lambda msg: msg.speed)
+            cls.record.follow("/%s/odom" % n, Odometry, odom_xy)
+            cls.record.follow("/%s/bt/xml" % n, String, lambda msg: msg.data)
+            cls.record.follow("/%s/bt/running_xml" % n, String, lambda msg: msg.data)
+        cls.record.follow("/blue_0/bt/status", BTStatus)
 
     def test_the_team_holds_then_runs_its_designed_tree(self):
         wall0 = time.time()
-        while True:
-            with self.lock:
-                got = len(self.designed) == len(RED)
-            if got:
-                break
-            self.assertLess(time.time() - wall0, 60.0, "no designed tree on /red_<k>/bt/xml within 60 s wall")
-            time.sleep(0.05)
-        with self.lock:
-            designed = dict(self.designed)
+        wait_until("a designed tree on every /red_<k>/bt/xml",
+                   lambda: all(self.record.count("/%s/bt/xml" % n) for n in RED), wall_seconds=60.0)
+        designed = {n: self.record.series("/%s/bt/xml" % n)[0] for n in RED}      # (arrival, xml) of the first
         first = min(t for t, _ in designed.values())
         xml = designed["red_0"][1]
         self.assertTrue(all(x == xml for _, x in designed.values()), "the red vehicles got different trees")
         tree = read_tree_text(xml, self.catalogue, path="red_0/bt/xml")
-        start = rospy.Time.now().to_sec()
-        while rospy.Time.now().to_sec() - start < 15.0:
-            self.assertLess(time.time() - wall0, 90.0, "sim time stalled")
-            time.sleep(0.05)
-        with self.lock:
-            events = list(self.events)
-            running = dict(self.running)
-            odom = {n: list(v) for n, v in self.odom.items()}
-            blue = list(self.blue)
+        wait_sim(15.0, wall_seconds=max(1.0, wall0 + 90.0 - time.time()))
         # a BTStatus or command sent before the tree was published could only come from another tree
-        early = [e for e in events if e[0] < first - 1.0]
+        early = [(t, topic) for n in RED for topic in ("/%s/bt/status" % n, "/%s/cmd" % n)
+                 for t, _ in self.record.series(topic) if t < first - 1.0]
         self.assertEqual(early, [], "the red team was driven before its tree arrived")
         for n in RED:
-            self.assertEqual(read_tree_text(running[n], self.catalogue).canonical(), tree.canonical())
-            ticked = [e for e in events if e[2] == n and e[1] == "status"]
-            self.assertGreaterEqual(len(ticked), 8, "%s ticked %d times with the designed tree" % (n, len(ticked)))
-            after = [(x, y) for t, x, y in odom[n] if t >= first]
-            moved = math.hypot(after[-1][0] - after[0][0], after[-1][1] - after[0][1])
+            running = self.record.latest("/%s/bt/running_xml" % n)
+            self.assertEqual(read_tree_text(running, self.catalogue).canonical(), tree.canonical())
+            ticked = sum(self.record.values("/%s/bt/status" % n))
+            self.assertGreaterEqual(ticked, 8, "%s ticked %d times with the designed tree" % (n, ticked))
+            moved = distance_moved([xy for t, xy in self.record.series("/%s/odom" % n) if t >= first])
             self.assertGreater(moved, 10.0, "%s moved only %.1f m with the designed tree" % (n, moved))
-        self.assertGreater(len(blue), 10, "the blue executive did not run")
+        self.assertGreater(self.record.count("/blue_0/bt/status"), 10, "the blue executive did not run")
 
 
 if __name__ == "__main__":

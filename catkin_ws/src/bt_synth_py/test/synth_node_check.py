@@ -16,7 +16,6 @@ rollout horizons so that a goal takes seconds. Checked, in order:
 """
 import math
 import os
-import threading
 import time
 import unittest
 import xml.etree.ElementTree as ET
@@ -30,6 +29,7 @@ from nav_msgs.msg import Odometry
 from std_msgs.msg import String
 
 from auv_bt_exec.msg import BTStatus
+from auv_bt_exec.topic_record import TopicRecord, distance_moved, odom_xy, sim_now, wait_sim, wait_until
 from bt_synth.engine import compile_tree
 from bt_synth.groot import check_tree, read_tree_text
 from bt_synth.leaves import default_registry
@@ -40,46 +40,24 @@ from bt_synth_py.msg import SynthesizeAction, SynthesizeGoal
 RED = ["red_%d" % k for k in range(6)]
 
 
+def red_coverage(msg):
+    return msg.coverage[list(msg.teams).index("red")] if "red" in msg.teams else None
+
+
 class SynthNodeCheck(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         rospy.init_node("synth_node_check")
-        cls.lock = threading.Lock()
         cls.library = load_library(load_scenario(resolve_scenario("coop_search")).mission.library)
-        cls.status = {n: [] for n in RED}
-        cls.odom = {n: [] for n in RED}
-        cls.running_xml = {}
-        cls.coverage = []
+        cls.record = TopicRecord()
         for n in RED:
-            rospy.Subscriber("/%s/bt/status" % n, BTStatus, cls.on_status, callback_args=n)
-            rospy.Subscriber("/%s/odom" % n, Odometry, cls.on_odom, callback_args=n)
-            rospy.Subscriber("/%s/bt/running_xml" % n, String, cls.on_running_xml, callback_args=n)
-        rospy.Subscriber("/fleet/state", FleetState, cls.on_state)
+            cls.record.follow("/%s/bt/status" % n, BTStatus)
+            cls.record.follow("/%s/odom" % n, Odometry, odom_xy)
+            cls.record.follow("/%s/bt/running_xml" % n, String, lambda msg: msg.data)
+        cls.record.follow("/fleet/state", FleetState, red_coverage)
         cls.client = actionlib.SimpleActionClient("/bt_synthesizer/synthesize", SynthesizeAction)
         if not cls.client.wait_for_server(rospy.Duration(30.0)):
             raise AssertionError("no /bt_synthesizer/synthesize action server within 30 s")
-
-    @classmethod
-    def on_status(cls, msg, name):
-        with cls.lock:
-            cls.status[name].append((rospy.Time.now().to_sec(), msg))
-
-    @classmethod
-    def on_odom(cls, msg, name):
-        p = msg.pose.pose.position
-        with cls.lock:
-            cls.odom[name].append((rospy.Time.now().to_sec(), p.x, p.y))
-
-    @classmethod
-    def on_running_xml(cls, msg, name):
-        with cls.lock:
-            cls.running_xml[name] = msg.data
-
-    @classmethod
-    def on_state(cls, msg):
-        if "red" in msg.teams:
-            with cls.lock:
-                cls.coverage.append((msg.header.stamp.to_sec(), msg.coverage[list(msg.teams).index("red")]))
 
     def goal(self, **fields):
         values = dict(scenario="coop_search", budget=8, runs=1, seed=2)
@@ -98,12 +76,6 @@ class SynthNodeCheck(unittest.TestCase):
         check_tree(tree, self.library.catalogue)
         return tree
 
-    def wait_sim(self, seconds, wall_limit):
-        start_wall, start = time.time(), rospy.Time.now().to_sec()
-        while rospy.Time.now().to_sec() - start < seconds:
-            self.assertLess(time.time() - start_wall, wall_limit, "sim time stalled")
-            time.sleep(0.05)
-
     def test_1_bad_goals_abort_naming_the_field(self):
         cases = [(dict(scenario="no_such_scenario"), "scenario: "), (dict(budget=0), "budget: "),
                  (dict(library="/nonexistent/library.yaml"), "library: "), (dict(team="blue"), "team: "),
@@ -116,9 +88,8 @@ class SynthNodeCheck(unittest.TestCase):
             self.assertEqual(feedback, [])
 
     def test_2_goal_designs_publishes_and_the_team_runs_it(self):
-        with self.lock:
-            self.assertEqual(sum(len(v) for v in self.status.values()), 0,
-                             "the red executive ran a tree before any was designed")
+        self.assertEqual(sum(self.record.count("/%s/bt/status" % n) for n in RED), 0,
+                         "the red executive ran a tree before any was designed")
         wall0 = time.time()
         state, text, result, feedback = self.run_goal(self.goal(), 60.0)
         took = time.time() - wall0
@@ -141,21 +112,17 @@ class SynthNodeCheck(unittest.TestCase):
             self.assertEqual(latched[n], result.xml, "%s/bt/xml is not the result's tree" % n)
 
         # the executive runs it: running_xml is the designed tree, BTStatus has its uids, ticked
-        t_result = rospy.Time.now().to_sec()
-        while True:
-            with self.lock:
-                ready = all(n in self.running_xml and any(t > t_result and m.ticked for t, m in self.status[n])
-                            for n in RED)
-            if ready:
-                break
-            self.assertLess(time.time() - wall0, took + 30.0, "the red executive did not run the new tree")
-            time.sleep(0.05)
-        self.wait_sim(20.0, 20.0 / 5.0 * 3 + 10)
-        with self.lock:
-            running = dict(self.running_xml)
-            status = {n: [m for t, m in v if t > t_result] for n, v in self.status.items()}
-            odom = {n: list(v) for n, v in self.odom.items()}
-            coverage = list(self.coverage)
+        t_result = sim_now()
+        wait_until("the red executive running the new tree",
+                   lambda: all(self.record.latest("/%s/bt/running_xml" % n) is not None
+                               and any(m.ticked for m in self.record.since("/%s/bt/status" % n, t_result))
+                               for n in RED),
+                   wall_seconds=max(1.0, wall0 + took + 30.0 - time.time()))
+        wait_sim(20.0, wall_seconds=20.0 / 5.0 * 3 + 10)
+        running = {n: self.record.latest("/%s/bt/running_xml" % n) for n in RED}
+        status = {n: self.record.since("/%s/bt/status" % n, t_result) for n in RED}
+        odom = {n: self.record.series("/%s/odom" % n) for n in RED}
+        coverage = [(t, c) for t, c in self.record.series("/fleet/state") if c is not None]
         for n in RED:
             self.assertEqual(self.check_tree_text(running[n]).canonical(), tree.canonical())
             uids = sorted(int(e.get("_uid")) for e in ET.fromstring(running[n]).iter() if e.get("_uid"))
@@ -164,10 +131,8 @@ class SynthNodeCheck(unittest.TestCase):
             self.assertEqual(last.tree_id, tree.main)
             self.assertEqual(list(last.uids), uids, "%s: BTStatus does not carry the new tree's uids" % n)
             self.assertGreaterEqual(sum(m.ticked for m in status[n]), 10)
-            before = [(x, y) for t, x, y in odom[n] if t_result - 10.0 < t <= t_result]
-            after = [(x, y) for t, x, y in odom[n] if t > t_result]
-            held = math.hypot(before[-1][0] - before[0][0], before[-1][1] - before[0][1]) if before else 0.0
-            moved = math.hypot(after[-1][0] - after[0][0], after[-1][1] - after[0][1])
+            held = distance_moved([xy for t, xy in odom[n] if t_result - 10.0 < t <= t_result])
+            moved = distance_moved([xy for t, xy in odom[n] if t > t_result])
             self.assertLess(held, 5.0, "%s moved %.1f m in the 10 s before it had a tree" % (n, held))
             self.assertGreater(moved, 10.0, "%s moved only %.1f m with the designed tree" % (n, moved))
         at_result = [c for t, c in coverage if t <= t_result]
@@ -178,10 +143,7 @@ class SynthNodeCheck(unittest.TestCase):
         feedback = []
         goal = self.goal(budget=100000, seed=5)
         self.client.send_goal(goal, feedback_cb=feedback.append)
-        wall0 = time.time()
-        while not feedback:
-            self.assertLess(time.time() - wall0, 60.0, "no feedback within 60 s")
-            time.sleep(0.05)
+        wait_until("feedback of a large-budget goal", lambda: bool(feedback), wall_seconds=60.0)
         before = {n: rospy.wait_for_message("/%s/bt/xml" % n, String, timeout=10.0).data for n in RED}
         self.client.cancel_goal()
         self.assertTrue(self.client.wait_for_result(rospy.Duration(30.0)), "no result 30 s after the cancel")

@@ -16,7 +16,6 @@ next to it; every strike destroys). Checked:
   rule holds a vehicle), and their odometry speed never drops below 0.3 m/s.
 """
 import json
-import threading
 import time
 import unittest
 
@@ -28,6 +27,7 @@ from nav_msgs.msg import Odometry
 from std_msgs.msg import String
 
 from auv_bt_exec.msg import BTStatus
+from auv_bt_exec.topic_record import TopicRecord, sim_now, wait_sim, wait_until
 from bt_synth.groot import read_tree_file, read_tree_text
 from bt_synth.library import load_library
 from bt_synth import paths
@@ -37,92 +37,44 @@ SURVIVORS = ["red_1", "red_2"]
 RECONSTRUCTION_WALL_LIMIT = 60.0     # s of wall time from the strike to the re-planned tree
 
 
+def stamped(value):
+    """Keep a message's header stamp with `value(msg)`: commands and BTStatus are matched by stamp."""
+    return lambda msg: (msg.header.stamp.to_sec(), value(msg))
+
+
 class ReconstructCheck(unittest.TestCase):
     @classmethod
     def setUpClass(cls):
         rospy.init_node("synth_reconstruct_check")
-        cls.lock = threading.Lock()
         cls.catalogue = load_library(paths.DEFAULT_LIBRARY).catalogue
-        cls.cmds = {n: [] for n in RED}
-        cls.speed = {n: [] for n in RED}
-        cls.ticked = {n: {} for n in RED}
-        cls.alive = {}
-        cls.running_xml = {}
-        cls.reconstruction = []
+        cls.record = TopicRecord()
         for n in RED:
-            rospy.Subscriber("/%s/cmd" % n, VehicleCommand, cls.on_cmd, callback_args=n)
-            rospy.Subscriber("/%s/odom" % n, Odometry, cls.on_odom, callback_args=n)
-            rospy.Subscriber("/%s/bt/status" % n, BTStatus, cls.on_status, callback_args=n)
-            rospy.Subscriber("/%s/status" % n, VehicleStatus, cls.on_vehicle, callback_args=n)
-            rospy.Subscriber("/%s/bt/running_xml" % n, String, cls.on_running_xml, callback_args=n)
-        rospy.Subscriber("/bt_synthesizer/reconstruction", String, cls.on_reconstruction)
-
-    @classmethod
-    def on_cmd(cls, msg, name):
-        with cls.lock:
-            cls.cmds[name].append((msg.header.stamp.to_sec(), msg.speed))
-
-    @classmethod
-    def on_odom(cls, msg, name):
-        with cls.lock:
-            cls.speed[name].append((rospy.Time.now().to_sec(), msg.twist.twist.linear.x))
-
-    @classmethod
-    def on_status(cls, msg, name):
-        with cls.lock:
-            cls.ticked[name][round(msg.header.stamp.to_sec(), 3)] = msg.ticked
-
-    @classmethod
-    def on_vehicle(cls, msg, name):
-        with cls.lock:
-            cls.alive[name] = msg.alive
-
-    @classmethod
-    def on_running_xml(cls, msg, name):
-        with cls.lock:
-            cls.running_xml[name] = msg.data
-
-    @classmethod
-    def on_reconstruction(cls, msg):
-        with cls.lock:
-            cls.reconstruction.append((time.time(), rospy.Time.now().to_sec(), json.loads(msg.data)))
-
-    def wait_sim(self, seconds, wall_limit):
-        start_wall, start = time.time(), rospy.Time.now().to_sec()
-        while rospy.Time.now().to_sec() - start < seconds:
-            self.assertLess(time.time() - start_wall, wall_limit, "sim time stalled")
-            time.sleep(0.05)
+            cls.record.follow("/%s/cmd" % n, VehicleCommand, stamped(lambda msg: msg.speed))
+            cls.record.follow("/%s/odom" % n, Odometry, lambda msg: msg.twist.twist.linear.x)
+            cls.record.follow("/%s/bt/status" % n, BTStatus, stamped(lambda msg: msg.ticked))
+            cls.record.follow("/%s/status" % n, VehicleStatus, lambda msg: msg.alive)
+            cls.record.follow("/%s/bt/running_xml" % n, String, lambda msg: msg.data)
+        cls.record.follow("/bt_synthesizer/reconstruction", String, lambda msg: (time.time(), json.loads(msg.data)))
 
     def test_a_disabled_vehicle_triggers_a_replan_and_the_survivors_keep_moving(self):
-        wall0 = time.time()
-        while True:
-            with self.lock:
-                ready = all(self.ticked[n] for n in RED) and all(n in self.running_xml for n in RED)
-                moving = all(self.speed[n] and self.speed[n][-1][1] > 1.0 for n in RED)
-            if ready and moving:
-                break
-            self.assertLess(time.time() - wall0, 40.0, "the red team did not start")
-            time.sleep(0.05)
+        record = self.record
+        wait_until("the red team starting",
+                   lambda: all(record.count("/%s/bt/status" % n) and record.latest("/%s/bt/running_xml" % n)
+                               and (record.latest("/%s/odom" % n) or 0.0) > 1.0 for n in RED),
+                   wall_seconds=40.0)
         z_search = read_tree_file(paths.TREES_DIR / "z_search.xml", self.catalogue)
-        with self.lock:
-            for n in RED:
-                self.assertEqual(read_tree_text(self.running_xml[n], self.catalogue).canonical(),
-                                 z_search.canonical())
-            self.assertEqual(self.reconstruction, [], "a reconstruction before any loss")
+        for n in RED:
+            self.assertEqual(read_tree_text(record.latest("/%s/bt/running_xml" % n), self.catalogue).canonical(),
+                             z_search.canonical())
+        self.assertEqual(record.series("/bt_synthesizer/reconstruction"), [], "a reconstruction before any loss")
         rospy.wait_for_service("/fleet/strike", timeout=10.0)
-        strike_wall, strike_sim = time.time(), rospy.Time.now().to_sec()
+        strike_wall, strike_sim = time.time(), sim_now()
         result = rospy.ServiceProxy("/fleet/strike", Strike)(shooter="blue_0", target="red_0").result
         self.assertEqual(result, 2, "the strike on red_0 did not destroy it (code %d)" % result)
 
-        while True:
-            with self.lock:
-                done = list(self.reconstruction)
-            if done:
-                break
-            self.assertLess(time.time() - strike_wall, RECONSTRUCTION_WALL_LIMIT,
-                            "no reconstruction within %.0f s wall of the strike" % RECONSTRUCTION_WALL_LIMIT)
-            time.sleep(0.05)
-        recon_wall, recon_sim, report = done[0]
+        wait_until("a reconstruction after the strike", lambda: record.count("/bt_synthesizer/reconstruction") > 0,
+                   wall_seconds=RECONSTRUCTION_WALL_LIMIT)
+        recon_sim, (recon_wall, report) = record.series("/bt_synthesizer/reconstruction")[0]
         rospy.loginfo("reconstruction %.1f s wall (%.1f s sim) after the strike: %s", recon_wall - strike_wall,
                       recon_sim - strike_sim, report)
         self.assertEqual(report["lost"], ["red_0"])
@@ -138,23 +90,18 @@ class ReconstructCheck(unittest.TestCase):
             self.assertGreater(report["redesign_f"], report["running_f"] if report["running_f"] is not None
                                else float("-inf"))
             self.assertNotEqual(chosen.canonical(), z_search.canonical())
-        while True:
-            with self.lock:
-                running = {n: self.running_xml[n] for n in SURVIVORS}
-            if all(read_tree_text(x, self.catalogue).canonical() == chosen.canonical() for x in running.values()):
-                break
-            self.assertLess(time.time() - recon_wall, 10.0, "the executive does not run the chosen tree")
-            time.sleep(0.05)
-        self.wait_sim(10.0, 10.0 / 5.0 * 3 + 10)
-        end_sim = rospy.Time.now().to_sec()
-        with self.lock:
-            cmds = {n: [(t, s) for t, s in self.cmds[n] if strike_sim <= t <= end_sim] for n in SURVIVORS}
-            speed = {n: [s for t, s in self.speed[n] if strike_sim <= t <= end_sim] for n in SURVIVORS}
-            ticked = {n: dict(self.ticked[n]) for n in SURVIVORS}
-            alive = dict(self.alive)
-        self.assertFalse(alive.get("red_0", True), "red_0 still reports alive")
+        wait_until("the executive running the chosen tree",
+                   lambda: all(read_tree_text(record.latest("/%s/bt/running_xml" % n), self.catalogue).canonical()
+                               == chosen.canonical() for n in SURVIVORS),
+                   wall_seconds=max(1.0, recon_wall + 10.0 - time.time()))
+        wait_sim(10.0, wall_seconds=10.0 / 5.0 * 3 + 10)
+        end_sim = sim_now()
+        cmds = {n: [(t, s) for t, s in record.values("/%s/cmd" % n) if strike_sim <= t <= end_sim] for n in SURVIVORS}
+        speed = {n: [s for t, s in record.series("/%s/odom" % n) if strike_sim <= t <= end_sim] for n in SURVIVORS}
+        ticked = {n: {round(t, 3): ticked for t, ticked in record.values("/%s/bt/status" % n)} for n in SURVIVORS}
+        self.assertFalse(record.latest("/red_0/status", True), "red_0 still reports alive")
         for n in SURVIVORS:
-            self.assertTrue(alive.get(n), "%s is not alive" % n)
+            self.assertTrue(record.latest("/%s/status" % n), "%s is not alive" % n)
             self.assertGreaterEqual(len(cmds[n]), 5, "%s: only %d commands after the strike" % (n, len(cmds[n])))
             stopped = [(t, s) for t, s in cmds[n] if s <= 0.0 and ticked[n].get(round(t, 3), True)]
             self.assertEqual(stopped, [], "%s was commanded to stop while ticked: %s" % (n, stopped))
