@@ -22,6 +22,7 @@ import re
 from collections import Counter, defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from rosbags.highlevel import AnyReader
 
@@ -84,10 +85,10 @@ def analyse_bag(path: str | Path) -> MissionSummary:
             topic = conn.topic
             if topic == "/clock":
                 continue
-            wanted = topic in ("/fleet/state", "/fleet/events") or _VEHICLE_TOPIC.match(topic)
-            if not wanted:
+            vehicle_topic = _VEHICLE_TOPIC.match(topic)
+            if topic not in ("/fleet/state", "/fleet/events") and vehicle_topic is None:
                 continue
-            msg = reader.deserialize(raw, conn.msgtype)
+            msg: Any = reader.deserialize(raw, conn.msgtype)
             t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
             t0 = t if t0 is None else min(t0, t)
             t_end = max(t_end, t)
@@ -99,7 +100,8 @@ def analyse_bag(path: str | Path) -> MissionSummary:
             if topic == "/fleet/events":
                 events[EVENT_NAMES.get(int(msg.type), str(msg.type))] += 1
                 continue
-            name, kind = _VEHICLE_TOPIC.match(topic).groups()
+            assert vehicle_topic is not None
+            name, kind = vehicle_topic.groups()
             rec = vehicles[name]
             if kind == "bt/status":
                 statuses = bytes(msg.statuses)

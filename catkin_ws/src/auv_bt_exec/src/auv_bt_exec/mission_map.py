@@ -37,6 +37,7 @@ import sys
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from rosbags.highlevel import AnyReader
@@ -100,7 +101,7 @@ def read_map(path: str | Path) -> MissionMap:
         wanted = [c for c in reader.connections
                   if c.topic in (MARKERS, STATE) or c.topic.startswith(TEAM_COVERAGE)]
         for conn, _, raw in reader.messages(connections=wanted):
-            msg = reader.deserialize(raw, conn.msgtype)
+            msg: Any = reader.deserialize(raw, conn.msgtype)
             if conn.topic == STATE:
                 t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
                 t_first = t if t_first is None else t_first

@@ -129,7 +129,7 @@ class FleetView:
         self.contact_radius = np.zeros((V, K))
         self.contact_vehicle = np.full((V, K), -1, dtype=np.int64)
         self.contact_obstacle = np.full((V, K), -1, dtype=np.int64)
-        self.coverage = None             # (1, ny, nx) uint16 visit counts of the team, once received
+        self.coverage: np.ndarray | None = None   # (1, ny, nx) uint16 visit counts of the team, once received
         self.coverage_time = -math.inf
 
     # -- input ----------------------------------------------------------------------------

@@ -83,6 +83,7 @@ class TickClock:
         return ClockPoll(tick=tick, jumped_back=jumped, stalled=stall.stalled, resumed=resumed, skipped=skipped)
 
     def _stall_check(self, wall_now: float) -> ClockPoll:
+        assert self.last_progress_wall is not None      # set by poll() before any check
         waited = wall_now - self.last_progress_wall
         if waited > self.stall_timeout and not self.stall_reported:
             self.stall_reported = True

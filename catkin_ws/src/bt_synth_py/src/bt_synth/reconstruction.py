@@ -152,7 +152,8 @@ def derived_scenario(scenario, team: str, survivors: dict, *, elapsed: float,
     if not survivors:
         raise InputError(f"no vehicle of team {team} is left", str(scenario.path))
     entries = data["teams"][team]["vehicles"]
-    kept, renamed = [], {}
+    kept: list[dict] = []
+    renamed: dict[str, str] = {}
     for k, (name, entry) in enumerate(zip(members, entries)):
         pose = survivors.get(name)
         if pose is None:

@@ -117,7 +117,7 @@ class SynthJob:
     vehicles: tuple[str, ...]
     out_dir: Path
     horizon: float | None
-    roles: dict = None        # role -> vehicles of the roles to design; None: no roles
+    roles: dict[str, tuple[str, ...]] | None = None   # role -> vehicles of the roles to design; None: no roles
 
     def run(self, *, on_progress: Callable[[Progress], None] | None = None,
             should_stop: Callable[[], bool] | None = None, current_xml: dict | None = None) -> JobResult:
@@ -175,6 +175,7 @@ class SynthJob:
 
     def _roles_result(self, report, started: float, preempted: bool) -> JobResult:
         ev = report.result.evaluation
+        assert self.roles is not None       # a roles report comes from a job with roles
         roles = tuple((role, Path(path).read_text(encoding="utf-8"), self.roles[role])
                       for role, path in report.outputs.items())
         return JobResult(xml=roles[0][1], tree_path=report.outputs[roles[0][0]],
