@@ -169,6 +169,5 @@ def test_cli_analyze_reports_a_bad_library_with_file_and_line(capsys, tmp_path):
     lib.write_text(bad.replace("../trees/reference_fig8.xml", str(paths.REFERENCE_TREE)))
     assert cli.main(["analyze", str(paths.REFERENCE_TREE), "--library", str(lib)]) == 1
     captured = capsys.readouterr()
-    assert captured.err.strip() == (f"{lib}:28: condition 'TargetDetected': judgment_time must not be "
-                                    "negative, got -0.4")
+    assert captured.err.strip() == f"{lib}:28: conditions.TargetDetected.judgment_time: must be >= 0 (got -0.4)"
     assert "Traceback" not in captured.err

@@ -68,7 +68,7 @@ def test_groups_and_subtasks_keep_file_order_and_lines():
     assert lib.groups["chase"].conditions == ("Near", "Armed", "Safe")
     assert lib.groups["chase"].actions == ("Chase",)
     assert lib.groups["flee"].description == "a hostile contact -> flee"
-    assert lib.groups["chase"].line == 50
+    assert lib.groups["chase"].line == 54
     assert list(lib.subtasks) == ["PT", "ME"]
     assert lib.subtasks["PT"].name == "pursuing target"
     assert [g.id for g in lib.subtask_groups("ME")] == ["flee"]
@@ -102,85 +102,83 @@ def test_defaults_are_written_as_xml_text_of_their_type(tmp_path):
 
 def test_unknown_ids_in_groups_subtasks_and_safety_conditions_are_named_with_their_line():
     assert errors_of("unknown_ids.yaml") == [
-        "unknown_ids.yaml:11: safety_conditions: unknown condition 'Safe'",
-        "unknown_ids.yaml:14: group 'chase': unknown condition 'Nearr' (did you mean 'Near'?)",
-        "unknown_ids.yaml:15: group 'chase': 'Near' is a condition, not an action",
-        "unknown_ids.yaml:19: subtask 'PT': unknown group 'flee'",
+        "unknown_ids.yaml:12: safety_conditions[0]: unknown condition 'Safe'",
+        "unknown_ids.yaml:15: groups.chase.conditions[0]: unknown condition 'Nearr' (did you mean 'Near'?)",
+        "unknown_ids.yaml:16: groups.chase.actions[1]: 'Near' is a condition, not an action",
+        "unknown_ids.yaml:20: subtasks.PT.groups[1]: unknown group 'flee'",
     ]
 
 
 def test_duplicate_ids_ports_group_members_and_subtasks_point_at_the_first_definition():
     assert errors_of("duplicate_ids.yaml") == [
-        "duplicate_ids.yaml:8: condition 'Near': duplicate port 'range' (first at line 7)",
-        "duplicate_ids.yaml:13: duplicate id 'Chase' (first defined as a condition at line 9)",
-        "duplicate_ids.yaml:20: group 'chase': 'Chase' is listed twice",
-        "duplicate_ids.yaml:21: group 'chase': 'Chase' is a condition, not an action",
-        "duplicate_ids.yaml:22: duplicate group id 'chase' (first at line 19)",
-        "duplicate_ids.yaml:29: duplicate subtask id 'PT' (first at line 26)",
+        "duplicate_ids.yaml:8: conditions.Near.ports.range: duplicate port (first at line 7)",
+        "duplicate_ids.yaml:13: actions.Chase.id: duplicate id 'Chase' (first defined as a condition at line 9)",
+        "duplicate_ids.yaml:21: groups.chase.conditions[2]: 'Chase' is listed twice",
+        "duplicate_ids.yaml:22: groups.chase.actions[0]: 'Chase' is a condition, not an action",
+        "duplicate_ids.yaml:23: groups.chase.id: duplicate group id (first at line 20)",
+        "duplicate_ids.yaml:30: subtasks.PT.id: duplicate subtask id (first at line 27)",
     ]
 
 
 def test_bad_bounds_are_rejected_min_above_max_default_outside_non_numeric():
     assert errors_of("bad_bounds.yaml") == [
-        "bad_bounds.yaml:7: condition 'Near', port 'range': min 100.0 is greater than max 10.0",
-        "bad_bounds.yaml:12: condition 'Far', port 'range': default 200.0 is outside its bounds [10, 150]",
-        "bad_bounds.yaml:19: action 'Chase', port 'speed': min must be a number, got a string",
-        "bad_bounds.yaml:20: action 'Chase', port 'label': 'min' is only allowed on numeric ports, "
-        "not on string",
-        "bad_bounds.yaml:21: action 'Chase', port 'count': default must be a whole number, got a number",
+        "bad_bounds.yaml:7: conditions.Near.ports.range.max: 10.0 is less than min 100.0",
+        "bad_bounds.yaml:12: conditions.Far.ports.range.default: 200.0 is outside the port's bounds [10, 150]",
+        "bad_bounds.yaml:20: actions.Chase.ports.speed.min: expected a number, got a string",
+        "bad_bounds.yaml:21: actions.Chase.ports.label.min: only allowed on numeric ports, not on string",
+        "bad_bounds.yaml:22: actions.Chase.ports.count.default: expected an integer, got a number",
     ]
 
 
 def test_unknown_keys_are_named_with_a_spelling_hint():
     assert errors_of("unknown_keys.yaml") == [
-        "unknown_keys.yaml:2: library: unknown key 'horizon'; expected t_c, conditions, actions, "
+        "unknown_keys.yaml:2: horizon: unknown field; allowed here: t_c, conditions, actions, "
         "safety_conditions, groups, subtasks, name, description, reference_trees",
-        "unknown_keys.yaml:6: condition 'Near': unknown key 'judgement_time' (did you mean "
-        "'judgment_time'?); expected id, description, judgment_time, ports, safety",
-        "unknown_keys.yaml:13: action 'Chase', port 'speed': unknown key 'minimum' (did you mean "
-        "'min'?); expected type, description, default, min, max, tunable, choices, direction",
+        "unknown_keys.yaml:6: conditions.Near.judgement_time: unknown field (did you mean "
+        "'judgment_time'?); allowed here: id, description, judgment_time, ports, safety",
+        "unknown_keys.yaml:14: actions.Chase.ports.speed.minimum: unknown field (did you mean "
+        "'min'?); allowed here: type, description, default, min, max, tunable, choices, direction",
     ]
 
 
 def test_negative_times_and_a_non_positive_t_c_are_rejected():
     assert errors_of("negative_times.yaml") == [
-        "negative_times.yaml:1: t_c must be a positive time in seconds, got -0.01",
-        "negative_times.yaml:5: condition 'Near': judgment_time must not be negative, got -1.0",
-        "negative_times.yaml:9: action 'Chase': execution_time must not be negative, got -10",
+        "negative_times.yaml:1: t_c: must be > 0 (got -0.01)",
+        "negative_times.yaml:5: conditions.Near.judgment_time: must be >= 0 (got -1.0)",
+        "negative_times.yaml:9: actions.Chase.execution_time: must be >= 0 (got -10)",
     ]
 
 
 def test_wrong_value_types_are_rejected_one_message_per_value():
     assert errors_of("wrong_types.yaml") == [
-        "wrong_types.yaml:1: t_c must be a number, got a string",
-        "wrong_types.yaml:5: condition 'Near': judgment_time must be a number, got a string",
-        "wrong_types.yaml:6: condition 'Near': safety must be true or false, got a string",
-        "wrong_types.yaml:11: action 'Chase': needs_safety must be true or false, got an integer",
-        "wrong_types.yaml:13: action 'Chase', port 'speed': unknown type 'float'; expected int, "
-        "unsigned, double, bool, string",
-        "wrong_types.yaml:14: safety_conditions must be a list, got a string",
-        "wrong_types.yaml:17: group 'chase': conditions must be a list, got a string",
-        "wrong_types.yaml:20: subtask must be a mapping, got a string",
+        "wrong_types.yaml:1: t_c: expected a number, got a string",
+        "wrong_types.yaml:5: conditions.Near.judgment_time: expected a number, got a string",
+        "wrong_types.yaml:6: conditions.Near.safety: expected true or false, got a string",
+        "wrong_types.yaml:11: actions.Chase.needs_safety: expected true or false, got an integer",
+        "wrong_types.yaml:14: actions.Chase.ports.speed.type: 'float' is not one of int, unsigned, "
+        "double, bool, string",
+        "wrong_types.yaml:15: safety_conditions: expected a list, got a string",
+        "wrong_types.yaml:18: groups.chase.conditions: expected a list, got a string",
+        "wrong_types.yaml:21: subtasks[0]: expected a mapping, got a string",
     ]
 
 
 def test_groups_without_actions_and_subtasks_without_groups_are_rejected_groups_without_conditions_are_not():
     assert errors_of("empty_group.yaml") == [
-        "empty_group.yaml:15: group 'chase' is empty: it needs at least one action",
-        "empty_group.yaml:22: subtask 'PT' has no groups",
+        "empty_group.yaml:16: groups.chase.actions: must not be empty: a group needs at least one action",
+        "empty_group.yaml:23: subtasks.PT.groups: must not be empty",
     ]
 
 
 def test_safety_declarations_must_agree_and_name_conditions_and_reference_trees_must_exist():
     found = errors_of("safety_conflict.yaml")
     assert found[:3] == [
-        "safety_conflict.yaml:16: safety_conditions: 'Safe' is listed with safe_when failure but "
+        "safety_conflict.yaml:17: safety_conditions[0]: 'Safe' is listed with safe_when failure but "
         "marked 'safety: true' (safe when it succeeds) at line 6",
-        "safety_conflict.yaml:17: safety condition 'Blocked': safe_when must be 'success' or "
-        "'failure', got 'never'",
-        "safety_conflict.yaml:18: safety_conditions: 'Chase' is an action, not a condition",
+        "safety_conflict.yaml:18: safety_conditions[1].safe_when: 'never' is not one of success, failure",
+        "safety_conflict.yaml:19: safety_conditions[2]: 'Chase' is an action, not a condition",
     ]
-    assert found[3].startswith("safety_conflict.yaml:28: reference_trees: 'adversarial': "
+    assert found[3].startswith("safety_conflict.yaml:29: reference_trees.adversarial: "
                                "no file no_such_tree.xml")
     assert len(found) == 4
 
@@ -200,10 +198,11 @@ def test_a_single_problem_is_a_plain_input_error_and_several_are_input_errors():
 
 
 @pytest.mark.parametrize("text, message", [
-    ("", "<library>:1: library is empty"),
-    ("- a\n- b\n", "<library>:1: library must be a mapping, got a list"),
-    ("t_c: 0.01\n", "<library>:1: library: missing required keys 'conditions', 'actions', "
-                    "'safety_conditions'"),
+    ("", "<library>:1: the library is empty"),
+    ("- a\n- b\n", "<library>:1: expected a mapping at the top level, got a list"),
+    ("t_c: 0.01\n", "<library>:1: conditions: missing required field\n"
+                    "<library>:1: actions: missing required field\n"
+                    "<library>:1: safety_conditions: missing required field"),
     ("a: 1\n---\nb: 2\n", "<library>:2: YAML syntax error: expected a single document in the stream, "
                            "but found another document"),
 ])
@@ -216,32 +215,32 @@ def test_degenerate_documents_give_one_clear_error(text, message):
 def test_missing_and_non_utf8_files_are_input_errors(tmp_path):
     with pytest.raises(InputError) as info:
         load_library(tmp_path / "absent.yaml")
-    assert str(info.value).startswith(f"{tmp_path / 'absent.yaml'}: cannot read library")
+    assert str(info.value).startswith(f"{tmp_path / 'absent.yaml'}: cannot read the library")
     bad = tmp_path / "latin1.yaml"
     bad.write_bytes(b"t_c: 0.01\nname: caf\xe9\n")
     with pytest.raises(InputError) as info:
         load_library(bad)
-    assert str(info.value) == f"{bad}:2: library is not UTF-8 text"
+    assert str(info.value) == f"{bad}:2: the library is not UTF-8 text"
 
 
 @pytest.mark.parametrize("port, message", [
     ('{type: double, default: 1.0, min: 0, max: 2, tunable: maybe, description: "x"}',
-     "port 'p': tunable must be true or false, got a string"),
+     "p.tunable: expected true or false, got a string"),
     ('{type: double, default: 1.0, min: 0, tunable: true, description: "x"}',
-     "port 'p': a tunable port needs both min and max"),
+     "p.tunable: a tunable port needs both min and max"),
     ('{type: string, default: fast, choices: [slow], description: "x"}',
-     "port 'p': default 'fast' is not one of the choices slow"),
+     "p.default: 'fast' is not one of the choices slow"),
     ('{type: int, default: 1, min: 0.5, description: "x"}',
-     "port 'p': min of an int port must be a whole number, got 0.5"),
+     "p.min: expected an integer, got a number"),
     ('{type: double, default: "{key}", direction: sideways, description: "x"}',
-     "port 'p': direction must be one of input, output, inout, got 'sideways'"),
+     "p.direction: 'sideways' is not one of input, output, inout"),
     ('{type: double, default: 3.0, direction: output, description: "x"}',
-     "port 'p': the default of an output port must be a blackboard key such as '{p}'"),
+     "p.default: the default of an output port must be a blackboard key such as '{p}'"),
     ('{type: double, default: .nan, description: "x"}',
-     "port 'p': default must be a finite number, got .nan"),
+     "p.default: expected a finite number, got .nan"),
     ('{type: bool, default: 1, description: "x"}',
-     "port 'p': default must be true or false, got an integer"),
-    ('{type: double, description: ""}', "port 'p': description must not be empty"),
+     "p.default: expected true or false, got an integer"),
+    ('{type: double, description: ""}', "p.description: must not be empty"),
 ])
 def test_port_declarations_are_checked(port, message):
     text = (DATA / "minimal.yaml").read_text().replace(
@@ -249,13 +248,13 @@ def test_port_declarations_are_checked(port, message):
         f"      p: {port}")
     with pytest.raises(InputError) as info:
         parse_library(text, path="lib.yaml")
-    assert str(info.value) == f"lib.yaml:31: action 'Chase', {message}"
+    assert str(info.value) == f"lib.yaml:32: actions.Chase.ports.{message}"
 
 
 @pytest.mark.parametrize("leaf_id, message", [
-    ("Sequence", "condition 'Sequence': 'Sequence' is a built-in node type of BehaviorTree.CPP"),
-    ("SequenceStar", "condition 'SequenceStar': 'SequenceStar' is a built-in node type of BehaviorTree.CPP"),
-    ("2Near", "condition id '2Near' is not a valid name (letters, digits, '_'; starting with a letter)"),
+    ("Sequence", "conditions.Sequence.id: 'Sequence' is a built-in node type of BehaviorTree.CPP"),
+    ("SequenceStar", "conditions.SequenceStar.id: 'SequenceStar' is a built-in node type of BehaviorTree.CPP"),
+    ("2Near", "conditions[1].id: '2Near' is not a valid name (letters, digits, '_'; starting with a letter)"),
 ])
 def test_leaf_ids_must_be_names_that_do_not_shadow_builtins(leaf_id, message):
     text = (DATA / "minimal.yaml").read_text().replace("  - id: Armed\n", f"  - id: {leaf_id}\n")
@@ -269,8 +268,8 @@ def test_reserved_port_names_are_refused():
     text = (DATA / "minimal.yaml").read_text().replace("      range: {", "      name: {")
     with pytest.raises(InputError) as info:
         parse_library(text, path="lib.yaml")
-    assert str(info.value) == ("lib.yaml:10: condition 'Near': 'name' is reserved by BehaviorTree.CPP "
-                               "and cannot be a port")
+    assert str(info.value) == ("lib.yaml:10: conditions.Near.ports.name: 'name' is reserved by "
+                               "BehaviorTree.CPP and cannot be a port")
 
 
 # --------------------------------------------------------------------------- the default library
@@ -347,7 +346,7 @@ def test_every_default_leaf_belongs_to_a_group(default):
 def test_a_library_without_groups_and_subtasks_loads_and_only_the_flat_grammar_accepts_it():
     from bt_synth.search.grammar import IMPLICIT_SUBTASK, Grammar, GrammarConfig
     text = ("t_c: 0.01\nconditions:\n  - {id: Near, description: near, judgment_time: 1.0}\n"
-            "actions:\n  - {id: Chase, description: chase, execution_time: 1.0, needs_safety: false}\n"
+            "actions:\n  - {id: Chase, description: chase, execution_time: 1.0, needs_safety: false, code: 1}\n"
             "safety_conditions: []\n")
     library = parse_library(text)
     assert library.groups == {} and library.subtasks == {}
@@ -355,5 +354,27 @@ def test_a_library_without_groups_and_subtasks_loads_and_only_the_flat_grammar_a
     assert grammar.subtasks == (IMPLICIT_SUBTASK,)
     with pytest.raises(InputError, match="declares no groups and subtasks"):
         Grammar(library)
-    with pytest.raises(InputError, match="groups are declared but no subtasks use them"):
+    with pytest.raises(InputError, match="groups: declared but no subtasks use them"):
         parse_library(text + "groups:\n  - {id: g, conditions: [], actions: [Chase]}\n")
+
+
+def test_action_codes_and_reacting_actions_are_read_from_the_library(default):
+    codes = {s.id: s.code for s in default.actions}
+    assert sorted(codes.values()) == list(range(1, len(codes) + 1))
+    assert {s.id for s in default.actions if s.reacts} == {"Pursue", "Strike", "Track", "EvadeThreat"}
+    assert all(not s.reacts and s.code == 0 for s in default.conditions)
+
+
+@pytest.mark.parametrize("old, new, message", [
+    ("    code: 2\n", "    code: 1\n", "lib.yaml:37: actions.Flee.code: 1 is already the code of 'Chase' (line 30)"),
+    ("    code: 2\n", "    code: 0\n", "lib.yaml:37: actions.Flee.code: must be in [1, 32767] (got 0)"),
+    ("    code: 2\n", "    code: two\n", "lib.yaml:37: actions.Flee.code: expected an integer, got a string"),
+    ("    code: 2\n", "    code: 2\n    reacts: sometimes\n",
+     "lib.yaml:38: actions.Flee.reacts: expected true or false, got a string"),
+    ("    code: 2\n", "", "lib.yaml:33: actions.Flee.code: missing required field"),
+])
+def test_action_codes_are_required_unique_and_positive(old, new, message):
+    text = (DATA / "minimal.yaml").read_text().replace(old, new, 1)
+    with pytest.raises(InputError) as info:
+        parse_library(text, path="lib.yaml")
+    assert str(info.value) == message

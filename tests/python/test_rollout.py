@@ -130,7 +130,7 @@ def test_the_worlds_contact_bit_sets_equal_the_sets_worked_out_from_the_contact_
 
     batch = world_module().Batch(str(coop.path), world_seeds(2, coop.seed, 3), dt=coop.mission.physics_dt)
     everyone = slice(0, batch.num_vehicles)
-    tally = _Tally(coop, coop.mission, 3, everyone)
+    tally = _Tally(coop, coop.mission, 3, everyone, load_library(coop.mission.library).catalogue)
     seen_any = False
     for _ in range(40):
         batch.step(20)

@@ -112,7 +112,7 @@ t_c: 0.01
 conditions:
   - {id: Clear, description: nothing ahead, judgment_time: 0.1}
 actions:
-  - {id: Wait, description: stops, execution_time: 1.0, needs_safety: false}
+  - {id: Wait, description: stops, execution_time: 1.0, needs_safety: false, code: 1}
 safety_conditions: []
 groups:
   - {id: stay, conditions: [Clear], actions: [Wait]}

@@ -9,7 +9,6 @@ import numpy as np
 
 from bt_synth import paths
 from bt_synth.groot import read_tree_file
-from bt_synth.leaves.registry import ACTION_CODES
 from bt_synth.library import load_library
 from bt_synth.rollout import Rollout, load_team_trees
 from bt_synth.scenario import load_scenario
@@ -38,7 +37,7 @@ def test_z_strips_are_the_assignment_with_the_shortest_longest_transit():
     x, y, gx, code = (seen[k].reshape(3, 6) for k in ("x", "y", "gx", "code"))
     checked = 0
     for s in range(3):
-        if (code[s] != ACTION_CODES["ZSearch"]).any():
+        if (code[s] != load_library(paths.DEFAULT_LIBRARY).catalogue.get("ZSearch").code).any():
             continue                                   # a vehicle began with an avoidance: goal not its strip's
         checked += 1
         strips = (gx[s] // 200.0).astype(int)

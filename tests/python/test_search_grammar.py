@@ -189,9 +189,10 @@ actions:
     description: drives to a point
     execution_time: 1.0
     needs_safety: false
+    code: 1
     ports:
       x: {type: double, description: east}
-  - {id: Wait, description: stops, execution_time: 1.0, needs_safety: false}
+  - {id: Wait, description: stops, execution_time: 1.0, needs_safety: false, code: 2}
 safety_conditions:
   - {id: Clear, safe_when: failure}
 groups:
@@ -207,7 +208,7 @@ def test_a_subtask_with_no_usable_group_is_an_error_naming_the_library_line():
     library = parse_library(MINIMAL, path="tiny.yaml")
     with pytest.raises(InputError) as info:
         Grammar(library)
-    assert str(info.value) == "tiny.yaml:20: subtask 'MOVE' has no group with an action search can use"
+    assert str(info.value) == "tiny.yaml:21: subtask 'MOVE' has no group with an action search can use"
     grammar = Grammar(library, subtasks=["STAY"])
     assert [(leaf.id, negated) for leaf, negated in grammar.guard] == [("Clear", True)]   # guards by failing
 

@@ -143,6 +143,7 @@ actions:
       teammates' tracks. RUNNING while uncovered cells remain; SUCCESS when none does.
     execution_time: 10.0
     needs_safety: true
+    code: 1
     ports:
       speed: {type: double, default: 1.5, min: 0.5, max: 2.5, description: "search speed, m/s"}
       separation: {type: double, default: 100.0, min: 50.0, max: 300.0,
@@ -156,6 +157,7 @@ actions:
       lane_spacing apart. RUNNING while legs remain; SUCCESS after the last one.
     execution_time: 10.0
     needs_safety: true
+    code: 2
     ports:
       speed: {type: double, default: 1.5, min: 0.5, max: 2.5, description: "search speed, m/s"}
       lane_spacing: {type: double, default: 100.0, min: 50.0, max: 200.0,
@@ -171,6 +173,7 @@ actions:
       remain; SUCCESS when none does.
     execution_time: 10.0
     needs_safety: true
+    code: 13
     ports:
       speed: {type: double, default: 2.0, min: 0.5, max: 2.5, description: "search speed, m/s"}
       replan_period: {type: double, default: 30.0, min: 5.0, max: 120.0,
@@ -184,6 +187,7 @@ actions:
       acceptance_radius.
     execution_time: 20.0
     needs_safety: true
+    code: 3
     ports:
       x: {type: double, description: "waypoint east coordinate, m (ENU)"}
       y: {type: double, description: "waypoint north coordinate, m (ENU)"}
@@ -199,6 +203,8 @@ actions:
       SUCCESS within standoff; FAILURE when the contact is lost.
     execution_time: 15.0
     needs_safety: true
+    code: 4
+    reacts: true
     ports:
       speed: {type: double, default: 2.0, min: 0.5, max: 2.5, description: "pursuit speed, m/s"}
       standoff: {type: double, default: 25.0, min: 5.0, max: 30.0,
@@ -216,6 +222,8 @@ actions:
       miss, with the contact beyond strike range (30 m) or with no capacity left.
     execution_time: 2.0
     needs_safety: false
+    code: 5
+    reacts: true
 
   - id: EvadeThreat
     description: >-
@@ -226,6 +234,8 @@ actions:
       needs no guard.
     execution_time: 8.0
     needs_safety: false
+    code: 6
+    reacts: true
     ports:
       speed: {type: double, default: 2.5, min: 0.5, max: 2.7, description: "evasion speed, m/s"}
       clearance: {type: double, default: 80.0, min: 20.0, max: 150.0,
@@ -239,6 +249,7 @@ actions:
       needs no guard.
     execution_time: 5.0
     needs_safety: false
+    code: 7
     ports:
       speed: {type: double, default: 1.0, min: 0.3, max: 2.0, description: "avoidance speed, m/s"}
       turn_angle: {type: double, default: 0.8, min: 0.2, max: 1.57,
@@ -252,6 +263,7 @@ actions:
       while below it; SUCCESS when the commanded speed reaches it.
     execution_time: 2.0
     needs_safety: true
+    code: 8
     ports:
       step: {type: double, default: 0.5, min: 0.1, max: 1.0, description: "speed increment per tick, m/s"}
       max_speed: {type: double, default: 2.5, min: 1.0, max: 2.7, description: "target speed, m/s"}
@@ -262,6 +274,7 @@ actions:
       waypoint) at speed. RUNNING until within tolerance; then SUCCESS.
     execution_time: 3.0
     needs_safety: true
+    code: 9
     ports:
       tolerance: {type: double, default: 0.1, min: 0.02, max: 0.5, description: "heading error accepted, rad"}
       speed: {type: double, default: 1.0, min: 0.3, max: 2.0, description: "speed while turning, m/s"}
@@ -272,6 +285,8 @@ actions:
       the contact is held; FAILURE when it is lost.
     execution_time: 10.0
     needs_safety: true
+    code: 10
+    reacts: true
     ports:
       distance: {type: double, default: 60.0, min: 20.0, max: 150.0,
                  description: "distance kept from the contact, m"}
@@ -283,6 +298,7 @@ actions:
       within acceptance_radius.
     execution_time: 30.0
     needs_safety: true
+    code: 11
     ports:
       speed: {type: double, default: 1.5, min: 0.5, max: 2.5, description: "transit speed, m/s"}
       acceptance_radius: {type: double, default: 10.0, min: 5.0, max: 50.0,
@@ -292,6 +308,7 @@ actions:
     description: Commands zero speed, keeping heading and depth. Always SUCCESS; needs no guard.
     execution_time: 1.0
     needs_safety: false
+    code: 12
 
 # The security domain (paper Def. 4): a needs_safety action must be reached
 # only after one of these has returned the status given. InSafeDomain (marked

@@ -108,6 +108,7 @@
             <MetadataFields>
                 <Metadata time="2.0"/>
                 <Metadata needs_safety="true"/>
+                <Metadata code="8"/>
                 <Metadata step.minimum="0.1"/>
                 <Metadata step.maximum="1.0"/>
                 <Metadata step.tunable="true"/>
@@ -123,6 +124,7 @@
             <MetadataFields>
                 <Metadata time="3.0"/>
                 <Metadata needs_safety="true"/>
+                <Metadata code="9"/>
                 <Metadata tolerance.minimum="0.02"/>
                 <Metadata tolerance.maximum="0.5"/>
                 <Metadata tolerance.tunable="true"/>
@@ -148,6 +150,7 @@
             <description>Steers around the obstacle ahead, turning at least turn_angle toward the clearer side at speed. RUNNING while an obstacle is within clearance ahead; SUCCESS when clear; FAILURE when nothing is ahead. Restores safety, so it needs no guard.</description>
             <MetadataFields>
                 <Metadata time="5.0"/>
+                <Metadata code="7"/>
                 <Metadata speed.minimum="0.3"/>
                 <Metadata speed.maximum="2.0"/>
                 <Metadata speed.tunable="true"/>
@@ -194,6 +197,8 @@
             <description>Mobile evasion (paper Table 2): turns away from the focus contact at speed until it is clearance away. RUNNING while closer; SUCCESS on reaching clearance; FAILURE when started with the contact already beyond clearance or with no focus contact. It is the manoeuvre that restores safety, so it needs no guard.</description>
             <MetadataFields>
                 <Metadata time="8.0"/>
+                <Metadata code="6"/>
+                <Metadata reacts="true"/>
                 <Metadata speed.minimum="0.5"/>
                 <Metadata speed.maximum="2.7"/>
                 <Metadata speed.tunable="true"/>
@@ -211,6 +216,7 @@
             <MetadataFields>
                 <Metadata time="20.0"/>
                 <Metadata needs_safety="true"/>
+                <Metadata code="3"/>
                 <Metadata speed.minimum="0.5"/>
                 <Metadata speed.maximum="2.5"/>
                 <Metadata speed.tunable="true"/>
@@ -233,6 +239,7 @@
             <description>Commands zero speed, keeping heading and depth. Always SUCCESS; needs no guard.</description>
             <MetadataFields>
                 <Metadata time="1.0"/>
+                <Metadata code="12"/>
             </MetadataFields>
         </Action>
         <Condition ID="InPursueRange">
@@ -319,6 +326,8 @@
             <MetadataFields>
                 <Metadata time="15.0"/>
                 <Metadata needs_safety="true"/>
+                <Metadata code="4"/>
+                <Metadata reacts="true"/>
                 <Metadata speed.minimum="0.5"/>
                 <Metadata speed.maximum="2.5"/>
                 <Metadata speed.tunable="true"/>
@@ -342,6 +351,7 @@
             <MetadataFields>
                 <Metadata time="10.0"/>
                 <Metadata needs_safety="true"/>
+                <Metadata code="13"/>
                 <Metadata speed.minimum="0.5"/>
                 <Metadata speed.maximum="2.5"/>
                 <Metadata speed.tunable="true"/>
@@ -360,6 +370,7 @@
             <MetadataFields>
                 <Metadata time="30.0"/>
                 <Metadata needs_safety="true"/>
+                <Metadata code="11"/>
                 <Metadata speed.minimum="0.5"/>
                 <Metadata speed.maximum="2.5"/>
                 <Metadata speed.tunable="true"/>
@@ -376,6 +387,7 @@
             <MetadataFields>
                 <Metadata time="10.0"/>
                 <Metadata needs_safety="true"/>
+                <Metadata code="1"/>
                 <Metadata speed.minimum="0.5"/>
                 <Metadata speed.maximum="2.5"/>
                 <Metadata speed.tunable="true"/>
@@ -391,6 +403,8 @@
             <description>Fires one strike at the focus contact. SUCCESS on a hit; FAILURE on a miss, with the contact beyond strike range (30 m) or with no capacity left.</description>
             <MetadataFields>
                 <Metadata time="2.0"/>
+                <Metadata code="5"/>
+                <Metadata reacts="true"/>
             </MetadataFields>
         </Action>
         <Condition ID="TargetDetected">
@@ -420,6 +434,8 @@
             <MetadataFields>
                 <Metadata time="10.0"/>
                 <Metadata needs_safety="true"/>
+                <Metadata code="10"/>
+                <Metadata reacts="true"/>
                 <Metadata distance.minimum="20.0"/>
                 <Metadata distance.maximum="150.0"/>
                 <Metadata distance.tunable="true"/>
@@ -435,6 +451,7 @@
             <MetadataFields>
                 <Metadata time="10.0"/>
                 <Metadata needs_safety="true"/>
+                <Metadata code="2"/>
                 <Metadata speed.minimum="0.5"/>
                 <Metadata speed.maximum="2.5"/>
                 <Metadata speed.tunable="true"/>

@@ -15,6 +15,7 @@ actions:
     description: chase
     execution_time: 10.0
     needs_safety: true
+    code: 1
     ports:
       speed: {type: double, default: 2.0, min: slow, max: 2.5, description: "m/s"}
       label: {type: string, default: x, min: 1, description: "a label"}

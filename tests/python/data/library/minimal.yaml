@@ -27,20 +27,24 @@ actions:
     description: Chases the focus contact.
     execution_time: 10.0
     needs_safety: true
+    code: 1
     ports:
       speed: {type: double, default: 2.0, min: 0.5, max: 2.5, description: "m/s"}
   - id: Flee
     description: Turns away from the focus contact.
     execution_time: 8.0
     needs_safety: false
+    code: 2
   - id: Patrol
     description: Patrols the area.
     execution_time: 20.0
     needs_safety: true
+    code: 3
   - id: Wait
     description: Stops.
     execution_time: 1.0
     needs_safety: false
+    code: 4
 
 safety_conditions:
   - Safe

@@ -12,6 +12,7 @@ actions:
     description: chase
     execution_time: 10.0
     needs_safety: true
+    code: 1
 safety_conditions:
   - {id: Safe, safe_when: failure}
   - {id: Blocked, safe_when: never}

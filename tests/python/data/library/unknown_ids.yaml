@@ -8,6 +8,7 @@ actions:
     description: chase
     execution_time: 10.0
     needs_safety: true
+    code: 1
 safety_conditions: [Safe]
 groups:
   - id: chase

@@ -9,6 +9,7 @@ actions:
     description: chase
     execution_time: 10.0
     needs_safety: true
+    code: 1
     ports:
       speed: {type: double, default: 2.0, minimum: 0.5, description: "m/s"}
 safety_conditions: []

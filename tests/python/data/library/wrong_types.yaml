@@ -9,6 +9,7 @@ actions:
     description: chase
     execution_time: 10.0
     needs_safety: 1
+    code: 1
     ports:
       speed: {type: float, description: "m/s"}
 safety_conditions: Near

@@ -102,7 +102,7 @@ class TeamTick:
     root_status: np.ndarray   # (Vt,) uint8
     ticked: np.ndarray        # (Vt,) bool: vehicles whose tree was ticked
     stale: np.ndarray         # (Vt,) bool: vehicles without fresh odometry
-    action_code: np.ndarray   # (Vt,) action that ran (bt_synth.leaves.registry.ACTION_CODES), 0: none
+    action_code: np.ndarray   # (Vt,) the `code` of the library action that ran, 0: none
 
 
 class TeamExecutive:

@@ -511,7 +511,7 @@ def _read_model_entry(entry: Element, node_id: str, category: str, path: str) ->
                              "input_port, output_port, inout_port, description or MetadataFields)",
                              path, child.line)
 
-    time, needs_safety = 0.0, False
+    time, needs_safety, code, reacts = 0.0, False, 0, False
     by_name = {p.name: p for p in ports}
     for key, value, line in metadata:
         where = f"metadata {key}=\"{value}\" of '{node_id}'"
@@ -521,6 +521,12 @@ def _read_model_entry(entry: Element, node_id: str, category: str, path: str) ->
                 raise InputError(f"{where}: a time cannot be negative", path, line)
         elif key == "needs_safety":
             needs_safety = _metadata_bool(value, where, path, line)
+        elif key == "code":
+            if not value.isdigit() or not 1 <= int(value) <= 32767:
+                raise InputError(f"{where}: an action code is an integer in [1, 32767]", path, line)
+            code = int(value)
+        elif key == "reacts":
+            reacts = _metadata_bool(value, where, path, line)
         elif "." in key:
             port_name, _, attribute = key.rpartition(".")
             if attribute not in ("minimum", "maximum", "tunable", "choices"):
@@ -555,7 +561,7 @@ def _read_model_entry(entry: Element, node_id: str, category: str, path: str) ->
     children = {CONTROL: (1, None), DECORATOR: (1, 1)}.get(category, (0, 0))
     return NodeSpec(id=node_id, category=category, ports=tuple(ports), min_children=children[0],
                     max_children=children[1], description=description, time=time,
-                    needs_safety=needs_safety, line=entry.line)
+                    needs_safety=needs_safety, code=code, reacts=reacts, line=entry.line)
 
 
 def _replace(port: PortSpec, **changes) -> PortSpec:

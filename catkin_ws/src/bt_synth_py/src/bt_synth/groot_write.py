@@ -33,6 +33,7 @@ Custom leaves use the compact form (the element name is the node ID). The
 each port with its direction, C++ type name, default and description, as
 BT.CPP's `writeTreeNodesModelXML` does, so Groot2 shows the palette. What
 BT.CPP has no field for (the judgment or execution time, `needs_safety`,
+an action's `code` and `reacts`,
 port bounds, tunability and the choices of a string port, `;`-separated as
 BT.CPP writes string lists) goes into the node's `<MetadataFields>`, the
 v4 extension point, so `groot_read` can rebuild the same node specs from
@@ -246,6 +247,10 @@ def _metadata(spec: NodeSpec) -> list[tuple[str, str]]:
         items.append(("time", repr(float(spec.time))))
     if spec.needs_safety:
         items.append(("needs_safety", "true"))
+    if spec.code:
+        items.append(("code", str(spec.code)))
+    if spec.reacts:
+        items.append(("reacts", "true"))
     for port in spec.ports:
         items.extend(_port_metadata(port))
     return items

@@ -13,13 +13,21 @@ Design choices:
   yields a `NodeCatalogue` (built-ins plus the library's leaves as
   `NodeSpec`s), and the XML reader, the XML writer, the engine and search
   all read ports from that catalogue.
-- Validation is strict and located. The file is composed with PyYAML's
-  safe composer, so every value keeps the line it came from, and every
-  problem (unknown key, wrong type, unknown or duplicate id, empty group,
-  bad bounds, negative time, a default outside its bounds) is reported as
-  `path:line: message`. All problems found in one pass are raised together
-  as `InputErrors`; a single one as `InputError`. Nothing is defaulted
-  silently: the few optional keys have defaults stated in FORMAT.md.
+- Validation is strict and located, through the project's one typed-mapping
+  reader (`bt_synth.yaml_reader`): every problem (unknown key, wrong type,
+  unknown or duplicate id, empty group, bad bounds, negative time, a default
+  outside its bounds) is reported as `path:line: field.path: message`,
+  e.g. `auv_default.yaml:31: actions.Pursue.ports.speed.min: expected a
+  number, got a string`; a list entry with a valid id is named by it. All
+  problems found in one pass are raised together as `InputErrors`; a single
+  one as `InputError`. The fields and their defaults are declared once
+  (`*_FIELDS` below, the same as FORMAT.md).
+- Actions declare their vocabulary. Each action has a `code` (the small
+  integer written into `Observation.action_code` when it runs, so rollouts
+  and the executive know what every vehicle did) and says whether it
+  `reacts` to a classified enemy (the rollout's response time runs from a
+  classification to the first reacting action). Both live on the action's
+  `NodeSpec`, so nothing else lists actions by name.
 - Guards have a sense. A safety condition establishes the security domain
   either when it succeeds (`InSafeDomain`) or when it fails (`ObstacleAhead`
   failing means the way ahead is clear, used as `Inverter(ObstacleAhead)`).
@@ -33,44 +41,47 @@ Design choices:
 
 from __future__ import annotations
 
-import difflib
-import math
 import re
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
 
 import yaml
 
-from bt_synth.errors import InputError, InputErrors
-from bt_synth.yaml_nodes import compose_limited, kind_of as _kind, line_of as _line, mapping_value as _mapping_value
+from bt_synth.errors import InputError
 from bt_synth.nodes import (ACTION, BUILTIN_NODES, CONDITION, PORT_TYPES, V3_ALIASES,
                             NodeCatalogue, NodeSpec, PortSpec, PortValueError, blackboard_key)
+from bt_synth.yaml_nodes import kind_of, line_of, mapping_value
+from bt_synth.yaml_reader import (REQUIRED, STR, Abort, Entries, YamlReader, did_you_mean, join,
+                                  number_text, read_text)
 
 SUCCESS = "success"
 FAILURE = "failure"
 SAFE_WHEN = (SUCCESS, FAILURE)
 
-LEAF_ID = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
-PORT_NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
-GROUP_ID = re.compile(r"^[A-Za-z][A-Za-z0-9_\-]*$")
+LEAF_ID = re.compile(r"[A-Za-z][A-Za-z0-9_]*")
+PORT_NAME = re.compile(r"[A-Za-z][A-Za-z0-9_]*")
+GROUP_ID = re.compile(r"[A-Za-z][A-Za-z0-9_\-]*")
+NAME_RULE = "letters, digits, '_'; starting with a letter"
+GROUP_NAME_RULE = "letters, digits, '_', '-'; starting with a letter"
 RESERVED_PORT_NAMES = frozenset({"name", "ID"})
 PORT_DIRECTIONS = ("input", "output", "inout")
 NUMERIC_TYPES = ("int", "unsigned", "double")
+# Action codes are written into int16 arrays (`Observation.action_code`); 0 means no action.
+MAX_ACTION_CODE = 32767
 
-TOP_KEYS_REQUIRED = ("t_c", "conditions", "actions", "safety_conditions")
-TOP_KEYS_OPTIONAL = ("groups", "subtasks", "name", "description", "reference_trees")
-CONDITION_KEYS_REQUIRED = ("id", "description", "judgment_time")
-CONDITION_KEYS_OPTIONAL = ("ports", "safety")
-ACTION_KEYS_REQUIRED = ("id", "description", "execution_time", "needs_safety")
-ACTION_KEYS_OPTIONAL = ("ports",)
-PORT_KEYS_REQUIRED = ("type", "description")
-PORT_KEYS_OPTIONAL = ("default", "min", "max", "tunable", "choices", "direction")
-GROUP_KEYS_REQUIRED = ("id", "conditions", "actions")
-GROUP_KEYS_OPTIONAL = ("description",)
-SUBTASK_KEYS_REQUIRED = ("id", "name", "groups")
-SUBTASK_KEYS_OPTIONAL = ("description",)
-SAFETY_KEYS_REQUIRED = ("id", "safe_when")
+# The fields of each mapping of the format, with the defaults FORMAT.md states
+# (REQUIRED: no default). A `None` default is derived from other fields.
+TOP_FIELDS = {"t_c": REQUIRED, "conditions": REQUIRED, "actions": REQUIRED, "safety_conditions": REQUIRED,
+              "groups": None, "subtasks": None, "name": "", "description": "", "reference_trees": None}
+CONDITION_FIELDS = {"id": REQUIRED, "description": REQUIRED, "judgment_time": REQUIRED, "ports": None,
+                    "safety": False}
+ACTION_FIELDS = {"id": REQUIRED, "description": REQUIRED, "execution_time": REQUIRED,
+                 "needs_safety": REQUIRED, "code": REQUIRED, "reacts": False, "ports": None}
+PORT_FIELDS = {"type": REQUIRED, "description": REQUIRED, "default": None, "min": None, "max": None,
+               "tunable": None, "choices": None, "direction": "input"}
+GROUP_FIELDS = {"id": REQUIRED, "conditions": REQUIRED, "actions": REQUIRED, "description": ""}
+SUBTASK_FIELDS = {"id": REQUIRED, "name": REQUIRED, "groups": REQUIRED, "description": ""}
+SAFETY_FIELDS = {"id": REQUIRED, "safe_when": REQUIRED}
 
 
 @dataclass(frozen=True)
@@ -152,16 +163,7 @@ class Library:
 def load_library(path: Path | str) -> Library:
     """Read and validate a library file; raise InputError / InputErrors on any problem."""
     path = Path(path)
-    try:
-        raw = path.read_bytes()
-    except OSError as err:
-        raise InputError(f"cannot read library: {err.strerror or err}", str(path)) from None
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as err:
-        line = raw[:err.start].count(b"\n") + 1
-        raise InputError("library is not UTF-8 text", str(path), line) from None
-    return parse_library(text, path=path)
+    return parse_library(read_text(path, "library"), path=path)
 
 
 def parse_library(text: str, *, path: Path | str | None = None) -> Library:
@@ -172,379 +174,226 @@ def parse_library(text: str, *, path: Path | str | None = None) -> Library:
 # --------------------------------------------------------------------------- reading
 
 
-class _Abort(Exception):
-    """A problem that makes the rest of an entry meaningless (already recorded)."""
-
-
-class _LibraryReader:
+class _LibraryReader(YamlReader):
     """One pass over the composed YAML, collecting every problem it finds."""
 
     def __init__(self, text: str, path: Path | None):
+        super().__init__(str(path) if path is not None else "<library>")
         self.text = text
         self.path = path
-        self.where = str(path) if path is not None else "<library>"
-        self.errors: list[InputError] = []
-        self._constructor = yaml.constructor.SafeConstructor()
         # Every id read, valid entry or not: later references to an entry that
         # was already reported as broken are not reported again.
         self.declared: dict[str, tuple[str, int]] = {}
         self.declared_groups: dict[str, int] = {}
-
-    # -- error helpers -------------------------------------------------------
-
-    def error(self, message: str, node: yaml.Node | int | None) -> None:
-        line = node if isinstance(node, int) or node is None else _line(node)
-        self.errors.append(InputError(message, self.where, line))
-
-    def fail(self, message: str, node: yaml.Node | int | None) -> None:
-        self.error(message, node)
-        raise _Abort()
-
-    # -- typed access --------------------------------------------------------
-
-    def mapping(self, node: yaml.Node, what: str, required: tuple[str, ...],
-                optional: tuple[str, ...]) -> dict[str, tuple[yaml.Node, yaml.Node]]:
-        """Keys of a mapping -> (key node, value node); unknown/missing/duplicate keys are errors."""
-        if not isinstance(node, yaml.MappingNode):
-            self.fail(f"{what} must be a mapping, got {_kind(node)}", node)
-        out: dict[str, tuple[yaml.Node, yaml.Node]] = {}
-        allowed = required + optional
-        hinted: set[str] = set()
-        for key_node, value_node in node.value:
-            if not (isinstance(key_node, yaml.ScalarNode) and key_node.tag == "tag:yaml.org,2002:str"):
-                self.error(f"{what}: keys must be names, got {_kind(key_node)}", key_node)
-                continue
-            key = key_node.value
-            if key in out:
-                self.error(f"{what}: duplicate key '{key}' (first at line {_line(out[key][0])})", key_node)
-                continue
-            if key not in allowed:
-                hint = _did_you_mean(key, allowed)
-                hinted.update(difflib.get_close_matches(key, list(allowed), n=1, cutoff=0.6))
-                self.error(f"{what}: unknown key '{key}'{hint}; expected "
-                           f"{', '.join(allowed)}", key_node)
-                continue
-            out[key] = (key_node, value_node)
-        missing = [k for k in required if k not in out]
-        if missing and set(missing) <= hinted:
-            raise _Abort()                      # the misspelt key was named already
-        if missing:
-            self.fail(f"{what}: missing required key{'s' if len(missing) > 1 else ''} "
-                      f"{', '.join(repr(k) for k in missing)}", node)
-        return out
-
-    def scalar(self, node: yaml.Node) -> Any:
-        return self._constructor.construct_object(node)
-
-    def string(self, node: yaml.Node, what: str, *, allow_empty: bool = False) -> str:
-        if not (isinstance(node, yaml.ScalarNode) and node.tag == "tag:yaml.org,2002:str"):
-            self.fail(f"{what} must be a string, got {_kind(node)}", node)
-        value = str(node.value)
-        if not allow_empty and not value.strip():
-            self.fail(f"{what} must not be empty", node)
-        return value
-
-    def number(self, node: yaml.Node, what: str) -> float:
-        if not (isinstance(node, yaml.ScalarNode)
-                and node.tag in ("tag:yaml.org,2002:int", "tag:yaml.org,2002:float")):
-            self.fail(f"{what} must be a number, got {_kind(node)}", node)
-        value = float(self.scalar(node))
-        if not math.isfinite(value):
-            self.fail(f"{what} must be a finite number, got {node.value}", node)
-        return value
-
-    def boolean(self, node: yaml.Node, what: str) -> bool:
-        if not (isinstance(node, yaml.ScalarNode) and node.tag == "tag:yaml.org,2002:bool"):
-            self.fail(f"{what} must be true or false, got {_kind(node)}", node)
-        return bool(self.scalar(node))
-
-    def sequence(self, node: yaml.Node, what: str) -> list[yaml.Node]:
-        if not isinstance(node, yaml.SequenceNode):
-            self.fail(f"{what} must be a list, got {_kind(node)}", node)
-        return list(node.value)
-
-    def identifier(self, node: yaml.Node, what: str, pattern: re.Pattern) -> str:
-        value = self.string(node, what)
-        if not pattern.match(value):
-            self.fail(f"{what} '{value}' is not a valid name (letters, digits, '_'; "
-                      f"starting with a letter)", node)
-        return value
-
-    # -- the file ------------------------------------------------------------
+        self.codes: dict[int, tuple[str, int]] = {}
 
     def read(self) -> Library:
-        try:
-            root = self._compose()
-            library = self._read_root(root)
-        except _Abort:
-            library = None
-        if self.errors:
-            if len(self.errors) == 1:
-                raise self.errors[0]
-            raise InputErrors(self.errors)
+        library = self.soft(self._read_root, None)
+        self.finish()
         assert library is not None
         return library
 
-    def _compose(self) -> yaml.Node:
-        try:
-            root = compose_limited(self.text, self.where)
-        except InputError as err:
-            self.fail(err.message, err.line)
-        except yaml.MarkedYAMLError as err:
-            mark = err.problem_mark or err.context_mark
-            problem = err.problem or err.context or "malformed YAML"
-            if err.problem and err.context and err.context.startswith("expected"):
-                problem = f"{err.context}, {err.problem}"
-            self.fail(f"YAML syntax error: {problem}", mark.line + 1 if mark else None)
-        except yaml.YAMLError as err:
-            self.fail(f"YAML error: {err}", None)
-        if root is None:
-            self.fail("library is empty", 1)
-        return root
-
-    def _read_root(self, root: yaml.Node) -> Library:
-        top = self.mapping(root, "library", TOP_KEYS_REQUIRED, TOP_KEYS_OPTIONAL)
-        name = description = ""
-        if "name" in top:
-            name = self._soft(lambda: self.string(top["name"][1], "name"), "")
-        if "description" in top:
-            description = self._soft(lambda: self.string(top["description"][1], "description"), "")
-        t_c = self._soft(lambda: self._t_c(top["t_c"][1]), 0.0)
+    def _read_root(self) -> Library:
+        root = self.compose(self.text, "library")
+        top = self.mapping(root, "", TOP_FIELDS, what="a mapping at the top level")
+        name = self.soft(lambda: top.string("name"), "")
+        description = self.soft(lambda: top.string("description"), "")
+        t_c = self.soft(lambda: top.number("t_c", above=0.0), 0.0)
 
         leaves: dict[str, NodeSpec] = {}
         safety_flags: dict[str, tuple[str, int]] = {}
         for key, category in (("conditions", CONDITION), ("actions", ACTION)):
-            items = self._soft(lambda: self.sequence(top[key][1], key), None)
-            if items == []:
-                self.error(f"{key}: the library declares no {key}", top[key][1])
-            for item in items or []:
-                spec = self._soft(lambda: self._leaf(item, category, safety_flags), None)
+            items = self.soft(lambda: top.sequence(key, non_empty=True), [])
+            for index, item in enumerate(items):
+                spec = self.soft(lambda: self._leaf(item, key, index, category, safety_flags), None)
                 if spec is not None:
                     leaves[spec.id] = spec
 
-        safety = self._soft(lambda: self._safety(top["safety_conditions"][1], leaves, safety_flags), {})
+        safety = self.soft(lambda: self._safety(top.value("safety_conditions"), leaves, safety_flags), {})
         groups: dict[str, Group] = {}
         subtasks: dict[str, Subtask] = {}
         if "groups" in top:
-            groups = self._soft(lambda: self._groups(top["groups"][1], leaves), {})
+            groups = self.soft(lambda: self._groups(top.value("groups"), leaves), {})
         if "subtasks" in top:
-            subtasks = self._soft(lambda: self._subtasks(top["subtasks"][1], groups), {})
+            subtasks = self.soft(lambda: self._subtasks(top.value("subtasks"), groups), {})
         elif "groups" in top:
-            self.error("groups are declared but no subtasks use them: add 'subtasks'", top["groups"][0])
+            self.error(top.key("groups"), "groups", "declared but no subtasks use them: add 'subtasks'")
         if "subtasks" in top and "groups" not in top:
-            self.error("subtasks need groups: add 'groups'", top["subtasks"][0])
+            self.error(top.key("subtasks"), "subtasks", "subtasks need groups: add 'groups'")
         references: dict[str, Path] = {}
         if "reference_trees" in top:
-            references = self._soft(lambda: self._references(top["reference_trees"][1]), {})
+            references = self.soft(lambda: self._references(top.value("reference_trees")), {})
         if self.errors:
-            raise _Abort()
+            raise Abort()
         return Library(catalogue=NodeCatalogue(leaves.values()), t_c=t_c, groups=groups,
                        subtasks=subtasks, safety_conditions=safety, reference_trees=references,
                        path=self.path, name=name, description=description)
 
-    def _soft(self, fn, fallback):
-        """Run one validation step; on a recorded problem carry on with `fallback`."""
-        try:
-            return fn()
-        except _Abort:
-            return fallback
-
-    def _t_c(self, node: yaml.Node) -> float:
-        value = self.number(node, "t_c")
-        if value <= 0:
-            self.fail(f"t_c must be a positive time in seconds, got {node.value}", node)
-        return value
-
     # -- leaves --------------------------------------------------------------
 
-    def _leaf(self, node: yaml.Node, category: str,
+    def _leaf(self, node: yaml.Node, key: str, index: int, category: str,
               safety_flags: dict[str, tuple[str, int]]) -> NodeSpec:
         # The id first, so that the other messages can name the entry and a
         # broken entry still counts as declared.
-        id_node = _mapping_value(node, "id")
+        id_node = mapping_value(node, "id")
         leaf_id = None
         if id_node is not None:
-            leaf_id = self._soft(lambda: self.identifier(id_node, f"{category} id", LEAF_ID), None)
-        what = f"{category} '{leaf_id}'" if leaf_id else category
+            leaf_id = self.soft(lambda: self.name(id_node, join(join(key, index), "id"), LEAF_ID,
+                                                  NAME_RULE), None)
+        where = join(key, leaf_id) if leaf_id else join(key, index)
         if leaf_id is not None:
             if leaf_id in BUILTIN_NODES or leaf_id in V3_ALIASES or leaf_id in (
                     "Action", "Condition", "Control", "Decorator"):
-                self.fail(f"{what}: '{leaf_id}' is a built-in node type of BehaviorTree.CPP", id_node)
+                self.fail(id_node, join(where, "id"),
+                          f"'{leaf_id}' is a built-in node type of BehaviorTree.CPP")
             if leaf_id in self.declared:
                 first_category, first_line = self.declared[leaf_id]
-                self.fail(f"duplicate id '{leaf_id}' (first defined as a {first_category} at line "
-                          f"{first_line})", id_node)
-            self.declared[leaf_id] = (category, _line(id_node))
-        if category == CONDITION:
-            keys = self.mapping(node, what, CONDITION_KEYS_REQUIRED, CONDITION_KEYS_OPTIONAL)
-            time_key = "judgment_time"
-        else:
-            keys = self.mapping(node, what, ACTION_KEYS_REQUIRED, ACTION_KEYS_OPTIONAL)
-            time_key = "execution_time"
+                self.fail(id_node, join(where, "id"), f"duplicate id '{leaf_id}' (first defined as a "
+                          f"{first_category} at line {first_line})")
+            self.declared[leaf_id] = (category, line_of(id_node))
+        entries = self.mapping(node, where, CONDITION_FIELDS if category == CONDITION else ACTION_FIELDS)
         if leaf_id is None:
-            raise _Abort()
-        ok = True
-        description = self._soft(lambda: self.string(keys["description"][1], f"{what}: description"), None)
-        time_node = keys[time_key][1]
-        time = self._soft(lambda: self.number(time_node, f"{what}: {time_key}"), None)
-        if time is not None and time < 0:
-            self.error(f"{what}: {time_key} must not be negative, got {time_node.value}", time_node)
-            time = None
-        needs_safety = False
+            raise Abort()
+        time_key = "judgment_time" if category == CONDITION else "execution_time"
+        description = self.soft(lambda: entries.string("description"), None)
+        time = self.soft(lambda: entries.number(time_key, minimum=0.0), None)
+        needs_safety: bool | None = False
+        code = 0
+        reacts = False
         if category == ACTION:
-            needs_safety = self._soft(
-                lambda: self.boolean(keys["needs_safety"][1], f"{what}: needs_safety"), None)
-        elif "safety" in keys:
-            flag = self._soft(lambda: self.boolean(keys["safety"][1], f"{what}: safety"), None)
-            if flag:
-                safety_flags[leaf_id] = (SUCCESS, _line(keys["safety"][1]))
-        ports: tuple[PortSpec, ...] = ()
-        if "ports" in keys:
-            ports = self._soft(lambda: self._ports(keys["ports"][1], what), None)
-        if description is None or time is None or needs_safety is None or ports is None:
-            ok = False
-        if not ok:
-            raise _Abort()
+            needs_safety = self.soft(lambda: entries.boolean("needs_safety"), None)
+            code = self.soft(lambda: self._code(entries, leaf_id), None)
+            reacts = self.soft(lambda: entries.boolean("reacts"), None)
+        elif self.soft(lambda: entries.boolean("safety"), False):
+            safety_flags[leaf_id] = (SUCCESS, line_of(entries.value("safety")))
+        ports: tuple[PortSpec, ...] | None = ()
+        if "ports" in entries:
+            ports = self.soft(lambda: self._ports(entries.value("ports"), join(where, "ports")), None)
+        if None in (description, time, needs_safety, code, reacts, ports):
+            raise Abort()
         return NodeSpec(id=leaf_id, category=category, ports=ports, min_children=0, max_children=0,
                         description=description, builtin=False, time=time,
-                        needs_safety=bool(needs_safety), line=_line(node))
+                        needs_safety=bool(needs_safety), code=code, reacts=bool(reacts), line=line_of(node))
 
-    def _ports(self, node: yaml.Node, owner: str) -> tuple[PortSpec, ...]:
+    def _code(self, entries: Entries, action_id: str) -> int:
+        code = entries.integer("code", minimum=1, maximum=MAX_ACTION_CODE)
+        if code in self.codes:
+            other, line = self.codes[code]
+            self.fail(entries.value("code"), entries.field("code"),
+                      f"{code} is already the code of '{other}' (line {line})")
+        self.codes[code] = (action_id, line_of(entries.value("code")))
+        return code
+
+    def _ports(self, node: yaml.Node, where: str) -> tuple[PortSpec, ...]:
         if not isinstance(node, yaml.MappingNode):
-            self.fail(f"{owner}: ports must be a mapping of port name to port, got {_kind(node)}", node)
+            self.fail(node, where, f"expected a mapping of port name to port, got {kind_of(node)}")
         ports: list[PortSpec] = []
         seen: dict[str, int] = {}
         ok = True
         for key_node, value_node in node.value:
             try:
-                name = self.identifier(key_node, f"{owner}: port name", PORT_NAME)
+                name = self.name(key_node, where, PORT_NAME, NAME_RULE)
+                path = join(where, name)
                 if name in RESERVED_PORT_NAMES:
-                    self.fail(f"{owner}: '{name}' is reserved by BehaviorTree.CPP and cannot be a port",
-                              key_node)
+                    self.fail(key_node, path, f"'{name}' is reserved by BehaviorTree.CPP and cannot be a port")
                 if name in seen:
-                    self.fail(f"{owner}: duplicate port '{name}' (first at line {seen[name]})", key_node)
-                seen[name] = _line(key_node)
-                ports.append(self._port(name, value_node, f"{owner}, port '{name}'"))
-            except _Abort:
+                    self.fail(key_node, path, f"duplicate port (first at line {seen[name]})")
+                seen[name] = line_of(key_node)
+                ports.append(self._port(name, value_node, path))
+            except Abort:
                 ok = False
         if not ok:
-            raise _Abort()
+            raise Abort()
         return tuple(ports)
 
-    def _port(self, name: str, node: yaml.Node, what: str) -> PortSpec:
-        keys = self.mapping(node, what, PORT_KEYS_REQUIRED, PORT_KEYS_OPTIONAL)
-        type_node = keys["type"][1]
-        port_type = self.string(type_node, f"{what}: type")
-        if port_type not in PORT_TYPES:
-            self.fail(f"{what}: unknown type '{port_type}'{_did_you_mean(port_type, PORT_TYPES)}; "
-                      f"expected {', '.join(PORT_TYPES)}", type_node)
-        description = self.string(keys["description"][1], f"{what}: description")
-        direction = "input"
-        if "direction" in keys:
-            direction = self.string(keys["direction"][1], f"{what}: direction")
-            if direction not in PORT_DIRECTIONS:
-                self.fail(f"{what}: direction must be one of {', '.join(PORT_DIRECTIONS)}, "
-                          f"got '{direction}'", keys["direction"][1])
+    def _port(self, name: str, node: yaml.Node, where: str) -> PortSpec:
+        entries = self.mapping(node, where, PORT_FIELDS)
+        port_type = entries.choice("type", PORT_TYPES)
+        description = entries.string("description")
+        direction = entries.choice("direction", PORT_DIRECTIONS)
 
         bounds: dict[str, float] = {}
         for bound in ("min", "max"):
-            if bound not in keys:
+            if bound not in entries:
                 continue
-            bound_node = keys[bound][1]
+            bound_node = entries.value(bound)
             if port_type not in NUMERIC_TYPES:
-                self.fail(f"{what}: '{bound}' is only allowed on numeric ports, not on {port_type}",
-                          bound_node)
-            value = self.number(bound_node, f"{what}: {bound}")
-            if port_type in ("int", "unsigned") and not float(value).is_integer():
-                self.fail(f"{what}: {bound} of an {port_type} port must be a whole number, "
-                          f"got {bound_node.value}", bound_node)
-            if port_type == "unsigned" and value < 0:
-                self.fail(f"{what}: {bound} of an unsigned port must not be negative", bound_node)
+                self.fail(bound_node, entries.field(bound),
+                          f"only allowed on numeric ports, not on {port_type}")
+            if port_type == "double":
+                value = entries.number(bound)
+            else:
+                value = float(entries.integer(bound, minimum=0 if port_type == "unsigned" else None))
             bounds[bound] = value
         if "min" in bounds and "max" in bounds and bounds["min"] > bounds["max"]:
-            self.fail(f"{what}: min {keys['min'][1].value} is greater than max {keys['max'][1].value}",
-                      keys["max"][1])
+            self.fail(entries.value("max"), entries.field("max"),
+                      f"{entries.value('max').value} is less than min {entries.value('min').value}")
 
         choices: tuple[str, ...] = ()
-        if "choices" in keys:
-            choices_node = keys["choices"][1]
+        if "choices" in entries:
             if port_type != "string":
-                self.fail(f"{what}: 'choices' is only allowed on string ports", choices_node)
-            items = self.sequence(choices_node, f"{what}: choices")
-            if not items:
-                self.fail(f"{what}: choices must not be empty", choices_node)
-            values = [self.string(item, f"{what}: choice") for item in items]
+                self.fail(entries.value("choices"), entries.field("choices"), "only allowed on string ports")
+            items = entries.sequence("choices", non_empty=True)
+            values = [self.string(item, join(entries.field("choices"), i)) for i, item in enumerate(items)]
             duplicates = sorted({v for v in values if values.count(v) > 1})
             if duplicates:
-                self.fail(f"{what}: duplicate choice '{duplicates[0]}'", choices_node)
+                self.fail(entries.value("choices"), entries.field("choices"),
+                          f"'{duplicates[0]}' is listed twice")
             choices = tuple(values)
 
         tunable = "min" in bounds and "max" in bounds and direction == "input"
-        if "tunable" in keys:
-            tunable_node = keys["tunable"][1]
-            tunable = self.boolean(tunable_node, f"{what}: tunable")
+        if "tunable" in entries:
+            tunable = entries.boolean("tunable")
             if tunable and not ("min" in bounds and "max" in bounds):
-                self.fail(f"{what}: a tunable port needs both min and max", tunable_node)
+                self.fail(entries.value("tunable"), entries.field("tunable"),
+                          "a tunable port needs both min and max")
             if tunable and direction != "input":
-                self.fail(f"{what}: only input ports can be tunable", tunable_node)
+                self.fail(entries.value("tunable"), entries.field("tunable"), "only input ports can be tunable")
 
         spec = PortSpec(name=name, type=port_type, default=None, description=description,
                         direction=direction, minimum=bounds.get("min"), maximum=bounds.get("max"),
                         tunable=tunable, choices=choices)
-        if "default" in keys:
-            default_node = keys["default"][1]
-            text = self._default_text(default_node, port_type, what)
+        if "default" in entries:
+            default_node = entries.value("default")
+            path = entries.field("default")
+            text = self._default_text(default_node, port_type, path)
             if blackboard_key(text) is None:
-                self._check_default(spec, text, default_node, what)
+                self._check_default(spec, text, default_node, path)
             if direction != "input" and blackboard_key(text) is None:
-                self.fail(f"{what}: the default of an {direction} port must be a blackboard "
-                          f"key such as '{{{name}}}'", default_node)
-            spec = PortSpec(name=name, type=port_type, default=text, description=description,
-                            direction=direction, minimum=spec.minimum, maximum=spec.maximum,
-                            tunable=tunable, choices=choices)
+                self.fail(default_node, path, f"the default of an {direction} port must be a blackboard "
+                          f"key such as '{{{name}}}'")
+            spec = replace(spec, default=text)
         return spec
 
-    def _check_default(self, spec: PortSpec, text: str, node: yaml.Node, what: str) -> None:
+    def _check_default(self, spec: PortSpec, text: str, node: yaml.Node, path: str) -> None:
         if spec.choices and text not in spec.choices:
-            self.fail(f"{what}: default '{text}' is not one of the choices "
-                      f"{', '.join(spec.choices)}", node)
+            self.fail(node, path, f"'{text}' is not one of the choices {', '.join(spec.choices)}")
         try:
             value = replace(spec, minimum=None, maximum=None, choices=()).parse(text)
         except PortValueError as err:
-            self.fail(f"{what}: bad default: {err}", node)
-            return
+            self.fail(node, path, str(err))
         if isinstance(value, (int, float)) and not isinstance(value, bool):
             low, high = spec.minimum, spec.maximum
             if (low is not None and value < low) or (high is not None and value > high):
-                span = f"[{_num(low)}, {_num(high)}]" if low is not None and high is not None else (
-                    f"at least {_num(low)}" if low is not None else f"at most {_num(high)}")
-                self.fail(f"{what}: default {node.value} is outside its bounds {span}", node)
+                span = f"[{number_text(low)}, {number_text(high)}]" if low is not None and high is not None \
+                    else (f">= {number_text(low)}" if low is not None else f"<= {number_text(high)}")
+                self.fail(node, path, f"{node.value} is outside the port's bounds {span}")
 
-    def _default_text(self, node: yaml.Node, port_type: str, what: str) -> str:
+    def _default_text(self, node: yaml.Node, port_type: str, path: str) -> str:
         """The XML text of a default value, checked against the YAML type written."""
         if not isinstance(node, yaml.ScalarNode):
-            self.fail(f"{what}: default must be a single value, got {_kind(node)}", node)
-        tag = node.tag
-        if tag == "tag:yaml.org,2002:str" and blackboard_key(node.value) is not None:
+            self.fail(node, path, f"expected a single value, got {kind_of(node)}")
+        if node.tag == STR and blackboard_key(node.value) is not None:
             return node.value
         if port_type == "double":
-            if tag not in ("tag:yaml.org,2002:int", "tag:yaml.org,2002:float"):
-                self.fail(f"{what}: default must be a number, got {_kind(node)}", node)
-            value = float(self.scalar(node))
-            if not math.isfinite(value):
-                self.fail(f"{what}: default must be a finite number, got {node.value}", node)
-            return repr(value)
+            return repr(self.number(node, path))
         if port_type in ("int", "unsigned"):
-            if tag != "tag:yaml.org,2002:int":
-                self.fail(f"{what}: default must be a whole number, got {_kind(node)}", node)
-            return str(int(self.scalar(node)))
+            return str(self.integer(node, path))
         if port_type == "bool":
-            if tag != "tag:yaml.org,2002:bool":
-                self.fail(f"{what}: default must be true or false, got {_kind(node)}", node)
-            return "true" if self.scalar(node) else "false"
-        if tag != "tag:yaml.org,2002:str":
-            self.fail(f"{what}: default of a string port must be a string (quote it), "
-                      f"got {_kind(node)}", node)
+            return "true" if self.boolean(node, path) else "false"
+        if node.tag != STR:
+            self.fail(node, path, f"the default of a string port must be a string (quote it), "
+                      f"got {kind_of(node)}")
         return node.value
 
     # -- safety, groups, subtasks, reference trees ---------------------------
@@ -553,194 +402,164 @@ class _LibraryReader:
                 flags: dict[str, tuple[str, int]]) -> dict[str, str]:
         safety: dict[str, str] = {}
         listed_at: dict[str, int] = {}
-        for item in self.sequence(node, "safety_conditions"):
+        for index, item in enumerate(self.sequence(node, "safety_conditions")):
+            path = join("safety_conditions", index)
             try:
                 if isinstance(item, yaml.MappingNode):
-                    keys = self.mapping(item, "safety condition", SAFETY_KEYS_REQUIRED, ())
-                    id_node = keys["id"][1]
-                    cond_id = self.string(id_node, "safety condition id")
-                    when_node = keys["safe_when"][1]
-                    safe_when = self.string(when_node, f"safety condition '{cond_id}': safe_when")
-                    if safe_when not in SAFE_WHEN:
-                        self.fail(f"safety condition '{cond_id}': safe_when must be 'success' or "
-                                  f"'failure', got '{safe_when}'", when_node)
+                    entries = self.mapping(item, path, SAFETY_FIELDS)
+                    id_node = entries.value("id")
+                    cond_id = entries.string("id")
+                    safe_when = entries.choice("safe_when", SAFE_WHEN)
                 else:
                     id_node = item
-                    cond_id = self.string(item, "safety condition")
+                    cond_id = self.string(item, path)
                     safe_when = SUCCESS
-                self._require_leaf(cond_id, CONDITION, leaves, id_node, "safety_conditions")
+                self._require_leaf(cond_id, CONDITION, leaves, id_node, path)
                 if cond_id in listed_at:
-                    self.fail(f"safety_conditions: '{cond_id}' is listed twice "
-                              f"(first at line {listed_at[cond_id]})", id_node)
+                    self.fail(id_node, path, f"'{cond_id}' is listed twice (first at line {listed_at[cond_id]})")
                 if cond_id in flags and flags[cond_id][0] != safe_when:
-                    self.fail(f"safety_conditions: '{cond_id}' is listed with safe_when {safe_when} "
-                              f"but marked 'safety: true' (safe when it succeeds) at line "
-                              f"{flags[cond_id][1]}", id_node)
-                listed_at[cond_id] = _line(id_node)
+                    self.fail(id_node, path, f"'{cond_id}' is listed with safe_when {safe_when} but marked "
+                              f"'safety: true' (safe when it succeeds) at line {flags[cond_id][1]}")
+                listed_at[cond_id] = line_of(id_node)
                 safety[cond_id] = safe_when
-            except _Abort:
+            except Abort:
                 continue
         for cond_id, (safe_when, _) in flags.items():
             safety.setdefault(cond_id, safe_when)
         return safety
 
     def _require_leaf(self, leaf_id: str, category: str, leaves: dict[str, NodeSpec],
-                      node: yaml.Node, where: str) -> None:
+                      node: yaml.Node, path: str) -> None:
         if leaf_id not in self.declared:
             candidates = [i for i, (c, _) in self.declared.items() if c == category]
-            self.fail(f"{where}: unknown {category} '{leaf_id}'{_did_you_mean(leaf_id, candidates)}",
-                      node)
+            self.fail(node, path, f"unknown {category} '{leaf_id}'{did_you_mean(leaf_id, candidates)}")
         declared_category = self.declared[leaf_id][0]
         if declared_category != category:
-            self.fail(f"{where}: '{leaf_id}' is an {declared_category}, not a {category}"
-                      if declared_category == ACTION else
-                      f"{where}: '{leaf_id}' is a {declared_category}, not an {category}", node)
+            article = "an" if declared_category == ACTION else "a"
+            other = "an" if category == ACTION else "a"
+            self.fail(node, path, f"'{leaf_id}' is {article} {declared_category}, not {other} {category}")
         if leaf_id not in leaves:
-            raise _Abort()                      # its own entry is broken and already reported
+            raise Abort()                       # its own entry is broken and already reported
 
-    def _peek_id(self, node: yaml.Node, what: str) -> str | None:
-        """The id of a list entry before the entry is checked (None if absent or bad)."""
-        id_node = _mapping_value(node, "id")
-        if id_node is None:
-            return None
-        return self._soft(lambda: self.identifier(id_node, what, GROUP_ID), None)
-
-    def _declare_entry(self, item: yaml.Node, kind: str, declared: dict[str, int]) -> tuple[str | None, str]:
+    def _declare_entry(self, item: yaml.Node, key: str, index: int, kind: str,
+                       declared: dict[str, int]) -> tuple[str | None, str]:
         """Peek at a group/subtask entry's id, refuse a duplicate, record its line.
 
-        Returns the id (None if absent or bad) and how messages name the entry.
+        Returns the id (None if absent or bad) and the entry's field path.
         """
-        entry_id = self._peek_id(item, f"{kind} id")
-        if entry_id is not None:
-            id_node = _mapping_value(item, "id")
-            if entry_id in declared:
-                self.fail(f"duplicate {kind} id '{entry_id}' (first at line {declared[entry_id]})", id_node)
-            declared[entry_id] = _line(id_node)
-        return entry_id, (f"{kind} '{entry_id}'" if entry_id else kind)
+        id_node = mapping_value(item, "id")
+        entry_id = None
+        if id_node is not None:
+            entry_id = self.soft(lambda: self.name(id_node, join(join(key, index), "id"), GROUP_ID,
+                                                   GROUP_NAME_RULE), None)
+        if entry_id is None:
+            return None, join(key, index)
+        if entry_id in declared:
+            self.fail(id_node, join(join(key, entry_id), "id"),
+                      f"duplicate {kind} id (first at line {declared[entry_id]})")
+        declared[entry_id] = line_of(id_node)
+        return entry_id, join(key, entry_id)
 
     def _groups(self, node: yaml.Node, leaves: dict[str, NodeSpec]) -> dict[str, Group]:
         groups: dict[str, Group] = {}
-        items = self.sequence(node, "groups")
-        if not items:
-            self.fail("groups: the library declares no groups", node)
-        for item in items:
+        for index, item in enumerate(self.sequence(node, "groups", non_empty=True)):
             try:
-                group_id, what = self._declare_entry(item, "group", self.declared_groups)
-                keys = self.mapping(item, what, GROUP_KEYS_REQUIRED, GROUP_KEYS_OPTIONAL)
+                group_id, where = self._declare_entry(item, "groups", index, "group", self.declared_groups)
+                entries = self.mapping(item, where, GROUP_FIELDS)
                 if group_id is None:
                     continue
-                description = ""
-                if "description" in keys:
-                    description = self.string(keys["description"][1], f"{what}: description")
+                description = entries.string("description")
                 members: dict[str, tuple[str, ...]] = {}
                 ok = True
                 for key, category in (("conditions", CONDITION), ("actions", ACTION)):
                     try:
-                        members[key] = self._members(keys[key][1], category, leaves, what, key,
+                        members[key] = self._members(entries, key, category, leaves,
                                                      allow_empty=category == CONDITION)
-                    except _Abort:
+                    except Abort:
                         ok = False
                 if not ok:
                     continue
                 groups[group_id] = Group(id=group_id, conditions=members["conditions"],
                                          actions=members["actions"], description=description,
-                                         line=_line(item))
-            except _Abort:
+                                         line=line_of(item))
+            except Abort:
                 continue
         return groups
 
-    def _members(self, node: yaml.Node, category: str, leaves: dict[str, NodeSpec],
-                 what: str, key: str, *, allow_empty: bool = False) -> tuple[str, ...]:
-        items = self.sequence(node, f"{what}: {key}")
+    def _members(self, entries: Entries, key: str, category: str, leaves: dict[str, NodeSpec], *,
+                 allow_empty: bool = False) -> tuple[str, ...]:
+        items = entries.sequence(key)
         if not items and not allow_empty:
-            self.fail(f"{what} is empty: it needs at least one {category}", node)
+            self.fail(entries.value(key), entries.field(key), f"must not be empty: a group needs at least one {category}")
         ids: list[str] = []
         ok = True
-        for item in items:
+        for index, item in enumerate(items):
+            path = join(entries.field(key), index)
             try:
-                leaf_id = self.string(item, f"{what}: {category}")
-                self._require_leaf(leaf_id, category, leaves, item, what)
+                leaf_id = self.string(item, path)
+                self._require_leaf(leaf_id, category, leaves, item, path)
                 if leaf_id in ids:
-                    self.fail(f"{what}: '{leaf_id}' is listed twice", item)
+                    self.fail(item, path, f"'{leaf_id}' is listed twice")
                 ids.append(leaf_id)
-            except _Abort:
+            except Abort:
                 ok = False
         if not ok:
-            raise _Abort()
+            raise Abort()
         return tuple(ids)
 
     def _subtasks(self, node: yaml.Node, groups: dict[str, Group]) -> dict[str, Subtask]:
         subtasks: dict[str, Subtask] = {}
         declared: dict[str, int] = {}
-        items = self.sequence(node, "subtasks")
-        if not items:
-            self.fail("subtasks: the library declares no subtasks", node)
-        for item in items:
+        for index, item in enumerate(self.sequence(node, "subtasks", non_empty=True)):
             try:
-                subtask_id, what = self._declare_entry(item, "subtask", declared)
-                keys = self.mapping(item, what, SUBTASK_KEYS_REQUIRED, SUBTASK_KEYS_OPTIONAL)
+                subtask_id, where = self._declare_entry(item, "subtasks", index, "subtask", declared)
+                entries = self.mapping(item, where, SUBTASK_FIELDS)
                 if subtask_id is None:
                     continue
-                name = self.string(keys["name"][1], f"{what}: name")
-                description = ""
-                if "description" in keys:
-                    description = self.string(keys["description"][1], f"{what}: description")
-                group_nodes = self.sequence(keys["groups"][1], f"{what}: groups")
-                if not group_nodes:
-                    self.fail(f"{what} has no groups", keys["groups"][1])
+                name = entries.string("name")
+                description = entries.string("description")
                 ids: list[str] = []
                 ok = True
-                for group_node in group_nodes:
+                for position, group_node in enumerate(entries.sequence("groups", non_empty=True)):
+                    path = join(entries.field("groups"), position)
                     try:
-                        group_id = self.string(group_node, f"{what}: group")
+                        group_id = self.string(group_node, path)
                         if group_id not in self.declared_groups:
-                            self.fail(f"{what}: unknown group '{group_id}'"
-                                      f"{_did_you_mean(group_id, list(self.declared_groups))}",
-                                      group_node)
+                            self.fail(group_node, path, f"unknown group '{group_id}'"
+                                      f"{did_you_mean(group_id, self.declared_groups)}")
                         if group_id not in groups:
-                            raise _Abort()      # its own entry is broken and already reported
+                            raise Abort()       # its own entry is broken and already reported
                         if group_id in ids:
-                            self.fail(f"{what}: group '{group_id}' is listed twice", group_node)
+                            self.fail(group_node, path, f"group '{group_id}' is listed twice")
                         ids.append(group_id)
-                    except _Abort:
+                    except Abort:
                         ok = False
                 if not ok:
                     continue
                 subtasks[subtask_id] = Subtask(id=subtask_id, name=name, groups=tuple(ids),
-                                               description=description, line=_line(item))
-            except _Abort:
+                                               description=description, line=line_of(item))
+            except Abort:
                 continue
         return subtasks
 
     def _references(self, node: yaml.Node) -> dict[str, Path]:
         if not isinstance(node, yaml.MappingNode):
-            self.fail(f"reference_trees must be a mapping of purpose to XML path, got {_kind(node)}",
-                      node)
+            self.fail(node, "reference_trees", f"expected a mapping of purpose to XML path, got {kind_of(node)}")
         base = self.path.parent if self.path is not None else Path.cwd()
         references: dict[str, Path] = {}
         for key_node, value_node in node.value:
             try:
-                purpose = self.identifier(key_node, "reference_trees: purpose", GROUP_ID)
+                purpose = self.name(key_node, "reference_trees", GROUP_ID, GROUP_NAME_RULE)
+                path = join("reference_trees", purpose)
                 if purpose in references:
-                    self.fail(f"reference_trees: duplicate purpose '{purpose}'", key_node)
-                relative = self.string(value_node, f"reference_trees: '{purpose}'")
+                    self.fail(key_node, path, "appears twice")
+                relative = self.string(value_node, path)
                 target = (base / relative).resolve()
                 if not target.is_file():
-                    self.fail(f"reference_trees: '{purpose}': no file {relative} "
-                              f"(looked for {target})", value_node)
+                    self.fail(value_node, path, f"no file {relative} (looked for {target})")
                 if target.suffix.lower() != ".xml":
-                    self.fail(f"reference_trees: '{purpose}': {relative} is not an .xml tree",
-                              value_node)
+                    self.fail(value_node, path, f"{relative} is not an .xml tree")
                 references[purpose] = target
-            except _Abort:
+            except Abort:
                 continue
         return references
-
-
-def _num(value: float | None) -> str:
-    return f"{value:g}"
-
-
-def _did_you_mean(word: str, candidates) -> str:
-    close = difflib.get_close_matches(word, list(candidates), n=1, cutoff=0.6)
-    return f" (did you mean '{close[0]}'?)" if close else ""

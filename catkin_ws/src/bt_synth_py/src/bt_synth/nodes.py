@@ -131,7 +131,10 @@ class NodeSpec:
     no children; decorators exactly one. For custom leaves, `time` is the
     judgment time T_i (conditions) or execution time t_i (actions) in
     seconds, and `needs_safety` marks actions that must be guarded by a
-    safety condition (paper Def. 4).
+    safety condition (paper Def. 4). An action's `code` (>= 1, unique in
+    its library) is what it writes into `Observation.action_code` when it
+    runs, and `reacts` marks the actions that answer a classified enemy
+    (the rollout's response time ends at the first of them).
 
     `family` is a control's rule for combining its children's outcomes
     (`SEQUENCE`, `FALLBACK`, `PARALLEL`; empty for other categories), and
@@ -151,6 +154,8 @@ class NodeSpec:
     builtin: bool = False
     time: float = 0.0
     needs_safety: bool = False
+    code: int = 0
+    reacts: bool = False
     line: int | None = field(default=None, compare=False)
 
     def port_spec(self, name: str) -> PortSpec | None:

@@ -64,7 +64,9 @@ each side, collisions and out-of-bounds exits (the world's counters), the
 interception time, closest approach and initial distance to the target,
 and the response time: from the tick in which a vehicle first sees a
 contact classified as an enemy to the first tick in which it runs a
-reacting action (Pursue, Strike, Track, EvadeThreat), averaged over the
+reacting action (one whose library entry says `reacts: true`: in the
+default library Pursue, Strike, Track and EvadeThreat; AvoidObstacle
+answers an obstacle, not the enemy, and does not count), averaged over the
 classifications answered (`reactions` counts them).
 """
 
@@ -78,14 +80,13 @@ import numpy as np
 from bt_synth.engine import compile_tree
 from bt_synth.groot import read_tree_file
 from bt_synth.leaves import finish_commands
-from bt_synth.leaves.registry import ACTION_CODES, default_registry
+from bt_synth.leaves.registry import default_registry
 from bt_synth.observation import (ENEMY, STRIKE_DESTROYED, STRIKE_HIT, STRIKE_MISS, Observation, StrikeChannel,
                                   TeamLayout, WorldSnapshot)
 from bt_synth.scenario import Scenario, world_module
 from bt_synth.tree import BehaviorTree
 
 _SET_NAMES = ("held_set", "classified_set", "enemy_set")
-REACTION_CODES = frozenset(ACTION_CODES[a] for a in ("Pursue", "Strike", "Track", "EvadeThreat"))
 
 
 def world_seeds(seed: int, scenario_seed: int, runs: int) -> list[int]:
@@ -322,7 +323,7 @@ class Rollout:
                 start += len(members)
             teams.append(groups)
         own = teams[designed]
-        tally = _Tally(sc, self.mission, R, own[0].vehicles)
+        tally = _Tally(sc, self.mission, R, own[0].vehicles, self.catalogue)
         speed = np.full((R, V), np.nan)
         heading = np.full((R, V), np.nan)
         depth = np.full((R, V), np.nan)
@@ -503,7 +504,7 @@ def _per_agent_ports(compiled: list, agents_per_tree: int) -> dict:
 class _Tally:
     """The per-run metric accumulators of a rollout (what the world and the team did)."""
 
-    def __init__(self, scenario: Scenario, mission, runs: int, own: slice):
+    def __init__(self, scenario: Scenario, mission, runs: int, own: slice, catalogue):
         S = runs
         V = len(scenario.vehicles)
         self.S, self.V = S, V
@@ -523,8 +524,9 @@ class _Tally:
         self.pending = np.full((S, Vo), np.nan)        # time of an unanswered enemy classification
         self.response_sum = np.zeros(S)
         self.reactions = np.zeros(S)
-        reacting = np.zeros(max(ACTION_CODES.values()) + 1, dtype=bool)
-        reacting[list(REACTION_CODES)] = True
+        actions = catalogue.actions()
+        reacting = np.zeros(max((a.code for a in actions), default=0) + 1, dtype=bool)
+        reacting[[a.code for a in actions if a.reacts]] = True
         self.reacting = reacting
         self.target = scenario.vehicle(mission.target).index if mission.target else -1
         self.intercept_range = mission.intercept_range

@@ -20,6 +20,6 @@ turns apply to whatever the tree commanded.
 """
 
 from bt_synth.leaves.actions import finish_commands
-from bt_synth.leaves.registry import ACTION_CODES, REACTING_ACTIONS, default_registry, missing_leaves
+from bt_synth.leaves.registry import default_registry, missing_leaves
 
-__all__ = ["default_registry", "finish_commands", "missing_leaves", "ACTION_CODES", "REACTING_ACTIONS"]
+__all__ = ["default_registry", "finish_commands", "missing_leaves"]

@@ -6,12 +6,12 @@ conditions as plain functions (they keep no state), the actions through
 factories, so each action node of a tree gets its own object with its own
 per-agent memory (BT.CPP makes one object per XML element too).
 
-Action codes. Each action has a small integer code; an action that runs
-for an agent writes it into `Observation.action_code`, so a rollout knows
-what every vehicle was doing in every tick without looking into the tree.
-`REACTING_ACTIONS` are those that answer a classified contact (pursue,
-strike, track, evade, avoid): the rollout's response time runs from a
-classification to the first of them.
+Action codes. Each action of a library declares a small integer `code`
+(and whether it `reacts` to a classified enemy) on its `NodeSpec`; an
+action object takes the code of the node it is made for, and writes it into
+`Observation.action_code` whenever it runs, so a rollout or the executive
+knows what every vehicle was doing in every tick without looking into the
+tree.
 
 `missing_leaves(library)` names library leaves without an implementation
 (and the other way round), so a library and this package cannot drift apart
@@ -20,7 +20,10 @@ unnoticed.
 
 from __future__ import annotations
 
+from functools import partial
+
 from bt_synth.engine import LeafRegistry
+from bt_synth.engine.leaves import LeafSetup
 from bt_synth.leaves import actions, search
 from bt_synth.leaves.conditions import CONDITIONS
 
@@ -39,12 +42,6 @@ ACTION_CLASSES = {
     "Hold": actions.Hold,
     "PartitionSearch": search.PartitionSearch,
 }
-ACTION_CODES = {action_id: code for code, action_id in enumerate(ACTION_CLASSES, start=1)}
-ACTION_NAMES = {code: action_id for action_id, code in ACTION_CODES.items()}
-for _id, _cls in ACTION_CLASSES.items():
-    _cls.code = ACTION_CODES[_id]
-REACTING_ACTIONS = frozenset({"Pursue", "Strike", "Track", "EvadeThreat", "AvoidObstacle"})
-REACTING_CODES = frozenset(ACTION_CODES[a] for a in REACTING_ACTIONS)
 
 
 def default_registry() -> LeafRegistry:
@@ -53,8 +50,15 @@ def default_registry() -> LeafRegistry:
     for node_id, fn in CONDITIONS.items():
         registry.register(node_id, tick=fn)
     for node_id, cls in ACTION_CLASSES.items():
-        registry.register_factory(node_id, cls)
+        registry.register_factory(node_id, partial(_coded_action, cls))
     return registry
+
+
+def _coded_action(cls: type, setup: LeafSetup) -> object:
+    """An action object that writes its node's library code when it runs."""
+    action = cls(setup)
+    action.code = setup.node.spec.code
+    return action
 
 
 def missing_leaves(library) -> tuple[list[str], list[str]]:

@@ -297,7 +297,8 @@ def _library_yaml(name: str, conditions: int, actions: int, groups) -> str:
         lines += [f"  - id: {DecisionProblem.action_id(j)}",
                   f"    description: answer {j}",
                   "    execution_time: 1.0",
-                  "    needs_safety: false"]
+                  "    needs_safety: false",
+                  f"    code: {j + 1}"]
     lines += ["safety_conditions: []", "groups:"]
     for k, (conds, acts) in enumerate(groups):
         cond_list = ", ".join(DecisionProblem.condition_id(i) for i in conds)
