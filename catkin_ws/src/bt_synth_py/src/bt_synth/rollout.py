@@ -41,9 +41,10 @@ Roles. When the mission declares roles (`mission.roles`), `role=R`
 makes the designed team's trees (one or a population) the trees of role R
 only: they tick R's vehicles, and every other role's vehicles tick that
 role's tree from `role_trees` in the same runs, the same observation and
-the same tick (one tree instance per role and group, ticked with the
-agent mask of its role's vehicles; the leaves write commands only for the
-agents ticked, so the roles' commands never mix). The metrics are the
+the same tick (one tree instance per role, and per group of the
+population's trees, ticked with the agent mask of its role's vehicles; the
+leaves write commands only for the agents ticked, so the roles' commands
+never mix). The metrics are the
 whole team's: the roles are evaluated jointly. Without `role` the whole
 team runs the designed tree, roles or not.
 
@@ -147,27 +148,29 @@ class RolloutResult:
 
 @dataclass
 class TeamRun:
-    """One team's trees over a block of the batch world's runs: a tree instance and its observation.
+    """One team over every run of the batch world: its observation and the tree instances it ticks.
 
-    A team has one `TeamRun` per group of trees it runs (see `Rollout`): the
-    runs `runs` of the world, its columns `vehicles` in (R, V) world arrays.
+    `instances` lists (instance, agents): each instance is ticked with
+    its agent mask (None: all agents) on the team's one observation. A team
+    running one tree has one entry; the designed team of a population has
+    one per group of trees of one shape (masked to the group's runs) and,
+    with roles, one per other role (masked to that role's vehicles), so the
+    observation, the command finishing and the read-out are paid once per
+    tick for all of them. `vehicles` are the team's columns in (R, V)
+    world arrays.
     """
 
     name: str
     team_index: int
     vehicles: slice               # the team's columns in (R, V) world arrays
-    runs: slice                   # the world runs this group ticks
     observation: Observation
-    instance: object
-    strikes: np.ndarray           # (R,) strikes fired by the team, per world run (shared by its groups)
+    instances: list               # [(TreeInstance, agent mask or None)], ticked in order
+    strikes: np.ndarray           # (R,) strikes fired by the team, per world run
     hits: np.ndarray
-    agents: np.ndarray | None = None   # the agents `instance` ticks (a role's vehicles); None: all
-    role_instances: list = field(default_factory=list)   # [(instance, agent mask)] of the other roles
 
     def tick(self, now: float) -> None:
-        """Tick the group's tree(s) once on its observation (updated by the caller)."""
-        self.instance.tick_once(time=now, observations=self.observation, agents=self.agents)
-        for instance, agents in self.role_instances:
+        """Tick the team's tree instances once on its observation (updated by the caller)."""
+        for instance, agents in self.instances:
             instance.tick_once(time=now, observations=self.observation, agents=agents)
 
 
@@ -201,9 +204,12 @@ class Rollout:
     the same seeds as when it runs alone), with one world step, one read-out
     and one tally per tick for all. The designed team's trees are grouped
     by `tree_shape`; a group of trees differing only in leaf literals ticks
-    as one tree instance with per-agent port values, over one observation of
-    its runs, so its leaves run once per tick for the whole group. The
-    other teams' trees tick once for all K x S runs. `run_population()`
+    as one tree instance with per-agent port values, so its leaves run once
+    per tick for the whole group. Every group ticks on the team's one
+    observation of all K x S runs, masked to its own runs: the observation
+    update and the command finishing are paid once per tick for the
+    population, whatever its shapes. The other teams' trees tick once for
+    all K x S runs. `run_population()`
     returns one `RolloutResult` per tree, in order, each equal bit for bit
     to what that tree gives alone: every leaf, observation and tally works
     run by run, and a hunting tree's rollout ends when all of its own runs
@@ -308,28 +314,20 @@ class Rollout:
         batch = auv_world.Batch(str(sc.path), seeds * K, dt=self.physics_dt)
         ops: list = []
         V = batch.num_vehicles
-        teams: list[list[TeamRun]] = []
+        teams: list[TeamRun] = []
         for index, name in enumerate(sc.teams):
-            strikes, hits = np.zeros(R), np.zeros(R)
             if index != designed:
-                teams.append([self._group(batch, name, index, [self.compiled[name]], slice(0, R),
-                                          strikes, hits, ops)])
-                continue
-            groups, start = [], 0
-            for members in shapes.values():
-                runs = slice(start * S, (start + len(members)) * S)
-                groups.append(self._group(batch, name, index, [self.population[k] for k in members], runs,
-                                          strikes, hits, ops))
-                start += len(members)
-            teams.append(groups)
+                teams.append(self._team(batch, name, index, [[self.compiled[name]]], R, ops))
+            else:
+                teams.append(self._team(batch, name, index,
+                                        [[self.population[k] for k in members] for members in shapes.values()],
+                                        R, ops))
         own = teams[designed]
-        tally = _Tally(sc, self.mission, R, own[0].vehicles, self.catalogue)
+        tally = _Tally(sc, self.mission, R, own.vehicles, self.catalogue)
         speed = np.full((R, V), np.nan)
         heading = np.full((R, V), np.nan)
         depth = np.full((R, V), np.nan)
-        codes = np.zeros((R, own[0].observation.team_size), dtype=np.int16)
-        flat = [g for groups in teams for g in groups]
-        flat_reversed = [g for groups in teams[::-1] for g in groups]
+        teams_reversed = teams[::-1]
         results: list[RolloutResult | None] = [None] * K
         ticks = 0
         lost = False
@@ -346,24 +344,19 @@ class Rollout:
             snap = self._snapshot(batch, now, states)
             tally.observe(snap, states, now)
             coverage = _CoverageReader(batch)
-            for group in (flat if k % 2 == 0 else flat_reversed):
-                group.observation.update(self._team_snapshot(snap, coverage, group, R))
-                group.tick(now)
-                finish_commands(group.observation)
-            for group in flat:
-                obs, runs, columns = group.observation, group.runs, group.vehicles
-                speed[runs, columns] = obs.cmd_speed.reshape(obs.n_runs, -1)
-                heading[runs, columns] = obs.cmd_heading.reshape(obs.n_runs, -1)
-                depth[runs, columns] = obs.cmd_depth.reshape(obs.n_runs, -1)
-            if len(own) == 1:
-                tally.actions(own[0].observation.action_code, now)
-            else:
-                for group in own:
-                    codes[group.runs] = group.observation.action_code.reshape(group.observation.n_runs, -1)
-                tally.actions(codes, now)
+            for team in (teams if k % 2 == 0 else teams_reversed):
+                team.observation.update(self._team_snapshot(snap, coverage, team))
+                team.tick(now)
+                finish_commands(team.observation)
+            for team in teams:
+                obs, columns = team.observation, team.vehicles
+                speed[:, columns] = obs.cmd_speed.reshape(R, -1)
+                heading[:, columns] = obs.cmd_heading.reshape(R, -1)
+                depth[:, columns] = obs.cmd_depth.reshape(R, -1)
+            tally.actions(own.observation.action_code, now)
             speed[tally.finished] = 0.0     # a run that has ended (interception) is stopped
             if self.on_tick is not None:
-                self.on_tick(k, now, snap, flat)
+                self.on_tick(k, now, snap, teams)
             batch.set_commands(speed, heading, depth)
             batch.step(self.steps_per_tick)
             if self.record:
@@ -373,13 +366,13 @@ class Rollout:
             ended = [b for b, done in enumerate(tally.finished.reshape(K, S).all(axis=1))
                      if done and results[order[b]] is None]
             if ended:
-                self._collect(results, ended, order, batch, tally, own[0].strikes, own[0].hits, designed,
+                self._collect(results, ended, order, batch, tally, own.strikes, own.hits, designed,
                               ticks, seeds, ops)
                 if all(r is not None for r in results):
                     break
         left = [b for b in range(K) if results[order[b]] is None]
         if left:
-            self._collect(results, left, order, batch, tally, own[0].strikes, own[0].hits, designed,
+            self._collect(results, left, order, batch, tally, own.strikes, own.hits, designed,
                           ticks, seeds, ops)
         return results
 
@@ -397,42 +390,57 @@ class Rollout:
                                               vehicle_steps=ticks * self.steps_per_tick * S * V,
                                               operations=ops, batch=batch if self.record else None)
 
-    def _group(self, batch, name: str, index: int, compiled: list, runs: slice, strikes: np.ndarray,
-               hits: np.ndarray, ops: list) -> TeamRun:
-        """The team `name` running the trees `compiled` (one shape) on world runs `runs`, S runs each."""
+    def _team(self, batch, name: str, index: int, groups: list, total_runs: int, ops: list) -> TeamRun:
+        """The team `name` over all `total_runs` world runs; `groups` lists its trees, one shape per group.
+
+        Group g's trees take the next len(groups[g]) blocks of S runs (tree j
+        of the group block j of them) and tick as one instance masked to
+        those runs, with per-agent values for the leaf literals its trees
+        disagree on.
+        """
         sc = self.scenario
-        n_runs = runs.stop - runs.start
-        layout = TeamLayout.from_scenario(sc, name, n_runs)
+        layout = TeamLayout.from_scenario(sc, name, total_runs)
         V = len(sc.vehicles)
         indices = layout.vehicle_indices
         vehicles = slice(int(indices[0]), int(indices[-1]) + 1)   # the C++ parser lists vehicles team by team
         record = self.record
-        first_run = runs.start
-        total_runs = strikes.shape[0]
+        strikes, hits = np.zeros(total_runs), np.zeros(total_runs)
 
         def fire(agents: np.ndarray, targets: np.ndarray) -> np.ndarray:
-            local = agents // layout.team_size
+            run = agents // layout.team_size
             shooters = indices[agents % layout.team_size]
             grid = np.full((total_runs, V), -1, dtype=np.int64)
-            grid[first_run + local, shooters] = targets
+            grid[run, shooters] = targets
             result = np.asarray(batch.strike(grid))
             if record:
                 ops.append(("strike", grid))
-            mine = result[first_run + local, shooters]
-            np.add.at(strikes, first_run + local, (mine >= STRIKE_MISS) & (mine <= STRIKE_DESTROYED))
-            np.add.at(hits, first_run + local, (mine == STRIKE_HIT) | (mine == STRIKE_DESTROYED))
+            mine = result[run, shooters]
+            np.add.at(strikes, run, (mine >= STRIKE_MISS) & (mine <= STRIKE_DESTROYED))
+            np.add.at(hits, run, (mine == STRIKE_HIT) | (mine == STRIKE_DESTROYED))
             return mine
 
         obs = Observation(layout, StrikeChannel(fire))
-        instance = compiled[0].instantiate(layout.n_agents,
-                                           port_values=_per_agent_ports(compiled, layout.n_agents // len(compiled)))
-        group = TeamRun(name=name, team_index=index, vehicles=vehicles, runs=runs, observation=obs,
-                        instance=instance, strikes=strikes, hits=hits)
-        if self.role is not None and name == self.mission.team:
-            group.agents = np.tile(self.role_members[self.role], n_runs)
-            group.role_instances = [(tree.instantiate(layout.n_agents), np.tile(self.role_members[r], n_runs))
-                                    for r, tree in self.role_compiled.items()]
-        return group
+        N, Vt, S = layout.n_agents, layout.team_size, self.runs
+        roles = self.role is not None and name == self.mission.team
+        members = np.tile(self.role_members[self.role], total_runs) if roles else None
+        instances = []
+        start = 0
+        for trees in groups:
+            runs = slice(start * S, (start + len(trees)) * S) if len(groups) > 1 else slice(0, total_runs)
+            agents = None
+            if len(groups) > 1 or roles:
+                agents = np.zeros(N, dtype=bool)
+                agents[runs.start * Vt:runs.stop * Vt] = True
+                if members is not None:
+                    agents &= members
+            ports = _per_agent_ports(trees, S * Vt, runs.start * Vt, N)
+            instances.append((trees[0].instantiate(N, port_values=ports), agents))
+            start += len(trees)
+        if roles:
+            instances += [(tree.instantiate(N), np.tile(self.role_members[r], total_runs))
+                          for r, tree in self.role_compiled.items()]
+        return TeamRun(name=name, team_index=index, vehicles=vehicles, observation=obs, instances=instances,
+                       strikes=strikes, hits=hits)
 
     @staticmethod
     def _snapshot(batch, now: float, st: dict) -> WorldSnapshot:
@@ -460,35 +468,29 @@ class Rollout:
             contact_sets={name: ct[name] for name in _SET_NAMES} if "held_set" in ct else None)
 
     @staticmethod
-    def _team_snapshot(snap: WorldSnapshot, coverage: "_CoverageReader", group: TeamRun,
-                       total_runs: int) -> WorldSnapshot:
-        """The snapshot of the group's runs with its team's coverage.
+    def _team_snapshot(snap: WorldSnapshot, coverage: "_CoverageReader", team: TeamRun) -> WorldSnapshot:
+        """The snapshot with the team's coverage.
 
         A shallow copy (what dataclasses.replace gives, without running
-        __init__ again: this is done for every group in every tick), the
-        world arrays cut to the group's runs when it has not all of them.
+        __init__ again: this is done for every team in every tick).
         """
         view = WorldSnapshot.__new__(WorldSnapshot)
-        runs = group.runs
-        if runs.start == 0 and runs.stop == total_runs:
-            view.__dict__.update(snap.__dict__)
-        else:
-            for name, value in snap.__dict__.items():
-                if isinstance(value, np.ndarray):
-                    value = value[runs]
-                elif name == "contact_sets" and value is not None:
-                    value = {key: array[runs] for key, array in value.items()}
-                view.__dict__[name] = value
-        view.coverage = coverage.team(group.team_index, runs)
-        view.coverage_fraction = coverage.fractions[runs, group.team_index]
+        view.__dict__.update(snap.__dict__)
+        view.coverage = coverage.team(team.team_index)
+        view.coverage_fraction = coverage.fractions[:, team.team_index]
         return view
 
 
-def _per_agent_ports(compiled: list, agents_per_tree: int) -> dict:
-    """{node index: {port: (K * agents_per_tree,) values}} for the leaf literals the K trees disagree on."""
+def _per_agent_ports(compiled: list, agents_per_tree: int, first: int, n_agents: int) -> dict:
+    """{node index: {port: (n_agents,) values}} for the leaf literals the trees `compiled` disagree on.
+
+    Tree k's value fills agents first + k * agents_per_tree onwards; the
+    agents of no tree (another group's, masked out) get tree 0's value.
+    """
     if len(compiled) == 1:
         return {}
     out: dict = {}
+    stop = first + len(compiled) * agents_per_tree
     for node in compiled[0].nodes:
         if node.kind != "leaf":
             continue
@@ -497,7 +499,11 @@ def _per_agent_ports(compiled: list, agents_per_tree: int) -> dict:
                 continue
             values = [c.nodes[node.index].ports[p].value for c in compiled]
             if any(v != values[0] or type(v) is not type(values[0]) for v in values[1:]):
-                out.setdefault(node.index, {})[binding.name] = np.repeat(np.array(values), agents_per_tree)
+                given = np.array(values)
+                column = np.empty(n_agents, dtype=given.dtype)
+                column[:] = given[0]
+                column[first:stop] = np.repeat(given, agents_per_tree)
+                out.setdefault(node.index, {})[binding.name] = column
     return out
 
 
@@ -644,20 +650,19 @@ class _CoverageReader:
             self._grids = np.asarray(self.batch.coverage())
         return self._grids
 
-    def team(self, index: int, runs: slice) -> "_TeamCoverage":
-        return _TeamCoverage(self, index, runs)
+    def team(self, index: int) -> "_TeamCoverage":
+        return _TeamCoverage(self, index)
 
 
 class _TeamCoverage:
-    __slots__ = ("reader", "index", "runs")
+    __slots__ = ("reader", "index")
 
-    def __init__(self, reader: _CoverageReader, index: int, runs: slice):
+    def __init__(self, reader: _CoverageReader, index: int):
         self.reader = reader
         self.index = index
-        self.runs = runs
 
     def grid(self) -> np.ndarray:
-        return self.reader.grids()[self.runs, self.index]
+        return self.reader.grids()[:, self.index]
 
 
 def replay(scenario: Scenario, seeds: list[int], physics_dt: float, operations: list):

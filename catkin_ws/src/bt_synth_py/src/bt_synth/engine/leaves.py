@@ -140,7 +140,7 @@ class LeafRegistry:
 class Ports(Mapping):
     """The ports of one leaf node, resolved against its blackboard scope."""
 
-    __slots__ = ("_label", "_literals", "_inputs", "_outputs", "agents")
+    __slots__ = ("_label", "_literals", "_inputs", "_outputs", "agents", "literal_key")
 
     def __init__(self, label: str, literals: dict[str, object],
                  inputs: dict[str, tuple[Entry, object]], outputs: dict[str, Entry]):
@@ -149,6 +149,10 @@ class Ports(Mapping):
         self._inputs = inputs
         self._outputs = outputs
         self.agents: np.ndarray | None = None  # set by the engine before each call
+        # What the port values are, as a hashable key, when they are all literals (None when
+        # some port reads the blackboard): two nodes with equal keys read equal values. A
+        # per-agent array stands for itself (it lives, read-only, as long as its instance).
+        self.literal_key = None if inputs else _literal_key(literals)
 
     def __getitem__(self, name: str):
         try:
@@ -183,6 +187,16 @@ class Ports(Mapping):
         except KeyError:
             raise EngineError(f"{self._label} has no output port '{name}'") from None
         entry.write(values, np.asarray(agents, dtype=bool))
+
+
+def _literal_key(literals: dict[str, object]):
+    key = tuple((name, ("array", id(value)) if isinstance(value, np.ndarray) else (type(value).__name__, value))
+                for name, value in sorted(literals.items()))
+    try:
+        hash(key)
+    except TypeError:
+        return None
+    return key
 
 
 def make_ports(node: CompiledNode, scope: BlackboardScope, per_agent: dict | None = None,
@@ -247,7 +261,7 @@ def build_leaf(node: CompiledNode, rt: Runtime, leaf: object, ports: Ports):
                     return (agents, 0, 0) if value[0] else (0, agents, 0)
                 succeeded = sets.from_bool(value) & agents
                 return succeeded, agents & ~succeeded, 0
-            if char == "B":
+            if char == "B" or char == "b":
                 s, f, r = sets.split_statuses(value)
                 s &= agents
                 f &= agents

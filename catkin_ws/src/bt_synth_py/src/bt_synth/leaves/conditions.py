@@ -12,6 +12,18 @@ A disabled vehicle (destroyed in an engagement) fails every condition
 except `EnergyLow`, which is about its battery: it observes nothing.
 
 Ranges compare with `<=`; a contact at exactly the range is in range.
+
+Judged once per tick. Every condition but `HeadingSatisfied` reads only
+what the tick's observation update set (the snapshot and what is derived
+from it), never what actions write during the tick, so its answer for all
+agents is the same at every node with the same port values, in every
+tree instance ticking on the observation (the groups of a population
+rollout, the roles of a team). `judged_once_per_tick` keeps that answer in
+the observation's per-tick cache, keyed by the function and the node's
+literal port values: a guard re-judged by reactive nodes, or asked by
+sixteen trees, costs one computation per tick. `HeadingSatisfied` reads
+the navigation goal, which motion actions set during the tick, so it is
+judged afresh each time.
 """
 
 from __future__ import annotations
@@ -236,6 +248,28 @@ def in_safe_domain(agents, ctx, ports):
     return obs.alive & inside & clear
 
 
+def judged_once_per_tick(condition):
+    """`condition` with its answer kept for the tick (module docstring); ports reading the blackboard:
+    judged afresh."""
+    def tick(agents, ctx, ports):
+        obs = ctx.observations
+        cache = getattr(obs, "cache", None)
+        key = getattr(ports, "literal_key", None)
+        if key is None or type(cache) is not dict:
+            return condition(agents, ctx, ports)
+        key = (condition, key)
+        answer = cache.get(key)
+        if answer is None:
+            answer = np.asarray(condition(agents, ctx, ports))
+            answer.flags.writeable = False
+            cache[key] = answer
+        return answer
+
+    tick.__doc__ = condition.__doc__
+    tick.__name__ = condition.__name__
+    return tick
+
+
 CONDITIONS = {
     "TargetDetected": target_detected,
     "JudgeTargetType": judge_target_type,
@@ -253,3 +287,6 @@ CONDITIONS = {
     "EnergyLow": energy_low,
     "InSafeDomain": in_safe_domain,
 }
+
+# Conditions that read nothing an action writes during a tick (module docstring).
+TICK_INVARIANT = frozenset(CONDITIONS) - {"HeadingSatisfied"}

@@ -25,7 +25,7 @@ from functools import partial
 from bt_synth.engine import LeafRegistry
 from bt_synth.engine.leaves import LeafSetup
 from bt_synth.leaves import actions, search
-from bt_synth.leaves.conditions import CONDITIONS
+from bt_synth.leaves.conditions import CONDITIONS, TICK_INVARIANT, judged_once_per_tick
 
 ACTION_CLASSES = {
     "Search": search.Search,
@@ -48,7 +48,7 @@ def default_registry() -> LeafRegistry:
     """A fresh registry with every condition and action of the default library."""
     registry = LeafRegistry()
     for node_id, fn in CONDITIONS.items():
-        registry.register(node_id, tick=fn)
+        registry.register(node_id, tick=judged_once_per_tick(fn) if node_id in TICK_INVARIANT else fn)
     for node_id, cls in ACTION_CLASSES.items():
         registry.register_factory(node_id, partial(_coded_action, cls))
     return registry
