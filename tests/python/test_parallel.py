@@ -77,3 +77,20 @@ def test_the_command_line_passes_jobs_to_the_workers(tmp_path, capsys, monkeypat
     capsys.readouterr()
     assert made == [(1, None), (2, None)]
     assert outputs[0] == outputs[1]
+
+
+def test_a_batch_is_dealt_out_by_shape_so_every_worker_gets_about_the_same_simulation_cost():
+    from bt_synth.parallel import SAME_SHAPE_COST, balanced_chunks
+
+    def cost(chunk, shapes):
+        kinds = [shapes[i] for i in chunk]
+        return sum(1.0 + SAME_SHAPE_COST * (kinds.count(k) - 1) for k in set(kinds))
+
+    distinct = list("abcdefgh")
+    assert [len(c) for c in balanced_chunks(distinct, 2)] == [4, 4]
+    swarm = ["a"] * 6 + ["b", "c"]              # one shape worth more than a worker's share is cut
+    chunks = balanced_chunks(swarm, 2)
+    assert sorted(i for c in chunks for i in c) == list(range(8))
+    assert abs(cost(chunks[0], swarm) - cost(chunks[1], swarm)) < 0.5
+    assert balanced_chunks(swarm, 2) == chunks   # deterministic
+    assert balanced_chunks(["a"], 2) == [[0]] and balanced_chunks(distinct, 1) == [list(range(8))]

@@ -254,22 +254,28 @@ class FitnessEvaluator:
         return (float(time_benefit(analysis)), bool(analysis.safe),
                 tuple(f"{role}:{a.label}" for a in analysis.unguarded))
 
+    def _static(self, tree: BehaviorTree, fixed_analysis: dict) -> tuple[float, bool, tuple[str, ...]]:
+        """(T_r, statically safe, unguarded action labels) of a tree, from the static analysis."""
+        if self.role is None:
+            analysis = analyze(tree, self.library)
+            return (float(time_benefit(analysis)), bool(analysis.safe),
+                    tuple(a.label for a in analysis.unguarded))
+        roles = self.mission.roles
+        parts = {self.role: self._role_analysis(self.role, tree), **fixed_analysis}
+        return (float(sum(self._role_share[r] * parts[r][0] for r in roles)), all(parts[r][1] for r in roles),
+                tuple(label for r in roles for label in parts[r][2]))
+
+    def needs_rollout(self, tree: BehaviorTree) -> bool:
+        """Whether computing the tree's fitness simulates it (not when statically unsafe, by default)."""
+        return self.simulate_unsafe or self._static(tree, self._fixed_analysis)[1]
+
     def _compute(self, trees: list[BehaviorTree], role_trees: dict, fixed_analysis: dict) -> list[Fitness]:
         mission = self.mission
         out: list[Fitness | None] = [None] * len(trees)
         simulate: list[tuple[int, float, tuple[str, ...], bool, float]] = []
         for i, tree in enumerate(trees):
             start = time.perf_counter()
-            if self.role is None:
-                analysis = analyze(tree, self.library)
-                T_r = float(time_benefit(analysis))
-                static_safe = bool(analysis.safe)
-                unguarded = tuple(a.label for a in analysis.unguarded)
-            else:
-                parts = {self.role: self._role_analysis(self.role, tree), **fixed_analysis}
-                T_r = float(sum(self._role_share[r] * parts[r][0] for r in mission.roles))
-                static_safe = all(parts[r][1] for r in mission.roles)
-                unguarded = tuple(label for r in mission.roles for label in parts[r][2])
+            T_r, static_safe, unguarded = self._static(tree, fixed_analysis)
             if not static_safe and not self.simulate_unsafe:
                 out[i] = Fitness(M_r=math.nan, T_r=T_r, S_r=-math.inf, f=-math.inf, statically_safe=False,
                                  unsafe_runs=0, unguarded=unguarded, simulated=False,

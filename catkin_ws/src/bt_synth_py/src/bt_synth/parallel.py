@@ -7,10 +7,20 @@ by default (all cores), or the workers of an existing scheduler given by
 its address (more machines). What crosses to a worker is small and
 picklable: an `EvaluatorSpec` (scenario and library paths, runs, seed,
 horizon, ...) from which each worker builds its own evaluator once, and
-the trees themselves (frozen values). Each batch of distinct uncached
-trees is cut into as many contiguous chunks as there are workers; every
-worker simulates its chunk as one population rollout and the results are
-gathered back in order.
+the trees themselves (frozen values). Each worker builds its evaluator
+when the cluster starts (a warm-up task), so the first batch finds every
+worker ready.
+
+Spreading a batch. Of a batch of distinct uncached trees, those that are
+not simulated (statically unsafe) are answered here; the others are cut
+into one chunk per worker, balanced by what a chunk costs to simulate: a
+population rollout pays most of its time per distinct tree shape (the
+engine and the leaves tick once per shape and tick), so a tree whose shape
+is already in the chunk counts `SAME_SHAPE_COST` of a new one, and the
+groups of one shape are dealt out largest first to the least loaded worker
+(a group worth more than a worker's share is cut). Every worker simulates
+its chunk as one population rollout and the results are put back in the
+order of the trees.
 
 Determinism. A tree's fitness does not depend on the batch it was
 simulated in (`FitnessEvaluator.evaluate_many`), and the results are
@@ -25,6 +35,7 @@ the same cluster.
 from __future__ import annotations
 
 import logging
+import math
 import os
 import signal
 import threading
@@ -32,7 +43,9 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Sequence
 
+from bt_synth.engine import compile_tree
 from bt_synth.fitness import Fitness, FitnessEvaluator
+from bt_synth.rollout import tree_shape
 from bt_synth.tree import BehaviorTree
 
 
@@ -75,6 +88,35 @@ class EvaluatorSpec:
 
 _worker = threading.local()
 
+SAME_SHAPE_COST = 0.35   # a further tree of a shape in the chunk, against a tree of a new shape
+
+
+def balanced_chunks(shapes: Sequence, parts: int) -> list[list[int]]:
+    """Indices of the trees (given by their shapes) in at most `parts` chunks of about equal cost.
+
+    See the module docstring; deterministic: the same shapes give the same chunks.
+    """
+    def cost(n: int) -> float:
+        return 1.0 + SAME_SHAPE_COST * (n - 1)
+
+    groups: dict = {}
+    for i, shape in enumerate(shapes):
+        groups.setdefault(shape, []).append(i)
+    share = sum(cost(len(g)) for g in groups.values()) / max(parts, 1)
+    pieces = []
+    for members in groups.values():
+        cuts = min(len(members), max(1, math.ceil(cost(len(members)) / share - 1e-9)))
+        size = math.ceil(len(members) / cuts)
+        pieces += [members[k:k + size] for k in range(0, len(members), size)]
+    pieces.sort(key=lambda piece: (-cost(len(piece)), piece[0]))
+    loads = [0.0] * parts
+    chunks: list[list[int]] = [[] for _ in range(parts)]
+    for piece in pieces:
+        worker = loads.index(min(loads))
+        chunks[worker] += piece
+        loads[worker] += cost(len(piece))
+    return [sorted(chunk) for chunk in chunks if chunk]
+
 
 def compute_on_worker(spec: EvaluatorSpec, trees: Sequence[BehaviorTree]) -> list[Fitness]:
     """The task a worker runs: `compute` with the worker's evaluator for `spec` (built on first use)."""
@@ -84,7 +126,7 @@ def compute_on_worker(spec: EvaluatorSpec, trees: Sequence[BehaviorTree]) -> lis
     evaluator = evaluators.get(spec)
     if evaluator is None:
         evaluator = evaluators[spec] = spec.build()
-    return evaluator.compute(list(trees))
+    return evaluator.compute(list(trees)) if trees else []
 
 
 class ParallelEvaluator(FitnessEvaluator):
@@ -134,20 +176,26 @@ class ParallelEvaluator(FitnessEvaluator):
                 if previous is not None:
                     signal.signal(signal.SIGINT, previous)
             self.client = Client(self._cluster)
-        self.workers = max(1, len(self.client.scheduler_info().get("workers", {})))
+        addresses = sorted(self.client.scheduler_info().get("workers", {}))
+        self.workers = max(1, len(addresses))
+        # Warm-up: every worker builds its evaluator now, all at once.
+        self.client.gather([self.client.submit(compute_on_worker, self.spec, [], workers=[address], pure=False)
+                            for address in addresses])
 
     def compute(self, trees: list[BehaviorTree]) -> list[Fitness]:
         trees = list(trees)
-        if not trees:
-            return []
-        parts = min(self.workers, len(trees))
-        size, extra = divmod(len(trees), parts)
-        chunks, start = [], 0
-        for p in range(parts):
-            stop = start + size + (1 if p < extra else 0)
-            chunks.append(trees[start:stop])
-            start = stop
-        futures = [self.client.submit(compute_on_worker, self.spec, chunk, pure=False) for chunk in chunks]
+        results: list[Fitness | None] = [None] * len(trees)
+        remote = [i for i, tree in enumerate(trees) if self.needs_rollout(tree)]
+        local = sorted(set(range(len(trees))) - set(remote))
+        for i, fitness in zip(local, FitnessEvaluator.compute(self, [trees[i] for i in local])):
+            results[i] = fitness
+        if not remote:
+            return results
+        catalogue = self.library.catalogue
+        shapes = [tree_shape(compile_tree(trees[i], catalogue=catalogue, leaves=self.registry)) for i in remote]
+        chunks = [[remote[k] for k in chunk] for chunk in balanced_chunks(shapes, self.workers)]
+        futures = [self.client.submit(compute_on_worker, self.spec, [trees[i] for i in chunk], pure=False)
+                   for chunk in chunks]
         # Wait here rather than inside the client's gather: a Ctrl-C then interrupts this wait,
         # the batch is cancelled on the workers and the client is left in order.
         pending = len(futures)
@@ -168,9 +216,10 @@ class ParallelEvaluator(FitnessEvaluator):
         except BaseException:
             self.client.cancel(futures)
             raise
-        parts = self.client.gather(futures)
-        results = [fitness for part in parts for fitness in part]
-        self.rollouts += sum(1 for fitness in results if fitness.simulated)
+        for chunk, part in zip(chunks, self.client.gather(futures)):
+            for i, fitness in zip(chunk, part):
+                results[i] = fitness
+                self.rollouts += 1 if fitness.simulated else 0
         return results
 
     def close(self) -> None:

@@ -433,12 +433,15 @@ class Rollout:
                 agents[runs.start * Vt:runs.stop * Vt] = True
                 if members is not None:
                     agents &= members
+                agents.flags.writeable = False
             ports = _per_agent_ports(trees, S * Vt, runs.start * Vt, N)
             instances.append((trees[0].instantiate(N, port_values=ports), agents))
             start += len(trees)
         if roles:
-            instances += [(tree.instantiate(N), np.tile(self.role_members[r], total_runs))
-                          for r, tree in self.role_compiled.items()]
+            for r, tree in self.role_compiled.items():
+                agents = np.tile(self.role_members[r], total_runs)
+                agents.flags.writeable = False
+                instances.append((tree.instantiate(N), agents))
         return TeamRun(name=name, team_index=index, vehicles=vehicles, observation=obs, instances=instances,
                        strikes=strikes, hits=hits)
 

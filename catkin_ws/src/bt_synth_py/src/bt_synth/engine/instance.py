@@ -103,7 +103,9 @@ class TreeInstance:
         mask = np.asarray(agents, dtype=bool)
         if mask.shape != (self.n_agents,):
             raise EngineError(f"agents mask must have shape ({self.n_agents},), got {mask.shape}")
-        return self.sets.from_bool(mask)
+        ticked = self.sets.from_bool(mask)
+        self.sets.pin(ticked)       # the agents ticked are ticked again (a rollout's group, a role)
+        return ticked
 
     def _start(self, time: float, observations) -> None:
         ctx = self._ctx

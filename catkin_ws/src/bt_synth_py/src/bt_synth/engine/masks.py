@@ -8,9 +8,11 @@ whereas every numpy call costs about a microsecond even on one element.
 That keeps one agent fast (the executive) and a large batch fast (rollouts)
 with the same code. Leaves compute with numpy, so the engine converts at the
 leaf boundary only; `AgentSets` does those conversions and caches the
-boolean array of recently used sets (the full batch and, for one agent, the
-only non-empty set) so that a leaf ticked for all agents costs one dict
-lookup instead of an unpacking.
+boolean array of recently used sets (always the full batch and the sets
+pinned by the caller, such as the agents a rollout ticks an instance for),
+so that a leaf ticked for a set met before costs one dict lookup instead of
+an unpacking. The other way, a read-only boolean array (a condition's
+answer kept for the tick and asked again) is turned into its set once.
 
 `CountBuckets` keeps a small per-agent counter (Repeat cycles, Retry
 attempts, Parallel successes/failures) as one set per count value, so
@@ -24,7 +26,7 @@ import numpy as np
 from bt_synth.engine.status import FAILURE, RUNNING, SUCCESS
 
 _CACHE_LIMIT = 256
-_SMALL_BATCH = 64
+_PIN_LIMIT = 16
 # Row k holds status code _SPLIT_CODES[k]: SUCCESS, FAILURE, RUNNING.
 _SPLIT_CODES = np.array([[SUCCESS], [FAILURE], [RUNNING]], dtype=np.uint8)
 
@@ -33,9 +35,9 @@ class AgentSets:
     """Conversions between agent sets (ints) and numpy arrays for `n_agents` agents.
 
     Boolean arrays handed out may be shared (cached) and are then
-    read-only; callers must not modify them. Small batches cache every
-    recent set; large batches cache only the full batch, because their sets
-    rarely repeat and marking an array read-only costs as much as building it.
+    read-only; callers must not modify them. The last `_CACHE_LIMIT` sets
+    converted are cached (then the cache starts again, keeping the full
+    batch, the empty set and the pinned sets).
     """
 
     def __init__(self, n_agents: int):
@@ -46,9 +48,23 @@ class AgentSets:
         self.all = (1 << n_agents) - 1
         # Read-only boolean arrays of recently converted sets (leaves may look up here first).
         self.bool_cache: dict[int, np.ndarray] = {}
-        self._cache_all_sets = n_agents <= _SMALL_BATCH
-        self.bool_cache[self.all] = self._frozen(self.all)
-        self.bool_cache[0] = self._frozen(0)
+        self._pinned: dict[int, np.ndarray] = {}
+        self.pin(self.all)
+        self.pin(0)
+        # id of a read-only array -> (the array, its set); the array is held, so the id stays its own.
+        self._frozen_sets: dict[int, tuple[np.ndarray, int]] = {}
+
+    def pin(self, agents: int) -> None:
+        """Keep the set's boolean array cached for good (a set the caller ticks again and again).
+
+        At most `_PIN_LIMIT` sets besides the full and the empty one are pinned.
+        """
+        if agents in self._pinned or len(self._pinned) >= _PIN_LIMIT + 2:
+            return
+        array = self.bool_cache.get(agents)
+        if array is None:
+            array = self._frozen(agents)
+        self._pinned[agents] = self.bool_cache[agents] = array
 
     def _unpack(self, agents: int) -> np.ndarray:
         raw = np.frombuffer(agents.to_bytes(self.n_bytes, "little"), dtype=np.uint8)
@@ -64,12 +80,9 @@ class AgentSets:
         cached = self.bool_cache.get(agents)
         if cached is not None:
             return cached
-        if not self._cache_all_sets:
-            return self._unpack(agents)
         if len(self.bool_cache) >= _CACHE_LIMIT:
-            pinned = {self.all: self.bool_cache[self.all], 0: self.bool_cache[0]}
             self.bool_cache.clear()
-            self.bool_cache.update(pinned)
+            self.bool_cache.update(self._pinned)
         array = self._frozen(agents)
         self.bool_cache[agents] = array
         return array
@@ -78,6 +91,16 @@ class AgentSets:
         """The set of agents where `array` (shape (n_agents,)) is true."""
         if self.n_agents == 1:
             return 1 if array[0] else 0
+        flags = array.flags
+        if not flags.writeable and flags.owndata:     # frozen, and no view of a buffer that may change
+            known = self._frozen_sets.get(id(array))
+            if known is not None and known[0] is array:
+                return known[1]
+            agents = int.from_bytes(np.packbits(array, bitorder="little").tobytes(), "little")
+            if len(self._frozen_sets) >= _CACHE_LIMIT:
+                self._frozen_sets.clear()
+            self._frozen_sets[id(array)] = (array, agents)
+            return agents
         return int.from_bytes(np.packbits(array, bitorder="little").tobytes(), "little")
 
     def indices(self, agents: int) -> np.ndarray:

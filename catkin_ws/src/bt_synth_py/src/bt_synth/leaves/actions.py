@@ -625,6 +625,8 @@ class AvoidObstacle:
         clearance = ports["clearance"]
         candidates = self._in_sector(obs, rows, clearance) | self._blocking(obs, rows, clearance, obs.yaw[rows])
         ahead, slot = self._nearest(obs, rows, candidates)
+        if not ahead.any():
+            return out
         rows, slot = rows[ahead], slot[ahead]
         rel = wrap_angle(obs.contact_bearing[rows, slot] - obs.yaw[rows])
         side = np.where(rel >= 0, -1.0, 1.0)                 # obstacle on the left -> turn right
