@@ -11,17 +11,24 @@ from the cache. Measured in one run, each figure beside the one it improves on:
    its Search speed, as a QPSO swarm varies ports) in one `evaluate_many`,
    on one core, with where the time goes;
 3. a population of P trees of P different shapes (the random search's
-   designs), on one core;
+   designs), on one core, with where the time goes;
 4. J worker processes on a local Dask cluster (`bt_synth.parallel`), each
    simulating a population of P one-shape trees (a batch of J x P trees),
-   against 2.
+   against 2;
+5. the search itself (`bt-synth synth`'s MCTS-QPSO with its 4 runs per
+   evaluation) for a budget of B evaluations on J workers: evaluations per
+   second as the search gets them (its own batches, the cache, the
+   cluster), and the time a budget of 1000 would take at that rate.
 
-One core means one thread for the world and one for numpy in this process
-and in each worker. On a machine shared with other work the absolute
-figures move with its load; the ratios are measured minutes apart.
+The end of the output lists every target of the issue with the figure
+measured here, as a ratio against part 1 where the target is one. One core
+means one thread for the world and one for numpy in this process and in each
+worker. On a machine shared with other work the wall-clock figures move with
+its load: parts 1-3 also give evaluations per CPU second of this process,
+which move much less.
 
     python scripts/bench_fitness.py [--evaluations N] [--population P] [--jobs J] [--runs S] [--seed K]
-                                    [--physics-dt DT]
+                                    [--physics-dt DT] [--search-budget B]
 """
 
 from __future__ import annotations
@@ -42,6 +49,7 @@ from bt_synth import paths  # noqa: E402
 from bt_synth.engine import instance as engine_instance  # noqa: E402
 from bt_synth.groot import read_tree_file  # noqa: E402
 from bt_synth.observation import Observation  # noqa: E402
+from bt_synth import rollout as rollout_module  # noqa: E402
 from bt_synth.parallel import EvaluatorSpec, ParallelEvaluator  # noqa: E402
 from bt_synth.scenario import world_module  # noqa: E402
 from bt_synth.tree import BehaviorTree  # noqa: E402
@@ -50,27 +58,30 @@ STEP = "world: physics + sonar + coverage (step)"
 
 
 class Stopwatch:
-    """Accumulates the time spent in wrapped callables."""
+    """Accumulates the wall time and this thread's CPU time spent in wrapped callables."""
 
     def __init__(self):
         self.seconds: dict[str, float] = {}
+        self.cpu: dict[str, float] = {}
 
     def wrap(self, label, fn):
         def timed(*args, **kwargs):
-            start = time.perf_counter()
+            start, cpu = time.perf_counter(), time.thread_time()
             try:
                 return fn(*args, **kwargs)
             finally:
                 self.seconds[label] = self.seconds.get(label, 0.0) + time.perf_counter() - start
+                self.cpu[label] = self.cpu.get(label, 0.0) + time.thread_time() - cpu
         return timed
 
 
 def instrument(watch: Stopwatch):
-    """Time the world, the observation updates and the tree ticks; returns the undo."""
+    """Time the world, the observation updates, the tree ticks and the command finishing; returns the undo."""
     auv_world = world_module()
     original_batch = auv_world.Batch
     original_update = Observation.update
     original_tick = engine_instance.TreeInstance.tick_once
+    original_finish = rollout_module.finish_commands
 
     class TimedBatch:
         def __init__(self, *a, **k):
@@ -80,28 +91,51 @@ def instrument(watch: Stopwatch):
             value = getattr(self._batch, name)
             if not callable(value):
                 return value
-            return watch.wrap(STEP if name == "step" else "world: reading it out", value)
+            return watch.wrap(STEP if name == "step" else "world: reading it out, commands", value)
 
     auv_world.Batch = TimedBatch
     Observation.update = watch.wrap("observations (update)", original_update)
     engine_instance.TreeInstance.tick_once = watch.wrap("trees (engine + leaves)", original_tick)
+    rollout_module.finish_commands = watch.wrap("collision avoidance, turn bounds (finish)", original_finish)
 
     def undo():
         auv_world.Batch = original_batch
         Observation.update = original_update
         engine_instance.TreeInstance.tick_once = original_tick
+        rollout_module.finish_commands = original_finish
     return undo
+
+
+class Measured:
+    """One part's wall and CPU seconds (this process) for `count` evaluations."""
+
+    def __init__(self, count: int, fn):
+        start, cpu = time.perf_counter(), time.process_time()
+        fn()
+        self.elapsed = time.perf_counter() - start
+        self.cpu = time.process_time() - cpu
+        self.count = count
+
+    @property
+    def rate(self) -> float:
+        return self.count / self.elapsed
+
+    @property
+    def cpu_rate(self) -> float:
+        return self.count / max(self.cpu, 1e-9)
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--evaluations", type=int, default=6, help="trees evaluated one at a time (default 6)")
     parser.add_argument("--population", type=int, default=16, help="trees per batch (default 16)")
-    parser.add_argument("--jobs", type=int, default=2, help="worker processes for part 4 (default 2; 0 skips it)")
+    parser.add_argument("--jobs", type=int, default=2, help="worker processes for parts 4-5 (default 2; 0 skips 4)")
     parser.add_argument("--runs", type=int, default=16, help="seeded runs per evaluation (default 16)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--physics-dt", type=float, default=None,
                         help="override the scenario's rollout physics step (s), to see the trade-off")
+    parser.add_argument("--search-budget", type=int, default=120,
+                        help="evaluations of the search in part 5 (default 120; 0 skips it)")
     args = parser.parse_args()
 
     spec = EvaluatorSpec(scenario=str(paths.SCENARIOS_DIR / "coop_search.yaml"), runs=args.runs, seed=args.seed,
@@ -116,70 +150,132 @@ def main() -> int:
     vehicles = len(scenario.vehicles)
     steps_per_eval = int(round(scenario.time_budget / physics_dt)) * args.runs * vehicles
     print(f"coop_search: {args.runs} runs x {scenario.time_budget:g} s, {vehicles} vehicles, control period "
-          f"{mission.control_period:g} s, physics step {physics_dt:g} s")
+          f"{mission.control_period:g} s, physics step {physics_dt:g} s; load average "
+          f"{' '.join(f'{x:.2f}' for x in os.getloadavg())} on {os.cpu_count()} cores")
 
     # 1. One tree at a time.
     watch_one = Stopwatch()
     undo = instrument(watch_one)
     trees = [_with_search_speed(manual, next(speeds)) for _ in range(args.evaluations)]
-    elapsed = _timed(lambda: [evaluator.evaluate(t) for t in trees])
+    one = Measured(args.evaluations, lambda: [evaluator.evaluate(t) for t in trees])
     undo()
-    one = args.evaluations / elapsed
-    print(f"1. one tree at a time, one core:         {one:6.2f} evaluations/s   ({elapsed / args.evaluations:.3f} s "
-          f"each, {args.evaluations} trees; {steps_per_eval * one / 1e6:.2f} M vehicle-steps/s)")
-    _breakdown(watch_one, elapsed, args.evaluations)
+    print(f"1. one tree at a time, one core:         {one.rate:6.2f} evaluations/s   ({one.elapsed / one.count:.3f} s "
+          f"each, {one.count} trees; {one.cpu_rate:.2f} per CPU second; "
+          f"{steps_per_eval * one.rate / 1e6:.2f} M vehicle-steps/s)")
+    _breakdown(watch_one, one)
 
     # 2. A population of one shape.
     watch = Stopwatch()
     undo = instrument(watch)
     trees = [_with_search_speed(manual, next(speeds)) for _ in range(P)]
-    elapsed = _timed(lambda: evaluator.evaluate_many(trees))
+    same = Measured(P, lambda: evaluator.evaluate_many(trees))
     undo()
-    same = P / elapsed
-    print(f"2. population of {P} trees, one shape:    {same:6.2f} evaluations/s   = {same / one:.2f} x part 1 "
-          f"({elapsed:.2f} s; {steps_per_eval * same / 1e6:.2f} M vehicle-steps/s overall, "
-          f"{steps_per_eval * P / max(watch.seconds.get(STEP, 0.0), 1e-9) / 1e6:.2f} M in the world's step)")
-    _breakdown(watch, elapsed, P)
+    step_rate = steps_per_eval * P / max(watch.cpu.get(STEP, 0.0), 1e-9)
+    print(f"2. population of {P} trees, one shape:    {same.rate:6.2f} evaluations/s   = {same.rate / one.rate:.2f} x "
+          f"part 1 ({same.elapsed:.2f} s; {same.cpu_rate:.2f} per CPU second = {same.cpu_rate / one.cpu_rate:.2f} x; "
+          f"{steps_per_eval * same.rate / 1e6:.2f} M vehicle-steps/s overall, {step_rate / 1e6:.2f} M per CPU "
+          f"second of the world's step)")
+    _breakdown(watch, same)
 
     # 3. A population of different shapes.
     designs = _random_designs(evaluator.library, P, args.seed)
     before = evaluator.rollouts
-    elapsed = _timed(lambda: evaluator.evaluate_many(designs))
-    mixed = len(designs) / elapsed
-    print(f"3. population of {len(designs)} random designs:      {mixed:6.2f} evaluations/s   "
-          f"= {mixed / one:.2f} x part 1 ({elapsed:.2f} s; {evaluator.rollouts - before} simulated, "
+    watch_mixed = Stopwatch()
+    undo = instrument(watch_mixed)
+    mixed = Measured(len(designs), lambda: evaluator.evaluate_many(designs))
+    undo()
+    print(f"3. population of {len(designs)} random designs:      {mixed.rate:6.2f} evaluations/s   "
+          f"= {mixed.rate / one.rate:.2f} x part 1 ({mixed.elapsed:.2f} s; {mixed.cpu_rate:.2f} per CPU second "
+          f"= {mixed.cpu_rate / one.cpu_rate:.2f} x; {evaluator.rollouts - before} simulated, "
           f"{len({_shape(evaluator, t) for t in designs})} shapes)")
+    _breakdown(watch_mixed, mixed)
 
     # 4. Worker processes.
+    workers = None
     if args.jobs > 0:
         start = time.perf_counter()
         with ParallelEvaluator(spec, jobs=args.jobs) as pool:
-            pool.evaluate_many([_with_search_speed(manual, next(speeds)) for _ in range(pool.workers)])  # warm-up
             ready = time.perf_counter() - start
             trees = [_with_search_speed(manual, next(speeds)) for _ in range(P * pool.workers)]
-            elapsed = _timed(lambda: pool.evaluate_many(trees))
-            rate = len(trees) / elapsed
-            print(f"4. {pool.workers} workers, {len(trees)} trees ({P} each):     {rate:6.2f} evaluations/s   "
-                  f"= {rate / same:.2f} x part 2, {rate / one:.2f} x part 1 ({elapsed:.2f} s; cluster start and "
-                  f"warm-up {ready:.1f} s)")
+            workers = Measured(len(trees), lambda: pool.evaluate_many(trees))
+            print(f"4. {pool.workers} workers, {len(trees)} trees ({P} each):     {workers.rate:6.2f} evaluations/s   "
+                  f"= {workers.rate / same.rate:.2f} x part 2, {workers.rate / one.rate:.2f} x part 1 "
+                  f"({workers.elapsed:.2f} s; cluster start and warm-up {ready:.1f} s)")
+
+    # 5. The search.
+    search = None
+    if args.search_budget > 0:
+        search = _search(args, one)
+
+    print("targets (issue 'Fitness throughput'):")
+    print(f"  population of {P}, one shape, one core: {same.rate:.2f} evaluations/s (target >= 6), "
+          f"{same.rate / one.rate:.2f} x part 1 (per CPU second {same.cpu_rate:.2f}, {same.cpu_rate / one.cpu_rate:.2f} x)"
+          f"  {_verdict(same.rate >= 6.0)}")
+    if workers is not None:
+        print(f"  {args.jobs} workers: {workers.rate / same.rate:.2f} x the population on one core (target >= 1.8 x), "
+              f"{workers.rate / one.rate:.2f} x part 1  {_verdict(workers.rate / same.rate >= 1.8)}")
+    world = max(_world_step_rate() for _ in range(3))
+    print(f"  world step, sonar and coverage on (bench_sim.py's batch: 64 worlds x 12 vehicles, best of 3): "
+          f"{world / 1e6:.2f} M vehicle-steps per CPU second (target >= 20 M)  {_verdict(world >= 20e6)}; "
+          f"in part 2's rollouts {step_rate / 1e6:.2f} M (coop_search's larger map and obstacles)")
+    if search is not None:
+        rate, projected = search
+        print(f"  synth --budget 1000 --runs 4: about {projected:.0f} s at part 5's {rate:.2f} evaluations/s "
+              f"(target <= 90 s; time the command itself)  {_verdict(projected <= 90.0)}")
     return 0
 
 
-def _timed(fn) -> float:
+def _world_step_rate() -> float:
+    """scripts/bench_sim.py's batch figure, sonar and coverage on, step only: vehicle-steps per CPU second."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from bench_sim import measure_batch
+    return measure_batch(seconds=2.0)[1]
+
+
+def _verdict(met: bool) -> str:
+    return "met" if met else "MISSED"
+
+
+def _search(args, one: Measured) -> tuple[float, float]:
+    """Part 5: MCTS-QPSO with the synth command's evaluator (4 runs, J workers) for `search_budget` evaluations."""
+    from bt_synth.library import load_library
+    from bt_synth.parallel import make_evaluator
+    from bt_synth.search import synthesize
+    from bt_synth.search.objective import ScenarioObjective
+
+    runs = 4
+    spec = EvaluatorSpec(scenario=str(paths.SCENARIOS_DIR / "coop_search.yaml"), runs=runs, seed=args.seed)
     start = time.perf_counter()
-    fn()
-    return time.perf_counter() - start
+    evaluator = make_evaluator(spec, jobs=max(args.jobs, 1))
+    try:
+        ready = time.perf_counter() - start
+        library = load_library(evaluator.mission.library)
+        begin = time.perf_counter()
+        objective = ScenarioObjective(evaluator)        # the yardstick, as synth evaluates it first
+        result = synthesize(library, objective, algorithm="mcts-qpso", budget=args.search_budget, seed=args.seed)
+        elapsed = time.perf_counter() - begin
+    finally:
+        close = getattr(evaluator, "close", None)
+        if close is not None:
+            close()
+    charged = result.evaluations
+    rate = charged / elapsed
+    equivalent = rate * runs / args.runs
+    print(f"5. search, {max(args.jobs, 1)} workers, {runs} runs each: {rate:6.2f} evaluations/s   ({charged} charged, "
+          f"{evaluator.rollouts} simulated, in {elapsed:.1f} s after {ready:.1f} s of cluster start; "
+          f"{equivalent:.2f} {args.runs}-run equivalents/s = {equivalent / one.rate:.2f} x part 1)")
+    return rate, ready + 1000.0 / rate
 
 
-def _breakdown(watch: Stopwatch, elapsed: float, evaluations: int) -> None:
+def _breakdown(watch: Stopwatch, part: Measured) -> None:
     print("   time per evaluation:")
     accounted = 0.0
     for label, seconds in sorted(watch.seconds.items(), key=lambda kv: -kv[1]):
         accounted += seconds
-        print(f"     {label:42s} {seconds / evaluations:.3f} s  ({100 * seconds / elapsed:.0f} %)")
-    rest = elapsed - accounted
-    print(f"     {'rollout loop, metrics, analysis (rest)':42s} {rest / evaluations:.3f} s  "
-          f"({100 * rest / elapsed:.0f} %)")
+        print(f"     {label:42s} {seconds / part.count:.3f} s  ({100 * seconds / part.elapsed:.0f} %)")
+    rest = part.elapsed - accounted
+    print(f"     {'rollout loop, tallies, analysis (rest)':42s} {rest / part.count:.3f} s  "
+          f"({100 * rest / part.elapsed:.0f} %)")
 
 
 def _shape(evaluator, tree):

@@ -43,34 +43,40 @@ DEFAULT = str(SCENARIOS / "default.yaml")
 
 
 # ----------------------------------------------------------------------------- batch
+def measure_batch(worlds=64, seconds=4.0, sensors=True, mode="step only"):
+    """(vehicle-steps per wall second, per CPU second of this thread) of one timed stretch."""
+    headings = np.linspace(-math.pi, math.pi, 12, endpoint=False)
+    b = auv_world.Batch(DEFAULT, seeds=list(range(worlds)), sensors=sensors, coverage=sensors)
+    b.set_commands(1.5, headings)
+    b.step(50)
+    steps = 0
+    t0, c0 = time.perf_counter(), time.thread_time()
+    while time.perf_counter() - t0 < seconds:
+        if mode == "rollout loop":
+            # What a rollout does every 0.5 s of sim time: read the
+            # world, decide, command.
+            b.states()
+            if sensors:
+                b.contacts()
+            b.events()
+            b.set_commands(1.5, headings + 0.01 * steps)
+        else:
+            b.set_commands(1.5, headings)
+        b.step(25)
+        steps += 25
+    el, cpu = time.perf_counter() - t0, time.thread_time() - c0
+    return steps * worlds * 12 / el, steps * worlds * 12 / cpu
+
+
 def bench_batch(worlds=64, seconds=4.0, trials=3):
     print("== batch: %d worlds x 12 vehicles (default.yaml), dt 0.02 s, one thread" % worlds)
-    headings = np.linspace(-math.pi, math.pi, 12, endpoint=False)
     for label, sensors in (("sonar + coverage on", True), ("physics only", False)):
         for mode in ("step only", "rollout loop"):
             rates, cpu_rates = [], []
             for _ in range(trials):
-                b = auv_world.Batch(DEFAULT, seeds=list(range(worlds)), sensors=sensors, coverage=sensors)
-                b.set_commands(1.5, headings)
-                b.step(50)
-                steps = 0
-                t0, c0 = time.perf_counter(), time.thread_time()
-                while time.perf_counter() - t0 < seconds:
-                    if mode == "rollout loop":
-                        # What a rollout does every 0.5 s of sim time: read the
-                        # world, decide, command.
-                        b.states()
-                        if sensors:
-                            b.contacts()
-                        b.events()
-                        b.set_commands(1.5, headings + 0.01 * steps)
-                    else:
-                        b.set_commands(1.5, headings)
-                    b.step(25)
-                    steps += 25
-                el, cpu = time.perf_counter() - t0, time.thread_time() - c0
-                rates.append(steps * worlds * 12 / el)
-                cpu_rates.append(steps * worlds * 12 / cpu)
+                rate, cpu_rate = measure_batch(worlds, seconds, sensors, mode)
+                rates.append(rate)
+                cpu_rates.append(cpu_rate)
             print("  %-20s %-13s %6.2f M vehicle-steps/s, %6.2f M per CPU second (best of %d; %.0fx real time "
                   "per vehicle)" % (label, mode, max(rates) / 1e6, max(cpu_rates) / 1e6, trials,
                                     max(rates) * 0.02 / (worlds * 12)))
