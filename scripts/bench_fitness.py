@@ -46,10 +46,10 @@ from pathlib import Path  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "catkin_ws" / "src" / "bt_synth_py" / "src"))
 
 from bt_synth import paths  # noqa: E402
+from bt_synth import rollout as rollout_module  # noqa: E402
 from bt_synth.engine import instance as engine_instance  # noqa: E402
 from bt_synth.groot import read_tree_file  # noqa: E402
 from bt_synth.observation import Observation  # noqa: E402
-from bt_synth import rollout as rollout_module  # noqa: E402
 from bt_synth.parallel import EvaluatorSpec, ParallelEvaluator  # noqa: E402
 from bt_synth.scenario import world_module  # noqa: E402
 from bt_synth.tree import BehaviorTree  # noqa: E402
@@ -209,8 +209,8 @@ def main() -> int:
 
     print("targets (issue 'Fitness throughput'):")
     print(f"  population of {P}, one shape, one core: {same.rate:.2f} evaluations/s (target >= 6), "
-          f"{same.rate / one.rate:.2f} x part 1 (per CPU second {same.cpu_rate:.2f}, {same.cpu_rate / one.cpu_rate:.2f} x)"
-          f"  {_verdict(same.rate >= 6.0)}")
+          f"{same.rate / one.rate:.2f} x part 1 (per CPU second {same.cpu_rate:.2f}, "
+          f"{same.cpu_rate / one.cpu_rate:.2f} x)  {_verdict(same.rate >= 6.0)}")
     if workers is not None:
         print(f"  {args.jobs} workers: {workers.rate / same.rate:.2f} x the population on one core (target >= 1.8 x), "
               f"{workers.rate / one.rate:.2f} x part 1  {_verdict(workers.rate / same.rate >= 1.8)}")

@@ -187,7 +187,7 @@ class ParallelEvaluator(FitnessEvaluator):
         results: list[Fitness | None] = [None] * len(trees)
         remote = [i for i, tree in enumerate(trees) if self.needs_rollout(tree)]
         local = sorted(set(range(len(trees))) - set(remote))
-        for i, fitness in zip(local, FitnessEvaluator.compute(self, [trees[i] for i in local])):
+        for i, fitness in zip(local, FitnessEvaluator.compute(self, [trees[i] for i in local]), strict=True):
             results[i] = fitness
         if not remote:
             return results
@@ -216,8 +216,8 @@ class ParallelEvaluator(FitnessEvaluator):
         except BaseException:
             self.client.cancel(futures)
             raise
-        for chunk, part in zip(chunks, self.client.gather(futures)):
-            for i, fitness in zip(chunk, part):
+        for chunk, part in zip(chunks, self.client.gather(futures), strict=True):
+            for i, fitness in zip(chunk, part, strict=True):
                 results[i] = fitness
                 self.rollouts += 1 if fitness.simulated else 0
         return results
