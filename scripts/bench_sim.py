@@ -129,7 +129,7 @@ def subscriber_main():
     from nav_msgs.msg import OccupancyGrid, Odometry
 
     rospy.init_node("bench_subscriber", anonymous=True, disable_signals=False)
-    names = [v["name"] for v in auv_world.load_scenario(DEFAULT)["vehicles"]]
+    names = [v.name for v in auv_world.load_scenario(DEFAULT).vehicles]
     subs = []
     for n in names:
         subs.append(rospy.Subscriber("/%s/odom" % n, Odometry, lambda m: None))

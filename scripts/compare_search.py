@@ -132,7 +132,7 @@ def draw_map(path, scenario, world, panels):
             ax.add_patch(plt.Circle((ox, oy), r, color="0.25"))
         for b in blue:
             ax.plot(world["x"][b], world["y"][b], marker="X", color="crimson", markersize=10, linestyle="none")
-            ax.add_patch(plt.Circle((world["x"][b], world["y"][b]), scenario.strike_range, fill=False,
+            ax.add_patch(plt.Circle((world["x"][b], world["y"][b]), scenario.engagement.strike_range, fill=False,
                                     color="crimson", linestyle="--"))
         tr = res["tracks"]                              # (ticks, 3, Vt)
         colours = plt.cm.tab10(np.arange(tr.shape[2]) % 10)
@@ -211,7 +211,7 @@ def main(argv=None) -> int:
         panels.append((name, full))
     team = scenario.team_vehicles(mission.team)
     a = scenario.area
-    limit = (a.x_max - a.x_min) * (a.y_max - a.y_min) / (2 * scenario.swath_half_width * SEARCH_SPEED * len(team))
+    limit = (a.x_max - a.x_min) * (a.y_max - a.y_min) / (2 * scenario.sensors.swath_half_width * SEARCH_SPEED * len(team))
     print_table(rows, args.runs, horizon, limit)
     coop_row, z_row = rows[0], rows[1]
     gain = coop_row["coverage"] / max(z_row["coverage"], 1e-9) - 1.0

@@ -58,8 +58,9 @@ def test_coop_search_world_fields_come_from_the_cpp_parser():
     scenario = load_scenario(COOP)
     assert scenario.area.width == 1200.0 and scenario.area.height == 600.0
     assert [v.name for v in scenario.team_vehicles("red")] == [f"red_{k}" for k in range(6)]
-    assert scenario.sonar_range == 150.0 and scenario.swath_half_width == 50.0
-    assert scenario.world["sensors"]["classification_dwell"] == 5.0   # a default-filled C++ field
+    assert scenario.sensors.sonar_range == 150.0 and scenario.sensors.swath_half_width == 50.0
+    assert scenario.world.sensors.classification_dwell == 5.0   # a default-filled C++ field
+    assert scenario.vehicle("red_1").index == 1 and scenario.vehicle("red_1").start[:2] == (250.0, 30.0)
     assert scenario.mission.metric == "search" and scenario.mission.overlap_penalty == 0.5
 
 

@@ -51,4 +51,4 @@ def test_crashing_scenarios_are_refused_with_field_and_line(tmp_path, pattern, r
 
 def test_max_depth_is_part_of_the_world():
     world = load_scenario(SHIPPED).world
-    assert world["vehicle"]["max_depth"] == 100.0
+    assert world.vehicle.max_depth == 100.0

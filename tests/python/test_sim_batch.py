@@ -42,27 +42,41 @@ def test_every_shipped_scenario_loads():
     assert len(files) >= 2
     for f in files:
         d = aw.load_scenario(str(f))
-        assert d["vehicles"], f
-        assert all(v["name"] == "%s_%d" % (v["team"], v["index_in_team"]) for v in d["vehicles"])
+        assert d.vehicles, f
+        assert all(v.name == "%s_%d" % (v.team, v.index_in_team) for v in d.vehicles)
+        assert [v.index for v in d.vehicles] == list(range(len(d.vehicles)))
 
 
 def test_load_scenario_fills_defaults():
     d = aw.load_scenario(SIX)
-    assert d["name"] == "test_six"
-    assert d["teams"] == ["red", "blue"]
-    assert [v["name"] for v in d["vehicles"]] == ["red_0", "red_1", "red_2", "blue_0", "blue_1", "blue_2"]
-    assert d["control"]["speed_gains"] == {"kp": 15.0, "ki": 1.5, "kd": 1.2}
-    assert d["control"]["heading_gains"] == {"kp": 20.0, "ki": 0.2, "kd": 0.8}
-    assert d["sensors"]["sonar_range"] == 150.0
-    assert d["vehicle"]["collision_radius"] == 1.0
-    assert "mission" not in d
+    assert d.name == "test_six"
+    assert d.teams == ["red", "blue"]
+    assert [v.name for v in d.vehicles] == ["red_0", "red_1", "red_2", "blue_0", "blue_1", "blue_2"]
+    gains = d.control.speed_gains
+    assert (gains.kp, gains.ki, gains.kd) == (15.0, 1.5, 1.2)
+    gains = d.control.heading_gains
+    assert (gains.kp, gains.ki, gains.kd) == (20.0, 0.2, 0.8)
+    assert d.sensors.sonar_range == 150.0
+    assert d.vehicle.collision_radius == 1.0
+    assert not hasattr(d, "mission")
+
+
+def test_the_scenario_is_read_only():
+    d = aw.load_scenario(SIX)
+    with pytest.raises(AttributeError):
+        d.time_budget = 1.0
+    with pytest.raises(AttributeError):
+        d.sensors.sonar_range = 1.0
+    assert aw.Batch(SIX, seeds=[1]).scenario.name == "test_six"
 
 
 def test_bad_scenario_raises_one_clear_error(tmp_path):
     path = write(tmp_path, CLOSE.replace("{start: [40, 0, 0]}", "{start: [40, 0]}"))
     with pytest.raises(aw.ScenarioError) as err:
         aw.Batch(path, seeds=[1])
-    assert str(err.value) == path + ": teams.red.vehicles[1].start: expected 3 numbers [x, y, yaw]"
+    assert str(err.value) == path + ":11: teams.red.vehicles[1].start: expected 3 numbers [x, y, yaw]"
+    assert (err.value.file, err.value.line, err.value.field, err.value.reason) == (
+        path, 11, "teams.red.vehicles[1].start", "expected 3 numbers [x, y, yaw]")
     assert isinstance(err.value, ValueError)
     with pytest.raises(aw.ScenarioError, match="sensors.range: unknown field"):
         aw.load_scenario(write(tmp_path, CLOSE.replace("classification_dwell: 2.0", "range: 3"), "b.yaml"))
@@ -165,7 +179,7 @@ def test_contacts_classification_and_events(tmp_path):
     b.step(5)  # first sonar update at 0.1 s
     c = b.contacts()
     assert c["count"].tolist() == [[3, 3, 3], [3, 3, 3]]
-    assert np.all(c["kind"][:, :, :3] == aw.CONTACT_UNKNOWN)
+    assert np.all(c["kind"][:, :, :3] == int(aw.ContactKind.UNKNOWN))
     # red_0 sees blue_0 at 20 m, red_1 at 40 m, the obstacle's edge at 80 m.
     assert c["vehicle"][0, 0, :3].tolist() == [2, 1, -1]
     assert c["obstacle"][0, 0, 2] == 0
@@ -173,11 +187,12 @@ def test_contacts_classification_and_events(tmp_path):
     assert math.isclose(c["bearing"][0, 0, 0], math.pi / 2)
     b.step(100)  # held 2.0 s
     c = b.contacts()
-    assert c["kind"][0, 0, :3].tolist() == [aw.CONTACT_ENEMY, aw.CONTACT_FRIEND, aw.CONTACT_OBSTACLE]
+    assert c["kind"][0, 0, :3].tolist() == [int(aw.ContactKind.ENEMY), int(aw.ContactKind.FRIEND),
+                                            int(aw.ContactKind.OBSTACLE)]
     ev = b.events()
     assert set(np.unique(ev["world"])) == {0, 1}
-    det = ev[ev["type"] == aw.EVENT_DETECTION]
-    cls = ev[ev["type"] == aw.EVENT_CLASSIFICATION]
+    det = ev[ev["type"] == int(aw.EventType.DETECTION)]
+    cls = ev[ev["type"] == int(aw.EventType.CLASSIFICATION)]
     assert len(det) == 2 * 9 and len(cls) == 2 * 9
     assert np.allclose(cls["time"], 2.1)
     assert len(b.events()) == 0  # drained
@@ -190,17 +205,17 @@ def test_strikes(tmp_path):
     targets[0, 0] = 2  # red_0 strikes blue_0 at 20 m
     targets[0, 1] = 2  # red_1 is 44.7 m away: out of range
     res = b.strike(targets)
-    assert res.tolist() == [[aw.STRIKE_HIT, aw.STRIKE_OUT_OF_RANGE, aw.STRIKE_NONE]]
+    assert res.tolist() == [[int(aw.StrikeResult.HIT), int(aw.StrikeResult.OUT_OF_RANGE), aw.STRIKE_NONE]]
     st = b.states()
     assert st["survival"][0, 2] == 0.5 and st["capacity"][0, 0] == 1
     ev = b.events()
-    assert [aw.EVENT_STRIKE, aw.EVENT_HIT] == ev["type"].tolist()
+    assert [int(aw.EventType.STRIKE), int(aw.EventType.HIT)] == ev["type"].tolist()
     b.step(100)  # reload (2 s)
     res = b.strike(targets)
-    assert res[0, 0] == aw.STRIKE_DESTROYED
+    assert res[0, 0] == int(aw.StrikeResult.DESTROYED)
     assert not b.states()["alive"][0, 2]
     b.step(100)
-    assert b.strike(targets)[0, 0] == aw.STRIKE_INVALID_TARGET  # already disabled
+    assert b.strike(targets)[0, 0] == int(aw.StrikeResult.INVALID_TARGET)  # already disabled
     with pytest.raises(ValueError):
         b.strike(np.zeros(3))
 

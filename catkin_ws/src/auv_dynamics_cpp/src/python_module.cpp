@@ -31,112 +31,6 @@ struct EventRecord {
   double value;
 };
 
-py::dict gainsDict(const PidGains& g) {
-  py::dict d;
-  d["kp"] = g.kp;
-  d["ki"] = g.ki;
-  d["kd"] = g.kd;
-  return d;
-}
-
-py::dict scenarioDict(const Scenario& s) {
-  py::dict d;
-  d["file"] = s.file;
-  d["name"] = s.name;
-  d["description"] = s.description;
-  d["seed"] = s.seed;
-  d["time_budget"] = s.time_budget;
-  d["dt"] = s.dt;
-  py::dict area;
-  area["x_min"] = s.area.x_min;
-  area["x_max"] = s.area.x_max;
-  area["y_min"] = s.area.y_min;
-  area["y_max"] = s.area.y_max;
-  d["area"] = area;
-  py::list obs;
-  for (const auto& o : s.obstacles) {
-    py::dict od;
-    od["x"] = o.x;
-    od["y"] = o.y;
-    od["radius"] = o.radius;
-    obs.append(od);
-  }
-  d["obstacles"] = obs;
-  py::dict se;
-  se["sonar_range"] = s.sensors.sonar_range;
-  se["detection_prob_per_s"] = s.sensors.detection_prob_per_s;
-  se["classification_dwell"] = s.sensors.classification_dwell;
-  se["swath_half_width"] = s.sensors.swath_half_width;
-  se["comms_range"] = s.sensors.comms_range;
-  se["update_period"] = s.sensors.update_period;
-  se["max_contacts"] = s.sensors.max_contacts;
-  d["sensors"] = se;
-  py::dict en;
-  en["strike_range"] = s.engagement.strike_range;
-  en["hit_probability"] = s.engagement.hit_probability;
-  en["capacity"] = s.engagement.capacity;
-  en["damage"] = s.engagement.damage;
-  en["destroy_below"] = s.engagement.destroy_below;
-  en["reload_time"] = s.engagement.reload_time;
-  d["engagement"] = en;
-  py::dict cv;
-  cv["cell_size"] = s.coverage.cell_size;
-  cv["update_period"] = s.coverage.update_period;
-  cv["revisit_time"] = s.coverage.revisit_time;
-  d["coverage"] = cv;
-  py::dict co;
-  co["speed_gains"] = gainsDict(s.control.speed_gains);
-  co["heading_gains"] = gainsDict(s.control.heading_gains);
-  co["speed_period"] = s.control.speed_period;
-  co["heading_period"] = s.control.heading_period;
-  co["heading_rate_lead"] = s.control.heading_rate_lead;
-  co["command_timeout"] = s.control.command_timeout;
-  d["control"] = co;
-  py::dict ve;
-  ve["collision_radius"] = s.vehicle.collision_radius;
-  ve["max_speed"] = s.vehicle.max_speed;
-  ve["energy_capacity"] = s.vehicle.energy_capacity;
-  ve["hotel_power"] = s.vehicle.hotel_power;
-  ve["propulsion_efficiency"] = s.vehicle.propulsion_efficiency;
-  ve["thrust_min"] = s.vehicle.thrust_min;
-  ve["thrust_max"] = s.vehicle.thrust_max;
-  ve["rudder_max"] = s.vehicle.rudder_max;
-  ve["actuator_tau"] = s.vehicle.actuator_tau;
-  ve["max_depth_rate"] = s.vehicle.max_depth_rate;
-  ve["max_depth"] = s.vehicle.max_depth;
-  d["vehicle"] = ve;
-  py::dict ra;
-  ra["position_sigma"] = s.randomize.position_sigma;
-  ra["yaw_sigma"] = s.randomize.yaw_sigma;
-  ra["speed_sigma"] = s.randomize.speed_sigma;
-  ra["obstacle_sigma"] = s.randomize.obstacle_sigma;
-  ra["uniform_start_team"] = s.randomize.uniform_start_team;
-  ra["uniform_start_margin"] = s.randomize.uniform_start_margin;
-  ra["uniform_obstacles"] = s.randomize.uniform_obstacles;
-  d["randomize"] = ra;
-  d["teams"] = s.teams;
-  py::list vs;
-  for (const auto& v : s.vehicles) {
-    py::dict vd;
-    vd["name"] = v.name;
-    vd["team"] = v.team;
-    vd["team_index"] = v.team_index;
-    vd["index_in_team"] = v.index_in_team;
-    vd["start"] = py::make_tuple(v.x, v.y, v.yaw);
-    vd["role"] = v.role;
-    vd["L"] = v.L;
-    vd["speed"] = v.speed;
-    vd["max_speed"] = v.max_speed;
-    vd["capacity"] = v.capacity;
-    vd["survival"] = v.survival;
-    vd["depth"] = v.depth;
-    vd["energy"] = v.energy;
-    vs.append(vd);
-  }
-  d["vehicles"] = vs;
-  return d;
-}
-
 using DArray = py::array_t<double, py::array::c_style | py::array::forcecast>;
 using IArray = py::array_t<std::int64_t, py::array::c_style | py::array::forcecast>;
 
@@ -490,6 +384,109 @@ class PyBatch {
 
 }  // namespace
 
+// The C++ Scenario and its parts as read-only Python classes: the one
+// description of a world's fields on both sides.
+static void bindScenario(py::module_& m) {
+  py::class_<PidGains>(m, "PidGains").def_readonly("kp", &PidGains::kp).def_readonly("ki", &PidGains::ki)
+      .def_readonly("kd", &PidGains::kd);
+  py::class_<Area>(m, "Area")
+      .def_readonly("x_min", &Area::x_min)
+      .def_readonly("x_max", &Area::x_max)
+      .def_readonly("y_min", &Area::y_min)
+      .def_readonly("y_max", &Area::y_max)
+      .def_property_readonly("width", &Area::width)
+      .def_property_readonly("height", &Area::height);
+  py::class_<ObstacleSpec>(m, "ObstacleSpec")
+      .def_readonly("x", &ObstacleSpec::x)
+      .def_readonly("y", &ObstacleSpec::y)
+      .def_readonly("radius", &ObstacleSpec::radius);
+  py::class_<SensorParams>(m, "SensorParams")
+      .def_readonly("sonar_range", &SensorParams::sonar_range)
+      .def_readonly("detection_prob_per_s", &SensorParams::detection_prob_per_s)
+      .def_readonly("classification_dwell", &SensorParams::classification_dwell)
+      .def_readonly("swath_half_width", &SensorParams::swath_half_width)
+      .def_readonly("comms_range", &SensorParams::comms_range)
+      .def_readonly("update_period", &SensorParams::update_period)
+      .def_readonly("max_contacts", &SensorParams::max_contacts);
+  py::class_<EngagementParams>(m, "EngagementParams")
+      .def_readonly("strike_range", &EngagementParams::strike_range)
+      .def_readonly("hit_probability", &EngagementParams::hit_probability)
+      .def_readonly("capacity", &EngagementParams::capacity)
+      .def_readonly("damage", &EngagementParams::damage)
+      .def_readonly("destroy_below", &EngagementParams::destroy_below)
+      .def_readonly("reload_time", &EngagementParams::reload_time);
+  py::class_<CoverageParams>(m, "CoverageParams")
+      .def_readonly("cell_size", &CoverageParams::cell_size)
+      .def_readonly("update_period", &CoverageParams::update_period)
+      .def_readonly("revisit_time", &CoverageParams::revisit_time);
+  py::class_<ControlParams>(m, "ControlParams")
+      .def_readonly("speed_gains", &ControlParams::speed_gains)
+      .def_readonly("heading_gains", &ControlParams::heading_gains)
+      .def_readonly("speed_period", &ControlParams::speed_period)
+      .def_readonly("heading_period", &ControlParams::heading_period)
+      .def_readonly("heading_rate_lead", &ControlParams::heading_rate_lead)
+      .def_readonly("command_timeout", &ControlParams::command_timeout);
+  py::class_<VehicleParams>(m, "VehicleParams")
+      .def_readonly("collision_radius", &VehicleParams::collision_radius)
+      .def_readonly("max_speed", &VehicleParams::max_speed)
+      .def_readonly("energy_capacity", &VehicleParams::energy_capacity)
+      .def_readonly("hotel_power", &VehicleParams::hotel_power)
+      .def_readonly("propulsion_efficiency", &VehicleParams::propulsion_efficiency)
+      .def_readonly("thrust_min", &VehicleParams::thrust_min)
+      .def_readonly("thrust_max", &VehicleParams::thrust_max)
+      .def_readonly("rudder_max", &VehicleParams::rudder_max)
+      .def_readonly("actuator_tau", &VehicleParams::actuator_tau)
+      .def_readonly("max_depth_rate", &VehicleParams::max_depth_rate)
+      .def_readonly("max_depth", &VehicleParams::max_depth);
+  py::class_<RandomizeParams>(m, "RandomizeParams")
+      .def_readonly("position_sigma", &RandomizeParams::position_sigma)
+      .def_readonly("yaw_sigma", &RandomizeParams::yaw_sigma)
+      .def_readonly("speed_sigma", &RandomizeParams::speed_sigma)
+      .def_readonly("obstacle_sigma", &RandomizeParams::obstacle_sigma)
+      .def_readonly("uniform_start_team", &RandomizeParams::uniform_start_team)
+      .def_readonly("uniform_start_margin", &RandomizeParams::uniform_start_margin)
+      .def_readonly("uniform_obstacles", &RandomizeParams::uniform_obstacles);
+  py::class_<VehicleSpec>(m, "VehicleSpec")
+      .def_readonly("index", &VehicleSpec::index)
+      .def_readonly("name", &VehicleSpec::name)
+      .def_readonly("team", &VehicleSpec::team)
+      .def_readonly("team_index", &VehicleSpec::team_index)
+      .def_readonly("index_in_team", &VehicleSpec::index_in_team)
+      .def_property_readonly("start", [](const VehicleSpec& v) { return py::make_tuple(v.x, v.y, v.yaw); },
+                             "(x, y, yaw) start pose as written in the file")
+      .def_readonly("role", &VehicleSpec::role)
+      .def_readonly("L", &VehicleSpec::L)
+      .def_readonly("speed", &VehicleSpec::speed)
+      .def_readonly("max_speed", &VehicleSpec::max_speed)
+      .def_readonly("capacity", &VehicleSpec::capacity)
+      .def_readonly("survival", &VehicleSpec::survival)
+      .def_readonly("depth", &VehicleSpec::depth)
+      .def_readonly("energy", &VehicleSpec::energy)
+      .def("__repr__", [](const VehicleSpec& v) { return "<VehicleSpec " + v.name + ">"; });
+  py::class_<Scenario>(m, "Scenario", "A parsed, validated scenario (read-only; see scenarios/FORMAT.md).")
+      .def_readonly("file", &Scenario::file)
+      .def_readonly("name", &Scenario::name)
+      .def_readonly("description", &Scenario::description)
+      .def_readonly("seed", &Scenario::seed)
+      .def_readonly("time_budget", &Scenario::time_budget)
+      .def_readonly("dt", &Scenario::dt)
+      .def_readonly("area", &Scenario::area)
+      .def_property_readonly("obstacles", [](const Scenario& s) { return s.obstacles; },
+                             "list of ObstacleSpec (nominal centres, before per-run jitter)")
+      .def_readonly("sensors", &Scenario::sensors)
+      .def_readonly("engagement", &Scenario::engagement)
+      .def_readonly("coverage", &Scenario::coverage)
+      .def_readonly("control", &Scenario::control)
+      .def_readonly("vehicle", &Scenario::vehicle)
+      .def_readonly("randomize", &Scenario::randomize)
+      .def_property_readonly("teams", [](const Scenario& s) { return s.teams; }, "team names in file order")
+      .def_property_readonly("vehicles", [](const Scenario& s) { return s.vehicles; },
+                             "list of VehicleSpec, team by team in file order")
+      .def("team_index", &Scenario::teamIndex, py::arg("team"), "index into teams, -1 if unknown")
+      .def("vehicle_index", &Scenario::vehicleIndex, py::arg("name"), "index into vehicles, -1 if unknown")
+      .def("__repr__", [](const Scenario& s) { return "<Scenario " + s.name + " from " + s.file + ">"; });
+}
+
 PYBIND11_MODULE(auv_world, m) {
   m.doc() = R"doc(Batch fleet simulator of auv-bt (C++ core of auv_dynamics_cpp).
 
@@ -501,43 +498,55 @@ team by team in file order, names '<team>_<k>'. SI units, ENU, yaw in rad
 counter-clockwise from +x. See README.md of auv_dynamics_cpp for the full
 reference.)doc";
 
+  // ScenarioError: a ValueError whose str() is "file:line: field.path: message", with the parts as
+  // attributes file, line (None when unknown), field ("" for the whole file) and reason.
   static py::exception<ScenarioError> scenario_error(m, "ScenarioError", PyExc_ValueError);
   py::register_exception_translator([](std::exception_ptr p) {
     try {
       if (p) std::rethrow_exception(p);
     } catch (const ScenarioError& e) {
-      scenario_error(e.what());
+      py::object error = py::reinterpret_borrow<py::object>(scenario_error.ptr())(e.what());
+      error.attr("file") = e.file();
+      error.attr("line") = e.line() > 0 ? py::object(py::int_(e.line())) : py::object(py::none());
+      error.attr("field") = e.path();
+      error.attr("reason") = e.reason();
+      PyErr_SetObject(scenario_error.ptr(), error.ptr());
     }
   });
 
   PYBIND11_NUMPY_DTYPE(EventRecord, world, time, type, vehicle, other_vehicle, other_obstacle, x, y, value);
 
-  m.attr("EVENT_COLLISION") = static_cast<int>(kCollision);
-  m.attr("EVENT_OUT_OF_BOUNDS") = static_cast<int>(kOutOfBounds);
-  m.attr("EVENT_DETECTION") = static_cast<int>(kDetection);
-  m.attr("EVENT_CLASSIFICATION") = static_cast<int>(kClassification);
-  m.attr("EVENT_STRIKE") = static_cast<int>(kStrike);
-  m.attr("EVENT_HIT") = static_cast<int>(kHit);
-  m.attr("EVENT_DESTROYED") = static_cast<int>(kDestroyed);
-  m.attr("CONTACT_UNKNOWN") = static_cast<int>(kUnknown);
-  m.attr("CONTACT_OBSTACLE") = static_cast<int>(kObstacle);
-  m.attr("CONTACT_FRIEND") = static_cast<int>(kFriend);
-  m.attr("CONTACT_ENEMY") = static_cast<int>(kEnemy);
-  m.attr("STRIKE_MISS") = static_cast<int>(kStrikeMiss);
-  m.attr("STRIKE_HIT") = static_cast<int>(kStrikeHit);
-  m.attr("STRIKE_DESTROYED") = static_cast<int>(kStrikeDestroyed);
-  m.attr("STRIKE_SHOOTER_DISABLED") = static_cast<int>(kStrikeShooterDisabled);
-  m.attr("STRIKE_NO_CAPACITY") = static_cast<int>(kStrikeNoCapacity);
-  m.attr("STRIKE_RELOADING") = static_cast<int>(kStrikeReloading);
-  m.attr("STRIKE_OUT_OF_RANGE") = static_cast<int>(kStrikeOutOfRange);
-  m.attr("STRIKE_INVALID_TARGET") = static_cast<int>(kStrikeInvalidTarget);
+  // The world's codes, one enum each; the ROS messages carry the same values
+  // (Contact.msg, Strike.srv, WorldEvent.msg), which a test checks.
+  py::enum_<EventType>(m, "EventType", "WorldEvent.msg type / events()['type'].")
+      .value("COLLISION", kCollision)
+      .value("OUT_OF_BOUNDS", kOutOfBounds)
+      .value("DETECTION", kDetection)
+      .value("CLASSIFICATION", kClassification)
+      .value("STRIKE", kStrike)
+      .value("HIT", kHit)
+      .value("DESTROYED", kDestroyed);
+  py::enum_<ContactKind>(m, "ContactKind", "Contact.msg kind / contacts()['kind'].")
+      .value("UNKNOWN", kUnknown)
+      .value("OBSTACLE", kObstacle)
+      .value("FRIEND", kFriend)
+      .value("ENEMY", kEnemy);
+  py::enum_<StrikeResult>(m, "StrikeResult", "Strike.srv result / strike() codes.")
+      .value("MISS", kStrikeMiss)
+      .value("HIT", kStrikeHit)
+      .value("DESTROYED", kStrikeDestroyed)
+      .value("SHOOTER_DISABLED", kStrikeShooterDisabled)
+      .value("NO_CAPACITY", kStrikeNoCapacity)
+      .value("RELOADING", kStrikeReloading)
+      .value("OUT_OF_RANGE", kStrikeOutOfRange)
+      .value("INVALID_TARGET", kStrikeInvalidTarget);
   m.attr("STRIKE_NONE") = PyBatch::kNoStrike;
   m.attr("EVENT_DTYPE") = py::dtype::of<EventRecord>();
 
-  m.def(
-      "load_scenario", [](const std::string& path) { return scenarioDict(loadScenario(path)); }, py::arg("path"),
-      "Parses and validates a scenario file; returns every field as a dict with the defaults filled in "
-      "(the free-form 'mission' mapping is not included: read it with PyYAML). Raises ScenarioError.");
+  bindScenario(m);
+  m.def("load_scenario", &loadScenario, py::arg("path"),
+        "Parses and validates a scenario file; returns the Scenario with every default filled in (the "
+        "free-form 'mission' mapping is not included: read it with PyYAML). Raises ScenarioError.");
 
   py::class_<PyBatch>(m, "Batch", "S independent seeded worlds of one scenario.")
       .def(py::init<const std::string&, py::object, py::object, bool, bool>(), py::arg("scenario"),
@@ -564,8 +573,8 @@ reference.)doc";
                                return d;
                              },
                              "Effective controller, sonar and coverage periods (s) for this dt.")
-      .def_property_readonly("scenario", [](const PyBatch& b) { return scenarioDict(*b.sc_); },
-                             "The parsed scenario as a dict (see load_scenario).")
+      .def_property_readonly("scenario", [](const PyBatch& b) { return *b.sc_; },
+                             "The parsed Scenario (see load_scenario).")
       .def_property_readonly("names",
                              [](const PyBatch& b) {
                                std::vector<std::string> n;

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <fstream>
 #include <limits>
+#include <map>
 #include <set>
 #include <sstream>
 
@@ -28,12 +29,35 @@ std::string nodeKindName(const YAML::Node& n) {
   }
 }
 
+// 1-based line a node starts on; 0 for a node that is not in the file.
+int lineOf(const YAML::Node& n) { return n.IsDefined() ? n.Mark().line + 1 : 0; }
+
+// Field path -> YAML line of every field read so far, so that a check made
+// after reading (cross-field rules, checkPeriods) can still name the line.
+using Lines = std::map<std::string, int>;
+
+// The line of `path`, or of the nearest enclosing field that is in the file
+// (0 if none is: a default value the file does not write).
+int locate(const Lines& lines, std::string path) {
+  while (!path.empty()) {
+    const auto it = lines.find(path);
+    if (it != lines.end() && it->second > 0) return it->second;
+    const std::size_t cut = path.find_last_of(".[");
+    path = cut == std::string::npos ? std::string() : path.substr(0, cut);
+  }
+  return 0;
+}
+
 // Strict reader of one YAML mapping: every key must be consumed by a typed
-// accessor, and finish() reports the first key nobody asked for.
+// accessor, and finish() reports the first key nobody asked for. Every
+// problem is located: the line of the field if it is written, else the line
+// of the mapping that lacks it.
 class MapReader {
  public:
-  MapReader(const YAML::Node& node, std::string path, const std::string& file, bool allow_null = false)
-      : node_(node), path_(std::move(path)), file_(file) {
+  MapReader(const YAML::Node& node, std::string path, const std::string& file, Lines& lines,
+            bool allow_null = false)
+      : node_(node), path_(std::move(path)), file_(file), lines_(lines) {
+    lines_[path_] = lineOf(node);
     if (allow_null && (!node || node.IsNull())) {
       empty_ = true;
       return;
@@ -42,24 +66,29 @@ class MapReader {
     std::set<std::string> seen;
     for (const auto& kv : node) {
       const std::string k = kv.first.as<std::string>();
-      if (!seen.insert(k).second) fail(at(k), "duplicate field");
+      if (!seen.insert(k).second) throw ScenarioError(file_, at(k), "duplicate field", lineOf(kv.first));
     }
   }
 
+  // A problem with `path` (this mapping or one of its fields): at the field's
+  // line, else at this mapping's.
   [[noreturn]] void fail(const std::string& path, const std::string& msg) const {
-    throw ScenarioError(file_, path, msg);
+    const int line = locate(lines_, path);
+    throw ScenarioError(file_, path, msg, line > 0 ? line : lineOf(node_));
   }
   std::string at(const std::string& key) const { return joinPath(path_, key); }
 
   bool has(const std::string& key) {
-    allowed_.insert(key);
-    return !empty_ && node_[key] && !node_[key].IsNull();
+    const YAML::Node value = get(key);
+    return value.IsDefined() && !value.IsNull();
   }
 
   YAML::Node get(const std::string& key) {
     allowed_.insert(key);
-    if (empty_) return YAML::Node();
-    return node_[key];
+    if (empty_) return YAML::Node(YAML::NodeType::Undefined);
+    YAML::Node value = node_[key];
+    if (value.IsDefined()) lines_[at(key)] = lineOf(value);
+    return value;
   }
 
   double number(const std::string& key, double def) {
@@ -95,7 +124,7 @@ class MapReader {
       if (!allowed_.count(k)) {
         std::string list;
         for (const auto& a : allowed_) list += (list.empty() ? "" : ", ") + a;
-        fail(at(k), "unknown field (allowed here: " + list + ")");
+        throw ScenarioError(file_, at(k), "unknown field (allowed here: " + list + ")", lineOf(kv.first));
       }
     }
   }
@@ -119,11 +148,13 @@ class MapReader {
 
   const std::string& path() const { return path_; }
   const std::string& file() const { return file_; }
+  Lines& lines() const { return lines_; }
 
  private:
   YAML::Node node_;
   std::string path_;
   const std::string& file_;
+  Lines& lines_;
   std::set<std::string> allowed_;
   bool empty_ = false;
 };
@@ -185,7 +216,7 @@ PidGains readGains(MapReader& parent, const std::string& key, const PidGains& de
     parent.get(key);
     return def;
   }
-  MapReader r(parent.get(key), parent.at(key), parent.file());
+  MapReader r(parent.get(key), parent.at(key), parent.file(), parent.lines());
   PidGains g;
   g.kp = ranged(r, "kp", def.kp, {0.0, kMaxGain});
   g.ki = ranged(r, "ki", def.ki, {0.0, kMaxGain});
@@ -204,8 +235,9 @@ bool validTeamName(const std::string& s) {
 Scenario parseNode(const YAML::Node& root, const std::string& file) {
   Scenario s;
   s.file = file;
-  if (!root || root.IsNull()) throw ScenarioError(file, "", "the file is empty");
-  MapReader top(root, "", file);
+  if (!root || root.IsNull()) throw ScenarioError(file, "", "the file is empty", 1);
+  Lines lines;
+  MapReader top(root, "", file, lines);
 
   s.name = top.string("name");
   s.description = top.string("description", "");
@@ -219,7 +251,7 @@ Scenario parseNode(const YAML::Node& root, const std::string& file) {
 
   {  // area
     if (!top.has("area")) top.fail("area", "missing required field");
-    MapReader r(top.get("area"), "area", file);
+    MapReader r(top.get("area"), "area", file, lines);
     const Range coordinate{-kMaxCoordinate, kMaxCoordinate};
     s.area.x_min = rangedRequired(r, "x_min", coordinate);
     s.area.x_max = rangedRequired(r, "x_max", coordinate);
@@ -236,7 +268,7 @@ Scenario parseNode(const YAML::Node& root, const std::string& file) {
     if (list.size() > kMaxObstacles) top.fail("obstacles", "more than " + std::to_string(kMaxObstacles) + " obstacles");
     for (std::size_t i = 0; i < list.size(); ++i) {
       const std::string p = "obstacles[" + std::to_string(i) + "]";
-      MapReader r(list[i], p, file);
+      MapReader r(list[i], p, file, lines);
       ObstacleSpec o;
       o.x = rangedRequired(r, "x", {-kMaxCoordinate, kMaxCoordinate});
       o.y = rangedRequired(r, "y", {-kMaxCoordinate, kMaxCoordinate});
@@ -249,7 +281,7 @@ Scenario parseNode(const YAML::Node& root, const std::string& file) {
   }
 
   {  // sensors
-    MapReader r(top.get("sensors"), "sensors", file, true);
+    MapReader r(top.get("sensors"), "sensors", file, lines, true);
     auto& p = s.sensors;
     p.sonar_range = ranged(r, "sonar_range", p.sonar_range, kLength);
     p.detection_prob_per_s = ranged(r, "detection_prob_per_s", p.detection_prob_per_s, kUnit);
@@ -262,7 +294,7 @@ Scenario parseNode(const YAML::Node& root, const std::string& file) {
   }
 
   {  // engagement
-    MapReader r(top.get("engagement"), "engagement", file, true);
+    MapReader r(top.get("engagement"), "engagement", file, lines, true);
     auto& p = s.engagement;
     p.strike_range = ranged(r, "strike_range", p.strike_range, kLength);
     p.hit_probability = ranged(r, "hit_probability", p.hit_probability, kUnit);
@@ -274,7 +306,7 @@ Scenario parseNode(const YAML::Node& root, const std::string& file) {
   }
 
   {  // coverage
-    MapReader r(top.get("coverage"), "coverage", file, true);
+    MapReader r(top.get("coverage"), "coverage", file, lines, true);
     auto& p = s.coverage;
     p.cell_size = ranged(r, "cell_size", p.cell_size, kPositiveLength);
     p.update_period = ranged(r, "update_period", p.update_period, kPeriod);
@@ -286,7 +318,7 @@ Scenario parseNode(const YAML::Node& root, const std::string& file) {
   }
 
   {  // control
-    MapReader r(top.get("control"), "control", file, true);
+    MapReader r(top.get("control"), "control", file, lines, true);
     auto& p = s.control;
     p.speed_gains = readGains(r, "speed_gains", p.speed_gains);
     p.heading_gains = readGains(r, "heading_gains", p.heading_gains);
@@ -298,7 +330,7 @@ Scenario parseNode(const YAML::Node& root, const std::string& file) {
   }
 
   {  // vehicle
-    MapReader r(top.get("vehicle"), "vehicle", file, true);
+    MapReader r(top.get("vehicle"), "vehicle", file, lines, true);
     auto& p = s.vehicle;
     p.collision_radius = ranged(r, "collision_radius", p.collision_radius, {0.0, 1000.0});
     p.max_speed = ranged(r, "max_speed", p.max_speed, {0.0, kMaxSpeed, true});
@@ -315,7 +347,7 @@ Scenario parseNode(const YAML::Node& root, const std::string& file) {
   }
 
   {  // randomize
-    MapReader r(top.get("randomize"), "randomize", file, true);
+    MapReader r(top.get("randomize"), "randomize", file, lines, true);
     auto& p = s.randomize;
     p.position_sigma = ranged(r, "position_sigma", p.position_sigma, kLength);
     p.yaw_sigma = ranged(r, "yaw_sigma", p.yaw_sigma, {0.0, 2.0 * 3.14159265358979323846});
@@ -341,10 +373,11 @@ Scenario parseNode(const YAML::Node& root, const std::string& file) {
     for (const auto& kv : teams) {
       const std::string team = kv.first.as<std::string>();
       const std::string tp = "teams." + team;
-      if (!validTeamName(team)) throw ScenarioError(file, tp, "team names must match [a-z][a-z0-9]* (they name ROS topics)");
+      if (!validTeamName(team))
+        throw ScenarioError(file, tp, "team names must match [a-z][a-z0-9]* (they name ROS topics)", lineOf(kv.first));
       const int team_index = static_cast<int>(s.teams.size());
       s.teams.push_back(team);
-      MapReader tr(kv.second, tp, file);
+      MapReader tr(kv.second, tp, file, lines);
       if (!tr.has("vehicles")) tr.fail(tr.at("vehicles"), "missing required field");
       const YAML::Node list = tr.get("vehicles");
       if (!list.IsSequence() || list.size() == 0) tr.fail(tr.at("vehicles"), "expected a non-empty list");
@@ -353,8 +386,9 @@ Scenario parseNode(const YAML::Node& root, const std::string& file) {
       tr.finish();
       for (std::size_t i = 0; i < list.size(); ++i) {
         const std::string vp = tp + ".vehicles[" + std::to_string(i) + "]";
-        MapReader r(list[i], vp, file);
+        MapReader r(list[i], vp, file, lines);
         VehicleSpec v;
+        v.index = static_cast<int>(s.vehicles.size());
         v.team = team;
         v.team_index = team_index;
         v.index_in_team = static_cast<int>(i);
@@ -391,7 +425,8 @@ Scenario parseNode(const YAML::Node& root, const std::string& file) {
 
   if (!s.randomize.uniform_start_team.empty() && s.teamIndex(s.randomize.uniform_start_team) < 0)
     throw ScenarioError(file, "randomize.uniform_start_team",
-                        "no team '" + s.randomize.uniform_start_team + "' in teams");
+                        "no team '" + s.randomize.uniform_start_team + "' in teams",
+                        locate(lines, "randomize.uniform_start_team"));
 
   if (top.has("mission")) {  // Python-only; C++ only checks its shape
     if (!top.get("mission").IsMap()) top.fail("mission", "expected a mapping");
@@ -399,7 +434,11 @@ Scenario parseNode(const YAML::Node& root, const std::string& file) {
     top.get("mission");
   }
   top.finish();
-  checkPeriods(s, s.dt);
+  try {
+    checkPeriods(s, s.dt);
+  } catch (const ScenarioError& e) {
+    throw e.at(locate(lines, e.path()));
+  }
   return s;
 }
 
@@ -481,9 +520,7 @@ constexpr int kMaxNesting = 64;
 void checkNesting(const YAML::Node& n, int depth, const std::string& label) {
   if (!n.IsMap() && !n.IsSequence()) return;
   if (depth > kMaxNesting) {
-    std::ostringstream m;
-    m << "line " << (n.Mark().line + 1) << ": nesting deeper than " << kMaxNesting << " levels";
-    throw ScenarioError(label, "", m.str());
+    throw ScenarioError(label, "", "nesting deeper than " + std::to_string(kMaxNesting) + " levels", lineOf(n));
   }
   for (const auto& item : n) {
     if (n.IsMap()) {
@@ -504,13 +541,10 @@ Scenario parseScenario(const std::string& text, const std::string& label) {
   try {
     root = YAML::Load(text);
   } catch (const YAML::DeepRecursion& e) {
-    std::ostringstream m;
-    m << "line " << (e.mark.line + 1) << ": nesting deeper than " << kMaxNesting << " levels";
-    throw ScenarioError(label, "", m.str());
+    throw ScenarioError(label, "", "nesting deeper than " + std::to_string(kMaxNesting) + " levels", e.mark.line + 1);
   } catch (const YAML::ParserException& e) {
-    std::ostringstream m;
-    m << "line " << (e.mark.line + 1) << ", column " << (e.mark.column + 1) << ": YAML syntax error: " << e.msg;
-    throw ScenarioError(label, "", m.str());
+    throw ScenarioError(label, "", "YAML syntax error: " + e.msg + " (column " + std::to_string(e.mark.column + 1) + ")",
+                        e.mark.line + 1);
   }
   try {
     checkNesting(root, 1, label);

@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """rostest checker (tests/rostest/sim_bad_scenario.test): fleet_sim given a
-bad scenario exits non-zero with one message naming the file and the field,
+bad scenario exits non-zero with one message naming the file, the line and the field,
 and without a crash dump."""
 import os
 import subprocess
@@ -41,7 +41,7 @@ class BadScenarioCheck(unittest.TestCase):
             with open(path, "w") as f:
                 f.write(BAD)
             code, out = run_sim(path)
-        self.check_failure(code, out, path + ": teams.red.vehicles[1].start: expected 3 numbers [x, y, yaw]")
+        self.check_failure(code, out, path + ":8: teams.red.vehicles[1].start: expected 3 numbers [x, y, yaw]")
 
     def test_missing_file(self):
         code, out = run_sim("/nonexistent/world.yaml")

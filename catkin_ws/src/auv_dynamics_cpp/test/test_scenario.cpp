@@ -65,42 +65,66 @@ TEST(Scenario, MissionMappingIsIgnored) {
   EXPECT_EQ(s.vehicles.size(), 1u);
 }
 
-TEST(Scenario, ErrorsNameFileAndField) {
+TEST(Scenario, ErrorsNameFileLineAndField) {
   EXPECT_EQ(errorOf(kBase + "teams:\n  red:\n    vehicles:\n      - {start: [10, 10]}\n"),
-            "scenarios/x.yaml: teams.red.vehicles[0].start: expected 3 numbers [x, y, yaw]");
+            "scenarios/x.yaml:8: teams.red.vehicles[0].start: expected 3 numbers [x, y, yaw]");
   EXPECT_EQ(errorOf(kBase + "teams:\n  red:\n    vehicles:\n      - {start: [1, 1, 0]}\n      - {start: [1, 1, a]}\n"),
-            "scenarios/x.yaml: teams.red.vehicles[1].start: expected 3 numbers [x, y, yaw]");
+            "scenarios/x.yaml:9: teams.red.vehicles[1].start: expected 3 numbers [x, y, yaw]");
   EXPECT_NE(errorOf(kBase + kTeams + "sensors: {sonar_rnge: 3}\n")
-                .find("scenarios/x.yaml: sensors.sonar_rnge: unknown field"),
+                .find("scenarios/x.yaml:9: sensors.sonar_rnge: unknown field"),
             std::string::npos);
-  EXPECT_EQ(errorOf("name: t\ntime_budget: 60\n" + kTeams), "scenarios/x.yaml: area: missing required field");
+  EXPECT_EQ(errorOf("name: t\ntime_budget: 60\n" + kTeams), "scenarios/x.yaml:1: area: missing required field");
   EXPECT_EQ(errorOf(kBase + kTeams + "engagement: {capacity: 1.5}\n"),
-            "scenarios/x.yaml: engagement.capacity: expected an integer, got a scalar '1.5'");
+            "scenarios/x.yaml:9: engagement.capacity: expected an integer, got a scalar '1.5'");
   EXPECT_EQ(errorOf(kBase + kTeams + "sensors: {detection_prob_per_s: 2}\n"),
-            "scenarios/x.yaml: sensors.detection_prob_per_s: must be in [0, 1] (got 2)");
+            "scenarios/x.yaml:9: sensors.detection_prob_per_s: must be in [0, 1] (got 2)");
   EXPECT_EQ(errorOf(kBase + kTeams + "sensors: {comms_range: [1, 2]}\n"),
-            "scenarios/x.yaml: sensors.comms_range: expected a number, got a list");
+            "scenarios/x.yaml:9: sensors.comms_range: expected a number, got a list");
   EXPECT_EQ(errorOf(kBase + "teams:\n  Red:\n    vehicles:\n      - {start: [10, 10, 0]}\n"),
-            "scenarios/x.yaml: teams.Red: team names must match [a-z][a-z0-9]* (they name ROS topics)");
+            "scenarios/x.yaml:6: teams.Red: team names must match [a-z][a-z0-9]* (they name ROS topics)");
   EXPECT_EQ(errorOf(kBase + "teams:\n  red:\n    vehicles:\n      - {start: [500, 10, 0]}\n"),
-            "scenarios/x.yaml: teams.red.vehicles[0].start: start position is outside the area");
+            "scenarios/x.yaml:8: teams.red.vehicles[0].start: start position is outside the area");
   EXPECT_EQ(errorOf(kBase + "obstacles: [{x: 10, y: 10, radius: 5}]\n" + kTeams),
-            "scenarios/x.yaml: teams.red.vehicles[0].start: start position is inside obstacles[0]");
+            "scenarios/x.yaml:9: teams.red.vehicles[0].start: start position is inside obstacles[0]");
   EXPECT_EQ(errorOf(kBase + "obstacles: [{x: 10, y: 10}]\n" + kTeams),
-            "scenarios/x.yaml: obstacles[0].radius: missing required field");
+            "scenarios/x.yaml:5: obstacles[0].radius: missing required field");
   EXPECT_EQ(errorOf(kBase + kTeams + "control: {heading_period: 0.05}\n"),
-            "scenarios/x.yaml: control.heading_period: 0.05 s is not a whole multiple of the physics step dt = 0.02 s");
+            "scenarios/x.yaml:9: control.heading_period: 0.05 s is not a whole multiple of the physics step dt = 0.02 s");
   EXPECT_EQ(errorOf(kBase + "teams:\n  red:\n    vehicles: []\n"),
-            "scenarios/x.yaml: teams.red.vehicles: expected a non-empty list");
-  EXPECT_EQ(errorOf(kBase + kTeams + "mission: 3\n"), "scenarios/x.yaml: mission: expected a mapping");
+            "scenarios/x.yaml:7: teams.red.vehicles: expected a non-empty list");
+  EXPECT_EQ(errorOf(kBase + kTeams + "mission: 3\n"), "scenarios/x.yaml:9: mission: expected a mapping");
   EXPECT_EQ(errorOf(kBase + "area: {x_min: 0, x_max: 0, y_min: 0, y_max: 1}\n" + kTeams),
-            "scenarios/x.yaml: area: duplicate field");
+            "scenarios/x.yaml:5: area: duplicate field");
   EXPECT_EQ(errorOf("name: t\ntime_budget: 60\narea: {x_min: 0, x_max: 0, y_min: 0, y_max: 1}\n" + kTeams),
-            "scenarios/x.yaml: area.x_max: must be greater than area.x_min");
-  EXPECT_EQ(errorOf(""), "scenarios/x.yaml: the file is empty");
+            "scenarios/x.yaml:3: area.x_max: must be greater than area.x_min");
+  EXPECT_EQ(errorOf(kBase + kTeams + "randomize: {uniform_start_team: green}\n"),
+            "scenarios/x.yaml:9: randomize.uniform_start_team: no team 'green' in teams");
+  EXPECT_EQ(errorOf(""), "scenarios/x.yaml:1: the file is empty");
   const std::string syntax = errorOf("name: [unclosed\n");
-  EXPECT_EQ(syntax.rfind("scenarios/x.yaml: line ", 0), 0u) << syntax;
+  EXPECT_EQ(syntax.rfind("scenarios/x.yaml:", 0), 0u) << syntax;
   EXPECT_NE(syntax.find("YAML syntax error"), std::string::npos);
+}
+
+TEST(Scenario, ErrorCarriesItsPartsAndALineForChecksMadeAfterReading) {
+  try {
+    parseScenario(kBase + kTeams + "vehicle: {actuator_tau: 0.005}\n", "x.yaml");
+    FAIL() << "no error";
+  } catch (const ScenarioError& e) {
+    EXPECT_EQ(e.file(), "x.yaml");
+    EXPECT_EQ(e.line(), 9);
+    EXPECT_EQ(e.path(), "vehicle.actuator_tau");
+    EXPECT_EQ(e.reason(), "0.005 s is shorter than half the physics step dt = 0.02 s (the actuator lag would be "
+                          "unstable)");
+  }
+  // A default value has no line of its own: the check names the enclosing field's line.
+  try {
+    parseScenario("name: t\ntime_budget: 60\ndt: 0.025\narea: {x_min: 0, x_max: 100, y_min: 0, y_max: 100}\n" +
+                      kTeams, "x.yaml");
+    FAIL() << "no error";
+  } catch (const ScenarioError& e) {
+    EXPECT_EQ(e.path(), "control.heading_period");
+    EXPECT_EQ(e.line(), 0);
+  }
 }
 
 TEST(Scenario, MissingFile) {
@@ -165,7 +189,9 @@ TEST(Scenario, NumbersOutsideTheirRangeNameTheField) {
   };
   for (const auto& c : cases) {
     const std::string e = errorOf(c.text);
-    EXPECT_EQ(e.rfind("scenarios/x.yaml: " + c.field, 0), 0u) << "got: " << e << "\nfor:\n" << c.text;
+    const std::size_t after_line = e.find(": ");
+    EXPECT_EQ(e.rfind("scenarios/x.yaml:", 0), 0u) << "got: " << e;
+    EXPECT_EQ(e.compare(after_line + 2, c.field.size(), c.field), 0) << "got: " << e << "\nfor:\n" << c.text;
   }
 }
 
@@ -216,7 +242,7 @@ TEST(Scenario, DeepNestingAndHugeFilesAreRejectedWithTheLine) {
   const std::string deep = kBase + "teams: " + std::string(500, '[') + "\n";
   EXPECT_NE(errorOf(deep).find("nesting deeper than 64 levels"), std::string::npos) << errorOf(deep);
   const std::string closed = kBase + "teams: " + std::string(100, '[') + std::string(100, ']') + "\n";
-  EXPECT_EQ(errorOf(closed).rfind("scenarios/x.yaml: line 5: nesting deeper than 64 levels", 0), 0u)
+  EXPECT_EQ(errorOf(closed).rfind("scenarios/x.yaml:5: nesting deeper than 64 levels", 0), 0u)
       << errorOf(closed);
   const std::string shallow = kBase + kTeams + "mission: {a: {b: {c: [[[1]]]}}}\n";
   EXPECT_EQ(errorOf(shallow), "");

@@ -26,8 +26,9 @@ from typing import Any
 
 from rosbags.highlevel import AnyReader
 
-EVENT_NAMES = {0: "collision", 1: "out_of_bounds", 2: "detection", 3: "classification", 4: "strike",
-               5: "hit", 6: "destroyed"}
+from bt_synth.world_codes import EventType
+
+EVENT_NAMES = {int(event): event.name.lower() for event in EventType}
 STATUS_NAMES = {0: "IDLE", 1: "RUNNING", 2: "SUCCESS", 3: "FAILURE", 4: "SKIPPED"}
 _VEHICLE_TOPIC = re.compile(r"^/([a-z]+_[0-9]+)/(odom|cmd|bt/status)$")
 

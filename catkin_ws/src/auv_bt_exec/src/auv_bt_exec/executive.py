@@ -73,10 +73,11 @@ from bt_synth.leaves import finish_commands
 from bt_synth.leaves.registry import default_registry
 from bt_synth.observation import Observation, StrikeChannel, TeamLayout
 from bt_synth.tree import BehaviorTree
+from bt_synth.world_codes import StrikeResult
 
 from auv_bt_exec.snapshot_from_topics import FleetView
 
-STRIKE_UNAVAILABLE = -5   # the world's STRIKE_INVALID_TARGET: the request cannot be served
+STRIKE_UNAVAILABLE = int(StrikeResult.INVALID_TARGET)   # the world's code for a request it cannot serve
 
 
 @dataclass(frozen=True)

@@ -100,8 +100,7 @@ class FleetView:
         self._vehicle_index = {v.name: v.index for v in scenario.vehicles}
         self.n_vehicles = len(scenario.vehicles)
         self.n_obstacles = len(scenario.obstacles)
-        sensors = scenario.world.get("sensors", {}) if isinstance(scenario.world, dict) else {}
-        self.max_contacts = int(max_contacts or sensors.get("max_contacts", 16))
+        self.max_contacts = int(max_contacts or scenario.sensors.max_contacts)
         self.forget()
 
     def forget(self) -> None:

@@ -1,8 +1,10 @@
 // Scenario: the one source of a world's parameters, read from YAML by the ROS
-// node and by the Python batch module alike. The format is documented field by
-// field in scenarios/FORMAT.md. Parsing is strict: unknown, missing or
-// ill-typed fields raise ScenarioError naming the file and the field path,
-// e.g. "scenarios/x.yaml: teams.red.vehicles[2].start: expected 3 numbers".
+// node and by the Python batch module alike (which binds this struct as
+// auv_world.Scenario, so no other copy of the schema exists). The format is
+// documented field by field in scenarios/FORMAT.md. Parsing is strict:
+// unknown, missing or ill-typed fields raise ScenarioError naming the file,
+// the YAML line and the field path, e.g.
+// "scenarios/x.yaml:41: teams.red.vehicles[2].start: expected 3 numbers".
 #pragma once
 
 #include <cstdint>
@@ -14,24 +16,36 @@
 
 namespace auv {
 
+// A problem with a scenario: file, 1-based YAML line (0 when unknown), field
+// path ("" for the whole file) and what is wrong. what() is
+// "file:line: field.path: message", the wording of every located reader of
+// the project.
 class ScenarioError : public std::runtime_error {
  public:
-  ScenarioError(const std::string& file, const std::string& path, const std::string& msg)
-      : std::runtime_error(compose(file, path, msg)), file_(file), path_(path) {}
+  ScenarioError(const std::string& file, const std::string& path, const std::string& msg, int line = 0)
+      : std::runtime_error(compose(file, path, msg, line)), file_(file), path_(path), reason_(msg), line_(line) {}
   const std::string& file() const { return file_; }
   const std::string& path() const { return path_; }
+  const std::string& reason() const { return reason_; }
+  int line() const { return line_; }
+  // The same problem located at `line` (used where the line is known only later).
+  ScenarioError at(int line) const { return ScenarioError(file_, path_, reason_, line); }
 
  private:
-  static std::string compose(const std::string& f, const std::string& p, const std::string& m) {
+  static std::string compose(const std::string& f, const std::string& p, const std::string& m, int line) {
     std::string s = f.empty() ? std::string("<scenario>") : f;
+    if (line > 0) s += ":" + std::to_string(line);
     if (!p.empty()) s += ": " + p;
     return s + ": " + m;
   }
-  std::string file_, path_;
+  std::string file_, path_, reason_;
+  int line_;
 };
 
 struct Area {
   double x_min = 0.0, x_max = 0.0, y_min = 0.0, y_max = 0.0;
+  double width() const { return x_max - x_min; }
+  double height() const { return y_max - y_min; }
   bool contains(double x, double y) const {
     return x >= x_min && x <= x_max && y >= y_min && y <= y_max;
   }
@@ -100,6 +114,7 @@ struct RandomizeParams {
 };
 
 struct VehicleSpec {
+  int index = 0;       // position in Scenario::vehicles
   std::string name;    // <team>_<k>
   std::string team;
   int team_index = 0;  // index into Scenario::teams

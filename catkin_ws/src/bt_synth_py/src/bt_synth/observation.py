@@ -51,16 +51,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-UNKNOWN = 0
-OBSTACLE = 1
-FRIEND = 2
-ENEMY = 3
-KIND_NAMES = {"unknown": UNKNOWN, "obstacle": OBSTACLE, "friend": FRIEND, "enemy": ENEMY}
+from bt_synth.world_codes import ContactKind, StrikeResult
 
-# Strike result codes of the world (auv::StrikeResult).
-STRIKE_MISS = 0
-STRIKE_HIT = 1
-STRIKE_DESTROYED = 2
+# The world's codes (bt_synth.world_codes) as plain ints for the array code.
+UNKNOWN = int(ContactKind.UNKNOWN)
+OBSTACLE = int(ContactKind.OBSTACLE)
+FRIEND = int(ContactKind.FRIEND)
+ENEMY = int(ContactKind.ENEMY)
+KIND_NAMES = {kind.name.lower(): int(kind) for kind in ContactKind}
+STRIKE_MISS = int(StrikeResult.MISS)
+STRIKE_HIT = int(StrikeResult.HIT)
+STRIKE_DESTROYED = int(StrikeResult.DESTROYED)
 
 _FAR = 1.0e9
 MAX_TURN_COMMAND = 2.4   # rad: a heading set-point is never farther than this from the current heading
@@ -171,9 +172,9 @@ class TeamLayout:
             home_x=np.array([v.start[0] for v in members]), home_y=np.array([v.start[1] for v in members]),
             max_speed=np.array([v.max_speed for v in members]),
             x_min=a.x_min, x_max=a.x_max, y_min=a.y_min, y_max=a.y_max,
-            sonar_range=scenario.sonar_range, strike_range=scenario.strike_range,
-            comms_range=scenario.comms_range, swath_half_width=scenario.swath_half_width,
-            cell_size=scenario.cell_size, target_kinds=np.array(kinds, dtype=np.uint8))
+            sonar_range=scenario.sensors.sonar_range, strike_range=scenario.engagement.strike_range,
+            comms_range=scenario.sensors.comms_range, swath_half_width=scenario.sensors.swath_half_width,
+            cell_size=scenario.coverage.cell_size, target_kinds=np.array(kinds, dtype=np.uint8))
 
 
 class StrikeChannel:
