@@ -43,16 +43,25 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass, field, replace
+from functools import partial
 from pathlib import Path
 
 import yaml
 
-from bt_synth.errors import InputError
-from bt_synth.nodes import (ACTION, BUILTIN_NODES, CONDITION, PORT_TYPES, V3_ALIASES,
-                            NodeCatalogue, NodeSpec, PortSpec, PortValueError, blackboard_key)
+from bt_synth.nodes import (
+    ACTION,
+    BUILTIN_NODES,
+    CONDITION,
+    PORT_TYPES,
+    V3_ALIASES,
+    NodeCatalogue,
+    NodeSpec,
+    PortSpec,
+    PortValueError,
+    blackboard_key,
+)
 from bt_synth.yaml_nodes import kind_of, line_of, mapping_value
-from bt_synth.yaml_reader import (REQUIRED, STR, Abort, Entries, YamlReader, did_you_mean, join,
-                                  number_text, read_text)
+from bt_synth.yaml_reader import REQUIRED, STR, Abort, Entries, YamlReader, did_you_mean, join, number_text, read_text
 
 SUCCESS = "success"
 FAILURE = "failure"
@@ -203,13 +212,15 @@ class _LibraryReader(YamlReader):
         leaves: dict[str, NodeSpec] = {}
         safety_flags: dict[str, tuple[str, int]] = {}
         for key, category in (("conditions", CONDITION), ("actions", ACTION)):
-            items = self.soft(lambda: top.sequence(key, non_empty=True), [])
+            no_items: list[yaml.Node] = []
+            items = self.soft(partial(top.sequence, key, non_empty=True), no_items)
             for index, item in enumerate(items):
-                spec = self.soft(lambda: self._leaf(item, key, index, category, safety_flags), None)
+                spec = self.soft(partial(self._leaf, item, key, index, category, safety_flags), None)
                 if spec is not None:
                     leaves[spec.id] = spec
 
-        safety = self.soft(lambda: self._safety(top.value("safety_conditions"), leaves, safety_flags), {})
+        no_safety: dict[str, str] = {}
+        safety = self.soft(lambda: self._safety(top.value("safety_conditions"), leaves, safety_flags), no_safety)
         groups: dict[str, Group] = {}
         subtasks: dict[str, Subtask] = {}
         if "groups" in top:
@@ -258,8 +269,8 @@ class _LibraryReader(YamlReader):
         description = self.soft(lambda: entries.string("description"), None)
         time = self.soft(lambda: entries.number(time_key, minimum=0.0), None)
         needs_safety: bool | None = False
-        code = 0
-        reacts = False
+        code: int | None = 0
+        reacts: bool | None = False
         if category == ACTION:
             needs_safety = self.soft(lambda: entries.boolean("needs_safety"), None)
             code = self.soft(lambda: self._code(entries, leaf_id), None)
@@ -269,7 +280,8 @@ class _LibraryReader(YamlReader):
         ports: tuple[PortSpec, ...] | None = ()
         if "ports" in entries:
             ports = self.soft(lambda: self._ports(entries.value("ports"), join(where, "ports")), None)
-        if None in (description, time, needs_safety, code, reacts, ports):
+        if description is None or time is None or needs_safety is None or code is None or reacts is None \
+                or ports is None:
             raise Abort()
         return NodeSpec(id=leaf_id, category=category, ports=ports, min_children=0, max_children=0,
                         description=description, builtin=False, time=time,
@@ -374,10 +386,13 @@ class _LibraryReader(YamlReader):
             self.fail(node, path, str(err))
         if isinstance(value, (int, float)) and not isinstance(value, bool):
             low, high = spec.minimum, spec.maximum
-            if (low is not None and value < low) or (high is not None and value > high):
-                span = f"[{number_text(low)}, {number_text(high)}]" if low is not None and high is not None \
-                    else (f">= {number_text(low)}" if low is not None else f"<= {number_text(high)}")
-                self.fail(node, path, f"{node.value} is outside the port's bounds {span}")
+            if low is not None and high is not None and not low <= value <= high:
+                self.fail(node, path, f"{node.value} is outside the port's bounds "
+                          f"[{number_text(low)}, {number_text(high)}]")
+            if low is not None and value < low:
+                self.fail(node, path, f"{node.value} is outside the port's bounds >= {number_text(low)}")
+            if high is not None and value > high:
+                self.fail(node, path, f"{node.value} is outside the port's bounds <= {number_text(high)}")
 
     def _default_text(self, node: yaml.Node, port_type: str, path: str) -> str:
         """The XML text of a default value, checked against the YAML type written."""
@@ -490,7 +505,8 @@ class _LibraryReader(YamlReader):
                  allow_empty: bool = False) -> tuple[str, ...]:
         items = entries.sequence(key)
         if not items and not allow_empty:
-            self.fail(entries.value(key), entries.field(key), f"must not be empty: a group needs at least one {category}")
+            self.fail(entries.value(key), entries.field(key),
+                      f"must not be empty: a group needs at least one {category}")
         ids: list[str] = []
         ok = True
         for index, item in enumerate(items):

@@ -239,7 +239,7 @@ def _parse_world(path: Path) -> Any:
         raise world_error(err) from None
 
 
-def world_error(err: Exception) -> InputError:
+def world_error(err: Any) -> InputError:
     """The C++ reader's ScenarioError as an InputError (it is located by the C++ reader itself)."""
     message = f"{err.field}: {err.reason}" if err.field else err.reason
     return InputError(message, err.file, err.line)

@@ -38,8 +38,9 @@ from __future__ import annotations
 import difflib
 import math
 import re
+from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
-from typing import Any, Callable, Iterable, Mapping, NoReturn, TypeVar
+from typing import Any, NoReturn, TypeVar
 
 import yaml
 
@@ -141,7 +142,7 @@ class YamlReader:
     # -- typed values ----------------------------------------------------------
 
     def mapping(self, node: yaml.Node, path: str, fields: Mapping[str, Any], *,
-                what: str = "") -> "Entries":
+                what: str = "") -> Entries:
         """The entries of a mapping read against `fields` ({name: default or REQUIRED}).
 
         Unknown keys, keys written twice and non-name keys are problems of
@@ -310,7 +311,7 @@ class Entries:
     def sequence(self, key: str, **kwargs: Any) -> list[yaml.Node]:
         return self._read(key, self.reader.sequence, **kwargs)
 
-    def mapping(self, key: str, fields: Mapping[str, Any]) -> "Entries":
+    def mapping(self, key: str, fields: Mapping[str, Any]) -> Entries:
         return self.reader.mapping(self.found[key][1], join(self.path, key), fields)
 
 
