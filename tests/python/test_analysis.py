@@ -310,15 +310,15 @@ def test_unknown_node_types_missing_subtrees_and_bad_ports_are_input_errors(lib)
         analyze(BehaviorTree.single(Node.make("Sequence", Node.make("Nope", line=4), line=3)), lib,
                 source="t.xml")
     assert str(info.value) == "t.xml:4: unknown node type 'Nope' (not a built-in and not in library 'minimal')"
-    with pytest.raises(InputError, match="SubTree refers to 'Gone'"):
+    with pytest.raises(InputError, match="SubTree names the BehaviorTree 'Gone', which the document does not define"):
         run(lib, Node.make("SubTree", subtree="Gone"))
-    with pytest.raises(InputError, match="recursive SubTree: Main -> Loop -> Loop"):
+    with pytest.raises(InputError, match="recursive SubTree: Loop -> Loop"):
         run(lib, Node.make("SubTree", subtree="Loop"), ("Loop", n("Sequence", Node.make("SubTree", subtree="Loop"))))
     with pytest.raises(InputError, match="port 'range' = 500 is above its maximum 100"):
         run(lib, n("Sequence", n("Near", range="500"), n("Wait")))
-    with pytest.raises(InputError, match="'Near' has no port 'radius'"):
+    with pytest.raises(InputError, match="Near: unknown port 'radius'"):
         run(lib, n("Sequence", n("Near", radius="5"), n("Wait")))
-    with pytest.raises(InputError, match="'Repeat' is missing its required port 'num_cycles'"):
+    with pytest.raises(InputError, match="Repeat: missing required port 'num_cycles'"):
         run(lib, n("Sequence", n("Repeat", n("Near")), n("Wait")))
 
 

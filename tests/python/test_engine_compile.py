@@ -43,7 +43,9 @@ def test_nodes_are_numbered_depth_first_preorder_with_subtrees_inlined_like_btcp
     compiled = compile_(tree)
     assert [(n.uid, n.name or n.id) for n in compiled.nodes] == [
         (1, "Sequence"), (2, "a"), (3, "sub"), (4, "fb"), (5, "b"), (6, "c"), (7, "d")]
-    assert compiled.node_by_uid(5).path == "Sub::3/b"
+    # BT.CPP's paths: the SubTree's name opens its instance, a node without a name gets ::uid.
+    assert compiled.node_by_uid(5).path == "sub/b"
+    assert compiled.node_by_uid(1).path == "Sequence::1"
     assert compiled.nodes[3].parent == 2 and compiled.nodes[2].children == (3,)
 
 
@@ -59,15 +61,15 @@ def test_unknown_node_type_names_the_type_and_line():
 
 def test_decorator_with_two_children_is_refused():
     rejects(Node.make("Inverter", Node.make("Check"), Node.make("Check"), line=2),
-            "Inverter takes exactly one child, got 2", 2)
+            "Inverter is a decorator and takes exactly 1 child, found 2", 2)
 
 
 def test_control_without_children_is_refused():
-    rejects(Node.make("Fallback", line=9), "Fallback needs at least 1 child, got 0", 9)
+    rejects(Node.make("Fallback", line=9), "Fallback is a control node and needs at least 1 child, found none", 9)
 
 
 def test_leaf_with_children_is_refused():
-    rejects(Node.make("Check", Node.make("Check"), line=5), "Check takes no children, got 1", 5)
+    rejects(Node.make("Check", Node.make("Check"), line=5), "Check is a condition and takes no children, found 1", 5)
 
 
 def test_missing_required_port_is_refused():
@@ -83,7 +85,7 @@ def test_literal_that_does_not_parse_or_is_out_of_bounds_is_refused():
 
 def test_unknown_port_is_refused_with_the_known_ones_listed():
     rejects(Node.make("Check", ports={"range": "5"}, line=2),
-            r"Check has no port 'range' \(its ports: limit\)", 2)
+            r"Check: unknown port 'range' \(its ports: limit\)", 2)
 
 
 def test_builtin_port_from_the_blackboard_is_refused():
@@ -102,7 +104,7 @@ def test_leaf_without_an_implementation_is_refused():
 
 
 def test_unknown_and_recursive_subtrees_are_refused():
-    rejects(Node.make("SubTree", subtree="Nowhere", line=14), "no BehaviorTree with ID 'Nowhere'", 14)
+    rejects(Node.make("SubTree", subtree="Nowhere", line=14), "names the BehaviorTree 'Nowhere', which the document does not define", 14)
     loop = BehaviorTree(main="A", trees=(
         ("A", Node.make("SubTree", subtree="B", line=1)),
         ("B", Node.make("Sequence", Node.make("SubTree", subtree="A", line=2))),
@@ -118,7 +120,7 @@ def test_parallel_count_larger_than_its_children_is_refused():
 
 def test_pre_and_post_condition_attributes_are_refused():
     rejects(Node.make("Check", ports={"_skipIf": "x > 1"}, line=17),
-            "attribute '_skipIf'", 17)
+            r"scripted pre/post-conditions \(_skipIf\) are not supported", 17)
 
 
 def test_every_builtin_control_and_decorator_has_an_engine_implementation():

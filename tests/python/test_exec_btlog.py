@@ -15,6 +15,7 @@ from auv_bt_exec.btlog import (
 from bt_synth import paths
 from bt_synth.groot import read_tree_text
 from bt_synth.library import load_library
+from bt_synth.plan import build_plan
 
 TREE = """<root BTCPP_format="4" main_tree_to_execute="Main">
   <BehaviorTree ID="Main">
@@ -45,12 +46,12 @@ def test_transition_record_is_48_bit_time_16_bit_uid_8_bit_status_little_endian(
 
 def test_header_xml_numbers_nodes_depth_first_with_subtree_bodies_after_their_subtree_node(catalogue):
     tree = read_tree_text(TREE, catalogue)
-    root = SafeET.fromstring(tree_xml_with_uids(tree, catalogue))
+    root = SafeET.fromstring(tree_xml_with_uids(build_plan(tree, catalogue), catalogue))
     trees = root.findall("BehaviorTree")
     assert [t.get("ID") for t in trees] == ["Main", "Leg"]
     main = [(e.tag, e.get("_uid")) for e in trees[0].iter() if e.tag != "BehaviorTree"]
     assert main == [("Sequence", "1"), ("SubTree", "2"), ("Hold", "7")]
-    assert trees[1].get("_fullpath") == "Leg::2"
+    assert trees[1].get("_fullpath") == "Leg::2" == trees[0].find(".//SubTree").get("_fullpath")
     leg = [(e.tag, e.get("_uid")) for e in trees[1].iter() if e.tag != "BehaviorTree"]
     assert leg == [("Fallback", "3"), ("Inverter", "4"), ("Hold", "5"), ("Hold", "6")]
     assert root.find("TreeNodesModel") is not None
@@ -59,7 +60,7 @@ def test_header_xml_numbers_nodes_depth_first_with_subtree_bodies_after_their_su
 def test_writer_logs_returned_status_then_reset_to_idle_and_reads_back(tmp_path, catalogue):
     tree = read_tree_text(TREE, catalogue)
     path = tmp_path / "red_0.btlog"
-    with BtLogWriter(path, tree=tree, catalogue=catalogue, n_nodes=7, sim_time=10.0, wall_time=1000.0) as log:
+    with BtLogWriter(path, plan=build_plan(tree, catalogue), catalogue=catalogue, sim_time=10.0, wall_time=1000.0) as log:
         # Tick 1: root RUNNING; node 7 returned RUNNING.
         running = np.array([1, 0, 0, 0, 0, 0, 1], dtype=np.uint8)
         assert log.log_tick(sim_time=11.0, statuses=running, returned=running, ticked=running > 0) == 2
@@ -79,7 +80,7 @@ def test_writer_logs_returned_status_then_reset_to_idle_and_reads_back(tmp_path,
 def test_log_file_must_end_in_btlog_and_truncated_files_are_refused(tmp_path, catalogue):
     tree = read_tree_text(TREE, catalogue)
     with pytest.raises(ValueError, match="btlog"):
-        BtLogWriter(tmp_path / "x.log", tree=tree, catalogue=catalogue, n_nodes=7, sim_time=0.0)
+        BtLogWriter(tmp_path / "x.log", plan=build_plan(tree, catalogue), catalogue=catalogue, sim_time=0.0)
     bad = tmp_path / "bad.btlog"
     bad.write_bytes(b"BTCPP4-FileLogger2\x01" + struct.pack("<i", 500) + b"<root/>" + bytes(16))
     with pytest.raises(ValueError, match="not a .btlog"):
@@ -129,7 +130,7 @@ def test_our_file_has_the_layout_of_behaviortree_cpp_file_logger2(tmp_path, cata
         (1, 1), (2, 1), (2, 2), (3, 1), (4, 1), (4, 2), (4, 0), (3, 3), (2, 0), (3, 0), (1, 3), (1, 0)]
 
     ours = tmp_path / "ours.btlog"
-    with BtLogWriter(ours, tree=read_tree_text(SMALL, catalogue), catalogue=catalogue, n_nodes=4,
+    with BtLogWriter(ours, plan=build_plan(read_tree_text(SMALL, catalogue), catalogue), catalogue=catalogue,
                      sim_time=0.0) as log:
         returned = np.array([3, 2, 3, 2], dtype=np.uint8)
         log.log_tick(sim_time=0.001, statuses=np.zeros(4, dtype=np.uint8), returned=returned,

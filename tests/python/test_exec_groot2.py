@@ -14,7 +14,7 @@ import defusedxml.ElementTree as SafeET
 import msgpack
 import pytest
 import zmq
-from auv_bt_exec.groot2_server import Groot2Server, VehicleMonitor, instance_groups
+from auv_bt_exec.groot2_server import Groot2Server, VehicleMonitor
 from bt_synth.engine import compile_tree
 from bt_synth.groot import read_tree_text
 from btcpp_reference import (
@@ -122,7 +122,7 @@ def both():
     instance = compiled.instantiate(1)
     instance.blackboard.set("goal_x", 12.5)
     instance.blackboard.set("lane", 3)
-    monitor = VehicleMonitor(tree=tree, catalogue=scripted_catalogue(), instance=instance, agent=0)
+    monitor = VehicleMonitor(catalogue=scripted_catalogue(), instance=instance, agent=0)
     our_port = free_port_pair(context)
     server = Groot2Server(monitor, our_port, host="127.0.0.1")
     yield {"bt": bt, "their_tree": theirs_tree, "their": Client(context, their_port),
@@ -161,7 +161,7 @@ def test_full_tree_xml_has_the_same_instances_uids_and_names(both):
     theirs = both["their"].ask("T")[1]
     ours = both["ours"].ask("T")[1]
     assert shape(ours) == shape(theirs)
-    assert [name for name, _ in instance_groups(ours.decode())] == ["Main", "first", "Leg::8"]
+    assert [scope.name for scope in both["instance"].compiled.plan.scopes] == ["Main", "first", "Leg::8"]
 
 
 def test_status_buffer_follows_the_ticks_byte_for_byte(both):
@@ -221,7 +221,7 @@ def test_a_replaced_tree_gets_a_new_tree_id_and_starts_idle(both):
                         ticked=result.node_ticks[:, 0] > 0)
     before = ours.ask("S")
     assert any(s for _, s in status_pairs(before[1]))
-    monitor.set_tree(tree=instance.compiled.tree, catalogue=scripted_catalogue(), instance=instance, agent=0)
+    monitor.set_tree(catalogue=scripted_catalogue(), instance=instance, agent=0)
     after = ours.ask("S")
     assert after[0][6:] != before[0][6:]
     assert all(s == 0 for _, s in status_pairs(after[1]))
@@ -236,7 +236,7 @@ def test_a_taken_port_is_a_clear_error():
         tree = read_tree_text(TREE, scripted_catalogue())
         registry, _ = scripted_registry([SCRIPTS])
         instance = compile_tree(tree, catalogue=scripted_catalogue(), leaves=registry).instantiate(1)
-        monitor = VehicleMonitor(tree=tree, catalogue=scripted_catalogue(), instance=instance, agent=0)
+        monitor = VehicleMonitor(catalogue=scripted_catalogue(), instance=instance, agent=0)
         with pytest.raises(OSError, match=f"{port}"):
             Groot2Server(monitor, port, host="127.0.0.1", context=context)
         blocker.close(0)

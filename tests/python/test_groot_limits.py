@@ -13,8 +13,8 @@ import pytest
 
 from bt_synth import paths
 from bt_synth.errors import InputError
-from bt_synth.groot_read import (DEFAULT_LIMITS, TreeLimits, default_limits, expanded_extent, read_tree_file,
-                                 read_tree_text, set_default_limits)
+from bt_synth.groot_read import read_tree_file, read_tree_text
+from bt_synth.plan import DEFAULT_LIMITS, TreeLimits, build_plan, default_limits, expanded_extent, set_default_limits
 from bt_synth.library import load_library
 
 CATALOGUE = load_library(paths.DEFAULT_LIBRARY).catalogue
@@ -72,12 +72,12 @@ def test_subtree_chains_are_measured_expanded_without_expanding():
         read_tree_text(doubling_chain(40), CATALOGUE, path="chain.xml")
     assert f"has {4 * 2**40 - 3:,} nodes with its SubTrees expanded" in str(caught.value)  # N = 3 + 2 N_next
     tree = read_tree_text(doubling_chain(8), CATALOGUE, path="chain.xml")
-    assert expanded_extent(tree) == (tree.expanded().size(), tree.expanded().depth())
+    assert expanded_extent(tree) == (build_plan(tree, CATALOGUE).size, build_plan(tree, CATALOGUE).depth())
     with pytest.raises(InputError) as caught:
         read_tree_text(nested_chain(200), CATALOGUE, path="deep.xml")
     assert "is 401 levels deep with its SubTrees expanded, more than the limit of 126" in str(caught.value)
     tree = read_tree_text(nested_chain(30), CATALOGUE, path="deep.xml")
-    assert expanded_extent(tree) == (tree.expanded().size(), tree.expanded().depth()) == (61, 61)
+    assert expanded_extent(tree) == (build_plan(tree, CATALOGUE).size, build_plan(tree, CATALOGUE).depth()) == (61, 61)
 
 
 def test_limits_are_parameters_per_read_and_per_process():

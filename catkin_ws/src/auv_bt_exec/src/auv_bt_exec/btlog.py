@@ -7,11 +7,11 @@ our Python engine runs, one file per vehicle:
 - 18 bytes: the magic `BTCPP4-FileLogger2`, then 1 byte: the protocol
   version, 1;
 - 4 bytes: N, the length of the tree XML (little-endian int32);
-- N bytes: the tree XML, every node carrying its `name` (the ID when it
-  has none) and `_uid`, each `<BehaviorTree>` and SubTree node its
-  `_fullpath` (BT.CPP's instance path: the SubTree's `name`, else
-  `ID::uid`, below its parent instance's path), so that the viewer maps
-  records to nodes, followed by the `<TreeNodesModel>` of the custom nodes;
+- N bytes: the tree XML, one `<BehaviorTree>` per tree instance, every
+  node carrying its `name` (the ID when it has none) and `_uid`, each
+  `<BehaviorTree>` and SubTree node its `_fullpath`, so that the viewer
+  maps records to nodes, followed by the `<TreeNodesModel>` of the custom
+  nodes;
 - 8 bytes: the first timestamp, microseconds since the Unix epoch
   (little-endian int64);
 - then one 9-byte record per status transition, little-endian: 6 bytes
@@ -34,8 +34,9 @@ Design choices:
   tick if that differs again (a child reset to IDLE when its parent
   completed); a node not ticked is logged when its status changed (halted).
   Transitions of one tick share its timestamp and are written in uid order.
-- Uids are the engine's (depth-first pre-order, SubTree bodies right after
-  their SubTree node), which is the order BT.CPP assigns them.
+- Uids and paths are the tree plan's (`bt_synth.plan`: BT.CPP's numbering,
+  depth-first pre-order with SubTree bodies right after their SubTree node,
+  and BT.CPP's instance paths), the same rows the engine ticks.
 """
 
 from __future__ import annotations
@@ -49,7 +50,7 @@ import defusedxml.ElementTree as SafeET
 import numpy as np
 
 from bt_synth.groot import write_nodes_model
-from bt_synth.tree import BehaviorTree, Node
+from bt_synth.plan import TreePlan
 
 MAGIC = b"BTCPP4-FileLogger2"
 PROTOCOL = 1
@@ -73,40 +74,25 @@ def unpack_transition(record: bytes) -> tuple[int, int, int]:
     return int.from_bytes(record[:6], "little"), uid, status
 
 
-def tree_xml_with_uids(tree: BehaviorTree, catalogue) -> str:
-    """The tree as v4 XML with `_uid` on every node, each SubTree instance written out once per use."""
-    root = ET.Element("root", {"BTCPP_format": "4", "main_tree_to_execute": tree.main})
-    trees = tree.tree_map
-    counter = [0]
-    pending: list[tuple[str, str, Node]] = [(tree.main, "", trees[tree.main])]
-
-    def emit(node: Node, parent: ET.Element, prefix: str) -> None:
-        counter[0] += 1
-        uid = counter[0]
-        attrs = {}
-        if node.id == "SubTree":
-            attrs["ID"] = node.subtree
-        attrs["name"] = node.name or (node.subtree if node.id == "SubTree" else node.id)
-        for key, value in node.ports:
-            attrs[key] = value
-        attrs["_uid"] = str(uid)
-        tag = node.id
-        if node.id == "SubTree":
-            # BT.CPP names a SubTree instance by its `name`, else by `ID::uid`, below its parent's path.
-            fullpath = f"{prefix}{node.name or f'{node.subtree}::{uid}'}"
-            attrs["_fullpath"] = fullpath
-            element = ET.SubElement(parent, tag, attrs)
-            body = ET.SubElement(root, "BehaviorTree", {"ID": node.subtree, "_fullpath": fullpath})
-            emit(trees[node.subtree], body, fullpath + "/")
-            return
-        element = ET.SubElement(parent, tag, attrs)
-        for child in node.children:
-            emit(child, element, prefix)
-
-    main_id, _, main_root = pending[0]
-    main = ET.Element("BehaviorTree", {"ID": main_id, "_fullpath": ""})
-    root.insert(0, main)
-    emit(main_root, main, "")
+def tree_xml_with_uids(plan: TreePlan, catalogue) -> str:
+    """The plan as v4 XML: a `<BehaviorTree>` per tree instance, `_uid` and `_fullpath` from the plan."""
+    root = ET.Element("root", {"BTCPP_format": "4", "main_tree_to_execute": plan.tree.main})
+    elements: dict[int, ET.Element] = {}
+    bodies = [ET.SubElement(root, "BehaviorTree", {"ID": scope.tree_id, "_fullpath": scope.path})
+              for scope in plan.scopes]
+    for row in plan.rows:
+        attrs = {"ID": row.subtree} if row.subtree else {}
+        attrs["name"] = row.instance_name
+        attrs.update(row.node.ports)
+        attrs["_uid"] = str(row.uid)
+        if row.subtree:
+            attrs["_fullpath"] = row.fullpath
+        if row.parent is None:
+            parent = bodies[0]
+        else:
+            opens = plan.rows[row.parent].body_scope     # a SubTree's body root starts its instance
+            parent = bodies[opens] if opens is not None else elements[row.parent]
+        elements[row.index] = ET.SubElement(parent, row.id, attrs)
     model = SafeET.fromstring(write_nodes_model(catalogue).encode("utf-8")).find("TreeNodesModel")
     if model is not None:
         root.append(model)
@@ -117,13 +103,13 @@ def tree_xml_with_uids(tree: BehaviorTree, catalogue) -> str:
 class BtLogWriter:
     """Writes one vehicle's `.btlog` (see the module docstring); `close()` or use as a context manager."""
 
-    def __init__(self, path: str | Path, *, tree: BehaviorTree, catalogue, n_nodes: int, sim_time: float,
+    def __init__(self, path: str | Path, *, plan: TreePlan, catalogue, sim_time: float,
                  wall_time: float | None = None):
         self.path = Path(path)
         if self.path.suffix != ".btlog":
             raise ValueError(f"{self.path}: a Groot2 log file must end in .btlog")
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        xml = tree_xml_with_uids(tree, catalogue).encode("utf-8")
+        xml = tree_xml_with_uids(plan, catalogue).encode("utf-8")
         self._file = open(self.path, "wb")
         self._file.write(MAGIC + bytes([PROTOCOL]))
         self._file.write(struct.pack("<i", len(xml)))
@@ -131,7 +117,7 @@ class BtLogWriter:
         start = wallclock.time() if wall_time is None else wall_time
         self._file.write(struct.pack("<q", int(round(start * 1e6))))
         self.start_sim_time = float(sim_time)
-        self.previous = np.zeros(n_nodes, dtype=np.uint8)
+        self.previous = np.zeros(plan.size, dtype=np.uint8)
         self.records = 0
 
     def log_tick(self, *, sim_time: float, statuses: np.ndarray, returned: np.ndarray,

@@ -22,9 +22,9 @@ and reply is a multipart message:
 Requests served:
 
 - `T` full tree: the XML with a `_uid` on every node and a `_fullpath` on
-  each `<BehaviorTree>` and SubTree node (`auv_bt_exec.btlog`'s
-  `tree_xml_with_uids`, the layout Groot2 reads from BT.CPP's
-  `WriteTreeToXML`), with the `<TreeNodesModel>`;
+  each `<BehaviorTree>` and SubTree node, both from the tree plan
+  (`auv_bt_exec.btlog`'s `tree_xml_with_uids`, the layout Groot2 reads from
+  BT.CPP's `WriteTreeToXML`), with the `<TreeNodesModel>`;
 - `S` status: 3 bytes per node, its uid (uint16 little-endian) and its
   status byte; nodes grouped by tree instance (the main tree first, then
   each SubTree body in the order the SubTree nodes appear), in uid order
@@ -65,7 +65,6 @@ import time as wallclock
 import uuid
 from collections import deque
 
-import defusedxml.ElementTree as SafeET
 import msgpack
 import numpy as np
 import zmq
@@ -87,17 +86,6 @@ POLL_MS = 100
 log = logging.getLogger(__name__)
 
 
-def instance_groups(xml: str) -> list[tuple[str, list[int]]]:
-    """(blackboard name, uids) per tree instance of a `tree_xml_with_uids` XML, in BT.CPP's order."""
-    root = SafeET.fromstring(xml.encode("utf-8"))
-    groups = []
-    for body in root.findall("BehaviorTree"):
-        name = body.get("_fullpath") or body.get("ID")
-        uids = [int(e.get("_uid")) for e in body.iter() if e is not body and e.get("_uid") is not None]
-        groups.append((name, sorted(uids)))
-    return groups
-
-
 def _plain(value):
     """A blackboard value as a MessagePack-able Python value."""
     if isinstance(value, (bool, np.bool_)):
@@ -114,22 +102,22 @@ def _plain(value):
 class VehicleMonitor:
     """What Groot2 sees of one vehicle: the tree XML, BT.CPP's status buffer, the blackboards."""
 
-    def __init__(self, *, tree, catalogue, instance, agent: int):
+    def __init__(self, *, catalogue, instance, agent: int):
         self.lock = threading.Lock()
-        self.set_tree(tree=tree, catalogue=catalogue, instance=instance, agent=agent)
+        self.set_tree(catalogue=catalogue, instance=instance, agent=agent)
 
-    def set_tree(self, *, tree, catalogue, instance, agent: int) -> None:
-        """Monitor a new tree (after a replacement): all nodes IDLE, a new tree identifier."""
-        xml = tree_xml_with_uids(tree, catalogue)
-        groups = instance_groups(xml)
-        order = [uid for _, uids in groups for uid in uids]
-        n = instance.compiled.size
-        if sorted(order) != list(range(1, n + 1)):
-            raise ValueError(f"tree XML numbers {len(order)} nodes, the compiled tree has {n}")
-        scope_of_group = []
-        for name, uids in groups:
-            # A body's first node sits in the body's scope; the main tree's is scope 0.
-            scope_of_group.append((name, instance.compiled.nodes[uids[0] - 1].scope if uids else 0))
+    def set_tree(self, *, catalogue, instance, agent: int) -> None:
+        """Monitor the tree of `instance` (a new one after a replacement): all nodes IDLE, a new tree identifier."""
+        plan = instance.compiled.plan
+        xml = tree_xml_with_uids(plan, catalogue)
+        # BT.CPP's status buffer: the nodes of each tree instance in uid order, the main tree first,
+        # then the instances in the order their SubTree nodes were made (the plan's scope order).
+        members: list[list[int]] = [[] for _ in plan.scopes]
+        for row in plan.rows:
+            members[row.scope].append(row.uid)
+        order = [uid for uids in members for uid in uids]
+        scope_of_group = [(scope.name, scope.index) for scope in plan.scopes]
+        n = plan.size
         with self.lock:
             self.xml = xml
             self.tree_id = uuid.uuid4().bytes

@@ -94,7 +94,8 @@ from typing import Iterable
 from bt_synth.errors import InputError
 from bt_synth.library import FAILURE, SUCCESS, Library
 from bt_synth.nodes import (ACTION, CONDITION, CONTROL, DECORATOR, FALLBACK, PARALLEL, SEQUENCE, SUBTREE,
-                            NodeSpec, PortValueError, UnknownNodeError, blackboard_key)
+                            NodeSpec, PortValueError)
+from bt_synth.plan import PlanRow, TreePlan, build_plan
 from bt_synth.tree import BehaviorTree, Node
 
 # The decorators whose outcome rules `_compute_ways` and `_compute_facts` implement.
@@ -425,33 +426,6 @@ def _chain(*ways: "_Way | None") -> "_Way | None":
     return total
 
 
-class _Scope:
-    """Blackboard scope of one SubTree instance: its remapping and parent."""
-
-    def __init__(self, label: str, parent: "_Scope | None", remap: dict[str, str], autoremap: bool):
-        self.label = label
-        self.parent = parent
-        self.remap = remap
-        self.autoremap = autoremap
-
-    def resolve(self, key: str) -> tuple[str, bool]:
-        """The outermost name of a blackboard key: (text, is_literal)."""
-        scope: _Scope | None = self
-        while scope is not None and scope.parent is not None:
-            if key in scope.remap:
-                value = scope.remap[key]
-                inner = blackboard_key(value)
-                if inner is None:
-                    return value, True
-                key, scope = inner, scope.parent
-                continue
-            if scope.autoremap:
-                scope = scope.parent
-                continue
-            return "{" + key + "}@" + scope.label, False
-        return "{" + key + "}", False
-
-
 @dataclass
 class _Site:
     """One node occurrence of the expanded tree."""
@@ -459,7 +433,7 @@ class _Site:
     index: int
     node: Node
     spec: NodeSpec
-    scope: _Scope
+    row: PlanRow
     parent: "_Site | None"
     children: list["_Site"] = field(default_factory=list)
     ports: tuple[tuple[str, str], ...] = ()
@@ -476,6 +450,8 @@ class _Analyzer:
         self.library = library
         self.source = source
         self.t_c = library.t_c
+        self.plan: TreePlan = build_plan(tree, library.catalogue, path=source,
+                                         origin=f"not a built-in and not in library '{library.name}'")
         self.sites: list[_Site] = []
         self._ways: dict[tuple[int, str], tuple[_Way | None, _Way | None]] = {}
         self._facts: dict[tuple[int, str], frozenset | None] = {}
@@ -483,14 +459,20 @@ class _Analyzer:
     def error(self, message: str, node: Node) -> InputError:
         return InputError(message, self.source, node.line)
 
-    # -- expansion -----------------------------------------------------------
+    # -- the plan's rows as sites ---------------------------------------------
 
     def run(self) -> TreeAnalysis:
-        trees = self.tree.tree_map
-        if self.tree.main not in trees:
-            raise InputError(f"the main tree '{self.tree.main}' is not in the document", self.source)
-        root = self._expand(trees[self.tree.main], None, _Scope(self.tree.main, None, {}, False),
-                            (self.tree.main,), trees)
+        for row in self.plan.rows:
+            parent = None if row.parent is None else self.sites[row.parent]
+            site = _Site(index=row.index, node=row.node, spec=row.spec, row=row, parent=parent)
+            self.sites.append(site)
+            if parent is not None:
+                parent.children.append(site)
+            if row.category in (CONDITION, ACTION):
+                site.ports = self._leaf_ports(row)
+            elif row.category != SUBTREE and row.spec.family not in (SEQUENCE, FALLBACK, PARALLEL) \
+                    and row.id not in ANALYSED_DECORATORS:
+                raise self.error(f"the analysis does not know the semantics of '{row.node.id}'", row.node)
         reports = []
         for site in self.sites:
             if site.spec.category == ACTION:
@@ -507,96 +489,47 @@ class _Analyzer:
             counts_by_type=tuple(sorted(by_type.items(), key=lambda kv: (-kv[1], kv[0]))),
             counts_by_category=tuple((c, by_category[c]) for c in (CONTROL, DECORATOR, SUBTREE,
                                                                     CONDITION, ACTION) if by_category[c]),
-            depth=self._depth(root),
+            depth=self.plan.depth(),
             times=tuple(sorted((cat, nid, t) for (cat, nid), t in used.items())),
         )
 
-    def _depth(self, site: _Site) -> int:
-        return 1 + max((self._depth(c) for c in site.children), default=0)
+    def _resolve(self, row: PlanRow, key: str) -> tuple[str, bool]:
+        """The outermost name of a blackboard key of `row`: (text, is_literal)."""
+        text, literal, scope = self.plan.resolve(row.scope, key)
+        if literal:
+            return text, True
+        at = self.plan.scopes[scope]
+        return "{" + text + "}" + (f"@{at.path}" if at.parent is not None else ""), False
 
-    def _expand(self, node: Node, parent: _Site | None, scope: _Scope, stack: tuple[str, ...],
-                trees: dict[str, Node]) -> _Site:
-        try:
-            spec = self.library.catalogue.get(node.id)
-        except UnknownNodeError:
-            raise self.error(f"unknown node type '{node.id}' (not a built-in and not in library "
-                             f"'{self.library.name}')", node) from None
-        site = _Site(index=len(self.sites), node=node, spec=spec, scope=scope, parent=parent)
-        self.sites.append(site)
-        if spec.category in (CONDITION, ACTION):
-            if node.children:
-                raise self.error(f"{spec.category} '{node.id}' cannot have children", node)
-            site.ports = self._leaf_ports(node, spec, scope)
-            return site
-        if spec.category == SUBTREE:
-            if node.subtree not in trees:
-                raise self.error(f"SubTree refers to '{node.subtree}', which is not a BehaviorTree "
-                                 f"of the document", node)
-            if node.subtree in stack:
-                raise self.error("recursive SubTree: " + " -> ".join(stack + (node.subtree,)), node)
-            ports = node.port_map
-            autoremap_text = ports.pop("_autoremap", "false")
-            try:
-                autoremap = bool(spec.port_spec("_autoremap").parse(autoremap_text))
-            except PortValueError as err:
-                raise self.error(f"SubTree '{node.subtree}': {err}", node) from None
-            inner = _Scope(f"{'/'.join(stack[1:] + (node.subtree,))}#{site.index}", scope, ports,
-                           autoremap)
-            site.children.append(self._expand(trees[node.subtree], site, inner,
-                                              stack + (node.subtree,), trees))
-            return site
-        if spec.family not in (SEQUENCE, FALLBACK, PARALLEL) and spec.id not in ANALYSED_DECORATORS:
-            raise self.error(f"the analysis does not know the semantics of '{node.id}'", node)
-        if not node.children:
-            raise self.error(f"'{node.id}' needs at least one child", node)
-        if spec.category == DECORATOR and len(node.children) != 1:
-            raise self.error(f"decorator '{node.id}' takes exactly one child, got {len(node.children)}",
-                             node)
-        for child in node.children:
-            site.children.append(self._expand(child, site, scope, stack, trees))
-        return site
-
-    def _leaf_ports(self, node: Node, spec: NodeSpec, scope: _Scope) -> tuple[tuple[str, str], ...]:
-        given = node.port_map
-        unknown = sorted(set(given) - set(spec.port_names))
-        if unknown:
-            raise self.error(f"'{node.id}' has no port '{unknown[0]}'", node)
-        try:
-            texts = spec.resolved_ports(given)
-        except KeyError as err:
-            raise self.error(f"'{node.id}' is missing its required port '{err.args[0]}'", node) from None
+    def _leaf_ports(self, row: PlanRow) -> tuple[tuple[str, str], ...]:
         out = []
-        for name, text in texts.items():
-            port = spec.port_spec(name)
-            key = blackboard_key(text)
-            is_literal = key is None
-            if not is_literal:
-                text, is_literal = scope.resolve(key)
-            if is_literal:
+        for binding in row.ports:
+            if binding.is_reference:
+                text, is_literal = self._resolve(row, binding.key)
+                if not is_literal:
+                    out.append((binding.name, text))
+                    continue
                 try:
-                    value = port.parse(text)
+                    value = binding.spec.parse(text)
                 except PortValueError as err:
-                    raise self.error(f"'{node.id}': {err}", node) from None
-                text = _canonical_value(value)
-            out.append((name, text))
+                    raise self.error(f"'{row.node.id}': {err}", row.node) from None
+            else:
+                value = binding.value
+            out.append((binding.name, _canonical_value(value)))
         return tuple(sorted(out))
 
     # -- worst-case ways -----------------------------------------------------
 
     def _count(self, site: _Site, port: str) -> int | None:
         """A literal count port (Repeat num_cycles, Retry num_attempts); None if from the blackboard."""
-        text = site.node.port(port)
-        if text is None:
-            text = site.spec.port_spec(port).default
-        if text is None:
-            raise self.error(f"'{site.node.id}' is missing its required port '{port}'", site.node)
-        key = blackboard_key(text)
-        if key is not None:
-            text, literal = site.scope.resolve(key)
-            if not literal:
-                return None
+        binding = site.row.port(port)
+        if not binding.is_reference:
+            return int(binding.value)
+        text, literal = self._resolve(site.row, binding.key)
+        if not literal:
+            return None
         try:
-            return int(site.spec.port_spec(port).parse(text))
+            return int(binding.spec.parse(text))
         except PortValueError as err:
             raise self.error(f"'{site.node.id}': {err}", site.node) from None
 

@@ -169,7 +169,7 @@ def build_parser() -> argparse.ArgumentParser:
                       help="debugging detail on stderr")
     loud.add_argument("-q", "--quiet", dest="verbosity", action="store_const", const=-1,
                       help="only warnings and errors on stderr")
-    from bt_synth.groot_read import DEFAULT_LIMITS
+    from bt_synth.plan import DEFAULT_LIMITS
 
     limits = parser.add_argument_group("tree size limits (every tree file read; before the subcommand)")
     limits.add_argument("--max-tree-bytes", type=_positive_int, default=DEFAULT_LIMITS.max_bytes, metavar="N",
@@ -281,7 +281,7 @@ def _terminate_as_interrupt(signum, frame) -> None:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    from bt_synth.groot_read import TreeLimits, default_limits, set_default_limits
+    from bt_synth.plan import TreeLimits, default_limits, set_default_limits
 
     try:
         limits = TreeLimits(max_bytes=args.max_tree_bytes, max_nodes=args.max_tree_nodes,

@@ -12,7 +12,8 @@ Size is bounded too, so a hostile file can exhaust neither the stack nor
 memory nor the time of an executive that must keep ticking: `TreeLimits`
 caps the text's bytes (checked before parsing), its elements (counted while
 parsing), its nesting, and the nodes and depth of the tree with every
-SubTree expanded (a chain of small trees can stand for a huge one). The
+SubTree expanded (a chain of small trees can stand for a huge one; measured
+by `bt_synth.plan`, which owns the expansion and the per-node checks). The
 defaults are far above any designed or hand-written tree; the CLI's
 `--max-tree-*` options and the executive's `~max_tree_*` parameters change
 them.
@@ -66,48 +67,10 @@ from bt_synth.errors import InputError
 from bt_synth.nodes import (ACTION, BUILTIN_NODES, CONDITION, CONTROL, DECORATOR, SUBTREE,
                             V3_ALIASES, V3_PORT_ALIASES, NodeCatalogue, NodeSpec, PortSpec,
                             PortValueError, blackboard_key)
+from bt_synth.plan import (DEFAULT_LIMITS, MAX_DEPTH, SCRIPT_ATTRIBUTES, TreeLimits, article,
+                            check_expanded_extent, check_node_fields, check_references, default_limits,
+                            describe)
 from bt_synth.tree import BehaviorTree, Node
-
-MAX_DEPTH = 128
-"""Deepest element nesting accepted (root and BehaviorTree included)."""
-
-
-@dataclass(frozen=True)
-class TreeLimits:
-    """How large a tree file may be (the module docstring says why).
-
-    - `max_bytes`: bytes of XML text (UTF-8), checked before parsing;
-    - `max_nodes`: elements of the file, and nodes of the main tree with every
-      SubTree expanded;
-    - `max_depth`: element nesting (root and BehaviorTree included), also of
-      the expanded tree.
-    """
-
-    max_bytes: int = 1 << 20
-    max_nodes: int = 10_000
-    max_depth: int = MAX_DEPTH
-
-    def __post_init__(self):
-        for name in ("max_bytes", "max_nodes", "max_depth"):
-            value = getattr(self, name)
-            if not isinstance(value, int) or isinstance(value, bool) or value < 1:
-                raise ValueError(f"tree limit {name} must be a whole number >= 1, not {value!r}")
-        if self.max_depth < 3:
-            raise ValueError("tree limit max_depth must be >= 3 (root, BehaviorTree and one node)")
-
-
-DEFAULT_LIMITS = TreeLimits()
-_default_limits = DEFAULT_LIMITS
-
-
-def set_default_limits(limits: TreeLimits) -> None:
-    """The limits every read without explicit `limits` applies (the CLI's --max-tree-* options)."""
-    global _default_limits
-    _default_limits = limits
-
-
-def default_limits() -> TreeLimits:
-    return _default_limits
 
 # Element names with a fixed meaning; custom node IDs may not take them.
 EXPLICIT_TAGS: dict[str, str] = {"Action": ACTION, "Condition": CONDITION,
@@ -119,8 +82,6 @@ XML_NAME = re.compile(r"^[A-Za-z_][A-Za-z0-9_.\-]*$")
 
 # Attributes BT.CPP writes when it exports a live tree: run metadata, not tree content.
 RUN_METADATA_ATTRIBUTES = frozenset({"_uid", "_fullpath"})
-SCRIPT_ATTRIBUTES = frozenset({"_skipIf", "_successIf", "_failureIf", "_while",
-                               "_onSuccess", "_onFailure", "_onHalted", "_post"})
 
 PORT_DIRECTIONS = {"input_port": "input", "output_port": "output", "inout_port": "inout"}
 
@@ -185,7 +146,7 @@ def parse_xml(source: str | bytes, *, path: str, limits: TreeLimits | None = Non
     `bytes` are decoded as their XML declaration says (UTF-8 by default);
     `str` is taken as already decoded.
     """
-    limits = limits or _default_limits
+    limits = limits or default_limits()
     if isinstance(source, str):
         parser = expat.ParserCreate(encoding="utf-8")
         try:
@@ -350,7 +311,7 @@ def read_provenance(source: str | bytes) -> dict[str, str]:
 
 def parse_document(source: str | bytes, *, path: str = "<string>", limits: TreeLimits | None = None) -> GrootDocument:
     """Parse a tree file's text: XML, `<root>`, trees, main tree and TreeNodesModel."""
-    limits = limits or _default_limits
+    limits = limits or default_limits()
     root, fmt = _parse_root(source, path, limits)
 
     trees: list[tuple[str, Element]] = []
@@ -411,7 +372,7 @@ def read_tree_file(path: str | Path, catalogue: NodeCatalogue | None = None, *,
 def read_document_file(path: str | Path, *, limits: TreeLimits | None = None) -> GrootDocument:
     """`parse_document` on a file's bytes (its XML declaration chooses the encoding)."""
     name = str(path)
-    limits = limits or _default_limits
+    limits = limits or default_limits()
     try:
         size = Path(path).stat().st_size
         if size > limits.max_bytes:
@@ -435,7 +396,7 @@ def catalogue_from_model(source: GrootDocument | str | bytes, *, path: str = "<s
     """
     if isinstance(source, GrootDocument):
         return source.catalogue_from_model()
-    root, _ = _parse_root(source, path, _default_limits)
+    root, _ = _parse_root(source, path, default_limits())
     models = [child for child in root.children if child.tag == "TreeNodesModel"]
     if not models:
         raise InputError("the document has no <TreeNodesModel>", path, root.line)
@@ -599,11 +560,6 @@ def _refuse_text(element: Element, path: str) -> None:
         raise InputError(f"unexpected text \"{shown}\" inside <{element.tag}>", path, element.line)
 
 
-def describe(node_id: str, name: str) -> str:
-    """How messages name a node: its type, and its instance name if it has one."""
-    return f"{node_id} \"{name}\"" if name else node_id
-
-
 @dataclass
 class _TreeBuilder:
     catalogue: NodeCatalogue
@@ -635,8 +591,8 @@ class _TreeBuilder:
             raise self.error(f"write a subtree reference as <SubTree ID=\"...\"/>, not "
                              f"<{element.tag} ID=\"{node_id}\">", element.line)
         if declared is not None and declared != spec.category:
-            raise self.error(f"<{element.tag} ID=\"{node_id}\">: {node_id} is {_article(spec.category)} "
-                             f"{spec.category}, not {_article(declared)} {declared}", element.line)
+            raise self.error(f"<{element.tag} ID=\"{node_id}\">: {node_id} is {article(spec.category)} "
+                             f"{spec.category}, not {article(declared)} {declared}", element.line)
         name = attrs.pop("name", "")
         ports = self.ports(node_id, name, attrs, element.line)
         check_node_fields(spec, name=name, ports=ports, child_count=len(element.children),
@@ -733,163 +689,7 @@ class _TreeBuilder:
                     line=element.line)
 
 
-def _article(category: str) -> str:
-    return "an" if category[0] in "aeiou" else "a"
-
-
 # --------------------------------------------------------------------------- checks
-
-
-def check_node_fields(spec: NodeSpec, *, name: str, ports: dict[str, str], child_count: int,
-                      path: str | None, line: int | None, subtree: str = "") -> None:
-    """Check one node's ports and child count against its spec (raises InputError)."""
-    who = describe(spec.id, name)
-    if spec.category == SUBTREE:
-        who = f"{who} of '{subtree}'"
-        if child_count:
-            raise InputError(f"{who} takes no children (its body is the BehaviorTree '{subtree}')",
-                             path, line)
-        for key, value in ports.items():
-            if key == "_autoremap":
-                _check_port(spec.port_spec(key), value, who, path, line)
-            elif key.startswith("_") or key in ("ID", "name"):
-                raise InputError(f"{who}: '{key}' cannot be remapped (ID, name and names starting "
-                                 "with '_' are reserved)", path, line)
-        return
-
-    if spec.max_children == 0 and child_count:
-        raise InputError(f"{who} is {_article(spec.category)} {spec.category} and takes no children, "
-                         f"found {child_count}", path, line)
-    if spec.max_children == 1 and spec.min_children == 1 and child_count != 1:
-        found = "none" if not child_count else str(child_count)
-        raise InputError(f"{who} is a decorator and takes exactly 1 child, found {found}", path, line)
-    if child_count < spec.min_children:
-        raise InputError(f"{who} is a control node and needs at least {spec.min_children} "
-                         f"child{'ren' if spec.min_children > 1 else ''}, found none", path, line)
-    if spec.max_children is not None and child_count > spec.max_children:
-        raise InputError(f"{who} takes at most {spec.max_children} children, found {child_count}",
-                         path, line)
-    for key, value in ports.items():
-        port = spec.port_spec(key)
-        if port is None:
-            known = ", ".join(spec.port_names) if spec.ports else "none"
-            message = f"{who}: unknown port '{key}' (its ports: {known})"
-            close = difflib.get_close_matches(key, spec.port_names, n=1, cutoff=0.7)
-            if close:
-                message += f"; did you mean '{close[0]}'?"
-            raise InputError(message, path, line)
-        _check_port(port, value, who, path, line)
-    missing = [p.name for p in spec.ports if p.required and p.name not in ports]
-    if missing:
-        plural = "s" if len(missing) > 1 else ""
-        raise InputError(f"{who}: missing required port{plural} " + ", ".join(f"'{m}'" for m in missing),
-                         path, line)
-
-
-def _check_port(port: PortSpec, value: str, who: str, path: str | None, line: int | None) -> None:
-    try:
-        port.check(value)
-    except PortValueError as err:
-        raise InputError(f"{who}: {err}", path, line) from None
-
-
-def check_references(tree: BehaviorTree, *, path: str | None = None) -> None:
-    """Main tree present, every SubTree names a tree of the document, no recursion."""
-    trees = tree.tree_map
-    if len(trees) != len(tree.trees):
-        seen: set[str] = set()
-        for tid, root in tree.trees:
-            if tid in seen:
-                raise InputError(f"BehaviorTree ID '{tid}' is defined twice", path, root.line)
-            seen.add(tid)
-    if tree.main not in trees:
-        raise InputError(f"missing main tree: no BehaviorTree '{tree.main}' (defined: "
-                         f"{', '.join(trees) or 'none'})", path, None)
-    for tid, root in tree.trees:
-        for node in root.walk():
-            if node.id == "SubTree" and node.subtree not in trees:
-                raise InputError(f"{describe('SubTree', node.name)} names the BehaviorTree "
-                                 f"'{node.subtree}', which the document does not define (defined: "
-                                 f"{', '.join(trees)})", path, node.line)
-
-    # Depth-first over SubTree references, iteratively: a long chain of trees must not exhaust the stack.
-    references = {tid: [n for n in root.walk() if n.id == "SubTree"] for tid, root in tree.trees}
-    done: set[str] = set()
-    for start, _ in tree.trees:
-        if start in done:
-            continue
-        path_ids = [start]
-        pending = [iter(references[start])]
-        while pending:
-            node = next(pending[-1], None)
-            if node is None:
-                done.add(path_ids.pop())
-                pending.pop()
-                continue
-            if node.subtree in path_ids:
-                cycle = path_ids[path_ids.index(node.subtree):] + [node.subtree]
-                if len(cycle) > 8:
-                    cycle = cycle[:3] + [f"... {len(cycle) - 6} more ..."] + cycle[-3:]
-                raise InputError("recursive SubTree: " + " -> ".join(cycle) + " (a tree cannot contain "
-                                 "itself)", path, node.line)
-            if node.subtree not in done:
-                path_ids.append(node.subtree)
-                pending.append(iter(references[node.subtree]))
-
-
-def expanded_extent(tree: BehaviorTree) -> tuple[int, int]:
-    """(nodes, depth) of the main tree with every SubTree expanded, without expanding it.
-
-    Trees are visited dependencies first, iteratively (a long chain of trees must not exhaust the
-    stack); each tree's figures count a SubTree node as itself plus its tree's. The tree must have
-    passed `check_references` (no cycles, no missing trees).
-    """
-    trees = tree.tree_map
-    nodes: dict[str, int] = {}
-    depth: dict[str, int] = {}
-
-    def measure(root: Node) -> tuple[int, int]:
-        total, deepest = 0, 0
-        pending = [(root, 1)]
-        while pending:
-            node, level = pending.pop()
-            total += 1
-            below = level
-            if node.id == "SubTree":
-                total += nodes[node.subtree]
-                below = level + depth[node.subtree]
-            deepest = max(deepest, below)
-            pending.extend((child, level + 1) for child in node.children)
-        return total, deepest
-
-    for start in trees:
-        if start in nodes:
-            continue
-        stack = [(start, False)]
-        while stack:
-            tid, ready = stack.pop()
-            if tid in nodes:
-                continue
-            subtrees = {n.subtree for n in trees[tid].walk() if n.id == "SubTree"} - nodes.keys()
-            if ready or not subtrees:
-                nodes[tid], depth[tid] = measure(trees[tid])
-            else:
-                stack.append((tid, True))
-                stack.extend((sub, False) for sub in subtrees)
-    return nodes[tree.main], depth[tree.main]
-
-
-def check_expanded_extent(tree: BehaviorTree, limits: TreeLimits, *, path: str | None = None) -> None:
-    """The expanded main tree must fit `limits` (nodes, and depth below root and BehaviorTree)."""
-    nodes, depth = expanded_extent(tree)
-    if nodes > limits.max_nodes:
-        raise InputError(f"the main tree '{tree.main}' has {nodes:,} nodes with its SubTrees expanded, more than "
-                         f"the limit of {limits.max_nodes:,} (see TreeLimits: --max-tree-nodes, ~max_tree_nodes)",
-                         path, None)
-    if depth > limits.max_depth - 2:
-        raise InputError(f"the main tree '{tree.main}' is {depth} levels deep with its SubTrees expanded, more than "
-                         f"the limit of {limits.max_depth - 2} (see TreeLimits: --max-tree-depth, ~max_tree_depth)",
-                         path, None)
 
 
 def check_tree(tree: BehaviorTree, catalogue: NodeCatalogue, *, path: str | None = None) -> None:

@@ -9,8 +9,11 @@ Why values and not live objects: search builds and compares millions of
 candidate trees, the cache of evaluated trees is keyed on them, and the XML
 round trip is checked by equality. Frozen dataclasses give structural
 equality and hashing for free, and they cannot be mutated behind a cache's
-back. Runtime state (statuses, per-node memory) lives in the engine, which
-compiles a `BehaviorTree` into arrays; it never lives on the tree.
+back. A `SubTree` node only names another tree of the document; expanding
+SubTrees into node instances (uids, paths, scopes) is `bt_synth.plan`'s
+job, done once per tree for everything that runs or inspects it. Runtime
+state (statuses, per-node memory) lives in the engine; it never lives on
+the tree.
 
 Port values are kept as the strings that appear in XML (`"30.0"`,
 `"{target}"`); `nodes.py` knows the declared type of each port and parses
@@ -73,7 +76,7 @@ class Node:
                     subtree=self.subtree, line=self.line)
 
     def walk(self) -> Iterator["Node"]:
-        """Depth-first, pre-order (the order BT.CPP assigns uids in)."""
+        """This node and its descendants, depth-first, pre-order (SubTree bodies not entered)."""
         yield self
         for child in self.children:
             yield from child.walk()
@@ -124,26 +127,6 @@ class BehaviorTree:
             return self.tree_map[tree_id]
         except KeyError:
             raise KeyError(f"no BehaviorTree with ID '{tree_id}'") from None
-
-    def expanded(self) -> Node:
-        """The main tree with every SubTree replaced by a copy of its body.
-
-        Remapping is not applied here (the engine applies it); the SubTree
-        node is kept as a one-child wrapper so paths stay recognisable.
-        """
-        trees = self.tree_map
-
-        def expand(node: Node, stack: tuple[str, ...]) -> Node:
-            if node.id == "SubTree":
-                if node.subtree in stack:
-                    raise ValueError("recursive SubTree: " + " -> ".join(stack + (node.subtree,)))
-                body = expand(trees[node.subtree], stack + (node.subtree,))
-                return node.with_children((body,))
-            if not node.children:
-                return node
-            return node.with_children(tuple(expand(c, stack) for c in node.children))
-
-        return expand(self.root, (self.main,))
 
     def canonical(self) -> str:
         return ";".join(f"{tid}:{root.canonical()}" for tid, root in self.trees) + f"|main={self.main}"

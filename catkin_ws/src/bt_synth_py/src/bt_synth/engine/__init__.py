@@ -4,13 +4,14 @@ One module per concept:
 
 - `status`: BT.CPP status codes and `EngineError`;
 - `masks`: agent sets as Python ints, conversions to numpy at the leaf boundary;
-- `compiler`: `compile_tree(tree, catalogue=..., leaves=...)` checks a
-  `bt_synth.tree.BehaviorTree` and flattens it in BT.CPP uid order;
+- `compiler`: the engine's node table for a `bt_synth.plan.TreePlan` (the
+  checked expansion of a tree in BT.CPP uid order);
 - `runtime`: per-node status sets and BT.CPP's halt/reset rules;
 - `controls`, `decorators`: the built-in node types;
 - `leaves`: `LeafRegistry`, the leaf interface, `Ports`, `TickContext`;
 - `blackboard`: per-agent blackboards with SubTree scoping and remapping;
-- `instance`: `TreeInstance`, the compiled tree running for a batch;
+- `instance`: `compile_tree(tree, catalogue=..., leaves=...)` -> `CompiledTree`,
+  and `TreeInstance`, the compiled tree running for a batch;
 - `results`: `TickResult`, what a tick reports.
 
 Typical use:
@@ -24,12 +25,13 @@ Typical use:
 """
 
 from bt_synth.engine.blackboard import BlackboardScope, Entry
-from bt_synth.engine.compiler import CompiledNode, CompiledTree, PortBinding, compile_tree
-from bt_synth.engine.instance import TreeInstance
+from bt_synth.engine.compiler import CompiledNode
+from bt_synth.engine.instance import CompiledTree, TreeInstance, compile_tree
 from bt_synth.engine.leaves import LeafRegistry, LeafSetup, Ports, TickContext
 from bt_synth.engine.results import TickResult
 from bt_synth.engine.status import (FAILURE, IDLE, RUNNING, SKIPPED, STATUS_NAMES, SUCCESS,
                                     EngineError, status_name)
+from bt_synth.plan import PortBinding
 
 __all__ = [
     "IDLE", "RUNNING", "SUCCESS", "FAILURE", "SKIPPED", "STATUS_NAMES", "status_name",

@@ -1,4 +1,12 @@
-"""A compiled tree running for a batch of N agents.
+"""Compiled trees and their instances running for a batch of N agents.
+
+`compile_tree(tree, catalogue=..., leaves=...)` makes a `CompiledTree`: the
+tree's plan (`bt_synth.plan`: the checked expansion in BT.CPP uid order),
+the engine's node table bound to it (`compiler.compile_nodes`) and the leaf
+registry. It is immutable and shared; `instantiate(n_agents)` makes a
+`TreeInstance` with its own state, blackboard and leaf objects. Both live
+here, above the node builders, so no module of the engine imports one that
+imports it back.
 
 `TreeInstance` is to a `CompiledTree` what BT.CPP's `Tree` is to its XML:
 it owns the per-node state (status sets, child indices, counters,
@@ -33,19 +41,61 @@ so an instance keeps them only when made with `count_ticks=True`.
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+
 import numpy as np
 
 from bt_synth.engine.blackboard import BlackboardScope
-from bt_synth.engine.compiler import CompiledTree
+from bt_synth.engine.compiler import CompiledNode, compile_nodes
 from bt_synth.engine.controls import BUILDERS as CONTROL_BUILDERS
 from bt_synth.engine.decorators import BUILDERS as DECORATOR_BUILDERS
-from bt_synth.engine.leaves import LeafSetup, TickContext, build_leaf, make_ports
+from bt_synth.engine.leaves import LeafRegistry, LeafSetup, TickContext, build_leaf, make_ports
 from bt_synth.engine.results import TickResult, status_matrix
 from bt_synth.engine.runtime import Runtime
 from bt_synth.engine.status import EngineError
+from bt_synth.nodes import NodeCatalogue
+from bt_synth.plan import PlanScope, TreePlan, build_plan
+from bt_synth.tree import BehaviorTree, Node
 
 _BUILDERS = {**CONTROL_BUILDERS, **DECORATOR_BUILDERS}
 _FOLD_THRESHOLD = 65536  # pending log entries before folding into the cumulative counts
+
+
+@dataclass(frozen=True)
+class CompiledTree:
+    """A checked tree plan, the engine's node table for it, and the leaves it will run with."""
+
+    tree: BehaviorTree
+    plan: TreePlan = field(repr=False)
+    nodes: tuple[CompiledNode, ...]
+    leaves: LeafRegistry = field(repr=False)
+
+    @property
+    def scopes(self) -> tuple[PlanScope, ...]:
+        return self.plan.scopes
+
+    @property
+    def size(self) -> int:
+        return len(self.nodes)
+
+    def node_by_uid(self, uid: int) -> CompiledNode:
+        return self.nodes[uid - 1]
+
+    def instantiate(self, n_agents: int, *, count_ticks: bool = False,
+                    port_values: dict | None = None) -> "TreeInstance":
+        """A `TreeInstance` for `n_agents`; `count_ticks` keeps running tick totals.
+
+        `port_values` ({node index: {port: (n_agents,) array}}) gives literal
+        leaf ports a value per agent instead of the tree's own literal (see
+        `TreeInstance`).
+        """
+        return TreeInstance(self, n_agents=n_agents, count_ticks=count_ticks, port_values=port_values)
+
+
+def compile_tree(tree: BehaviorTree | Node, *, catalogue: NodeCatalogue, leaves: LeafRegistry) -> CompiledTree:
+    """Plan `tree` against `catalogue` (every structural check) and bind it to `leaves`."""
+    plan = build_plan(tree, catalogue)
+    return CompiledTree(tree=plan.tree, plan=plan, nodes=compile_nodes(plan, leaves), leaves=leaves)
 
 
 class TreeInstance:

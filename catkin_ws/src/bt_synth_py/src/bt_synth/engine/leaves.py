@@ -50,9 +50,10 @@ from typing import Callable, Iterator, Mapping
 import numpy as np
 
 from bt_synth.engine.blackboard import BlackboardScope, Entry
-from bt_synth.engine.compiler import CompiledNode, PortBinding
+from bt_synth.engine.compiler import CompiledNode
 from bt_synth.engine.runtime import Runtime
 from bt_synth.engine.status import FAILURE, RUNNING, SUCCESS, EngineError, status_name
+from bt_synth.plan import PortBinding
 
 LeafTick = Callable[[np.ndarray, "TickContext", "Ports"], object]
 

@@ -36,8 +36,9 @@ from typing import Iterable
 from bt_synth.analysis import analyze, time_benefit
 from bt_synth.library import Library
 from bt_synth.nodes import ACTION, CONDITION, SEQUENCE
+from bt_synth.plan import PlanRow, build_plan
 from bt_synth.search.budget import Evaluation
-from bt_synth.tree import BehaviorTree, Node
+from bt_synth.tree import BehaviorTree
 
 
 @dataclass(frozen=True)
@@ -99,36 +100,42 @@ class SyntheticObjective:
         return Evaluation(f=f, reward=reward, safe=safe, income=income, components=components)
 
     def _score(self, tree: BehaviorTree) -> tuple[float, dict]:
-        root = tree.expanded()
         catalogue = self.library.catalogue
-        order: list[tuple[str, frozenset, Node]] = []           # (action, gating conditions, node) depth first
+        rows = build_plan(tree, catalogue).rows
+        order: list[tuple[str, frozenset]] = []           # (action, gating conditions) depth first
 
-        def visit(node: Node) -> None:
-            if node.id in catalogue and catalogue.get(node.id).family == SEQUENCE:
+        def condition(row: PlanRow) -> tuple[str, bool] | None:
+            if row.id == "Inverter":
+                inner = condition(rows[row.children[0]])
+                return None if inner is None else (inner[0], not inner[1])
+            return (row.id, False) if row.category == CONDITION else None
+
+        def visit(row: PlanRow) -> None:
+            if row.spec.family == SEQUENCE:
                 gates: list[tuple[str, bool]] = []
-                for child in node.children:
-                    condition = _condition(child, catalogue)
-                    if condition is not None:
-                        gates.append(condition)
-                    elif _is_action(child, catalogue):
-                        order.append((child.id, frozenset(gates), child))
+                for child in (rows[k] for k in row.children):
+                    gate = condition(child)
+                    if gate is not None:
+                        gates.append(gate)
+                    elif child.category == ACTION:
+                        order.append((child.id, frozenset(gates)))
                     else:
                         visit(child)
                 return
-            if _is_action(node, catalogue):
-                order.append((node.id, frozenset(), node))
+            if row.category == ACTION:
+                order.append((row.id, frozenset()))
                 return
-            for child in node.children:
-                visit(child)
+            for child in row.children:
+                visit(rows[child])
 
-        visit(root)
+        visit(rows[0])
         task = 0.0
         first_index: list[int | None] = []
         for target in self.targets:
             best = 0.0
             first = None
             wanted = set(target.conditions)
-            for k, (action, gates, _) in enumerate(order):
+            for k, (action, gates) in enumerate(order):
                 if action != target.action:
                     continue
                 first = k if first is None else first
@@ -144,17 +151,18 @@ class SyntheticObjective:
         for target in self.port_targets:
             spec = catalogue.get(target.leaf).port_spec(target.port)
             span = spec.maximum - spec.minimum
-            values = [float(n.port(target.port, spec.default)) for n in root.walk() if n.id == target.leaf]
+            values = [float(row.port(target.port).value) for row in rows
+                      if row.id == target.leaf and not row.port(target.port).is_reference]
             if values:
                 ports += target.weight * max(1.0 - abs(v - target.value) / span for v in values)
         wanted_actions = {t.action for t in self.targets}
-        bloat = self.bloat_penalty * sum(1 for action, _, _ in order if action not in wanted_actions)
+        bloat = self.bloat_penalty * sum(1 for action, _ in order if action not in wanted_actions)
         analysis = analyze(tree, self.library)
         t_r = self.time_weight * time_benefit(analysis)
         safe = analysis.safe
-        needs = [k for k, (action, _, _) in enumerate(order) if catalogue.get(action).needs_safety]
+        needs = [k for k, (action, _) in enumerate(order) if catalogue.get(action).needs_safety]
         for reflex in self.reflexes:
-            positions = [k for k, (action, _, _) in enumerate(order) if action == reflex]
+            positions = [k for k, (action, _) in enumerate(order) if action == reflex]
             if not positions or (needs and positions[0] > needs[0]):
                 safe = False
         m_r = task + ports - bloat
@@ -162,14 +170,3 @@ class SyntheticObjective:
         return m_r + t_r + s_r, {"M_r": m_r, "T_r": t_r, "S_r": s_r}
 
 
-def _condition(node: Node, catalogue) -> tuple[str, bool] | None:
-    if node.id == "Inverter" and len(node.children) == 1:
-        inner = _condition(node.children[0], catalogue)
-        return None if inner is None else (inner[0], not inner[1])
-    if not node.children and node.id in catalogue and catalogue.get(node.id).category == CONDITION:
-        return (node.id, False)
-    return None
-
-
-def _is_action(node: Node, catalogue) -> bool:
-    return not node.children and node.id in catalogue and catalogue.get(node.id).category == ACTION
