@@ -96,7 +96,7 @@ from bt_synth.library import FAILURE, SUCCESS, Library
 from bt_synth.nodes import (ACTION, CONDITION, CONTROL, DECORATOR, FALLBACK, PARALLEL, SEQUENCE, SUBTREE,
                             NodeSpec, PortValueError)
 from bt_synth.plan import PlanRow, TreePlan, build_plan
-from bt_synth.tree import BehaviorTree, Node
+from bt_synth.tree import BehaviorTree, Node, port_text
 
 # The decorators whose outcome rules `_compute_ways` and `_compute_facts` implement.
 ANALYSED_DECORATORS = frozenset({"Inverter", "ForceSuccess", "ForceFailure", "Repeat", "RetryUntilSuccessful",
@@ -515,7 +515,7 @@ class _Analyzer:
                     raise self.error(f"'{row.node.id}': {err}", row.node) from None
             else:
                 value = binding.value
-            out.append((binding.name, _canonical_value(value)))
+            out.append((binding.name, port_text(value)))
         return tuple(sorted(out))
 
     # -- worst-case ways -----------------------------------------------------
@@ -782,14 +782,6 @@ def _label(node_id: str, name: str, subtree: str) -> str:
     if node_id == "SubTree":
         return f"SubTree {subtree}" + (f" '{name}'" if name and name != subtree else "")
     return name if name else node_id
-
-
-def _canonical_value(value: object) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, float):
-        return repr(value)
-    return str(value)
 
 
 def _round(value: float) -> float:

@@ -52,7 +52,7 @@ class Node:
     def make(id: str, *children: "Node", name: str = "", subtree: str = "",
              line: int | None = None, ports: Mapping[str, object] | None = None) -> "Node":
         """Build a node with ports given as a mapping (values turned into strings)."""
-        items = tuple(sorted((str(k), _port_text(v)) for k, v in (ports or {}).items()))
+        items = tuple(sorted((str(k), port_text(v)) for k, v in (ports or {}).items()))
         return Node(id=id, name=name, ports=items, children=tuple(children),
                     subtree=subtree, line=line)
 
@@ -71,7 +71,7 @@ class Node:
                     subtree=self.subtree, line=self.line)
 
     def with_ports(self, ports: Mapping[str, object]) -> "Node":
-        items = tuple(sorted((str(k), _port_text(v)) for k, v in ports.items()))
+        items = tuple(sorted((str(k), port_text(v)) for k, v in ports.items()))
         return Node(id=self.id, name=self.name, ports=items, children=self.children,
                     subtree=self.subtree, line=self.line)
 
@@ -132,7 +132,8 @@ class BehaviorTree:
         return ";".join(f"{tid}:{root.canonical()}" for tid, root in self.trees) + f"|main={self.main}"
 
 
-def _port_text(value: object) -> str:
+def port_text(value: object) -> str:
+    """A port value as tree text: `true`/`false`, `repr` of a float, `str` of anything else."""
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, float):
