@@ -104,7 +104,8 @@ def test_leaf_without_an_implementation_is_refused():
 
 
 def test_unknown_and_recursive_subtrees_are_refused():
-    rejects(Node.make("SubTree", subtree="Nowhere", line=14), "names the BehaviorTree 'Nowhere', which the document does not define", 14)
+    rejects(Node.make("SubTree", subtree="Nowhere", line=14),
+            "names the BehaviorTree 'Nowhere', which the document does not define", 14)
     loop = BehaviorTree(main="A", trees=(
         ("A", Node.make("SubTree", subtree="B", line=1)),
         ("B", Node.make("Sequence", Node.make("SubTree", subtree="A", line=2))),

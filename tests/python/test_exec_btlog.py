@@ -5,6 +5,7 @@ import time
 import defusedxml.ElementTree as SafeET
 import numpy as np
 import pytest
+
 from auv_bt_exec.btlog import (
     BtLogWriter,
     pack_transition,
@@ -60,7 +61,8 @@ def test_header_xml_numbers_nodes_depth_first_with_subtree_bodies_after_their_su
 def test_writer_logs_returned_status_then_reset_to_idle_and_reads_back(tmp_path, catalogue):
     tree = read_tree_text(TREE, catalogue)
     path = tmp_path / "red_0.btlog"
-    with BtLogWriter(path, plan=build_plan(tree, catalogue), catalogue=catalogue, sim_time=10.0, wall_time=1000.0) as log:
+    plan = build_plan(tree, catalogue)
+    with BtLogWriter(path, plan=plan, catalogue=catalogue, sim_time=10.0, wall_time=1000.0) as log:
         # Tick 1: root RUNNING; node 7 returned RUNNING.
         running = np.array([1, 0, 0, 0, 0, 0, 1], dtype=np.uint8)
         assert log.log_tick(sim_time=11.0, statuses=running, returned=running, ticked=running > 0) == 2

@@ -14,6 +14,7 @@ import defusedxml.ElementTree as SafeET
 import msgpack
 import pytest
 import zmq
+
 from auv_bt_exec.groot2_server import Groot2Server, VehicleMonitor
 from bt_synth.engine import compile_tree
 from bt_synth.groot import read_tree_text

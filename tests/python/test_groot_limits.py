@@ -14,8 +14,8 @@ import pytest
 from bt_synth import paths
 from bt_synth.errors import InputError
 from bt_synth.groot_read import read_tree_file, read_tree_text
-from bt_synth.plan import DEFAULT_LIMITS, TreeLimits, build_plan, default_limits, expanded_extent, set_default_limits
 from bt_synth.library import load_library
+from bt_synth.plan import DEFAULT_LIMITS, TreeLimits, build_plan, default_limits, expanded_extent, set_default_limits
 
 CATALOGUE = load_library(paths.DEFAULT_LIBRARY).catalogue
 

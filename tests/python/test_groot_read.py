@@ -11,11 +11,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from bt_synth.errors import InputError
-from bt_synth.groot import (MAX_DEPTH, catalogue_from_model, check_tree, parse_document,
-                            read_tree_file, read_tree_text)
+from bt_synth.groot import MAX_DEPTH, catalogue_from_model, check_tree, parse_document, read_tree_file, read_tree_text
 from bt_synth.groot_read import port_type_from_cxx
-from bt_synth.plan import TreeLimits
 from bt_synth.nodes import NodeCatalogue, NodeSpec, PortSpec
+from bt_synth.plan import TreeLimits
 from bt_synth.tree import BehaviorTree, Node
 
 DATA = Path(__file__).parent / "data" / "xml"

@@ -93,8 +93,18 @@ from typing import Iterable
 
 from bt_synth.errors import InputError
 from bt_synth.library import FAILURE, SUCCESS, Library
-from bt_synth.nodes import (ACTION, CONDITION, CONTROL, DECORATOR, FALLBACK, PARALLEL, SEQUENCE, SUBTREE,
-                            NodeSpec, PortValueError)
+from bt_synth.nodes import (
+    ACTION,
+    CONDITION,
+    CONTROL,
+    DECORATOR,
+    FALLBACK,
+    PARALLEL,
+    SEQUENCE,
+    SUBTREE,
+    NodeSpec,
+    PortValueError,
+)
 from bt_synth.plan import PlanRow, TreePlan, build_plan
 from bt_synth.tree import BehaviorTree, Node, port_text
 
@@ -504,7 +514,7 @@ class _Analyzer:
     def _leaf_ports(self, row: PlanRow) -> tuple[tuple[str, str], ...]:
         out = []
         for binding in row.ports:
-            if binding.is_reference:
+            if binding.key is not None:
                 text, is_literal = self._resolve(row, binding.key)
                 if not is_literal:
                     out.append((binding.name, text))
@@ -523,13 +533,13 @@ class _Analyzer:
     def _count(self, site: _Site, port: str) -> int | None:
         """A literal count port (Repeat num_cycles, Retry num_attempts); None if from the blackboard."""
         binding = site.row.port(port)
-        if not binding.is_reference:
+        if binding.key is None:
             return int(binding.value)
         text, literal = self._resolve(site.row, binding.key)
         if not literal:
             return None
         try:
-            return int(binding.spec.parse(text))
+            return int(binding.spec.parse(text))  # type: ignore[call-overload]   # an int port parses to int
         except PortValueError as err:
             raise self.error(f"'{site.node.id}': {err}", site.node) from None
 

@@ -32,8 +32,8 @@ import sys
 import threading
 from pathlib import Path
 
-from bt_synth.errors import InputError
 from bt_synth import logs, paths
+from bt_synth.errors import InputError
 
 log = logging.getLogger(logs.LOGGER)
 

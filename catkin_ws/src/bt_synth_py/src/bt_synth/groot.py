@@ -24,10 +24,18 @@ Typical use:
     groot1_text = write_tree(tree, library.catalogue, format=3)       # Groot 1
 """
 
-from bt_synth.groot_read import (GrootDocument, catalogue_from_model, check_tree, parse_document,
-                                 read_document_file, read_provenance, read_tree_file, read_tree_text)
-from bt_synth.plan import DEFAULT_LIMITS, MAX_DEPTH, TreeLimits, set_default_limits
+from bt_synth.groot_read import (
+                                 GrootDocument,
+                                 catalogue_from_model,
+                                 check_tree,
+                                 parse_document,
+                                 read_document_file,
+                                 read_provenance,
+                                 read_tree_file,
+                                 read_tree_text,
+)
 from bt_synth.groot_write import provenance_comment, write_nodes_model, write_tree, write_tree_file
+from bt_synth.plan import DEFAULT_LIMITS, MAX_DEPTH, TreeLimits, set_default_limits
 
 __all__ = [
     "DEFAULT_LIMITS",

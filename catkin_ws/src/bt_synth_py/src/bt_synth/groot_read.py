@@ -64,12 +64,33 @@ from pathlib import Path
 from xml.parsers import expat
 
 from bt_synth.errors import InputError
-from bt_synth.nodes import (ACTION, BUILTIN_NODES, CONDITION, CONTROL, DECORATOR, SUBTREE,
-                            V3_ALIASES, V3_PORT_ALIASES, NodeCatalogue, NodeSpec, PortSpec,
-                            PortValueError, blackboard_key)
-from bt_synth.plan import (DEFAULT_LIMITS, MAX_DEPTH, SCRIPT_ATTRIBUTES, TreeLimits, article,
-                            check_expanded_extent, check_node_fields, check_references, default_limits,
-                            describe)
+from bt_synth.nodes import (
+    ACTION,
+    BUILTIN_NODES,
+    CONDITION,
+    CONTROL,
+    DECORATOR,
+    SUBTREE,
+    V3_ALIASES,
+    V3_PORT_ALIASES,
+    NodeCatalogue,
+    NodeSpec,
+    PortSpec,
+    PortValueError,
+    blackboard_key,
+)
+from bt_synth.plan import (
+    DEFAULT_LIMITS,
+    MAX_DEPTH,
+    SCRIPT_ATTRIBUTES,
+    TreeLimits,
+    article,
+    check_expanded_extent,
+    check_node_fields,
+    check_references,
+    default_limits,
+    describe,
+)
 from bt_synth.tree import BehaviorTree, Node
 
 # Element names with a fixed meaning; custom node IDs may not take them.

@@ -51,10 +51,10 @@ from __future__ import annotations
 
 import difflib
 from dataclasses import dataclass, field
+from typing import Any
 
 from bt_synth.errors import InputError
-from bt_synth.nodes import (SUBTREE, NodeCatalogue, NodeSpec, PortSpec,
-                            PortValueError, UnknownNodeError, blackboard_key)
+from bt_synth.nodes import SUBTREE, NodeCatalogue, NodeSpec, PortSpec, PortValueError, UnknownNodeError, blackboard_key
 from bt_synth.tree import BehaviorTree, Node
 
 MAX_DEPTH = 128
@@ -116,7 +116,7 @@ class PortBinding:
     name: str
     spec: PortSpec
     key: str | None = None
-    value: object = None
+    value: Any = None
 
     @property
     def is_reference(self) -> bool:
@@ -231,17 +231,17 @@ class TreePlan:
         """
         at = self.scopes[scope]
         while at.parent is not None:
+            outer = self.scopes[at.parent]
             remapped = dict(at.remap).get(key)
             if remapped is not None:
-                key, at = remapped, self.scopes[at.parent]
+                key, at = remapped, outer
                 continue
             literal = dict(at.literals).get(key)
             if literal is not None:
                 return literal, True, at.index
-            if at.autoremap:
-                at = self.scopes[at.parent]
-                continue
-            break
+            if not at.autoremap:
+                break
+            at = outer
         return key, False, at.index
 
 
@@ -303,7 +303,7 @@ class _Expansion:
                                        spec=spec, fullpath=fullpath, line=node.line, parent=parent,
                                        children=(), scope=scope, ports=ports, subtree=node.subtree,
                                        body_scope=body_scope, node=node)
-        rows = tuple(_with_children(row, tuple(kids)) for row, kids in zip(self.rows, children))
+        rows = tuple(_with_children(row, tuple(kids)) for row, kids in zip(self.rows, children, strict=True))
         return TreePlan(tree=self.tree, rows=rows, scopes=tuple(self.scopes))
 
     def error(self, message: str, line: int | None) -> InputError:
@@ -337,10 +337,12 @@ class _Expansion:
         given = node.port_map
         n_children = len(node.children)
         for port in ("success_count", "failure_count"):
-            text = given.get(port, spec.port_spec(port).default)
+            count = spec.port_spec(port)
+            assert count is not None and count.default is not None     # the built-in Parallel's ports
+            text = given.get(port, count.default)
             if blackboard_key(text) is not None:
                 continue
-            value = int(spec.port_spec(port).parse(text))
+            value = int(count.parse(text))  # type: ignore[call-overload]   # an int port parses to int
             required = parallel_required(value, n_children)
             if required > n_children:
                 raise self.error(f"{who}: {port}={value} needs {required} children, it has {n_children}",
@@ -351,6 +353,7 @@ class _Expansion:
         bindings = []
         for port in spec.ports:
             text = given.get(port.name, port.default)
+            assert text is not None                     # check_node_fields refused missing required ports
             key = reference_key(text, port.name)
             if key is not None:
                 bindings.append(PortBinding(name=port.name, spec=port, key=key))
@@ -433,8 +436,9 @@ def check_node_fields(spec: NodeSpec, *, name: str, ports: dict[str, str], child
             raise InputError(f"{who} takes no children (its body is the BehaviorTree '{subtree}')",
                              path, line)
         for key, value in ports.items():
-            if key == AUTOREMAP_PORT:
-                _check_port(spec.port_spec(key), value, who, path, line)
+            autoremap = spec.port_spec(key) if key == AUTOREMAP_PORT else None
+            if autoremap is not None:
+                _check_port(autoremap, value, who, path, line)
             elif key.startswith("_") or key in ("ID", "name"):
                 raise InputError(f"{who}: '{key}' cannot be remapped (ID, name and names starting "
                                  "with '_' are reserved)", path, line)
@@ -490,12 +494,12 @@ def check_references(tree: BehaviorTree, *, path: str | None = None) -> None:
     if tree.main not in trees:
         raise InputError(f"missing main tree: no BehaviorTree '{tree.main}' (defined: "
                          f"{', '.join(trees) or 'none'})", path, None)
-    for tid, root in tree.trees:
-        for node in root.walk():
-            if node.id == "SubTree" and node.subtree not in trees:
-                raise InputError(f"{describe('SubTree', node.name)} names the BehaviorTree "
-                                 f"'{node.subtree}', which the document does not define (defined: "
-                                 f"{', '.join(trees)})", path, node.line)
+    for _, root in tree.trees:
+        for missing in root.walk():
+            if missing.id == "SubTree" and missing.subtree not in trees:
+                raise InputError(f"{describe('SubTree', missing.name)} names the BehaviorTree "
+                                 f"'{missing.subtree}', which the document does not define (defined: "
+                                 f"{', '.join(trees)})", path, missing.line)
 
     # Depth-first over SubTree references, iteratively: a long chain of trees must not exhaust the stack.
     references = {tid: [n for n in root.walk() if n.id == "SubTree"] for tid, root in tree.trees}
@@ -506,7 +510,7 @@ def check_references(tree: BehaviorTree, *, path: str | None = None) -> None:
         path_ids = [start]
         pending = [iter(references[start])]
         while pending:
-            node = next(pending[-1], None)
+            node: Node | None = next(pending[-1], None)
             if node is None:
                 done.add(path_ids.pop())
                 pending.pop()

@@ -29,8 +29,7 @@ from bt_synth.engine.compiler import CompiledNode
 from bt_synth.engine.instance import CompiledTree, TreeInstance, compile_tree
 from bt_synth.engine.leaves import LeafRegistry, LeafSetup, Ports, TickContext
 from bt_synth.engine.results import TickResult
-from bt_synth.engine.status import (FAILURE, IDLE, RUNNING, SKIPPED, STATUS_NAMES, SUCCESS,
-                                    EngineError, status_name)
+from bt_synth.engine.status import FAILURE, IDLE, RUNNING, SKIPPED, STATUS_NAMES, SUCCESS, EngineError, status_name
 from bt_synth.plan import PortBinding
 
 __all__ = [

@@ -25,11 +25,17 @@ from here without an import cycle.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Container
+from typing import Protocol
 
 from bt_synth.errors import InputError
 from bt_synth.nodes import ACTION, CONDITION, CONTROL, DECORATOR, SUBTREE, NodeSpec
 from bt_synth.plan import PlanRow, PortBinding, TreePlan, describe, parallel_required
+
+
+class Implemented(Protocol):
+    """What the compiler asks of a leaf registry: whether a node ID has an implementation."""
+
+    def __contains__(self, node_id: str) -> bool: ...
 
 
 @dataclass(frozen=True)
@@ -72,12 +78,12 @@ class CompiledNode:
         return f"{text} ({where})"
 
 
-def compile_nodes(plan: TreePlan, leaves: Container[str]) -> tuple[CompiledNode, ...]:
+def compile_nodes(plan: TreePlan, leaves: Implemented) -> tuple[CompiledNode, ...]:
     """The engine's row for every plan row; `leaves` holds the IDs with an implementation."""
     return tuple(_compile_row(row, leaves) for row in plan.rows)
 
 
-def _compile_row(row: PlanRow, leaves: Container[str]) -> CompiledNode:
+def _compile_row(row: PlanRow, leaves: Implemented) -> CompiledNode:
     spec = row.spec
     who = describe(spec.id, row.name)
     params: dict = {}

@@ -125,8 +125,8 @@ class SyntheticObjective:
             if row.category == ACTION:
                 order.append((row.id, frozenset()))
                 return
-            for child in row.children:
-                visit(rows[child])
+            for k in row.children:
+                visit(rows[k])
 
         visit(rows[0])
         task = 0.0
