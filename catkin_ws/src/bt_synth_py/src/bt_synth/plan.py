@@ -255,98 +255,98 @@ def build_plan(tree: BehaviorTree | Node, catalogue: NodeCatalogue, *, limits: T
     if isinstance(tree, Node):
         tree = BehaviorTree.single(tree)
     check_references(tree, path=path)
-    check_expanded_extent(tree, limits or _default_limits, path=path)
-    return _Expansion(tree, catalogue, path, origin).run()
+    return _Expansion(tree, catalogue, limits or _default_limits, path, origin).run()
 
 
 class _Expansion:
-    def __init__(self, tree: BehaviorTree, catalogue: NodeCatalogue, path: str | None, origin: str | None):
+    def __init__(self, tree: BehaviorTree, catalogue: NodeCatalogue, limits: TreeLimits, path: str | None,
+                 origin: str | None):
         self.tree = tree
         self.trees = tree.tree_map
         self.catalogue = catalogue
+        self.limits = limits
         self.path = path
         self.origin = origin
-        self.rows: list[PlanRow | None] = []
         self.scopes: list[PlanScope] = []
-        self.specs: dict[int, NodeSpec] = {}       # id(node) -> spec, for nodes already checked
+        # id(node) -> (spec, port bindings): a node value is checked and bound once, however often it is used.
+        self.checked: dict[int, tuple[NodeSpec, tuple[PortBinding, ...]]] = {}
         self.paths: set[str] = set()
 
     def run(self) -> TreePlan:
         self.scopes.append(PlanScope(index=0, tree_id=self.tree.main, path="", parent=None))
-        # Iterative pre-order: (node, parent row, scope, prefix). Children are pushed in reverse
-        # so that they pop in order; a row's children are filled in as they are made.
+        max_nodes, max_depth = self.limits.max_nodes, self.limits.max_depth - 2
+        # Iterative pre-order: (node, parent row, scope, prefix, depth). Children are pushed in reverse so
+        # that they pop in order. Rows are made once their children are known, at the end.
+        made: list[tuple] = []
         children: list[list[int]] = []
-        pending: list[tuple[Node, int | None, int, str]] = [(self.trees[self.tree.main], None, 0, "")]
+        pending: list[tuple[Node, int | None, int, str, int]] = [(self.trees[self.tree.main], None, 0, "", 1)]
         while pending:
-            node, parent, scope, prefix = pending.pop()
-            spec = self.check(node)
-            index = len(self.rows)
-            uid = index + 1
+            node, parent, scope, prefix, depth = pending.pop()
+            index = len(made)
+            if index >= max_nodes or depth > max_depth:
+                # Over a limit: the figures of the whole expansion, measured without expanding, say by how much.
+                check_expanded_extent(self.tree, self.limits, path=self.path)
+            spec, ports = self.check(node)
             if parent is not None:
                 children[parent].append(index)
             children.append([])
-            self.rows.append(None)
-            instance = node.name or (node.subtree if spec.category == SUBTREE else spec.id)
-            fullpath = prefix + instance
-            if instance == (node.subtree if spec.category == SUBTREE else spec.id):
-                fullpath += f"::{uid}"
-            ports: tuple[PortBinding, ...] = ()
+            subtree = spec.category == SUBTREE
+            type_id = node.subtree if subtree else spec.id
+            fullpath = prefix + (node.name or type_id)
+            if not node.name or node.name == type_id:
+                fullpath += f"::{index + 1}"
             body_scope = None
-            if spec.category == SUBTREE:
+            if subtree:
                 body_scope = self.open_scope(node, index, scope)
-                pending.append((self.trees[node.subtree], index, body_scope,
-                                self.scopes[body_scope].path + "/"))
-            else:
-                ports = self.bind_ports(node, spec)
-                pending.extend((child, index, scope, prefix) for child in reversed(node.children))
-            self.rows[index] = PlanRow(index=index, id=spec.id, name=node.name, category=spec.category,
-                                       spec=spec, fullpath=fullpath, line=node.line, parent=parent,
-                                       children=(), scope=scope, ports=ports, subtree=node.subtree,
-                                       body_scope=body_scope, node=node)
-        rows = tuple(_with_children(row, tuple(kids)) for row, kids in zip(self.rows, children, strict=True))
+                pending.append((self.trees[node.subtree], index, body_scope, self.scopes[body_scope].path + "/",
+                                depth + 1))
+            elif node.children:
+                pending.extend((child, index, scope, prefix, depth + 1) for child in reversed(node.children))
+            made.append((index, spec, fullpath, node, parent, scope, ports, body_scope))
+        rows = tuple(PlanRow(index=index, id=spec.id, name=node.name, category=spec.category, spec=spec,
+                             fullpath=fullpath, line=node.line, parent=parent, children=tuple(kids), scope=scope,
+                             ports=ports, subtree=node.subtree, body_scope=body_scope, node=node)
+                     for (index, spec, fullpath, node, parent, scope, ports, body_scope), kids
+                     in zip(made, children, strict=True))
         return TreePlan(tree=self.tree, rows=rows, scopes=tuple(self.scopes))
 
     def error(self, message: str, line: int | None) -> InputError:
         return InputError(message, self.path, line)
 
-    def check(self, node: Node) -> NodeSpec:
-        """The node's spec, after the per-node checks (once per node value, however often it is used)."""
-        spec = self.specs.get(id(node))
-        if spec is not None:
-            return spec
+    def check(self, node: Node) -> tuple[NodeSpec, tuple[PortBinding, ...]]:
+        """The node's spec and port bindings, after the per-node checks."""
+        known = self.checked.get(id(node))
+        if known is not None:
+            return known
         try:
             spec = self.catalogue.get(node.id)
         except UnknownNodeError:
             where = f" ({self.origin})" if self.origin else ""
             raise self.error(f"unknown node type '{node.id}'{where}", node.line) from None
-        who = describe(spec.id, node.name)
         if spec.category == SUBTREE and not node.subtree:
             raise self.error("a SubTree node needs the ID of the BehaviorTree it refers to", node.line)
         for key, _ in node.ports:
             if key in SCRIPT_ATTRIBUTES:
-                raise self.error(f"{who}: scripted pre/post-conditions ({key}) are not supported by the "
-                                 "auv-bt engine", node.line)
+                raise self.error(f"{describe(spec.id, node.name)}: scripted pre/post-conditions ({key}) are not "
+                                 "supported by the auv-bt engine", node.line)
+        # Values are parsed once, by bind_ports, with the same words check_node_fields would use.
         check_node_fields(spec, name=node.name, ports=dict(node.ports), child_count=len(node.children),
-                          path=self.path, line=node.line, subtree=node.subtree)
+                          path=self.path, line=node.line, subtree=node.subtree, values=False)
+        ports = () if spec.category == SUBTREE else self.bind_ports(node, spec)
         if spec.id == "Parallel":
-            self.check_parallel(node, spec, who)
-        self.specs[id(node)] = spec
-        return spec
+            self.check_parallel(node, ports, describe(spec.id, node.name))
+        self.checked[id(node)] = (spec, ports)
+        return spec, ports
 
-    def check_parallel(self, node: Node, spec: NodeSpec, who: str) -> None:
-        given = node.port_map
+    def check_parallel(self, node: Node, ports: tuple[PortBinding, ...], who: str) -> None:
         n_children = len(node.children)
-        for port in ("success_count", "failure_count"):
-            count = spec.port_spec(port)
-            assert count is not None and count.default is not None     # the built-in Parallel's ports
-            text = given.get(port, count.default)
-            if blackboard_key(text) is not None:
+        for binding in ports:
+            if binding.name not in ("success_count", "failure_count") or binding.key is not None:
                 continue
-            value = int(count.parse(text))  # type: ignore[call-overload]   # an int port parses to int
-            required = parallel_required(value, n_children)
+            required = parallel_required(binding.value, n_children)
             if required > n_children:
-                raise self.error(f"{who}: {port}={value} needs {required} children, it has {n_children}",
-                                 node.line)
+                raise self.error(f"{who}: {binding.name}={binding.value} needs {required} children, it has "
+                                 f"{n_children}", node.line)
 
     def bind_ports(self, node: Node, spec: NodeSpec) -> tuple[PortBinding, ...]:
         given = node.port_map
@@ -394,14 +394,6 @@ class _Expansion:
         return index
 
 
-def _with_children(row: PlanRow | None, children: tuple[int, ...]) -> PlanRow:
-    assert row is not None
-    return PlanRow(index=row.index, id=row.id, name=row.name, category=row.category, spec=row.spec,
-                   fullpath=row.fullpath, line=row.line, parent=row.parent, children=children,
-                   scope=row.scope, ports=row.ports, subtree=row.subtree, body_scope=row.body_scope,
-                   node=row.node)
-
-
 def reference_key(text: str, port_name: str) -> str | None:
     """The blackboard key of `{key}` / `{=}` port text, None for a literal."""
     if text.strip() == "{=}":
@@ -427,8 +419,11 @@ def article(category: str) -> str:
 
 
 def check_node_fields(spec: NodeSpec, *, name: str, ports: dict[str, str], child_count: int,
-                      path: str | None, line: int | None, subtree: str = "") -> None:
-    """Check one node's ports and child count against its spec (raises InputError)."""
+                      path: str | None, line: int | None, subtree: str = "", values: bool = True) -> None:
+    """Check one node's ports and child count against its spec (raises InputError).
+
+    `values` False leaves the literal values of a leaf's or a built-in's ports to the caller.
+    """
     who = describe(spec.id, name)
     if spec.category == SUBTREE:
         who = f"{who} of '{subtree}'"
@@ -465,7 +460,8 @@ def check_node_fields(spec: NodeSpec, *, name: str, ports: dict[str, str], child
             if close:
                 message += f"; did you mean '{close[0]}'?"
             raise InputError(message, path, line)
-        _check_port(port, value, who, path, line)
+        if values:
+            _check_port(port, value, who, path, line)
     missing = [p.name for p in spec.ports if p.required and p.name not in ports]
     if missing:
         plural = "s" if len(missing) > 1 else ""
@@ -494,15 +490,15 @@ def check_references(tree: BehaviorTree, *, path: str | None = None) -> None:
     if tree.main not in trees:
         raise InputError(f"missing main tree: no BehaviorTree '{tree.main}' (defined: "
                          f"{', '.join(trees) or 'none'})", path, None)
-    for _, root in tree.trees:
-        for missing in root.walk():
-            if missing.id == "SubTree" and missing.subtree not in trees:
+    references = {tid: [n for n in root.walk() if n.id == "SubTree"] for tid, root in tree.trees}
+    for nodes in references.values():
+        for missing in nodes:
+            if missing.subtree not in trees:
                 raise InputError(f"{describe('SubTree', missing.name)} names the BehaviorTree "
                                  f"'{missing.subtree}', which the document does not define (defined: "
                                  f"{', '.join(trees)})", path, missing.line)
 
     # Depth-first over SubTree references, iteratively: a long chain of trees must not exhaust the stack.
-    references = {tid: [n for n in root.walk() if n.id == "SubTree"] for tid, root in tree.trees}
     done: set[str] = set()
     for start, _ in tree.trees:
         if start in done:

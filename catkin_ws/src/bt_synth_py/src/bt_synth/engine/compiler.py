@@ -85,7 +85,6 @@ def compile_nodes(plan: TreePlan, leaves: Implemented) -> tuple[CompiledNode, ..
 
 def _compile_row(row: PlanRow, leaves: Implemented) -> CompiledNode:
     spec = row.spec
-    who = describe(spec.id, row.name)
     params: dict = {}
     ports: tuple[PortBinding, ...] = ()
     if spec.category == SUBTREE:
@@ -93,31 +92,34 @@ def _compile_row(row: PlanRow, leaves: Implemented) -> CompiledNode:
     elif spec.category in (CONTROL, DECORATOR):
         kind = spec.id
         if not spec.builtin:
-            raise InputError(f"{who}: the engine implements only the built-in {spec.category} nodes",
+            raise InputError(f"{describe(spec.id, row.name)}: the engine implements only the built-in "
+                             f"{spec.category} nodes",
                              line=row.line)
-        params = _builtin_params(row, who)
+        params = _builtin_params(row)
         if kind == "Parallel":
             for port in ("success_count", "failure_count"):
                 params[port + "_required"] = parallel_required(params[port], len(row.children))
     elif spec.category in (CONDITION, ACTION):
         kind = "leaf"
         if spec.id not in leaves:
-            raise InputError(f"{who}: no implementation registered for {spec.category} '{spec.id}'",
+            raise InputError(f"{describe(spec.id, row.name)}: no implementation registered for "
+                             f"{spec.category} '{spec.id}'",
                              line=row.line)
         ports = row.ports
     else:
-        raise InputError(f"{who}: unsupported node category '{spec.category}'", line=row.line)
+        raise InputError(f"{describe(spec.id, row.name)}: unsupported node category '{spec.category}'",
+                         line=row.line)
     return CompiledNode(index=row.index, id=spec.id, name=row.name, category=spec.category, kind=kind,
                         path=row.fullpath, line=row.line, parent=row.parent, children=row.children,
                         scope=row.scope, spec=spec,
                         params=params, ports=ports, subtree=row.subtree)
 
 
-def _builtin_params(row: PlanRow, who: str) -> dict:
+def _builtin_params(row: PlanRow) -> dict:
     params = {}
     for binding in row.ports:
         if binding.is_reference:
-            raise InputError(f"{who}: port '{binding.name}' must be a literal for the engine, got the "
-                             f"blackboard reference '{{{binding.key}}}'", line=row.line)
+            raise InputError(f"{describe(row.id, row.name)}: port '{binding.name}' must be a literal for the "
+                             f"engine, got the blackboard reference '{{{binding.key}}}'", line=row.line)
         params[binding.name] = binding.value
     return params

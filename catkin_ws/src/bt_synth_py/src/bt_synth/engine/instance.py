@@ -82,7 +82,7 @@ class CompiledTree:
         return self.nodes[uid - 1]
 
     def instantiate(self, n_agents: int, *, count_ticks: bool = False,
-                    port_values: dict | None = None) -> "TreeInstance":
+                    port_values: dict | None = None) -> TreeInstance:
         """A `TreeInstance` for `n_agents`; `count_ticks` keeps running tick totals.
 
         `port_values` ({node index: {port: (n_agents,) array}}) gives literal
