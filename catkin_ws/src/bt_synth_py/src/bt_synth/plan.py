@@ -186,13 +186,6 @@ class PlanRow:
         """BT.CPP's name of the node: its `name`, else its type ID (a SubTree's tree ID)."""
         return self.name or (self.subtree if self.category == SUBTREE else self.id)
 
-    @property
-    def label(self) -> str:
-        """`Sequence 'engage' (uid 3, line 12)` for messages."""
-        text = self.id + (f" '{self.name}'" if self.name and self.name != self.id else "")
-        where = f"uid {self.uid}" + (f", line {self.line}" if self.line is not None else "")
-        return f"{text} ({where})"
-
     def port(self, name: str) -> PortBinding:
         for binding in self.ports:
             if binding.name == name:
