@@ -227,3 +227,30 @@ def test_a_chain_of_small_trees_over_the_node_limit_is_refused_before_it_is_expa
         (f"T{i}", Node.make("SubTree", subtree=f"T{i + 1}")) for i in range(3000)) + (("T3000", Node.make(LEAF)),))
     plan = build_plan(deep, CATALOGUE, limits=TreeLimits(max_depth=10_000))  # expanded without recursion
     assert plan.size == 3001 and plan.rows[-1].fullpath.count("/") == 3000
+
+
+def test_no_module_of_the_engine_or_the_plan_imports_one_that_imports_it_back():
+    import ast
+    import pathlib
+
+    import bt_synth
+    root = pathlib.Path(bt_synth.__file__).parent
+    imports: dict[str, set[str]] = {}
+    for path in root.rglob("*.py"):
+        name = ".".join(("bt_synth",) + path.relative_to(root).with_suffix("").parts).removesuffix(".__init__")
+        imports[name] = {n.module for n in ast.walk(ast.parse(path.read_text()))
+                         if isinstance(n, ast.ImportFrom) and n.module and n.module.startswith("bt_synth")}
+
+    def reached(start: str) -> set[str]:
+        seen: set[str] = set()
+        pending = [start]
+        while pending:
+            for module in imports.get(pending.pop(), ()):
+                if module not in seen:
+                    seen.add(module)
+                    pending.append(module)
+        return seen
+
+    layer = [m for m in imports if m.startswith("bt_synth.engine.") or m in ("bt_synth.plan", "bt_synth.tree")]
+    assert len(layer) >= 10
+    assert [m for m in layer if m in reached(m)] == []
