@@ -39,12 +39,12 @@ import xml.etree.ElementTree as ET
 import rospy
 import rostest
 import zmq
-from auv_dynamics_cpp.msg import FleetState, VehicleCommand
 from nav_msgs.msg import Odometry
 from std_msgs.msg import String
 
 from auv_bt_exec.msg import BTStatus
 from auv_bt_exec.topic_record import TopicRecord, distance_moved, odom_xy, sim_now, wait_sim, wait_until
+from auv_dynamics_cpp.msg import FleetState, VehicleCommand
 
 RED = ["red_0", "red_1", "red_2", "red_3", "red_4", "red_5"]
 BLUE = ["blue_0", "blue_1"]

@@ -40,12 +40,12 @@ import xmlrpc.client
 import rosgraph
 import rospy
 import rostest
-from auv_dynamics_cpp.msg import FleetState, VehicleCommand
 from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Log
 from std_msgs.msg import String
 
 from auv_bt_exec.msg import BTStatus
+from auv_dynamics_cpp.msg import FleetState, VehicleCommand
 
 MAX_DEPTH = 100.0   # coop_search's vehicle.max_depth (the default)
 
@@ -262,7 +262,7 @@ class FaultCheck(unittest.TestCase):
             first_new = new_odometry()[0][0]
         self.assertNotEqual(node_pid("/fleet_sim"), pid)
         for name in ("red_0", "blue_0"):
-            self.wait_for(f"{name} commands after the restart", lambda: self.cmds_after(name, first_new), 10)
+            self.wait_for(f"{name} commands after the restart", lambda name=name: self.cmds_after(name, first_new), 10)
             with self.lock:
                 resumed = self.cmds_after(name, first_new)[0] - first_new
             self.assertLess(resumed, 1.0, f"{name}: commands resumed {resumed:.2f} s wall after the new "

@@ -17,15 +17,15 @@ fleet/markers is remapped to viz/fleet_markers. Checked, within a bounded wall t
 import math
 import unittest
 
+import rosgraph
 import rospy
 import rostest
-import rosgraph
-from auv_dynamics_cpp.msg import VehicleCommand
 from nav_msgs.msg import Odometry
 from tf2_msgs.msg import TFMessage
 
 from auv_bt_exec.msg import BTStatus
 from auv_bt_exec.topic_record import TopicRecord, wait_until
+from auv_dynamics_cpp.msg import VehicleCommand
 
 NS = "/trial"
 RED = ["red_%d" % k for k in range(6)]

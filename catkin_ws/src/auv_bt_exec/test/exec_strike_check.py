@@ -20,10 +20,10 @@ import unittest
 
 import rospy
 import rostest
-from auv_dynamics_cpp.msg import VehicleStatus, WorldEvent
-from auv_dynamics_cpp.srv import Strike, StrikeResponse
 
 from auv_bt_exec.topic_record import TopicRecord, wait_until
+from auv_dynamics_cpp.msg import VehicleStatus, WorldEvent
+from auv_dynamics_cpp.srv import Strike, StrikeResponse
 
 NAMES = ["red_0", "blue_0", "blue_1"]
 

@@ -82,7 +82,7 @@ def analyse_bag(path: str | Path) -> MissionSummary:
     t0 = None
     t_end = 0.0
     with AnyReader([path]) as reader:
-        for conn, stamp, raw in reader.messages():
+        for conn, _, raw in reader.messages():
             topic = conn.topic
             if topic == "/clock":
                 continue

@@ -68,14 +68,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bt_synth.engine import compile_tree
+from auv_bt_exec.snapshot_from_topics import FleetView
+from bt_synth.engine import CompiledTree, compile_tree
 from bt_synth.leaves import finish_commands
 from bt_synth.leaves.registry import default_registry
 from bt_synth.observation import Observation, StrikeChannel, TeamLayout
 from bt_synth.tree import BehaviorTree
 from bt_synth.world_codes import StrikeResult
-
-from auv_bt_exec.snapshot_from_topics import FleetView
 
 STRIKE_UNAVAILABLE = int(StrikeResult.INVALID_TARGET)   # the world's code for a request it cannot serve
 
@@ -97,7 +96,8 @@ class TeamTick:
     time: float
     commands: list            # per team vehicle: Command or None (no command this tick)
     statuses: np.ndarray      # (n_nodes, Vt) uint8 node statuses after the tick (BT.CPP's status()), uid = row + 1
-    tick_statuses: np.ndarray  # (n_nodes, Vt) uint8 what the tick showed (module docstring): returned if ticked, else statuses
+    # (n_nodes, Vt) uint8 what the tick showed (module docstring): returned if ticked, else statuses
+    tick_statuses: np.ndarray
     returned: np.ndarray      # (n_nodes, Vt) uint8 what each node returned when ticked this tick
     node_ticked: np.ndarray   # (n_nodes, Vt) bool: the node was ticked this tick
     root_status: np.ndarray   # (Vt,) uint8
@@ -128,12 +128,8 @@ class TeamExecutive:
         self.tick_count = 0
         self.last_heading = np.full(n, np.nan)
         self.last_depth = np.full(n, np.nan)
-        self.tree = None
-        self.compiled = None
-        self.instance = None
-        self.observation = None
         self.tree_version = 0
-        self.load_tree(tree)
+        self._install(tree, compile_tree(tree, catalogue=self.catalogue, leaves=self.registry))
 
     @property
     def team_size(self) -> int:
@@ -146,12 +142,14 @@ class TeamExecutive:
         fresh observation (leaf memory such as search lanes belongs to a tree).
         """
         compiled = compile_tree(tree, catalogue=self.catalogue, leaves=self.registry)
-        if self.instance is not None:
-            self.instance.halt()
+        self.instance.halt()
+        self._install(tree, compiled)
+
+    def _install(self, tree: BehaviorTree, compiled: CompiledTree) -> None:
         self.tree = tree
         self.compiled = compiled
         self.instance = compiled.instantiate(self.team_size)
-        self.last_tick_statuses = np.zeros((compiled.size, self.team_size), dtype=np.uint8)
+        self.last_tick_statuses: np.ndarray = np.zeros((compiled.size, self.team_size), dtype=np.uint8)
         self.observation = Observation(self.layout, StrikeChannel(self._fire))
         self.tree_version += 1
 

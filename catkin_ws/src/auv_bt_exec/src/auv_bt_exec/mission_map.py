@@ -234,7 +234,8 @@ def main(argv=None) -> int:
     parser.add_argument("bags", nargs="+", help="bags recorded by launch/mission.launch record:=true")
     parser.add_argument("-o", "--output", required=True, help="PNG file to write")
     parser.add_argument("--team", help="the searching team (default: the team that covered most cells)")
-    parser.add_argument("--title", action="append", default=[], help="panel title, once per bag (default: the bag name)")
+    parser.add_argument("--title", action="append", default=[],
+                        help="panel title, once per bag (default: the bag name)")
     args = parser.parse_args(argv)
     maps = []
     for bag in args.bags:
