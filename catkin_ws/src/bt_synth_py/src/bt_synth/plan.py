@@ -109,7 +109,7 @@ def default_limits() -> TreeLimits:
 # --------------------------------------------------------------------------- the plan
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class PortBinding:
     """One declared port of a node: either a parsed literal or a blackboard key."""
 
@@ -323,9 +323,10 @@ class _Expansion:
                 raise self.error(f"{describe(spec.id, node.name)}: scripted pre/post-conditions ({key}) are not "
                                  "supported by the auv-bt engine", node.line)
         # Values are parsed once, by bind_ports, with the same words check_node_fields would use.
-        check_node_fields(spec, name=node.name, ports=dict(node.ports), child_count=len(node.children),
+        given = dict(node.ports)
+        check_node_fields(spec, name=node.name, ports=given, child_count=len(node.children),
                           path=self.path, line=node.line, subtree=node.subtree, values=False)
-        ports = () if spec.category == SUBTREE else self.bind_ports(node, spec)
+        ports = () if spec.category == SUBTREE else self.bind_ports(node, spec, given)
         if spec.id == "Parallel":
             self.check_parallel(node, ports, describe(spec.id, node.name))
         self.checked[id(node)] = (spec, ports)
@@ -341,8 +342,7 @@ class _Expansion:
                 raise self.error(f"{who}: {binding.name}={binding.value} needs {required} children, it has "
                                  f"{n_children}", node.line)
 
-    def bind_ports(self, node: Node, spec: NodeSpec) -> tuple[PortBinding, ...]:
-        given = node.port_map
+    def bind_ports(self, node: Node, spec: NodeSpec, given: dict[str, str]) -> tuple[PortBinding, ...]:
         bindings = []
         for port in spec.ports:
             text = given.get(port.name, port.default)
