@@ -211,7 +211,8 @@ def main(argv=None) -> int:
         panels.append((name, full))
     team = scenario.team_vehicles(mission.team)
     a = scenario.area
-    limit = (a.x_max - a.x_min) * (a.y_max - a.y_min) / (2 * scenario.sensors.swath_half_width * SEARCH_SPEED * len(team))
+    swept_per_second = 2 * scenario.sensors.swath_half_width * SEARCH_SPEED * len(team)
+    limit = (a.x_max - a.x_min) * (a.y_max - a.y_min) / swept_per_second
     print_table(rows, args.runs, horizon, limit)
     coop_row, z_row = rows[0], rows[1]
     gain = coop_row["coverage"] / max(z_row["coverage"], 1e-9) - 1.0

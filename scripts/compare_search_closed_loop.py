@@ -87,9 +87,11 @@ def main(argv=None) -> int:
             if seed == args.seeds[0]:
                 first_maps.append(mission)
                 first_titles.append(f"{name}, closed loop, seed {seed}")
-    print(f"{'tree':<12} {'seed':>5} {'closed loop':>12} {'rollout':>8} {'diff':>7} {'CL overlap':>11} {'RO overlap':>11}")
+    print(f"{'tree':<12} {'seed':>5} {'closed loop':>12} {'rollout':>8} {'diff':>7} "
+          f"{'CL overlap':>11} {'RO overlap':>11}")
     for r in rows:
-        print(f"{r['tree']:<12} {r['seed']:>5} {100 * r['closed_loop_coverage']:11.1f}% {100 * r['rollout_coverage']:7.1f}% "
+        print(f"{r['tree']:<12} {r['seed']:>5} {100 * r['closed_loop_coverage']:11.1f}% "
+              f"{100 * r['rollout_coverage']:7.1f}% "
               f"{100 * r['coverage_difference']:+6.1f} {100 * r['closed_loop_overlap']:10.1f}% "
               f"{100 * r['rollout_overlap']:10.1f}%")
     for name, _ in trees:

@@ -38,7 +38,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import random
 import re
@@ -151,7 +150,8 @@ def _mutate_once(text: str, fmt: str, rng: random.Random) -> str:
         return text[:rng.randrange(len(text) + 1)]
     if kind == "char":
         pos = rng.randrange(len(text) + 1)
-        return text[:pos] + chr(rng.choice([rng.randrange(32, 127), rng.randrange(0, 32), rng.randrange(128, 0xD7FF)])) \
+        code = rng.choice([rng.randrange(32, 127), rng.randrange(0, 32), rng.randrange(128, 0xD7FF)])
+        return text[:pos] + chr(code) \
             + text[pos + 1:]
     if kind == "indent" and lines:
         k = rng.randrange(len(lines))

@@ -360,7 +360,8 @@ def test_pursue_fails_without_a_vehicle_to_pursue():
 def test_strike_fires_through_the_effector_at_the_focus_vehicle_and_succeeds_only_on_a_hit():
     lay = layout(3, others=2, obstacles=1)
     snap = snapshot([(0, 0, 0, 1), (0, 300, 0, 1), (0, 600, 0, 1), (20, 0, 0, 0), (20, 300, 0, 0)],
-                    {0: [(ENEMY, 20, 0, 0, 3, -1)], 1: [(ENEMY, 20, 300, 0, 4, -1)], 2: [(OBSTACLE, 30, 600, 5, -1, 0)]})
+                    {0: [(ENEMY, 20, 0, 0, 3, -1)], 1: [(ENEMY, 20, 300, 0, 4, -1)],
+                     2: [(OBSTACLE, 30, 600, 5, -1, 0)]})
     fired = []
 
     def fire(agents, targets):

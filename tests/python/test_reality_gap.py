@@ -4,7 +4,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_exec_bag_analysis import header, store, write_map_bag  # noqa: F401  (store is a fixture)
+from test_exec_bag_analysis import write_map_bag
+from test_exec_bag_analysis import store  # noqa: F401  (a fixture the tests below take by name)
 
 TOP = Path(__file__).resolve().parents[2]
 
@@ -27,7 +28,7 @@ def test_spearman_is_one_for_the_same_order_minus_one_reversed_and_averages_ties
         gap.spearman([1], [1])
 
 
-def test_closed_loop_figures_are_the_last_ones_at_or_before_the_horizon(store, tmp_path):
+def test_closed_loop_figures_are_the_last_ones_at_or_before_the_horizon(store, tmp_path):  # noqa: F811
     gap = load_script()
     counts = np.zeros((5, 10), dtype=np.int64)
     counts[0, :] = 1

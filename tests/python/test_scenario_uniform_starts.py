@@ -71,7 +71,8 @@ def variant(tmp_path, pattern, replacement):
      "randomize.uniform_start_margin: leaves no room"),
     (r"^  uniform_obstacles: true$", "  uniform_obstacles: true\n  obstacle_sigma: 5.0",
      "randomize.uniform_obstacles: excludes obstacle_sigma > 0"),
-    (r"^  uniform_obstacles: true$", "  uniform_obstacles: maybe", "randomize.uniform_obstacles: expected true or false"),
+    (r"^  uniform_obstacles: true$", "  uniform_obstacles: maybe",
+     "randomize.uniform_obstacles: expected true or false"),
 ])
 def test_bad_randomisation_fields_are_refused_naming_the_field(tmp_path, pattern, replacement, message):
     path = variant(tmp_path, pattern, replacement)

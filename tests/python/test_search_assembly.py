@@ -79,7 +79,7 @@ def test_every_assembled_random_design_is_valid_and_statically_safe():
     rng = np.random.default_rng(11)
     for _ in range(150):
         slots = []
-        for k, subtask in enumerate(GRAMMAR.subtasks):
+        for subtask in GRAMMAR.subtasks:
             if rng.random() < 0.7:
                 slots.append(Slot(subtask, GRAMMAR.decode(GRAMMAR.random_subtree(subtask, rng)),
                                   float(rng.random()), SEQUENCE if rng.random() < 0.5 else FALLBACK))

@@ -38,7 +38,8 @@ def test_synth_writes_a_valid_safe_v4_tree_and_reports_its_fitness_and_cost(caps
     assert analyze(tree, LIBRARY).safe
     assert "mcts-qpso on coop_search (library auv_default), budget 6, seed 3; 1 run of 40 s" in out
     assert "f = 1*M_r + 0.1*T_r + S_r = " in out and "(M_r " in out
-    assert "evaluations 6 of 6, cache hits " in out and "; budget spent" in out and "normalised income f / f_manual = " in out
+    assert "evaluations 6 of 6, cache hits " in out and "; budget spent" in out
+    assert "normalised income f / f_manual = " in out
     assert "time " in out and "fitness " in out and "search " in out
     assert not list(tmp_path.glob(".designed.xml.*"))                # the atomic write left no temporary
 

@@ -30,7 +30,7 @@ class BadScenarioCheck(unittest.TestCase):
     def check_failure(self, code, out, expected):
         self.assertNotEqual(code, 0, out)
         self.assertIn(expected, out)
-        lines = [l for l in out.splitlines() if "fleet_sim:" in l]
+        lines = [line for line in out.splitlines() if "fleet_sim:" in line]
         self.assertEqual(len(lines), 1, out)
         for crash in ("terminate called", "Aborted", "core dumped", "Segmentation", "Traceback"):
             self.assertNotIn(crash, out)
