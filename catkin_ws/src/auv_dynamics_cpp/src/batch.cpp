@@ -7,8 +7,7 @@
 
 namespace auv {
 
-Batch::Batch(std::shared_ptr<const Scenario> scenario, const std::vector<std::uint64_t>& seeds,
-             const WorldOptions& opt)
+Batch::Batch(std::shared_ptr<const Scenario> scenario, const std::vector<std::uint64_t>& seeds, const WorldOptions& opt)
     : sc_(std::move(scenario)), nv_(static_cast<int>(sc_->vehicles.size())) {
   if (seeds.empty()) throw std::invalid_argument("a batch needs at least one seed");
   lanes_ = std::make_unique<VehicleLanes>(seeds.size() * static_cast<std::size_t>(nv_));

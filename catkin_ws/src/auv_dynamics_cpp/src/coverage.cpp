@@ -6,8 +6,7 @@
 
 namespace auv {
 
-CoverageGrid::CoverageGrid(const Area& area, double cell_size)
-    : cell_(cell_size), x0_(area.x_min), y0_(area.y_min) {
+CoverageGrid::CoverageGrid(const Area& area, double cell_size) : cell_(cell_size), x0_(area.x_min), y0_(area.y_min) {
   nx_ = std::max(1, static_cast<int>(std::ceil((area.x_max - area.x_min) / cell_size - 1e-9)));
   ny_ = std::max(1, static_cast<int>(std::ceil((area.y_max - area.y_min) / cell_size - 1e-9)));
   cell_state_.assign(static_cast<std::size_t>(nx_) * ny_, Cell());
@@ -88,8 +87,8 @@ inline Edge makeEdge(double pa, double pb, double qa, double qb) {
 
 }  // namespace
 
-void CoverageGrid::sweep(int vehicle, double a0x, double a0y, double b0x, double b0y, double b1x,
-                         double b1y, double a1x, double a1y, double t, double revisit_time) {
+void CoverageGrid::sweep(int vehicle, double a0x, double a0y, double b0x, double b0y, double b1x, double b1y,
+                         double a1x, double a1y, double t, double revisit_time) {
   std::vector<std::int32_t> cells;
   cellsIn(a0x, a0y, b0x, b0y, b1x, b1y, a1x, a1y, cells);
   for (std::int32_t c : cells) visit(c, vehicle, t, revisit_time);

@@ -13,18 +13,17 @@
 #include <nav_msgs/Odometry.h>
 #include <ros/ros.h>
 #include <rosgraph_msgs/Clock.h>
-#include <tf2_msgs/TFMessage.h>
-#include <visualization_msgs/MarkerArray.h>
-
 #include <sys/prctl.h>
 #include <sys/resource.h>
+#include <tf2_msgs/TFMessage.h>
+#include <visualization_msgs/MarkerArray.h>
 
 #include <algorithm>
 #include <cerrno>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
-#include <cmath>
 #include <memory>
 #include <sstream>
 #include <stdexcept>
@@ -136,8 +135,8 @@ class FleetSim {
     reset_srv_ = pnh.advertiseService("reset", &FleetSim::onReset, this);
     for (int i = 0; i < nv; ++i) index_of_[sc_->vehicles[i].name] = i;
     strike_srv_ = nh_.advertiseService("fleet/strike", &FleetSim::onStrike, this);
-    ROS_INFO("fleet_sim: scenario '%s' (%s), %d vehicles, dt %.3f s, seed %llu, real-time factor %s",
-             sc_->name.c_str(), sc_->file.c_str(), nv, dt, static_cast<unsigned long long>(world_.seed()),
+    ROS_INFO("fleet_sim: scenario '%s' (%s), %d vehicles, dt %.3f s, seed %llu, real-time factor %s", sc_->name.c_str(),
+             sc_->file.c_str(), nv, dt, static_cast<unsigned long long>(world_.seed()),
              rtf_ > 0.0 ? std::to_string(rtf_).c_str() : "as fast as possible");
   }
 
@@ -155,8 +154,7 @@ class FleetSim {
           ready = false;
       const double waited = std::chrono::duration<double>(Clock::now() - start).count();
       if (ready) {
-        ROS_INFO("fleet_sim: every vehicle of the awaited teams has a commander after %.1f s wall: starting",
-                 waited);
+        ROS_INFO("fleet_sim: every vehicle of the awaited teams has a commander after %.1f s wall: starting", waited);
         return;
       }
       if (waited > wait_timeout_) {

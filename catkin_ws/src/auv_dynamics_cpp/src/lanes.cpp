@@ -3,8 +3,8 @@
 namespace auv {
 
 void VehicleLanes::resize(std::size_t n) {
-  for (auto* f : {&u, &v, &r, &x, &y, &yaw, &thrust, &rudder, &depth, &thrust_cmd, &rudder_cmd, &depth_cmd,
-                  &energy, &live})
+  for (auto* f :
+       {&u, &v, &r, &x, &y, &yaw, &thrust, &rudder, &depth, &thrust_cmd, &rudder_cmd, &depth_cmd, &energy, &live})
     f->assign(n, 0.0);
 }
 
@@ -14,8 +14,8 @@ namespace {
 // (four). The loads and stores are the only part that differs.
 template <typename T, typename Load, typename Store>
 AUV_LANE_INLINE void stepOne(const RemusModel& model, const EnergyParams& ep, double dt, VehicleLanes& L, std::size_t i,
-                    Load load, Store store) {
-  T s[8] = {load(&L.u[i]), load(&L.v[i]), load(&L.r[i]), load(&L.x[i]),
+                             Load load, Store store) {
+  T s[8] = {load(&L.u[i]), load(&L.v[i]),   load(&L.r[i]),      load(&L.x[i]),
             load(&L.y[i]), load(&L.yaw[i]), load(&L.thrust[i]), load(&L.rudder[i])};
   const T tc = load(&L.thrust_cmd[i]), rc = load(&L.rudder_cmd[i]);
   const T depth0 = load(&L.depth[i]), energy0 = load(&L.energy[i]);
@@ -44,16 +44,18 @@ AUV_LANE_INLINE void stepOne(const RemusModel& model, const EnergyParams& ep, do
 
 // Compiled for AVX2 and for the baseline instruction set; the loader picks
 // the clone for the CPU. Both give the same bits (no fused multiply-add).
-__attribute__((target_clones("avx2", "default")))
-void stepLanes(const RemusModel& model, const EnergyParams& ep, double dt, VehicleLanes& L, std::size_t begin,
-               std::size_t end) {
+__attribute__((target_clones("avx2", "default"))) void stepLanes(const RemusModel& model, const EnergyParams& ep,
+                                                                 double dt, VehicleLanes& L, std::size_t begin,
+                                                                 std::size_t end) {
   std::size_t i = begin;
   for (; i + kPackLanes <= end; i += kPackLanes)
-    stepOne<Pack>(model, ep, dt, L, i, [](const double* p) __attribute__((always_inline)) { return loadPack(p); },
-                  [](double* p, Pack a) __attribute__((always_inline)) { storePack(p, a); });
+    stepOne<Pack>(
+        model, ep, dt, L, i, [](const double* p) __attribute__((always_inline)) { return loadPack(p); },
+        [](double* p, Pack a) __attribute__((always_inline)) { storePack(p, a); });
   for (; i < end; ++i)
-    stepOne<double>(model, ep, dt, L, i, [](const double* p) __attribute__((always_inline)) { return *p; },
-                    [](double* p, double a) __attribute__((always_inline)) { *p = a; });
+    stepOne<double>(
+        model, ep, dt, L, i, [](const double* p) __attribute__((always_inline)) { return *p; },
+        [](double* p, double a) __attribute__((always_inline)) { *p = a; });
 }
 
 }  // namespace auv

@@ -92,8 +92,8 @@ class PyBatch {
     } else if (a.ndim() == 2 && a.shape(0) == S() && a.shape(1) == V()) {
       std::copy(p, p + n, out.begin());
     } else {
-      throw py::value_error(std::string(what) + ": expected a scalar, shape (V,) or (S, V) = (" +
-                            std::to_string(S()) + ", " + std::to_string(V()) + ")");
+      throw py::value_error(std::string(what) + ": expected a scalar, shape (V,) or (S, V) = (" + std::to_string(S()) +
+                            ", " + std::to_string(V()) + ")");
     }
     return out;
   }
@@ -387,7 +387,9 @@ class PyBatch {
 // The C++ Scenario and its parts as read-only Python classes: the one
 // description of a world's fields on both sides.
 static void bindScenario(py::module_& m) {
-  py::class_<PidGains>(m, "PidGains").def_readonly("kp", &PidGains::kp).def_readonly("ki", &PidGains::ki)
+  py::class_<PidGains>(m, "PidGains")
+      .def_readonly("kp", &PidGains::kp)
+      .def_readonly("ki", &PidGains::ki)
       .def_readonly("kd", &PidGains::kd);
   py::class_<Area>(m, "Area")
       .def_readonly("x_min", &Area::x_min)
@@ -452,8 +454,9 @@ static void bindScenario(py::module_& m) {
       .def_readonly("team", &VehicleSpec::team)
       .def_readonly("team_index", &VehicleSpec::team_index)
       .def_readonly("index_in_team", &VehicleSpec::index_in_team)
-      .def_property_readonly("start", [](const VehicleSpec& v) { return py::make_tuple(v.x, v.y, v.yaw); },
-                             "(x, y, yaw) start pose as written in the file")
+      .def_property_readonly(
+          "start", [](const VehicleSpec& v) { return py::make_tuple(v.x, v.y, v.yaw); },
+          "(x, y, yaw) start pose as written in the file")
       .def_readonly("role", &VehicleSpec::role)
       .def_readonly("L", &VehicleSpec::L)
       .def_readonly("speed", &VehicleSpec::speed)
@@ -471,17 +474,19 @@ static void bindScenario(py::module_& m) {
       .def_readonly("time_budget", &Scenario::time_budget)
       .def_readonly("dt", &Scenario::dt)
       .def_readonly("area", &Scenario::area)
-      .def_property_readonly("obstacles", [](const Scenario& s) { return s.obstacles; },
-                             "list of ObstacleSpec (nominal centres, before per-run jitter)")
+      .def_property_readonly(
+          "obstacles", [](const Scenario& s) { return s.obstacles; },
+          "list of ObstacleSpec (nominal centres, before per-run jitter)")
       .def_readonly("sensors", &Scenario::sensors)
       .def_readonly("engagement", &Scenario::engagement)
       .def_readonly("coverage", &Scenario::coverage)
       .def_readonly("control", &Scenario::control)
       .def_readonly("vehicle", &Scenario::vehicle)
       .def_readonly("randomize", &Scenario::randomize)
-      .def_property_readonly("teams", [](const Scenario& s) { return s.teams; }, "team names in file order")
-      .def_property_readonly("vehicles", [](const Scenario& s) { return s.vehicles; },
-                             "list of VehicleSpec, team by team in file order")
+      .def_property_readonly(
+          "teams", [](const Scenario& s) { return s.teams; }, "team names in file order")
+      .def_property_readonly(
+          "vehicles", [](const Scenario& s) { return s.vehicles; }, "list of VehicleSpec, team by team in file order")
       .def("team_index", &Scenario::teamIndex, py::arg("team"), "index into teams, -1 if unknown")
       .def("vehicle_index", &Scenario::vehicleIndex, py::arg("name"), "index into vehicles, -1 if unknown")
       .def("__repr__", [](const Scenario& s) { return "<Scenario " + s.name + " from " + s.file + ">"; });
@@ -558,23 +563,24 @@ reference.)doc";
       .def_property_readonly("num_worlds", &PyBatch::S)
       .def_property_readonly("num_vehicles", &PyBatch::V)
       .def_property_readonly("seeds", [](const PyBatch& b) { return b.seeds_; })
-      .def_property_readonly("time", [](const PyBatch& b) { return b.batch_->world(0).time(); },
-                             "Sim time (s), the same in every world.")
+      .def_property_readonly(
+          "time", [](const PyBatch& b) { return b.batch_->world(0).time(); }, "Sim time (s), the same in every world.")
       .def_property_readonly("step_count", [](const PyBatch& b) { return b.batch_->world(0).stepCount(); })
       .def_property_readonly("dt", [](const PyBatch& b) { return b.batch_->world(0).dt(); })
-      .def_property_readonly("periods",
-                             [](const PyBatch& b) {
-                               const World& w = b.batch_->world(0);
-                               py::dict d;
-                               d["speed"] = w.speedPeriod();
-                               d["heading"] = w.headingPeriod();
-                               d["sensors"] = w.sensorPeriod();
-                               d["coverage"] = w.coveragePeriod();
-                               return d;
-                             },
-                             "Effective controller, sonar and coverage periods (s) for this dt.")
-      .def_property_readonly("scenario", [](const PyBatch& b) { return *b.sc_; },
-                             "The parsed Scenario (see load_scenario).")
+      .def_property_readonly(
+          "periods",
+          [](const PyBatch& b) {
+            const World& w = b.batch_->world(0);
+            py::dict d;
+            d["speed"] = w.speedPeriod();
+            d["heading"] = w.headingPeriod();
+            d["sensors"] = w.sensorPeriod();
+            d["coverage"] = w.coveragePeriod();
+            return d;
+          },
+          "Effective controller, sonar and coverage periods (s) for this dt.")
+      .def_property_readonly(
+          "scenario", [](const PyBatch& b) { return *b.sc_; }, "The parsed Scenario (see load_scenario).")
       .def_property_readonly("names",
                              [](const PyBatch& b) {
                                std::vector<std::string> n;
@@ -582,26 +588,28 @@ reference.)doc";
                                return n;
                              })
       .def_property_readonly("teams", [](const PyBatch& b) { return b.sc_->teams; })
-      .def_property_readonly("team_index",
-                             [](const PyBatch& b) {
-                               auto a = vec<std::int32_t>(b.V());
-                               for (int i = 0; i < b.V(); ++i) a.mutable_data()[i] = b.sc_->vehicles[i].team_index;
-                               return a;
-                             },
-                             "(V,) int32: index into teams of each vehicle.")
+      .def_property_readonly(
+          "team_index",
+          [](const PyBatch& b) {
+            auto a = vec<std::int32_t>(b.V());
+            for (int i = 0; i < b.V(); ++i) a.mutable_data()[i] = b.sc_->vehicles[i].team_index;
+            return a;
+          },
+          "(V,) int32: index into teams of each vehicle.")
       .def_property_readonly("roles",
                              [](const PyBatch& b) {
                                std::vector<std::string> n;
                                for (const auto& v : b.sc_->vehicles) n.push_back(v.role);
                                return n;
                              })
-      .def_property_readonly("L",
-                             [](const PyBatch& b) {
-                               auto a = vec<double>(b.V());
-                               for (int i = 0; i < b.V(); ++i) a.mutable_data()[i] = b.sc_->vehicles[i].L;
-                               return a;
-                             },
-                             "(V,) float64: cooperation/antagonism value of each vehicle (paper Eq. 2).")
+      .def_property_readonly(
+          "L",
+          [](const PyBatch& b) {
+            auto a = vec<double>(b.V());
+            for (int i = 0; i < b.V(); ++i) a.mutable_data()[i] = b.sc_->vehicles[i].L;
+            return a;
+          },
+          "(V,) float64: cooperation/antagonism value of each vehicle (paper Eq. 2).")
       .def_property_readonly("obstacles", &PyBatch::obstacles,
                              "(S, O, 3) float64: x, y, radius of each obstacle in each world (jittered by "
                              "randomize.obstacle_sigma).")

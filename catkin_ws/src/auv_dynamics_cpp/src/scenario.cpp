@@ -1,7 +1,5 @@
 #include "auv_dynamics_cpp/scenario.hpp"
 
-#include "auv_dynamics_cpp/remus_model.hpp"
-
 #include <yaml-cpp/depthguard.h>
 #include <yaml-cpp/yaml.h>
 
@@ -12,20 +10,25 @@
 #include <set>
 #include <sstream>
 
+#include "auv_dynamics_cpp/remus_model.hpp"
+
 namespace auv {
 namespace {
 
-std::string joinPath(const std::string& base, const std::string& key) {
-  return base.empty() ? key : base + "." + key;
-}
+std::string joinPath(const std::string& base, const std::string& key) { return base.empty() ? key : base + "." + key; }
 
 std::string nodeKindName(const YAML::Node& n) {
   switch (n.Type()) {
-    case YAML::NodeType::Null: return "null";
-    case YAML::NodeType::Scalar: return "a scalar '" + n.Scalar() + "'";
-    case YAML::NodeType::Sequence: return "a list";
-    case YAML::NodeType::Map: return "a mapping";
-    default: return "nothing";
+    case YAML::NodeType::Null:
+      return "null";
+    case YAML::NodeType::Scalar:
+      return "a scalar '" + n.Scalar() + "'";
+    case YAML::NodeType::Sequence:
+      return "a list";
+    case YAML::NodeType::Map:
+      return "a mapping";
+    default:
+      return "nothing";
   }
 }
 
@@ -54,8 +57,7 @@ int locate(const Lines& lines, std::string path) {
 // of the mapping that lacks it.
 class MapReader {
  public:
-  MapReader(const YAML::Node& node, std::string path, const std::string& file, Lines& lines,
-            bool allow_null = false)
+  MapReader(const YAML::Node& node, std::string path, const std::string& file, Lines& lines, bool allow_null = false)
       : node_(node), path_(std::move(path)), file_(file), lines_(lines) {
     lines_[path_] = lineOf(node);
     if (allow_null && (!node || node.IsNull())) {
@@ -91,21 +93,18 @@ class MapReader {
     return value;
   }
 
-  double number(const std::string& key, double def) {
-    return has(key) ? toNumber(get(key), at(key)) : def;
-  }
+  double number(const std::string& key, double def) { return has(key) ? toNumber(get(key), at(key)) : def; }
   double number(const std::string& key) {
     if (!has(key)) fail(at(key), "missing required field");
     return toNumber(get(key), at(key));
   }
-  long long integer(const std::string& key, long long def) {
-    return has(key) ? toInteger(get(key), at(key)) : def;
-  }
+  long long integer(const std::string& key, long long def) { return has(key) ? toInteger(get(key), at(key)) : def; }
   bool boolean(const std::string& key, bool def) {
     if (!has(key)) return def;
     const YAML::Node n = get(key);
     bool v = def;
-    if (!n.IsScalar() || !YAML::convert<bool>::decode(n, v)) fail(at(key), "expected true or false, got " + nodeKindName(n));
+    if (!n.IsScalar() || !YAML::convert<bool>::decode(n, v))
+      fail(at(key), "expected true or false, got " + nodeKindName(n));
     return v;
   }
   std::string string(const std::string& key, const std::string& def) {
@@ -191,8 +190,8 @@ std::string fmt(double v) {
 void requireIn(const MapReader& r, const std::string& key, double v, Range range) {
   const bool low_ok = range.lo_open ? v > range.lo : v >= range.lo;
   if (!(low_ok && v <= range.hi))
-    r.fail(r.at(key), "must be in " + std::string(range.lo_open ? "(" : "[") + fmt(range.lo) + ", " +
-                          fmt(range.hi) + "] (got " + fmt(v) + ")");
+    r.fail(r.at(key), "must be in " + std::string(range.lo_open ? "(" : "[") + fmt(range.lo) + ", " + fmt(range.hi) +
+                          "] (got " + fmt(v) + ")");
 }
 double ranged(MapReader& r, const std::string& key, double def, Range range) {
   const double v = r.number(key, def);
@@ -206,8 +205,9 @@ double rangedRequired(MapReader& r, const std::string& key, Range range) {
 }
 long long rangedInteger(MapReader& r, const std::string& key, long long def, long long lo, long long hi) {
   const long long v = r.integer(key, def);
-  if (v < lo || v > hi) r.fail(r.at(key), "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) +
-                                              "] (got " + std::to_string(v) + ")");
+  if (v < lo || v > hi)
+    r.fail(r.at(key),
+           "must be in [" + std::to_string(lo) + ", " + std::to_string(hi) + "] (got " + std::to_string(v) + ")");
   return v;
 }
 
@@ -358,8 +358,8 @@ Scenario parseNode(const YAML::Node& root, const std::string& file) {
     p.uniform_obstacles = r.boolean("uniform_obstacles", false);
     const double half = 0.5 * std::min(s.area.x_max - s.area.x_min, s.area.y_max - s.area.y_min);
     if (p.uniform_start_margin >= half)
-      r.fail(r.at("uniform_start_margin"), "leaves no room: must be less than half the area's smaller side (" +
-                                               fmt(half) + " m)");
+      r.fail(r.at("uniform_start_margin"),
+             "leaves no room: must be less than half the area's smaller side (" + fmt(half) + " m)");
     if (p.uniform_obstacles && p.obstacle_sigma > 0.0)
       r.fail(r.at("uniform_obstacles"), "excludes obstacle_sigma > 0 (obstacles are drawn or jittered, not both)");
     r.finish();
@@ -481,9 +481,9 @@ void checkPeriods(const Scenario& s, double dt, bool sensors, bool coverage) {
   const double top_speed = std::sqrt(s.vehicle.thrust_max / -RemusParams().Xuu);
   if (top_speed * dt > kMaxStepTravel) {
     std::ostringstream m;
-    m << "the physics step " << dt << " s is too long for a top speed of " << top_speed
-      << " m/s (vehicle.thrust_max " << s.vehicle.thrust_max << " N): dt x top speed must be <= "
-      << kMaxStepTravel << " m, i.e. dt <= " << kMaxStepTravel / top_speed << " s, or the integration diverges";
+    m << "the physics step " << dt << " s is too long for a top speed of " << top_speed << " m/s (vehicle.thrust_max "
+      << s.vehicle.thrust_max << " N): dt x top speed must be <= " << kMaxStepTravel
+      << " m, i.e. dt <= " << kMaxStepTravel / top_speed << " s, or the integration diverges";
     throw ScenarioError(s.file, "dt", m.str());
   }
   struct P {
@@ -543,7 +543,8 @@ Scenario parseScenario(const std::string& text, const std::string& label) {
   } catch (const YAML::DeepRecursion& e) {
     throw ScenarioError(label, "", "nesting deeper than " + std::to_string(kMaxNesting) + " levels", e.mark.line + 1);
   } catch (const YAML::ParserException& e) {
-    throw ScenarioError(label, "", "YAML syntax error: " + e.msg + " (column " + std::to_string(e.mark.column + 1) + ")",
+    throw ScenarioError(label, "",
+                        "YAML syntax error: " + e.msg + " (column " + std::to_string(e.mark.column + 1) + ")",
                         e.mark.line + 1);
   }
   try {

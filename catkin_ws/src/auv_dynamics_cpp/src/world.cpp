@@ -39,8 +39,8 @@ World::World(std::shared_ptr<const Scenario> scenario, std::uint64_t seed, const
   init(opt, seed);
 }
 
-World::World(std::shared_ptr<const Scenario> scenario, std::uint64_t seed, const WorldOptions& opt,
-             VehicleLanes& lanes, std::size_t offset)
+World::World(std::shared_ptr<const Scenario> scenario, std::uint64_t seed, const WorldOptions& opt, VehicleLanes& lanes,
+             std::size_t offset)
     : sc_(std::move(scenario)), opt_(opt), L_(&lanes), off_(offset) {
   if (offset + sc_->vehicles.size() > lanes.size()) throw std::invalid_argument("World: lane range out of bounds");
   init(opt, seed);
@@ -634,8 +634,8 @@ void World::coverageStep() {
     const double x = X(i), y = Y(i);
     if (alive(i) && w > 0.0) {
       const double n0x = prev[2], n0y = prev[3];
-      cov_[sc_->vehicles[i].team_index].cellsIn(prev[0] + n0x, prev[1] + n0y, prev[0] - n0x, prev[1] - n0y,
-                                                x - n1x, y - n1y, x + n1x, y + n1y, swept_cells_);
+      cov_[sc_->vehicles[i].team_index].cellsIn(prev[0] + n0x, prev[1] + n0y, prev[0] - n0x, prev[1] - n0y, x - n1x,
+                                                y - n1y, x + n1x, y + n1y, swept_cells_);
     }
     swept_from_[i + 1] = static_cast<std::int32_t>(swept_cells_.size());
     prev[0] = x;

@@ -63,7 +63,7 @@ TEST(RemusModel, KinematicDepthRateLimit) {
   RemusModel m;
   RemusState s;
   for (int k = 0; k < 100; ++k) m.step(s, 0.0, 0.0, 10.0, 0.02);  // 2 s
-  EXPECT_NEAR(s.depth, 1.0, 1e-9);                                  // 0.5 m/s
+  EXPECT_NEAR(s.depth, 1.0, 1e-9);                                // 0.5 m/s
   for (int k = 0; k < 1000; ++k) m.step(s, 0.0, 0.0, 3.0, 0.02);
   EXPECT_NEAR(s.depth, 3.0, 1e-12);
 }
@@ -227,8 +227,8 @@ TEST(Lanes, PacksAndSingleLanesGiveTheSameBitsAsOneVehicleSteps) {
     }
   }
   for (int i = 0; i < n; ++i) {
-    const double a[] = {lanes.u[i], lanes.v[i], lanes.r[i], lanes.x[i], lanes.y[i], lanes.yaw[i],
-                        lanes.thrust[i], lanes.rudder[i], lanes.depth[i], lanes.energy[i]};
+    const double a[] = {lanes.u[i],   lanes.v[i],      lanes.r[i],      lanes.x[i],     lanes.y[i],
+                        lanes.yaw[i], lanes.thrust[i], lanes.rudder[i], lanes.depth[i], lanes.energy[i]};
     const RemusState& s = one[i];
     const double b[] = {s.u, s.v, s.r, s.x, s.y, s.yaw, s.thrust, s.rudder, s.depth, energy[i]};
     EXPECT_EQ(0, std::memcmp(a, b, sizeof a)) << "lane " << i;

@@ -13,8 +13,7 @@ using namespace auv;
 
 namespace {
 
-const std::string kBase =
-    "name: t\ntime_budget: 60\ndt: 0.02\narea: {x_min: 0, x_max: 100, y_min: 0, y_max: 100}\n";
+const std::string kBase = "name: t\ntime_budget: 60\ndt: 0.02\narea: {x_min: 0, x_max: 100, y_min: 0, y_max: 100}\n";
 const std::string kTeams = "teams:\n  red:\n    vehicles:\n      - {start: [10, 10, 0]}\n";
 
 std::string errorOf(const std::string& text) {
@@ -88,8 +87,9 @@ TEST(Scenario, ErrorsNameFileLineAndField) {
             "scenarios/x.yaml:9: teams.red.vehicles[0].start: start position is inside obstacles[0]");
   EXPECT_EQ(errorOf(kBase + "obstacles: [{x: 10, y: 10}]\n" + kTeams),
             "scenarios/x.yaml:5: obstacles[0].radius: missing required field");
-  EXPECT_EQ(errorOf(kBase + kTeams + "control: {heading_period: 0.05}\n"),
-            "scenarios/x.yaml:9: control.heading_period: 0.05 s is not a whole multiple of the physics step dt = 0.02 s");
+  EXPECT_EQ(
+      errorOf(kBase + kTeams + "control: {heading_period: 0.05}\n"),
+      "scenarios/x.yaml:9: control.heading_period: 0.05 s is not a whole multiple of the physics step dt = 0.02 s");
   EXPECT_EQ(errorOf(kBase + "teams:\n  red:\n    vehicles: []\n"),
             "scenarios/x.yaml:7: teams.red.vehicles: expected a non-empty list");
   EXPECT_EQ(errorOf(kBase + kTeams + "mission: 3\n"), "scenarios/x.yaml:9: mission: expected a mapping");
@@ -113,13 +113,14 @@ TEST(Scenario, ErrorCarriesItsPartsAndALineForChecksMadeAfterReading) {
     EXPECT_EQ(e.file(), "x.yaml");
     EXPECT_EQ(e.line(), 9);
     EXPECT_EQ(e.path(), "vehicle.actuator_tau");
-    EXPECT_EQ(e.reason(), "0.005 s is shorter than half the physics step dt = 0.02 s (the actuator lag would be "
-                          "unstable)");
+    EXPECT_EQ(e.reason(),
+              "0.005 s is shorter than half the physics step dt = 0.02 s (the actuator lag would be "
+              "unstable)");
   }
   // A default value has no line of its own: the check names the enclosing field's line.
   try {
-    parseScenario("name: t\ntime_budget: 60\ndt: 0.025\narea: {x_min: 0, x_max: 100, y_min: 0, y_max: 100}\n" +
-                      kTeams, "x.yaml");
+    parseScenario("name: t\ntime_budget: 60\ndt: 0.025\narea: {x_min: 0, x_max: 100, y_min: 0, y_max: 100}\n" + kTeams,
+                  "x.yaml");
     FAIL() << "no error";
   } catch (const ScenarioError& e) {
     EXPECT_EQ(e.path(), "control.heading_period");
@@ -151,8 +152,7 @@ TEST(Scenario, WorldChecksPeriodsAgainstItsStep) {
 // overflowing int to 0, then a modulo by 0) or put NaN into the state. Each now fails in the
 // reader, naming the field.
 TEST(Scenario, NumbersOutsideTheirRangeNameTheField) {
-  const std::string base_no_dt =
-      "name: t\ntime_budget: 60\narea: {x_min: 0, x_max: 100, y_min: 0, y_max: 100}\n";
+  const std::string base_no_dt = "name: t\ntime_budget: 60\narea: {x_min: 0, x_max: 100, y_min: 0, y_max: 100}\n";
   const struct {
     std::string text, field;
   } cases[] = {
@@ -162,7 +162,8 @@ TEST(Scenario, NumbersOutsideTheirRangeNameTheField) {
       {kBase + kTeams + "randomize: {yaw_sigma: 1e308}\n", "randomize.yaw_sigma: must be in [0, 6.28319]"},
       {kBase + kTeams + "randomize: {position_sigma: 1e300}\n", "randomize.position_sigma: must be in [0, 1e+06]"},
       {kBase + kTeams + "sensors: {max_contacts: 4294967297}\n", "sensors.max_contacts: must be in [1, 1024]"},
-      {kBase + kTeams + "engagement: {capacity: 9223372036854775807}\n", "engagement.capacity: must be in [0, 1000000]"},
+      {kBase + kTeams + "engagement: {capacity: 9223372036854775807}\n",
+       "engagement.capacity: must be in [0, 1000000]"},
       {kBase + kTeams + "engagement: {capacity: 99999999999999999999}\n", "engagement.capacity: expected an integer"},
       {kBase + kTeams + "vehicle: {actuator_tau: 1e-9}\n", "vehicle.actuator_tau: must be in [0.0001, 10000]"},
       {kBase + kTeams + "vehicle: {energy_capacity: 1e-300}\n", "vehicle.energy_capacity: must be in [1, 1e+15]"},
@@ -242,8 +243,7 @@ TEST(Scenario, DeepNestingAndHugeFilesAreRejectedWithTheLine) {
   const std::string deep = kBase + "teams: " + std::string(500, '[') + "\n";
   EXPECT_NE(errorOf(deep).find("nesting deeper than 64 levels"), std::string::npos) << errorOf(deep);
   const std::string closed = kBase + "teams: " + std::string(100, '[') + std::string(100, ']') + "\n";
-  EXPECT_EQ(errorOf(closed).rfind("scenarios/x.yaml:5: nesting deeper than 64 levels", 0), 0u)
-      << errorOf(closed);
+  EXPECT_EQ(errorOf(closed).rfind("scenarios/x.yaml:5: nesting deeper than 64 levels", 0), 0u) << errorOf(closed);
   const std::string shallow = kBase + kTeams + "mission: {a: {b: {c: [[[1]]]}}}\n";
   EXPECT_EQ(errorOf(shallow), "");
   const std::string huge = kBase + kTeams + "description: \"" + std::string(17u << 20, 'x') + "\"\n";

@@ -25,7 +25,8 @@ std::shared_ptr<const Scenario> makeScenario(const std::string& red, const std::
   std::ostringstream y;
   y << "name: unit\ntime_budget: 600\ndt: 0.02\n"
     << "area: {x_min: -2000, x_max: 2000, y_min: -2000, y_max: 2000}\n"
-    << extra << "teams:\n  red:\n    vehicles:\n" << red;
+    << extra << "teams:\n  red:\n    vehicles:\n"
+    << red;
   if (!blue.empty()) y << "  blue:\n    vehicles:\n" << blue;
   return std::make_shared<const Scenario>(parseScenario(y.str(), "unit.yaml"));
 }
@@ -92,16 +93,21 @@ HeadingRun headingStep(double from_deg, double to_deg, double speed = 1.5, doubl
 // heading loop at 0.04 s with a 1.75 s yaw-rate lead, paper gains. Each row:
 // from, to, largest overshoot (%), largest 5 % settling time (s).
 TEST(ClosedLoop, SpeedStepResponses) {
-  const double steps[][4] = {
-      // Large steps: thrust saturates, the stored saturated output prevents wind-up.
-      {0.0, 1.5, 1.5, 8.0}, {1.0, 2.0, 1.5, 8.0}, {1.5, 0.5, 1.5, 8.0}, {0.0, 2.4, 1.5, 14.0},
-      // Small steps in the linear range: the paper gains overshoot more at low speed.
-      {1.0, 1.2, 27.0, 11.0}, {1.5, 1.6, 20.0, 11.0}, {2.0, 2.2, 12.0, 11.0}, {0.5, 1.0, 33.0, 11.0},
-      {0.5, 0.6, 38.0, 11.0}};
+  const double steps[][4] = {// Large steps: thrust saturates, the stored saturated output prevents wind-up.
+                             {0.0, 1.5, 1.5, 8.0},
+                             {1.0, 2.0, 1.5, 8.0},
+                             {1.5, 0.5, 1.5, 8.0},
+                             {0.0, 2.4, 1.5, 14.0},
+                             // Small steps in the linear range: the paper gains overshoot more at low speed.
+                             {1.0, 1.2, 27.0, 11.0},
+                             {1.5, 1.6, 20.0, 11.0},
+                             {2.0, 2.2, 12.0, 11.0},
+                             {0.5, 1.0, 33.0, 11.0},
+                             {0.5, 0.6, 38.0, 11.0}};
   for (const auto& s : steps) {
     const StepResult r = speedStep(s[0], s[1]);
-    std::printf("speed step %.1f -> %.1f m/s: overshoot %.1f %%, settling (5 %%) %.1f s\n", s[0], s[1],
-                r.overshoot_pct, r.settling);
+    std::printf("speed step %.1f -> %.1f m/s: overshoot %.1f %%, settling (5 %%) %.1f s\n", s[0], s[1], r.overshoot_pct,
+                r.settling);
     EXPECT_LE(r.overshoot_pct, s[2]) << s[0] << " -> " << s[1];
     EXPECT_LE(r.settling, s[3]) << s[0] << " -> " << s[1];
   }
@@ -174,10 +180,9 @@ TEST(World, CommandHeldAtMostTimeout) {
 }
 
 TEST(World, ClassificationAfterDwell) {
-  auto sc = makeScenario(
-      "      - {start: [0, 0, 0]}\n      - {start: [50, 0, 0]}\n", "      - {start: [0, 100, 0]}\n",
-      "obstacles: [{x: -100, y: 0, radius: 20}]\n"
-      "sensors: {detection_prob_per_s: 1.0, classification_dwell: 5.0, sonar_range: 150}\n");
+  auto sc = makeScenario("      - {start: [0, 0, 0]}\n      - {start: [50, 0, 0]}\n", "      - {start: [0, 100, 0]}\n",
+                         "obstacles: [{x: -100, y: 0, radius: 20}]\n"
+                         "sensors: {detection_prob_per_s: 1.0, classification_dwell: 5.0, sonar_range: 150}\n");
   World w(sc, 11);
   w.step(static_cast<int>(0.1 / w.dt()));  // first sonar update: everything acquired (p = 1)
   Contact c[8];
@@ -223,11 +228,11 @@ TEST(World, DetectionProbabilityPerSecond) {
   for (int k = 0; k < 40; ++k) red += "      - {start: [" + std::to_string(k * 200) + ", 0, 0]}\n";
   std::string blue;
   for (int k = 0; k < 40; ++k) blue += "      - {start: [" + std::to_string(k * 200) + ", 100, 0]}\n";
-  auto sc = std::make_shared<const Scenario>(parseScenario(
-      "name: p\ntime_budget: 10\narea: {x_min: -100, x_max: 8100, y_min: -100, y_max: 300}\n"
-      "sensors: {detection_prob_per_s: 0.5, sonar_range: 120}\nteams:\n  red:\n    vehicles:\n" + red +
-          "  blue:\n    vehicles:\n" + blue,
-      "p.yaml"));
+  auto sc = std::make_shared<const Scenario>(
+      parseScenario("name: p\ntime_budget: 10\narea: {x_min: -100, x_max: 8100, y_min: -100, y_max: 300}\n"
+                    "sensors: {detection_prob_per_s: 0.5, sonar_range: 120}\nteams:\n  red:\n    vehicles:\n" +
+                        red + "  blue:\n    vehicles:\n" + blue,
+                    "p.yaml"));
   int acquired = 0;
   for (std::uint64_t seed = 0; seed < 10; ++seed) {
     World w(sc, seed);
@@ -304,8 +309,8 @@ TEST(World, CollisionWithObstacleProducesEvent) {
 }
 
 TEST(World, CollisionBetweenVehicles) {
-  auto sc = makeScenario("      - {start: [0, 0, 0], speed: 1.0}\n", "      - {start: [30, 0, 3.14159265], speed: 1.0}\n",
-                         "control: {command_timeout: 0}\n");
+  auto sc = makeScenario("      - {start: [0, 0, 0], speed: 1.0}\n",
+                         "      - {start: [30, 0, 3.14159265], speed: 1.0}\n", "control: {command_timeout: 0}\n");
   World w(sc, 2);
   w.step(static_cast<int>(30.0 / w.dt()));
   int collisions = 0;
@@ -316,16 +321,15 @@ TEST(World, CollisionBetweenVehicles) {
       EXPECT_EQ(e.other_vehicle, 1);
     }
   EXPECT_EQ(collisions, 1);
-  EXPECT_GE(std::hypot(w.vehicle(0).dyn.x - w.vehicle(1).dyn.x, w.vehicle(0).dyn.y - w.vehicle(1).dyn.y),
-            2.0 - 1e-6);
+  EXPECT_GE(std::hypot(w.vehicle(0).dyn.x - w.vehicle(1).dyn.x, w.vehicle(0).dyn.y - w.vehicle(1).dyn.y), 2.0 - 1e-6);
 }
 
 TEST(World, OutOfBoundsProducesEvent) {
-  auto sc = std::make_shared<const Scenario>(parseScenario(
-      "name: oob\ntime_budget: 100\narea: {x_min: 0, x_max: 100, y_min: 0, y_max: 100}\n"
-      "control: {command_timeout: 0}\n"
-      "teams:\n  red:\n    vehicles:\n      - {start: [80, 50, 0], speed: 2.0}\n",
-      "oob.yaml"));
+  auto sc = std::make_shared<const Scenario>(
+      parseScenario("name: oob\ntime_budget: 100\narea: {x_min: 0, x_max: 100, y_min: 0, y_max: 100}\n"
+                    "control: {command_timeout: 0}\n"
+                    "teams:\n  red:\n    vehicles:\n      - {start: [80, 50, 0], speed: 2.0}\n",
+                    "oob.yaml"));
   World w(sc, 1);
   w.step(static_cast<int>(20.0 / w.dt()));
   ASSERT_EQ(w.vehicle(0).out_of_bounds, 1);
@@ -408,8 +412,8 @@ namespace {
 std::vector<double> snapshot(const World& w) {
   std::vector<double> out;
   for (const auto& v : w.vehicles()) {
-    const double f[] = {v.dyn.x, v.dyn.y, v.dyn.yaw, v.dyn.u, v.dyn.v, v.dyn.r, v.dyn.thrust, v.dyn.rudder,
-                        v.survival, v.energy};
+    const double f[] = {v.dyn.x, v.dyn.y,      v.dyn.yaw,    v.dyn.u,    v.dyn.v,
+                        v.dyn.r, v.dyn.thrust, v.dyn.rudder, v.survival, v.energy};
     out.insert(out.end(), std::begin(f), std::end(f));
   }
   for (const auto& e : w.events()) {
@@ -505,11 +509,11 @@ TEST(World, VehiclePairsFoundWhateverTheirOrderInX) {
   // order are all separated and reported once; vehicles close in x but far
   // in y are not.
   auto sc = makeScenario(
-      "      - {start: [100, 0, 0]}\n"       // 0 overlaps 4
-      "      - {start: [0, 50, 0]}\n"        // 1 overlaps 2 (same x)
+      "      - {start: [100, 0, 0]}\n"  // 0 overlaps 4
+      "      - {start: [0, 50, 0]}\n"   // 1 overlaps 2 (same x)
       "      - {start: [0, 51, 0]}\n"
-      "      - {start: [0.5, 300, 0]}\n",    // 3: same x as 1 and 2, far in y
-      "      - {start: [99, 0.5, 0]}\n",     // 4
+      "      - {start: [0.5, 300, 0]}\n",  // 3: same x as 1 and 2, far in y
+      "      - {start: [99, 0.5, 0]}\n",   // 4
       "control: {command_timeout: 0}\n");
   World w(sc, 1);
   w.step();
@@ -537,8 +541,8 @@ TEST(World, SonarWindowFindsExactlyTheVehiclesInRange) {
   std::ostringstream red, blue;
   Rng rng(3);
   for (int i = 0; i < 40; ++i)
-    (i % 2 ? blue : red) << "      - {start: [" << 1000.0 * rng.uniform() << ", " << 1000.0 * rng.uniform()
-                         << ", " << 6.0 * rng.uniform() << "], speed: 1.5}\n";
+    (i % 2 ? blue : red) << "      - {start: [" << 1000.0 * rng.uniform() << ", " << 1000.0 * rng.uniform() << ", "
+                         << 6.0 * rng.uniform() << "], speed: 1.5}\n";
   auto sc = makeScenario(red.str(), blue.str(),
                          "sensors: {sonar_range: 150, detection_prob_per_s: 1.0, update_period: 0.1}\n"
                          "control: {command_timeout: 0}\n");

@@ -29,8 +29,8 @@ class CoverageGrid {
   void clear();
 
   // Sweeps the quadrilateral (a0, b0, b1, a1) for vehicle `vehicle` at time t.
-  void sweep(int vehicle, double a0x, double a0y, double b0x, double b0y, double b1x, double b1y,
-             double a1x, double a1y, double t, double revisit_time);
+  void sweep(int vehicle, double a0x, double a0y, double b0x, double b0y, double b1x, double b1y, double a1x,
+             double a1y, double t, double revisit_time);
   // The same in two halves, so that a caller sweeping for several vehicles
   // can first find every cell (appended to `cells`, each prefetched) and
   // then visit them in the same order, the memory accesses overlapping.
@@ -47,8 +47,8 @@ class CoverageGrid {
   std::vector<std::uint16_t> counts() const;
   void copyCounts(std::uint16_t* out) const;
   std::size_t cells() const { return cell_state_.size(); }
-  std::size_t coveredCells() const { return covered_; }    // count >= 1
-  std::size_t overlapCells() const { return overlap_; }    // count >= 2
+  std::size_t coveredCells() const { return covered_; }  // count >= 1
+  std::size_t overlapCells() const { return overlap_; }  // count >= 2
   std::uint64_t totalVisits() const { return visits_; }
   // Fraction of the grid's cells visited at least once.
   double coveredFraction() const { return cells() ? double(covered_) / double(cells()) : 0.0; }

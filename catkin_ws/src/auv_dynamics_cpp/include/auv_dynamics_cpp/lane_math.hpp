@@ -50,9 +50,7 @@ AUV_LANE_INLINE double absLane(double a) {
   std::memcpy(&a, &b, sizeof a);
   return a;
 }
-AUV_LANE_INLINE Pack absLane(Pack a) {
-  return (Pack)((PackMask)a & 0x7FFFFFFFFFFFFFFFLL);
-}
+AUV_LANE_INLINE Pack absLane(Pack a) { return (Pack)((PackMask)a & 0x7FFFFFFFFFFFFFFFLL); }
 
 // std::max(v, lo) then std::min(., hi), with the same tie rules.
 template <typename T, typename L>
@@ -90,16 +88,14 @@ AUV_LANE_INLINE void sinCos(T x, T& s, T& c) {
   const T r = ((x - k * P1) - k * P2) - k * P3;
   const T z = r * r;
   // Kernel sine: r + r^3 (S1 + z S2 + ... + z^5 S6).
-  constexpr double S1 = -1.66666666666666324348e-01, S2 = 8.33333333332248946124e-03,
-                   S3 = -1.98412698298579493134e-04, S4 = 2.75573137070700676789e-06,
-                   S5 = -2.50507602534068634195e-08, S6 = 1.58969099521155010221e-10;
+  constexpr double S1 = -1.66666666666666324348e-01, S2 = 8.33333333332248946124e-03, S3 = -1.98412698298579493134e-04,
+                   S4 = 2.75573137070700676789e-06, S5 = -2.50507602534068634195e-08, S6 = 1.58969099521155010221e-10;
   const T sp = S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)));
   const T sr = r + (z * r) * (S1 + z * sp);
   // Kernel cosine: 1 - z/2 + z^2 (C1 + ... + z^5 C6), the 1 - z/2 part
   // summed so that its rounding error is recovered.
-  constexpr double C1 = 4.16666666666666019037e-02, C2 = -1.38888888888741095749e-03,
-                   C3 = 2.48015872894767294178e-05, C4 = -2.75573143513906633035e-07,
-                   C5 = 2.08757232129817482790e-09, C6 = -1.13596475577881948265e-11;
+  constexpr double C1 = 4.16666666666666019037e-02, C2 = -1.38888888888741095749e-03, C3 = 2.48015872894767294178e-05,
+                   C4 = -2.75573143513906633035e-07, C5 = 2.08757232129817482790e-09, C6 = -1.13596475577881948265e-11;
   const T cp = z * (C1 + z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * C6)))));
   const T hz = 0.5 * z;
   const T w = 1.0 - hz;

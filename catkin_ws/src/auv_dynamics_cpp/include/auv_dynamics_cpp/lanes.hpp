@@ -33,16 +33,16 @@ struct VehicleLanes {
 
 // Battery model constants of the step.
 struct EnergyParams {
-  double hotel_power = 0.0;    // W
-  double inv_efficiency = 1.0; // 1 / propulsion efficiency
-  double inv_capacity = 0.0;   // 1 / J
+  double hotel_power = 0.0;     // W
+  double inv_efficiency = 1.0;  // 1 / propulsion efficiency
+  double inv_capacity = 0.0;    // 1 / J
 };
 
 // Advances lanes [begin, end) by one physics step of length dt: RK4 of the
 // dynamics with the actuator commands held, kinematic depth, battery drain
 // (hotel power plus |thrust u| / efficiency, while charge is left). Lanes
 // whose vehicle is not alive are left as they are.
-void stepLanes(const RemusModel& model, const EnergyParams& energy, double dt, VehicleLanes& lanes,
-               std::size_t begin, std::size_t end);
+void stepLanes(const RemusModel& model, const EnergyParams& energy, double dt, VehicleLanes& lanes, std::size_t begin,
+               std::size_t end);
 
 }  // namespace auv

@@ -23,7 +23,6 @@
 #pragma once
 
 #include <Eigen/Dense>
-
 #include <algorithm>
 #include <cmath>
 
@@ -34,8 +33,8 @@ namespace auv {
 
 struct RemusParams {
   // Rigid body.
-  double m = 30.48;    // kg
-  double Izz = 3.45;   // kg m^2
+  double m = 30.48;   // kg
+  double Izz = 3.45;  // kg m^2
   // Added mass.
   double Xudot = -0.93;  // kg
   double Yvdot = -35.5;  // kg
@@ -49,31 +48,31 @@ struct RemusParams {
   double Nvv = -3.18;   // kg
   double Nrr = -94.0;   // kg m^2 / rad^2
   // Added-mass cross terms, body lift, Munk moment and fin lift (combined).
-  double Xvr = 35.5;    // kg / rad
-  double Xrr = -1.93;   // kg m / rad
-  double Yur = 5.22;    // kg / rad
-  double Yuv = -28.6;   // kg / m
-  double Nur = -2.0;    // kg m / rad
-  double Nuv = -24.0;   // kg
+  double Xvr = 35.5;   // kg / rad
+  double Xrr = -1.93;  // kg m / rad
+  double Yur = 5.22;   // kg / rad
+  double Yuv = -28.6;  // kg / m
+  double Nur = -2.0;   // kg m / rad
+  double Nuv = -24.0;  // kg
   // Rudder.
-  double Yuudr = 9.64;  // kg / (m rad)
-  double Nuudr = -6.15; // kg / rad
+  double Yuudr = 9.64;   // kg / (m rad)
+  double Nuudr = -6.15;  // kg / rad
   // Actuator limits and lag.
-  double thrust_min = -5.0;                 // N
-  double thrust_max = 12.0;                 // N
-  double rudder_max = 20.0 * kPi / 180.0;   // rad
-  double actuator_tau = 1.0;                // s, first-order lag of thrust and rudder
-  double max_depth_rate = 0.5;              // m/s
+  double thrust_min = -5.0;                // N
+  double thrust_max = 12.0;                // N
+  double rudder_max = 20.0 * kPi / 180.0;  // rad
+  double actuator_tau = 1.0;               // s, first-order lag of thrust and rudder
+  double max_depth_rate = 0.5;             // m/s
 };
 
 // Dynamic state of one vehicle. thrust and rudder are the ACTUAL actuator
 // outputs (after the lag), not the commands.
 struct RemusState {
-  double u = 0.0, v = 0.0, r = 0.0;     // m/s, m/s, rad/s (body)
-  double x = 0.0, y = 0.0, yaw = 0.0;   // m, m, rad (ENU)
-  double thrust = 0.0;                  // N
-  double rudder = 0.0;                  // rad
-  double depth = 0.0;                   // m, positive down
+  double u = 0.0, v = 0.0, r = 0.0;    // m/s, m/s, rad/s (body)
+  double x = 0.0, y = 0.0, yaw = 0.0;  // m, m, rad (ENU)
+  double thrust = 0.0;                 // N
+  double rudder = 0.0;                 // rad
+  double depth = 0.0;                  // m, positive down
 };
 
 class RemusModel {
@@ -84,9 +83,7 @@ class RemusModel {
     p_ = p;
     // Rigid-body plus added mass, surge/sway/yaw (x_g = y_g = 0).
     Eigen::Matrix3d M;
-    M << p.m - p.Xudot, 0.0, 0.0,
-         0.0, p.m - p.Yvdot, -p.Yrdot,
-         0.0, -p.Nvdot, p.Izz - p.Nrdot;
+    M << p.m - p.Xudot, 0.0, 0.0, 0.0, p.m - p.Yvdot, -p.Yrdot, 0.0, -p.Nvdot, p.Izz - p.Nrdot;
     const Eigen::Matrix3d Mi = M.inverse();
     inv_m11_ = Mi(0, 0);
     i22_ = Mi(1, 1);
@@ -159,8 +156,7 @@ class RemusModel {
   }
 
   // One step of one vehicle with the (already saturated) commands held.
-  inline void step(RemusState& st, double thrust_cmd, double rudder_cmd, double depth_cmd,
-                   double dt) const {
+  inline void step(RemusState& st, double thrust_cmd, double rudder_cmd, double depth_cmd, double dt) const {
     double s[8] = {st.u, st.v, st.r, st.x, st.y, st.yaw, st.thrust, st.rudder};
     rk4(s, thrust_cmd, rudder_cmd, dt);
     st.u = s[0];

@@ -46,9 +46,7 @@ struct Area {
   double x_min = 0.0, x_max = 0.0, y_min = 0.0, y_max = 0.0;
   double width() const { return x_max - x_min; }
   double height() const { return y_max - y_min; }
-  bool contains(double x, double y) const {
-    return x >= x_min && x <= x_max && y >= y_min && y <= y_max;
-  }
+  bool contains(double x, double y) const { return x >= x_min && x <= x_max && y >= y_min && y <= y_max; }
 };
 
 struct ObstacleSpec {
@@ -56,28 +54,28 @@ struct ObstacleSpec {
 };
 
 struct SensorParams {
-  double sonar_range = 150.0;          // m
-  double detection_prob_per_s = 0.8;   // probability of acquiring an in-range contact per second
-  double classification_dwell = 5.0;   // s a contact must be held before it is classified
-  double swath_half_width = 50.0;      // m, each side of the track (coverage)
-  double comms_range = 500.0;          // m, acoustic modem range
-  double update_period = 0.1;          // s, sonar update period
-  int max_contacts = 16;               // contacts reported per vehicle (nearest first)
+  double sonar_range = 150.0;         // m
+  double detection_prob_per_s = 0.8;  // probability of acquiring an in-range contact per second
+  double classification_dwell = 5.0;  // s a contact must be held before it is classified
+  double swath_half_width = 50.0;     // m, each side of the track (coverage)
+  double comms_range = 500.0;         // m, acoustic modem range
+  double update_period = 0.1;         // s, sonar update period
+  int max_contacts = 16;              // contacts reported per vehicle (nearest first)
 };
 
 struct EngagementParams {
-  double strike_range = 30.0;     // m
-  double hit_probability = 0.7;   // per strike
-  int capacity = 2;               // strikes per vehicle (default for every vehicle)
-  double damage = 0.5;            // a hit multiplies the target's survival by (1 - damage)
-  double destroy_below = 0.3;     // survival below this disables the vehicle
-  double reload_time = 2.0;       // s between two strikes of one vehicle
+  double strike_range = 30.0;    // m
+  double hit_probability = 0.7;  // per strike
+  int capacity = 2;              // strikes per vehicle (default for every vehicle)
+  double damage = 0.5;           // a hit multiplies the target's survival by (1 - damage)
+  double destroy_below = 0.3;    // survival below this disables the vehicle
+  double reload_time = 2.0;      // s between two strikes of one vehicle
 };
 
 struct CoverageParams {
-  double cell_size = 10.0;      // m
-  double update_period = 0.2;   // s
-  double revisit_time = 10.0;   // s: the same vehicle sweeping a cell again sooner adds no visit
+  double cell_size = 10.0;     // m
+  double update_period = 0.2;  // s
+  double revisit_time = 10.0;  // s: the same vehicle sweeping a cell again sooner adds no visit
 };
 
 struct ControlParams {
@@ -90,44 +88,44 @@ struct ControlParams {
 };
 
 struct VehicleParams {
-  double collision_radius = 1.0;        // m, vehicle hull radius for collisions
-  double max_speed = 2.5;               // m/s, speed set-points are clamped to [0, max_speed]
-  double energy_capacity = 3.6e6;       // J (1 kWh)
-  double hotel_power = 15.0;            // W
-  double propulsion_efficiency = 0.5;   // propulsive power = |thrust * u| / efficiency
-  double thrust_min = -5.0;             // N
-  double thrust_max = 12.0;             // N
+  double collision_radius = 1.0;           // m, vehicle hull radius for collisions
+  double max_speed = 2.5;                  // m/s, speed set-points are clamped to [0, max_speed]
+  double energy_capacity = 3.6e6;          // J (1 kWh)
+  double hotel_power = 15.0;               // W
+  double propulsion_efficiency = 0.5;      // propulsive power = |thrust * u| / efficiency
+  double thrust_min = -5.0;                // N
+  double thrust_max = 12.0;                // N
   double rudder_max = 0.3490658503988659;  // rad (20 deg)
-  double actuator_tau = 1.0;            // s
-  double max_depth_rate = 0.5;          // m/s
-  double max_depth = 100.0;             // m; depth set-points are clamped to [0, max_depth]
+  double actuator_tau = 1.0;               // s
+  double max_depth_rate = 0.5;             // m/s
+  double max_depth = 100.0;                // m; depth set-points are clamped to [0, max_depth]
 };
 
 struct RandomizeParams {
-  double position_sigma = 0.0;   // m, Gaussian jitter of start x and y
-  double yaw_sigma = 0.0;        // rad, Gaussian jitter of start yaw
-  double speed_sigma = 0.0;      // m/s, Gaussian jitter of the initial speed (clamped >= 0)
-  double obstacle_sigma = 0.0;   // m, Gaussian jitter of obstacle centres
+  double position_sigma = 0.0;        // m, Gaussian jitter of start x and y
+  double yaw_sigma = 0.0;             // rad, Gaussian jitter of start yaw
+  double speed_sigma = 0.0;           // m/s, Gaussian jitter of the initial speed (clamped >= 0)
+  double obstacle_sigma = 0.0;        // m, Gaussian jitter of obstacle centres
   std::string uniform_start_team;     // this team's starts drawn uniformly in the area ("" none)
   double uniform_start_margin = 0.0;  // m, inset of the area box uniform starts are drawn in
   bool uniform_obstacles = false;     // obstacle centres drawn uniformly in the area
 };
 
 struct VehicleSpec {
-  int index = 0;       // position in Scenario::vehicles
-  std::string name;    // <team>_<k>
+  int index = 0;     // position in Scenario::vehicles
+  std::string name;  // <team>_<k>
   std::string team;
   int team_index = 0;  // index into Scenario::teams
   int index_in_team = 0;
   double x = 0.0, y = 0.0, yaw = 0.0;  // start pose (ENU, rad)
   std::string role = "auv";
-  double L = 1.0;             // cooperation / antagonism value (paper Eq. 2)
-  double speed = 0.0;         // initial speed and speed set-point, m/s
-  double max_speed = 2.5;     // m/s
-  int capacity = 2;           // strikes
-  double survival = 1.0;      // initial survival probability
-  double depth = 0.0;         // initial depth and depth set-point, m
-  double energy = 1.0;        // initial battery fraction
+  double L = 1.0;          // cooperation / antagonism value (paper Eq. 2)
+  double speed = 0.0;      // initial speed and speed set-point, m/s
+  double max_speed = 2.5;  // m/s
+  int capacity = 2;        // strikes
+  double survival = 1.0;   // initial survival probability
+  double depth = 0.0;      // initial depth and depth set-point, m
+  double energy = 1.0;     // initial battery fraction
 };
 
 struct Scenario {
@@ -145,10 +143,10 @@ struct Scenario {
   ControlParams control;
   VehicleParams vehicle;
   RandomizeParams randomize;
-  std::vector<std::string> teams;  // in file order
+  std::vector<std::string> teams;     // in file order
   std::vector<VehicleSpec> vehicles;  // team by team, in file order
 
-  int teamIndex(const std::string& team) const;  // -1 if unknown
+  int teamIndex(const std::string& team) const;     // -1 if unknown
   int vehicleIndex(const std::string& name) const;  // -1 if unknown
 };
 

@@ -25,7 +25,7 @@ struct Contact {
   double range = 0.0;    // m; to the obstacle's edge for obstacles
   double bearing = 0.0;  // rad, absolute (ENU), observer -> target centre
   double x = 0.0, y = 0.0;
-  double radius = 0.0;   // obstacle radius, 0 for vehicles
+  double radius = 0.0;  // obstacle radius, 0 for vehicles
   double held_time = 0.0;
 };
 

@@ -62,12 +62,12 @@ struct Event {
 enum StrikeResult : int {
   kStrikeMiss = 0,
   kStrikeHit = 1,
-  kStrikeDestroyed = 2,        // hit, and the target was disabled
+  kStrikeDestroyed = 2,  // hit, and the target was disabled
   kStrikeShooterDisabled = -1,
   kStrikeNoCapacity = -2,
   kStrikeReloading = -3,
   kStrikeOutOfRange = -4,
-  kStrikeInvalidTarget = -5,   // bad index, itself, same team, or target already disabled
+  kStrikeInvalidTarget = -5,  // bad index, itself, same team, or target already disabled
 };
 
 // Snapshot of one vehicle (World::vehicle).
@@ -76,26 +76,26 @@ struct VehicleState {
   bool alive = true;
   double survival = 1.0;
   int capacity = 0;
-  double energy = 1.0;        // fraction of battery left
+  double energy = 1.0;  // fraction of battery left
   // Set-points in force (after the hold limit) and when they were set.
   double speed_cmd = 0.0, heading_cmd = 0.0, depth_cmd = 0.0;
   double cmd_time = 0.0;
-  bool cmd_stale = false;     // the hold limit expired: speed set-point forced to 0
+  bool cmd_stale = false;  // the hold limit expired: speed set-point forced to 0
   // Actuator commands from the controllers (before the lag).
   double thrust_cmd = 0.0, rudder_cmd = 0.0;
   // Safety bookkeeping.
   int collisions = 0;
-  int out_of_bounds = 0;      // number of exits from the area
-  bool outside = false;       // currently outside the area
+  int out_of_bounds = 0;  // number of exits from the area
+  bool outside = false;   // currently outside the area
   int touching_obstacle = -1, touching_vehicle = -1;
   double last_strike_time = -1e300;
   int strikes_made = 0;
 };
 
 struct WorldOptions {
-  double dt = 0.0;       // physics step; <= 0 uses the scenario's dt
-  bool sensors = true;   // sonar updates (contacts, detection events)
-  bool coverage = true;  // coverage grid updates
+  double dt = 0.0;                 // physics step; <= 0 uses the scenario's dt
+  bool sensors = true;             // sonar updates (contacts, detection events)
+  bool coverage = true;            // coverage grid updates
   std::size_t max_events = 65536;  // events kept between two drains; more are counted as dropped
 };
 
@@ -105,8 +105,8 @@ class World {
   World(std::shared_ptr<const Scenario> scenario, std::uint64_t seed, const WorldOptions& opt = WorldOptions());
   // A world whose vehicles are lanes [offset, offset + V) of `lanes` (owned
   // by the caller, who keeps it alive and at the same address).
-  World(std::shared_ptr<const Scenario> scenario, std::uint64_t seed, const WorldOptions& opt,
-        VehicleLanes& lanes, std::size_t offset);
+  World(std::shared_ptr<const Scenario> scenario, std::uint64_t seed, const WorldOptions& opt, VehicleLanes& lanes,
+        std::size_t offset);
 
   // Restarts the scenario: new random initial conditions from `seed`, time 0,
   // events, contacts and coverage cleared.
@@ -142,7 +142,10 @@ class World {
   bool commsLink(int i, int j) const;
 
   const std::vector<Event>& events() const { return events_; }
-  void clearEvents() { events_.clear(); dropped_events_ = 0; }
+  void clearEvents() {
+    events_.clear();
+    dropped_events_ = 0;
+  }
   std::size_t droppedEvents() const { return dropped_events_; }
 
   const Scenario& scenario() const { return *sc_; }
@@ -231,13 +234,13 @@ class World {
   std::vector<std::uint64_t> obstacle_map_;  // bit per cell, row-major
   int obstacle_nx_ = 1, obstacle_ny_ = 1;
   double obstacle_cell_ = 1.0, obstacle_inv_cell_ = 1.0;
-  std::vector<int> by_x_;         // vehicle indices sorted by x (sweep and prune)
-  std::vector<int> rank_;         // position of each vehicle in by_x_ (sonar)
-  std::vector<std::vector<int>> held_vehicles_;  // per observer: vehicle targets held, ascending
-  std::vector<int> in_range_;     // scratch: vehicles in sonar range of one observer
+  std::vector<int> by_x_;                               // vehicle indices sorted by x (sweep and prune)
+  std::vector<int> rank_;                               // position of each vehicle in by_x_ (sonar)
+  std::vector<std::vector<int>> held_vehicles_;         // per observer: vehicle targets held, ascending
+  std::vector<int> in_range_;                           // scratch: vehicles in sonar range of one observer
   std::vector<std::int32_t> swept_cells_, swept_from_;  // scratch: cells swept this update, per vehicle
-  std::vector<std::pair<int, int>> near_;  // scratch: vehicle pairs near enough to touch
-  std::vector<int> prev_touching_;         // scratch: touching_vehicle before this step
+  std::vector<std::pair<int, int>> near_;               // scratch: vehicle pairs near enough to touch
+  std::vector<int> prev_touching_;                      // scratch: touching_vehicle before this step
   std::vector<Event> events_;
   std::size_t dropped_events_ = 0;
 };
