@@ -24,11 +24,11 @@ from here without an import cycle.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Protocol
 
 from bt_synth.errors import InputError
-from bt_synth.nodes import ACTION, CONDITION, CONTROL, DECORATOR, SUBTREE, NodeSpec
+from bt_synth.nodes import ACTION, CONDITION, CONTROL, DECORATOR, SUBTREE
 from bt_synth.plan import PlanRow, PortBinding, TreePlan, describe, parallel_required
 
 
@@ -39,36 +39,23 @@ class Implemented(Protocol):
 
 
 @dataclass(frozen=True)
-class CompiledNode:
-    """One node of the flattened tree.
+class CompiledNode(PlanRow):
+    """A plan row and how the engine ticks it.
 
-    - `index`: row in the engine's arrays; `uid = index + 1` is BT.CPP's uid.
-    - `kind`: the built-in type that ticks it, or "leaf".
-    - `path`: BT.CPP's full path (`Avoid::4/IsObstacle::6`), from the plan.
-    - `scope`: index of the blackboard scope its ports read and write.
-    - `params`: parsed ports of built-in nodes (e.g. `{"num_cycles": 3}`).
-    - `ports`: bindings of a leaf's ports.
-    - `subtree`: for a SubTree node, the ID of the tree it runs.
+    - `kind`: the built-in type that ticks it, or "leaf";
+    - `params`: parsed ports of built-in nodes (e.g. `{"num_cycles": 3}`);
+    - `ports`: bindings of a leaf's ports (empty for the others: their values are `params`).
+
+    Everything else (index, uid, path, scope, children, ...) is the plan's.
     """
 
-    index: int
-    id: str
-    name: str
-    category: str
-    kind: str
-    path: str
-    line: int | None
-    parent: int | None
-    children: tuple[int, ...]
-    scope: int
-    spec: NodeSpec = field(repr=False)
+    kind: str = ""
     params: dict = field(default_factory=dict, compare=False)
-    ports: tuple[PortBinding, ...] = ()
-    subtree: str = ""
 
     @property
-    def uid(self) -> int:
-        return self.index + 1
+    def path(self) -> str:
+        """BT.CPP's full path (`Avoid::4/IsObstacle::6`), for messages."""
+        return self.fullpath
 
     @property
     def label(self) -> str:
@@ -109,10 +96,11 @@ def _compile_row(row: PlanRow, leaves: Implemented) -> CompiledNode:
     else:
         raise InputError(f"{describe(spec.id, row.name)}: unsupported node category '{spec.category}'",
                          line=row.line)
-    return CompiledNode(index=row.index, id=spec.id, name=row.name, category=spec.category, kind=kind,
-                        path=row.fullpath, line=row.line, parent=row.parent, children=row.children,
-                        scope=row.scope, spec=spec,
-                        params=params, ports=ports, subtree=row.subtree)
+    return CompiledNode(**{f.name: getattr(row, f.name) for f in _ROW_FIELDS}, kind=kind, params=params,
+                        ports=ports)
+
+
+_ROW_FIELDS = [f for f in fields(PlanRow) if f.name != "ports"]
 
 
 def _builtin_params(row: PlanRow) -> dict:
