@@ -34,6 +34,7 @@ the same cluster.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
 import os
@@ -223,8 +224,15 @@ class ParallelEvaluator(FitnessEvaluator):
         return results
 
     def close(self) -> None:
-        self.client.close()
-        if self._cluster is not None:
+        if self._cluster is None:
+            self.client.close()
+            return
+        # Closing races the workers' heartbeats: a heartbeat that meets the closed scheduler
+        # logs a traceback at ERROR. The work is over, so our cluster's processes go quiet first.
+        with contextlib.suppress(Exception):
+            self.client.run(_quiet_dask_logs)
+        with _dask_logs_quiet():
+            self.client.close()
             self._cluster.close()
             self._cluster = None
 
@@ -233,6 +241,21 @@ class ParallelEvaluator(FitnessEvaluator):
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def _quiet_dask_logs() -> None:
+    logging.getLogger("distributed").setLevel(logging.CRITICAL)
+
+
+@contextlib.contextmanager
+def _dask_logs_quiet():
+    logger = logging.getLogger("distributed")
+    level = logger.level
+    logger.setLevel(logging.CRITICAL)
+    try:
+        yield
+    finally:
+        logger.setLevel(level)
 
 
 def make_evaluator(spec: EvaluatorSpec, *, jobs: int | None = None, scheduler: str | None = None) -> FitnessEvaluator:
