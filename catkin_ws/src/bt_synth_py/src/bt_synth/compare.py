@@ -530,7 +530,7 @@ def csv_row(record: dict) -> dict:
 
 
 def write_results(report: CampaignReport) -> None:
-    from bt_synth.convergence_plot import income_curve, plot_convergence
+    from bt_synth.convergence_plot import counted, income_curve, plot_convergence
 
     out = report.directory
     buffer = io.StringIO()
@@ -544,10 +544,11 @@ def write_results(report: CampaignReport) -> None:
                   for r in report.records if r["algorithm"] == a] for a in report.algorithms}
     s = report.settings
     what = f"scenario {s.target}" if s.kind == "scenario" else f"decision problem {s.target}"
-    runs_text = f", {s.runs or 'mission'} runs per evaluation" if s.kind == "scenario" else ""
+    runs_text = ((f", {counted(s.runs, 'run')} per evaluation" if s.runs else ", the mission's runs per evaluation")
+                 if s.kind == "scenario" else "")
     plot_convergence(out / PLOT_FILE, curves, yardstick=s.yardstick,
-                     title=f"{what}: best income on the search's own evaluations, {len(report.seeds)} seeds, "
-                           f"budget {s.budget}{runs_text}")
+                     title=f"{what}: best income on the search's own evaluations, "
+                           f"{counted(len(report.seeds), 'seed')}, budget {s.budget}{runs_text}")
 
 
 def format_markdown(report: CampaignReport) -> str:

@@ -13,14 +13,17 @@ evaluations. Two rules make runs comparable point by point:
 band between the 25th and 75th percentiles, one colour each, with the
 yardstick (1.0: the manual tree, or the optimum of a decision problem)
 and 0.95 of it as horizontal lines. A single run (`bt-synth synth --out`)
-is the same picture with a band of zero width. PNG through matplotlib's
-Agg backend, written atomically.
+is the same picture with a band of zero width. A long title is wrapped
+onto as many lines as it needs (never cut at the figure's edge); counts in
+labels agree with their number (`counted`: "1 run", "10 runs"). PNG through
+matplotlib's Agg backend, written atomically.
 """
 
 from __future__ import annotations
 
 import io
 import math
+import textwrap
 from typing import Iterable, Mapping, Sequence
 
 import numpy as np
@@ -50,6 +53,14 @@ def quartiles(curves: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.
     return q25, median, q75
 
 
+TITLE_WIDTH = 90                                # characters per title line at the title's font size
+
+
+def counted(count: int, noun: str, plural: str | None = None) -> str:
+    """`count` with its noun in the right number: "1 seed", "10 seeds"."""
+    return f"{count} {noun if count == 1 else (plural or noun + 's')}"
+
+
 def plot_convergence(path, curves: Mapping[str, Sequence[np.ndarray]], *, title: str,
                      yardstick: str = "manual tree") -> None:
     """Median and IQR band of best income per algorithm; writes a PNG to `path` atomically."""
@@ -68,7 +79,7 @@ def plot_convergence(path, curves: Mapping[str, Sequence[np.ndarray]], *, title:
         q25, median, q75 = quartiles(runs)
         x = np.arange(1, len(median) + 1)
         colour = colours(k % 10)
-        label = f"{name} (median of {len(runs)} run{'s' if len(runs) != 1 else ''})" if len(runs) > 1 else name
+        label = f"{name} (median of {counted(len(runs), 'run')})" if len(runs) > 1 else name
         axes.plot(x, median, color=colour, linewidth=1.8, label=label, drawstyle="steps-post")
         if len(runs) > 1:
             axes.fill_between(x, q25, q75, color=colour, alpha=0.18, linewidth=0, step="post")
@@ -77,7 +88,7 @@ def plot_convergence(path, curves: Mapping[str, Sequence[np.ndarray]], *, title:
     axes.axhline(0.95, color="black", linewidth=0.8, linestyle="--", label="0.95")
     axes.set_xlabel("fitness evaluations")
     axes.set_ylabel(f"best normalised income (f / f of the {yardstick})")
-    axes.set_title(title, fontsize=10)
+    axes.set_title(textwrap.fill(title, TITLE_WIDTH), fontsize=10)
     axes.set_ylim(bottom=max(0.0, axes.get_ylim()[0]), top=top * 1.05)
     axes.grid(True, alpha=0.3)
     axes.legend(loc="lower right", fontsize=8)

@@ -20,6 +20,11 @@ progress bar), `target_income` ends the run once the best income reaches
 it. A KeyboardInterrupt during the run (Ctrl-C, or SIGTERM turned into
 one) comes out as `SearchInterrupted` carrying the best result so far, or
 as the KeyboardInterrupt itself when no tree was evaluated yet.
+
+With an evaluator that can validate (the scenario objective) the run keeps
+a reserve of its budget to re-score its best few trees on other seeded
+runs at the end and hands back the best of them there
+(`SearchSession.validate`, `SearchSettings.validation_runs`).
 """
 
 from __future__ import annotations
@@ -64,6 +69,7 @@ def synthesize(library: Library, evaluator: TreeEvaluator, *, algorithm: str = "
                             on_record=on_record, target_income=target_income)
     try:
         run(session)
+        session.validate()
     except KeyboardInterrupt:
         if session.budget.best_tree is None:
             raise

@@ -42,7 +42,11 @@ at the end of its budget, and `stop_reason` says "target" instead of
 full: its trees were evaluated.
 
 Ranking uses f with -inf kept (an unsafe tree is never preferred to a safe
-one); ties keep the tree found first, so the record is reproducible.
+one); ties keep the tree found first, so the record is reproducible. With
+`leaders=N` the budget also keeps the N best safe trees evaluated
+(`leaders`, best first, first found first on ties): the shortlist a final
+validation re-scores (`SearchSession.validate`), whose cost is charged
+with `charge`.
 """
 
 from __future__ import annotations
@@ -115,7 +119,8 @@ class EvaluationBudget:
 
     def __init__(self, evaluator: TreeEvaluator | Callable[[BehaviorTree], Any], limit: int, *,
                  clock: Callable[[], float] = time.perf_counter,
-                 on_record: Callable[[RecordPoint], None] | None = None, target_income: float | None = None):
+                 on_record: Callable[[RecordPoint], None] | None = None, target_income: float | None = None,
+                 leaders: int = 0):
         if limit < 1:
             raise ValueError("the evaluation budget must be at least 1")
         if target_income is not None and not math.isfinite(target_income):
@@ -131,6 +136,8 @@ class EvaluationBudget:
         self.best_tree: BehaviorTree | None = None
         self.best: Evaluation | None = None
         self._cache: dict[str, Evaluation] = {}
+        self.leader_count = int(leaders)
+        self.leaders: list[tuple[BehaviorTree, Evaluation]] = []
         self.on_record = on_record
         self.target_income = None if target_income is None else float(target_income)
         self.target_reached_at: int | None = None
@@ -176,6 +183,11 @@ class EvaluationBudget:
         self._cache[key] = result
         if self.best is None or result.f > self.best.f:
             self.best, self.best_tree = result, tree
+        if self.leader_count and math.isfinite(result.f) and (len(self.leaders) < self.leader_count or
+                                                               result.f > self.leaders[-1][1].f):
+            rank = next((k for k, (_, e) in enumerate(self.leaders) if result.f > e.f), len(self.leaders))
+            self.leaders.insert(rank, (tree, result))
+            del self.leaders[self.leader_count:]
         point = RecordPoint(self.used, self.best.f, self.best.income, result.f, self.elapsed)
         self.record.append(point)
         if (self.target_income is not None and self.target_reached_at is None and point.best_income is not None
@@ -235,6 +247,13 @@ class EvaluationBudget:
             else:
                 out.append(None)                      # beyond the budget
         return out
+
+    def charge(self, count: int, seconds: float = 0.0) -> None:
+        """Charge `count` evaluations of work done outside `evaluate` (a final validation), `seconds` long."""
+        if count < 0 or count > self.limit - self.used:
+            raise ValueError(f"cannot charge {count} evaluations: {self.limit - self.used} remain")
+        self.used += count
+        self.fitness_seconds += seconds
 
     @property
     def search_seconds(self) -> float:

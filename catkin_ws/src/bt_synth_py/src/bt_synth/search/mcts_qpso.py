@@ -58,9 +58,7 @@ problems with known optima, `decision.py`; docs/SEARCH.md has the figures):
 
 from __future__ import annotations
 
-from dataclasses import replace
-
-from bt_synth.search.assembly import FALLBACK, SEQUENCE, Design, Slot
+from bt_synth.search import local
 from bt_synth.search.budget import BudgetExhausted
 from bt_synth.search.mcts import SubtreeSearch
 from bt_synth.search.qpso import FusionSpace, QuantumSwarm
@@ -167,86 +165,58 @@ def fusion_phase(session: SearchSession, search: SubtreeSearch | None, space: Fu
     return budget.used - start
 
 
-def reordered(design: Design, order: list[Slot]) -> Design:
-    """`design` with its slots standing in `order` (priorities renumbered, fusions kept)."""
-    count = len(order)
-    return replace(design, slots=tuple(replace(slot, priority=float(count - k)) for k, slot in enumerate(order)))
+def local_phase(session: SearchSession, search: SubtreeSearch | None, rng) -> int:
+    """The local climb after a fusion phase (`local.climb`); returns evaluations charged.
 
-
-def neighbours(design: Design) -> list[Design]:
-    """Designs one step from `design` in slot order and fusion.
-
-    Every slot moved to every other rank, every slot left out (while two or
-    more remain), and the fusion of every slot but the first switched
-    (Sequence <-> Fallback). Subtrees and port values stay as they are.
+    Missing subtasks may join with their MCTS candidates; each strictly
+    better incumbent's result is backed up like a fused tree's.
     """
-    order = design.ordered()
-    out: list[Design] = []
-    for k, slot in enumerate(order):
-        rest = order[:k] + order[k + 1:]
-        for rank in range(len(order)):
-            if rank != k:
-                out.append(reordered(design, rest[:rank] + [slot] + rest[rank:]))
-        if len(order) > 1:
-            out.append(reordered(design, rest))
-        if k > 0:
-            switched = replace(slot, fusion=FALLBACK if slot.fusion == SEQUENCE else SEQUENCE)
-            out.append(reordered(design, order[:k] + [switched] + order[k + 1:]))
-    return out
+    settings = session.settings
+    candidates = fusion_candidates(session, search) if search is not None else {}
+    baseline = session.incumbent_reward if settings.advantage else 0.0
 
+    def better(design, evaluation):
+        if search is not None:
+            for subtask, subtree in design.subtrees():
+                search.back_up(subtask, subtree, evaluation, baseline)
 
-def reorder_phase(session: SearchSession, search: SubtreeSearch | None) -> int:
-    """Steepest ascent over `neighbours` of the incumbent, one batch per step; returns evaluations charged.
-
-    Stops when no neighbour is better (a local optimum in order and
-    fusion). The best neighbour's result is backed up like a fused tree's.
-    """
-    budget = session.budget
-    start = budget.used
-    while session.incumbent is not None:
-        baseline = session.incumbent_reward if session.settings.advantage else 0.0
-        before = session.incumbent_f
-        designs = neighbours(session.incumbent)
-        if not designs:
-            break
-        evaluations = session.evaluate_designs(designs)
-        if search is not None and session.incumbent_f > before:
-            for subtask, subtree in session.incumbent.subtrees():
-                search.back_up(subtask, subtree, _evaluation_of(evaluations, designs, session.incumbent), baseline)
-        if any(e is None for e in evaluations):
-            raise BudgetExhausted(f"the budget of {budget.limit} evaluations is spent")
-        if session.incumbent_f <= before:
-            break
-    return budget.used - start
-
-
-def _evaluation_of(evaluations, designs, design):
-    for d, e in zip(designs, evaluations):
-        if d is design:
-            return e
-    raise ValueError("design not in the batch")
+    return local.climb(session, rng, chunk=settings.local_chunk, sideways_steps=settings.sideways_steps,
+                       candidates=candidates, on_better=better, edits=settings.local_edits)
 
 
 def run(session: SearchSession) -> None:
     """MCTS-QPSO rounds until the budget is spent (see the module docstring for restarts and the stop)."""
     settings = session.settings
+    session.sideways = settings.sideways
     restarts = 0
     search = SubtreeSearch(session.grammar, session.stream("mcts"), exploration=settings.exploration,
                            best_weight=settings.best_weight)
     fusion_rng = session.stream("qpso")
+    local_rng = session.stream("local")
     rounds = 0
     iterations = 0
+    phases = {"mcts": [0, 0], "fusion": [0, 0], "local": [0, 0]}     # evaluations, improvements of the best
+
+    def phase(name, work):
+        used, best = session.budget.used, session.best_f
+        try:
+            return work()
+        finally:
+            phases[name][0] += session.budget.used - used
+            phases[name][1] += int(session.best_f > best)
+
     stale = flat = 0
     try:
         while not session.budget.exhausted:
             rounds += 1
             before = session.incumbent_f
-            charged = mcts_phase(session, search, settings.mcts_per_round)
+            charged = phase("mcts", lambda: mcts_phase(session, search, settings.mcts_per_round))
             candidates = fusion_candidates(session, search)
             space = FusionSpace(session.grammar, candidates)
-            charged += fusion_phase(session, search, space, fusion_rng, updates=settings.qpso_updates)
-            if settings.reorder:
-                charged += reorder_phase(session, search)
+            charged += phase("fusion", lambda: fusion_phase(session, search, space, fusion_rng,
+                                                            updates=settings.qpso_updates))
+            if settings.local_search:
+                charged += phase("local", lambda: local_phase(session, search, local_rng))
             stale = stale + 1 if charged == 0 else 0
             if stale >= settings.stale_rounds:
                 break                                       # nothing new even after restarts: spent
@@ -263,4 +233,5 @@ def run(session: SearchSession) -> None:
         pass
     finally:
         session.stats.update(rounds=rounds, restarts=restarts, mcts_iterations=iterations + search.iterations,
-                             mcts_nodes=search.size)
+                             mcts_nodes=search.size,
+                             phases={k: {"evaluations": v[0], "improved": v[1]} for k, v in phases.items()})

@@ -10,23 +10,40 @@ The manual tree is evaluated once, when the objective is made (the
 evaluator does not count it as an evaluation). If it is unsafe or has
 f <= 0 there is no meaningful income; the objective then reports none
 (`income` None) and says why in `income_note`, rather than a made-up number.
+
+Validation runs. A tree chosen as the best of many on R seeded runs is
+partly chosen for its luck on those runs: on coop_search_random a tree
+that beat the manual tree on its 4 runs collided in 2 of 16 unseen runs.
+`validate_many(trees, V)` scores a shortlist on V other seeded runs of
+the same scenario (a second evaluator with rollout seed
+`validation_seed(seed)`, a hash of the search's rollout seed: never the
+search's own runs, nor the small seeds unseen judges use). One validated
+tree costs V / R evaluations (`validation_cost`); the search charges it to
+its budget (`SearchSession.validate`).
 """
 
 from __future__ import annotations
 
 import math
+import zlib
 from typing import Sequence
 
 from bt_synth.search.budget import Evaluation
 from bt_synth.tree import BehaviorTree
 
 
+def validation_seed(seed: int) -> int:
+    """The rollout seed of the validation runs of a search whose runs use rollout seed `seed`."""
+    return 1_000_000 + zlib.crc32(f"validation:{int(seed)}".encode("utf-8")) % 1_000_000_000
+
+
 class ScenarioObjective:
-    """Adapts a `FitnessEvaluator` to the search's evaluator protocol."""
+    """Adapts a `FitnessEvaluator` to the search's evaluator protocol (optionally with validation runs)."""
 
     def __init__(self, evaluator):
         self.evaluator = evaluator
         self.manual = evaluator.manual()
+        self._validators: dict[int, object] = {}
         self.income_note = ""
         if not (math.isfinite(self.manual.f) and self.manual.f > 0):
             self.income_note = (f"no normalised income: the manual tree has f = {self.manual.f}, "
@@ -39,10 +56,39 @@ class ScenarioObjective:
         """`[self.evaluate(t) for t in trees]`, the rollouts of the batch run together."""
         return [self._evaluation(fitness) for fitness in self.evaluator.evaluate_many(trees)]
 
-    def _evaluation(self, fitness) -> Evaluation:
-        income = None if self.income_note else self.evaluator.normalised_income(fitness)
+    @property
+    def runs(self) -> int:
+        return self.evaluator.runs
+
+    def validation_cost(self, runs: int) -> float:
+        """Evaluations one tree validated on `runs` runs costs: runs / the search's runs."""
+        return runs / self.evaluator.runs
+
+    def validate_many(self, trees: Sequence[BehaviorTree], runs: int) -> list[Evaluation]:
+        """The trees scored on `runs` validation runs (module docstring), as one batch."""
+        if runs < 1:
+            raise ValueError("validation needs at least one run")
+        validator = self._validators.get(runs)
+        if validator is None:
+            from bt_synth.fitness import FitnessEvaluator
+
+            e = self.evaluator
+            validator = self._validators[runs] = FitnessEvaluator(
+                e.scenario, runs=runs, seed=validation_seed(e.seed), library=e.library,
+                simulate_unsafe=e.simulate_unsafe, control_period=e.control_period, physics_dt=e.physics_dt,
+                time_budget=e.time_budget, population=e.population, role=e.role, role_trees=e.role_trees or None)
+        return [self._evaluation(fitness, validator) for fitness in validator.evaluate_many(trees)]
+
+    def _evaluation(self, fitness, evaluator=None) -> Evaluation:
+        evaluator = evaluator or self.evaluator
+        income = None
+        if not self.income_note:
+            try:
+                income = evaluator.normalised_income(fitness)
+            except ValueError:
+                income = None                     # the manual tree is unsafe on the validation runs
         components = {"M_r": fitness.M_r, "T_r": fitness.T_r, "S_r": fitness.S_r,
                       "statically_safe": fitness.statically_safe, "unsafe_runs": fitness.unsafe_runs,
                       "unguarded": list(fitness.unguarded), "metrics": dict(fitness.metrics)}
-        return Evaluation(f=fitness.f, reward=self.evaluator.reward(fitness), safe=fitness.safe,
+        return Evaluation(f=fitness.f, reward=evaluator.reward(fitness), safe=fitness.safe,
                           income=income, components=components)

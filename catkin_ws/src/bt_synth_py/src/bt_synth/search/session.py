@@ -54,8 +54,15 @@ class SearchSettings:
       after which the run stops before its budget.
     - `advantage`: back up reward minus the context's reward (off by
       default: it did not pay on decision problems); `best_weight`: blend of
-      best and mean reward in Eq. 1 (0: the mean); `reorder`: the reorder
-      step after each fusion phase.
+      best and mean reward in Eq. 1 (0: the mean).
+    - `local_search`: the local climb after each fusion phase (`local.py`),
+      `local_chunk` neighbours evaluated at a time; `sideways`: plateau
+      moves (an equally good design never an incumbent before becomes the
+      incumbent), at most `sideways_steps` in a row in one climb.
+    - `validation_runs`, `validation_top`: with an evaluator that can
+      validate (`ScenarioObjective`), the `validation_top` best safe trees
+      are re-scored on `validation_runs` other runs at the end, charged to
+      the budget (`SearchSession.validate`); 0 runs: no validation.
     - GP: population, tournament size, elites kept, crossover and mutation
       probabilities, size limits of a genome.
     """
@@ -73,8 +80,14 @@ class SearchSettings:
     stale_rounds: int = 3
     advantage: bool = False
     best_weight: float = 0.0
-    reorder: bool = True
+    local_search: bool = True
+    local_chunk: int = 16
+    local_edits: bool = True
+    sideways: bool = True
+    sideways_steps: int = 4
     fresh_restarts: bool = True
+    validation_runs: int = 8
+    validation_top: int = 4
     gp_population: int = 16
     gp_tournament: int = 3
     gp_elite: int = 2
@@ -85,12 +98,15 @@ class SearchSettings:
 
     def __post_init__(self) -> None:
         for name in ("top_k", "mcts_per_round", "batch", "particles", "qpso_pool", "idle_limit",
-                     "restart_after", "stale_rounds", "gp_population",
+                     "restart_after", "stale_rounds", "local_chunk", "gp_population",
                      "gp_tournament", "gp_max_nodes", "gp_max_depth"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be at least 1")
-        if self.qpso_updates < 0 or self.gp_elite < 0 or self.gp_elite >= self.gp_population:
-            raise ValueError("qpso_updates must be >= 0 and gp_elite within the population")
+        if self.validation_runs < 0 or self.validation_top < 0:
+            raise ValueError("validation_runs and validation_top must not be negative")
+        if self.qpso_updates < 0 or self.sideways_steps < 0 or self.gp_elite < 0 or \
+                self.gp_elite >= self.gp_population:
+            raise ValueError("qpso_updates and sideways_steps must be >= 0 and gp_elite within the population")
 
 
 @dataclass
@@ -158,12 +174,23 @@ class SearchSession:
         self.seed = int(seed)
         self.grammar = Grammar(library, config=replace(self.settings.grammar, grouped=grouped))
         self.assembler = Assembler(self.grammar)
-        self.budget = EvaluationBudget(evaluator, budget, on_record=on_record, target_income=target_income)
+        self._validation = self._validation_plan(evaluator, budget)
+        reserve = self._validation[1] if self._validation else 0
+        self.budget = EvaluationBudget(evaluator, budget - reserve, on_record=on_record, target_income=target_income,
+                                       leaders=self.settings.validation_top if self._validation else 0)
+        self._evaluator = evaluator
+        self._designs: dict[str, Design] = {}
+        self.chosen: tuple[BehaviorTree, Evaluation] | None = None
+        self._stop: str | None = None
         self.incumbent: Design | None = None
         self.incumbent_f = -math.inf
         self.incumbent_reward = 0.0
         self.best_design: Design | None = None
         self.best_f = -math.inf
+        self.sideways = False
+        import os
+        self.front_placements = bool(int(os.environ.get("FRONT", "0")))
+        self._visited: set[str] = set()
         self.stats: dict[str, Any] = {}
 
     def stream(self, name: str) -> np.random.Generator:
@@ -188,8 +215,16 @@ class SearchSession:
         return evaluations
 
     def _keep(self, design: Design, evaluation: Evaluation) -> None:
-        if self.incumbent is None or evaluation.f > self.incumbent_f:
+        if self._validation and math.isfinite(evaluation.f):
+            self._designs.setdefault(self.assembler.tree(design).canonical(), design)
+        better = self.incumbent is None or evaluation.f > self.incumbent_f
+        if not better and self.sideways and evaluation.f == self.incumbent_f and math.isfinite(evaluation.f):
+            key = self.assembler.tree(design).canonical()
+            better = key not in self._visited
+        if better:
             self.incumbent, self.incumbent_f, self.incumbent_reward = design, evaluation.f, evaluation.reward
+            if self.sideways:
+                self._visited.add(self.assembler.tree(design).canonical())
         if self.best_design is None or evaluation.f > self.best_f:
             self.best_design, self.best_f = design, evaluation.f
 
@@ -209,8 +244,14 @@ class SearchSession:
         of a rule that must yield to the others without being shadowed.
         """
         context = self.context if context is None else context
-        if context.slot(subtask) is not None or not context.slots:
+        if not context.slots:
             return [context.with_subtree(subtask, subtree)]
+        if context.slot(subtask) is not None:
+            out = [context.with_subtree(subtask, subtree)]
+            if self.front_placements and context.ordered()[0].subtask != subtask and \
+                    self.assembler.safe_alone(subtree) and declines(subtree, self.grammar):
+                out.append(self.moved_first(context, subtask, subtree))
+            return out
         out = []
         if self.assembler.safe_alone(subtree) and declines(subtree, self.grammar):
             out.append(self.moved_first(context, subtask, subtree))
@@ -270,10 +311,17 @@ class SearchSession:
                 if context.slots:
                     retry.append(k)
         if retry:
-            moved = self.evaluate_designs([self.moved_first(context, *items[k]) for k in retry])
-            for k, evaluation in zip(retry, moved):
-                if evaluation is not None:
-                    answers[k] = evaluation
+            again = [self.placements(items[k][0], items[k][1], without(context, items[k][0])) for k in retry]
+            moved = self.evaluate_designs([d for designs in again for d in designs])
+            at = 0
+            for k, designs in zip(retry, again):
+                results = moved[at:at + len(designs)]
+                at += len(designs)
+                ran = [e for e in results if e is not None and e.ran(items[k][0])]
+                if ran:
+                    answers[k] = max(ran, key=lambda e: e.f)
+                elif results and results[0] is not None:
+                    answers[k] = results[0]
         return answers
 
     def evaluate_items(self, items: list[Node]) -> Evaluation:
@@ -283,21 +331,88 @@ class SearchSession:
         """`evaluate_items` for each list of root items, as one batch; None beyond the budget."""
         return self.budget.evaluate_many([self.assembler.wrap(items) for items in batch])
 
+    # -- the final choice ------------------------------------------------------------------
+
+    def _validation_plan(self, evaluator, budget: int) -> tuple[int, int] | None:
+        """(validation runs, evaluations reserved) when this run validates its shortlist, else None.
+
+        Only an evaluator with `validate_many` and `validation_cost` can
+        (the scenario objective); the reserve is the cost of validating
+        `validation_top` trees, and a budget under four times the reserve
+        does not validate (it would leave the search too little).
+        """
+        runs, top = self.settings.validation_runs, self.settings.validation_top
+        if runs < 1 or top < 2 or not callable(getattr(evaluator, "validate_many", None)):
+            return None
+        reserve = math.ceil(top * evaluator.validation_cost(runs) - 1e-9)
+        if budget < 4 * reserve:
+            return None
+        return runs, reserve
+
+    def validate(self) -> None:
+        """Re-score the shortlist on the validation runs and choose the tree to hand back.
+
+        The shortlist is the budget's `leaders` (the best safe trees of the
+        search, best first). Each is scored on the validation runs in one
+        batch, charged to the budget at the objective's `validation_cost`
+        per tree. The choice is the tree with the best pooled f, the
+        runs-weighted mean of its f on the search's runs and on the
+        validation runs, -inf if it was unsafe in any of them (ties: the
+        better on the search's runs). Nothing happens without a validation
+        plan or with fewer than two safe trees to choose from.
+        """
+        if self._validation is None:
+            return
+        runs, reserve = self._validation
+        budget = self.budget
+        self._stop = budget.stop_reason or "converged"
+        budget.limit += reserve
+        shortlist = list(budget.leaders)
+        info: dict[str, Any] = {"runs": runs, "shortlist": len(shortlist), "charged": 0}
+        self.stats["validation"] = info
+        if len(shortlist) < 2:
+            return
+        charged = math.ceil(len(shortlist) * self._evaluator.validation_cost(runs) - 1e-9)
+        start = budget.clock()
+        checks = [Evaluation.of(e) for e in self._evaluator.validate_many([t for t, _ in shortlist], runs)]
+        budget.charge(charged, budget.clock() - start)
+        own = self._evaluator.runs
+
+        def pooled(search: Evaluation, check: Evaluation) -> float:
+            if not (search.safe and check.safe and math.isfinite(search.f) and math.isfinite(check.f)):
+                return -math.inf
+            return (own * search.f + runs * check.f) / (own + runs)
+
+        scores = [pooled(e, c) for (_, e), c in zip(shortlist, checks)]
+        pick = max(range(len(scores)), key=lambda k: (scores[k], -k))
+        self.chosen = shortlist[pick]
+        info.update(charged=charged, chosen=pick, pooled_f=[_json_number(v) for v in scores],
+                    validation_f=[_json_number(c.f) for c in checks],
+                    validation_safe=[bool(c.safe) for c in checks],
+                    validation_income=[_json_number(c.income) for c in checks])
+
     def result(self, algorithm: str, *, interrupted: bool = False) -> SearchResult:
         budget = self.budget
         if budget.best_tree is None:
             raise RuntimeError("the search evaluated no tree")
-        design = None
-        if self.best_design is not None and self.assembler.tree(self.best_design).canonical() == \
-                budget.best_tree.canonical():
+        tree, evaluation = self.chosen if self.chosen is not None else (budget.best_tree, budget.best)
+        design = self._designs.get(tree.canonical())
+        if design is None and self.best_design is not None and \
+                self.assembler.tree(self.best_design).canonical() == tree.canonical():
             design = self.best_design
-        return SearchResult(algorithm=algorithm, seed=self.seed, tree=budget.best_tree, evaluation=budget.best,
+        stop = self._stop or budget.stop_reason or "converged"
+        return SearchResult(algorithm=algorithm, seed=self.seed, tree=tree, evaluation=evaluation,
                             design=design, evaluations=budget.used, budget=budget.limit,
                             cache_hits=budget.cache_hits, elapsed=budget.elapsed,
                             fitness_seconds=budget.fitness_seconds, record=list(budget.record),
                             notes=list(self.grammar.notes), stats=dict(self.stats),
-                            stop="interrupted" if interrupted else (budget.stop_reason or "converged"),
+                            stop="interrupted" if interrupted else stop,
                             target_income=budget.target_income)
+
+
+def without(design: Design, subtask: str) -> Design:
+    """`design` with `subtask`'s slot left out."""
+    return replace(design, slots=tuple(s for s in design.slots if s.subtask != subtask))
 
 
 def declines(subtree: Node, grammar: Grammar) -> bool:

@@ -1,0 +1,176 @@
+"""What MCTS-QPSO adds on top of the paper for search quality: plateau moves, the local climb, validation."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import pytest
+
+from bt_synth import paths
+from bt_synth.convergence_plot import TITLE_WIDTH, counted
+from bt_synth.library import load_library
+from bt_synth.search import SearchSettings, synthesize
+from bt_synth.search.assembly import Design, Slot
+from bt_synth.search.budget import Evaluation
+from bt_synth.search.decision import parse_problem
+from bt_synth.search.grammar import Grammar
+from bt_synth.search.local import neighbourhood, subtree_edits
+from bt_synth.search.session import SearchSession
+from bt_synth.search.synthetic import SyntheticObjective
+from bt_synth.groot import read_tree_file
+
+LIBRARY = load_library(paths.DEFAULT_LIBRARY)
+MANUAL = read_tree_file(paths.TREES_DIR / "coop_search_manual.xml", LIBRARY.catalogue)
+
+
+def evaluations_to_optimum(result, optimum):
+    return next((p.evaluations for p in result.record if p.best_f >= optimum - 1e-12), None)
+
+
+def test_mcts_qpso_finds_the_optimum_of_random_three_by_five_instances_within_the_budget():
+    found = {}
+    for seed in (20, 21, 22):                      # instances the benchmark (seeds 0-9) does not use
+        problem = parse_problem(f"decision:{seed}:3x5")
+        result = synthesize(problem.library, problem, algorithm="mcts-qpso", budget=1500, seed=seed)
+        found[seed] = evaluations_to_optimum(result, problem.optimum_f)
+    assert sum(n is not None for n in found.values()) >= 2, found
+
+
+def test_plateau_moves_take_an_equally_good_design_once_and_never_go_back():
+    problem = parse_problem("decision:3")
+    session = SearchSession(problem.library, problem, budget=50, seed=0)
+    session.sideways = True
+    items = problem.optimal_tree().root.children
+    default, rules = items[-1], items[:-1]
+    alone = Design(slots=(Slot(default.name, default, 10.0),))
+    dead = [Design(slots=alone.slots + (Slot(rule.name, rule, float(-k)),)) for k, rule in enumerate(rules)]
+    f = session.evaluate_design(alone).f
+    assert session.incumbent is alone
+    assert session.evaluate_design(dead[0]).f == f          # a rule after an action that always acts: dead
+    assert session.incumbent is dead[0]
+    session.evaluate_design(alone)                            # seen before: no move back
+    assert session.incumbent is dead[0]
+    session.evaluate_design(dead[1])
+    assert session.incumbent is dead[1] and session.incumbent_f == f
+    session.sideways = False
+    session.evaluate_design(dead[2])
+    assert session.incumbent is dead[1]
+
+
+def test_without_plateau_moves_a_tie_never_replaces_the_incumbent():
+    problem = parse_problem("decision:1")
+    session = SearchSession(problem.library, problem, budget=200, seed=0)
+    assert session.sideways is False                  # baselines keep the strict rule
+    subtask = list(problem.library.subtasks)[0]
+    rng = session.stream("t")
+    designs = [Design(slots=(Slot(subtask, session.grammar.decode(session.grammar.random_subtree(subtask, rng)),
+                                  1.0),)) for _ in range(30)]
+    evaluations = session.evaluate_designs(designs)
+    best = max(e.f for e in evaluations)
+    assert session.incumbent is designs[[e.f for e in evaluations].index(best)]
+
+
+def test_subtree_edits_stay_in_the_grammar_and_differ_from_the_subtree():
+    problem = parse_problem("decision:4:5x10")
+    grammar = Grammar(problem.library)
+    tree = problem.optimal_tree()
+    for item in tree.root.children:
+        edits = subtree_edits(grammar, item.name, item)
+        keys = [e.canonical() for e in edits]
+        assert item.canonical() not in keys and len(set(keys)) == len(keys)
+        for edit in edits:
+            grammar.encode(item.name, edit)                      # raises if outside the grammar
+        if item.children:                                         # a rule: dropping a condition is an edit
+            assert any(max(len(e.children) - 1, 0) == len(item.children) - 2 for e in edits)
+
+
+def test_the_neighbourhood_of_a_design_holds_its_reorders_and_its_subtree_edits():
+    problem = parse_problem("decision:2")
+    grammar = Grammar(problem.library)
+    slots = tuple(Slot(item.name, item, float(-k)) for k, item in enumerate(problem.optimal_tree().root.children))
+    design = Design(slots=slots)
+    order_only = neighbourhood(design, grammar, edits=False)
+    everything = neighbourhood(design, grammar)
+    n = len(slots)
+    assert len(order_only) == n * (n - 1) + n + (n - 1)
+    assert len(everything) > len(order_only)
+
+
+class Validating:
+    """A synthetic objective whose validation runs find the largest trees unsafe (luck on the search's runs)."""
+
+    runs = 4
+
+    def __init__(self):
+        self.inner = SyntheticObjective.coop_search_like(LIBRARY, manual=MANUAL)
+        self.validated: list[int] = []
+        self.limit = None
+
+    def evaluate(self, tree):
+        return self.inner.evaluate(tree)
+
+    def validation_cost(self, runs):
+        return runs / self.runs
+
+    def validate_many(self, trees, runs):
+        self.validated.append(len(trees))
+        sizes = [t.root.size() for t in trees]
+        self.limit = sorted(sizes)[len(sizes) // 2]
+        out = []
+        for tree, size in zip(trees, sizes):
+            e = self.inner.evaluate(tree)
+            out.append(e if size <= self.limit else Evaluation(f=-math.inf, reward=0.0, safe=False))
+        return out
+
+
+def test_the_shortlist_is_validated_on_other_runs_charged_to_the_budget_and_an_unsafe_tree_is_not_chosen():
+    objective = Validating()
+    settings = SearchSettings(validation_runs=8, validation_top=4)
+    result = synthesize(LIBRARY, objective, algorithm="mcts-qpso", budget=200, seed=3, settings=settings)
+    info = result.stats["validation"]
+    assert objective.validated == [4] and info["shortlist"] == 4
+    assert info["charged"] == 8 and result.evaluations == 200 and result.budget == 200
+    chosen = info["chosen"]
+    assert info["validation_safe"][chosen] and result.tree.root.size() <= objective.limit
+    assert result.evaluation.safe
+    again = synthesize(LIBRARY, Validating(), algorithm="mcts-qpso", budget=200, seed=3, settings=settings)
+    assert again.tree.canonical() == result.tree.canonical()
+
+
+def test_no_validation_without_an_evaluator_that_can_or_with_a_small_budget():
+    objective = Validating()
+    small = synthesize(LIBRARY, objective, algorithm="random", budget=20, seed=0)
+    assert objective.validated == [] and "validation" not in small.stats and small.evaluations == 20
+    problem = parse_problem("decision:0")
+    plain = synthesize(problem.library, problem, algorithm="mcts-qpso", budget=100, seed=0)
+    assert "validation" not in plain.stats and plain.evaluations == 100
+
+
+@pytest.mark.parametrize("count, noun, text", [(1, "seed", "1 seed"), (10, "seed", "10 seeds"), (0, "run", "0 runs")])
+def test_counts_in_plot_labels_agree_with_their_number(count, noun, text):
+    assert counted(count, noun) == text
+
+
+def test_a_long_title_is_wrapped_rather_than_cut(tmp_path):
+    import numpy as np
+
+    from bt_synth import convergence_plot
+
+    seen = []
+    real = convergence_plot.textwrap.fill
+
+    def spy(text, width):
+        out = real(text, width)
+        seen.append(out)
+        return out
+
+    convergence_plot.textwrap.fill = spy
+    try:
+        convergence_plot.plot_convergence(tmp_path / "c.png", {"a": [np.linspace(0, 1, 50)]},
+                                          title="scenario coop_search_random: best income on the search's own "
+                                                "evaluations, 1 seed, budget 200, 4 runs per evaluation")
+    finally:
+        convergence_plot.textwrap.fill = real
+    assert (tmp_path / "c.png").stat().st_size > 0
+    assert len(seen) == 1 and "\n" in seen[0] and all(len(line) <= TITLE_WIDTH for line in seen[0].splitlines())
