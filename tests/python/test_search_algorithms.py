@@ -163,11 +163,13 @@ def test_gp_mutations_add_delete_and_replace_nodes():
 
 
 def test_the_result_reports_the_cost_and_the_search_statistics():
-    result = synthesize(LIBRARY, OBJECTIVE, algorithm="mcts-qpso", budget=120, seed=1)
+    result = synthesize(LIBRARY, OBJECTIVE, algorithm="mcts-qpso", budget=240, seed=1)
     report = result.to_dict()
-    assert report["evaluations"] == 120 and report["budget"] == 120
+    assert report["evaluations"] == 240 and report["budget"] == 240
     assert report["stats"]["rounds"] >= 2 and report["stats"]["mcts_iterations"] > 0
-    assert len(report["convergence"]) == 120 and report["fitness_time_s"] <= report["time_s"]
+    phases = report["stats"]["phases"]
+    assert sum(p["evaluations"] for p in phases.values()) == 240 and phases["local"]["evaluations"] > 0
+    assert len(report["convergence"]) == 240 and report["fitness_time_s"] <= report["time_s"]
     assert math.isfinite(report["f"]) and report["components"]["S_r"] == 1.0
     assert any("GoTo" in note for note in report["notes"])
 

@@ -33,7 +33,8 @@ before also moves it: a decision list with one wrong assignment often
 needs two or three changes that are each neutral alone (make a rule more
 specific, then let a later rule take what it released), and a strict
 climb stops on the first of them. A climb ends when a whole neighbourhood
-holds nothing better, or after `sideways_steps` plateau moves in a row.
+holds nothing better, after `sideways_steps` plateau moves in a row, or
+once it has charged its limit of evaluations.
 """
 
 from __future__ import annotations
@@ -161,17 +162,20 @@ def neighbourhood(design: Design, grammar: Grammar, candidates: dict[str, list[N
 
 
 def climb(session, rng, *, chunk: int, sideways_steps: int, candidates: dict[str, list[Node]] | None = None,
-          on_better=None, edits: bool = True) -> int:
+          on_better=None, edits: bool = True, limit: int | None = None) -> int:
     """First-improvement hill climbing from the incumbent (module docstring); returns evaluations charged.
 
     `on_better(design, evaluation)` is called for each strictly better
-    incumbent (MCTS-QPSO backs its subtrees up). Raises BudgetExhausted
-    when the budget refused a neighbour.
+    incumbent (MCTS-QPSO backs its subtrees up). The climb also ends once
+    it has charged `limit` evaluations (None: no limit), so that a round
+    keeps its share for MCTS and fusion. Raises BudgetExhausted when the
+    budget refused a neighbour.
     """
     budget = session.budget
     start = budget.used
     plateau = 0
-    while session.incumbent is not None and plateau <= sideways_steps:
+    while session.incumbent is not None and plateau <= sideways_steps and \
+            (limit is None or budget.used - start < limit):
         here, here_f = session.incumbent, session.incumbent_f
         designs = neighbourhood(here, session.grammar, candidates, edits=edits)
         if not designs:
@@ -192,7 +196,7 @@ def climb(session, rng, *, chunk: int, sideways_steps: int, candidates: dict[str
                 moved = True
             if any(e is None for e in evaluations):
                 raise BudgetExhausted(f"the budget of {budget.limit} evaluations is spent")
-            if moved:
+            if moved or (limit is not None and budget.used - start >= limit):
                 break
         if not moved:
             break

@@ -181,7 +181,8 @@ def local_phase(session: SearchSession, search: SubtreeSearch | None, rng) -> in
                 search.back_up(subtask, subtree, evaluation, baseline)
 
     return local.climb(session, rng, chunk=settings.local_chunk, sideways_steps=settings.sideways_steps,
-                       candidates=candidates, on_better=better, edits=settings.local_edits)
+                       candidates=candidates, on_better=better, edits=settings.local_edits,
+                       limit=settings.local_per_round)
 
 
 def run(session: SearchSession) -> None:

@@ -55,8 +55,12 @@ class SearchSettings:
     - `advantage`: back up reward minus the context's reward (off by
       default: it did not pay on decision problems); `best_weight`: blend of
       best and mean reward in Eq. 1 (0: the mean).
+    - `front_placements`: a subtree of a subtask the context has is also
+      tried in front of every slot when it declines and is safe alone
+      (`placements`).
     - `local_search`: the local climb after each fusion phase (`local.py`),
-      `local_chunk` neighbours evaluated at a time; `sideways`: plateau
+      `local_chunk` neighbours evaluated at a time, at most
+      `local_per_round` evaluations per round; `sideways`: plateau
       moves (an equally good design never an incumbent before becomes the
       incumbent), at most `sideways_steps` in a row in one climb.
     - `validation_runs`, `validation_top`: with an evaluator that can
@@ -80,8 +84,10 @@ class SearchSettings:
     stale_rounds: int = 3
     advantage: bool = False
     best_weight: float = 0.0
+    front_placements: bool = True
     local_search: bool = True
     local_chunk: int = 16
+    local_per_round: int = 64
     local_edits: bool = True
     sideways: bool = True
     sideways_steps: int = 4
@@ -98,7 +104,7 @@ class SearchSettings:
 
     def __post_init__(self) -> None:
         for name in ("top_k", "mcts_per_round", "batch", "particles", "qpso_pool", "idle_limit",
-                     "restart_after", "stale_rounds", "local_chunk", "gp_population",
+                     "restart_after", "stale_rounds", "local_chunk", "local_per_round", "gp_population",
                      "gp_tournament", "gp_max_nodes", "gp_max_depth"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be at least 1")
@@ -187,9 +193,7 @@ class SearchSession:
         self.incumbent_reward = 0.0
         self.best_design: Design | None = None
         self.best_f = -math.inf
-        self.sideways = False
-        import os
-        self.front_placements = bool(int(os.environ.get("FRONT", "0")))
+        self.sideways = False                      # plateau moves: set by the algorithms that use them
         self._visited: set[str] = set()
         self.stats: dict[str, Any] = {}
 
@@ -215,16 +219,27 @@ class SearchSession:
         return evaluations
 
     def _keep(self, design: Design, evaluation: Evaluation) -> None:
+        """Make `design` the incumbent (and the best) if it is better; with `sideways`, also if as good and new.
+
+        Plateau moves (`sideways`, MCTS-QPSO's): a design with the
+        incumbent's f, safe, and never an incumbent before becomes the
+        incumbent, so that the next phase searches from there; the
+        canonical trees of past incumbents are remembered, so a plateau is
+        walked, not circled. The best design (the result) only ever moves
+        to a strictly better f.
+        """
+        key = None
         if self._validation and math.isfinite(evaluation.f):
-            self._designs.setdefault(self.assembler.tree(design).canonical(), design)
+            key = self.assembler.tree(design).canonical()
+            self._designs.setdefault(key, design)
         better = self.incumbent is None or evaluation.f > self.incumbent_f
         if not better and self.sideways and evaluation.f == self.incumbent_f and math.isfinite(evaluation.f):
-            key = self.assembler.tree(design).canonical()
+            key = key or self.assembler.tree(design).canonical()
             better = key not in self._visited
         if better:
             self.incumbent, self.incumbent_f, self.incumbent_reward = design, evaluation.f, evaluation.reward
             if self.sideways:
-                self._visited.add(self.assembler.tree(design).canonical())
+                self._visited.add(key or self.assembler.tree(design).canonical())
         if self.best_design is None or evaluation.f > self.best_f:
             self.best_design, self.best_f = design, evaluation.f
 
@@ -235,7 +250,11 @@ class SearchSession:
     def placements(self, subtask: str, subtree: Node, context: Design | None = None) -> list[Design]:
         """Where a subtree is tried in context: the incumbent (or `context`) with `subtask`'s slot holding it.
 
-        A subtask the context already has keeps its slot's place. A new one
+        A subtask the context already has keeps its slot's place, and with
+        `front_placements` a subtree that declines and is safe alone is also
+        tried in front of every slot (a rule that must pre-empt rules that
+        now stand before its slot: judged only in its slot, its value would
+        depend on a reorder that has not happened yet). A new one
         is tried in two places: first, if its subtree declines (every
         branch is gated by a condition, so it passes the tick on when its
         conditions fail) and is safe on its own (a reflex such as obstacle
@@ -248,7 +267,7 @@ class SearchSession:
             return [context.with_subtree(subtask, subtree)]
         if context.slot(subtask) is not None:
             out = [context.with_subtree(subtask, subtree)]
-            if self.front_placements and context.ordered()[0].subtask != subtask and \
+            if self.settings.front_placements and context.ordered()[0].subtask != subtask and \
                     self.assembler.safe_alone(subtree) and declines(subtree, self.grammar):
                 out.append(self.moved_first(context, subtask, subtree))
             return out
@@ -311,17 +330,10 @@ class SearchSession:
                 if context.slots:
                     retry.append(k)
         if retry:
-            again = [self.placements(items[k][0], items[k][1], without(context, items[k][0])) for k in retry]
-            moved = self.evaluate_designs([d for designs in again for d in designs])
-            at = 0
-            for k, designs in zip(retry, again):
-                results = moved[at:at + len(designs)]
-                at += len(designs)
-                ran = [e for e in results if e is not None and e.ran(items[k][0])]
-                if ran:
-                    answers[k] = max(ran, key=lambda e: e.f)
-                elif results and results[0] is not None:
-                    answers[k] = results[0]
+            moved = self.evaluate_designs([self.moved_first(context, *items[k]) for k in retry])
+            for k, evaluation in zip(retry, moved):
+                if evaluation is not None:
+                    answers[k] = evaluation
         return answers
 
     def evaluate_items(self, items: list[Node]) -> Evaluation:
@@ -408,11 +420,6 @@ class SearchSession:
                             notes=list(self.grammar.notes), stats=dict(self.stats),
                             stop="interrupted" if interrupted else stop,
                             target_income=budget.target_income)
-
-
-def without(design: Design, subtask: str) -> Design:
-    """`design` with `subtask`'s slot left out."""
-    return replace(design, slots=tuple(s for s in design.slots if s.subtask != subtask))
 
 
 def declines(subtree: Node, grammar: Grammar) -> bool:
