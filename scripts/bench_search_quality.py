@@ -14,7 +14,10 @@ Two parts, printed as tables (nothing is asserted):
 2. Optionally (`--scenario S`), the real fitness at a small budget: per
    algorithm and search seed, the best tree's normalised income on the
    search's own runs and on `--unseen` unseen runs (rollout seeds the
-   search never saw), against the scenario's hand-designed tree.
+   search never saw), against the scenario's hand-designed tree, the
+   unseen runs it was unsafe in, and which tree of the validated shortlist
+   the search handed back (and how many of the shortlist were unsafe on
+   the validation runs).
 
     python scripts/bench_search_quality.py [--sizes 3x5,5x10] [--seeds 0-9] [--budget 2000]
         [--algorithms mcts-qpso,mcts,...] [--scenario coop_search --scenario-budget 100
@@ -111,7 +114,8 @@ def scenario_part(scenario: str, seeds: list[int], budget: int, runs: int, unsee
     manual_unseen = judge.manual().f
     print(f"Scenario {scenario}: budget {budget}, {runs} runs per evaluation, judged on {unseen} unseen runs "
           f"(manual tree f = {manual_unseen:.4f} there)")
-    header = f"  {'algorithm':<11} {'seed':>4} {'income (search runs)':>21} {'income (unseen)':>16} {'s':>6}"
+    header = (f"  {'algorithm':<11} {'seed':>4} {'income (search runs)':>21} {'income (unseen)':>16} "
+              f"{'unsafe unseen':>13} {'validation':>18} {'s':>6}")
     print(header)
     print("  " + "-" * (len(header) - 2))
     for algorithm in algorithms:
@@ -121,8 +125,12 @@ def scenario_part(scenario: str, seeds: list[int], budget: int, runs: int, unsee
             result = synthesize(library, objective, algorithm=algorithm, budget=budget, seed=seed)
             fitness = judge.evaluate(result.tree)
             income = judge.normalised_income(fitness)
+            check = result.stats.get("validation")
+            picked = (f"#{check['chosen'] + 1} of {check['shortlist']}, "
+                      f"{sum(not s for s in check['validation_safe'])} unsafe"
+                      if check and "chosen" in check else "-")
             print(f"  {algorithm:<11} {seed:>4} {_n(result.evaluation.income, 3):>21} {_n(income, 3):>16} "
-                  f"{time.perf_counter() - t0:>6.0f}", flush=True)
+                  f"{fitness.unsafe_runs:>13} {picked:>18} {time.perf_counter() - t0:>6.0f}", flush=True)
     print()
 
 
