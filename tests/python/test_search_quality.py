@@ -174,3 +174,40 @@ def test_a_long_title_is_wrapped_rather_than_cut(tmp_path):
         convergence_plot.textwrap.fill = real
     assert (tmp_path / "c.png").stat().st_size > 0
     assert len(seen) == 1 and "\n" in seen[0] and all(len(line) <= TITLE_WIDTH for line in seen[0].splitlines())
+
+
+def test_a_declining_subtree_of_a_subtask_in_the_context_is_also_tried_in_front():
+    problem = parse_problem("decision:6")
+    items = problem.optimal_tree().root.children
+    context = Design(slots=tuple(Slot(item.name, item, float(-k)) for k, item in enumerate(items)))
+    session = SearchSession(problem.library, problem, budget=10, seed=0)
+    rule, default = items[-2], items[-1]
+    tried = session.placements(rule.name, rule, context)
+    assert [d.ordered()[0].subtask for d in tried] == [items[0].name, rule.name]
+    assert [s.subtask for s in tried[0].ordered()] == [item.name for item in items]
+    assert len(session.placements(default.name, default, context)) == 1      # always acts: its slot only
+    assert len(session.placements(items[0].name, items[0], context)) == 1    # already first
+    off = SearchSession(problem.library, problem, budget=10, seed=0,
+                        settings=SearchSettings(front_placements=False))
+    assert len(off.placements(rule.name, rule, context)) == 1
+
+
+def test_the_local_climb_repairs_a_design_one_condition_from_the_optimum_within_its_limit():
+    from bt_synth.search.local import climb
+
+    problem = parse_problem("decision:7:4x8")
+    grammar = Grammar(problem.library)
+    items = list(problem.optimal_tree().root.children)
+    broken = next(edit for edit in subtree_edits(grammar, items[0].name, items[0])
+                  if len(edit.children) == len(items[0].children))          # its action changed
+    slots = [Slot(item.name, item, float(-k)) for k, item in enumerate(items)]
+    slots[0] = Slot(items[0].name, broken, 0.0)
+    session = SearchSession(problem.library, problem, budget=2000, seed=0)
+    session.sideways = True
+    start = session.evaluate_design(Design(slots=tuple(slots))).f
+    assert start < 1.0
+    charged = climb(session, session.stream("local"), chunk=16, sideways_steps=4, limit=400)
+    assert session.incumbent_f == 1.0 and charged <= 400 + 15
+    capped = SearchSession(problem.library, problem, budget=2000, seed=0)
+    capped.evaluate_design(Design(slots=tuple(slots)))
+    assert climb(capped, capped.stream("local"), chunk=16, sideways_steps=4, limit=5) <= 16

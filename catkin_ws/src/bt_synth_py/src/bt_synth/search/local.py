@@ -28,8 +28,8 @@ The neighbourhood is shuffled (the session's own random stream, so the
 seed fixes the run) and evaluated `chunk` designs at a time; the first
 chunk holding a better design moves the incumbent to the best of it and
 the climb goes on from there. With plateau moves on (`SearchSession.
-sideways`) a neighbour as good as the incumbent and never an incumbent
-before also moves it: a decision list with one wrong assignment often
+sideways`), when the whole neighbourhood holds nothing better, a neighbour
+as good as the incumbent and never an incumbent before moves it: a decision list with one wrong assignment often
 needs two or three changes that are each neutral alone (make a rule more
 specific, then let a later rule take what it released), and a strict
 climb stops on the first of them. A climb ends when a whole neighbourhood
@@ -181,7 +181,7 @@ def climb(session, rng, *, chunk: int, sideways_steps: int, candidates: dict[str
         if not designs:
             break
         order = rng.permutation(len(designs))
-        moved = False
+        better = False
         for first in range(0, len(designs), chunk):
             batch = [designs[int(k)] for k in order[first:first + chunk]]
             evaluations = session.evaluate_designs(batch)
@@ -189,15 +189,15 @@ def climb(session, rng, *, chunk: int, sideways_steps: int, candidates: dict[str
                 if on_better is not None:
                     best = max((e.f, -k) for k, e in enumerate(evaluations) if e is not None)
                     on_better(batch[-best[1]], evaluations[-best[1]])
-                plateau = 0
-                moved = True
-            elif session.incumbent is not here:
-                plateau += 1                                   # a plateau move
-                moved = True
+                better = True
             if any(e is None for e in evaluations):
                 raise BudgetExhausted(f"the budget of {budget.limit} evaluations is spent")
-            if moved or (limit is not None and budget.used - start >= limit):
+            if better or (limit is not None and budget.used - start >= limit):
                 break
-        if not moved:
-            break
+        if better:
+            plateau = 0
+        elif session.incumbent is not here:
+            plateau += 1                       # nothing better anywhere around: a plateau move
+        else:
+            break                              # a local optimum, and no equal design new to the walk
     return budget.used - start

@@ -37,10 +37,18 @@ problems with known optima, `decision.py`; docs/SEARCH.md has the figures):
   selected again (`mcts.py`, exhausted nodes), and the UCT value is the
   mean rescaled to the range of rewards seen in that subtask, so that
   exploitation still means something when all rewards lie close together.
-- A reorder step after each fusion: steepest ascent over the incumbent's
-  slot order, omissions and fusions, one batch per step
-  (`reorder_phase`), because a swarm of a few particles rarely lands on
-  the one swap that is still wrong.
+- A local climb after each fusion (`local.py`, `local_phase`):
+  first-improvement hill climbing over the incumbent's slot order,
+  omissions and fusions, one-edit changes of its subtrees and the MCTS
+  candidates of missing subtasks, at most `local_per_round` evaluations a
+  round, because a swarm of a few particles rarely lands on the one swap
+  that is still wrong and a random completion rarely on the subtree one
+  condition away.
+- Plateau moves (`sideways`): a design as good as the incumbent and never
+  an incumbent before becomes the incumbent (`SearchSession._keep`), so
+  changes that are each neutral alone can follow one another.
+- Front placements: a subtree that declines and is safe alone is also
+  tried in front of every slot (`SearchSession.placements`).
 - The whole budget is used: a phase that only meets known trees ends
   early, but the run goes on; after `restart_after` rounds without a
   better incumbent the MCTS statistics start afresh (a new tree, its own
@@ -51,7 +59,7 @@ problems with known optima, `decision.py`; docs/SEARCH.md has the figures):
   `particles`.
 - Batches: MCTS simulations are asked `batch` at a time (pending visits
   spread a batch over the tree), QPSO generations are synchronous and
-  evaluated as one batch, reorder neighbourhoods too; the budget hands a
+  evaluated as one batch, local-climb neighbours 16 at a time; the budget hands a
   batch to a batching evaluator in one call. The same seed gives the same
   run whatever the evaluator does with a batch.
 """
@@ -188,7 +196,7 @@ def local_phase(session: SearchSession, search: SubtreeSearch | None, rng) -> in
 def run(session: SearchSession) -> None:
     """MCTS-QPSO rounds until the budget is spent (see the module docstring for restarts and the stop)."""
     settings = session.settings
-    session.sideways = settings.sideways
+    session.sideways = settings.sideways              # plateau moves are MCTS-QPSO's (and No-Group's)
     restarts = 0
     search = SubtreeSearch(session.grammar, session.stream("mcts"), exploration=settings.exploration,
                            best_weight=settings.best_weight)
