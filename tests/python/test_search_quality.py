@@ -32,9 +32,10 @@ def test_mcts_qpso_finds_the_optimum_of_random_three_by_five_instances_within_th
     found = {}
     for seed in (20, 21, 22):                      # instances the benchmark (seeds 0-9) does not use
         problem = parse_problem(f"decision:{seed}:3x5")
-        result = synthesize(problem.library, problem, algorithm="mcts-qpso", budget=1500, seed=seed)
+        result = synthesize(problem.library, problem, algorithm="mcts-qpso", budget=2000, seed=seed,
+                            target_income=problem.optimum_f)
         found[seed] = evaluations_to_optimum(result, problem.optimum_f)
-    assert sum(n is not None for n in found.values()) >= 2, found
+    assert all(n is not None for n in found.values()), found
 
 
 def test_plateau_moves_take_an_equally_good_design_once_and_never_go_back():

@@ -184,7 +184,7 @@ class Assembler:
 
     def safe_alone(self, node: Node) -> bool:
         """Whether every needs_safety action of `node` is guarded inside it (port values aside)."""
-        key = _shape(node)
+        key = shape(node)
         if key not in self._safe_alone:
             self._safe_alone[key] = analyze(BehaviorTree.single(node, MAIN_TREE), self.library).safe
         return self._safe_alone[key]
@@ -207,8 +207,8 @@ def apply_ports(node: Node, values: Mapping[str, Mapping[str, str]]) -> Node:
     return node.with_children(tuple(apply_ports(c, values) for c in node.children))
 
 
-def _shape(node: Node) -> str:
+def shape(node: Node) -> str:
     """The canonical form without port values: what guard recognition depends on."""
     if not node.children:
         return node.id
-    return node.id + "(" + " ".join(_shape(c) for c in node.children) + ")"
+    return node.id + "(" + " ".join(shape(c) for c in node.children) + ")"

@@ -44,9 +44,11 @@ full: its trees were evaluated.
 Ranking uses f with -inf kept (an unsafe tree is never preferred to a safe
 one); ties keep the tree found first, so the record is reproducible. With
 `leaders=N` the budget also keeps the N best safe trees evaluated
-(`leaders`, best first, first found first on ties): the shortlist a final
-validation re-scores (`SearchSession.validate`), whose cost is charged
-with `charge`.
+(`leaders`, best first, first found first on ties), at most one per
+`leader_key` (the session's: the tree's shape without port values, so the
+shortlist holds N different structures, not N tunings of one): the
+shortlist a final validation re-scores (`SearchSession.validate`), whose
+cost is charged with `charge`.
 """
 
 from __future__ import annotations
@@ -120,7 +122,7 @@ class EvaluationBudget:
     def __init__(self, evaluator: TreeEvaluator | Callable[[BehaviorTree], Any], limit: int, *,
                  clock: Callable[[], float] = time.perf_counter,
                  on_record: Callable[[RecordPoint], None] | None = None, target_income: float | None = None,
-                 leaders: int = 0):
+                 leaders: int = 0, leader_key: Callable[[BehaviorTree], str] | None = None):
         if limit < 1:
             raise ValueError("the evaluation budget must be at least 1")
         if target_income is not None and not math.isfinite(target_income):
@@ -138,6 +140,8 @@ class EvaluationBudget:
         self._cache: dict[str, Evaluation] = {}
         self.leader_count = int(leaders)
         self.leaders: list[tuple[BehaviorTree, Evaluation]] = []
+        self._leader_key = leader_key or (lambda tree: tree.canonical())
+        self._leader_keys: list[str] = []
         self.on_record = on_record
         self.target_income = None if target_income is None else float(target_income)
         self.target_reached_at: int | None = None
@@ -183,11 +187,8 @@ class EvaluationBudget:
         self._cache[key] = result
         if self.best is None or result.f > self.best.f:
             self.best, self.best_tree = result, tree
-        if self.leader_count and math.isfinite(result.f) and (len(self.leaders) < self.leader_count or
-                                                               result.f > self.leaders[-1][1].f):
-            rank = next((k for k, (_, e) in enumerate(self.leaders) if result.f > e.f), len(self.leaders))
-            self.leaders.insert(rank, (tree, result))
-            del self.leaders[self.leader_count:]
+        if self.leader_count and math.isfinite(result.f):
+            self._lead(tree, result)
         point = RecordPoint(self.used, self.best.f, self.best.income, result.f, self.elapsed)
         self.record.append(point)
         if (self.target_income is not None and self.target_reached_at is None and point.best_income is not None
@@ -196,6 +197,21 @@ class EvaluationBudget:
         if self.on_record is not None:
             self.on_record(point)
         return result
+
+    def _lead(self, tree: BehaviorTree, result: Evaluation) -> None:
+        """Keep `tree` among the leaders if it is one of the best, one per leader key."""
+        key = self._leader_key(tree)
+        if key in self._leader_keys:
+            k = self._leader_keys.index(key)
+            if result.f <= self.leaders[k][1].f:
+                return
+            del self.leaders[k], self._leader_keys[k]
+        elif len(self.leaders) >= self.leader_count and result.f <= self.leaders[-1][1].f:
+            return
+        rank = next((k for k, (_, e) in enumerate(self.leaders) if result.f > e.f), len(self.leaders))
+        self.leaders.insert(rank, (tree, result))
+        self._leader_keys.insert(rank, key)
+        del self.leaders[self.leader_count:], self._leader_keys[self.leader_count:]
 
     def evaluate_many(self, trees) -> list[Evaluation | None]:
         """`evaluate` for each tree in order, the new ones in one batch (see the module docstring)."""

@@ -27,7 +27,7 @@ from typing import Any, Callable
 import numpy as np
 
 from bt_synth.library import Library
-from bt_synth.search.assembly import FALLBACK, Assembler, Design, Slot
+from bt_synth.search.assembly import FALLBACK, Assembler, Design, Slot, shape
 from bt_synth.search.budget import BudgetExhausted, Evaluation, EvaluationBudget, RecordPoint, TreeEvaluator
 from bt_synth.search.grammar import Grammar, GrammarConfig
 from bt_synth.search.mcts import DEFAULT_EXPLORATION
@@ -92,7 +92,7 @@ class SearchSettings:
     sideways: bool = True
     sideways_steps: int = 4
     fresh_restarts: bool = True
-    validation_runs: int = 8
+    validation_runs: int = 16
     validation_top: int = 4
     gp_population: int = 16
     gp_tournament: int = 3
@@ -183,7 +183,8 @@ class SearchSession:
         self._validation = self._validation_plan(evaluator, budget)
         reserve = self._validation[1] if self._validation else 0
         self.budget = EvaluationBudget(evaluator, budget - reserve, on_record=on_record, target_income=target_income,
-                                       leaders=self.settings.validation_top if self._validation else 0)
+                                       leaders=self.settings.validation_top if self._validation else 0,
+                                       leader_key=lambda tree: shape(tree.root))
         self._evaluator = evaluator
         self._designs: dict[str, Design] = {}
         self.chosen: tuple[BehaviorTree, Evaluation] | None = None
@@ -364,8 +365,8 @@ class SearchSession:
     def validate(self) -> None:
         """Re-score the shortlist on the validation runs and choose the tree to hand back.
 
-        The shortlist is the budget's `leaders` (the best safe trees of the
-        search, best first). Each is scored on the validation runs in one
+        The shortlist is the budget's `leaders` (the best safe tree of each of
+        the best few structures the search met, best first). Each is scored on the validation runs in one
         batch, charged to the budget at the objective's `validation_cost`
         per tree. The choice is the tree with the best pooled f, the
         runs-weighted mean of its f on the search's runs and on the
