@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 
 import pytest
 
 from bt_synth import paths
 from bt_synth.convergence_plot import TITLE_WIDTH, counted
+from bt_synth.groot import read_tree_file
 from bt_synth.library import load_library
 from bt_synth.search import SearchSettings, synthesize
 from bt_synth.search.assembly import Design, Slot
@@ -18,7 +18,6 @@ from bt_synth.search.grammar import Grammar
 from bt_synth.search.local import neighbourhood, subtree_edits
 from bt_synth.search.session import SearchSession
 from bt_synth.search.synthetic import SyntheticObjective
-from bt_synth.groot import read_tree_file
 
 LIBRARY = load_library(paths.DEFAULT_LIBRARY)
 MANUAL = read_tree_file(paths.TREES_DIR / "coop_search_manual.xml", LIBRARY.catalogue)

@@ -206,10 +206,10 @@ def run(session: SearchSession) -> None:
     iterations = 0
     phases = {"mcts": [0, 0], "fusion": [0, 0], "local": [0, 0]}     # evaluations, improvements of the best
 
-    def phase(name, work):
+    def phase(name, work, *args, **kwargs):
         used, best = session.budget.used, session.best_f
         try:
-            return work()
+            return work(*args, **kwargs)
         finally:
             phases[name][0] += session.budget.used - used
             phases[name][1] += int(session.best_f > best)
@@ -219,13 +219,13 @@ def run(session: SearchSession) -> None:
         while not session.budget.exhausted:
             rounds += 1
             before = session.incumbent_f
-            charged = phase("mcts", lambda: mcts_phase(session, search, settings.mcts_per_round))
+            charged = phase("mcts", mcts_phase, session, search, settings.mcts_per_round)
             candidates = fusion_candidates(session, search)
             space = FusionSpace(session.grammar, candidates)
-            charged += phase("fusion", lambda: fusion_phase(session, search, space, fusion_rng,
-                                                            updates=settings.qpso_updates))
+            charged += phase("fusion", fusion_phase, session, search, space, fusion_rng,
+                             updates=settings.qpso_updates)
             if settings.local_search:
-                charged += phase("local", lambda: local_phase(session, search, local_rng))
+                charged += phase("local", local_phase, session, search, local_rng)
             stale = stale + 1 if charged == 0 else 0
             if stale >= settings.stale_rounds:
                 break                                       # nothing new even after restarts: spent
