@@ -195,6 +195,7 @@ def main() -> int:
     if args.jobs > 0:
         start = time.perf_counter()
         with ParallelEvaluator(spec, jobs=args.jobs) as pool:
+            pool.evaluate_many([_with_search_speed(manual, next(speeds)) for _ in range(pool.workers)])  # warm-up
             ready = time.perf_counter() - start
             trees = [_with_search_speed(manual, next(speeds)) for _ in range(P * pool.workers)]
             workers = Measured(len(trees), lambda: pool.evaluate_many(trees))
