@@ -138,6 +138,19 @@ def test_the_shortlist_is_validated_on_other_runs_charged_to_the_budget_and_an_u
     assert again.tree.canonical() == result.tree.canonical()
 
 
+def test_a_shortlist_unsafe_on_every_validation_run_is_reported_not_hidden():
+    class Hazard(Validating):
+        def validate_many(self, trees, runs):
+            self.validated.append(len(trees))
+            return [Evaluation(f=-math.inf, reward=0.0, safe=False, components={"unsafe_runs": 3}) for _ in trees]
+
+    result = synthesize(LIBRARY, Hazard(), algorithm="mcts-qpso", budget=200, seed=3,
+                        settings=SearchSettings(validation_runs=8, validation_top=4))
+    info = result.stats["validation"]
+    assert info["chosen"] == 0 and info["validation_unsafe_runs"] == [3, 3, 3, 3]
+    assert any("unsafe on the 8 validation runs" in note and "unsafe in 3" in note for note in result.notes)
+
+
 def test_no_validation_without_an_evaluator_that_can_or_with_a_small_budget():
     objective = Validating()
     small = synthesize(LIBRARY, objective, algorithm="random", budget=20, seed=0)

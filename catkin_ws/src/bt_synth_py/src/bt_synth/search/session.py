@@ -188,6 +188,7 @@ class SearchSession:
         self._evaluator = evaluator
         self._designs: dict[str, Design] = {}
         self.chosen: tuple[BehaviorTree, Evaluation] | None = None
+        self.warnings: list[str] = []
         self._stop: str | None = None
         self.incumbent: Design | None = None
         self.incumbent_f = -math.inf
@@ -402,7 +403,15 @@ class SearchSession:
         info.update(charged=charged, chosen=pick, pooled_f=[_json_number(v) for v in scores],
                     validation_f=[_json_number(c.f) for c in checks],
                     validation_safe=[bool(c.safe) for c in checks],
-                    validation_income=[_json_number(c.income) for c in checks])
+                    validation_income=[_json_number(c.income) for c in checks],
+                    validation_unsafe_runs=[c.components.get("unsafe_runs") for c in checks])
+        if not math.isfinite(scores[pick]):
+            unsafe = checks[pick].components.get("unsafe_runs")
+            self.warnings.append(
+                f"every tree of the validated shortlist ({len(shortlist)} structures) was unsafe on the "
+                f"{runs} validation runs; the one handed back was unsafe in "
+                f"{'some' if unsafe is None else unsafe} of them: more runs per evaluation or a larger "
+                "budget may find a safe tree")
 
     def result(self, algorithm: str, *, interrupted: bool = False) -> SearchResult:
         budget = self.budget
@@ -418,7 +427,7 @@ class SearchSession:
                             design=design, evaluations=budget.used, budget=budget.limit,
                             cache_hits=budget.cache_hits, elapsed=budget.elapsed,
                             fitness_seconds=budget.fitness_seconds, record=list(budget.record),
-                            notes=list(self.grammar.notes), stats=dict(self.stats),
+                            notes=list(self.grammar.notes) + self.warnings, stats=dict(self.stats),
                             stop="interrupted" if interrupted else stop,
                             target_income=budget.target_income)
 
