@@ -18,7 +18,13 @@ row. From BT.CPP the harness records, per tick:
   including resets to IDLE).
 
 `random_tree` draws reproducible trees over all the engine's port-free
-node types (Timeout aside, which needs a clock).
+node types (Timeout aside, which needs a clock); with `v4=True` also over
+the rest of BT.CPP v4's set: IfThenElse, WhileDoElse, Switch2..Switch6,
+ParallelAll, RunOnce, Precondition, Script and ScriptCondition, whose
+scripts read and write the blackboard variables `a`, `b` (ints) and `m`
+(a string), and with the pre/post-condition attributes (`_skipIf`,
+`_while`, `_onSuccess`, ...) on any node. The variables' values after
+every tick are part of the trace.
 """
 
 from __future__ import annotations
@@ -33,7 +39,8 @@ import numpy as np
 
 from bt_synth.engine import (FAILURE, IDLE, RUNNING, SUCCESS, CompiledTree, LeafRegistry,
                              compile_tree)
-from bt_synth.nodes import ACTION, CONDITION, NodeCatalogue, NodeSpec
+from bt_synth.nodes import (ACTION, CONDITION, POST_CONDITIONS, PRE_CONDITIONS, NodeCatalogue,
+                            NodeSpec)
 from bt_synth.tree import BehaviorTree, Node
 
 SCRIPTED_CONDITION = "ScriptedCondition"
@@ -42,6 +49,18 @@ CONTROLS = ("Sequence", "SequenceWithMemory", "ReactiveSequence", "Fallback", "R
             "Parallel")
 DECORATORS = ("Inverter", "ForceSuccess", "ForceFailure", "Repeat", "RetryUntilSuccessful",
               "KeepRunningUntilFailure")
+V4_CONTROLS = ("IfThenElse", "WhileDoElse", "Switch2", "Switch3", "ParallelAll", "IfThenElse",
+               "WhileDoElse", "Switch2", "Switch3", "ParallelAll", "Switch4", "Switch5", "Switch6")
+V4_DECORATORS = ("RunOnce", "Precondition")
+VARIABLES = ("a", "b", "m")
+INITIAL_SCRIPT = "a := 0; b := 1; m := 'survey'"
+SCRIPTS = ("a := a + 1", "a := a - 1", "b := a * 2", "a := (a > 2) ? 0 : a + 1",
+           "b := b + a; a := 0", "m := (m == 'survey') ? 'return' : 'survey'", "m := 'hold'",
+           "a += 2", "b -= 1", "a := b & 3", "m := m .. ''", "b := -b")
+CONDITIONS = ("a > 1", "a == 0", "b >= a", "m == 'survey'", "a != b && b < 3", "!(a & 1)",
+              "m != 'return' || a < 2", "(a + b) / 2 > 1", "1 < a < 4", "b")
+ATTRIBUTES = PRE_CONDITIONS + POST_CONDITIONS
+SWITCHES = ((("{m}",), ("survey", "return", "hold")), (("{a}",), ("0", "1.0", "2", "-1")))
 
 
 def scripted_catalogue() -> NodeCatalogue:
@@ -54,16 +73,62 @@ def scripted_catalogue() -> NodeCatalogue:
 # -- random trees ------------------------------------------------------------------------
 
 def random_tree(rng: np.random.Generator, *, max_depth: int = 4, max_children: int = 4,
-                subtree_probability: float = 0.08) -> BehaviorTree:
+                subtree_probability: float = 0.08, v4: bool = False) -> BehaviorTree:
     """A random port-free tree; every SubTree node refers to a tree of its own."""
     subtrees: list[tuple[str, Node]] = []
 
     def leaf() -> Node:
+        if v4 and rng.random() < 0.3:
+            if rng.random() < 0.2:
+                return Node.make(("AlwaysSuccess", "AlwaysFailure")[rng.integers(2)])
+            if rng.random() < 0.5:
+                return Node.make("Script", ports={"code": SCRIPTS[rng.integers(len(SCRIPTS))]})
+            return Node.make("ScriptCondition",
+                             ports={"code": CONDITIONS[rng.integers(len(CONDITIONS))]})
         return Node.make(SCRIPTED_ACTION if rng.random() < 0.6 else SCRIPTED_CONDITION)
 
+    def v4_node(depth: int) -> Node:
+        roll = rng.random()
+        if roll < 0.5:
+            kind = V4_CONTROLS[rng.integers(len(V4_CONTROLS))]
+            if kind in ("IfThenElse", "WhileDoElse"):
+                count = int(rng.integers(2, 4))
+                return Node.make(kind, *[grow(depth + 1) for _ in range(count)])
+            if kind.startswith("Switch"):
+                cases = int(kind[-1])
+                (variable,), values = SWITCHES[rng.integers(len(SWITCHES))]
+                ports = {"variable": variable}
+                for i in range(cases):
+                    ports[f"case_{i + 1}"] = values[rng.integers(len(values))]
+                return Node.make(kind, *[grow(depth + 1) for _ in range(cases + 1)], ports=ports)
+            count = int(rng.integers(1, max_children + 1))
+            return Node.make(kind, *[grow(depth + 1) for _ in range(count)],
+                             ports={"max_failures": int(rng.integers(-count - 1, count + 1))})
+        kind = V4_DECORATORS[rng.integers(len(V4_DECORATORS))]
+        if kind == "RunOnce":
+            ports = {"then_skip": bool(rng.random() < 0.5)}
+        else:
+            ports = {"if": CONDITIONS[rng.integers(len(CONDITIONS))],
+                     "else": ("SUCCESS", "FAILURE", "SKIPPED", "RUNNING")[rng.integers(4)]}
+        return Node.make(kind, grow(depth + 1), ports=ports)
+
     def grow(depth: int) -> Node:
+        node = grow_plain(depth)
+        if v4 and rng.random() < 0.2:
+            ports = dict(node.ports)
+            for _ in range(int(rng.integers(1, 3))):
+                name = ATTRIBUTES[rng.integers(len(ATTRIBUTES))]
+                pool = CONDITIONS if name in PRE_CONDITIONS else SCRIPTS
+                ports[name] = pool[rng.integers(len(pool))]
+            node = Node(id=node.id, name=node.name, ports=tuple(sorted(ports.items())),
+                        children=node.children, subtree=node.subtree)
+        return node
+
+    def grow_plain(depth: int) -> Node:
         if depth >= max_depth or (depth > 0 and rng.random() < 0.3):
             return leaf()
+        if v4 and rng.random() < 0.35:
+            return v4_node(depth)
         roll = rng.random()
         if depth > 0 and roll < subtree_probability:
             tree_id = f"Sub{len(subtrees)}"
@@ -71,7 +136,9 @@ def random_tree(rng: np.random.Generator, *, max_depth: int = 4, max_children: i
             slot = len(subtrees) - 1
             body = grow(depth + 1)
             subtrees[slot] = (tree_id, body)
-            return Node.make("SubTree", subtree=tree_id)
+            # v4 scripts use the main tree's variables: the subtree shares them.
+            return Node.make("SubTree", subtree=tree_id,
+                             ports={"_autoremap": "true"} if v4 else None)
         if roll < 0.65:
             kind = CONTROLS[rng.integers(len(CONTROLS))]
             count = int(rng.integers(1, max_children + 1))
@@ -90,6 +157,11 @@ def random_tree(rng: np.random.Generator, *, max_depth: int = 4, max_children: i
         return Node.make(kind, grow(depth + 1), ports=ports)
 
     root = grow(0)
+    if v4:
+        # The variables are made once, by the tree itself (BT.CPP types the entries
+        # the tree's ports declare, so they cannot be set from outside beforehand).
+        init = Node.make("RunOnce", Node.make("Script", ports={"code": INITIAL_SCRIPT}))
+        root = Node.make("Sequence", init, root)
     return BehaviorTree(main="MainTree", trees=(("MainTree", root),) + tuple(subtrees))
 
 
@@ -129,15 +201,27 @@ class ScriptedLeaf:
         self.lengths = np.array([len(s) for s in scripts_per_agent], dtype=np.int64)
         self.calls = np.zeros(n, dtype=np.int64)
         self.halts = np.zeros(n, dtype=np.int64)
+        self.last = np.zeros(n, dtype=np.uint8)   # what the script gave at the last call
         self.rows = np.arange(n)
 
     def tick(self, agents, ctx, ports):
         out = self.table[self.rows, self.calls % self.lengths]
         self.calls[agents] += 1
+        self.last[agents] = out[agents]
         return out
 
     def halt(self, agents, ctx, ports):
         self.halts[agents] += 1
+
+
+class ScriptedStatefulLeaf(ScriptedLeaf):
+    """The action variant: a BT.CPP stateful action (a completed one is not ticked again)."""
+
+    def on_start(self, agents, ctx, ports):
+        return self.tick(agents, ctx, ports)
+
+    def on_running(self, agents, ctx, ports):
+        return self.tick(agents, ctx, ports)
 
 
 def scripted_registry(scripts_by_agent: list[dict[int, list[int]]]) -> tuple[LeafRegistry, dict]:
@@ -145,7 +229,8 @@ def scripted_registry(scripts_by_agent: list[dict[int, list[int]]]) -> tuple[Lea
     made: dict[int, ScriptedLeaf] = {}
 
     def factory(setup):
-        leaf = ScriptedLeaf([scripts[setup.node.index] for scripts in scripts_by_agent])
+        kind = ScriptedStatefulLeaf if setup.node.id == SCRIPTED_ACTION else ScriptedLeaf
+        leaf = kind([scripts[setup.node.index] for scripts in scripts_by_agent])
         made[setup.node.index] = leaf
         return leaf
 
@@ -164,11 +249,13 @@ class Trace:
     leaf_returned: list[dict[int, int]] = field(default_factory=list)
     leaf_ticks: list[dict[int, int]] = field(default_factory=list)
     leaf_halts: list[dict[int, int]] = field(default_factory=list)
+    variables: list[dict[str, str]] = field(default_factory=list)
+    error_at: int | None = None    # the tick that raised (BT.CPP threw / EngineError), if any
 
 
 def run_engine(tree: BehaviorTree, scripts_by_agent: list[dict[int, list[int]]], n_ticks: int,
-               *, once: bool | list[bool] = False,
-               times: list[float] | None = None) -> list[Trace]:
+               *, once: bool | list[bool] = False, times: list[float] | None = None,
+               variables: tuple[str, ...] = ()) -> list[Trace]:
     """Tick `tree` for len(scripts_by_agent) agents in one batch; one Trace per agent.
 
     Tick k happens at clock `times[k]` (default: k seconds) and uses `tick_once` if
@@ -181,21 +268,61 @@ def run_engine(tree: BehaviorTree, scripts_by_agent: list[dict[int, list[int]]],
     leaf_ids = sorted(leaves)
     for k in range(n_ticks):
         halts_before = {i: leaves[i].halts.copy() for i in leaf_ids}
+        calls_before = {i: leaves[i].calls.copy() for i in leaf_ids}
         now = float(k) if times is None else float(times[k])
         if _mode(once, k):
             result = instance.tick_once(time=now)
         else:
             result = instance.tick_exactly_once(time=now)
-        root, status, returned, ticks = (result.root_status, result.status, result.returned,
-                                         result.node_ticks)
+        root, status = result.root_status, result.status
+        # Leaf calls, as the BT.CPP side counts them (a completed stateful action that
+        # is ticked again returns its status without calling its script).
+        ticks = {i: leaves[i].calls - calls_before[i] for i in leaf_ids}
         for agent, trace in enumerate(traces):
             trace.root.append(int(root[agent]))
             trace.status_after.append([int(x) for x in status[:, agent]])
-            trace.leaf_returned.append({i: int(returned[i, agent]) for i in leaf_ids})
-            trace.leaf_ticks.append({i: int(ticks[i, agent]) for i in leaf_ids})
+            trace.leaf_returned.append({i: int(leaves[i].last[agent]) if ticks[i][agent] else IDLE
+                                        for i in leaf_ids})
+            trace.leaf_ticks.append({i: int(ticks[i][agent]) for i in leaf_ids})
             trace.leaf_halts.append({i: int(leaves[i].halts[agent] - halts_before[i][agent])
                                      for i in leaf_ids})
+            if variables:
+                trace.variables.append({key: _engine_text(instance.blackboard, key, agent)
+                                        for key in variables})
     return traces
+
+
+def _engine_text(blackboard, key: str, agent: int) -> str:
+    from bt_synth.engine.script import EMPTY, to_string, entry_value
+    entry = blackboard.find(key)
+    value = EMPTY if entry is None else entry_value(entry, agent)
+    return "<none>" if value is EMPTY else to_string(value)
+
+
+def _btcpp_text(blackboard, key: str) -> str:
+    if key not in blackboard.get_keys():
+        return "<none>"
+    try:
+        return blackboard.get_string(key)
+    except RuntimeError:
+        return "<none>"
+
+
+def _port_text(node, port: str) -> str:
+    """The XML text of a built-in port from its compiled value."""
+    from bt_synth.engine.script import Script
+    from bt_synth.engine.status import STATUS_NAMES
+    value = node.params[port]
+    if isinstance(value, Script):
+        return value.source
+    if isinstance(value, tuple):
+        kind, text = value
+        return "{" + text + "}" if kind == "key" else text
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if node.id == "Precondition" and port == "else":
+        return STATUS_NAMES[value]
+    return str(value)
 
 
 # -- BehaviorTree.CPP side -----------------------------------------------------------------
@@ -208,12 +335,15 @@ def btcpp_xml(compiled: CompiledTree) -> str:
     def element(index: int, indent: str) -> str:
         node = nodes[index]
         attrs = [f'name="n{index}"']
+        attrs += [f"{name}={quoteattr(script.source)}" for name, script in node.conditions]
         if node.kind == "SubTree":
             attrs.insert(0, f"ID={quoteattr(node.subtree)}")
+            if compiled.scopes[nodes[node.children[0]].scope].autoremap:
+                attrs.append('_autoremap="true"')
             bodies.append((node.subtree, node.children[0]))
             return f"{indent}<SubTree {' '.join(attrs)}/>\n"
         for port in node.spec.ports:
-            attrs.append(f"{port.name}={quoteattr(str(node.params[port.name]))}")
+            attrs.append(f"{port.name}={quoteattr(_port_text(node, port.name))}")
         tag = node.id
         if not node.children:
             return f"{indent}<{tag} {' '.join(attrs)}/>\n"
@@ -270,7 +400,7 @@ class BtcppRunner:
         self.factory = factory
 
     def run(self, compiled: CompiledTree, scripts: dict[int, list[int]], n_ticks: int,
-            *, once: bool | list[bool] = False) -> Trace:
+            *, once: bool | list[bool] = False, variables: tuple[str, ...] = ()) -> Trace:
         """Tick the tree in BT.CPP; statuses after each tick come from the StdCoutLogger."""
         leaf_ids = sorted(scripts)
         n_nodes = compiled.size
@@ -278,27 +408,36 @@ class BtcppRunner:
                      "ticks": {}, "returned": {}, "halts": {}, "uid_mismatch": []}
         trace = Trace()
         xml = btcpp_xml(compiled)
+        ticked = 0
         with _CapturedStdout() as captured:
             tree = self.factory.create_tree_from_text(xml)
+            blackboard = tree.root_blackboard()
             logger = self.bt.StdCoutLogger(tree)
             for k in range(n_ticks):
                 self._run["ticks"] = {i: 0 for i in leaf_ids}
                 self._run["returned"] = {i: IDLE for i in leaf_ids}
                 self._run["halts"] = {i: 0 for i in leaf_ids}
-                status = tree.tick_once() if _mode(once, k) else tree.tick_exactly_once()
+                try:
+                    status = tree.tick_once() if _mode(once, k) else tree.tick_exactly_once()
+                except RuntimeError:
+                    trace.error_at = k
+                    break
                 logger.flush()
                 captured.mark()
+                ticked += 1
                 trace.root.append(int(status.value))
                 trace.leaf_ticks.append(dict(self._run["ticks"]))
                 trace.leaf_returned.append(dict(self._run["returned"]))
                 trace.leaf_halts.append(dict(self._run["halts"]))
+                if variables:
+                    trace.variables.append({key: _btcpp_text(blackboard, key) for key in variables})
             logger.flush()
             # Destroying the tree halts it; keep those halts out of the trace.
             del logger
             del tree
         if self._run["uid_mismatch"]:
             raise AssertionError(f"BT.CPP uids differ from pre-order: {self._run['uid_mismatch']}")
-        trace.status_after = _statuses_from_log(captured.text, n_nodes, n_ticks)
+        trace.status_after = _statuses_from_log(captured.text, n_nodes, ticked)
         return trace
 
 

@@ -119,16 +119,17 @@ def test_parallel_count_larger_than_its_children_is_refused():
             "success_count=3 needs 3 children, it has 2", 15)
 
 
-def test_pre_and_post_condition_attributes_are_refused():
-    rejects(Node.make("Check", ports={"_skipIf": "x > 1"}, line=17),
-            r"scripted pre/post-conditions \(_skipIf\) are not supported", 17)
+def test_pre_and_post_condition_scripts_that_do_not_parse_are_refused_with_their_line():
+    rejects(Node.make("Check", ports={"_skipIf": "x >"}, line=17),
+            r"_skipIf: the script 'x >' does not parse", 17)
 
 
 def test_every_builtin_control_and_decorator_has_an_engine_implementation():
     from bt_synth.engine.instance import _BUILDERS
+    from bt_synth.engine.script_nodes import BUILDERS as SCRIPT_BUILDERS
     from bt_synth.nodes import BUILTIN_NODES
     assert sorted(s.id for s in BUILTIN_NODES.values() if s.category != "subtree") == \
-        sorted(k for k in _BUILDERS if k != "SubTree")
+        sorted(k for k in {**_BUILDERS, **SCRIPT_BUILDERS} if k != "SubTree")
 
 
 def test_a_custom_control_is_refused_because_only_builtins_have_an_implementation():
@@ -147,7 +148,10 @@ def test_control_families_say_how_the_children_outcomes_combine():
     assert families == {
         "Sequence": (SEQUENCE, False), "SequenceWithMemory": (SEQUENCE, False),
         "ReactiveSequence": (SEQUENCE, True), "Fallback": (FALLBACK, False),
-        "ReactiveFallback": (FALLBACK, True), "Parallel": (PARALLEL, False)}
+        "ReactiveFallback": (FALLBACK, True), "Parallel": (PARALLEL, False),
+        # BT.CPP v4's other controls follow rules of their own.
+        "ParallelAll": ("", False), "IfThenElse": ("", False), "WhileDoElse": ("", False),
+        **{f"Switch{cases}": ("", False) for cases in range(2, 7)}}
     assert all(not s.family for s in BUILTIN_NODES.values() if s.category != "control")
     with pytest.raises(ValueError, match="cannot have family"):
         NodeCatalogue([NodeSpec(id="Odd", category="action", family="sequence")])

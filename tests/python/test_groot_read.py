@@ -242,7 +242,7 @@ BAD_FILES = [
     ("v3_name_in_v4.xml", 4, "'SequenceStar' is the BT.CPP v3 name; with BTCPP_format=\"4\" write "
                              "'SequenceWithMemory'"),
     ("wrong_category.xml", 5, "ObstacleDetected is a condition, not an action"),
-    ("script_attribute.xml", 5, "scripted pre/post-conditions (_skipIf) are not supported"),
+    ("script_attribute.xml", 5, "Evade: _skipIf: the script 'safe &&' does not parse"),
 ]
 
 
@@ -316,7 +316,7 @@ def test_nesting_just_under_the_limit_is_read():
      "write 'RetryUntilSuccessful'"),
     (v4('<Repeat num_cycles="often"><Evade/></Repeat>'), 3,
      "Repeat: port 'num_cycles' expects an integer, got 'often'"),
-    (v4('<Timeout msec="-5"><Evade/></Timeout>'), 3, "Timeout: port 'msec' expects a non-negative integer"),
+    (v4('<Timeout msec="-5"><Evade/></Timeout>'), 3, "Timeout: port 'msec' expects an unsigned integer"),
     (v4('<Inverter name="not obstacle"/>'), 3, 'Inverter "not obstacle" is a decorator'),
     (v4('<Pursue speed="{}"/>'), 3, "port 'speed' expects a number, got '{}'"),
     (v4('<SubTree/>'), 3, "<SubTree> needs an ID attribute naming a BehaviorTree"),

@@ -84,7 +84,9 @@ def literal_values(port: PortSpec) -> st.SearchStrategy[str]:
     if port.type == "double":
         low = port.minimum if port.minimum is not None else -1e6
         high = port.maximum if port.maximum is not None else 1e6
-        return st.floats(min_value=low, max_value=high, allow_nan=False).map(float.__repr__)
+        # Subnormal doubles are out of std::stod's range: BT.CPP refuses them, and so does the reader.
+        return st.floats(min_value=low, max_value=high, allow_nan=False,
+                         allow_subnormal=False).map(float.__repr__)
     if port.type in ("int", "unsigned"):
         low = int(port.minimum) if port.minimum is not None else (0 if port.type == "unsigned" else -10**6)
         high = int(port.maximum) if port.maximum is not None else 10**6

@@ -202,7 +202,7 @@ def test_ports_are_bound_once_with_defaults_references_and_subtree_scopes():
     (Node.make("Go", ports={"goal": "x", "speed": "fast"}, line=4), "port 'speed' expects a number"),
     (Node.make("Parallel", Node.make(LEAF), ports={"success_count": "2"}, line=4),
      "success_count=2 needs 2 children, it has 1"),
-    (Node.make(LEAF, ports={"_skipIf": "x"}, line=4), r"scripted pre/post-conditions \(_skipIf\)"),
+    (Node.make(LEAF, ports={"_skipIf": "x >"}, line=4), r"_skipIf: the script 'x >' does not parse"),
     (BehaviorTree(main="A", trees=(("A", Node.make("SubTree", subtree="A", line=4)),)),
      "recursive SubTree: A -> A"),
     (BehaviorTree(main="A", trees=(("A", Node.make("Sequence", Node.make("SubTree", subtree="B", name="x"),

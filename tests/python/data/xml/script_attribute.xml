@@ -2,7 +2,7 @@
 <root BTCPP_format="4" main_tree_to_execute="MainTree">
     <BehaviorTree ID="MainTree">
         <Fallback>
-            <Evade _skipIf="safe"/>
+            <Evade _skipIf="safe &amp;&amp;"/>
         </Fallback>
     </BehaviorTree>
     <TreeNodesModel>

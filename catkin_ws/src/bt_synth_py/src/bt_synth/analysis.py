@@ -96,6 +96,7 @@ from bt_synth.library import FAILURE, SUCCESS, Library
 from bt_synth.nodes import (
     ACTION,
     CONDITION,
+    CONDITION_ATTRIBUTES,
     CONTROL,
     DECORATOR,
     FALLBACK,
@@ -478,6 +479,12 @@ class _Analyzer:
             self.sites.append(site)
             if parent is not None:
                 parent.children.append(site)
+            scripted = [key for key, _ in row.node.ports if key in CONDITION_ATTRIBUTES]
+            if scripted:
+                raise self.error(f"the analysis does not know the semantics of the scripted "
+                                 f"pre/post-condition {scripted[0]} on '{row.node.id}'", row.node)
+            if row.category in (CONDITION, ACTION) and row.spec.builtin:
+                raise self.error(f"the analysis does not know the semantics of '{row.node.id}'", row.node)
             if row.category in (CONDITION, ACTION):
                 site.ports = self._leaf_ports(row)
             elif row.category != SUBTREE and row.spec.family not in (SEQUENCE, FALLBACK, PARALLEL) \

@@ -49,8 +49,8 @@ recursive SubTrees, a missing main tree. The first problem found is
 reported: the document's structure and its TreeNodesModel are checked
 first, then the nodes in document order, then the SubTree references. `_uid` and `_fullpath` attributes, which BT.CPP adds when
 it exports a running tree, are run metadata and are ignored; scripted
-pre/post-conditions (`_skipIf`, `_onSuccess`, ...) are refused because the
-engine does not run scripts.
+pre/post-conditions (`_skipIf`, `_onSuccess`, ...) and the code of Script,
+ScriptCondition and Precondition must parse as BT.CPP's scripting language.
 """
 
 from __future__ import annotations
@@ -88,6 +88,7 @@ from bt_synth.plan import (
     check_expanded_extent,
     check_node_fields,
     check_references,
+    check_script,
     default_limits,
     describe,
 )
@@ -648,8 +649,7 @@ class _TreeBuilder:
             if key in RUN_METADATA_ATTRIBUTES:
                 continue
             if key in SCRIPT_ATTRIBUTES:
-                raise self.error(f"{describe(node_id, name)}: scripted pre/post-conditions ({key}) are "
-                                 "not supported by the auv-bt engine", line)
+                check_script(value, f"{describe(node_id, name)}: {key}", self.path, line)
             if key in renames:
                 if self.format == 4:
                     raise self.error(f"{describe(node_id, name)}: '{key}' is the BT.CPP v3 port name; "
@@ -698,8 +698,7 @@ class _TreeBuilder:
             if key in RUN_METADATA_ATTRIBUTES:
                 continue
             if key in SCRIPT_ATTRIBUTES:
-                raise self.error(f"{who}: scripted pre/post-conditions ({key}) are not supported by "
-                                 "the auv-bt engine", element.line)
+                check_script(value, f"{who}: {key}", self.path, element.line)
             if key in ports:
                 raise self.error(f"{who}: port '{key}' is given twice", element.line)
             ports[key] = value

@@ -20,10 +20,11 @@ typed value and raises `PortValueError` with a readable reason.
 
 from __future__ import annotations
 
-import math
 import re
 from dataclasses import dataclass, field
 from typing import Iterable
+
+from bt_synth import literals
 
 CONTROL = "control"
 DECORATOR = "decorator"
@@ -42,6 +43,12 @@ FAMILIES = (SEQUENCE, FALLBACK, PARALLEL)
 
 PORT_TYPES = ("int", "unsigned", "double", "bool", "string")
 _BLACKBOARD_REF = re.compile(r"^\{([A-Za-z_@][A-Za-z0-9_.\-]*)\}$")
+
+
+# BT.CPP v4's pre/post-condition attributes (scripts), in the order BT.CPP evaluates them.
+PRE_CONDITIONS = ("_failureIf", "_successIf", "_skipIf", "_while")
+POST_CONDITIONS = ("_onHalted", "_onFailure", "_onSuccess", "_post")
+CONDITION_ATTRIBUTES = PRE_CONDITIONS + POST_CONDITIONS
 
 
 class PortValueError(ValueError):
@@ -82,35 +89,27 @@ class PortSpec:
         return self.default is None
 
     def parse(self, text: str) -> object:
-        """Parse a literal value (not a `{key}` reference)."""
-        text = text.strip()
+        """Parse a literal value (not a `{key}` reference) as BT.CPP's convertFromString does.
+
+        `literals.py` says what BT.CPP accepts; a string is taken verbatim.
+        """
         if self.type == "string":
             if self.choices and text not in self.choices:
                 raise PortValueError(f"port '{self.name}' expects one of {', '.join(self.choices)}, got '{text}'")
             return text
-        if self.type == "bool":
-            low = text.lower()
-            if low in ("true", "1"):
-                return True
-            if low in ("false", "0"):
-                return False
-            raise PortValueError(f"port '{self.name}' expects a bool (true/false), got '{text}'")
-        if self.type in ("int", "unsigned"):
-            try:
-                value = int(text, 10)
-            except ValueError:
-                raise PortValueError(f"port '{self.name}' expects an integer, got '{text}'") from None
-            if self.type == "unsigned" and value < 0:
-                raise PortValueError(f"port '{self.name}' expects a non-negative integer, got '{text}'")
-        elif self.type == "double":
-            try:
-                value = float(text)
-            except ValueError:
-                raise PortValueError(f"port '{self.name}' expects a number, got '{text}'") from None
-            if not math.isfinite(value):
-                raise PortValueError(f"port '{self.name}' expects a finite number, got '{text}'")
-        else:
-            raise PortValueError(f"port '{self.name}' has unknown type '{self.type}'")
+        try:
+            if self.type == "bool":
+                return literals.parse_bool(text)
+            if self.type in ("int", "unsigned"):
+                value = literals.parse_int(text, self.type)
+            elif self.type == "double":
+                value = literals.parse_double(text)
+            else:
+                raise PortValueError(f"port '{self.name}' has unknown type '{self.type}'")
+        except literals.LiteralError as exc:
+            kind = {"bool": "a bool", "double": "a number", "int": "an integer",
+                    "unsigned": "an unsigned integer"}[self.type]
+            raise PortValueError(f"port '{self.name}' expects {kind}, got '{text}': {exc}") from None
         if self.minimum is not None and value < self.minimum:
             raise PortValueError(f"port '{self.name}' = {text} is below its minimum {self.minimum:g}")
         if self.maximum is not None and value > self.maximum:
@@ -119,8 +118,14 @@ class PortSpec:
 
     def check(self, text: str) -> None:
         """Raise PortValueError unless `text` is a valid literal or a `{key}` reference."""
-        if blackboard_key(text) is None:
+        key = blackboard_key(text)
+        if key is None:
             self.parse(text)
+        elif self.type != "string" and text != text.strip():
+            # BT.CPP's loader takes only an exact `{key}` as a reference on a typed port and
+            # tries to convert anything else, which fails.
+            raise PortValueError(f"port '{self.name}' = '{text}': BT.CPP refuses blanks around "
+                                 f"a {{key}} reference on a {self.type} port")
 
 
 @dataclass(frozen=True)
@@ -192,6 +197,17 @@ def _decorator(id: str, description: str, *ports: PortSpec) -> NodeSpec:
                     max_children=1, description=description, builtin=True)
 
 
+def _switch(cases: int) -> NodeSpec:
+    return NodeSpec(
+        id=f"Switch{cases}", category=CONTROL, min_children=cases + 1, max_children=cases + 1,
+        builtin=True,
+        description=f"Ticks the child of the first case_i equal to `variable` (as strings, as "
+                    f"integers or as numbers), else the last child; {cases} cases.",
+        ports=(PortSpec("variable", "string", None, "the value to match, usually {key}"),
+               *(PortSpec(f"case_{i}", "string", None, f"value of case {i}")
+                 for i in range(1, cases + 1))))
+
+
 BUILTIN_NODES: dict[str, NodeSpec] = {spec.id: spec for spec in (
     _control("Sequence", SEQUENCE,
              "Ticks children in order; resumes at a RUNNING child; fails on the first FAILURE."),
@@ -220,6 +236,36 @@ BUILTIN_NODES: dict[str, NodeSpec] = {spec.id: spec for spec in (
     _decorator("Timeout", "Halts the child and fails if it is still RUNNING after msec milliseconds.",
                PortSpec("msec", "unsigned", None, "time limit in milliseconds")),
     _decorator("KeepRunningUntilFailure", "Returns RUNNING while the child succeeds; FAILURE when it fails."),
+    # BT.CPP v4's other controls combine their children by rules of their own: no family.
+    NodeSpec(id="IfThenElse", category=CONTROL, min_children=2, max_children=3, builtin=True,
+             description="Ticks the first child; on SUCCESS the second, otherwise the third (FAILURE "
+                         "without one). The branch is kept until it completes."),
+    NodeSpec(id="WhileDoElse", category=CONTROL, min_children=2, max_children=3, builtin=True,
+             description="Ticks the first child on every tick; on SUCCESS the second, otherwise the "
+                         "third (FAILURE without one), halting the other branch."),
+    *(_switch(cases) for cases in range(2, 7)),
+    _control("ParallelAll", "", "Ticks every child until all have completed; FAILURE if at least "
+                            "max_failures of them failed, else SUCCESS.",
+             PortSpec("max_failures", "int", "1",
+                      "failures that make it fail; negative counts from the number of children")),
+    _decorator("RunOnce", "Ticks the child until it completes once; afterwards SKIPPED, or the "
+                          "same status again if then_skip is false.",
+               PortSpec("then_skip", "bool", "true",
+                        "after the first run: SKIPPED if true, the first run's status if false")),
+    _decorator("Delay", "Waits delay_msec milliseconds (on the tick clock), RUNNING, then ticks the child.",
+               PortSpec("delay_msec", "unsigned", None, "delay in milliseconds")),
+    _decorator("Precondition", "Ticks the child only if the script `if` is true; otherwise returns `else`.",
+               PortSpec("if", "string", None, "script; the child runs while it is true at the start"),
+               PortSpec("else", "string", "FAILURE", "status when the script is false",
+                        choices=("SUCCESS", "FAILURE", "SKIPPED", "RUNNING"))),
+    NodeSpec(id="AlwaysSuccess", category=ACTION, builtin=True, description="Returns SUCCESS."),
+    NodeSpec(id="AlwaysFailure", category=ACTION, builtin=True, description="Returns FAILURE."),
+    NodeSpec(id="Script", category=ACTION, builtin=True,
+             description="Runs a script on the blackboard; always SUCCESS.",
+             ports=(PortSpec("code", "string", None, "statements of the scripting language"),)),
+    NodeSpec(id="ScriptCondition", category=CONDITION, builtin=True,
+             description="SUCCESS if the script's value is true, FAILURE if it is false.",
+             ports=(PortSpec("code", "string", None, "an expression that is true or false"),)),
     NodeSpec(id="SubTree", category=SUBTREE, min_children=0, max_children=0, builtin=True,
              description="Ticks another BehaviorTree of the document with its own, remapped blackboard.",
              ports=(PortSpec("_autoremap", "bool", "false",

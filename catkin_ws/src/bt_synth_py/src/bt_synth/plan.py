@@ -39,8 +39,9 @@ missing tree, recursion, a missing main tree), the size of the expanded
 tree against `TreeLimits` (measured without expanding, so a chain of small
 trees standing for a huge one is refused cheaply), and per node: unknown
 types, child counts, unknown, missing or badly typed ports, literal values
-for output ports, Parallel thresholds the children cannot reach, scripted
-pre/post-condition attributes. The per-node check is the same function the
+for output ports, Parallel thresholds the children cannot reach, scripts
+(pre/post-condition attributes, Script code) that do not parse, SubTree
+remaps to `{@key}`. The per-node check is the same function the
 XML reader applies to every element, so a file and a tree built in code
 get the same words for the same mistake. What only one consumer cares
 about (leaves without an implementation for the engine, node types without
@@ -54,15 +55,25 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from bt_synth.errors import InputError
-from bt_synth.nodes import SUBTREE, NodeCatalogue, NodeSpec, PortSpec, PortValueError, UnknownNodeError, blackboard_key
+from bt_synth.nodes import (
+    CONDITION_ATTRIBUTES,
+    SUBTREE,
+    NodeCatalogue,
+    NodeSpec,
+    PortSpec,
+    PortValueError,
+    UnknownNodeError,
+    blackboard_key,
+)
 from bt_synth.tree import BehaviorTree, Node
 
 MAX_DEPTH = 128
 """Deepest element nesting accepted (root and BehaviorTree included)."""
 
 AUTOREMAP_PORT = "_autoremap"
-SCRIPT_ATTRIBUTES = frozenset({"_skipIf", "_successIf", "_failureIf", "_while",
-                               "_onSuccess", "_onFailure", "_onHalted", "_post"})
+SCRIPT_ATTRIBUTES = frozenset(CONDITION_ATTRIBUTES)
+# Built-in ports that hold scripts.
+SCRIPT_PORTS = frozenset({("Script", "code"), ("ScriptCondition", "code"), ("Precondition", "if")})
 
 
 # --------------------------------------------------------------------------- limits
@@ -318,10 +329,9 @@ class _Expansion:
             raise self.error(f"unknown node type '{node.id}'{where}", node.line) from None
         if spec.category == SUBTREE and not node.subtree:
             raise self.error("a SubTree node needs the ID of the BehaviorTree it refers to", node.line)
-        for key, _ in node.ports:
+        for key, text in node.ports:
             if key in SCRIPT_ATTRIBUTES:
-                raise self.error(f"{describe(spec.id, node.name)}: scripted pre/post-conditions ({key}) are not "
-                                 "supported by the auv-bt engine", node.line)
+                check_script(text, f"{describe(spec.id, node.name)}: {key}", self.path, node.line)
         # Values are parsed once, by bind_ports, with the same words check_node_fields would use.
         given = dict(node.ports)
         check_node_fields(spec, name=node.name, ports=given, child_count=len(node.children),
@@ -349,6 +359,10 @@ class _Expansion:
             assert text is not None                     # check_node_fields refused missing required ports
             key = reference_key(text, port.name)
             if key is not None:
+                if port.type != "string" and text != text.strip():
+                    raise self.error(f"{describe(spec.id, node.name)}: port '{port.name}' = '{text}': BT.CPP "
+                                     f"refuses blanks around a {{key}} reference on a {port.type} port",
+                                     node.line)
                 bindings.append(PortBinding(name=port.name, spec=port, key=key))
                 continue
             if port.direction in ("output", "inout"):
@@ -373,6 +387,8 @@ class _Expansion:
         remap, literals = [], []
         autoremap = False
         for port, text in node.ports:
+            if port in SCRIPT_ATTRIBUTES:
+                continue
             if port == AUTOREMAP_PORT:
                 autoremap = bool(PortSpec(AUTOREMAP_PORT, "bool").parse(text))
                 continue
@@ -427,9 +443,13 @@ def check_node_fields(spec: NodeSpec, *, name: str, ports: dict[str, str], child
             autoremap = spec.port_spec(key) if key == AUTOREMAP_PORT else None
             if autoremap is not None:
                 _check_port(autoremap, value, who, path, line)
+            elif key in SCRIPT_ATTRIBUTES:
+                check_script(value, f"{who}: {key}", path, line)
             elif key.startswith("_") or key in ("ID", "name"):
                 raise InputError(f"{who}: '{key}' cannot be remapped (ID, name and names starting "
                                  "with '_' are reserved)", path, line)
+            else:
+                refuse_root_remap(key, value, who, path, line)
         return
 
     if spec.max_children == 0 and child_count:
@@ -445,6 +465,9 @@ def check_node_fields(spec: NodeSpec, *, name: str, ports: dict[str, str], child
         raise InputError(f"{who} takes at most {spec.max_children} children, found {child_count}",
                          path, line)
     for key, value in ports.items():
+        if key in SCRIPT_ATTRIBUTES:
+            check_script(value, f"{who}: {key}", path, line)
+            continue
         port = spec.port_spec(key)
         if port is None:
             known = ", ".join(spec.port_names) if spec.ports else "none"
@@ -455,6 +478,8 @@ def check_node_fields(spec: NodeSpec, *, name: str, ports: dict[str, str], child
             raise InputError(message, path, line)
         if values:
             _check_port(port, value, who, path, line)
+        if spec.builtin and (spec.id, key) in SCRIPT_PORTS:
+            check_script(value, f"{who}: port '{key}'", path, line)
     missing = [p.name for p in spec.ports if p.required and p.name not in ports]
     if missing:
         plural = "s" if len(missing) > 1 else ""
@@ -462,8 +487,36 @@ def check_node_fields(spec: NodeSpec, *, name: str, ports: dict[str, str], child
                          path, line)
 
 
+def check_script(text: str, who: str, path: str | None, line: int | None) -> None:
+    """A script (a pre/post-condition, Script's code, ...) must parse, as BT.CPP requires at load."""
+    from bt_synth.engine.script import ScriptSyntaxError, parse_script
+    try:
+        parse_script(text)
+    except ScriptSyntaxError as exc:
+        raise InputError(f"{who}: the script '{text}' does not parse: {exc}", path, line) from None
+
+
+def refuse_root_remap(port: str, value: str, who: str, path: str | None, line: int | None) -> None:
+    """A SubTree remapping to `{@key}` is refused: BT.CPP 4.8 splits it in two keys.
+
+    BT.CPP reads such a port from the root blackboard's `key` when that key
+    exists, but creates the entry (when the subtree's ports are declared or
+    first written) as a key literally named `@key` in the parent's
+    blackboard, so reads and writes can reach different keys.
+    """
+    key = blackboard_key(value)
+    if key is not None and key.startswith("@"):
+        raise InputError(f"{who}: remapping '{port}' to '{value}' is refused: BT.CPP reads it from "
+                         f"the root's '{key[1:]}' but creates a key literally named '{key}' in the "
+                         f"parent tree, so reads and writes would differ; remap to a key of the "
+                         f"parent (or use _autoremap) instead", path, line)
+
+
 def _check_port(port: PortSpec, value: str, who: str, path: str | None, line: int | None) -> None:
     if reference_key(value, port.name) is not None:
+        if port.type != "string" and value != value.strip():
+            raise InputError(f"{who}: port '{port.name}' = '{value}': BT.CPP refuses blanks around a "
+                             f"{{key}} reference on a {port.type} port", path, line)
         return
     try:
         port.check(value)

@@ -7,7 +7,10 @@ One module per concept:
 - `compiler`: the engine's node table for a `bt_synth.plan.TreePlan` (the
   checked expansion of a tree in BT.CPP uid order);
 - `runtime`: per-node status sets and BT.CPP's halt/reset rules;
-- `controls`, `decorators`: the built-in node types;
+- `controls`, `decorators`, `script_nodes`: the built-in node types
+  (BT.CPP v4's whole set, Script and Precondition included);
+- `script`: BT.CPP's scripting language (parser and per-agent evaluator);
+- `conditions`: the pre/post-condition attributes (`_skipIf`, `_onSuccess`, ...);
 - `leaves`: `LeafRegistry`, the leaf interface, `Ports`, `TickContext`;
 - `blackboard`: per-agent blackboards with SubTree scoping and remapping;
 - `instance`: `compile_tree(tree, catalogue=..., leaves=...)` -> `CompiledTree`,

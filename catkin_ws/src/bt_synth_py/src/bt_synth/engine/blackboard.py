@@ -59,7 +59,8 @@ def _storage_dtype(dtype: np.dtype) -> np.dtype:
 class Entry:
     """The values of one blackboard key for every agent of the batch."""
 
-    __slots__ = ("key", "n_agents", "values", "valid", "all_valid", "literal", "_literal_cache")
+    __slots__ = ("key", "n_agents", "values", "valid", "all_valid", "literal", "_literal_cache",
+                 "declared")
 
     def __init__(self, key: str, n_agents: int, dtype: np.dtype | None = None,
                  literal: str | None = None):
@@ -72,6 +73,7 @@ class Entry:
         self.all_valid = False
         self.literal = literal
         self._literal_cache: dict[str, np.ndarray] = {}
+        self.declared: str | None = None  # the port type that declared it, if any
         if literal is not None:
             self.valid[:] = True
             self.all_valid = True
@@ -82,6 +84,8 @@ class Entry:
 
     def declare(self, port_type: str) -> None:
         """Give the entry a storage type if it has none yet (first declaring port wins)."""
+        if self.declared is None:
+            self.declared = port_type
         if self.values is None and self.literal is None:
             dtype = dtype_for(port_type)
             self.values = np.zeros(self.n_agents, dtype=dtype)
@@ -199,6 +203,20 @@ class BlackboardScope:
         found = Entry(self._label(key), self.n_agents)
         self._storage[key] = found
         return found
+
+    def find(self, key: str) -> Entry | None:
+        """The entry `key` refers to, or None if BT.CPP's `getEntry` would find none (no creation)."""
+        if key.startswith("@"):
+            return self.root.find(key[1:])
+        found = self._storage.get(key)
+        if found is not None:
+            return found
+        if self.parent is not None:
+            if key in self.remap:
+                return self.parent.find(self.remap[key])
+            if self.autoremap and not key.startswith("_"):
+                return self.parent.find(key)
+        return None
 
     def set(self, key: str, values, agents: np.ndarray | None = None) -> None:
         """Write `values` (scalar or (n_agents,) array) for `agents` (bool mask; all if None)."""

@@ -1,5 +1,7 @@
 """Decorators: Inverter, ForceSuccess, ForceFailure, Repeat, RetryUntilSuccessful,
-Timeout, KeepRunningUntilFailure, and SubTree, with BehaviorTree.CPP v4 semantics.
+Timeout, KeepRunningUntilFailure, RunOnce, Delay, and SubTree, with BehaviorTree.CPP
+v4 semantics. A SKIPPED child makes every one of them return SKIPPED, except
+KeepRunningUntilFailure, which returns RUNNING.
 
 Every decorator resets its child to IDLE as soon as the child completes
 (BT.CPP's `DecoratorNode::executeTick` does so for all of them), and a
@@ -15,7 +17,7 @@ followed, and tested:
   `tick_exactly_once` returns RUNNING).
 - `Timeout` with `msec="0"` never times out (BT.CPP starts no timer).
 
-`Timeout` is clock-driven: the engine has no timer thread, so the deadline
+`Timeout` and `Delay` are clock-driven: the engine has no timer thread, so the deadline
 (start of the first tick + msec) is checked at each tick against the time
 passed to `tick`. At the first tick at or after the deadline the RUNNING
 child is halted and Timeout returns FAILURE without ticking it.
@@ -79,13 +81,24 @@ def _build_mapping(node: CompiledNode, rt: Runtime, mapping):
     (child,) = node.children
     child_tick = rt.tick_fns[child]
     finish, reset_status, halt_child = rt.finish, rt.reset_status, rt.halt_child
+    skips = child_can_skip(node, rt)
+    # A SKIPPED child: the decorator returns SKIPPED and keeps the RUNNING status it
+    # set before ticking; KeepRunningUntilFailure returns that RUNNING status.
+    skip_runs = node.kind == "KeepRunningUntilFailure"
 
     def tick(agents: int):
         succeeded, failed, running = child_tick(agents)
         done = succeeded | failed
+        skipped = agents & ~(done | running) if skips else 0
         if done:
             reset_status(child, done)
         succeeded, failed, running = mapping(succeeded, failed, running)
+        if skipped:
+            if skip_runs:
+                running |= skipped
+            else:
+                finish(index, agents, succeeded, failed, running | skipped)
+                return succeeded, failed, running
         finish(index, agents, succeeded, failed, running)
         return succeeded, failed, running
 
@@ -134,6 +147,7 @@ def _build_loop(node: CompiledNode, rt: Runtime, *, limit: int, until_success: b
     finish, reset_status, halt_child, idle = rt.finish, rt.reset_status, rt.halt_child, rt.idle
     counts = CountBuckets()
     forever = limit == -1
+    skips = child_can_skip(node, rt)
 
     def tick(agents: int):
         if not forever and limit <= 0:
@@ -147,10 +161,16 @@ def _build_loop(node: CompiledNode, rt: Runtime, *, limit: int, until_success: b
         running = 0
         ended = 0      # the status that ends the loop: SUCCESS for Retry, FAILURE for Repeat
         exhausted = 0  # the other one, once the limit is reached
+        skipped_all = 0
         while looping:
             fresh = idle(child, looping)
             succeeded, failed, child_running = child_tick(looping)
             running |= child_running
+            if skips:
+                skipped = looping & ~(succeeded | failed | child_running)
+                if skipped:
+                    halt_child(child, skipped)
+                    skipped_all |= skipped
             if until_success:
                 stop, again = succeeded, failed
             else:
@@ -177,9 +197,9 @@ def _build_loop(node: CompiledNode, rt: Runtime, *, limit: int, until_success: b
                 running |= paused
             looping = more & ~fresh
         if until_success:
-            finish(index, agents, ended, exhausted, running)
+            finish(index, agents, ended, exhausted, running | skipped_all)
             return ended, exhausted, running
-        finish(index, agents, exhausted, ended, running)
+        finish(index, agents, exhausted, ended, running | skipped_all)
         return exhausted, ended, running
 
     def halt(agents: int) -> None:
@@ -236,7 +256,7 @@ def build_timeout(node: CompiledNode, rt: Runtime):
                 started[0] &= ~done
                 reset_status(child, done)
         failed |= expired
-        finish(index, agents, succeeded, failed, running)
+        finish(index, agents, succeeded, failed, agents & ~(succeeded | failed))
         return succeeded, failed, running
 
     def halt(agents: int) -> None:
@@ -244,6 +264,106 @@ def build_timeout(node: CompiledNode, rt: Runtime):
         halt_child(child, agents)
 
     return tick, halt
+
+
+def build_run_once(node: CompiledNode, rt: Runtime):
+    """RunOnce: tick the child until it completes once; afterwards never again.
+
+    - Until the child completes: its status is returned.
+    - Afterwards: SKIPPED (`then_skip="true"`, the default) or the status the
+      child completed with (`then_skip="false"`). A halt does not rearm it.
+
+        <RunOnce> <Calibrate/> </RunOnce>
+    """
+    index = node.index
+    (child,) = node.children
+    child_tick = rt.tick_fns[child]
+    finish, reset_status, halt_child = rt.finish, rt.reset_status, rt.halt_child
+    then_skip = node.params["then_skip"]
+    once_success = [0]
+    once_failure = [0]
+    running_sets, success_sets, failure_sets = rt.running, rt.success, rt.failure
+
+    def tick(agents: int):
+        done_before = agents & (once_success[0] | once_failure[0])
+        fresh = agents & ~done_before
+        succeeded = failed = running = 0
+        if fresh:
+            succeeded, failed, running = child_tick(fresh)
+            done = succeeded | failed
+            if done:
+                once_success[0] |= succeeded
+                once_failure[0] |= failed
+                reset_status(child, done)
+            finish(index, fresh, succeeded, failed, fresh & ~done)
+        if done_before and not then_skip:
+            again_s = done_before & once_success[0]
+            again_f = done_before & once_failure[0]
+            keep = ~done_before
+            running_sets[index] &= keep
+            success_sets[index] = (success_sets[index] & keep) | again_s
+            failure_sets[index] = (failure_sets[index] & keep) | again_f
+            rt.log.append((index, done_before, again_s, again_f))
+            succeeded |= again_s
+            failed |= again_f
+        return succeeded, failed, running
+
+    def halt(agents: int) -> None:
+        halt_child(child, agents)
+
+    return tick, halt
+
+
+def build_delay(node: CompiledNode, rt: Runtime):
+    """Delay: RUNNING for `delay_msec` milliseconds of the tick clock, then tick the child.
+
+    - First tick: the delay starts (now + delay_msec); RUNNING, the child is
+      not ticked, even with delay_msec="0" (BT.CPP's timer fires later, on
+      its own thread).
+    - A tick at or after the end of the delay ticks the child and returns its
+      status; when the child completes, the next tick starts a new delay.
+    - Halted: the delay is dropped and the child halted.
+
+        <Delay delay_msec="2000"> <Surface/> </Delay>
+    """
+    index = node.index
+    (child,) = node.children
+    child_tick = rt.tick_fns[child]
+    finish, reset_status, halt_child = rt.finish, rt.reset_status, rt.halt_child
+    sets = rt.sets
+    length = node.params["delay_msec"] / 1000.0
+    started = [0]
+    start_time = np.zeros(sets.n_agents, dtype=np.float64)
+
+    def tick(agents: int):
+        now = rt.ctx.time
+        new = agents & ~started[0]
+        if new:
+            start_time[sets.to_bool(new)] = now
+            started[0] |= new
+        waiting = agents & ~new
+        ready = waiting & sets.from_bool(now - start_time >= length) if waiting else 0
+        succeeded = failed = running = 0
+        if ready:
+            succeeded, failed, running = child_tick(ready)
+            done = succeeded | failed
+            if done:
+                started[0] &= ~done
+                reset_status(child, done)
+        running |= agents & ~ready
+        finish(index, agents, succeeded, failed, agents & ~(succeeded | failed))
+        return succeeded, failed, running
+
+    def halt(agents: int) -> None:
+        started[0] &= ~agents
+        halt_child(child, agents)
+
+    return tick, halt
+
+
+def child_can_skip(node: CompiledNode, rt: Runtime) -> bool:
+    """Whether the node's child can return SKIPPED (CompiledNode.can_skip, kept by the runtime)."""
+    return any(rt.can_skip[c] for c in node.children)
 
 
 BUILDERS = {
@@ -255,4 +375,6 @@ BUILDERS = {
     "RetryUntilSuccessful": build_retry,
     "Timeout": build_timeout,
     "SubTree": build_subtree,
+    "RunOnce": build_run_once,
+    "Delay": build_delay,
 }

@@ -47,11 +47,13 @@ import numpy as np
 
 from bt_synth.engine.blackboard import BlackboardScope
 from bt_synth.engine.compiler import CompiledNode, compile_nodes
+from bt_synth.engine.conditions import wrap_conditions
 from bt_synth.engine.controls import BUILDERS as CONTROL_BUILDERS
 from bt_synth.engine.decorators import BUILDERS as DECORATOR_BUILDERS
 from bt_synth.engine.leaves import LeafRegistry, LeafSetup, TickContext, build_leaf, make_ports
 from bt_synth.engine.results import TickResult, status_matrix
 from bt_synth.engine.runtime import Runtime
+from bt_synth.engine.script_nodes import BUILDERS as SCRIPT_BUILDERS
 from bt_synth.engine.status import EngineError
 from bt_synth.nodes import NodeCatalogue
 from bt_synth.plan import PlanScope, TreePlan, build_plan
@@ -109,6 +111,7 @@ class TreeInstance:
         nodes = compiled.nodes
         self.runtime = rt = Runtime(len(nodes), n_agents)
         self.sets = rt.sets
+        rt.can_skip = [node.can_skip for node in nodes]
         self.scopes: list[BlackboardScope] = []
         for spec in compiled.scopes:
             parent = None if spec.parent is None else self.scopes[spec.parent]
@@ -128,11 +131,15 @@ class TreeInstance:
                 self.leaves[node.index] = leaf
                 ports = make_ports(node, scope, (port_values or {}).get(node.index), n_agents)
                 tick, halt = build_leaf(node, rt, leaf, ports)
+            elif node.kind in SCRIPT_BUILDERS:
+                tick, halt = SCRIPT_BUILDERS[node.kind](node, rt, self.scopes[node.scope])
             else:
                 tick, halt = _BUILDERS[node.kind](node, rt)
                 memory = getattr(tick, "memory", None)
                 if memory is not None:
                     self._memory[node.index] = memory
+            if node.conditions:
+                tick, halt = wrap_conditions(node, rt, self.scopes[node.scope], tick, halt)
             rt.tick_fns[node.index] = tick
             rt.halt_fns[node.index] = halt
         self._root_tick = rt.tick_fns[0]

@@ -30,7 +30,9 @@ it returns provides
 
 - `tick(agents, ctx, ports)`, or `on_start` and `on_running` with the same
   arguments (BT.CPP's StatefulActionNode: `on_start` gets the agents for
-  which the node was IDLE, `on_running` those for which it was RUNNING);
+  which the node was IDLE, `on_running` those for which it was RUNNING;
+  where it still shows SUCCESS or FAILURE, that status is returned without
+  calling either);
 - optionally `halt(agents, ctx, ports)`, called with the agents for which
   the node was RUNNING when a parent halted it.
 
@@ -284,8 +286,12 @@ def build_leaf(node: CompiledNode, rt: Runtime, leaf: object, ports: Ports):
         def tick(agents: int):
             ctx = rt.ctx
             was_running = agents & running_sets[index]
-            starting = agents ^ was_running
-            succeeded = failed = running = 0
+            # BT.CPP's StatefulActionNode ticked while it shows SUCCESS or FAILURE (a
+            # condition that IfThenElse ticks again, say) returns that status unticked.
+            kept_success = agents & success_sets[index]
+            kept_failure = agents & failure_sets[index]
+            starting = agents & ~(was_running | kept_success | kept_failure)
+            succeeded, failed, running = kept_success, kept_failure, 0
             if starting:
                 mask = to_bool(starting)
                 ports.agents = mask

@@ -6,7 +6,7 @@ of every node's status sets and the log of node ticks — and builds numpy
 arrays on first access:
 
 - `root_status` (N,): what the root returned to the tree (IDLE for agents
-  that were not ticked). Like BT.CPP's `tickOnce()` return value.
+  that were not ticked, SKIPPED where the whole tree was skipped). Like BT.CPP's `tickOnce()` return value.
 - `status` (n_nodes, N): every node's status *after* the tick, what
   BT.CPP's `node->status()` (and Groot2) shows. Note that BT.CPP resets a
   node to IDLE when its parent completes, and the root when the tree
@@ -26,7 +26,7 @@ from functools import cached_property
 import numpy as np
 
 from bt_synth.engine.masks import AgentSets
-from bt_synth.engine.status import FAILURE, RUNNING, SUCCESS
+from bt_synth.engine.status import FAILURE, RUNNING, SKIPPED, SUCCESS
 
 
 def status_matrix(sets: AgentSets, running: list[int], success: list[int],
@@ -65,6 +65,10 @@ class TickResult:
         out[sets.to_bool(self.running_agents)] = RUNNING
         out[sets.to_bool(self.succeeded_agents)] = SUCCESS
         out[sets.to_bool(self.failed_agents)] = FAILURE
+        skipped = self.ticked_agents & ~(self.running_agents | self.succeeded_agents
+                                         | self.failed_agents)
+        if skipped:
+            out[sets.to_bool(skipped)] = SKIPPED
         return out
 
     @cached_property

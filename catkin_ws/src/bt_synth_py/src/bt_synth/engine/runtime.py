@@ -44,6 +44,8 @@ class Runtime:
         self.success = [0] * n_nodes
         self.failure = [0] * n_nodes
         self.log: list[tuple[int, int, int, int]] = []
+        # can_skip[i]: node i can return SKIPPED (CompiledNode.can_skip); set by the instance.
+        self.can_skip = [False] * n_nodes
         self.tick_fns: list[TickFn | None] = [None] * n_nodes
         self.halt_fns: list[HaltFn | None] = [None] * n_nodes
         # Agents for which a node emitted BT.CPP's wake-up signal since the last tick_once.

@@ -2,10 +2,11 @@
 
 The engine reports statuses as `uint8` arrays so they can be published,
 logged and compared with BT.CPP (and Groot2) without a translation table:
-IDLE=0, RUNNING=1, SUCCESS=2, FAILURE=3, SKIPPED=4. SKIPPED exists for
-completeness of the code table; the node types the engine implements never
-produce it (BT.CPP only skips nodes through pre-conditions scripts, which
-this project does not use).
+IDLE=0, RUNNING=1, SUCCESS=2, FAILURE=3, SKIPPED=4. A node returns
+SKIPPED through BT.CPP v4's pre-conditions (`_skipIf`, `_while`), a
+`RunOnce` that already ran, or a `Precondition` with `else="SKIPPED"`;
+as in BT.CPP, a node tick that returns SKIPPED does not store it as the
+node's status, and controls skip such a child.
 
 `EngineError` is the one error type for problems found while ticking (a
 leaf returning IDLE, a blackboard key read before anything wrote it, a
