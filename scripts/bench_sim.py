@@ -125,8 +125,9 @@ def run_node(env, rtf, wall, subscribe=False):
 def subscriber_main():
     """Helper process for --subscriber: subscribes to every topic of default.yaml."""
     import rospy
-    from auv_dynamics_cpp.msg import ContactArray, FleetState, VehicleStatus, WorldEvent
     from nav_msgs.msg import OccupancyGrid, Odometry
+
+    from auv_dynamics_cpp.msg import ContactArray, FleetState, VehicleStatus, WorldEvent
 
     rospy.init_node("bench_subscriber", anonymous=True, disable_signals=False)
     names = [v.name for v in auv_world.load_scenario(DEFAULT).vehicles]

@@ -187,6 +187,7 @@ class _Checker:
             if str(extra) not in sys.path:
                 sys.path.append(str(extra))
         import numpy as np
+
         from bt_synth import paths
         from bt_synth.engine import compile_tree
         from bt_synth.errors import InputError

@@ -37,10 +37,8 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from bt_synth.engine import (FAILURE, IDLE, RUNNING, SUCCESS, CompiledTree, LeafRegistry,
-                             compile_tree)
-from bt_synth.nodes import (ACTION, CONDITION, POST_CONDITIONS, PRE_CONDITIONS, NodeCatalogue,
-                            NodeSpec)
+from bt_synth.engine import FAILURE, IDLE, RUNNING, SUCCESS, CompiledTree, LeafRegistry, compile_tree
+from bt_synth.nodes import ACTION, CONDITION, POST_CONDITIONS, PRE_CONDITIONS, NodeCatalogue, NodeSpec
 from bt_synth.tree import BehaviorTree, Node
 
 SCRIPTED_CONDITION = "ScriptedCondition"
@@ -293,7 +291,7 @@ def run_engine(tree: BehaviorTree, scripts_by_agent: list[dict[int, list[int]]],
 
 
 def _engine_text(blackboard, key: str, agent: int) -> str:
-    from bt_synth.engine.script import EMPTY, to_string, entry_value
+    from bt_synth.engine.script import EMPTY, entry_value, to_string
     entry = blackboard.find(key)
     value = EMPTY if entry is None else entry_value(entry, agent)
     return "<none>" if value is EMPTY else to_string(value)
@@ -519,7 +517,7 @@ class Tick:
 
 
 def check_trace(tree: Node | BehaviorTree, scripts: dict[str, list[str]], expected: list[Tick],
-                *, btcpp: "BtcppRunner | None" = None, once: bool | list[bool] = False,
+                *, btcpp: BtcppRunner | None = None, once: bool | list[bool] = False,
                 times: list[float] | None = None) -> None:
     """Assert that the engine (one agent, and a batch of three) and, if given, BT.CPP follow
     `expected` tick by tick. Scripts are letters per leaf name, used cyclically; `times`

@@ -5,12 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from btcpp_reference import (random_scripts, random_tree, run_engine, scripted_catalogue,
-                             scripted_registry)
-from bt_synth.engine import (FAILURE, IDLE, RUNNING, SUCCESS, EngineError, LeafRegistry,
-                             compile_tree)
+from bt_synth.engine import FAILURE, IDLE, RUNNING, SUCCESS, EngineError, LeafRegistry, compile_tree
 from bt_synth.nodes import NodeCatalogue, NodeSpec
 from bt_synth.tree import Node
+from btcpp_reference import random_scripts, random_tree, run_engine, scripted_catalogue, scripted_registry
 
 FIELDS = ("root", "status_after", "leaf_returned", "leaf_ticks", "leaf_halts")
 

@@ -12,9 +12,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from btcpp_reference import (BtcppRunner, random_scripts, random_tree, run_engine,
-                             scripted_catalogue, scripted_registry)
 from bt_synth.engine import EngineError, compile_tree
+from btcpp_reference import BtcppRunner, random_scripts, random_tree, run_engine, scripted_catalogue, scripted_registry
 
 N_TICKS = 10
 AGENTS_PER_TREE = 2

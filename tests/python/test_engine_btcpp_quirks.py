@@ -11,10 +11,19 @@ import time
 
 import pytest
 
-from btcpp_reference import (SCRIPTED_ACTION, SCRIPTED_CONDITION, A, BtcppRunner, C, Tick,
-                             check_trace, scripted_catalogue, scripted_registry)
 from bt_synth.engine import RUNNING, SUCCESS, compile_tree
 from bt_synth.tree import Node
+from btcpp_reference import (
+    SCRIPTED_ACTION,
+    SCRIPTED_CONDITION,
+    A,
+    BtcppRunner,
+    C,
+    Tick,
+    check_trace,
+    scripted_catalogue,
+    scripted_registry,
+)
 
 
 @pytest.fixture(scope="module")

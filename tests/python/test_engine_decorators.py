@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import pytest
 
-from btcpp_reference import A, BtcppRunner, C, Tick, check_trace
 from bt_synth.tree import BehaviorTree, Node
+from btcpp_reference import A, BtcppRunner, C, Tick, check_trace
 
 
 @pytest.fixture(scope="module")

@@ -5,8 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bt_synth.engine import (FAILURE, IDLE, RUNNING, SUCCESS, EngineError, LeafRegistry,
-                             compile_tree)
+from bt_synth.engine import FAILURE, IDLE, RUNNING, SUCCESS, EngineError, LeafRegistry, compile_tree
 from bt_synth.nodes import NodeCatalogue, NodeSpec, PortSpec
 from bt_synth.tree import Node
 

@@ -8,9 +8,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from auv_bt_exec.bag_analysis import analyse_bag
 from rosbags.rosbag1 import Writer
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+from auv_bt_exec.bag_analysis import analyse_bag
 
 TOP = Path(__file__).resolve().parents[2]
 

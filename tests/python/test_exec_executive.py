@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from auv_bt_exec.executive import STRIKE_UNAVAILABLE, TeamExecutive
 from auv_bt_exec.snapshot_from_topics import (
     ContactReading,

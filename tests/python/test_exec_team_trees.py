@@ -9,12 +9,13 @@ sending a vehicle another tree moves it between groups.
 
 
 import numpy as np
+from test_exec_executive import apply_both, feed
+
 from auv_bt_exec.executive import TeamExecutive, TeamTrees
 from auv_bt_exec.snapshot_from_topics import FleetView
 from bt_synth.groot import read_tree_file, read_tree_text
 from bt_synth.library import load_library
 from bt_synth.scenario import load_scenario, resolve_scenario, world_module
-from test_exec_executive import apply_both, feed
 
 SCENARIO = load_scenario(resolve_scenario("hunting_roles"))
 CATALOGUE = load_library(SCENARIO.mission.library).catalogue

@@ -3,6 +3,7 @@
 
 import numpy as np
 import pytest
+
 from auv_bt_exec.executive import TeamExecutive
 from auv_bt_exec.snapshot_from_topics import FleetView, OdomReading
 from auv_bt_exec.tick_clock import TickClock

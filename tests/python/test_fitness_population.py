@@ -82,7 +82,7 @@ def test_evaluate_many_equals_evaluating_each_tree_alone_bit_for_bit(name, seed)
     scenario = load_scenario(paths.SCENARIOS_DIR / f"{name}.yaml")
     trees = population(scenario)
     for simulate_unsafe in (False, True):
-        def evaluator():
+        def evaluator(simulate_unsafe=simulate_unsafe):
             return FitnessEvaluator(scenario, runs=2, seed=seed, time_budget=BUDGETS[name],
                                     simulate_unsafe=simulate_unsafe)
         alone, together = evaluator(), evaluator()

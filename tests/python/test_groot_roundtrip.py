@@ -19,7 +19,7 @@ from hypothesis import strategies as st
 
 from bt_synth.groot import catalogue_from_model, read_tree_text, write_tree
 from bt_synth.groot_read import RESERVED_TAGS
-from bt_synth.nodes import (BUILTIN_NODES, PORT_TYPES, V3_ALIASES, NodeCatalogue, NodeSpec, PortSpec)
+from bt_synth.nodes import BUILTIN_NODES, PORT_TYPES, V3_ALIASES, NodeCatalogue, NodeSpec, PortSpec
 from bt_synth.tree import BehaviorTree, Node
 
 SETTINGS = settings(max_examples=100, deadline=None, derandomize=True, database=None,
@@ -76,7 +76,7 @@ def port_specs(draw, name: str) -> PortSpec:
     return PortSpec(**{**spec.__dict__, "default": default})
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def literal_values(port: PortSpec) -> st.SearchStrategy[str]:
     """Texts that are valid literals for `port` (cached: building strategies is the slow part)."""
     if port.type == "bool":

@@ -11,8 +11,16 @@ import behaviortreepy
 import pytest
 
 from bt_synth import atomic
-from bt_synth.groot import (catalogue_from_model, parse_document, read_provenance, read_tree_file, read_tree_text,
-                            write_nodes_model, write_tree, write_tree_file)
+from bt_synth.groot import (
+    catalogue_from_model,
+    parse_document,
+    read_provenance,
+    read_tree_file,
+    read_tree_text,
+    write_nodes_model,
+    write_tree,
+    write_tree_file,
+)
 from bt_synth.nodes import NodeCatalogue, NodeSpec, PortSpec
 from bt_synth.tree import BehaviorTree, Node
 

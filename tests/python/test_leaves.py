@@ -17,8 +17,18 @@ from bt_synth import paths
 from bt_synth.engine import FAILURE, RUNNING, SUCCESS, compile_tree
 from bt_synth.leaves import default_registry, finish_commands, missing_leaves
 from bt_synth.library import load_library
-from bt_synth.observation import (ENEMY, FRIEND, MAX_TURN_COMMAND, OBSTACLE, UNKNOWN, Observation,
-                                  StrikeChannel, TeamLayout, WorldSnapshot, wrap_angle)
+from bt_synth.observation import (
+    ENEMY,
+    FRIEND,
+    MAX_TURN_COMMAND,
+    OBSTACLE,
+    UNKNOWN,
+    Observation,
+    StrikeChannel,
+    TeamLayout,
+    WorldSnapshot,
+    wrap_angle,
+)
 from bt_synth.tree import BehaviorTree, Node
 
 LIBRARY = load_library(paths.DEFAULT_LIBRARY)

@@ -4,8 +4,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_exec_bag_analysis import write_map_bag
-from test_exec_bag_analysis import store  # noqa: F401  (a fixture the tests below take by name)
+from test_exec_bag_analysis import (
+    store,  # noqa: F401  (a fixture the tests below take by name)
+    write_map_bag,
+)
 
 TOP = Path(__file__).resolve().parents[2]
 

@@ -9,8 +9,17 @@ from bt_synth import paths
 from bt_synth.errors import InputError
 from bt_synth.groot import check_tree
 from bt_synth.library import load_library, parse_library
-from bt_synth.search.grammar import (ACTION_MOVE, CONDITION_MOVE, END, GROUP, STOP, Grammar, GrammarConfig,
-                                     Move, TunablePort)
+from bt_synth.search.grammar import (
+    ACTION_MOVE,
+    CONDITION_MOVE,
+    END,
+    GROUP,
+    STOP,
+    Grammar,
+    GrammarConfig,
+    Move,
+    TunablePort,
+)
 from bt_synth.tree import BehaviorTree, Node
 
 LIBRARY = load_library(paths.DEFAULT_LIBRARY)

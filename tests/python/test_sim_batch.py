@@ -3,9 +3,10 @@ by catkin into catkin_ws/devel/lib/python3/dist-packages (source env.sh)."""
 import math
 import pathlib
 
-import auv_world as aw
 import numpy as np
 import pytest
+
+import auv_world as aw
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 

@@ -10,9 +10,9 @@ import pytest
 from bt_synth.groot import read_provenance, read_tree_text
 from bt_synth.library import load_library
 from bt_synth.paths import DEFAULT_LIBRARY
+from bt_synth.search import RecordPoint
 from bt_synth.search.synth import synth_scenario
 from bt_synth.synth_job import RequestError, SynthRequest, prepare, progress_of
-from bt_synth.search import RecordPoint
 
 QUICK = dict(scenario="coop_search", budget=3, runs=1, seed=2)
 

@@ -15,11 +15,12 @@ import unittest
 
 import rospy
 import rostest
-from auv_dynamics_cpp.msg import ContactArray, FleetState, VehicleCommand, VehicleStatus, WorldEvent
-from auv_dynamics_cpp.srv import Reset
 from nav_msgs.msg import OccupancyGrid, Odometry
 from rosgraph_msgs.msg import Clock
 from visualization_msgs.msg import MarkerArray
+
+from auv_dynamics_cpp.msg import ContactArray, FleetState, VehicleCommand, VehicleStatus, WorldEvent
+from auv_dynamics_cpp.srv import Reset
 
 NAMES = ["red_0", "red_1", "red_2", "blue_0", "blue_1", "blue_2"]
 # vehicle -> (speed m/s, heading rad) commanded throughout the tracking test.

@@ -11,15 +11,15 @@ import unittest
 
 import rospy
 import rostest
-from auv_dynamics_cpp.msg import VehicleCommand
 from nav_msgs.msg import Odometry
 from std_msgs.msg import String
 
 from auv_bt_exec.msg import BTStatus
 from auv_bt_exec.topic_record import TopicRecord, distance_moved, odom_xy, wait_sim, wait_until
+from auv_dynamics_cpp.msg import VehicleCommand
+from bt_synth import paths
 from bt_synth.groot import read_tree_text
 from bt_synth.library import load_library
-from bt_synth import paths
 
 RED = ["red_%d" % k for k in range(6)]
 

@@ -24,18 +24,18 @@ import actionlib
 import rospy
 import rostest
 from actionlib_msgs.msg import GoalStatus
-from auv_dynamics_cpp.msg import FleetState
+from bt_synth_py.msg import SynthesizeAction, SynthesizeGoal
 from nav_msgs.msg import Odometry
 from std_msgs.msg import String
 
 from auv_bt_exec.msg import BTStatus
 from auv_bt_exec.topic_record import TopicRecord, distance_moved, odom_xy, sim_now, wait_sim, wait_until
+from auv_dynamics_cpp.msg import FleetState
 from bt_synth.engine import compile_tree
 from bt_synth.groot import check_tree, read_tree_text
 from bt_synth.leaves import default_registry
 from bt_synth.library import load_library
 from bt_synth.scenario import load_scenario, resolve_scenario
-from bt_synth_py.msg import SynthesizeAction, SynthesizeGoal
 
 RED = ["red_%d" % k for k in range(6)]
 

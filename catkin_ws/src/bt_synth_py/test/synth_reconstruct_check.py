@@ -21,16 +21,16 @@ import unittest
 
 import rospy
 import rostest
-from auv_dynamics_cpp.msg import VehicleCommand, VehicleStatus
-from auv_dynamics_cpp.srv import Strike
 from nav_msgs.msg import Odometry
 from std_msgs.msg import String
 
 from auv_bt_exec.msg import BTStatus
 from auv_bt_exec.topic_record import TopicRecord, sim_now, wait_sim, wait_until
+from auv_dynamics_cpp.msg import VehicleCommand, VehicleStatus
+from auv_dynamics_cpp.srv import Strike
+from bt_synth import paths
 from bt_synth.groot import read_tree_file, read_tree_text
 from bt_synth.library import load_library
-from bt_synth import paths
 
 RED = ["red_0", "red_1", "red_2"]
 SURVIVORS = ["red_1", "red_2"]

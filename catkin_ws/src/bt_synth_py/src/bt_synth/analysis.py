@@ -88,8 +88,8 @@ and a redundant check or an extra control level always lowers it.
 from __future__ import annotations
 
 from collections import Counter
+from collections.abc import Iterable
 from dataclasses import dataclass, field
-from typing import Iterable
 
 from bt_synth.errors import InputError
 from bt_synth.library import FAILURE, SUCCESS, Library
@@ -414,13 +414,13 @@ class _Way:
     waits: float = 0.0
     action_failure: bool = False
 
-    def __add__(self, other: "_Way") -> "_Way":
+    def __add__(self, other: _Way) -> _Way:
         return _Way(self.value + other.value, self.checks + other.checks, self.actions + other.actions,
                     self.ticks + other.ticks, self.waits + other.waits,
                     self.action_failure or other.action_failure)
 
 
-def _worst(*ways: "_Way | None") -> "_Way | None":
+def _worst(*ways: _Way | None) -> _Way | None:
     best = None
     for way in ways:
         if way is not None and (best is None or way.value > best.value + 1e-12):
@@ -428,7 +428,7 @@ def _worst(*ways: "_Way | None") -> "_Way | None":
     return best
 
 
-def _chain(*ways: "_Way | None") -> "_Way | None":
+def _chain(*ways: _Way | None) -> _Way | None:
     total = _Way()
     for way in ways:
         if way is None:
@@ -445,8 +445,8 @@ class _Site:
     node: Node
     spec: NodeSpec
     row: PlanRow
-    parent: "_Site | None"
-    children: list["_Site"] = field(default_factory=list)
+    parent: _Site | None
+    children: list[_Site] = field(default_factory=list)
     ports: tuple[tuple[str, str], ...] = ()
 
     @property

@@ -8,8 +8,8 @@ a problem in their files.
     bt-synth validate PATH...                       trees (.xml), libraries and scenarios (.yaml)
     bt-synth analyze TREE.xml --library LIB [--json]
     bt-synth evaluate TREE.xml --scenario S --runs N --seed K [--json]   f = M_r + T_r + S_r in a scenario
-    bt-synth synth --scenario S --algorithm A --budget N --seed K -o OUT.xml | --out DIR
-                   [--target-income X] [--progress] [--jobs J | --scheduler ADDR] [--json]                       design a tree
+    bt-synth synth --scenario S --algorithm A --budget N --seed K -o OUT.xml | --out DIR   design a tree
+                   [--target-income X] [--progress] [--jobs J | --scheduler ADDR] [--json]
     bt-synth compare --scenario S | --problem decision:SEED --algorithms all --seeds 10 --budget N --out DIR
                    [--jobs J] [--scheduler ADDRESS] [--runs R] [--unseen-runs 16]   a campaign on Dask
 
@@ -175,7 +175,8 @@ def build_parser() -> argparse.ArgumentParser:
     limits.add_argument("--max-tree-bytes", type=_positive_int, default=DEFAULT_LIMITS.max_bytes, metavar="N",
                         help=f"bytes of XML (default {DEFAULT_LIMITS.max_bytes})")
     limits.add_argument("--max-tree-nodes", type=_positive_int, default=DEFAULT_LIMITS.max_nodes, metavar="N",
-                        help=f"elements of a file and nodes with SubTrees expanded (default {DEFAULT_LIMITS.max_nodes})")
+                        help="elements of a file and nodes with SubTrees expanded "
+                             f"(default {DEFAULT_LIMITS.max_nodes})")
     limits.add_argument("--max-tree-depth", type=_positive_int, default=DEFAULT_LIMITS.max_depth, metavar="N",
                         help=f"element nesting, root included (default {DEFAULT_LIMITS.max_depth})")
     sub = parser.add_subparsers(dest="command", required=True)

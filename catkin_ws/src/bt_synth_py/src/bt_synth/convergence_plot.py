@@ -24,7 +24,7 @@ from __future__ import annotations
 import io
 import math
 import textwrap
-from typing import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 
 import numpy as np
 

@@ -17,7 +17,7 @@ class InputError(Exception):
         self.path = path
         self.line = line
 
-    def located(self, path: str | None = None, line: int | None = None) -> "InputError":
+    def located(self, path: str | None = None, line: int | None = None) -> InputError:
         """A copy with the location filled in where it was missing."""
         return InputError(self.message, self.path or path, self.line if self.line is not None else line)
 

@@ -47,8 +47,9 @@ malformed XML, a DTD or entity, unknown node types, wrong child counts,
 unknown, missing or badly typed ports, a SubTree naming a missing tree,
 recursive SubTrees, a missing main tree. The first problem found is
 reported: the document's structure and its TreeNodesModel are checked
-first, then the nodes in document order, then the SubTree references. `_uid` and `_fullpath` attributes, which BT.CPP adds when
-it exports a running tree, are run metadata and are ignored; scripted
+first, then the nodes in document order, then the SubTree references.
+`_uid` and `_fullpath` attributes, which BT.CPP adds when it exports a
+running tree, are run metadata and are ignored; scripted
 pre/post-conditions (`_skipIf`, `_onSuccess`, ...) and the code of Script,
 ScriptCondition and Precondition must parse as BT.CPP's scripting language.
 """
@@ -147,7 +148,7 @@ class Element:
     tag: str
     attrs: dict[str, str]
     line: int
-    children: list["Element"] = field(default_factory=list)
+    children: list[Element] = field(default_factory=list)
     text_parts: list[str] = field(default_factory=list)
 
     @property
@@ -735,7 +736,7 @@ def check_tree(tree: BehaviorTree, catalogue: NodeCatalogue, *, path: str | None
         for child in node.children:
             visit(child, depth + 1)
 
-    for tid, root in tree.trees:
+    for tid, _ in tree.trees:
         if tid in catalogue:
             raise InputError(f"BehaviorTree ID '{tid}' is also the ID of a node type; BT.CPP refuses that, "
                              "rename the tree", path, None)

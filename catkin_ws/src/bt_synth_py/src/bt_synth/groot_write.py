@@ -53,14 +53,22 @@ from __future__ import annotations
 
 import json
 import re
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Mapping
 
 from bt_synth.atomic import write_text_atomic
 from bt_synth.errors import InputError
 from bt_synth.groot_read import RESERVED_TAGS, XML_NAME, check_tree
-from bt_synth.nodes import (BUILTIN_NODES, SUBTREE, V3_NAMES, V3_PORT_NAMES, NodeCatalogue, NodeSpec,
-                            PortSpec, blackboard_key)
+from bt_synth.nodes import (
+    BUILTIN_NODES,
+    SUBTREE,
+    V3_NAMES,
+    V3_PORT_NAMES,
+    NodeCatalogue,
+    NodeSpec,
+    PortSpec,
+    blackboard_key,
+)
 from bt_synth.tree import BehaviorTree, Node
 
 FORMATS = (3, 4)
@@ -139,7 +147,7 @@ def write_tree_file(path: str | Path, tree: BehaviorTree, catalogue: NodeCatalog
     write_text_atomic(path, write_tree(tree, catalogue, format=format, provenance=provenance))
 
 
-def _write_node(out: "_Printer", depth: int, node: Node, catalogue: NodeCatalogue, fmt: int) -> None:
+def _write_node(out: _Printer, depth: int, node: Node, catalogue: NodeCatalogue, fmt: int) -> None:
     spec = catalogue.get(node.id)
     tag, attrs = _element(node, spec, fmt)
     if not node.children:
@@ -196,7 +204,7 @@ def _subtree_element(node: Node, named: list[tuple[str, str]],
 # --------------------------------------------------------------------------- model
 
 
-def _write_model(out: "_Printer", depth: int, catalogue: NodeCatalogue, fmt: int) -> None:
+def _write_model(out: _Printer, depth: int, catalogue: NodeCatalogue, fmt: int) -> None:
     customs = sorted((s for s in catalogue.custom if s.id not in BUILTIN_NODES), key=lambda s: s.id)
     if not customs:
         out.empty(depth, "TreeNodesModel", [])
@@ -207,7 +215,7 @@ def _write_model(out: "_Printer", depth: int, catalogue: NodeCatalogue, fmt: int
     out.close(depth, "TreeNodesModel")
 
 
-def _write_model_entry(out: "_Printer", depth: int, spec: NodeSpec, fmt: int) -> None:
+def _write_model_entry(out: _Printer, depth: int, spec: NodeSpec, fmt: int) -> None:
     _check_name(spec.id, "node ID")
     if spec.id in RESERVED_TAGS:
         raise ValueError(f"node ID '{spec.id}' is a reserved element name and cannot be written")

@@ -21,8 +21,8 @@ typed value and raises `PortValueError` with a readable reason.
 from __future__ import annotations
 
 import re
+from collections.abc import Iterable
 from dataclasses import dataclass, field
-from typing import Iterable
 
 from bt_synth import literals
 

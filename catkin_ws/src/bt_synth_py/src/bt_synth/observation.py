@@ -40,9 +40,10 @@ command-hold limit applies (it stops a vehicle left without commands for
 1 s), exactly as on the ROS side. Heading or depth NaN keep the current
 set-point. Whoever ticks the tree calls `bt_synth.leaves.finish_commands`
 after the tick and before sending the set-points: it applies the vehicles'
-own collision avoidance and bounds the turns, once for all agents. Strikes go through `effectors.strike(agents, targets)`, which
-the rollout (or the executive) connects to the world and which answers
-with the world's strike result codes.
+own collision avoidance and bounds the turns, once for all agents. Strikes
+go through `effectors.strike(agents, targets)`, which the rollout (or the
+executive) connects to the world and which answers with the world's strike
+result codes.
 """
 
 from __future__ import annotations
@@ -158,7 +159,7 @@ class TeamLayout:
         return self.n_runs * self.team_size
 
     @staticmethod
-    def from_scenario(scenario, team: str, n_runs: int) -> "TeamLayout":
+    def from_scenario(scenario, team: str, n_runs: int) -> TeamLayout:
         members = scenario.team_vehicles(team)
         if not members:
             raise ValueError(f"team '{team}' has no vehicles")

@@ -40,9 +40,9 @@ import math
 import os
 import signal
 import threading
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Sequence
 
 from bt_synth.engine import compile_tree
 from bt_synth.fitness import Fitness, FitnessEvaluator
@@ -236,7 +236,7 @@ class ParallelEvaluator(FitnessEvaluator):
             self._cluster.close()
             self._cluster = None
 
-    def __enter__(self) -> "ParallelEvaluator":
+    def __enter__(self) -> ParallelEvaluator:
         return self
 
     def __exit__(self, *exc) -> None:

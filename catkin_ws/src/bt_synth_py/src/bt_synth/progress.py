@@ -52,7 +52,7 @@ class SearchProgress:
     def close(self) -> None:
         self.bar.close()
 
-    def __enter__(self) -> "SearchProgress":
+    def __enter__(self) -> SearchProgress:
         return self
 
     def __exit__(self, *exc) -> None:

@@ -154,7 +154,7 @@ def derived_scenario(scenario, team: str, survivors: dict, *, elapsed: float,
     entries = data["teams"][team]["vehicles"]
     kept: list[dict] = []
     renamed: dict[str, str] = {}
-    for k, (name, entry) in enumerate(zip(members, entries)):
+    for name, entry in zip(members, entries):
         pose = survivors.get(name)
         if pose is None:
             continue

@@ -82,8 +82,16 @@ from bt_synth.engine import compile_tree
 from bt_synth.groot import read_tree_file
 from bt_synth.leaves import finish_commands
 from bt_synth.leaves.registry import default_registry
-from bt_synth.observation import (ENEMY, STRIKE_DESTROYED, STRIKE_HIT, STRIKE_MISS, Observation, StrikeChannel,
-                                  TeamLayout, WorldSnapshot)
+from bt_synth.observation import (
+    ENEMY,
+    STRIKE_DESTROYED,
+    STRIKE_HIT,
+    STRIKE_MISS,
+    Observation,
+    StrikeChannel,
+    TeamLayout,
+    WorldSnapshot,
+)
 from bt_synth.scenario import Scenario, world_module
 from bt_synth.tree import BehaviorTree
 
@@ -471,7 +479,7 @@ class Rollout:
             contact_sets={name: ct[name] for name in _SET_NAMES} if "held_set" in ct else None)
 
     @staticmethod
-    def _team_snapshot(snap: WorldSnapshot, coverage: "_CoverageReader", team: TeamRun) -> WorldSnapshot:
+    def _team_snapshot(snap: WorldSnapshot, coverage: _CoverageReader, team: TeamRun) -> WorldSnapshot:
         """The snapshot with the team's coverage.
 
         A shallow copy (what dataclasses.replace gives, without running
@@ -653,7 +661,7 @@ class _CoverageReader:
             self._grids = np.asarray(self.batch.coverage())
         return self._grids
 
-    def team(self, index: int) -> "_TeamCoverage":
+    def team(self, index: int) -> _TeamCoverage:
         return _TeamCoverage(self, index)
 
 

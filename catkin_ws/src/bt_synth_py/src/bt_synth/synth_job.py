@@ -43,9 +43,9 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable
 
 from bt_synth.errors import InputError
 from bt_synth.search import ALGORITHMS, RecordPoint

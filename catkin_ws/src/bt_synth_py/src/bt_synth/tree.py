@@ -23,8 +23,8 @@ part in equality.
 
 from __future__ import annotations
 
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
-from typing import Iterator, Mapping
 
 
 @dataclass(frozen=True)
@@ -44,13 +44,13 @@ class Node:
     id: str
     name: str = ""
     ports: tuple[tuple[str, str], ...] = ()
-    children: tuple["Node", ...] = ()
+    children: tuple[Node, ...] = ()
     subtree: str = ""
     line: int | None = field(default=None, compare=False, repr=False)
 
     @staticmethod
-    def make(id: str, *children: "Node", name: str = "", subtree: str = "",
-             line: int | None = None, ports: Mapping[str, object] | None = None) -> "Node":
+    def make(id: str, *children: Node, name: str = "", subtree: str = "",
+             line: int | None = None, ports: Mapping[str, object] | None = None) -> Node:
         """Build a node with ports given as a mapping (values turned into strings)."""
         items = tuple(sorted((str(k), port_text(v)) for k, v in (ports or {}).items()))
         return Node(id=id, name=name, ports=items, children=tuple(children),
@@ -66,16 +66,16 @@ class Node:
                 return value
         return default
 
-    def with_children(self, children: tuple["Node", ...] | list["Node"]) -> "Node":
+    def with_children(self, children: tuple[Node, ...] | list[Node]) -> Node:
         return Node(id=self.id, name=self.name, ports=self.ports, children=tuple(children),
                     subtree=self.subtree, line=self.line)
 
-    def with_ports(self, ports: Mapping[str, object]) -> "Node":
+    def with_ports(self, ports: Mapping[str, object]) -> Node:
         items = tuple(sorted((str(k), port_text(v)) for k, v in ports.items()))
         return Node(id=self.id, name=self.name, ports=items, children=self.children,
                     subtree=self.subtree, line=self.line)
 
-    def walk(self) -> Iterator["Node"]:
+    def walk(self) -> Iterator[Node]:
         """This node and its descendants, depth-first, pre-order (SubTree bodies not entered)."""
         yield self
         for child in self.children:
@@ -111,7 +111,7 @@ class BehaviorTree:
     trees: tuple[tuple[str, Node], ...]
 
     @staticmethod
-    def single(root: Node, tree_id: str = "MainTree") -> "BehaviorTree":
+    def single(root: Node, tree_id: str = "MainTree") -> BehaviorTree:
         return BehaviorTree(main=tree_id, trees=((tree_id, root),))
 
     @property

@@ -27,7 +27,7 @@ default would be.
 
 from __future__ import annotations
 
-from typing import Iterable
+from collections.abc import Iterable
 
 import numpy as np
 
@@ -67,7 +67,7 @@ class Entry:
         self.key = key
         self.n_agents = n_agents
         self.values: np.ndarray | None = None if dtype is None else np.zeros(n_agents, dtype=dtype)
-        if dtype is not None and dtype == object:
+        if dtype is not None and np.dtype(dtype).kind == "O":
             self.values[:] = ""
         self.valid = np.zeros(n_agents, dtype=bool)
         self.all_valid = False
@@ -89,7 +89,7 @@ class Entry:
         if self.values is None and self.literal is None:
             dtype = dtype_for(port_type)
             self.values = np.zeros(self.n_agents, dtype=dtype)
-            if dtype == object:
+            if np.dtype(dtype).kind == "O":
                 self.values[:] = ""
 
     def write(self, values, agents: np.ndarray | None = None) -> None:
@@ -106,7 +106,7 @@ class Entry:
                 self.literal = None
             else:
                 self.values = np.zeros(self.n_agents, dtype=dtype)
-                if dtype == object:
+                if np.dtype(dtype).kind == "O":
                     self.values[:] = ""
         try:
             if agents is None:
@@ -168,7 +168,7 @@ class Entry:
 class BlackboardScope:
     """The blackboard of one tree instance (the main tree or one SubTree node)."""
 
-    def __init__(self, name: str, n_agents: int, parent: "BlackboardScope | None" = None,
+    def __init__(self, name: str, n_agents: int, parent: BlackboardScope | None = None,
                  remap: dict[str, str] | None = None, literals: dict[str, str] | None = None,
                  autoremap: bool = False):
         self.name = name

@@ -26,7 +26,7 @@ failed)`; the tick's result turns that into per-agent tick counts and
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 from bt_synth.engine.masks import AgentSets
 

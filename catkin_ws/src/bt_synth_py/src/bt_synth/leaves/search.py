@@ -63,7 +63,7 @@ import numpy as np
 
 from bt_synth import coverage_allocation
 from bt_synth.leaves.actions import distance_to, drive, per_agent, status
-from bt_synth.observation import ENEMY, row_any, wrap_angle
+from bt_synth.observation import ENEMY, row_any
 
 COVERED = 0.5           # a search cell counts as covered at this fraction of its map cells
 TURN_COST = 60.0        # m per rad of heading change when choosing the next search cell
@@ -161,7 +161,8 @@ class SearchCells:
         self._cells_per = np.maximum(per.reshape(self.count), 1.0)
         a, b = ny // self.rows, nx // self.lanes
         regular = (a * self.rows == ny and b * self.lanes == nx
-                   and np.array_equal(row, np.arange(ny) // max(a, 1)) and np.array_equal(lane, np.arange(nx) // max(b, 1)))
+                   and np.array_equal(row, np.arange(ny) // max(a, 1))
+                   and np.array_equal(lane, np.arange(nx) // max(b, 1)))
         self._blocks = (a, b) if regular and a > 0 and b > 0 else None
 
     def row_of(self, obs, y) -> np.ndarray:

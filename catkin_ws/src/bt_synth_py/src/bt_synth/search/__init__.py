@@ -29,7 +29,7 @@ runs at the end and hands back the best of them there
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 from bt_synth.library import Library
 from bt_synth.search import baselines, mcts_qpso

@@ -41,8 +41,8 @@ tunes the guard condition.
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, replace
-from typing import Iterable, Mapping
 
 from bt_synth.analysis import analyze
 from bt_synth.search.grammar import Grammar
@@ -96,7 +96,7 @@ class Design:
         """Slots in priority order (stable: equal priorities keep their order)."""
         return sorted(self.slots, key=lambda s: -s.priority)
 
-    def with_subtree(self, subtask: str, subtree: Node) -> "Design":
+    def with_subtree(self, subtask: str, subtree: Node) -> Design:
         """This design with `subtask`'s slot holding `subtree`.
 
         A subtask that has no slot yet joins last, by Fallback, so the

@@ -55,8 +55,9 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Any, Callable, Mapping, Protocol
+from typing import Any, Protocol
 
 from bt_synth.tree import BehaviorTree
 
@@ -77,7 +78,7 @@ class Evaluation:
     reached: frozenset[str] | None = None
 
     @staticmethod
-    def of(result: Any) -> "Evaluation":
+    def of(result: Any) -> Evaluation:
         if isinstance(result, Evaluation):
             return result
         f = float(result.f)

@@ -71,8 +71,8 @@ with `choices` and no tuning makes one variant of the leaf per choice
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, replace
-from typing import Iterable, Mapping
 
 import numpy as np
 

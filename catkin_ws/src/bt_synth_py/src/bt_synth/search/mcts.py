@@ -49,8 +49,8 @@ ties in Eq. 1 go to the first child in move order, so a seed fixes the run.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
-from typing import Callable, Iterable
 
 import numpy as np
 
@@ -67,7 +67,7 @@ class SearchNode:
 
     key: object                              # subtask id under the root, else the Move taken
     state: BuildState | None                 # None for the root
-    parent: "SearchNode | None" = None
+    parent: SearchNode | None = None
     children: dict = field(default_factory=dict)
     untried: list = field(default_factory=list)
     visits: int = 0

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 import zlib
-from typing import Sequence
+from collections.abc import Sequence
 
 from bt_synth.search.budget import Evaluation
 from bt_synth.tree import BehaviorTree
@@ -34,7 +34,7 @@ from bt_synth.tree import BehaviorTree
 
 def validation_seed(seed: int) -> int:
     """The rollout seed of the validation runs of a search whose runs use rollout seed `seed`."""
-    return 1_000_000 + zlib.crc32(f"validation:{int(seed)}".encode("utf-8")) % 1_000_000_000
+    return 1_000_000 + zlib.crc32(f"validation:{int(seed)}".encode()) % 1_000_000_000
 
 
 class ScenarioObjective:

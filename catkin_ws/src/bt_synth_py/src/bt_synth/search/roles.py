@@ -33,9 +33,9 @@ same command writes the same trees.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
 
 from bt_synth.errors import InputError
 from bt_synth.search.budget import RecordPoint
@@ -88,7 +88,7 @@ class RolesReport:
 
 
 def role_outputs(role: str, output: Path | str | None, out_dir: Path | str | None) -> tuple[Path | None, Path | None]:
-    """Where a role's tree goes: `-o out.xml` -> `out.<role>.xml`; `--out DIR` -> `DIR/<role>/` (and `DIR/roles.json`)."""
+    """Where a role's tree goes: `-o out.xml` -> `out.<role>.xml`; `--out DIR` -> `DIR/<role>/` (and roles.json)."""
     file = None
     if output is not None:
         path = Path(output)

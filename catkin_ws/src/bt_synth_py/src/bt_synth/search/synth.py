@@ -42,10 +42,10 @@ import math
 import platform
 import signal
 import threading
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
-from typing import Callable
 
 from bt_synth.atomic import write_text_atomic
 from bt_synth.errors import InputError
@@ -61,7 +61,7 @@ VERSIONED_PACKAGES = ("bt_synth", "numpy", "PyYAML", "matplotlib", "tqdm")
 class SynthInterrupted(Exception):
     """The search was interrupted; `report` describes the best tree so far, already written."""
 
-    def __init__(self, report: "SynthReport"):
+    def __init__(self, report: SynthReport):
         super().__init__(f"interrupted after {report.result.evaluations} evaluations")
         self.report = report
 
@@ -118,7 +118,8 @@ class SynthReport:
         c = ev.components
         w_task, w_time = self.weights
         root = r.tree.root
-        lines = [f"{r.algorithm} on {self.scenario}{f' role {self.role}' if self.role else ''} (library {self.library}), budget {r.budget}, seed {r.seed}; "
+        role = f" role {self.role}" if self.role else ""
+        lines = [f"{r.algorithm} on {self.scenario}{role} (library {self.library}), budget {r.budget}, seed {r.seed}; "
                  f"{self.runs} run{'' if self.runs == 1 else 's'} of {self.horizon:g} s per evaluation "
                  f"(rollout seed {self.rollout_seed})",
                  f"  best tree written to {self.output}: {root.size()} nodes, depth {root.depth()}"]

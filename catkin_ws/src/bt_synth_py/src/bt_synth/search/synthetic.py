@@ -30,8 +30,8 @@ use with the default library.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Iterable
 
 from bt_synth.analysis import analyze, time_benefit
 from bt_synth.library import Library
@@ -76,7 +76,7 @@ class SyntheticObjective:
             self.manual_f = self._score(manual)[0]
 
     @staticmethod
-    def coop_search_like(library: Library, manual: BehaviorTree | None = None) -> "SyntheticObjective":
+    def coop_search_like(library: Library, manual: BehaviorTree | None = None) -> SyntheticObjective:
         return SyntheticObjective(
             library,
             targets=(TargetBranch("AvoidObstacle", (("ObstacleAhead", False),)),
