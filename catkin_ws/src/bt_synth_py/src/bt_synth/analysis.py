@@ -428,6 +428,12 @@ def _worst(*ways: _Way | None) -> _Way | None:
     return best
 
 
+def _pair(ways: Iterable[_Way | None]) -> tuple[_Way | None, _Way | None]:
+    """The (clean, any) pair from the two ways `ways` yields."""
+    clean, anyway = ways
+    return clean, anyway
+
+
 def _chain(*ways: _Way | None) -> _Way | None:
     total = _Way()
     for way in ways:
@@ -579,7 +585,7 @@ class _Analyzer:
         tick = _Way(value=self.t_c, ticks=1)
         kids = site.children
         if spec.category == SUBTREE:
-            return tuple(_chain(tick, w) for w in self.ways(kids[0], outcome))
+            return _pair(_chain(tick, w) for w in self.ways(kids[0], outcome))
         if spec.family in (SEQUENCE, FALLBACK):
             through = SUCCESS if spec.family == SEQUENCE else FAILURE
             result = []
@@ -592,21 +598,21 @@ class _Analyzer:
                         best = _worst(best, _chain(tick, *(self.ways(c, through)[pick] for c in kids[:i]),
                                                    self.ways(child, outcome)[pick]))
                     result.append(best)
-            return tuple(result)
+            return _pair(result)
         if spec.family == PARALLEL:
-            return tuple(_chain(tick, *(self._either(c)[pick] for c in kids)) for pick in (0, 1))
+            return _pair(_chain(tick, *(self._either(c)[pick] for c in kids)) for pick in (0, 1))
         child = kids[0]
         if kind == "Inverter":
-            return tuple(_chain(tick, w) for w in self.ways(child, _FLIP[outcome]))
+            return _pair(_chain(tick, w) for w in self.ways(child, _FLIP[outcome]))
         if kind in ("ForceSuccess", "ForceFailure"):
             forced = SUCCESS if kind == "ForceSuccess" else FAILURE
             if outcome != forced:
                 return None, None
-            return tuple(_chain(tick, w) for w in self._either(child))
+            return _pair(_chain(tick, w) for w in self._either(child))
         if kind == "KeepRunningUntilFailure":
             if outcome == SUCCESS:
                 return None, None
-            return tuple(_chain(tick, w) for w in self.ways(child, FAILURE))
+            return _pair(_chain(tick, w) for w in self.ways(child, FAILURE))
         if kind == "Timeout":
             clean, anyway = (_chain(tick, w) for w in self.ways(child, outcome))
             if outcome == FAILURE:
@@ -638,7 +644,7 @@ class _Analyzer:
                     for done in range(count):
                         best = _worst(best, _chain(tick, *([looped] * done), ended))
                     result.append(best)
-            return tuple(result)
+            return _pair(result)
         raise self.error(f"the analysis does not know the semantics of '{node.id}'", node)
 
     # -- facts for guards ----------------------------------------------------

@@ -135,6 +135,7 @@ def make_settings(*, scenario: str | None = None, problem: str | None = None, bu
                                 unseen_seed=unseen_seed, version=version, code=code, search_settings=search)
     from bt_synth.scenario import load_scenario, resolve_scenario
 
+    assert scenario is not None                              # exactly one of the two, checked above
     path = resolve_scenario(scenario)
     loaded = load_scenario(path)
     mission = loaded.require_mission()

@@ -175,9 +175,9 @@ def parse_xml(source: str | bytes, *, path: str, limits: TreeLimits | None = Non
         try:
             data = source.encode("utf-8")
         except UnicodeEncodeError as err:
-            line = source.count("\n", 0, err.start) + 1
+            bad_line = source.count("\n", 0, err.start) + 1
             raise InputError("the text holds a character that is not valid Unicode (a lone surrogate)",
-                             path, line) from None
+                             path, bad_line) from None
     else:
         parser = expat.ParserCreate()
         data = source
@@ -242,7 +242,8 @@ def parse_xml(source: str | bytes, *, path: str, limits: TreeLimits | None = Non
     except LookupError as err:          # an encoding Python does not know
         raise InputError(f"malformed XML: {err}", path, parser.CurrentLineNumber) from None
     except UnicodeError as err:         # bytes the declared encoding cannot decode
-        raise InputError(f"malformed XML: the text does not decode as declared ({err.reason})", path,
+        reason = err.reason if isinstance(err, (UnicodeDecodeError, UnicodeEncodeError)) else str(err)
+        raise InputError(f"malformed XML: the text does not decode as declared ({reason})", path,
                          parser.CurrentLineNumber) from None
     return top[0]
 

@@ -192,9 +192,10 @@ def _subtree_element(node: Node, named: list[tuple[str, str]],
     if fmt == 4:
         extra = [("_autoremap", autoremap)] if autoremap is not None else []
         return "SubTree", [("ID", node.subtree)] + named + remaps + extra
-    keys = [blackboard_key(value) for _, value in remaps]
-    if autoremap is None and all(key is not None and value == "{" + key + "}"
-                                 for (_, value), key in zip(remaps, keys)):
+    # remaps that are all exact `{key}` references are written as plain attributes
+    keys = [key for key, (_, value) in zip((blackboard_key(value) for _, value in remaps), remaps)
+            if key is not None and value == "{" + key + "}"]
+    if autoremap is None and len(keys) == len(remaps):
         return "SubTree", [("ID", node.subtree)] + named + [
             (name, key) for (name, _), key in zip(remaps, keys)]
     extra = [("__autoremap", autoremap)] if autoremap is not None else []

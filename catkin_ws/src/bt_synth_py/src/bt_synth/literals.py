@@ -80,7 +80,9 @@ def strtod(text: str) -> tuple[float, int, bool]:
     ctypes.set_errno(0)
     value = _strtod(buffer, ctypes.byref(end))
     errno = ctypes.get_errno()
-    consumed = ctypes.cast(end, ctypes.c_void_p).value - ctypes.addressof(buffer)
+    end_address = ctypes.cast(end, ctypes.c_void_p).value
+    assert end_address is not None, "strtod always sets its end pointer"
+    consumed = end_address - ctypes.addressof(buffer)
     return value, consumed, errno == _ERANGE
 
 

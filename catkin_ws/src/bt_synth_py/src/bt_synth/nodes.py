@@ -97,6 +97,7 @@ class PortSpec:
             if self.choices and text not in self.choices:
                 raise PortValueError(f"port '{self.name}' expects one of {', '.join(self.choices)}, got '{text}'")
             return text
+        value: int | float
         try:
             if self.type == "bool":
                 return literals.parse_bool(text)

@@ -243,9 +243,10 @@ class GeneticProgramming:
             before = budget.used
             evaluations = session.evaluate_items_many([list(g.children) for g in genomes])
             idle = idle + len(genomes) if budget.used == before else 0
-            if any(e is None for e in evaluations):
+            scores = [e.f for e in evaluations if e is not None]
+            if len(scores) < len(evaluations):
                 raise BudgetExhausted(f"the budget of {budget.limit} evaluations is spent")
-            return [e.f for e in evaluations]
+            return scores
 
         population = []
         for _ in range(settings.gp_population):

@@ -235,22 +235,22 @@ class EvaluationBudget:
             answers = dict(zip(fresh, (Evaluation.of(r) for r in results)))
         elif fresh:
             # one by one, each charged as it is answered (an interrupt keeps what was paid for)
-            out = []
+            one_by_one: list[Evaluation | None] = []
             for key, tree in zip(keys, trees):
                 if key in self._cache or key not in fresh:
                     cached = self._cache.get(key)
                     if cached is not None:
                         self.cache_hits += 1
-                    out.append(cached)
+                    one_by_one.append(cached)
                 elif self.target_reached_at is not None:
-                    out.append(None)                   # as `evaluate` would refuse it
+                    one_by_one.append(None)                   # as `evaluate` would refuse it
                 else:
                     self.used += 1
                     start = self.clock()
                     result = Evaluation.of(self._evaluate(tree))
                     self.fitness_seconds += self.clock() - start
-                    out.append(self._charge(key, tree, result))
-            return out
+                    one_by_one.append(self._charge(key, tree, result))
+            return one_by_one
         out: list[Evaluation | None] = []
         for key, tree in zip(keys, trees):
             cached = self._cache.get(key)

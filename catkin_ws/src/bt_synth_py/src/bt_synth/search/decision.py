@@ -58,7 +58,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bt_synth.engine import RUNNING, LeafRegistry, compile_tree
+from bt_synth.engine import RUNNING, LeafRegistry, Ports, TickContext, compile_tree
 from bt_synth.errors import InputError
 from bt_synth.library import Library, parse_library
 from bt_synth.search.budget import Evaluation
@@ -96,6 +96,12 @@ class _Answers:
     def __init__(self, truth: np.ndarray):
         self.truth = truth
         self.chosen = np.full(truth.shape[0], -1, dtype=np.int64)
+
+
+def _answers(ctx: TickContext) -> _Answers:
+    answers = ctx.observations
+    assert isinstance(answers, _Answers), "decision leaves are ticked only by DecisionProblem.evaluate"
+    return answers
 
 
 class DecisionProblem:
@@ -139,10 +145,12 @@ class DecisionProblem:
     def _registry(self) -> LeafRegistry:
         registry = LeafRegistry()
         for i in range(self.n_conditions):
-            registry.register(self.condition_id(i), tick=lambda agents, ctx, ports, i=i: ctx.observations.truth[:, i])
+            def test(agents: np.ndarray, ctx: TickContext, ports: Ports, i: int = i) -> np.ndarray:
+                return _answers(ctx).truth[:, i]
+            registry.register(self.condition_id(i), tick=test)
         for j in range(self.n_actions):
-            def act(agents, ctx, ports, j=j):
-                chosen = ctx.observations.chosen
+            def act(agents: np.ndarray, ctx: TickContext, ports: Ports, j: int = j) -> int:
+                chosen = _answers(ctx).chosen
                 chosen[np.asarray(agents, dtype=bool) & (chosen < 0)] = j
                 return RUNNING
             registry.register(self.action_id(j), tick=act)

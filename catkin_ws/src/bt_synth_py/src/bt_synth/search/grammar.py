@@ -251,10 +251,12 @@ class Grammar:
         if config.grouped and not library.subtasks:
             raise InputError("the library declares no groups and subtasks, which pre-grouped search needs; "
                              "use an algorithm that ignores them (no-group, gp, random-flat)", where)
-        branches, conditions = derived_limits(library, config.grouped)
-        self.config = replace(config,
-                              max_branches=branches if config.max_branches is None else config.max_branches,
-                              max_conditions=conditions if config.max_conditions is None else config.max_conditions)
+        derived_branches, derived_conditions = derived_limits(library, config.grouped)
+        # The limits in force, never None (the config's None means "derived from the library").
+        self.max_branches: int = derived_branches if config.max_branches is None else config.max_branches
+        self.max_conditions: int = (derived_conditions if config.max_conditions is None
+                                    else config.max_conditions)
+        self.config = replace(config, max_branches=self.max_branches, max_conditions=self.max_conditions)
         self.catalogue = library.catalogue
         self.excluded: tuple[tuple[str, str], ...] = ()
         variants, excluded = self._variants()
@@ -270,7 +272,7 @@ class Grammar:
                                                            not library.subtasks and not config.grouped):
                 raise InputError(f"the library has no subtask '{subtask_id}'", where)
             if self.config.grouped:
-                pools = []
+                pools: list[Pool] = []
                 for group in library.subtask_groups(subtask_id):
                     actions = tuple(v for a in group.actions for v in variants.get(a, ()))
                     conditions = tuple(v for c in group.conditions for v in variants.get(c, ()))
@@ -346,6 +348,8 @@ class Grammar:
             elif port.default is not None:
                 ports[port.name] = port.default
             else:                                   # required with bounds: the middle of the range
+                assert port.minimum is not None and port.maximum is not None, \
+                    f"{spec.id}.{port.name}: a required port without bounds cannot be a search leaf"
                 ports[port.name] = TunablePort(spec.id, port.name, port.type, port.minimum, port.maximum,
                                                0.0).text((port.minimum + port.maximum) / 2.0)
         return Node.make(leaf.id, ports=ports)
@@ -386,7 +390,7 @@ class Grammar:
         if state.action < 0:
             return tuple(Move(ACTION_MOVE, i) for i in range(len(pool.actions)))
         out = []
-        if len(state.conditions) < self.config.max_conditions:
+        if len(state.conditions) < self.max_conditions:
             used = {pool.conditions[i].id for i, _ in state.conditions}      # one variant of a leaf per branch
             after = state.conditions[-1][0] if state.conditions and self.config.ordered_conditions else -1
             signs = (False, True) if self.config.inverters else (False,)
@@ -414,7 +418,7 @@ class Grammar:
             return BuildState(subtask=state.subtask, branches=state.branches, moves=moves)   # a repeat: dropped
         branches = state.branches + (branch,)
         return BuildState(subtask=state.subtask, branches=branches, moves=moves,
-                          done=len(branches) >= self.config.max_branches or not branch.conditions)
+                          done=len(branches) >= self.max_branches or not branch.conditions)
 
     def _branch_key(self, subtask: str, branch: BranchChoice) -> tuple:
         pool = self._pools[subtask][branch.pool]
@@ -459,8 +463,8 @@ class Grammar:
             branches = node.children
         else:
             branches = (node,)
-        if len(branches) > self.config.max_branches:
-            raise ValueError(f"{len(branches)} branches, more than the {self.config.max_branches} allowed")
+        if len(branches) > self.max_branches:
+            raise ValueError(f"{len(branches)} branches, more than the {self.max_branches} allowed")
         moves: list[Move] = []
         for branch in branches:
             if branch.id == self.sequence_id and branch.children:
@@ -468,15 +472,15 @@ class Grammar:
             else:
                 parts = (branch,)
             *conditions, action = parts
-            if len(conditions) > self.config.max_conditions:
+            if len(conditions) > self.max_conditions:
                 raise ValueError(f"a branch with {len(conditions)} conditions, more than the "
-                                 f"{self.config.max_conditions} allowed")
+                                 f"{self.max_conditions} allowed")
             found = None
             for p, pool in enumerate(pools):
                 a = _leaf_index(pool.actions, action)
                 if a is None:
                     continue
-                picked = []
+                picked: list[tuple[int, bool]] = []
                 for cond in conditions:
                     negated = cond.id == "Inverter" and len(cond.children) == 1
                     leaf_node = cond.children[0] if negated else cond
@@ -498,7 +502,7 @@ class Grammar:
             moves.append(Move(END))
             if not picked and branch is not branches[-1]:
                 raise ValueError(f"a branch without conditions ({branch.canonical()}) must be the last")
-        if len(branches) < self.config.max_branches and moves[-2].kind == CONDITION_MOVE:
+        if len(branches) < self.max_branches and moves[-2].kind == CONDITION_MOVE:
             moves.append(Move(STOP))
         return tuple(moves)
 
@@ -537,6 +541,7 @@ def _tunable(spec: NodeSpec) -> list[TunablePort]:
     out = []
     for port in spec.ports:
         if port.tunable and _has_bounds(port) and port.direction == "input":
+            assert port.minimum is not None and port.maximum is not None     # _has_bounds
             default = float(port.default) if port.default is not None else (port.minimum + port.maximum) / 2.0
             out.append(TunablePort(spec.id, port.name, port.type, float(port.minimum), float(port.maximum),
                                    default, port.default or ""))

@@ -76,7 +76,7 @@ def _moves_of(branches: list[BranchChoice], grammar: Grammar) -> list[Move]:
         moves += [Move(GROUP, branch.pool), Move(ACTION_MOVE, branch.action)]
         moves += [Move(CONDITION_MOVE, c, negated) for c, negated in branch.conditions]
         moves.append(Move(END))
-    if branches and branches[-1].conditions and len(branches) < grammar.config.max_branches:
+    if branches and branches[-1].conditions and len(branches) < grammar.max_branches:
         moves.append(Move(STOP))
     return moves
 

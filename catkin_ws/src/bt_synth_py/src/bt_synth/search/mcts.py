@@ -229,7 +229,9 @@ class SubtreeSearch:
             path = self.select()
             if path is None:
                 break                                        # the whole tree has been simulated
-            final = self.grammar.random_completion(path[-1].state, self.rng)
+            start = path[-1].state
+            assert start is not None, "select() never ends a path at the root"
+            final = self.grammar.random_completion(start, self.rng)
             for node in path:
                 node.pending += 1
             if path[-1].complete:

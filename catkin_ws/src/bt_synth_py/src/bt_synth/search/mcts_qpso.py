@@ -66,7 +66,10 @@ problems with known optima, `decision.py`; docs/SEARCH.md has the figures):
 
 from __future__ import annotations
 
+import numpy as np
+
 from bt_synth.search import local
+from bt_synth.search.assembly import Design
 from bt_synth.search.budget import BudgetExhausted
 from bt_synth.search.mcts import SubtreeSearch
 from bt_synth.search.qpso import FusionSpace, QuantumSwarm
@@ -122,7 +125,8 @@ def swarm_size(session: SearchSession, space: FusionSpace) -> int:
     return max(session.settings.particles, 2 * len(space.slots))
 
 
-def fusion_phase(session: SearchSession, search: SubtreeSearch | None, space: FusionSpace, rng, *,
+def fusion_phase(session: SearchSession, search: SubtreeSearch | None, space: FusionSpace,
+                 rng: np.random.Generator, *,
                  updates: int, particles: int | None = None) -> int:
     """One QPSO run over `space` (incumbent as the first particle); returns evaluations charged.
 
@@ -133,7 +137,7 @@ def fusion_phase(session: SearchSession, search: SubtreeSearch | None, space: Fu
     start = budget.used
     baseline = session.incumbent_reward if session.settings.advantage else 0.0
     particles = swarm_size(session, space) if particles is None else particles
-    seeds = []
+    seeds: list[np.ndarray] = []
     if session.incumbent is not None:
         try:
             home = space.encode(session.incumbent)
@@ -147,10 +151,10 @@ def fusion_phase(session: SearchSession, search: SubtreeSearch | None, space: Fu
                 x[mask] = space.random_position(rng)[mask]
                 seeds.append(x)
 
-    best: list = []
-    refused = []
+    best: list = []                                # [design, evaluation] of the swarm's best so far
+    refused: list[Design] = []
 
-    def many(positions):
+    def many(positions: list[np.ndarray]) -> list[float | None]:
         designs = [space.decode(x) for x in positions]
         evaluations = session.evaluate_designs(designs)
         for design, evaluation in zip(designs, evaluations):

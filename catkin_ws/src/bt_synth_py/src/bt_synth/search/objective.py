@@ -27,9 +27,13 @@ from __future__ import annotations
 import math
 import zlib
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 from bt_synth.search.budget import Evaluation
 from bt_synth.tree import BehaviorTree
+
+if TYPE_CHECKING:                                  # the rollout stack is imported only when validating
+    from bt_synth.fitness import Fitness, FitnessEvaluator
 
 
 def validation_seed(seed: int) -> int:
@@ -40,10 +44,10 @@ def validation_seed(seed: int) -> int:
 class ScenarioObjective:
     """Adapts a `FitnessEvaluator` to the search's evaluator protocol (optionally with validation runs)."""
 
-    def __init__(self, evaluator):
+    def __init__(self, evaluator: FitnessEvaluator) -> None:
         self.evaluator = evaluator
         self.manual = evaluator.manual()
-        self._validators: dict[int, object] = {}
+        self._validators: dict[int, FitnessEvaluator] = {}
         self.income_note = ""
         if not (math.isfinite(self.manual.f) and self.manual.f > 0):
             self.income_note = (f"no normalised income: the manual tree has f = {self.manual.f}, "
@@ -79,7 +83,7 @@ class ScenarioObjective:
                 time_budget=e.time_budget, population=e.population, role=e.role, role_trees=e.role_trees or None)
         return [self._evaluation(fitness, validator) for fitness in validator.evaluate_many(trees)]
 
-    def _evaluation(self, fitness, evaluator=None) -> Evaluation:
+    def _evaluation(self, fitness: Fitness, evaluator: FitnessEvaluator | None = None) -> Evaluation:
         evaluator = evaluator or self.evaluator
         income = None
         if not self.income_note:

@@ -50,6 +50,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from bt_synth.search.assembly import FALLBACK, GUARD_SCOPE, SEQUENCE, Design, Slot
 from bt_synth.search.grammar import Grammar, TunablePort
@@ -88,9 +89,9 @@ def return_to_bounds(proposal: np.ndarray, attractor: np.ndarray, spread: np.nda
 class QuantumSwarm:
     """QPSO over a box (see the module docstring); maximises the objective."""
 
-    def __init__(self, lower: Sequence[float], upper: Sequence[float], rng: np.random.Generator, *,
+    def __init__(self, lower: ArrayLike, upper: ArrayLike, rng: np.random.Generator, *,
                  particles: int = 8, alpha_start: float = ALPHA_START, alpha_end: float = ALPHA_END,
-                 max_repairs: int = 8):
+                 max_repairs: int = 8) -> None:
         self.lower = np.asarray(lower, dtype=float)
         self.upper = np.asarray(upper, dtype=float)
         if self.lower.shape != self.upper.shape or (self.lower > self.upper).any():
@@ -115,15 +116,17 @@ class QuantumSwarm:
         return int(self.lower.size)
 
     def _tell(self, i: int, x: np.ndarray, f: float) -> None:
-        self.positions[i] = x
+        positions, pbest, pbest_f = self.positions, self.pbest, self.pbest_f
+        assert positions is not None and pbest is not None and pbest_f is not None, "start() comes first"
+        positions[i] = x
         self.evaluations += 1
-        if not self._has_best[i] or f > self.pbest_f[i]:
-            self.pbest[i], self.pbest_f[i] = x, f
+        if not self._has_best[i] or f > pbest_f[i]:
+            pbest[i], pbest_f[i] = x, f
             self._has_best[i] = True
         if self.gbest is None or f > self.gbest_f:
             self.gbest, self.gbest_f = x.copy(), f
 
-    def start(self, initial: Sequence[Sequence[float]] = ()) -> np.ndarray:
+    def start(self, initial: Sequence[ArrayLike] = ()) -> np.ndarray:
         """The initial swarm: `initial` first (clipped to the bounds), the rest uniformly at random."""
         n, d = self.particles, self.dimension
         start = self.lower + self.rng.random((n, d)) * (self.upper - self.lower)
@@ -140,14 +143,17 @@ class QuantumSwarm:
         n, d = self.particles, self.dimension
         alpha = alpha_schedule(update, updates, self.alpha_start, self.alpha_end)
         self.alphas.append(alpha)
-        mbest = self.pbest.mean(axis=0)                                                # Eq. 8
+        positions, pbest, gbest = self.positions, self.pbest, self.gbest
+        assert positions is not None and pbest is not None and gbest is not None, \
+            "a generation has been told before the swarm moves"
+        mbest = pbest.mean(axis=0)                                                     # Eq. 8
         out = np.empty((n, d))
         for i in range(n):
             r = self.rng.random(d)
-            attractor = r * self.pbest[i] + (1.0 - r) * self.gbest                      # Eq. 9
+            attractor = r * pbest[i] + (1.0 - r) * gbest                                # Eq. 9
             u = 1.0 - self.rng.random(d)
             signs = np.where(self.rng.random(d) < 0.5, -1.0, 1.0)
-            spread = alpha * np.abs(mbest - self.positions[i])
+            spread = alpha * np.abs(mbest - positions[i])
             proposal = attractor + signs * spread * np.log(1.0 / u)                     # Eq. 10
             out[i] = return_to_bounds(proposal, attractor, spread, signs, self.lower, self.upper,
                                       self.rng, max_repairs=self.max_repairs)          # Eq. 11
@@ -162,7 +168,7 @@ class QuantumSwarm:
         return len(values) >= len(positions)
 
     def run(self, objective: Callable[[np.ndarray], float] | None, updates: int,
-            initial: Sequence[Sequence[float]] = (), *,
+            initial: Sequence[ArrayLike] = (), *,
             many: Callable[[list[np.ndarray]], Sequence[float | None]] | None = None) -> tuple[np.ndarray, float]:
         """Evaluate the initial swarm, then `updates` generations of Eq. 8-11; return gbest and its value.
 
@@ -170,6 +176,8 @@ class QuantumSwarm:
         whole generation at once, None for a position it could not score
         (the run then ends with what it has). Both give the same run.
         """
+        if objective is None and many is None:
+            raise ValueError("run needs `objective` or `many`")
         positions = self.start(initial)
         for k in range(updates + 1):
             if k > 0:
@@ -178,8 +186,11 @@ class QuantumSwarm:
                 if not self.tell(positions, list(many(list(positions)))):
                     break
             else:
+                assert objective is not None                  # checked above
                 for i, x in enumerate(positions):
                     self._tell(i, x, float(objective(x)))
+        if self.gbest is None:
+            raise RuntimeError("no position of the swarm could be scored")
         return self.gbest.copy(), self.gbest_f
 
 
@@ -219,7 +230,7 @@ class FusionSpace:
                               coordinate(0.0, 1.0)))
         slots = []
         for subtask, options, index, priority, fusion in structure:       # ...then the port values
-            ports = ()
+            ports: tuple[tuple[int, TunablePort], ...] = ()
             if tune_ports:
                 ports = tuple((coordinate(p.minimum, p.maximum), p) for p in grammar.tunable_ports(subtask))
             slots.append(SlotCoordinates(subtask, options, index, priority, fusion, ports))
@@ -234,7 +245,7 @@ class FusionSpace:
     def dimension(self) -> int:
         return int(self.lower.size)
 
-    def decode(self, x: Sequence[float]) -> Design:
+    def decode(self, x: ArrayLike) -> Design:
         x = np.asarray(x, dtype=float)
         chosen: list[tuple[SlotCoordinates, Node, float, str]] = []
         for slot in self.slots:

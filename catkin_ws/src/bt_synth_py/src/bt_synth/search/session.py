@@ -21,9 +21,9 @@ from __future__ import annotations
 
 import math
 import zlib
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import Any, Protocol, cast
 
 import numpy as np
 
@@ -168,6 +168,17 @@ class SearchResult:
             "notes": list(self.notes),
             "convergence": [p.to_dict() for p in self.record],
         }
+
+
+class ValidatingEvaluator(TreeEvaluator, Protocol):
+    """An evaluator that can also score trees on separate validation runs (`ScenarioObjective`)."""
+
+    @property
+    def runs(self) -> int: ...
+
+    def validation_cost(self, runs: int) -> float: ...
+
+    def validate_many(self, trees: Sequence[BehaviorTree], runs: int) -> Sequence[Any]: ...
 
 
 class SearchSession:
@@ -348,7 +359,7 @@ class SearchSession:
 
     # -- the final choice ------------------------------------------------------------------
 
-    def _validation_plan(self, evaluator, budget: int) -> tuple[int, int] | None:
+    def _validation_plan(self, evaluator: TreeEvaluator, budget: int) -> tuple[int, int] | None:
         """(validation runs, evaluations reserved) when this run validates its shortlist, else None.
 
         Only an evaluator with `validate_many` and `validation_cost` can
@@ -359,7 +370,7 @@ class SearchSession:
         runs, top = self.settings.validation_runs, self.settings.validation_top
         if runs < 1 or top < 2 or not callable(getattr(evaluator, "validate_many", None)):
             return None
-        reserve = math.ceil(top * evaluator.validation_cost(runs) - 1e-9)
+        reserve = math.ceil(top * cast(ValidatingEvaluator, evaluator).validation_cost(runs) - 1e-9)
         if budget < 4 * reserve:
             return None
         return runs, reserve
@@ -379,6 +390,8 @@ class SearchSession:
         if self._validation is None:
             return
         runs, reserve = self._validation
+        # a validation plan exists only for an evaluator with `validate_many` (`_validation_plan`)
+        evaluator = cast(ValidatingEvaluator, self._evaluator)
         budget = self.budget
         self._stop = budget.stop_reason or "converged"
         budget.limit += reserve
@@ -387,11 +400,11 @@ class SearchSession:
         self.stats["validation"] = info
         if len(shortlist) < 2:
             return
-        charged = math.ceil(len(shortlist) * self._evaluator.validation_cost(runs) - 1e-9)
+        charged = math.ceil(len(shortlist) * evaluator.validation_cost(runs) - 1e-9)
         start = budget.clock()
-        checks = [Evaluation.of(e) for e in self._evaluator.validate_many([t for t, _ in shortlist], runs)]
+        checks = [Evaluation.of(e) for e in evaluator.validate_many([t for t, _ in shortlist], runs)]
         budget.charge(charged, budget.clock() - start)
-        own = self._evaluator.runs
+        own = evaluator.runs
 
         def pooled(search: Evaluation, check: Evaluation) -> float:
             if not (search.safe and check.safe and math.isfinite(search.f) and math.isfinite(check.f)):
@@ -416,7 +429,7 @@ class SearchSession:
 
     def result(self, algorithm: str, *, interrupted: bool = False) -> SearchResult:
         budget = self.budget
-        if budget.best_tree is None:
+        if budget.best_tree is None or budget.best is None:
             raise RuntimeError("the search evaluated no tree")
         tree, evaluation = self.chosen if self.chosen is not None else (budget.best_tree, budget.best)
         design = self._designs.get(tree.canonical())

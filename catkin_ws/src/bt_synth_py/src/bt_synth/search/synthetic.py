@@ -148,13 +148,16 @@ class SyntheticObjective:
             if a is not None and b is not None and a < b:
                 task += 0.2
         ports = 0.0
-        for target in self.port_targets:
-            spec = catalogue.get(target.leaf).port_spec(target.port)
+        for port_target in self.port_targets:
+            spec = catalogue.get(port_target.leaf).port_spec(port_target.port)
+            if spec is None or spec.minimum is None or spec.maximum is None:
+                raise ValueError(f"port target {port_target.leaf}.{port_target.port}: "
+                                 "the library has no such port with a minimum and a maximum")
             span = spec.maximum - spec.minimum
-            values = [float(row.port(target.port).value) for row in rows
-                      if row.id == target.leaf and not row.port(target.port).is_reference]
+            values = [float(row.port(port_target.port).value) for row in rows
+                      if row.id == port_target.leaf and not row.port(port_target.port).is_reference]
             if values:
-                ports += target.weight * max(1.0 - abs(v - target.value) / span for v in values)
+                ports += port_target.weight * max(1.0 - abs(v - port_target.value) / span for v in values)
         wanted_actions = {t.action for t in self.targets}
         bloat = self.bloat_penalty * sum(1 for action, _ in order if action not in wanted_actions)
         analysis = analyze(tree, self.library)
