@@ -61,13 +61,19 @@ import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, SupportsFloat
 
 import numpy as np
 
 from bt_synth.atomic import write_text_atomic
 from bt_synth.errors import InputError
 from bt_synth.search import ALGORITHMS, SearchSettings
+
+if TYPE_CHECKING:                                  # imported where a campaign's target needs them
+    from bt_synth.library import Library
+    from bt_synth.search.decision import DecisionProblem
+    from bt_synth.search.objective import ScenarioObjective
+    from bt_synth.tree import BehaviorTree
 
 FORMAT = 1
 RUNS_DIR, CAMPAIGN_FILE = "runs", "campaign.json"
@@ -197,7 +203,7 @@ class _Target:
             self.library = load_library(self.mission.library)
             self.name = self.scenario.name
 
-    def objective(self, seed: int):
+    def objective(self, seed: int) -> DecisionProblem | ScenarioObjective:
         if self.settings.kind == "problem":
             return self.problem
         from bt_synth.fitness import FitnessEvaluator
@@ -207,14 +213,14 @@ class _Target:
                                      time_budget=self.settings.horizon)
         return ScenarioObjective(evaluator)
 
-    def yardstick_tree(self):
+    def yardstick_tree(self) -> BehaviorTree:
         if self.settings.kind == "problem":
             return self.problem.optimal_tree()
         from bt_synth.groot import read_tree_file
 
         return read_tree_file(self.mission.manual_tree, self.library.catalogue)
 
-    def rescore(self, tree) -> dict:
+    def rescore(self, tree: BehaviorTree) -> dict:
         """The tree and the manual tree on the unseen runs (simulated even if unsafe, to count its runs)."""
         from bt_synth.fitness import FitnessEvaluator
 
@@ -230,7 +236,7 @@ class _Target:
                 "safe": bool(fitness.safe), "M_r": _json_number(fitness.M_r), "T_r": fitness.T_r}
 
 
-def tree_figures(tree, library) -> dict:
+def tree_figures(tree: BehaviorTree, library: Library) -> dict:
     """Fig. 12 counts and Eq. 12-13 τ of one tree, from the static analysis."""
     from bt_synth.analysis import analyze, time_benefit
 
@@ -704,7 +710,7 @@ def _median_number(values: list) -> str:
     return _f(np.median(numbers), 3) if numbers else "-"
 
 
-def _f(value, digits: int = 3) -> str:
+def _f(value: SupportsFloat, digits: int = 3) -> str:
     value = float(value)
     if math.isinf(value):
         return "-inf" if value < 0 else "inf"
@@ -720,7 +726,7 @@ def _seed_text(seeds: Sequence[int]) -> str:
     return ", ".join(str(s) for s in seeds)
 
 
-def _csv_value(value):
+def _csv_value(value: object) -> object:
     if isinstance(value, float):
         if math.isinf(value):
             return "-inf" if value < 0 else "inf"
@@ -728,7 +734,7 @@ def _csv_value(value):
     return "" if value is None else value
 
 
-def _json_number(value):
+def _json_number(value: object) -> object:
     if isinstance(value, float) and math.isnan(value):
         return None
     if isinstance(value, float) and math.isinf(value):

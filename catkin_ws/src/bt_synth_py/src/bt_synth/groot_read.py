@@ -62,6 +62,7 @@ import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import NoReturn
 from xml.parsers import expat
 
 from bt_synth.errors import InputError
@@ -193,17 +194,17 @@ def parse_xml(source: str | bytes, *, path: str, limits: TreeLimits | None = Non
     def line() -> int:
         return parser.CurrentLineNumber
 
-    def refuse_doctype(name, *_):
+    def refuse_doctype(name: str, *_: object) -> NoReturn:
         raise _Refused("document type declarations (<!DOCTYPE ...>) are not accepted in tree files; "
                        "remove it (a behavior tree needs no DTD, and entities could be abused)", line())
 
-    def refuse_entity(name, *_):
+    def refuse_entity(name: str, *_: object) -> NoReturn:
         raise _Refused(f"entity declarations are not accepted (entity '{name}')", line())
 
-    def refuse_external(*_):
+    def refuse_external(*_: object) -> NoReturn:
         raise _Refused("external entities are not accepted", line())
 
-    def start(tag, attrs):
+    def start(tag: str, attrs: dict[str, str]) -> None:
         nonlocal elements
         if len(stack) >= limits.max_depth:
             raise _Refused(f"elements nested deeper than {limits.max_depth} levels", line())
@@ -218,10 +219,10 @@ def parse_xml(source: str | bytes, *, path: str, limits: TreeLimits | None = Non
             top.append(element)
         stack.append(element)
 
-    def end(tag):
+    def end(tag: str) -> None:
         stack.pop()
 
-    def text(data):
+    def text(data: str) -> None:
         if stack:
             stack[-1].text_parts.append(data)
 
@@ -549,7 +550,7 @@ def _read_model_entry(entry: Element, node_id: str, category: str, path: str) ->
                     needs_safety=needs_safety, code=code, reacts=reacts, line=entry.line)
 
 
-def _replace(port: PortSpec, **changes) -> PortSpec:
+def _replace(port: PortSpec, **changes: object) -> PortSpec:
     values = {f: getattr(port, f) for f in PortSpec.__dataclass_fields__}
     values.update(changes)
     return PortSpec(**values)

@@ -55,7 +55,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
@@ -214,7 +214,7 @@ class EvaluationBudget:
         self._leader_keys.insert(rank, key)
         del self.leaders[self.leader_count:], self._leader_keys[self.leader_count:]
 
-    def evaluate_many(self, trees) -> list[Evaluation | None]:
+    def evaluate_many(self, trees: Iterable[BehaviorTree]) -> list[Evaluation | None]:
         """`evaluate` for each tree in order, the new ones in one batch (see the module docstring)."""
         trees = list(trees)
         keys = [tree.canonical() for tree in trees]

@@ -54,6 +54,7 @@ from __future__ import annotations
 
 import re
 import zlib
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
@@ -173,7 +174,7 @@ class DecisionProblem:
         return Evaluation(f=f, reward=f, safe=True, income=f / self.optimum_f, components=components,
                           reached=reached)
 
-    def evaluate_many(self, trees) -> list[Evaluation]:
+    def evaluate_many(self, trees: Iterable[BehaviorTree]) -> list[Evaluation]:
         return [self.evaluate(tree) for tree in trees]
 
     # -- the yardstick ---------------------------------------------------------------------
@@ -236,8 +237,8 @@ def generate(seed: int, conditions: int, actions: int, *, name: str | None = Non
     n_rules = min(actions - 2, conditions + 1)
     longest = min(3, conditions - 1)
     for _ in range(1000):
-        rules = _draw_rules(rng, truth, n_rules, longest)
-        if rules is not None:
+        drawn = _draw_rules(rng, truth, n_rules, longest)
+        if drawn is not None:
             break
     else:                                   # not reached for the sizes allowed; a guard, not a default
         raise RuntimeError(f"could not draw a decision list for {name}")
@@ -245,7 +246,7 @@ def generate(seed: int, conditions: int, actions: int, *, name: str | None = Non
     rule_actions = [int(a) for a in order[:n_rules]]
     default = int(order[n_rules])
     distractors = tuple(sorted(int(a) for a in order[n_rules + 1:]))
-    rules = tuple(Rule(literals, action) for literals, action in zip(rules, rule_actions))
+    rules = tuple(Rule(literals, action) for literals, action in zip(drawn, rule_actions))
 
     # groups: one per rule action, one for the default; distractors join random groups
     groups: list[tuple[list[int], list[int]]] = []        # (conditions, actions)
@@ -270,11 +271,12 @@ def generate(seed: int, conditions: int, actions: int, *, name: str | None = Non
     return DecisionProblem(name, int(seed), conditions, actions, rules, default, distractors, text, subtask_of)
 
 
-def _draw_rules(rng: np.random.Generator, truth: np.ndarray, count: int, longest: int):
+def _draw_rules(rng: np.random.Generator, truth: np.ndarray, count: int,
+                longest: int) -> list[tuple[tuple[int, bool], ...]] | None:
     """`count` rules, each deciding an assignment no earlier rule decides, leaving one to the default."""
     conditions = truth.shape[1]
     decided = np.zeros(truth.shape[0], dtype=bool)
-    rules = []
+    rules: list[tuple[tuple[int, bool], ...]] = []
     for _ in range(count):
         for _attempt in range(200):
             length = int(rng.integers(1, longest + 1))
@@ -290,7 +292,7 @@ def _draw_rules(rng: np.random.Generator, truth: np.ndarray, count: int, longest
     return rules
 
 
-def _library_yaml(name: str, conditions: int, actions: int, groups) -> str:
+def _library_yaml(name: str, conditions: int, actions: int, groups: list[tuple[list[int], list[int]]]) -> str:
     lines = [f"# Generated library of the decision problem {name}.",
              f"name: \"{name}\"",
              "description: conditions, actions and pre-groups of a random decision list",

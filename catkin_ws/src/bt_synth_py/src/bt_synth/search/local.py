@@ -39,12 +39,19 @@ once it has charged its limit of evaluations.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import replace
+from typing import TYPE_CHECKING
+
+import numpy as np
 
 from bt_synth.search.assembly import FALLBACK, SEQUENCE, Design, Slot
-from bt_synth.search.budget import BudgetExhausted
+from bt_synth.search.budget import BudgetExhausted, Evaluation
 from bt_synth.search.grammar import ACTION_MOVE, CONDITION_MOVE, END, GROUP, STOP, BranchChoice, Grammar, Move
 from bt_synth.tree import Node
+
+if TYPE_CHECKING:                                  # the session imports this module's callers
+    from bt_synth.search.session import SearchSession
 
 
 def reordered(design: Design, order: list[Slot]) -> Design:
@@ -161,8 +168,10 @@ def neighbourhood(design: Design, grammar: Grammar, candidates: dict[str, list[N
     return out
 
 
-def climb(session, rng, *, chunk: int, sideways_steps: int, candidates: dict[str, list[Node]] | None = None,
-          on_better=None, edits: bool = True, limit: int | None = None) -> int:
+def climb(session: SearchSession, rng: np.random.Generator, *, chunk: int, sideways_steps: int,
+          candidates: dict[str, list[Node]] | None = None,
+          on_better: Callable[[Design, Evaluation], None] | None = None, edits: bool = True,
+          limit: int | None = None) -> int:
     """First-improvement hill climbing from the incumbent (module docstring); returns evaluations charged.
 
     `on_better(design, evaluation)` is called for each strictly better
@@ -188,7 +197,9 @@ def climb(session, rng, *, chunk: int, sideways_steps: int, candidates: dict[str
             if session.incumbent_f > here_f:
                 if on_better is not None:
                     best = max((e.f, -k) for k, e in enumerate(evaluations) if e is not None)
-                    on_better(batch[-best[1]], evaluations[-best[1]])
+                    chosen = evaluations[-best[1]]
+                    assert chosen is not None                  # best is one of the answered designs
+                    on_better(batch[-best[1]], chosen)
                 better = True
             if any(e is None for e in evaluations):
                 raise BudgetExhausted(f"the budget of {budget.limit} evaluations is spent")

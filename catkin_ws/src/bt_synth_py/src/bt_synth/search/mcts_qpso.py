@@ -66,11 +66,14 @@ problems with known optima, `decision.py`; docs/SEARCH.md has the figures):
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 import numpy as np
 
 from bt_synth.search import local
 from bt_synth.search.assembly import Design
-from bt_synth.search.budget import BudgetExhausted
+from bt_synth.search.budget import BudgetExhausted, Evaluation
 from bt_synth.search.mcts import SubtreeSearch
 from bt_synth.search.qpso import FusionSpace, QuantumSwarm
 from bt_synth.search.session import SearchSession
@@ -177,7 +180,7 @@ def fusion_phase(session: SearchSession, search: SubtreeSearch | None, space: Fu
     return budget.used - start
 
 
-def local_phase(session: SearchSession, search: SubtreeSearch | None, rng) -> int:
+def local_phase(session: SearchSession, search: SubtreeSearch | None, rng: np.random.Generator) -> int:
     """The local climb after a fusion phase (`local.climb`); returns evaluations charged.
 
     Missing subtasks may join with their MCTS candidates; each strictly
@@ -187,7 +190,7 @@ def local_phase(session: SearchSession, search: SubtreeSearch | None, rng) -> in
     candidates = fusion_candidates(session, search) if search is not None else {}
     baseline = session.incumbent_reward if settings.advantage else 0.0
 
-    def better(design, evaluation):
+    def better(design: Design, evaluation: Evaluation) -> None:
         if search is not None:
             for subtask, subtree in design.subtrees():
                 search.back_up(subtask, subtree, evaluation, baseline)
@@ -210,7 +213,7 @@ def run(session: SearchSession) -> None:
     iterations = 0
     phases = {"mcts": [0, 0], "fusion": [0, 0], "local": [0, 0]}     # evaluations, improvements of the best
 
-    def phase(name, work, *args, **kwargs):
+    def phase(name: str, work: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
         used, best = session.budget.used, session.best_f
         try:
             return work(*args, **kwargs)

@@ -36,9 +36,20 @@ import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from bt_synth.errors import InputError
 from bt_synth.search.budget import RecordPoint
+
+if TYPE_CHECKING:                                  # synth imports this module
+    from bt_synth.library import Library
+    from bt_synth.scenario import Scenario
+    from bt_synth.search.session import SearchResult
+    from bt_synth.search.synth import SynthReport
+    from bt_synth.tree import BehaviorTree
+
+# run_stage(role, the other roles' trees, budget share, on_record) -> the stage's report
+StageRunner = Callable[[str, "dict[str, BehaviorTree]", int, Callable[[RecordPoint], None]], "SynthReport"]
 
 SUMMARY_FILE = "roles.json"
 
@@ -46,7 +57,7 @@ SUMMARY_FILE = "roles.json"
 class StageInterrupted(Exception):
     """A stage's search was interrupted; `report` is that stage's report, then the whole design's so far."""
 
-    def __init__(self, report):
+    def __init__(self, report: SynthReport | RolesReport) -> None:
         super().__init__("role design interrupted")
         self.report = report
 
@@ -57,12 +68,12 @@ class RolesReport:
 
     scenario: str
     roles: list[str]
-    stages: list = field(default_factory=list)
+    stages: list[SynthReport] = field(default_factory=list)
     outputs: dict[str, str] = field(default_factory=dict)      # role -> tree file written
     vehicles: dict[str, tuple[str, ...]] = field(default_factory=dict)
 
     @property
-    def result(self):
+    def result(self) -> SearchResult:
         """The last stage's search result: its f is the final set of trees' f."""
         return self.stages[-1].result
 
@@ -105,8 +116,9 @@ def split_budget(budget: int, roles: list[str]) -> list[int]:
     return [share + (1 if i < rest else 0) for i in range(len(roles))]
 
 
-def design_roles(loaded, lib, *, design: list[str], start_trees: dict, budget: int,
-                 run_stage: Callable, on_record: Callable[[RecordPoint], None] | None) -> RolesReport:
+def design_roles(loaded: Scenario, lib: Library, *, design: list[str], start_trees: dict[str, BehaviorTree],
+                 budget: int, run_stage: StageRunner,
+                 on_record: Callable[[RecordPoint], None] | None) -> RolesReport:
     """Design the roles `design` one after the other (module docstring).
 
     `start_trees` holds every role's starting tree; `run_stage(role,
@@ -122,7 +134,7 @@ def design_roles(loaded, lib, *, design: list[str], start_trees: dict, budget: i
     done = 0
     elapsed = 0.0
     for role, share in zip(design, split_budget(budget, design)):
-        def shifted(point: RecordPoint, offset=done, before=elapsed) -> None:
+        def shifted(point: RecordPoint, offset: int = done, before: float = elapsed) -> None:
             if on_record is not None:
                 on_record(dataclasses.replace(point, evaluations=point.evaluations + offset,
                                               elapsed=point.elapsed + before))
@@ -130,8 +142,10 @@ def design_roles(loaded, lib, *, design: list[str], start_trees: dict, budget: i
         try:
             stage = run_stage(role, others, share, shifted)
         except StageInterrupted as stop:
-            report.stages.append(stop.report)
-            report.outputs[role] = stop.report.output
+            stage_report = stop.report
+            assert not isinstance(stage_report, RolesReport), "a stage raises with its own report"
+            report.stages.append(stage_report)
+            report.outputs[role] = stage_report.output
             stop.report = report
             raise
         report.stages.append(stage)

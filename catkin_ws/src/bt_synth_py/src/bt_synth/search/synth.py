@@ -42,17 +42,25 @@ import math
 import platform
 import signal
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from bt_synth.atomic import write_text_atomic
 from bt_synth.errors import InputError
 from bt_synth.groot import check_tree, write_tree_file
 from bt_synth.search import ALGORITHMS, RecordPoint, SearchInterrupted, SearchResult, SearchSettings, synthesize
 from bt_synth.search.objective import ScenarioObjective
-from bt_synth.search.roles import SUMMARY_FILE, StageInterrupted, design_roles, role_outputs
+from bt_synth.search.roles import SUMMARY_FILE, RolesReport, StageInterrupted, design_roles, role_outputs
+
+if TYPE_CHECKING:                                  # the rollout stack is imported when a search runs
+    from bt_synth.fitness import FitnessEvaluator
+    from bt_synth.library import Library
+    from bt_synth.nodes import NodeCatalogue
+    from bt_synth.scenario import Scenario
+    from bt_synth.tree import BehaviorTree
 
 TREE_FILE, REPORT_FILE, PLOT_FILE = "tree.xml", "report.json", "convergence.png"
 VERSIONED_PACKAGES = ("bt_synth", "numpy", "PyYAML", "matplotlib", "tqdm")
@@ -61,7 +69,7 @@ VERSIONED_PACKAGES = ("bt_synth", "numpy", "PyYAML", "matplotlib", "tqdm")
 class SynthInterrupted(Exception):
     """The search was interrupted; `report` describes the best tree so far, already written."""
 
-    def __init__(self, report: SynthReport):
+    def __init__(self, report: SynthReport | RolesReport) -> None:
         super().__init__(f"interrupted after {report.result.evaluations} evaluations")
         self.report = report
 
@@ -83,7 +91,8 @@ class SynthReport:
     role: str = ""                 # the role the tree is for ("": the whole team)
 
     def to_dict(self) -> dict:
-        out = {"scenario": self.scenario, "library": self.library, "output": self.output, "runs": self.runs,
+        out: dict[str, Any] = {
+               "scenario": self.scenario, "library": self.library, "output": self.output, "runs": self.runs,
                "horizon_s": self.horizon, "rollout_seed": self.rollout_seed,
                "weights": {"task": self.weights[0], "time": self.weights[1]},
                "manual_f": _number(self.manual_f)}
@@ -160,7 +169,7 @@ def synth_scenario(scenario: str, *, output: Path | str | None = None, out_dir: 
                    settings: SearchSettings | None = None, target_income: float | None = None,
                    on_record: Callable[[RecordPoint], None] | None = None, jobs: int | None = 1,
                    scheduler: str | None = None, role: str | None = None,
-                   role_trees: dict | None = None):
+                   role_trees: dict[str, BehaviorTree] | None = None) -> SynthReport | RolesReport:
     """Run the search for a scenario and write the best tree (see the module docstring).
 
     The tree goes to `output` and/or `out_dir`/tree.xml (at least one is
@@ -218,8 +227,12 @@ def synth_scenario(scenario: str, *, output: Path | str | None = None, out_dir: 
             close()
 
 
-def _synth_roles(loaded, lib, scenario_path, library_path, *, output, out_dir, algorithm, budget, seed, runs,
-                 horizon, rollout_seed, settings, target_income, on_record, jobs, scheduler, role, role_trees):
+def _synth_roles(loaded: Scenario, lib: Library, scenario_path: Path, library_path: Path | str, *,
+                 output: Path | str | None, out_dir: Path | str | None, algorithm: str, budget: int, seed: int,
+                 runs: int | None, horizon: float | None, rollout_seed: int, settings: SearchSettings | None,
+                 target_income: float | None, on_record: Callable[[RecordPoint], None] | None,
+                 jobs: int | None, scheduler: str | None, role: str | None,
+                 role_trees: dict[str, BehaviorTree]) -> RolesReport:
     """One tree per role (`bt_synth.search.roles`), each stage searched and written like a team's tree."""
     from bt_synth.groot import read_tree_file, write_tree
     from bt_synth.parallel import EvaluatorSpec, make_evaluator
@@ -233,7 +246,8 @@ def _synth_roles(loaded, lib, scenario_path, library_path, *, output, out_dir, a
     if out_dir is not None:
         Path(out_dir).mkdir(exist_ok=True)
 
-    def run_stage(this_role, others, share, stage_record):
+    def run_stage(this_role: str, others: dict[str, BehaviorTree], share: int,
+                  stage_record: Callable[[RecordPoint], None]) -> SynthReport:
         spec = EvaluatorSpec(scenario=str(scenario_path), library=str(library_path), runs=runs, seed=rollout_seed,
                              time_budget=horizon, role=this_role,
                              role_trees=tuple((r, write_tree(t, lib.catalogue)) for r, t in others.items()))
@@ -251,7 +265,7 @@ def _synth_roles(loaded, lib, scenario_path, library_path, *, output, out_dir, a
             if close is not None:
                 close()
 
-    def summary(report):
+    def summary(report: SynthReport | RolesReport) -> None:
         if out_dir is not None:
             write_text_atomic(Path(out_dir) / SUMMARY_FILE, json.dumps(report.to_dict(), indent=2) + "\n")
 
@@ -266,8 +280,10 @@ def _synth_roles(loaded, lib, scenario_path, library_path, *, output, out_dir, a
     return report
 
 
-def _search_and_write(evaluator, lib, loaded, *, output, out_dir, algorithm, budget, seed, rollout_seed, settings,
-                      target_income, on_record, role: str = "") -> SynthReport:
+def _search_and_write(evaluator: FitnessEvaluator, lib: Library, loaded: Scenario, *, output: Path | str | None,
+                      out_dir: Path | str | None, algorithm: str, budget: int, seed: int, rollout_seed: int,
+                      settings: SearchSettings | None, target_income: float | None,
+                      on_record: Callable[[RecordPoint], None] | None, role: str = "") -> SynthReport:
     mission = loaded.require_mission()
     objective = ScenarioObjective(evaluator)
     if target_income is not None and objective.income_note:
@@ -281,7 +297,11 @@ def _search_and_write(evaluator, lib, loaded, *, output, out_dir, algorithm, bud
                             on_record=on_record, target_income=target_income)
     except SearchInterrupted as stop:
         result, interrupted = stop.result, True
-    tree_file = Path(output) if output is not None else Path(out_dir) / TREE_FILE
+    if output is not None:
+        tree_file = Path(output)
+    else:
+        assert out_dir is not None, "synth_scenario needs an output file or directory"
+        tree_file = Path(out_dir) / TREE_FILE
     report = SynthReport(scenario=loaded.name, library=lib.name or str(lib.path), output=str(tree_file),
                          runs=evaluator.runs, horizon=evaluator.time_budget, rollout_seed=rollout_seed,
                          weights=(mission.weights.task, mission.weights.time), manual_f=objective.manual.f,
@@ -311,7 +331,8 @@ def check_destinations(output: Path | str | None, out_dir: Path | str | None) ->
             raise InputError(f"cannot make the output directory: {target.parent} does not exist", str(out_dir))
 
 
-def write_outputs(report: SynthReport, catalogue, *, output: Path | str | None, out_dir: Path | str | None) -> None:
+def write_outputs(report: SynthReport, catalogue: NodeCatalogue, *, output: Path | str | None,
+                  out_dir: Path | str | None) -> None:
     """The tree (with provenance) to `output` and/or `out_dir`, plus report.json and convergence.png there."""
     from bt_synth.convergence_plot import income_curve, plot_convergence
 
@@ -343,7 +364,7 @@ def package_versions() -> dict[str, str]:
 
 
 @contextlib.contextmanager
-def _interrupts_held():
+def _interrupts_held() -> Iterator[None]:
     """Ignore SIGINT and SIGTERM while the best-so-far files are written (main thread only)."""
     if threading.current_thread() is not threading.main_thread():
         yield
@@ -366,7 +387,7 @@ def _stop_text(result: SearchResult) -> str:
     return "budget spent"
 
 
-def _json_ready(value):
+def _json_ready(value: Any) -> Any:
     if isinstance(value, dict):
         return {k: _json_ready(v) for k, v in value.items()}
     if isinstance(value, (list, tuple, set, frozenset)):
@@ -386,7 +407,7 @@ def _milestones(result: SearchResult) -> list[tuple[int, float]]:
     return [(p.evaluations, p.best_f) for p in picks]
 
 
-def _text(value) -> str:
+def _text(value: object) -> str:
     if value is None:
         return "-"
     if isinstance(value, float):
@@ -398,7 +419,7 @@ def _text(value) -> str:
     return str(value)
 
 
-def _number(value: float):
+def _number(value: float) -> float | str | None:
     if isinstance(value, float) and (math.isinf(value) or math.isnan(value)):
         return None if math.isnan(value) else ("-inf" if value < 0 else "inf")
     return value
