@@ -39,15 +39,16 @@ these cases:
 
 from __future__ import annotations
 
+from bt_synth.engine.blackboard import BlackboardScope
 from bt_synth.engine.compiler import CompiledNode
-from bt_synth.engine.masks import CountBuckets
-from bt_synth.engine.runtime import Runtime
+from bt_synth.engine.masks import AgentSets, CountBuckets
+from bt_synth.engine.runtime import NodeFns, Runtime
 from bt_synth.engine.script import EMPTY, FLT_EPSILON, entry_value, from_chars_double, to_string
 from bt_synth.engine.status import EngineError
 from bt_synth.literals import LiteralError, from_chars_long
 
 
-def build_sequence(node: CompiledNode, rt: Runtime):
+def build_sequence(node: CompiledNode, rt: Runtime) -> NodeFns:
     """Sequence: tick children in order; resume at a RUNNING child.
 
     - A child RUNNING: return RUNNING; the next tick resumes at that child.
@@ -60,7 +61,7 @@ def build_sequence(node: CompiledNode, rt: Runtime):
     return _build_resuming(node, rt, sequence=True)
 
 
-def build_fallback(node: CompiledNode, rt: Runtime):
+def build_fallback(node: CompiledNode, rt: Runtime) -> NodeFns:
     """Fallback: tick children in order until one succeeds; resume at a RUNNING child.
 
     - A child RUNNING: return RUNNING; the next tick resumes at that child.
@@ -73,7 +74,7 @@ def build_fallback(node: CompiledNode, rt: Runtime):
     return _build_resuming(node, rt, sequence=False)
 
 
-def _build_resuming(node: CompiledNode, rt: Runtime, *, sequence: bool):
+def _build_resuming(node: CompiledNode, rt: Runtime, *, sequence: bool) -> NodeFns:
     index = node.index
     children = node.children
     n = len(children)
@@ -86,7 +87,7 @@ def _build_resuming(node: CompiledNode, rt: Runtime, *, sequence: bool):
     skipped_counts = CountBuckets()   # BT.CPP's skipped_count_
     idle = rt.idle
 
-    def tick(agents: int):
+    def tick(agents: int) -> tuple[int, int, int]:
         carry = 0          # agents moving on to child k in this tick
         running = 0
         stopped = 0        # FAILURE for a sequence, SUCCESS for a fallback
@@ -142,11 +143,11 @@ def _build_resuming(node: CompiledNode, rt: Runtime, *, sequence: bool):
         skipped_counts.reset(agents)
         reset_children(children, agents)
 
-    tick.memory = lambda: at
+    rt.memory[index] = lambda: at
     return tick, halt
 
 
-def build_sequence_with_memory(node: CompiledNode, rt: Runtime):
+def build_sequence_with_memory(node: CompiledNode, rt: Runtime) -> NodeFns:
     """SequenceWithMemory: a Sequence that never re-ticks a child that already succeeded.
 
     - A child RUNNING: return RUNNING; resume at that child.
@@ -171,7 +172,7 @@ def build_sequence_with_memory(node: CompiledNode, rt: Runtime):
     skips = any(rt.can_skip[c] for c in children)
     skipped_counts = CountBuckets()   # BT.CPP's skipped_count_
 
-    def tick(agents: int):
+    def tick(agents: int) -> tuple[int, int, int]:
         carry = 0
         running = 0
         failed_at = [0] * n
@@ -226,11 +227,11 @@ def build_sequence_with_memory(node: CompiledNode, rt: Runtime):
     def halt(agents: int) -> None:
         reset_children(children, agents)
 
-    tick.memory = lambda: at
+    rt.memory[index] = lambda: at
     return tick, halt
 
 
-def build_reactive_sequence(node: CompiledNode, rt: Runtime):
+def build_reactive_sequence(node: CompiledNode, rt: Runtime) -> NodeFns:
     """ReactiveSequence: tick every child from the first, every tick.
 
     - A child RUNNING: halt every other child (earlier ones that succeeded
@@ -244,7 +245,7 @@ def build_reactive_sequence(node: CompiledNode, rt: Runtime):
     return _build_reactive(node, rt, sequence=True)
 
 
-def build_reactive_fallback(node: CompiledNode, rt: Runtime):
+def build_reactive_fallback(node: CompiledNode, rt: Runtime) -> NodeFns:
     """ReactiveFallback: tick every child from the first, every tick, until one succeeds.
 
     - A child RUNNING: halt every other child, return RUNNING.
@@ -257,7 +258,7 @@ def build_reactive_fallback(node: CompiledNode, rt: Runtime):
     return _build_reactive(node, rt, sequence=False)
 
 
-def _build_reactive(node: CompiledNode, rt: Runtime, *, sequence: bool):
+def _build_reactive(node: CompiledNode, rt: Runtime, *, sequence: bool) -> NodeFns:
     index = node.index
     children = node.children
     n = len(children)
@@ -265,7 +266,7 @@ def _build_reactive(node: CompiledNode, rt: Runtime, *, sequence: bool):
     finish, reset_children, halt_child = rt.finish, rt.reset_children, rt.halt_child
     skips = any(rt.can_skip[c] for c in children)
 
-    def tick(agents: int):
+    def tick(agents: int) -> tuple[int, int, int]:
         pending = agents
         running = 0
         stopped = 0
@@ -324,7 +325,7 @@ def _build_reactive(node: CompiledNode, rt: Runtime, *, sequence: bool):
     return tick, halt
 
 
-def build_parallel(node: CompiledNode, rt: Runtime):
+def build_parallel(node: CompiledNode, rt: Runtime) -> NodeFns:
     """Parallel: tick every child that has not completed yet; count successes and failures.
 
     Ports `success_count` (default -1) and `failure_count` (default 1);
@@ -367,7 +368,7 @@ def build_parallel(node: CompiledNode, rt: Runtime):
     skips = any(rt.can_skip[c] for c in children)
     count_skips = skips and node.params["success_count"] < 0
 
-    def tick(agents: int):
+    def tick(agents: int) -> tuple[int, int, int]:
         active = agents
         won = 0
         lost = 0
@@ -422,7 +423,7 @@ def build_parallel(node: CompiledNode, rt: Runtime):
     return tick, halt
 
 
-def build_if_then_else(node: CompiledNode, rt: Runtime):
+def build_if_then_else(node: CompiledNode, rt: Runtime) -> NodeFns:
     """IfThenElse: the first child chooses; the second (SUCCESS) or third (FAILURE) runs.
 
     - The condition RUNNING: return RUNNING (ticked again next tick).
@@ -442,7 +443,7 @@ def build_if_then_else(node: CompiledNode, rt: Runtime):
     has_else = len(children) == 3
     branch = [0, 0, 0]   # agents committed to child 1 / child 2 (index 0 unused)
 
-    def tick(agents: int):
+    def tick(agents: int) -> tuple[int, int, int]:
         deciding = agents & ~(branch[1] | branch[2])
         succeeded = failed = running = 0
         if deciding:
@@ -479,7 +480,7 @@ def build_if_then_else(node: CompiledNode, rt: Runtime):
     return tick, halt
 
 
-def build_while_do_else(node: CompiledNode, rt: Runtime):
+def build_while_do_else(node: CompiledNode, rt: Runtime) -> NodeFns:
     """WhileDoElse: the first child is ticked every tick and chooses the branch.
 
     - The condition RUNNING: return RUNNING.
@@ -496,7 +497,7 @@ def build_while_do_else(node: CompiledNode, rt: Runtime):
     finish, reset_children, halt_child = rt.finish, rt.reset_children, rt.halt_child
     has_else = len(children) == 3
 
-    def tick(agents: int):
+    def tick(agents: int) -> tuple[int, int, int]:
         s, f, r = child_ticks[0](agents)
         skipped = agents & ~(s | f | r)
         if skipped:
@@ -531,7 +532,7 @@ def build_while_do_else(node: CompiledNode, rt: Runtime):
     return tick, halt
 
 
-def build_switch(node: CompiledNode, rt: Runtime, scope=None):
+def build_switch(node: CompiledNode, rt: Runtime, scope: BlackboardScope) -> NodeFns:
     """SwitchN: tick the child of the first case equal to `variable`, else the last child.
 
     `variable` and `case_i` are literals or `{key}`s, read per agent at every
@@ -553,7 +554,7 @@ def build_switch(node: CompiledNode, rt: Runtime, scope=None):
     sources = [params["variable"]] + [params[f"case_{i}"] for i in range(1, n_cases + 1)]
     running_at = [0] * len(children)
 
-    def tick(agents: int):
+    def tick(agents: int) -> tuple[int, int, int]:
         texts = [switch_texts(source, scope, agents, rt.sets) for source in sources]
         chosen = [0] * len(children)
         for agent in rt.sets.indices(agents):
@@ -605,14 +606,15 @@ def build_switch(node: CompiledNode, rt: Runtime, scope=None):
     return tick, halt
 
 
-def switch_texts(source: tuple[str, str], scope, agents: int, sets) -> dict[int, str]:
+def switch_texts(source: tuple[str, str], scope: BlackboardScope, agents: int,
+                 sets: AgentSets) -> dict[int, str]:
     """Per agent, the text of a Switch port (absent where its key has no value)."""
     kind, value = source
     indices = [int(a) for a in sets.indices(agents)]
     if kind == "text":
         return {agent: value for agent in indices}
     entry = scope.find(value)
-    out = {}
+    out: dict[int, str] = {}
     if entry is None:
         return out
     for agent in indices:
@@ -642,7 +644,7 @@ def _from_chars_int(text: str) -> int | None:
     return value if -(1 << 31) <= value < (1 << 31) else None
 
 
-def build_parallel_all(node: CompiledNode, rt: Runtime):
+def build_parallel_all(node: CompiledNode, rt: Runtime) -> NodeFns:
     """ParallelAll: tick every child until each has completed once; then decide.
 
     Port `max_failures` (default 1; negative n means children + 1 + n).
@@ -662,7 +664,7 @@ def build_parallel_all(node: CompiledNode, rt: Runtime):
     completed = [0] * n
     failures = CountBuckets()
 
-    def tick(agents: int):
+    def tick(agents: int) -> tuple[int, int, int]:
         skips = CountBuckets()
         for k in range(n):
             ticked = agents & ~completed[k]

@@ -25,14 +25,16 @@ child is halted and Timeout returns FAILURE without ticking it.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from bt_synth.engine.compiler import CompiledNode
 from bt_synth.engine.masks import CountBuckets
-from bt_synth.engine.runtime import Runtime
+from bt_synth.engine.runtime import NodeFns, Runtime
 
 
-def build_inverter(node: CompiledNode, rt: Runtime):
+def build_inverter(node: CompiledNode, rt: Runtime) -> NodeFns:
     """Inverter: SUCCESS becomes FAILURE and FAILURE becomes SUCCESS; RUNNING passes.
 
         <Inverter> <IsObstacleAhead/> </Inverter>
@@ -40,7 +42,7 @@ def build_inverter(node: CompiledNode, rt: Runtime):
     return _build_mapping(node, rt, lambda s, f, r: (f, s, r))
 
 
-def build_force_success(node: CompiledNode, rt: Runtime):
+def build_force_success(node: CompiledNode, rt: Runtime) -> NodeFns:
     """ForceSuccess: SUCCESS whenever the child completed; RUNNING passes.
 
         <ForceSuccess> <SendReport/> </ForceSuccess>
@@ -48,7 +50,7 @@ def build_force_success(node: CompiledNode, rt: Runtime):
     return _build_mapping(node, rt, lambda s, f, r: (s | f, 0, r))
 
 
-def build_force_failure(node: CompiledNode, rt: Runtime):
+def build_force_failure(node: CompiledNode, rt: Runtime) -> NodeFns:
     """ForceFailure: FAILURE whenever the child completed; RUNNING passes.
 
         <ForceFailure> <LogContact/> </ForceFailure>
@@ -56,7 +58,7 @@ def build_force_failure(node: CompiledNode, rt: Runtime):
     return _build_mapping(node, rt, lambda s, f, r: (0, s | f, r))
 
 
-def build_keep_running_until_failure(node: CompiledNode, rt: Runtime):
+def build_keep_running_until_failure(node: CompiledNode, rt: Runtime) -> NodeFns:
     """KeepRunningUntilFailure: RUNNING while the child succeeds or runs; FAILURE when it fails.
 
         <KeepRunningUntilFailure> <HoldStation/> </KeepRunningUntilFailure>
@@ -64,7 +66,7 @@ def build_keep_running_until_failure(node: CompiledNode, rt: Runtime):
     return _build_mapping(node, rt, lambda s, f, r: (0, f, s | r))
 
 
-def build_subtree(node: CompiledNode, rt: Runtime):
+def build_subtree(node: CompiledNode, rt: Runtime) -> NodeFns:
     """SubTree: ticks the referenced tree, with its own blackboard scope; status passes through.
 
     Ports are remappings: `goal="{target}"` makes the subtree's `goal` the
@@ -76,7 +78,8 @@ def build_subtree(node: CompiledNode, rt: Runtime):
     return _build_mapping(node, rt, lambda s, f, r: (s, f, r))
 
 
-def _build_mapping(node: CompiledNode, rt: Runtime, mapping):
+def _build_mapping(node: CompiledNode, rt: Runtime,
+                   mapping: Callable[[int, int, int], tuple[int, int, int]]) -> NodeFns:
     index = node.index
     (child,) = node.children
     child_tick = rt.tick_fns[child]
@@ -86,7 +89,7 @@ def _build_mapping(node: CompiledNode, rt: Runtime, mapping):
     # set before ticking; KeepRunningUntilFailure returns that RUNNING status.
     skip_runs = node.kind == "KeepRunningUntilFailure"
 
-    def tick(agents: int):
+    def tick(agents: int) -> tuple[int, int, int]:
         succeeded, failed, running = child_tick(agents)
         done = succeeded | failed
         skipped = agents & ~(done | running) if skips else 0
@@ -108,7 +111,7 @@ def _build_mapping(node: CompiledNode, rt: Runtime, mapping):
     return tick, halt
 
 
-def build_repeat(node: CompiledNode, rt: Runtime):
+def build_repeat(node: CompiledNode, rt: Runtime) -> NodeFns:
     """Repeat: tick the child again after each SUCCESS, `num_cycles` times in all.
 
     - Child FAILURE: return FAILURE, the cycle count restarts.
@@ -124,7 +127,7 @@ def build_repeat(node: CompiledNode, rt: Runtime):
     return _build_loop(node, rt, limit=node.params["num_cycles"], until_success=False)
 
 
-def build_retry(node: CompiledNode, rt: Runtime):
+def build_retry(node: CompiledNode, rt: Runtime) -> NodeFns:
     """RetryUntilSuccessful: tick the child again after each FAILURE, `num_attempts` in all.
 
     - Child SUCCESS: return SUCCESS, the attempt count restarts.
@@ -140,7 +143,7 @@ def build_retry(node: CompiledNode, rt: Runtime):
     return _build_loop(node, rt, limit=node.params["num_attempts"], until_success=True)
 
 
-def _build_loop(node: CompiledNode, rt: Runtime, *, limit: int, until_success: bool):
+def _build_loop(node: CompiledNode, rt: Runtime, *, limit: int, until_success: bool) -> NodeFns:
     index = node.index
     (child,) = node.children
     child_tick = rt.tick_fns[child]
@@ -149,7 +152,7 @@ def _build_loop(node: CompiledNode, rt: Runtime, *, limit: int, until_success: b
     forever = limit == -1
     skips = child_can_skip(node, rt)
 
-    def tick(agents: int):
+    def tick(agents: int) -> tuple[int, int, int]:
         if not forever and limit <= 0:
             # BT.CPP's loop condition is false from the start: no child tick.
             if until_success:
@@ -206,11 +209,11 @@ def _build_loop(node: CompiledNode, rt: Runtime, *, limit: int, until_success: b
         counts.reset(agents)
         halt_child(child, agents)
 
-    tick.memory = lambda: counts
+    rt.memory[index] = lambda: counts
     return tick, halt
 
 
-def build_timeout(node: CompiledNode, rt: Runtime):
+def build_timeout(node: CompiledNode, rt: Runtime) -> NodeFns:
     """Timeout: FAILURE if the child is still RUNNING `msec` milliseconds after the first tick.
 
     - First tick (for an agent): the deadline is set to now + msec.
@@ -232,7 +235,7 @@ def build_timeout(node: CompiledNode, rt: Runtime):
     started = [0]
     start_time = np.zeros(sets.n_agents, dtype=np.float64)
 
-    def tick(agents: int):
+    def tick(agents: int) -> tuple[int, int, int]:
         now = rt.ctx.time
         expired = 0
         if timed:
@@ -266,7 +269,7 @@ def build_timeout(node: CompiledNode, rt: Runtime):
     return tick, halt
 
 
-def build_run_once(node: CompiledNode, rt: Runtime):
+def build_run_once(node: CompiledNode, rt: Runtime) -> NodeFns:
     """RunOnce: tick the child until it completes once; afterwards never again.
 
     - Until the child completes: its status is returned.
@@ -284,7 +287,7 @@ def build_run_once(node: CompiledNode, rt: Runtime):
     once_failure = [0]
     running_sets, success_sets, failure_sets = rt.running, rt.success, rt.failure
 
-    def tick(agents: int):
+    def tick(agents: int) -> tuple[int, int, int]:
         done_before = agents & (once_success[0] | once_failure[0])
         fresh = agents & ~done_before
         succeeded = failed = running = 0
@@ -314,7 +317,7 @@ def build_run_once(node: CompiledNode, rt: Runtime):
     return tick, halt
 
 
-def build_delay(node: CompiledNode, rt: Runtime):
+def build_delay(node: CompiledNode, rt: Runtime) -> NodeFns:
     """Delay: RUNNING for `delay_msec` milliseconds of the tick clock, then tick the child.
 
     - First tick: the delay starts (now + delay_msec); RUNNING, the child is
@@ -335,7 +338,7 @@ def build_delay(node: CompiledNode, rt: Runtime):
     started = [0]
     start_time = np.zeros(sets.n_agents, dtype=np.float64)
 
-    def tick(agents: int):
+    def tick(agents: int) -> tuple[int, int, int]:
         now = rt.ctx.time
         new = agents & ~started[0]
         if new:

@@ -121,7 +121,7 @@ class TreeInstance:
                                                autoremap=spec.autoremap))
         self.blackboard = self.scopes[0]
         self.leaves: dict[int, object] = {}
-        self._memory = {}
+        self._memory = rt.memory
         # Children have larger pre-order indices than their parent: build bottom-up.
         for node in reversed(nodes):
             if node.kind == "leaf":
@@ -135,9 +135,6 @@ class TreeInstance:
                 tick, halt = SCRIPT_BUILDERS[node.kind](node, rt, self.scopes[node.scope])
             else:
                 tick, halt = _BUILDERS[node.kind](node, rt)
-                memory = getattr(tick, "memory", None)
-                if memory is not None:
-                    self._memory[node.index] = memory
             if node.conditions:
                 tick, halt = wrap_conditions(node, rt, self.scopes[node.scope], tick, halt)
             rt.tick_fns[node.index] = tick

@@ -48,6 +48,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -65,7 +66,7 @@ class TickContext:
     """What every leaf sees of the tick in progress."""
 
     time: float
-    observations: object
+    observations: Any   # whatever the caller of tick passed; each leaf library knows its type
     blackboard: BlackboardScope
     n_agents: int
     tick_index: int

@@ -27,15 +27,32 @@ failed)`; the tick's result turns that into per-agent tick counts and
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 from bt_synth.engine.masks import AgentSets
+from bt_synth.engine.status import EngineError
+
+if TYPE_CHECKING:
+    from bt_synth.engine.leaves import TickContext
 
 TickFn = Callable[[int], tuple[int, int, int]]
 HaltFn = Callable[[int], None]
+NodeFns = tuple[TickFn, HaltFn]   # what every node builder returns
+
+
+def _unbuilt_tick(agents: int) -> tuple[int, int, int]:
+    raise EngineError("a node was ticked before its tree instance built it")
+
+
+def _unbuilt_halt(agents: int) -> None:
+    raise EngineError("a node was halted before its tree instance built it")
 
 
 class Runtime:
     """Status sets, the tick log and helpers shared by the node closures of one instance."""
+
+    # The TickContext of the tick in progress; the instance sets it before the first tick.
+    ctx: TickContext
 
     def __init__(self, n_nodes: int, n_agents: int):
         self.sets = AgentSets(n_agents)
@@ -46,11 +63,14 @@ class Runtime:
         self.log: list[tuple[int, int, int, int]] = []
         # can_skip[i]: node i can return SKIPPED (CompiledNode.can_skip); set by the instance.
         self.can_skip = [False] * n_nodes
-        self.tick_fns: list[TickFn | None] = [None] * n_nodes
-        self.halt_fns: list[HaltFn | None] = [None] * n_nodes
+        # The closures of every node, filled in bottom-up by the instance (a parent's builder
+        # reads its children's, which are built first).
+        self.tick_fns: list[TickFn] = [_unbuilt_tick] * n_nodes
+        self.halt_fns: list[HaltFn] = [_unbuilt_halt] * n_nodes
+        # memory[i]: what node i remembers per agent (TreeInstance.child_indices reads it).
+        self.memory: dict[int, Callable[[], object]] = {}
         # Agents for which a node emitted BT.CPP's wake-up signal since the last tick_once.
         self.wake = 0
-        self.ctx = None  # the TickContext of the tick in progress
         self._make_helpers()
 
     def _make_helpers(self) -> None:

@@ -35,11 +35,19 @@ Design choices:
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from bt_synth.engine.status import FAILURE, RUNNING, SUCCESS
 from bt_synth.leaves.conditions import heading_reference
-from bt_synth.observation import STRIKE_DESTROYED, STRIKE_HIT, row_any, wrap_angle
+from bt_synth.observation import STRIKE_DESTROYED, STRIKE_HIT, Observation, row_any, wrap_angle
+
+if TYPE_CHECKING:
+    from bt_synth.engine.leaves import LeafSetup, Ports, TickContext
+
+# A port value or set-point: a literal, or one value per agent.
+ArrayOrScalar = float | np.ndarray
 
 VEHICLE_CLEARANCE = 10.0     # m: nearer than this to another vehicle, head straight away
 DECONFLICT_RANGE = 60.0      # m: vehicle contacts nearer than this are checked for collision courses
@@ -54,7 +62,8 @@ _FAN = np.array([0.0, 0.3, -0.3, 0.6, -0.6, 0.9, -0.9, 1.2, -1.2, 1.5, -1.5, 1.8
                  2.1, -2.1, 2.4, -2.4, 2.8, -2.8, np.pi])
 
 
-def status(success, running=None, failure=None) -> np.ndarray:
+def status(success: ArrayOrScalar, running: ArrayOrScalar | None = None,
+           failure: ArrayOrScalar | None = None) -> np.ndarray:
     """An int8 status array: SUCCESS where `success`, else RUNNING where `running`, else FAILURE."""
     out = np.where(success, SUCCESS, FAILURE if running is None else np.where(running, RUNNING, FAILURE))
     if failure is not None:
@@ -62,7 +71,7 @@ def status(success, running=None, failure=None) -> np.ndarray:
     return np.asarray(out, dtype=np.int8)
 
 
-def per_agent(value, n: int, *, copy: bool = False) -> np.ndarray:
+def per_agent(value: ArrayOrScalar, n: int, *, copy: bool = False) -> np.ndarray:
     """A scalar or (n,) port value as an (n,) float array (a fresh one with `copy`).
 
     The hot paths of the leaves call this many times a tick; a scalar
@@ -76,15 +85,16 @@ def per_agent(value, n: int, *, copy: bool = False) -> np.ndarray:
     return np.array(np.broadcast_to(np.asarray(value, dtype=float), (n,)))
 
 
-def bearing_to(obs, x, y) -> np.ndarray:
+def bearing_to(obs: Observation, x: ArrayOrScalar, y: ArrayOrScalar) -> np.ndarray:
     return np.arctan2(y - obs.y, x - obs.x)
 
 
-def distance_to(obs, x, y) -> np.ndarray:
+def distance_to(obs: Observation, x: ArrayOrScalar, y: ArrayOrScalar) -> np.ndarray:
     return np.hypot(x - obs.x, y - obs.y)
 
 
-def deconflict(obs, heading, speed, exempt=None) -> np.ndarray:
+def deconflict(obs: Observation, heading: ArrayOrScalar, speed: ArrayOrScalar,
+               exempt: np.ndarray | None = None) -> np.ndarray:
     """The heading changed where it would bring the vehicle too close to another vehicle.
 
     For each vehicle contact within `DECONFLICT_RANGE` the closest point of
@@ -143,7 +153,7 @@ def deconflict(obs, heading, speed, exempt=None) -> np.ndarray:
     return heading
 
 
-def finish_commands(obs) -> None:
+def finish_commands(obs: Observation) -> None:
     """After a tick: the vehicles' own collision avoidance on every heading set-point, then bounded turns.
 
     Called once per tick by whoever ticks the tree (the rollout, the
@@ -157,7 +167,8 @@ def finish_commands(obs) -> None:
     obs.bound_turns()
 
 
-def _closest_approach(px, py, cvx, cvy, speed, heading, counted) -> np.ndarray:
+def _closest_approach(px: np.ndarray, py: np.ndarray, cvx: np.ndarray, cvy: np.ndarray, speed: np.ndarray,
+                      heading: np.ndarray, counted: np.ndarray) -> np.ndarray:
     """Nearest predicted approach (next DECONFLICT_TIME s) over the `counted` contacts (last axis)."""
     vx = cvx - speed * np.cos(heading)
     vy = cvy - speed * np.sin(heading)
@@ -169,7 +180,8 @@ def _closest_approach(px, py, cvx, cvy, speed, heading, counted) -> np.ndarray:
     return np.take_along_axis(miss, slot[..., None], axis=-1)[..., 0]
 
 
-def clear_heading(obs, wanted, lookahead, margin, rows=None) -> np.ndarray:
+def clear_heading(obs: Observation, wanted: ArrayOrScalar, lookahead: ArrayOrScalar, margin: ArrayOrScalar,
+                  rows: np.ndarray | None = None) -> np.ndarray:
     """From a fan around `wanted`, the first heading whose run of `lookahead` m stays clear.
 
     Clear means: the end point lies inside the operating area at least
@@ -198,7 +210,8 @@ def clear_heading(obs, wanted, lookahead, margin, rows=None) -> np.ndarray:
     return wanted
 
 
-def _violations(obs, rows, cand, look, marg) -> np.ndarray:
+def _violations(obs: Observation, rows: np.ndarray, cand: np.ndarray, look: np.ndarray,
+                marg: np.ndarray) -> np.ndarray:
     """(M, F): for agents `rows` and candidate headings `cand`, area-edge (2) and obstacle (1 each) hits."""
     look = look[rows, None]
     marg = marg[rows, None]
@@ -224,14 +237,16 @@ def _violations(obs, rows, cand, look, marg) -> np.ndarray:
     return violations
 
 
-def _edge_room(obs, heading, distance, rows) -> np.ndarray:
+def _edge_room(obs: Observation, heading: ArrayOrScalar, distance: ArrayOrScalar,
+               rows: np.ndarray) -> np.ndarray:
     """For agents `rows`: distance to the area edge of the point `distance` m ahead on `heading`."""
     ex = obs.x[rows] + distance * np.cos(heading)
     ey = obs.y[rows] + distance * np.sin(heading)
     return np.minimum(np.minimum(ex - obs.x_min, obs.x_max - ex), np.minimum(ey - obs.y_min, obs.y_max - ey))
 
 
-def drive(obs, agents, *, speed, heading, code, goal=None, exempt=None) -> None:
+def drive(obs: Observation, agents: np.ndarray, *, speed: ArrayOrScalar, heading: ArrayOrScalar, code: int,
+          goal: tuple[ArrayOrScalar, ArrayOrScalar] | None = None, exempt: np.ndarray | None = None) -> None:
     """Command live `agents` (collision avoidance follows in `finish_commands`); remember the goal."""
     go = agents & obs.alive
     obs.command(go, speed=speed, heading=heading, code=code, exempt=exempt)
@@ -256,10 +271,10 @@ class GoTo:
 
     code = 0
 
-    def __init__(self, setup=None):
+    def __init__(self, setup: LeafSetup | None = None) -> None:
         pass
 
-    def tick(self, agents, ctx, ports):
+    def tick(self, agents: np.ndarray, ctx: TickContext, ports: Ports) -> np.ndarray:
         obs = ctx.observations
         gx, gy = ports["x"], ports["y"]
         dist = distance_to(obs, gx, gy)
@@ -281,10 +296,10 @@ class ReturnHome:
 
     code = 0
 
-    def __init__(self, setup=None):
+    def __init__(self, setup: LeafSetup | None = None) -> None:
         pass
 
-    def tick(self, agents, ctx, ports):
+    def tick(self, agents: np.ndarray, ctx: TickContext, ports: Ports) -> np.ndarray:
         obs = ctx.observations
         dist = distance_to(obs, obs.home_x, obs.home_y)
         arrived = dist <= ports["acceptance_radius"]
@@ -303,10 +318,10 @@ class Hold:
 
     code = 0
 
-    def __init__(self, setup=None):
+    def __init__(self, setup: LeafSetup | None = None) -> None:
         pass
 
-    def tick(self, agents, ctx, ports):
+    def tick(self, agents: np.ndarray, ctx: TickContext, ports: Ports) -> np.ndarray:
         obs = ctx.observations
         obs.command(agents & obs.alive, speed=0.0, code=self.code)
         return status(obs.alive)
@@ -324,10 +339,10 @@ class Accelerate:
 
     code = 0
 
-    def __init__(self, setup=None):
+    def __init__(self, setup: LeafSetup | None = None) -> None:
         pass
 
-    def tick(self, agents, ctx, ports):
+    def tick(self, agents: np.ndarray, ctx: TickContext, ports: Ports) -> np.ndarray:
         obs = ctx.observations
         target = np.minimum(ports["max_speed"], obs.max_speed)
         new = np.minimum(obs.last_speed_cmd + ports["step"], target)
@@ -346,10 +361,10 @@ class AdjustHeading:
 
     code = 0
 
-    def __init__(self, setup=None):
+    def __init__(self, setup: LeafSetup | None = None) -> None:
         pass
 
-    def tick(self, agents, ctx, ports):
+    def tick(self, agents: np.ndarray, ctx: TickContext, ports: Ports) -> np.ndarray:
         obs = ctx.observations
         bearing, known = heading_reference(obs)
         error = np.abs(wrap_angle(bearing - obs.yaw))
@@ -390,20 +405,20 @@ class Pursue:
     code = 0
     PN_MAX_LEAD = 0.5 * np.pi   # rad: largest angle between the PN heading set-point and the LOS
 
-    def __init__(self, setup=None):
+    def __init__(self, setup: LeafSetup | None = None) -> None:
         n = setup.n_agents if setup is not None else 0
         self.los = np.zeros(n)                        # LOS angle at the last tick (PN memory)
         self.aim = np.zeros(n)                        # PN heading set-point at the last tick
         self.target = np.full(n, -1, dtype=np.int64)  # the vehicle the PN memory is about
 
-    def on_start(self, agents, ctx, ports):
+    def on_start(self, agents: np.ndarray, ctx: TickContext, ports: Ports) -> np.ndarray:
         return self._pursue(agents, ctx.observations, ports, fresh=agents)
 
-    def on_running(self, agents, ctx, ports):
+    def on_running(self, agents: np.ndarray, ctx: TickContext, ports: Ports) -> np.ndarray:
         obs = ctx.observations
         return self._pursue(agents, obs, ports, fresh=agents & (self.target != obs.focus_vehicle))
 
-    def _pursue(self, agents, obs, ports, fresh):
+    def _pursue(self, agents: np.ndarray, obs: Observation, ports: Ports, fresh: np.ndarray) -> np.ndarray:
         vehicle = obs.alive & obs.has_focus & (obs.focus_vehicle >= 0)
         close = obs.focus_range <= ports["standoff"]
         target_speed = np.hypot(obs.focus_vx, obs.focus_vy)
@@ -428,7 +443,8 @@ class Pursue:
               goal=(obs.focus_x, obs.focus_y), exempt=exempt)
         return status(close, running=True, failure=~vehicle)
 
-    def _navigate(self, agents, obs, nav_gain, fresh) -> np.ndarray:
+    def _navigate(self, agents: np.ndarray, obs: Observation, nav_gain: ArrayOrScalar,
+                  fresh: np.ndarray) -> np.ndarray:
         """PN heading set-points (N,); the memory of `agents` moves on to this tick."""
         los = bearing_to(obs, obs.focus_x, obs.focus_y)
         turned = self.aim + nav_gain * wrap_angle(los - self.los)
@@ -454,10 +470,10 @@ class Strike:
 
     code = 0
 
-    def __init__(self, setup=None):
+    def __init__(self, setup: LeafSetup | None = None) -> None:
         pass
 
-    def tick(self, agents, ctx, ports):
+    def tick(self, agents: np.ndarray, ctx: TickContext, ports: Ports) -> np.ndarray:
         obs = ctx.observations
         fire = agents & obs.alive & obs.has_focus & (obs.focus_vehicle >= 0)
         hit = np.zeros(obs.n_agents, dtype=bool)
@@ -483,10 +499,10 @@ class Track:
     code = 0
     LEAD = 5.0  # s ahead of the contact when closing
 
-    def __init__(self, setup=None):
+    def __init__(self, setup: LeafSetup | None = None) -> None:
         pass
 
-    def tick(self, agents, ctx, ports):
+    def tick(self, agents: np.ndarray, ctx: TickContext, ports: Ports) -> np.ndarray:
         obs = ctx.observations
         held = obs.alive & obs.has_focus & (obs.focus_vehicle >= 0)
         gap = obs.focus_range - ports["distance"]
@@ -523,21 +539,21 @@ class EvadeThreat:
     LOOKAHEAD = 60.0   # m of clear water wanted on the escape heading
     MARGIN = 25.0      # m from the area edge and from obstacle edges
 
-    def __init__(self, setup=None):
+    def __init__(self, setup: LeafSetup | None = None) -> None:
         pass
 
-    def _drive(self, agents, obs, ports):
+    def _drive(self, agents: np.ndarray, obs: Observation, ports: Ports) -> None:
         away = obs.focus_bearing + np.pi
         heading = clear_heading(obs, away, self.LOOKAHEAD, self.MARGIN, rows=np.flatnonzero(agents))
         drive(obs, agents, speed=ports["speed"], heading=heading, code=self.code)
 
-    def on_start(self, agents, ctx, ports):
+    def on_start(self, agents: np.ndarray, ctx: TickContext, ports: Ports) -> np.ndarray:
         obs = ctx.observations
         near = obs.alive & obs.has_focus & (obs.focus_range < ports["clearance"])
         self._drive(agents & near, obs, ports)
         return status(np.zeros(obs.n_agents, dtype=bool), running=near)
 
-    def on_running(self, agents, ctx, ports):
+    def on_running(self, agents: np.ndarray, ctx: TickContext, ports: Ports) -> np.ndarray:
         obs = ctx.observations
         near = obs.alive & obs.has_focus & (obs.focus_range < ports["clearance"])
         self._drive(agents & near, obs, ports)
@@ -568,13 +584,14 @@ class AvoidObstacle:
     PASS_MARGIN = 20.0   # m kept from the obstacle's edge when passing
     CORRIDOR = 10.0      # m beyond an obstacle's radius that still blocks a course
 
-    def __init__(self, setup):
+    def __init__(self, setup: LeafSetup) -> None:
         n = setup.n_agents
         self.side = np.zeros(n)
         self.course = np.zeros(n)
         self.obstacle = np.full(n, -1, dtype=np.int64)   # the obstacle being passed (world index)
 
-    def _blocking(self, obs, rows, clearance, course) -> np.ndarray:
+    def _blocking(self, obs: Observation, rows: np.ndarray, clearance: ArrayOrScalar,
+                  course: np.ndarray) -> np.ndarray:
         """(M, K) for agents `rows`: obstacle-like contacts within `clearance` the run on `course` would hit."""
         ux, uy = np.cos(course)[:, None], np.sin(course)[:, None]
         cx = obs.contact_x[rows] - obs.x[rows, None]
@@ -585,7 +602,7 @@ class AvoidObstacle:
         return (obs.obstacle_like[rows] & (obs.contact_range[rows] <= _column(clearance, rows))
                 & (along > -radius) & (lateral < radius + self.CORRIDOR))
 
-    def _in_sector(self, obs, rows, clearance) -> np.ndarray:
+    def _in_sector(self, obs: Observation, rows: np.ndarray, clearance: ArrayOrScalar) -> np.ndarray:
         rel = np.abs(wrap_angle(obs.contact_bearing[rows] - obs.yaw[rows, None]))
         radius = obs.contact_radius[rows]
         centre = obs.contact_range[rows] + radius
@@ -594,11 +611,11 @@ class AvoidObstacle:
                 & (rel <= self.SECTOR + widen))
 
     @staticmethod
-    def _nearest(obs, rows, mask):
+    def _nearest(obs: Observation, rows: np.ndarray, mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         slot = np.argmin(np.where(mask, obs.contact_range[rows], np.inf), axis=1)
         return mask[np.arange(len(rows)), slot], slot
 
-    def _steer(self, obs, ports, rows, slot) -> None:
+    def _steer(self, obs: Observation, ports: Ports, rows: np.ndarray, slot: np.ndarray) -> None:
         """Command agents `rows` past the obstacle in contact `slot` (one per row)."""
         if len(rows) == 0:
             return
@@ -616,7 +633,7 @@ class AvoidObstacle:
         go[rows] = True
         drive(obs, go, speed=ports["speed"], heading=heading, code=self.code)
 
-    def on_start(self, agents, ctx, ports):
+    def on_start(self, agents: np.ndarray, ctx: TickContext, ports: Ports) -> np.ndarray:
         obs = ctx.observations
         out = np.full(obs.n_agents, FAILURE, dtype=np.int8)
         rows = np.flatnonzero(agents & obs.alive)
@@ -641,7 +658,7 @@ class AvoidObstacle:
         out[rows] = RUNNING
         return out
 
-    def on_running(self, agents, ctx, ports):
+    def on_running(self, agents: np.ndarray, ctx: TickContext, ports: Ports) -> np.ndarray:
         obs = ctx.observations
         out = np.full(obs.n_agents, FAILURE, dtype=np.int8)
         rows = np.flatnonzero(agents & obs.alive)
@@ -663,7 +680,7 @@ class AvoidObstacle:
         return out
 
 
-def _column(value, rows) -> np.ndarray:
+def _column(value: ArrayOrScalar, rows: np.ndarray) -> np.ndarray:
     """A port value (scalar or (N,) array) as an (M, 1) column for agents `rows`."""
     value = np.asarray(value, dtype=float)
     return value[rows, None] if value.ndim else np.full((len(rows), 1), float(value))

@@ -28,12 +28,21 @@ judged afresh each time.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import TYPE_CHECKING
+
 import numpy as np
 
-from bt_synth.observation import ENEMY, FRIEND, KIND_NAMES, OBSTACLE, wrap_angle
+from bt_synth.observation import ENEMY, FRIEND, KIND_NAMES, OBSTACLE, Observation, wrap_angle
+
+if TYPE_CHECKING:
+    from bt_synth.engine.leaves import Ports, TickContext
+
+# A condition of the library: the agents ticked, the tick's context, the node's ports -> bool (N,).
+ConditionFn = Callable[[np.ndarray, "TickContext", "Ports"], np.ndarray]
 
 
-def target_detected(agents, ctx, ports):
+def target_detected(agents: np.ndarray, ctx: TickContext, ports: Ports) -> np.ndarray:
     """TargetDetected: is there a focus contact within `range`?
 
     - SUCCESS when the sonar holds a contact within `range` m; the focus
@@ -46,7 +55,7 @@ def target_detected(agents, ctx, ports):
     return obs.alive & obs.has_focus & (obs.focus_range <= ports["range"])
 
 
-def judge_target_type(agents, ctx, ports):
+def judge_target_type(agents: np.ndarray, ctx: TickContext, ports: Ports) -> np.ndarray:
     """JudgeTargetType: is the focus contact judged to be of `type`?
 
     - The judgment is the own sonar classification, or, while that is
@@ -67,8 +76,8 @@ def judge_target_type(agents, ctx, ports):
     return obs.alive & obs.has_focus & (obs.focus_shared_kind == code)
 
 
-def _focus_kind_is(kind: int):
-    def condition(agents, ctx, ports):
+def _focus_kind_is(kind: int) -> ConditionFn:
+    def condition(agents: np.ndarray, ctx: TickContext, ports: Ports) -> np.ndarray:
         obs = ctx.observations
         return obs.alive & obs.has_focus & (obs.focus_kind == kind)
     return condition
@@ -101,7 +110,7 @@ is_friend.__doc__ = """IsFriend: is the focus contact a classified friendly vehi
     """
 
 
-def threat_in_range(agents, ctx, ports):
+def threat_in_range(agents: np.ndarray, ctx: TickContext, ports: Ports) -> np.ndarray:
     """ThreatInRange: is any contact classified as an enemy within `range`?
 
     - Looks at every held contact, not only the focus.
@@ -114,7 +123,7 @@ def threat_in_range(agents, ctx, ports):
     return obs.alive & (obs.nearest_enemy_range <= ports["range"])
 
 
-def in_pursue_range(agents, ctx, ports):
+def in_pursue_range(agents: np.ndarray, ctx: TickContext, ports: Ports) -> np.ndarray:
     """InPursueRange: is the focus contact close enough to start a pursuit?
 
     - SUCCESS when the focus contact is within `range` m.
@@ -126,7 +135,7 @@ def in_pursue_range(agents, ctx, ports):
     return obs.alive & obs.has_focus & (obs.focus_range <= ports["range"])
 
 
-def in_strike_range(agents, ctx, ports):
+def in_strike_range(agents: np.ndarray, ctx: TickContext, ports: Ports) -> np.ndarray:
     """InStrikeRange: is the focus contact within `range` and the weapon's strike range?
 
     - SUCCESS when the focus contact is within min(`range`, strike range) m.
@@ -139,7 +148,7 @@ def in_strike_range(agents, ctx, ports):
     return obs.alive & obs.has_focus & (obs.focus_range <= limit)
 
 
-def heading_reference(obs) -> tuple[np.ndarray, np.ndarray]:
+def heading_reference(obs: Observation) -> tuple[np.ndarray, np.ndarray]:
     """(bearing, known): the bearing to the focus contact, else to the current goal."""
     to_goal = np.arctan2(obs.goal_y - obs.y, obs.goal_x - obs.x)
     has_goal = np.isfinite(obs.goal_x)
@@ -147,7 +156,7 @@ def heading_reference(obs) -> tuple[np.ndarray, np.ndarray]:
     return bearing, obs.has_focus | has_goal
 
 
-def heading_satisfied(agents, ctx, ports):
+def heading_satisfied(agents: np.ndarray, ctx: TickContext, ports: Ports) -> np.ndarray:
     """HeadingSatisfied: is the vehicle pointing at the focus contact (or its goal)?
 
     - The reference is the bearing of the focus contact, or, without one,
@@ -163,7 +172,7 @@ def heading_satisfied(agents, ctx, ports):
     return obs.alive & known & (error <= ports["tolerance"])
 
 
-def below_max_velocity(agents, ctx, ports):
+def below_max_velocity(agents: np.ndarray, ctx: TickContext, ports: Ports) -> np.ndarray:
     """BelowMaxVelocity: can the vehicle still accelerate?
 
     - SUCCESS when the surge speed is below `max_speed` m/s (and below the
@@ -177,7 +186,7 @@ def below_max_velocity(agents, ctx, ports):
     return obs.alive & (obs.speed < limit - 1e-3)
 
 
-def capacity_left(agents, ctx, ports):
+def capacity_left(agents: np.ndarray, ctx: TickContext, ports: Ports) -> np.ndarray:
     """CapacityLeft: are at least `min_strikes` strikes left?
 
     - SUCCESS when the remaining capacity >= `min_strikes`.
@@ -189,7 +198,7 @@ def capacity_left(agents, ctx, ports):
     return obs.alive & (obs.capacity >= ports["min_strikes"])
 
 
-def area_covered(agents, ctx, ports):
+def area_covered(agents: np.ndarray, ctx: TickContext, ports: Ports) -> np.ndarray:
     """AreaCovered: does the team's shared coverage map show the area covered?
 
     - SUCCESS when the covered fraction of the area >= `fraction`.
@@ -201,7 +210,7 @@ def area_covered(agents, ctx, ports):
     return obs.alive & (obs.covered_fraction >= ports["fraction"])
 
 
-def obstacle_ahead(agents, ctx, ports):
+def obstacle_ahead(agents: np.ndarray, ctx: TickContext, ports: Ports) -> np.ndarray:
     """ObstacleAhead: does an obstacle lie ahead within `range`?
 
     - Obstacles are contacts classified OBSTACLE, and unclassified
@@ -219,7 +228,7 @@ def obstacle_ahead(agents, ctx, ports):
     return obs.alive & obs.obstacle_ahead(ports["range"], ports["half_angle"])
 
 
-def energy_low(agents, ctx, ports):
+def energy_low(agents: np.ndarray, ctx: TickContext, ports: Ports) -> np.ndarray:
     """EnergyLow: is the remaining energy below `threshold` (fraction of a full battery)?
 
     - SUCCESS when energy < `threshold`.
@@ -231,7 +240,7 @@ def energy_low(agents, ctx, ports):
     return obs.energy < ports["threshold"]
 
 
-def in_safe_domain(agents, ctx, ports):
+def in_safe_domain(agents: np.ndarray, ctx: TickContext, ports: Ports) -> np.ndarray:
     """InSafeDomain: is the vehicle inside the security domain (paper Def. 4)?
 
     - SUCCESS when the vehicle is inside the operating area at least
@@ -248,10 +257,10 @@ def in_safe_domain(agents, ctx, ports):
     return obs.alive & inside & clear
 
 
-def judged_once_per_tick(condition):
+def judged_once_per_tick(condition: ConditionFn) -> ConditionFn:
     """`condition` with its answer kept for the tick (module docstring); ports reading the blackboard:
     judged afresh."""
-    def tick(agents, ctx, ports):
+    def tick(agents: np.ndarray, ctx: TickContext, ports: Ports) -> np.ndarray:
         obs = ctx.observations
         cache = getattr(obs, "cache", None)
         key = getattr(ports, "literal_key", None)

@@ -59,11 +59,22 @@ on.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from bt_synth import coverage_allocation
-from bt_synth.leaves.actions import distance_to, drive, per_agent, status
-from bt_synth.observation import ENEMY, row_any
+from bt_synth.leaves.actions import ArrayOrScalar, distance_to, drive, per_agent, status
+from bt_synth.observation import ENEMY, Observation, row_any
+
+if TYPE_CHECKING:
+    from bt_synth.engine.leaves import LeafSetup, Ports, TickContext
+
+# ZSearch's strip assignment per agent: (strip, reverse, first_end).
+StripLayout = tuple[np.ndarray, np.ndarray, np.ndarray]
+# ZSearch's lanes per agent: (lanes, spacing, x0, y_lo, y_hi, first_end, reverse).
+LaneGeometry = tuple[np.ndarray, np.ndarray, np.ndarray, float, float, np.ndarray, np.ndarray]
 
 COVERED = 0.5           # a search cell counts as covered at this fraction of its map cells
 TURN_COST = 60.0        # m per rad of heading change when choosing the next search cell
@@ -89,7 +100,7 @@ class SearchCells:
     lane k // rows, row k % rows.
     """
 
-    def __init__(self, obs):
+    def __init__(self, obs: Observation) -> None:
         swath = 2.0 * obs.swath_half_width
         width, height = obs.x_max - obs.x_min, obs.y_max - obs.y_min
         self.lanes = max(1, int(np.ceil(width / swath - 1e-9)))
@@ -107,7 +118,7 @@ class SearchCells:
         self._pool_rows = None
         self._blocks = None       # (map rows, map columns) per search cell when they tile the map exactly
 
-    def fractions(self, obs, runs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def fractions(self, obs: Observation, runs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """((S, cells) covered fraction of each search cell per run as last shared, runs refreshed now).
 
         The team's map is exchanged every MAP_SHARE_PERIOD seconds, so a
@@ -149,7 +160,7 @@ class SearchCells:
         times[which] = now
         return frac, which
 
-    def _pooling(self, obs, ny: int, nx: int) -> None:
+    def _pooling(self, obs: Observation, ny: int, nx: int) -> None:
         """0/1 matrices assigning each map cell (by its centre) to its search-cell row and lane."""
         fx = obs.x_min + (np.arange(nx) + 0.5) * obs.cell_size
         fy = obs.y_min + (np.arange(ny) + 0.5) * obs.cell_size
@@ -165,11 +176,11 @@ class SearchCells:
                    and np.array_equal(lane, np.arange(nx) // max(b, 1)))
         self._blocks = (a, b) if regular and a > 0 and b > 0 else None
 
-    def row_of(self, obs, y) -> np.ndarray:
+    def row_of(self, obs: Observation, y: np.ndarray) -> np.ndarray:
         return np.minimum(np.maximum(((y - obs.y_min) / self.row_height).astype(np.int64), 0), self.rows - 1)
 
 
-def _cells(obs) -> SearchCells:
+def _cells(obs: Observation) -> SearchCells:
     """The observation's search-cell layout, made on first use (the area never changes)."""
     cells = obs.static.get("search_cells")
     if cells is None:
@@ -195,10 +206,10 @@ class Search:
 
     code = 0
 
-    def __init__(self, setup=None):
+    def __init__(self, setup: LeafSetup | None = None) -> None:
         pass
 
-    def tick(self, agents, ctx, ports):
+    def tick(self, agents: np.ndarray, ctx: TickContext, ports: Ports) -> np.ndarray:
         obs = ctx.observations
         cells = _cells(obs)
         lane, direction = obs.static["search_lane"], obs.static["search_dir"]
@@ -242,7 +253,7 @@ class Search:
         return status(obs.alive & ~any_open, running=obs.alive & any_open)
 
     @staticmethod
-    def _open(obs, cells, runs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _open(obs: Observation, cells: SearchCells, runs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(S, lanes, rows) uncovered search cells and (S,) runs with any, as of each run's last map exchange."""
         view = obs.static.get("search_open")
         if view is None:
@@ -257,7 +268,8 @@ class Search:
         return view
 
     @staticmethod
-    def _work_left(obs, cells, open_cells, lane, direction) -> np.ndarray:
+    def _work_left(obs: Observation, cells: SearchCells, open_cells: np.ndarray, lane: np.ndarray,
+                   direction: np.ndarray) -> np.ndarray:
         """(N,) the lane held still has an uncovered cell ahead, or its current one, short of the end."""
         row = cells.row_of(obs, obs.y)
         lane_open = open_cells[obs.agent_run, np.maximum(lane, 0), :]         # (N, rows)
@@ -269,7 +281,8 @@ class Search:
         return ahead | (here & ~at_end)
 
     @staticmethod
-    def _choose(obs, cells, open_cells, who, separation, lookahead) -> None:
+    def _choose(obs: Observation, cells: SearchCells, open_cells: np.ndarray, who: np.ndarray,
+                separation: ArrayOrScalar, lookahead: ArrayOrScalar) -> None:
         S, Vt = obs.n_runs, obs.team_size
         M = len(who)
         lane, direction = obs.static["search_lane"], obs.static["search_dir"]
@@ -331,7 +344,7 @@ class Search:
         obs.search_goal_y[who] = np.where(found, cells.y[best], np.nan)
 
     @staticmethod
-    def _resolve(obs, choosing: np.ndarray) -> np.ndarray:
+    def _resolve(obs: Observation, choosing: np.ndarray) -> np.ndarray:
         """Two vehicles of a run on one lane: the one with the lower index keeps it; (N,) losers.
 
         Only runs in which some vehicle is choosing (`choosing`, bool (N,))
@@ -360,7 +373,7 @@ class ZSearch:
 
     code = 0
 
-    def __init__(self, setup):
+    def __init__(self, setup: LeafSetup) -> None:
         n = setup.n_agents
         self.waypoint = np.full(n, -1, dtype=np.int64)
         self.from_x = np.zeros(n)
@@ -368,7 +381,8 @@ class ZSearch:
         self._strip = None
         self._first_seen = None
 
-    def _layout(self, obs, lanes, spacing, x0_of, y_lo, y_hi):
+    def _layout(self, obs: Observation, lanes: np.ndarray, spacing: np.ndarray,
+                x0_of: Callable[[np.ndarray], np.ndarray], y_lo: float, y_hi: float) -> StripLayout | None:
         """(strip, reverse, first_end) per agent, assigned once per run from the start positions.
 
         The assignment waits until every vehicle of the team has a start
@@ -399,7 +413,7 @@ class ZSearch:
             self._first_end = (pick % 2).reshape(-1).astype(np.int64)
         return self._strip, self._reverse, self._first_end
 
-    def _geometry(self, obs, lane_spacing):
+    def _geometry(self, obs: Observation, lane_spacing: ArrayOrScalar) -> LaneGeometry | None:
         width = (obs.x_max - obs.x_min) / obs.team_size
         spacing_wanted = per_agent(lane_spacing, obs.n_agents)
         lanes = np.maximum(1, np.ceil(width / spacing_wanted - 1e-9)).astype(np.int64)
@@ -415,7 +429,8 @@ class ZSearch:
         return lanes, spacing, x0, y_lo, y_hi, first_end, reverse
 
     @staticmethod
-    def _point(w, lanes, spacing, x0, y_lo, y_hi, first_end, reverse):
+    def _point(w: np.ndarray, lanes: np.ndarray, spacing: np.ndarray, x0: np.ndarray, y_lo: float, y_hi: float,
+               first_end: np.ndarray, reverse: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         lane = np.minimum(w // 2, lanes - 1)
         entry = first_end ^ (lane % 2)
         end = np.where(w % 2 == 0, entry, 1 - entry)
@@ -423,7 +438,7 @@ class ZSearch:
         y = np.where(end == 0, y_lo, y_hi)
         return x, y
 
-    def tick(self, agents, ctx, ports):
+    def tick(self, agents: np.ndarray, ctx: TickContext, ports: Ports) -> np.ndarray:
         obs = ctx.observations
         geometry = self._geometry(obs, ports["lane_spacing"])
         if geometry is None:                               # waiting for the team's start positions
@@ -504,7 +519,7 @@ class PartitionSearch:
 
     code = 0
 
-    def __init__(self, setup):
+    def __init__(self, setup: LeafSetup) -> None:
         n = setup.n_agents
         self.route = np.full((n, MAX_WAYPOINTS, 2), np.nan)
         self.length = np.zeros(n, dtype=np.int64)
@@ -513,7 +528,7 @@ class PartitionSearch:
         self.from_y = np.zeros(n)
         self._plan = None
 
-    def _state(self, obs, cells):
+    def _state(self, obs: Observation, cells: SearchCells) -> dict[str, np.ndarray]:
         if self._plan is None:
             S, Vt = obs.n_runs, obs.team_size
             self._plan = {
@@ -527,7 +542,7 @@ class PartitionSearch:
             self._edges = obs.y_min + np.arange(cells.rows + 1) * cells.row_height
         return self._plan
 
-    def tick(self, agents, ctx, ports):
+    def tick(self, agents: np.ndarray, ctx: TickContext, ports: Ports) -> np.ndarray:
         obs = ctx.observations
         cells = _cells(obs)
         plan = self._state(obs, cells)
@@ -551,7 +566,7 @@ class PartitionSearch:
         any_open = open_runs[run]
         return status(obs.alive & ~any_open, running=obs.alive & any_open)
 
-    def _follow(self, obs, live, ports) -> None:
+    def _follow(self, obs: Observation, live: np.ndarray, ports: Ports) -> None:
         """Line-of-sight guidance along the current leg of each live agent's route."""
         rows = np.arange(obs.n_agents)
         for _ in range(2):
@@ -577,7 +592,7 @@ class PartitionSearch:
         drive(obs, going, speed=ports["speed"], heading=heading, code=self.code, goal=(bx, by))
 
     @staticmethod
-    def _block(obs, cells, blocked, open_cells) -> np.ndarray:
+    def _block(obs: Observation, cells: SearchCells, blocked: np.ndarray, open_cells: np.ndarray) -> np.ndarray:
         """Leave out of the shares, for good, the cells near obstacles and enemies the team holds.
 
         Returns (S,) runs in which an uncovered cell was newly left out (their routes are replanned).
@@ -595,7 +610,7 @@ class PartitionSearch:
         return ((blocked & ~before) & open_cells).any(axis=1)
 
     @staticmethod
-    def _sweep(obs, cells, swept) -> None:
+    def _sweep(obs: Observation, cells: SearchCells, swept: np.ndarray) -> None:
         """Mark the cells the team's vehicles are sweeping now (on a lane's centre line) as done.
 
         The shared map lags (it is exchanged every MAP_SHARE_PERIOD s), but
@@ -611,7 +626,8 @@ class PartitionSearch:
         if len(rows):
             swept[obs.agent_run[rows], lane[rows] * cells.rows + cells.row_of(obs, obs.y[rows])] = True
 
-    def _replan(self, obs, cells, plan, runs, work, ports) -> None:
+    def _replan(self, obs: Observation, cells: SearchCells, plan: dict[str, np.ndarray], runs: np.ndarray,
+                work: np.ndarray, ports: Ports) -> None:
         """A new split of the uncovered cells among the live vehicles of `runs`, and new routes."""
         Vt = obs.team_size
         agents = (runs[:, None] * Vt + np.arange(Vt)[None, :])                 # (R, Vt)
