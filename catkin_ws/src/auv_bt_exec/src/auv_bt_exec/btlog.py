@@ -117,7 +117,7 @@ class BtLogWriter:
         start = wallclock.time() if wall_time is None else wall_time
         self._file.write(struct.pack("<q", int(round(start * 1e6))))
         self.start_sim_time = float(sim_time)
-        self.previous = np.zeros(plan.size, dtype=np.uint8)
+        self.previous: np.ndarray = np.zeros(plan.size, dtype=np.uint8)
         self.records = 0
 
     def log_tick(self, *, sim_time: float, statuses: np.ndarray, returned: np.ndarray,

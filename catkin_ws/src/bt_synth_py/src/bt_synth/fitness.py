@@ -84,11 +84,11 @@ from pathlib import Path
 import numpy as np
 
 from bt_synth.analysis import analyze, time_benefit
-from bt_synth.engine import compile_tree
+from bt_synth.engine import CompiledTree, compile_tree
 from bt_synth.groot import read_tree_file
 from bt_synth.leaves import default_registry
 from bt_synth.library import Library, load_library
-from bt_synth.rollout import Rollout, RunMetrics
+from bt_synth.rollout import Rollout, RunMetrics, filled
 from bt_synth.scenario import Scenario
 from bt_synth.tree import BehaviorTree
 
@@ -238,7 +238,7 @@ class FitnessEvaluator:
             self._cache[key] = fitness
             for i in waiting[key]:
                 results[i] = fitness
-        return results
+        return filled(results, "fitness values")
 
     def compute(self, trees: list[BehaviorTree]) -> list[Fitness]:
         """The fitness of each tree, computed afresh: neither cached nor counted as an evaluation.
@@ -298,7 +298,7 @@ class FitnessEvaluator:
                 out[i] = Fitness(M_r=M_r, T_r=T_r, S_r=S_r, f=f, statically_safe=static_safe,
                                  unsafe_runs=unsafe_runs, unguarded=unguarded, metrics=metrics.summary(),
                                  simulated=True, seconds=seconds + share)
-        return out
+        return filled(out, "fitness values")
 
     def rollout(self, tree: BehaviorTree) -> RunMetrics:
         """Run the scenario with `tree` for the designed team (no caching, no counting)."""
@@ -307,7 +307,7 @@ class FitnessEvaluator:
     def _rollouts(self, trees: list[BehaviorTree], role_trees: dict | None = None) -> list[RunMetrics]:
         """The run metrics of each tree, all simulated in one batch world (with the other roles' trees)."""
         catalogue = self.library.catalogue
-        compiled = dict(self.opponents)
+        compiled: dict[str, CompiledTree | list[CompiledTree]] = dict(self.opponents)
         compiled[self.mission.team] = [compile_tree(t, catalogue=catalogue, leaves=self.registry) for t in trees]
         team_trees = {team: (c.tree if not isinstance(c, list) else [x.tree for x in c])
                       for team, c in compiled.items()}
@@ -444,7 +444,7 @@ def _metric_note(metric: str, metrics: dict) -> str:
     return f"{when}; closest approach {metrics['closest_approach']:.1f} m"
 
 
-def _json_number(value: float):
+def _json_number(value: float | None) -> float | str | None:
     if isinstance(value, float) and math.isnan(value):
         return None
     if isinstance(value, float) and math.isinf(value):

@@ -222,6 +222,11 @@ class Observation:
         "coverage": "_coverage_grid",
     }
 
+    # (N, K) contact fields set by update(), which also keeps the previous tick's.
+    contact_vehicle: np.ndarray
+    contact_x: np.ndarray
+    contact_y: np.ndarray
+
     def __init__(self, layout: TeamLayout, effectors: StrikeChannel | None = None):
         self.layout = layout
         lay = layout
@@ -268,8 +273,9 @@ class Observation:
         self.static: dict = {}  # derived data that never changes during a run (layouts)
         self._rows = np.arange(N)
         self._slot_numbers: dict = {}   # K -> (1, K) slot numbers 0..K-1
-        self._previous = None    # (contact_vehicle, contact_x, contact_y) of the last update
-        self._snapshot = None
+        # (contact_vehicle, contact_x, contact_y) of the last update
+        self._previous: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._snapshot: WorldSnapshot | None = None
         self.started = False
 
     def __getattr__(self, name: str):
@@ -334,6 +340,7 @@ class Observation:
             self.covered_fraction_run = np.zeros(self.n_runs)
         else:
             cov = self.coverage
+            assert cov is not None   # the snapshot has a coverage grid
             self.covered_fraction_run = (cov > 0).reshape(self.n_runs, -1).mean(axis=1)
         self.covered_fraction = self.covered_fraction_run[self.agent_run]
         self.cmd_speed.fill(np.nan)
@@ -347,12 +354,12 @@ class Observation:
         N, K = self.n_agents, self.n_slots
         if K == 0:
             self.has_focus = np.zeros(N, dtype=bool)
-            self.focus_slot = np.full(N, -1)
+            self.focus_slot: np.ndarray = np.full(N, -1)
             self.focus_range = np.full(N, _FAR)
             zeros = np.zeros(N)
             self.focus_bearing = self.focus_x = self.focus_y = self.focus_radius = zeros
-            self.focus_kind = np.zeros(N, dtype=np.int64)
-            self.focus_vehicle = np.full(N, -1)
+            self.focus_kind: np.ndarray = np.zeros(N, dtype=np.int64)
+            self.focus_vehicle: np.ndarray = np.full(N, -1)
             return
         rng = self.contact_range
         key = np.where(self.contact_kind == FRIEND, rng + 2.0 * _FAR, rng)
@@ -378,6 +385,7 @@ class Observation:
 
     def _teammates(self) -> None:
         snap = self._snapshot
+        assert snap is not None   # lazy fields are derived only after an update
         sel = self._select
         self.team_x = snap.x[:, sel]                     # (S, Vt)
         self.team_y = snap.y[:, sel]
@@ -406,9 +414,9 @@ class Observation:
         own = self.contact_kind
         unknown = self.contact_valid & (own == UNKNOWN)
         if n_targets == 0 or K == 0 or not unknown.any():
-            self.contact_shared_kind = own
+            self.contact_shared_kind: np.ndarray = own
         else:
-            classified = np.zeros((N, n_targets + 1), dtype=bool)      # last column: no target
+            classified: np.ndarray = np.zeros((N, n_targets + 1), dtype=bool)   # last column: no target
             cols = np.where(self.contact_valid & (own != UNKNOWN), target, n_targets)
             classified[np.broadcast_to(self._rows[:, None], (N, K)), cols] = True
             classified = classified[:, :n_targets].reshape(S, Vt, n_targets)
@@ -462,9 +470,11 @@ class Observation:
                                     else np.full(self.n_agents, _FAR))
 
     def _coverage_grid(self) -> None:
-        source = self._snapshot.coverage
+        snap = self._snapshot
+        assert snap is not None   # lazy fields are derived only after an update
+        source = snap.coverage
         if source is None:
-            self.coverage = None
+            self.coverage: np.ndarray | None = None
         else:
             self.coverage = source.grid() if hasattr(source, "grid") else np.asarray(source)
 

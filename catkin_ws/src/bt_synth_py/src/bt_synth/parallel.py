@@ -46,7 +46,7 @@ from pathlib import Path
 
 from bt_synth.engine import compile_tree
 from bt_synth.fitness import Fitness, FitnessEvaluator
-from bt_synth.rollout import tree_shape
+from bt_synth.rollout import filled, tree_shape
 from bt_synth.tree import BehaviorTree
 
 
@@ -191,7 +191,7 @@ class ParallelEvaluator(FitnessEvaluator):
         for i, fitness in zip(local, FitnessEvaluator.compute(self, [trees[i] for i in local]), strict=True):
             results[i] = fitness
         if not remote:
-            return results
+            return filled(results, "fitness values")
         catalogue = self.library.catalogue
         shapes = [tree_shape(compile_tree(trees[i], catalogue=catalogue, leaves=self.registry)) for i in remote]
         chunks = [[remote[k] for k in chunk] for chunk in balanced_chunks(shapes, self.workers)]
@@ -221,7 +221,7 @@ class ParallelEvaluator(FitnessEvaluator):
             for i, fitness in zip(chunk, part, strict=True):
                 results[i] = fitness
                 self.rollouts += 1 if fitness.simulated else 0
-        return results
+        return filled(results, "fitness values")
 
     def close(self) -> None:
         if self._cluster is None:

@@ -75,6 +75,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TypeVar, cast
 
 import numpy as np
 
@@ -96,6 +97,17 @@ from bt_synth.scenario import Scenario, world_module
 from bt_synth.tree import BehaviorTree
 
 _SET_NAMES = ("held_set", "classified_set", "enemy_set")
+
+
+_T = TypeVar("_T")
+
+
+def filled(slots: list[_T | None], what: str) -> list[_T]:
+    """`slots` once every one holds its value; an empty one is a bug, reported as such."""
+    values = [value for value in slots if value is not None]
+    if len(values) != len(slots):
+        raise RuntimeError(f"{len(slots) - len(values)} of {len(slots)} {what} were never computed")
+    return values
 
 
 def world_seeds(seed: int, scenario_seed: int, runs: int) -> list[int]:
@@ -289,8 +301,8 @@ class Rollout:
                 raise ValueError(f"role_trees must give a tree for every role but '{role}' "
                                  f"({', '.join(r for r in roles if r != role) or 'none'}), got "
                                  f"{', '.join(sorted(others)) or 'none'}")
-            members = [v.name for v in scenario.team_vehicles(mission.team)]
-            self.role_members = {r: np.array([m in roles[r].vehicles for m in members]) for r in roles}
+            names = [v.name for v in scenario.team_vehicles(mission.team)]
+            self.role_members = {r: np.array([m in roles[r].vehicles for m in names]) for r in roles}
             self.role_compiled = {r: (t if not isinstance(t, BehaviorTree) else
                                       compile_tree(t, catalogue=catalogue, leaves=self.registry))
                                   for r, t in others.items()}
@@ -371,8 +383,8 @@ class Rollout:
                 ops.append(("commands", speed.copy(), heading.copy(), depth.copy()))
                 ops.append(("step", self.steps_per_tick))
             ticks += 1
-            ended = [b for b, done in enumerate(tally.finished.reshape(K, S).all(axis=1))
-                     if done and results[order[b]] is None]
+            finished = cast(np.ndarray, tally.finished.reshape(K, S).all(axis=1))   # (K,), not a scalar
+            ended = [b for b, done in enumerate(finished) if done and results[order[b]] is None]
             if ended:
                 self._collect(results, ended, order, batch, tally, own.strikes, own.hits, designed,
                               ticks, seeds, ops)
@@ -382,7 +394,7 @@ class Rollout:
         if left:
             self._collect(results, left, order, batch, tally, own.strikes, own.hits, designed,
                           ticks, seeds, ops)
-        return results
+        return filled(results, "rollout results")
 
     def _collect(self, results, blocks, order, batch, tally, strikes, hits, designed, ticks, seeds, ops) -> None:
         """The results of the trees in `blocks` (block b: world runs b*S..(b+1)*S-1) as the world is now."""
@@ -429,13 +441,14 @@ class Rollout:
 
         obs = Observation(layout, StrikeChannel(fire))
         N, Vt, S = layout.n_agents, layout.team_size, self.runs
-        roles = self.role is not None and name == self.mission.team
-        members = np.tile(self.role_members[self.role], total_runs) if roles else None
+        role = self.role if name == self.mission.team else None
+        roles = role is not None
+        members = np.tile(self.role_members[role], total_runs) if role is not None else None
         instances = []
         start = 0
         for trees in groups:
             runs = slice(start * S, (start + len(trees)) * S) if len(groups) > 1 else slice(0, total_runs)
-            agents = None
+            agents: np.ndarray | None = None
             if len(groups) > 1 or roles:
                 agents = np.zeros(N, dtype=bool)
                 agents[runs.start * Vt:runs.stop * Vt] = True
@@ -447,9 +460,9 @@ class Rollout:
             start += len(trees)
         if roles:
             for r, tree in self.role_compiled.items():
-                agents = np.tile(self.role_members[r], total_runs)
-                agents.flags.writeable = False
-                instances.append((tree.instantiate(N), agents))
+                role_agents = np.tile(self.role_members[r], total_runs)
+                role_agents.flags.writeable = False
+                instances.append((tree.instantiate(N), role_agents))
         return TeamRun(name=name, team_index=index, vehicles=vehicles, observation=obs, instances=instances,
                        strikes=strikes, hits=hits)
 

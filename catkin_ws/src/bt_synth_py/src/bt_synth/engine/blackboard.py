@@ -66,9 +66,12 @@ class Entry:
                  literal: str | None = None):
         self.key = key
         self.n_agents = n_agents
-        self.values: np.ndarray | None = None if dtype is None else np.zeros(n_agents, dtype=dtype)
-        if dtype is not None and np.dtype(dtype).kind == "O":
-            self.values[:] = ""
+        self.values: np.ndarray | None = None
+        if dtype is not None:
+            values = np.zeros(n_agents, dtype=dtype)
+            if values.dtype.kind == "O":
+                values[:] = ""
+            self.values = values
         self.valid = np.zeros(n_agents, dtype=bool)
         self.all_valid = False
         self.literal = literal
@@ -102,7 +105,7 @@ class Entry:
             dtype = _storage_dtype(array.dtype)
             if self.literal is not None:
                 # The literal becomes ordinary typed storage on the first write.
-                self.values = self._literal_values(dtype)
+                self.values = self._literal_values(self.literal, dtype)
                 self.literal = None
             else:
                 self.values = np.zeros(self.n_agents, dtype=dtype)
@@ -122,12 +125,12 @@ class Entry:
             raise EngineError(f"blackboard key '{self.key}' holds {self.values.dtype} values; "
                               f"cannot store {array.dtype} values: {exc}") from None
 
-    def _literal_values(self, dtype: np.dtype) -> np.ndarray:
+    def _literal_values(self, text: str, dtype: np.dtype) -> np.ndarray:
         port_type = _PORT_TYPE_OF_KIND[dtype.kind]
         try:
-            value = PortSpec(name=self.key, type=port_type).parse(self.literal)
+            value = PortSpec(name=self.key, type=port_type).parse(text)
         except PortValueError as exc:
-            raise EngineError(f"blackboard key '{self.key}' holds the text '{self.literal}', "
+            raise EngineError(f"blackboard key '{self.key}' holds the text '{text}', "
                               f"which cannot take {port_type} values: {exc}") from None
         return np.full(self.n_agents, value, dtype=dtype)
 
@@ -152,6 +155,8 @@ class Entry:
                 raise EngineError(f"{reader}: blackboard key '{self.key}' has no value yet "
                                   f"for agent(s) {who}")
         values = self.values
+        if values is None:
+            raise EngineError(f"{reader}: blackboard key '{self.key}' has no value yet")
         wanted = dtype_for(spec.type)
         if values.dtype != wanted:
             if values.dtype.kind in "biuf" and wanted.kind in "biuf":

@@ -389,6 +389,7 @@ def build_parallel(node: CompiledNode, rt: Runtime) -> NodeFns:
                 if skips:
                     skipped = ticked & ~(done | child_running)
                     if skipped:
+                        assert skipped_counts is not None   # made whenever skips
                         skipped_counts.increment(skipped)
                     if count_skips:
                         success_or_skip.increment(succeeded | skipped)
@@ -409,6 +410,7 @@ def build_parallel(node: CompiledNode, rt: Runtime) -> NodeFns:
             clear(done)
             reset_children(children, done)
         if skips and active:
+            assert skipped_counts is not None
             all_skipped = active & skipped_counts.exactly(n)
             if all_skipped:
                 finish(index, agents, won, lost, active)
@@ -505,7 +507,7 @@ def build_while_do_else(node: CompiledNode, rt: Runtime) -> NodeFns:
                               f"{rt.sets.describe(skipped)} (BT.CPP throws here)")
         succeeded = failed = 0
         running = r
-        branches = ((1, s),)
+        branches: tuple[tuple[int, int], ...] = ((1, s),)
         if has_else:
             if s:
                 halt_child(children[2], s)

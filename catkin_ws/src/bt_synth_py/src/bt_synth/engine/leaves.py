@@ -48,28 +48,18 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import Protocol, cast
 
 import numpy as np
 
 from bt_synth.engine.blackboard import BlackboardScope, Entry
 from bt_synth.engine.compiler import CompiledNode
-from bt_synth.engine.runtime import Runtime
+from bt_synth.engine.runtime import Runtime, TickContext
 from bt_synth.engine.status import FAILURE, RUNNING, SUCCESS, EngineError, status_name
+from bt_synth.nodes import PortSpec
 from bt_synth.plan import PortBinding
 
 LeafTick = Callable[[np.ndarray, "TickContext", "Ports"], object]
-
-
-@dataclass
-class TickContext:
-    """What every leaf sees of the tick in progress."""
-
-    time: float
-    observations: Any   # whatever the caller of tick passed; each leaf library knows its type
-    blackboard: BlackboardScope
-    n_agents: int
-    tick_index: int
 
 
 @dataclass(frozen=True)
@@ -89,6 +79,20 @@ class LeafSetup:
         return self.node.ports
 
 
+class TickingLeaf(Protocol):
+    """A leaf object with a single tick."""
+
+    def tick(self, agents: np.ndarray, ctx: TickContext, ports: Ports, /) -> object: ...
+
+
+class SplitLeaf(Protocol):
+    """A leaf object with BT.CPP's StatefulActionNode split."""
+
+    def on_start(self, agents: np.ndarray, ctx: TickContext, ports: Ports, /) -> object: ...
+
+    def on_running(self, agents: np.ndarray, ctx: TickContext, ports: Ports, /) -> object: ...
+
+
 class _FunctionLeaf:
     """Adapter: tick/halt functions shared by every node of one ID."""
 
@@ -102,7 +106,7 @@ class _FunctionLeaf:
 class LeafRegistry:
     """Node ID -> leaf implementation. One registry serves many compiled trees."""
 
-    def __init__(self):
+    def __init__(self) -> None:
         self._factories: dict[str, Callable[[LeafSetup], object]] = {}
 
     def register(self, node_id: str, *, tick: LeafTick, halt: LeafTick | None = None) -> None:
@@ -147,7 +151,7 @@ class Ports(Mapping):
     __slots__ = ("_label", "_literals", "_inputs", "_outputs", "agents", "literal_key")
 
     def __init__(self, label: str, literals: dict[str, object],
-                 inputs: dict[str, tuple[Entry, object]], outputs: dict[str, Entry]):
+                 inputs: dict[str, tuple[Entry, PortSpec]], outputs: dict[str, Entry]):
         self._label = label
         self._literals = literals
         self._inputs = inputs
@@ -167,7 +171,10 @@ class Ports(Mapping):
             entry, spec = self._inputs[name]
         except KeyError:
             raise KeyError(f"{self._label} has no input port '{name}'") from None
-        return entry.read(spec, self.agents, self._label)
+        agents = self.agents
+        if agents is None:
+            raise EngineError(f"{self._label}: input port '{name}' read outside a tick")
+        return entry.read(spec, agents, self._label)
 
     def __iter__(self) -> Iterator[str]:
         yield from self._literals
@@ -206,7 +213,9 @@ def _literal_key(literals: dict[str, object]):
 def make_ports(node: CompiledNode, scope: BlackboardScope, per_agent: dict | None = None,
                n_agents: int | None = None) -> Ports:
     """The node's `Ports`; `per_agent` ({port: (n_agents,) array}) replaces literals by per-agent values."""
-    literals, inputs, outputs = {}, {}, {}
+    literals: dict[str, object] = {}
+    inputs: dict[str, tuple[Entry, PortSpec]] = {}
+    outputs: dict[str, Entry] = {}
     per_agent = per_agent or {}
     unknown = set(per_agent) - {b.name for b in node.ports if b.key is None}
     if unknown:
@@ -282,7 +291,8 @@ def build_leaf(node: CompiledNode, rt: Runtime, leaf: object, ports: Ports):
         log_append((index, agents, succeeded, failed))
 
     if split:
-        on_start, on_running = leaf.on_start, leaf.on_running
+        split_leaf = cast(SplitLeaf, leaf)   # `split` checked that it has both
+        on_start, on_running = split_leaf.on_start, split_leaf.on_running
 
         def tick(agents: int):
             ctx = rt.ctx
@@ -307,7 +317,7 @@ def build_leaf(node: CompiledNode, rt: Runtime, leaf: object, ports: Ports):
             store(agents, succeeded, failed, running)
             return succeeded, failed, running
     else:
-        leaf_tick = leaf.tick
+        leaf_tick = cast(TickingLeaf, leaf).tick   # LeafRegistry.create checked it has one
 
         def tick(agents: int):
             mask = bool_cache.get(agents)

@@ -154,7 +154,7 @@ class CountBuckets:
 
     __slots__ = ("buckets",)
 
-    def __init__(self):
+    def __init__(self) -> None:
         self.buckets: dict[int, int] = {}
 
     def increment(self, agents: int) -> None:

@@ -27,17 +27,27 @@ failed)`; the tick's result turns that into per-agent tick counts and
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import TYPE_CHECKING
+from dataclasses import dataclass
+from typing import Any
 
+from bt_synth.engine.blackboard import BlackboardScope
 from bt_synth.engine.masks import AgentSets
 from bt_synth.engine.status import EngineError
-
-if TYPE_CHECKING:
-    from bt_synth.engine.leaves import TickContext
 
 TickFn = Callable[[int], tuple[int, int, int]]
 HaltFn = Callable[[int], None]
 NodeFns = tuple[TickFn, HaltFn]   # what every node builder returns
+
+
+@dataclass
+class TickContext:
+    """What every leaf sees of the tick in progress."""
+
+    time: float
+    observations: Any   # whatever the caller of tick passed; each leaf library knows its type
+    blackboard: BlackboardScope
+    n_agents: int
+    tick_index: int
 
 
 def _unbuilt_tick(agents: int) -> tuple[int, int, int]:

@@ -85,6 +85,7 @@ def _tokens(source: str) -> list[_Token]:
         if match is None:
             raise ScriptSyntaxError(f"unexpected character {source[pos]!r} at column {pos + 1}")
         kind = match.lastgroup
+        assert kind is not None   # every alternative of _TOKEN is a named group
         text = match.group(0)
         end = match.end()
         if kind in ("real", "hex", "int"):
@@ -572,6 +573,8 @@ class Evaluator:
 
     def comparison(self, node: Compare, env):
         left = self.value(node.operands[0], env)
+        lv: float | bytes   # two strings compare as bytes, like BT.CPP's std::string
+        rv: float | bytes
         for i, op in enumerate(node.ops):
             right = self.value(node.operands[i + 1], env)
             if left is EMPTY:

@@ -93,7 +93,7 @@ def distance_to(obs: Observation, x: ArrayOrScalar, y: ArrayOrScalar) -> np.ndar
     return np.hypot(x - obs.x, y - obs.y)
 
 
-def deconflict(obs: Observation, heading: ArrayOrScalar, speed: ArrayOrScalar,
+def deconflict(obs: Observation, heading: np.ndarray, speed: ArrayOrScalar,
                exempt: np.ndarray | None = None) -> np.ndarray:
     """The heading changed where it would bring the vehicle too close to another vehicle.
 

@@ -60,7 +60,7 @@ on.
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
@@ -115,8 +115,11 @@ class SearchCells:
         self.row = np.tile(np.arange(self.rows), self.lanes)
         self.count = self.lanes * self.rows
         self.end_margin = END_MARGIN * swath
-        self._pool_rows = None
-        self._blocks = None       # (map rows, map columns) per search cell when they tile the map exactly
+        # 0/1 pooling matrices (rows, ny) and (nx, lanes), made on the first map (_pooling).
+        self._pool_rows: np.ndarray | None = None
+        self._pool_lanes: np.ndarray | None = None
+        # (map rows, map columns) per search cell when they tile the map exactly
+        self._blocks: tuple[int, int] | None = None
 
     def fractions(self, obs: Observation, runs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """((S, cells) covered fraction of each search cell per run as last shared, runs refreshed now).
@@ -155,7 +158,9 @@ class SearchCells:
             else:
                 # Covered map cells summed per search cell: (rows x ny) @ covered (ny x nx) @ (nx x lanes)
                 # per run, with 0/1 pooling matrices. Both ways count exactly, so they agree to the bit.
-                counts = self._pool_rows @ covered.view(np.uint8).astype(np.float32) @ self._pool_lanes
+                pool_rows, pool_lanes = self._pool_rows, self._pool_lanes
+                assert pool_rows is not None and pool_lanes is not None   # made by _pooling above
+                counts = pool_rows @ covered.view(np.uint8).astype(np.float32) @ pool_lanes
             frac[which] = counts.transpose(0, 2, 1).reshape(n, self.count) / self._cells_per
         times[which] = now
         return frac, which
@@ -282,7 +287,7 @@ class Search:
 
     @staticmethod
     def _choose(obs: Observation, cells: SearchCells, open_cells: np.ndarray, who: np.ndarray,
-                separation: ArrayOrScalar, lookahead: ArrayOrScalar) -> None:
+                separation: np.ndarray, lookahead: ArrayOrScalar) -> None:
         S, Vt = obs.n_runs, obs.team_size
         M = len(who)
         lane, direction = obs.static["search_lane"], obs.static["search_dir"]
@@ -354,8 +359,8 @@ class Search:
         lane = obs.static["search_lane"].reshape(S, Vt)
         same = (lane[:, :, None] == lane[:, None, :]) & (lane[:, :, None] >= 0)
         lower = np.tril(np.ones((Vt, Vt), dtype=bool), k=-1)           # [i, j]: j < i
-        lose = (same & lower[None] & obs.comms).any(axis=2)
-        lose &= choosing.reshape(S, Vt).any(axis=1)[:, None]
+        lose = cast(np.ndarray, (same & lower[None] & obs.comms).any(axis=2))   # (S, Vt), not a scalar
+        lose &= cast(np.ndarray, choosing.reshape(S, Vt).any(axis=1))[:, None]
         lane[lose] = -1
         return lose.reshape(S * Vt)
 
@@ -378,8 +383,8 @@ class ZSearch:
         self.waypoint = np.full(n, -1, dtype=np.int64)
         self.from_x = np.zeros(n)
         self.from_y = np.zeros(n)
-        self._strip = None
-        self._first_seen = None
+        self._strip: np.ndarray | None = None   # (N,) strip per agent, once assigned (_layout)
+        self._first_seen: float | None = None
 
     def _layout(self, obs: Observation, lanes: np.ndarray, spacing: np.ndarray,
                 x0_of: Callable[[np.ndarray], np.ndarray], y_lo: float, y_hi: float) -> StripLayout | None:
@@ -526,7 +531,7 @@ class PartitionSearch:
         self.waypoint = np.zeros(n, dtype=np.int64)
         self.from_x = np.zeros(n)
         self.from_y = np.zeros(n)
-        self._plan = None
+        self._plan: dict[str, np.ndarray] | None = None
 
     def _state(self, obs: Observation, cells: SearchCells) -> dict[str, np.ndarray]:
         if self._plan is None:
