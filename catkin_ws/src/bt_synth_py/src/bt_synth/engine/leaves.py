@@ -54,7 +54,7 @@ import numpy as np
 
 from bt_synth.engine.blackboard import BlackboardScope, Entry
 from bt_synth.engine.compiler import CompiledNode
-from bt_synth.engine.runtime import Runtime, TickContext
+from bt_synth.engine.runtime import NodeFns, Runtime, TickContext
 from bt_synth.engine.status import FAILURE, RUNNING, SUCCESS, EngineError, status_name
 from bt_synth.nodes import PortSpec
 from bt_synth.plan import PortBinding
@@ -243,7 +243,7 @@ def make_ports(node: CompiledNode, scope: BlackboardScope, per_agent: dict | Non
     return Ports(node.label, literals, inputs, outputs)
 
 
-def build_leaf(node: CompiledNode, rt: Runtime, leaf: object, ports: Ports):
+def build_leaf(node: CompiledNode, rt: Runtime, leaf: object, ports: Ports) -> NodeFns:
     """The tick/halt closures of one leaf node around its implementation object."""
     index = node.index
     sets = rt.sets
@@ -257,7 +257,7 @@ def build_leaf(node: CompiledNode, rt: Runtime, leaf: object, ports: Ports):
     shape = (sets.n_agents,)
     single = sets.n_agents == 1
 
-    def results(value, agents: int) -> tuple[int, int, int]:
+    def results(value, agents: int) -> tuple[int, int, int]:   # value: what the leaf returned
         # Fast paths first: a status code, then a bool array (a condition's result).
         kind = type(value)
         if kind is int:
@@ -294,7 +294,7 @@ def build_leaf(node: CompiledNode, rt: Runtime, leaf: object, ports: Ports):
         split_leaf = cast(SplitLeaf, leaf)   # `split` checked that it has both
         on_start, on_running = split_leaf.on_start, split_leaf.on_running
 
-        def tick(agents: int):
+        def tick(agents: int) -> tuple[int, int, int]:
             ctx = rt.ctx
             was_running = agents & running_sets[index]
             # BT.CPP's StatefulActionNode ticked while it shows SUCCESS or FAILURE (a
@@ -319,7 +319,7 @@ def build_leaf(node: CompiledNode, rt: Runtime, leaf: object, ports: Ports):
     else:
         leaf_tick = cast(TickingLeaf, leaf).tick   # LeafRegistry.create checked it has one
 
-        def tick(agents: int):
+        def tick(agents: int) -> tuple[int, int, int]:
             mask = bool_cache.get(agents)
             if mask is None:
                 mask = to_bool(agents)
