@@ -1,13 +1,16 @@
 #!/usr/bin/env bash
-# Runs every suite and exits non-zero if any test failed: the pytest suites
-# (no roscore needed), then the catkin gtests and rostests. `catkin_make
-# run_tests` exits 0 even when tests fail, so the verdict comes from
-# catkin_test_results over the result files.
+# Runs the lint (scripts/lint.sh) and every suite, and exits non-zero if
+# any failed: the pytest suites (no roscore needed), then the catkin gtests
+# and rostests. `catkin_make run_tests` exits 0 even when tests fail, so the
+# verdict comes from catkin_test_results over the result files.
 set -o pipefail
 top=$(cd "$(dirname "$0")/.." && pwd)
 cd "$top"
 source env.sh
 status=0
+
+echo "== lint (ruff, mypy, clang-format)"
+bash scripts/lint.sh || status=1
 
 echo "== pytest (tests/python)"
 .venv/bin/python -m pytest -q tests/python || status=1
