@@ -36,20 +36,32 @@ import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, Protocol
 
 from bt_synth.errors import InputError
 from bt_synth.search.budget import RecordPoint
 
-if TYPE_CHECKING:                                  # synth imports this module
+if TYPE_CHECKING:
     from bt_synth.library import Library
     from bt_synth.scenario import Scenario
     from bt_synth.search.session import SearchResult
-    from bt_synth.search.synth import SynthReport
     from bt_synth.tree import BehaviorTree
 
+
+class StageReport(Protocol):
+    """What a stage's report (synth's SynthReport) offers the role design: this module does not import synth."""
+
+    role: str
+    output: str
+    result: SearchResult
+
+    def to_dict(self) -> dict[str, Any]: ...
+
+    def format_text(self) -> str: ...
+
+
 # run_stage(role, the other roles' trees, budget share, on_record) -> the stage's report
-StageRunner = Callable[[str, "dict[str, BehaviorTree]", int, Callable[[RecordPoint], None]], "SynthReport"]
+StageRunner = Callable[[str, "dict[str, BehaviorTree]", int, Callable[[RecordPoint], None]], StageReport]
 
 SUMMARY_FILE = "roles.json"
 
@@ -57,7 +69,7 @@ SUMMARY_FILE = "roles.json"
 class StageInterrupted(Exception):
     """A stage's search was interrupted; `report` is that stage's report, then the whole design's so far."""
 
-    def __init__(self, report: SynthReport | RolesReport) -> None:
+    def __init__(self, report: StageReport | RolesReport) -> None:
         super().__init__("role design interrupted")
         self.report = report
 
@@ -68,7 +80,7 @@ class RolesReport:
 
     scenario: str
     roles: list[str]
-    stages: list[SynthReport] = field(default_factory=list)
+    stages: list[StageReport] = field(default_factory=list)
     outputs: dict[str, str] = field(default_factory=dict)      # role -> tree file written
     vehicles: dict[str, tuple[str, ...]] = field(default_factory=dict)
 

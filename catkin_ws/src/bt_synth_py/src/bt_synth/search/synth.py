@@ -273,9 +273,11 @@ def _synth_roles(loaded: Scenario, lib: Library, scenario_path: Path, library_pa
         report = design_roles(loaded, lib, design=[role] if role else list(mission.roles), start_trees=start,
                               budget=budget, run_stage=run_stage, on_record=on_record)
     except StageInterrupted as stop:
+        so_far = stop.report
+        assert isinstance(so_far, RolesReport)         # design_roles hands back the design so far
         with _interrupts_held():
-            summary(stop.report)
-        raise SynthInterrupted(stop.report) from None
+            summary(so_far)
+        raise SynthInterrupted(so_far) from None
     summary(report)
     return report
 
