@@ -13,11 +13,13 @@
 # The search's result depends strongly on its seed and budget. Measured with
 # the current search (make demo defaults, seed 2, 200 evaluations x 4 runs):
 # on coop_search_random the designed tree reached 1.03 of the manual tree's
-# fitness on its own 4 runs, but on the 16 unseen runs it covered 84.9 %
-# (manual 95.2 %) and collided in 2 of them (unsafe: 4 runs do not show every
-# hazard of a random start); on the earlier default, coop_search (vehicles at
-# the mouths of their lawnmower strips), the same seed reached 0.95, safe in
-# all 16 unseen runs. SCENARIO=coop_search runs that one.
+# fitness on its own 4 runs, but every tree of its validated shortlist was
+# unsafe on the 16 validation runs (the synth report says so), and on the 16
+# unseen runs it covered 82.6 % (manual 95.2 %) and collided in 2 of them:
+# 4 runs per evaluation do not show every hazard of a random start. On the
+# earlier default, coop_search (vehicles at the mouths of their lawnmower
+# strips), search seed 0 gave a shortlist safe on all 16 validation runs
+# (income 0.96 there). SCENARIO=coop_search runs that one.
 set -eo pipefail
 top=$(cd "$(dirname "$0")/.." && pwd)
 cd "$top"
