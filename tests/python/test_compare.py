@@ -209,3 +209,15 @@ def test_runs_are_made_seed_by_seed_so_a_campaign_stopped_early_is_balanced(resu
     base = resumed[0]
     stored = sorted((base / "fresh" / "runs").glob("*.json"), key=lambda p: p.stat().st_mtime_ns)  # one worker
     assert [p.stem for p in stored] == ["mcts-qpso-0", "random-0", "mcts-qpso-1", "random-1"]
+
+
+def test_quartiles_of_runs_with_an_unsafe_one_are_minus_infinity_below_without_a_warning():
+    import warnings
+
+    from bt_synth.compare import quartiles
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert quartiles([float("-inf"), 0.8, 0.9]) == (float("-inf"), 0.8, pytest.approx(0.85))
+        assert quartiles([float("-inf"), float("-inf"), 0.9])[:2] == (float("-inf"), float("-inf"))
+        assert quartiles([0.5, 1.0]) == pytest.approx((0.625, 0.75, 0.875))

@@ -510,6 +510,14 @@ def evaluations_to(record: Iterable[dict], level: float) -> int | None:
     return None
 
 
+def quartiles(values: list[float]) -> tuple[float, float, float]:
+    """25th percentile, median and 75th percentile; an unsafe run's -inf pulls a quartile to -inf, not NaN."""
+    with np.errstate(invalid="ignore"):
+        q = np.percentile(np.asarray(values, dtype=float), [25, 50, 75])
+    q = np.where(np.isnan(q), -np.inf, q)
+    return float(q[0]), float(q[1]), float(q[2])
+
+
 def final_income(record: dict) -> float | None:
     """Scenario: the best tree's income on the unseen runs; problem: its f / optimum."""
     if "unseen" in record:
@@ -588,7 +596,7 @@ def format_markdown(report: CampaignReport) -> str:
         if not values:
             lines.append(f"| {a} | {len(records)} | - | - | - | - | - |")
             continue
-        q25, med, q75 = np.percentile(values, [25, 50, 75])
+        q25, med, q75 = quartiles(values)
         lines.append(f"| {a} | {len(records)} | {_f(med)} | {_f(q25)}-{_f(q75)} | {_f(min(values))} | "
                      f"{_f(max(values))} | {sum(v >= 1.0 - 1e-12 for v in values)}/{len(values)} |")
     lines += ["", f"## Evaluations to reach 0.95 and 1.0 of the {yard} (search income)", "",
