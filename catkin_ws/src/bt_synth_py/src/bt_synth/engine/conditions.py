@@ -33,7 +33,7 @@ def wrap_conditions(node: CompiledNode, rt: Runtime, scope, tick, halt):
         return tick, halt
     index, label = node.index, node.label
     indices = rt.sets.indices
-    running_sets, success_sets, failure_sets = rt.running, rt.success, rt.failure
+    running_sets = rt.running
     pre = [(name, scripts[name]) for name in PRE_CONDITIONS if name in scripts]
     while_script = scripts.get("_while")
     on_success, on_failure = scripts.get("_onSuccess"), scripts.get("_onFailure")
@@ -86,11 +86,7 @@ def wrap_conditions(node: CompiledNode, rt: Runtime, scope, tick, halt):
         if rest:
             succeeded, failed, running = tick(rest)
         if decided:
-            keep = ~decided
-            running_sets[index] &= keep
-            success_sets[index] = (success_sets[index] & keep) | pre_s
-            failure_sets[index] = (failure_sets[index] & keep) | pre_f
-            rt.log.append((index, decided, pre_s, pre_f))
+            rt.finish(index, decided, pre_s, pre_f, 0)
             succeeded |= pre_s
             failed |= pre_f
         if on_success is not None and succeeded:

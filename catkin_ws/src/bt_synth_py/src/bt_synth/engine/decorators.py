@@ -285,7 +285,6 @@ def build_run_once(node: CompiledNode, rt: Runtime) -> NodeFns:
     then_skip = node.params["then_skip"]
     once_success = [0]
     once_failure = [0]
-    running_sets, success_sets, failure_sets = rt.running, rt.success, rt.failure
 
     def tick(agents: int) -> tuple[int, int, int]:
         done_before = agents & (once_success[0] | once_failure[0])
@@ -302,11 +301,7 @@ def build_run_once(node: CompiledNode, rt: Runtime) -> NodeFns:
         if done_before and not then_skip:
             again_s = done_before & once_success[0]
             again_f = done_before & once_failure[0]
-            keep = ~done_before
-            running_sets[index] &= keep
-            success_sets[index] = (success_sets[index] & keep) | again_s
-            failure_sets[index] = (failure_sets[index] & keep) | again_f
-            rt.log.append((index, done_before, again_s, again_f))
+            rt.finish(index, done_before, again_s, again_f, 0)
             succeeded |= again_s
             failed |= again_f
         return succeeded, failed, running
