@@ -106,6 +106,24 @@ def instrument(watch: Stopwatch):
     return undo
 
 
+class WorkerClock:
+    """CPU seconds (user + system) of each worker process of a `ParallelEvaluator` since it was made."""
+
+    def __init__(self, pool: ParallelEvaluator):
+        import psutil  # comes with Dask distributed
+
+        self.processes = [psutil.Process(pid) for pid in pool.client.run(os.getpid).values()]
+        self.start = [self._cpu(p) for p in self.processes]
+
+    @staticmethod
+    def _cpu(process) -> float:
+        times = process.cpu_times()
+        return times.user + times.system
+
+    def seconds(self) -> list[float]:
+        return [self._cpu(p) - s for p, s in zip(self.processes, self.start)]
+
+
 class Measured:
     """One part's wall and CPU seconds (this process) for `count` evaluations."""
 
@@ -198,10 +216,17 @@ def main() -> int:
             pool.evaluate_many([_with_search_speed(manual, next(speeds)) for _ in range(pool.workers)])  # warm-up
             ready = time.perf_counter() - start
             trees = [_with_search_speed(manual, next(speeds)) for _ in range(P * pool.workers)]
+            busy = WorkerClock(pool)
             workers = Measured(len(trees), lambda: pool.evaluate_many(trees))
+            spent = busy.seconds()
             print(f"4. {pool.workers} workers, {len(trees)} trees ({P} each):     {workers.rate:6.2f} evaluations/s   "
                   f"= {workers.rate / same.rate:.2f} x part 2, {workers.rate / one.rate:.2f} x part 1 "
                   f"({workers.elapsed:.2f} s; cluster start and warm-up {ready:.1f} s)")
+            per_eval, alone = sum(spent) / len(trees), same.cpu / same.count
+            print(f"   the workers' CPU: {per_eval:.3f} s per evaluation (part 2: {alone:.3f} s in one process "
+                  f"= {per_eval / alone:.2f} x); each worker busy "
+                  f"{', '.join(f'{100 * s / workers.elapsed:.0f} %' for s in spent)} of the wall time; "
+                  f"the caller {workers.cpu:.2f} CPU s (analysis, shapes, chunks)")
 
     # 5. The search.
     search = None
@@ -269,14 +294,18 @@ def _search(args, one: Measured) -> tuple[float, float]:
 
 
 def _breakdown(watch: Stopwatch, part: Measured) -> None:
-    print("   time per evaluation:")
-    accounted = 0.0
+    print("   time per evaluation (wall, its share; CPU seconds, which the machine's load moves less):")
+    accounted = accounted_cpu = 0.0
     for label, seconds in sorted(watch.seconds.items(), key=lambda kv: -kv[1]):
         accounted += seconds
-        print(f"     {label:42s} {seconds / part.count:.3f} s  ({100 * seconds / part.elapsed:.0f} %)")
-    rest = part.elapsed - accounted
+        cpu = watch.cpu.get(label, 0.0)
+        accounted_cpu += cpu
+        print(f"     {label:42s} {seconds / part.count:.3f} s  ({100 * seconds / part.elapsed:2.0f} %)   "
+              f"CPU {cpu / part.count:.3f} s  ({100 * cpu / max(part.cpu, 1e-9):2.0f} %)")
+    rest, rest_cpu = part.elapsed - accounted, part.cpu - accounted_cpu
     print(f"     {'rollout loop, tallies, analysis (rest)':42s} {rest / part.count:.3f} s  "
-          f"({100 * rest / part.elapsed:.0f} %)")
+          f"({100 * rest / part.elapsed:2.0f} %)   CPU {rest_cpu / part.count:.3f} s  "
+          f"({100 * rest_cpu / max(part.cpu, 1e-9):2.0f} %)")
 
 
 def _shape(evaluator, tree):

@@ -164,3 +164,31 @@ def test_search_cell_counts_by_block_sums_equal_the_pooling_matrices_bit_for_bit
         outcomes.append(FitnessEvaluator(scenario, runs=2, seed=1, time_budget=60.0).evaluate(tree).metrics)
     assert blocks[0] is not None            # coop_search's search cells tile its map
     assert outcomes[0] == outcomes[1]
+
+
+def test_partition_searches_of_several_shapes_in_one_batch_give_what_each_gives_alone():
+    """PartitionSearch nodes of different trees share what they derive from the observation each tick
+    (the cells near held obstacles and threats, the cells swept): each tree's numbers are still its own."""
+    scenario = load_scenario(paths.SCENARIOS_DIR / "coop_search.yaml")
+    partition = read_tree_file(paths.TREES_DIR / "coop_search_random_manual.xml", CATALOGUE)
+
+    def replan(period):
+        def change(node_id, ports):
+            if node_id == "PartitionSearch":
+                ports["replan_period"] = period
+            return ports
+        return change
+
+    bare = body_tree('<ReactiveSequence><InSafeDomain boundary_margin="10.0" clearance="10.0"/>'
+                     '<PartitionSearch speed="1.8" replan_period="20.0" strip_bias="1.5"/></ReactiveSequence>')
+    trees = [partition, with_ports(partition, replan("12.0")), bare, with_ports(partition, slower(0.8)),
+             read_tree_file(scenario.require_mission().manual_tree, CATALOGUE)]
+
+    def evaluator():
+        return FitnessEvaluator(scenario, runs=2, seed=3, time_budget=150.0)
+
+    alone = evaluator()
+    expected = [alone.evaluate(t) for t in trees]
+    got = evaluator().evaluate_many(trees)
+    for k, (a, b) in enumerate(zip(expected, got)):
+        assert same_fitness(a, b), f"tree {k}: {a} != {b}"

@@ -94,3 +94,23 @@ def test_a_batch_is_dealt_out_by_shape_so_every_worker_gets_about_the_same_simul
     assert abs(cost(chunks[0], swarm) - cost(chunks[1], swarm)) < 0.5
     assert balanced_chunks(swarm, 2) == chunks   # deterministic
     assert balanced_chunks(["a"], 2) == [[0]] and balanced_chunks(distinct, 1) == [list(range(8))]
+
+
+def test_validation_runs_go_to_the_same_workers_and_score_as_in_process():
+    from bt_synth.search.objective import ScenarioObjective
+
+    spec = EvaluatorSpec(scenario=str(SCENARIO), runs=1, seed=2, time_budget=30.0)
+    local = ScenarioObjective(spec.build())
+    manual = read_tree_file(local.evaluator.mission.manual_tree, local.evaluator.library.catalogue)
+    trees = variants(manual, 3)
+    expected = local.validate_many(trees, 2)
+    with ParallelEvaluator(spec, jobs=2, processes=False) as pooled:
+        objective = ScenarioObjective(pooled)
+        got = objective.validate_many(trees, 2)
+        validator = objective._validators[2]
+        assert isinstance(validator, ParallelEvaluator) and validator.client is pooled.client
+        assert (validator.runs, validator.seed) == (2, local._validators[2].seed)
+        assert validator.rollouts == 4                 # the three trees and the manual tree (the income)
+        validator.close()                             # the workers stay with the search's evaluator
+        assert pooled.evaluate(trees[0]).f == local.evaluator.evaluate(trees[0]).f
+    assert [(e.f, e.reward, e.income) for e in got] == [(e.f, e.reward, e.income) for e in expected]

@@ -300,6 +300,18 @@ class FitnessEvaluator:
                                  simulated=True, seconds=seconds + share)
         return filled(out, "fitness values")
 
+    def with_runs(self, runs: int, seed: int) -> FitnessEvaluator:
+        """An evaluator of the same scenario, library and settings on `runs` other runs from rollout `seed`.
+
+        Its cache and counters are its own (the search's validation runs,
+        `bt_synth.search.objective`); a `bt_synth.parallel.ParallelEvaluator`
+        gives one that runs on the same workers.
+        """
+        return FitnessEvaluator(self.scenario, runs=runs, seed=seed, library=self.library,
+                                simulate_unsafe=self.simulate_unsafe, control_period=self.control_period,
+                                physics_dt=self.physics_dt, time_budget=self.time_budget, population=self.population,
+                                role=self.role, role_trees=self.role_trees or None)
+
     def rollout(self, tree: BehaviorTree) -> RunMetrics:
         """Run the scenario with `tree` for the designed team (no caching, no counting)."""
         return self._rollouts([tree], self.role_trees)[0]

@@ -154,6 +154,7 @@ class ParallelEvaluator(FitnessEvaluator):
         super().__init__(scenario, library=library, **spec.role_options(library), **spec.evaluator_options())
         self.spec = spec
         self._cluster = None
+        self._owns_client = True
         if scheduler:
             self.client = Client(scheduler)
         else:
@@ -182,6 +183,23 @@ class ParallelEvaluator(FitnessEvaluator):
         # Warm-up: every worker builds its evaluator now, all at once.
         self.client.gather([self.client.submit(compute_on_worker, self.spec, [], workers=[address], pure=False)
                             for address in addresses])
+
+    def with_runs(self, runs: int, seed: int) -> ParallelEvaluator:
+        """`FitnessEvaluator.with_runs` on the same workers: the same client, a spec with the other runs.
+
+        Each worker builds its evaluator for the new spec on first use.
+        Closing it leaves the workers to this evaluator.
+        """
+        other = ParallelEvaluator.__new__(ParallelEvaluator)
+        spec = replace(self.spec, runs=runs, seed=seed)
+        FitnessEvaluator.__init__(other, self.scenario, library=self.library, **spec.role_options(self.library),
+                                  **spec.evaluator_options())
+        other.spec = spec
+        other._cluster = None
+        other._owns_client = False
+        other.client = self.client
+        other.workers = self.workers
+        return other
 
     def compute(self, trees: list[BehaviorTree]) -> list[Fitness]:
         trees = list(trees)
@@ -224,6 +242,8 @@ class ParallelEvaluator(FitnessEvaluator):
         return filled(results, "fitness values")
 
     def close(self) -> None:
+        if not self._owns_client:
+            return
         if self._cluster is None:
             self.client.close()
             return

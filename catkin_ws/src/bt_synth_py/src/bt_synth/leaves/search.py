@@ -152,9 +152,9 @@ class SearchCells:
             if self._pool_rows is None:
                 self._pooling(obs, ny, nx)
             if self._blocks is not None:
-                # Search cells tile the map in whole blocks of map cells: a sum over each block.
-                a, b = self._blocks
-                counts = covered.reshape(n, self.rows, a, self.lanes, b).sum(axis=(2, 4))   # (n, rows, lanes)
+                # Search cells tile the map in whole blocks of map cells: a sum over each block, as
+                # a + b slab additions (numpy's reductions over inner axes this short are slow).
+                counts = self._block_sums(covered)                                      # (n, rows, lanes)
             else:
                 # Covered map cells summed per search cell: (rows x ny) @ covered (ny x nx) @ (nx x lanes)
                 # per run, with 0/1 pooling matrices. Both ways count exactly, so they agree to the bit.
@@ -164,6 +164,22 @@ class SearchCells:
             frac[which] = counts.transpose(0, 2, 1).reshape(n, self.count) / self._cells_per
         times[which] = now
         return frac, which
+
+    def _block_sums(self, covered: np.ndarray) -> np.ndarray:
+        """(n, rows, lanes) covered map cells per search cell of (n, ny, nx) bool maps tiled in blocks."""
+        assert self._blocks is not None   # the map is tiled in whole blocks (_pooling)
+        a, b = self._blocks
+        n = covered.shape[0]
+        wide = np.uint8 if a * b < 256 else np.int64
+        slabs = covered.view(np.uint8).reshape(n, self.rows, a, self.lanes * b)
+        rows: np.ndarray = slabs[:, :, 0].astype(wide)
+        for k in range(1, a):
+            np.add(rows, slabs[:, :, k], out=rows)
+        cols = rows.reshape(n, self.rows, self.lanes, b)
+        counts: np.ndarray = cols[..., 0].copy()
+        for k in range(1, b):
+            np.add(counts, cols[..., k], out=counts)
+        return counts
 
     def _pooling(self, obs: Observation, ny: int, nx: int) -> None:
         """0/1 matrices assigning each map cell (by its centre) to its search-cell row and lane."""
@@ -601,18 +617,19 @@ class PartitionSearch:
         """Leave out of the shares, for good, the cells near obstacles and enemies the team holds.
 
         Returns (S,) runs in which an uncovered cell was newly left out (their routes are replanned).
+        The cells each run's holdings cover this tick depend on the observation only, so they are
+        worked out once per tick for every PartitionSearch node ticking on it (`_held_cells`).
         """
-        avoid = obs.obstacle_like | (obs.contact_valid & (obs.contact_kind == ENEMY))
-        rows, slots = np.nonzero(avoid & obs.alive[:, None])
-        if not len(rows):
-            return np.zeros(obs.n_runs, dtype=bool)
-        enemy = obs.contact_kind[rows, slots] == ENEMY
-        limit = np.where(enemy, BLOCK_THREAT, obs.contact_radius[rows, slots] + BLOCK_OBSTACLE)
-        inside = np.hypot(cells.x[None, :] - obs.contact_x[rows, slots][:, None],
-                          cells.y[None, :] - obs.contact_y[rows, slots][:, None]) < limit[:, None]
-        before = blocked.copy()
-        np.logical_or.at(blocked, obs.agent_run[rows], inside)
-        return ((blocked & ~before) & open_cells).any(axis=1)
+        held = _held_cells(obs, cells)
+        newly = np.zeros(obs.n_runs, dtype=bool)
+        if held is None:
+            return newly
+        runs, inside = held
+        before = blocked[runs]
+        after = before | inside
+        blocked[runs] = after
+        newly[runs] = ((after & ~before) & open_cells[runs]).any(axis=1)
+        return newly
 
     @staticmethod
     def _sweep(obs: Observation, cells: SearchCells, swept: np.ndarray) -> None:
@@ -622,14 +639,12 @@ class PartitionSearch:
         every vehicle knows where its teammates are: a cell a vehicle runs
         through along its lane's centre is swept whole by its swath, so it
         is nobody's goal any more, even before the next map exchange.
+        Which cells those are depends on the observation only: worked out
+        once per tick for every PartitionSearch node (`_swept_cells`).
         """
-        lane = np.minimum(np.maximum(((obs.x - obs.x_min) / cells.lane_width).astype(np.int64), 0), cells.lanes - 1)
-        centred = np.abs(obs.x - cells.lane_x[lane]) <= 0.15 * cells.lane_width
-        along = np.abs(np.sin(obs.yaw)) > 0.9
-        inside = (obs.y >= obs.y_min) & (obs.y <= obs.y_max)
-        rows = np.flatnonzero(obs.alive & centred & along & inside & (obs.speed > 0.5))
-        if len(rows):
-            swept[obs.agent_run[rows], lane[rows] * cells.rows + cells.row_of(obs, obs.y[rows])] = True
+        runs, cell = _swept_cells(obs, cells)
+        if len(runs):
+            swept[runs, cell] = True
 
     def _replan(self, obs: Observation, cells: SearchCells, plan: dict[str, np.ndarray], runs: np.ndarray,
                 work: np.ndarray, ports: Ports) -> None:
@@ -667,3 +682,42 @@ class PartitionSearch:
                 self.length[a] = len(route)
                 self.waypoint[a] = 0
                 self.from_x[a], self.from_y[a] = obs.x[a], obs.y[a]
+
+
+def _held_cells(obs: Observation, cells: SearchCells) -> tuple[np.ndarray, np.ndarray] | None:
+    """(runs, (len(runs), C) bool): this tick, the search cells near an obstacle or enemy held in each run.
+
+    Only runs holding one are listed (ascending); None when no run does.
+    Kept in the observation's per-tick cache.
+    """
+    key = "partition_held_cells"
+    if key in obs.cache:
+        return obs.cache[key]
+    avoid = obs.obstacle_like | (obs.contact_valid & (obs.contact_kind == ENEMY))
+    rows, slots = np.nonzero(avoid & obs.alive[:, None])
+    out = None
+    if len(rows):
+        enemy = obs.contact_kind[rows, slots] == ENEMY
+        limit = np.where(enemy, BLOCK_THREAT, obs.contact_radius[rows, slots] + BLOCK_OBSTACLE)
+        inside = np.hypot(cells.x[None, :] - obs.contact_x[rows, slots][:, None],
+                          cells.y[None, :] - obs.contact_y[rows, slots][:, None]) < limit[:, None]
+        run = obs.agent_run[rows]                       # ascending: np.nonzero lists rows in order
+        first = np.flatnonzero(np.r_[True, run[1:] != run[:-1]])
+        out = (run[first], np.logical_or.reduceat(inside, first, axis=0))
+    obs.cache[key] = out
+    return out
+
+
+def _swept_cells(obs: Observation, cells: SearchCells) -> tuple[np.ndarray, np.ndarray]:
+    """(runs, cells): the search cells a vehicle sweeps along its lane's centre this tick (per-tick cache)."""
+    key = "partition_swept_cells"
+    found = obs.cache.get(key)
+    if found is not None:
+        return found
+    lane = np.minimum(np.maximum(((obs.x - obs.x_min) / cells.lane_width).astype(np.int64), 0), cells.lanes - 1)
+    centred = np.abs(obs.x - cells.lane_x[lane]) <= 0.15 * cells.lane_width
+    along = np.abs(np.sin(obs.yaw)) > 0.9
+    inside = (obs.y >= obs.y_min) & (obs.y <= obs.y_max)
+    rows = np.flatnonzero(obs.alive & centred & along & inside & (obs.speed > 0.5))
+    found = obs.cache[key] = (obs.agent_run[rows], lane[rows] * cells.rows + cells.row_of(obs, obs.y[rows]))
+    return found

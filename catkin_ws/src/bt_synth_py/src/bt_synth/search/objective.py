@@ -73,14 +73,9 @@ class ScenarioObjective:
         if runs < 1:
             raise ValueError("validation needs at least one run")
         validator = self._validators.get(runs)
-        if validator is None:
-            from bt_synth.fitness import FitnessEvaluator
-
+        if validator is None:          # on the search's own workers when it has them (bt_synth.parallel)
             e = self.evaluator
-            validator = self._validators[runs] = FitnessEvaluator(
-                e.scenario, runs=runs, seed=validation_seed(e.seed), library=e.library,
-                simulate_unsafe=e.simulate_unsafe, control_period=e.control_period, physics_dt=e.physics_dt,
-                time_budget=e.time_budget, population=e.population, role=e.role, role_trees=e.role_trees or None)
+            validator = self._validators[runs] = e.with_runs(runs, validation_seed(e.seed))
         return [self._evaluation(fitness, validator) for fitness in validator.evaluate_many(trees)]
 
     def _evaluation(self, fitness: Fitness, evaluator: FitnessEvaluator | None = None) -> Evaluation:
