@@ -154,3 +154,62 @@ def test_route_from_inside_a_segment_sweeps_on_the_way_the_vehicle_heads():
 
 def test_empty_share_gives_no_route():
     assert ca.plan_route(np.zeros((LANES, ROWS), dtype=bool), LANE_X, ROW_EDGES, 0, 0, 0, 25, 575).shape == (0, 2)
+
+
+def _allocate_as_arrays(open_cells, cell_x, cell_y, vx, vy, live, *, cell_length, strip_bias=1.0, weights=None,
+                        bonus=None, iterations=ca.ITERATIONS):
+    """The balanced power diagram as numpy array expressions over all runs at once (the reference)."""
+    S, C = open_cells.shape
+    V = live.shape[1]
+    bias = np.broadcast_to(np.asarray(strip_bias, dtype=float), (S, V))
+    dx = cell_x[None, None, :] - vx[:, :, None]
+    dy = cell_y[None, None, :] - vy[:, :, None]
+    plain = np.hypot(dx, dy)
+    base = np.sqrt((bias[:, :, None] * dx) ** 2 + dy ** 2) - (0.0 if bonus is None else bonus)
+    base = np.where(live[:, :, None], base, np.inf)
+    w = np.zeros((S, V)) if weights is None else np.where(live, weights, 0.0)
+    n_live = live.sum(axis=1)
+    active = (open_cells.sum(axis=1) > 0) & (n_live > 0)
+    best_owner, best_spread, best_w = np.full((S, C), -1), np.full(S, np.inf), w.copy()
+    step, last_sign = np.full((S, V), ca.STEP_START * cell_length), np.zeros((S, V))
+    for _ in range(iterations):
+        owner = np.argmin(base - w[:, :, None], axis=1)
+        mine = (owner[:, None, :] == np.arange(V)[None, :, None]) & open_cells[:, None, :]
+        count = mine.sum(axis=2)
+        transit = np.where(count > 0, np.where(mine, plain, np.inf).min(axis=2), 0.0)
+        load = np.where(live, count * cell_length + transit, 0.0)
+        mean = np.where(live, load, 0.0).sum(axis=1) / np.maximum(n_live, 1)
+        spread = np.where(live, np.abs(load - mean[:, None]), -np.inf).max(axis=1)
+        better = active & (spread < best_spread)
+        best_spread = np.where(better, spread, best_spread)
+        best_owner[better] = owner[better]
+        best_w[better] = w[better]
+        sign = np.sign(mean[:, None] - load)
+        step = np.where(sign * last_sign < 0, step * 0.5, np.minimum(step * 1.2, ca.STEP_MAX * cell_length))
+        w = np.where(live, w + sign * step, 0.0)
+        last_sign = sign
+    return np.where(open_cells & active[:, None], best_owner, -1), best_w
+
+
+@pytest.mark.parametrize("V", [1, 3, 6, 8, 11, 20])
+@pytest.mark.parametrize("seed", range(3))
+def test_the_compiled_balance_gives_bit_for_bit_the_array_formulation(V, seed):
+    """The weight updates run compiled, run by run; owners and weights are those of the array
+    formulation exactly (rollouts must not move by a bit): losses, warm starts, bonuses, empty runs,
+    and teams large enough for numpy's pairwise summation of the loads."""
+    rng = np.random.default_rng(100 * V + seed)
+    S = 4
+    open_cells = rng.random((S, LANES * ROWS)) < rng.uniform(0.2, 1.0)
+    if seed:
+        open_cells[0] = False                                           # a run with nothing open
+    live = rng.random((S, V)) < 0.8
+    live[1] = seed != 1                                                 # a run without a live vehicle (seed 1)
+    vx, vy = random_team(rng, S, V)
+    weights = rng.normal(0.0, 40.0, (S, V)) if seed else None
+    bonus = np.where(rng.random((S, V, LANES * ROWS)) < 0.1, 150.0, 0.0)
+    bias = rng.uniform(1.0, 3.0, (S, V))
+    options = {"cell_length": 50.0, "strip_bias": bias, "weights": weights, "bonus": bonus}
+    got = ca.allocate(open_cells, CELL_X, CELL_Y, vx, vy, live, **options)
+    want = _allocate_as_arrays(open_cells, CELL_X, CELL_Y, vx, vy, live, **options)
+    assert np.array_equal(got[0], want[0])
+    assert np.array_equal(got[1], want[1])

@@ -39,7 +39,11 @@ problem, solved exactly for teams of up to eight).
 
 Everything is vectorised over S independent runs: arrays are
 (S, V) per vehicle, (S, C) per cell. Plain numpy, no ROS: the same code
-serves the rollouts and the executive.
+serves the rollouts and the executive. The one exception is the weight
+updates of a split: eighty of them on arrays of a few hundred entries cost
+far more in numpy's per-call overhead than in arithmetic, so they run
+compiled (numba, `_balance`), with the operations and the order of the
+array formulation, so that the results are the same to the bit.
 """
 
 from __future__ import annotations
@@ -49,6 +53,7 @@ import itertools
 import numpy as np
 
 ITERATIONS = 80        # weight updates per allocation
+MAX_VEHICLES = 128     # vehicles of a team one allocation shares out among
 STEP_START = 1.0       # first weight step, in cell lengths
 STEP_MAX = 8.0         # largest weight step, in cell lengths
 
@@ -73,6 +78,8 @@ def allocate(open_cells: np.ndarray, cell_x: np.ndarray, cell_y: np.ndarray, vx:
     V = live.shape[1]
     if vx.shape != (S, V) or vy.shape != (S, V):
         raise ValueError(f"vehicle positions must be (S, V) = ({S}, {V}), got {vx.shape} and {vy.shape}")
+    if V > MAX_VEHICLES:
+        raise ValueError(f"at most {MAX_VEHICLES} vehicles share the area, got {V}")
     bias = np.broadcast_to(np.asarray(strip_bias, dtype=float), (S, V))
     dx = cell_x[None, None, :] - vx[:, :, None]
     dy = cell_y[None, None, :] - vy[:, :, None]
@@ -84,39 +91,112 @@ def allocate(open_cells: np.ndarray, cell_x: np.ndarray, cell_y: np.ndarray, vx:
     n_open = open_cells.sum(axis=1)                                      # (S,)
     n_live = live.sum(axis=1)
     active = (n_open > 0) & (n_live > 0)
-    best_owner: np.ndarray = np.full((S, C), -1, dtype=np.int64)
-    best_spread: np.ndarray = np.full(S, np.inf)
-    best_w = w.copy()
-    step: np.ndarray = np.full((S, V), STEP_START * cell_length)
-    last_sign = np.zeros((S, V))
-    for _ in range(max(1, int(iterations))):
-        owner = np.argmin(base - w[:, :, None], axis=1)                  # (S, C)
-        load = _loads(owner, open_cells, plain, live, cell_length)      # (S, V)
-        mean = np.where(live, load, 0.0).sum(axis=1) / np.maximum(n_live, 1)
-        spread = np.where(live, np.abs(load - mean[:, None]), -np.inf).max(axis=1)
-        better = active & (spread < best_spread)
-        best_spread = np.where(better, spread, best_spread)
-        best_owner[better] = owner[better]
-        best_w[better] = w[better]
-        # Each weight moves toward balance with its own step (a share grows with its weight):
-        # the step shrinks when the error changes sign and grows while it keeps it.
-        sign = np.sign(mean[:, None] - load)
-        step = np.where(sign * last_sign < 0, step * 0.5, np.minimum(step * 1.2, STEP_MAX * cell_length))
-        w = np.where(live, w + sign * step, 0.0)
-        last_sign = sign
+    best_owner, best_w = _compiled_balance()(np.ascontiguousarray(base), np.ascontiguousarray(plain),
+                                             np.ascontiguousarray(open_cells), np.ascontiguousarray(live),
+                                             np.ascontiguousarray(w), n_live.astype(np.int64), active,
+                                             float(cell_length), max(1, int(iterations)))
     best_owner = np.where(open_cells & active[:, None], best_owner, -1)
     return best_owner, best_w
 
 
-def _loads(owner: np.ndarray, open_cells: np.ndarray, dist: np.ndarray, live: np.ndarray,
-           cell_length: float) -> np.ndarray:
-    """(S, V) metres: each live vehicle's open cells x cell_length + the distance to its nearest one."""
-    S, V, C = dist.shape
-    mine = (owner[:, None, :] == np.arange(V)[None, :, None]) & open_cells[:, None, :]   # (S, V, C)
-    count = mine.sum(axis=2)
-    transit = np.where(mine, dist, np.inf).min(axis=2)
-    transit = np.where(count > 0, transit, 0.0)
-    return np.where(live, count * cell_length + transit, 0.0)
+_COMPILED: dict = {}
+
+
+def _compiled_balance():
+    """`_balance` compiled by numba (cached on disk), on first use: importing this module stays cheap."""
+    kernel = _COMPILED.get("balance")
+    if kernel is None:
+        import numba
+
+        kernel = _COMPILED["balance"] = numba.njit(cache=True)(_balance)
+    return kernel
+
+
+def _balance(base: np.ndarray, plain: np.ndarray, open_cells: np.ndarray, live: np.ndarray, w0: np.ndarray,
+             n_live: np.ndarray, active: np.ndarray, cell_length: float,
+             iterations: int) -> tuple[np.ndarray, np.ndarray]:
+    """The weight updates of `allocate`, compiled: (best owner (S, C), best weights (S, V)).
+
+    A run's split depends on that run alone, so runs are balanced one
+    after the other. Every value is computed with the operations, in the
+    order, of the array formulation (`tests/python/test_coverage_allocation.py`
+    pins it bit for bit): argmin takes the first minimum, the mean load is
+    summed in numpy's pairwise order.
+    """
+    S, V, C = base.shape
+    best_owner = np.full((S, C), -1, dtype=np.int64)
+    best_w = w0.copy()
+    owner = np.empty(C, dtype=np.int64)
+    count = np.empty(V, dtype=np.int64)
+    transit = np.empty(V)
+    load = np.empty(V)
+    sign = np.empty(V)
+    step_max = STEP_MAX * cell_length
+    for s in range(S):
+        w = w0[s].copy()
+        step = np.full(V, STEP_START * cell_length)
+        last_sign = np.zeros(V)
+        best_spread = np.inf
+        for _ in range(iterations):
+            for c in range(C):
+                best, pick = base[s, 0, c] - w[0], 0
+                if best != best:
+                    owner[c] = 0
+                    continue
+                for v in range(1, V):
+                    value = base[s, v, c] - w[v]
+                    if value != value:
+                        pick = v
+                        break
+                    if value < best:
+                        best, pick = value, v
+                owner[c] = pick
+            count[:] = 0
+            transit[:] = np.inf
+            for c in range(C):
+                if open_cells[s, c]:
+                    v = owner[c]
+                    count[v] += 1
+                    if plain[s, v, c] < transit[v]:
+                        transit[v] = plain[s, v, c]
+            for v in range(V):
+                if live[s, v]:
+                    load[v] = count[v] * cell_length + (transit[v] if count[v] > 0 else 0.0)
+                else:
+                    load[v] = 0.0
+            # The loads' sum in the order of numpy's pairwise summation (V <= MAX_VEHICLES).
+            if V < 8:
+                total = 0.0
+                for v in range(V):
+                    total += load[v]
+            else:
+                r = load[:8].copy()
+                i = 8
+                while i < V - V % 8:
+                    for j in range(8):
+                        r[j] += load[i + j]
+                    i += 8
+                total = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]))
+                for k in range(i, V):
+                    total += load[k]
+            mean = total / max(n_live[s], 1)
+            spread = -np.inf
+            for v in range(V):
+                if live[s, v]:
+                    deviation = abs(load[v] - mean)
+                    if deviation > spread:
+                        spread = deviation
+            if active[s] and spread < best_spread:
+                best_spread = spread
+                best_owner[s, :] = owner
+                best_w[s, :] = w
+            for v in range(V):
+                d = mean - load[v]
+                sign[v] = 1.0 if d > 0 else (-1.0 if d < 0 else 0.0)
+                step[v] = step[v] * 0.5 if sign[v] * last_sign[v] < 0 else min(step[v] * 1.2, step_max)
+                w[v] = w[v] + sign[v] * step[v] if live[s, v] else 0.0
+                last_sign[v] = sign[v]
+    return best_owner, best_w
 
 
 def shares(owner: np.ndarray, n_vehicles: int) -> np.ndarray:
