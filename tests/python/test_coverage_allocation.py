@@ -213,3 +213,14 @@ def test_the_compiled_balance_gives_bit_for_bit_the_array_formulation(V, seed):
     want = _allocate_as_arrays(open_cells, CELL_X, CELL_Y, vx, vy, live, **options)
     assert np.array_equal(got[0], want[0])
     assert np.array_equal(got[1], want[1])
+
+
+def test_lane_segments_join_runs_across_short_gaps_lane_by_lane():
+    own = np.zeros((4, 12), dtype=bool)
+    own[0, [0, 1, 3, 4]] = True            # a one-row gap: one segment
+    own[0, [8, 9]] = True                  # a three-row gap: a new segment
+    own[2, [5]] = True
+    own[3, [0, 11]] = True
+    assert ca.lane_segments(own) == [(0, 0, 4), (0, 8, 9), (2, 5, 5), (3, 0, 0), (3, 11, 11)]
+    assert ca.lane_segments(own, max_gap=0) == [(0, 0, 1), (0, 3, 4), (0, 8, 9), (2, 5, 5), (3, 0, 0), (3, 11, 11)]
+    assert ca.lane_segments(np.zeros((3, 3), dtype=bool)) == []

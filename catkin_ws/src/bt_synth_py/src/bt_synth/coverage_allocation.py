@@ -254,17 +254,12 @@ def lane_segments(own: np.ndarray, max_gap: int = MAX_GAP_ROWS) -> list[tuple[in
     Runs separated by at most `max_gap` rows that are not in the share are
     joined: sweeping through a short gap is cheaper than turning twice.
     """
-    segments = []
-    for lane in np.flatnonzero(own.any(axis=1)):
-        rows = np.flatnonzero(own[lane])
-        start = prev = int(rows[0])
-        for r in rows[1:]:
-            if r - prev > max_gap + 1:
-                segments.append((int(lane), start, prev))
-                start = int(r)
-            prev = int(r)
-        segments.append((int(lane), start, prev))
-    return segments
+    lane, row = np.nonzero(own)                 # lane by lane, rows ascending
+    if not len(lane):
+        return []
+    starts = np.flatnonzero(np.r_[True, (lane[1:] != lane[:-1]) | (row[1:] - row[:-1] > max_gap + 1)])
+    ends = np.r_[starts[1:] - 1, len(lane) - 1]
+    return list(zip(lane[starts].tolist(), row[starts].tolist(), row[ends].tolist(), strict=True))
 
 
 def plan_route(own: np.ndarray, lane_x: np.ndarray, row_edges: np.ndarray, x: float, y: float, yaw: float,
