@@ -24,6 +24,11 @@ RemusParams modelParams(const VehicleParams& v) {
 // distance of the surface it touched.
 constexpr double kContactHysteresis = 0.1;  // m
 
+// The neighbour lists hold the pairs within the contact reach, and the sonar
+// targets within sonar range, plus this margin; they stay valid until a
+// vehicle has moved half of it.
+constexpr double kNeighbourMargin = 20.0;  // m
+
 std::uint64_t streamSeed(std::uint64_t seed, std::uint64_t stream) {
   std::uint64_t s = seed ^ (0xD1B54A32D192ED03ULL * (stream + 1));
   return splitmix64(s);
@@ -75,7 +80,12 @@ void World::init(const WorldOptions& opt, std::uint64_t seed) {
   by_x_.resize(nv_);
   for (int i = 0; i < nv_; ++i) by_x_[i] = i;
   rank_.assign(nv_, 0);
-  held_vehicles_.assign(nv_, {});
+  held_targets_.assign(nv_, {});
+  anchor_.assign(2 * nv_, 0.0);
+  sonar_from_.assign(nv_ + 1, 0);
+  // Displacements are measured as |dx| + |dy| (at least the distance); the
+  // micrometre covers rounding.
+  neighbour_slack_ = 0.5 * kNeighbourMargin - 1e-6;
   events_.reserve(std::min<std::size_t>(opt_.max_events, 1024));
   reset(seed);
 }
@@ -212,9 +222,9 @@ void World::reset(std::uint64_t seed) {
   }
   oldest_cmd_time_ = 0.0;
   sonar_.clear();
-  for (auto& h : held_vehicles_) h.clear();
+  for (auto& h : held_targets_) h.clear();
   for (auto& c : cov_) c.clear();
-  sortByX();
+  neighbours_valid_ = false;
 }
 
 VehicleState World::vehicle(int i) const {
@@ -365,8 +375,15 @@ void World::buildObstacleMap() {
   }
   obstacle_inv_cell_ = 1.0 / obstacle_cell_;
   obstacle_map_.assign((static_cast<std::size_t>(obstacle_nx_) * obstacle_ny_ + 63) / 64, 0);
+  const double inf = std::numeric_limits<double>::infinity();
+  obstacle_box_[0] = obstacle_box_[2] = inf;
+  obstacle_box_[1] = obstacle_box_[3] = -inf;
   for (const ObstacleSpec& o : obs_) {
     const double band = o.radius + rc + kContactHysteresis + 1e-6;
+    obstacle_box_[0] = std::min(obstacle_box_[0], o.x - band);
+    obstacle_box_[1] = std::max(obstacle_box_[1], o.x + band);
+    obstacle_box_[2] = std::min(obstacle_box_[2], o.y - band);
+    obstacle_box_[3] = std::max(obstacle_box_[3], o.y + band);
     const int i0 = std::max(0, static_cast<int>(std::floor((o.x - band - a.x_min) / obstacle_cell_)));
     const int i1 = std::min(obstacle_nx_ - 1, static_cast<int>(std::floor((o.x + band - a.x_min) / obstacle_cell_)));
     const int j0 = std::max(0, static_cast<int>(std::floor((o.y - band - a.y_min) / obstacle_cell_)));
@@ -383,8 +400,10 @@ void World::buildObstacleMap() {
   }
 }
 
-bool World::nearObstacle(double x, double y) const {
-  if (obs_.empty()) return false;
+inline bool World::nearObstacle(double x, double y) const {
+  // Outside the box of the obstacles' bands no obstacle is near (the test
+  // is false for NaN, which the map then reports as near, as it did).
+  if (x < obstacle_box_[0] || x > obstacle_box_[1] || y < obstacle_box_[2] || y > obstacle_box_[3]) return false;
   const Area& a = sc_->area;
   const double fx = (x - a.x_min) * obstacle_inv_cell_, fy = (y - a.y_min) * obstacle_inv_cell_;
   if (!(fx >= 0.0 && fy >= 0.0 && fx < obstacle_nx_ && fy < obstacle_ny_)) return true;  // outside (or NaN)
@@ -478,30 +497,101 @@ void World::safetyStep() {
   }
 }
 
+void World::ensureNeighbours() {
+  if (neighbours_valid_) {
+    // Valid while every vehicle is within the slack of its anchor.
+    const double* x = L_->x.data() + off_;
+    const double* y = L_->y.data() + off_;
+    bool moved = false;
+    for (int i = 0; i < nv_; ++i)
+      moved |= absLane(x[i] - anchor_[2 * i]) + absLane(y[i] - anchor_[2 * i + 1]) > neighbour_slack_;
+    if (!moved) return;
+  }
+  buildNeighbours();
+}
+
+void World::buildNeighbours() {
+  // Sweep and prune over the vehicles sorted by x, with the reaches grown
+  // by the margin. A pair or an obstacle left out is more than the margin
+  // beyond its reach, and stays beyond it while neither end has moved more
+  // than half the margin. Vehicles that are not alive are left out: they
+  // come back only with reset(), which rebuilds the lists.
+  sortByX();
+  for (int a = 0; a < nv_; ++a) rank_[by_x_[a]] = a;
+  for (int i = 0; i < nv_; ++i) {
+    anchor_[2 * i] = X(i);
+    anchor_[2 * i + 1] = Y(i);
+  }
+  const double rc = sc_->vehicle.collision_radius;
+  const double contact_reach = 4.0 * rc + kContactHysteresis + kNeighbourMargin;
+  contact_pairs_.clear();
+  if (rc > 0.0) {
+    for (int a = 0; a < nv_; ++a) {
+      const int i = by_x_[a];
+      if (!alive(i)) continue;
+      for (int b = a + 1; b < nv_; ++b) {
+        const int j = by_x_[b];
+        const double dx = X(j) - X(i);
+        if (dx >= contact_reach) break;
+        if (!alive(j)) continue;
+        const double dy = Y(j) - Y(i);
+        if (dx * dx + dy * dy >= contact_reach * contact_reach) continue;
+        contact_pairs_.emplace_back(std::min(i, j), std::max(i, j));
+      }
+    }
+    std::sort(contact_pairs_.begin(), contact_pairs_.end());
+  }
+  sonar_targets_.clear();
+  sonar_from_[0] = 0;
+  if (opt_.sensors) {
+    const double range = sc_->sensors.sonar_range + kNeighbourMargin;
+    const double r2 = range * range;
+    for (int i = 0; i < nv_; ++i) {
+      const std::size_t first = sonar_targets_.size();
+      if (alive(i)) {
+        const double xi = X(i), yi = Y(i);
+        for (int dir = -1; dir <= 1; dir += 2) {
+          for (int a = rank_[i] + dir; a >= 0 && a < nv_; a += dir) {
+            const int j = by_x_[a];
+            const double dx = X(j) - xi;
+            if (dx * dx > r2) break;
+            if (!alive(j)) continue;
+            const double dy = Y(j) - yi;
+            if (dx * dx + dy * dy <= r2) sonar_targets_.push_back(j);
+          }
+        }
+        std::sort(sonar_targets_.begin() + first, sonar_targets_.end());
+        for (std::size_t k = 0; k < obs_.size(); ++k) {
+          const ObstacleSpec& o = obs_[k];
+          const double dx = o.x - xi, dy = o.y - yi;
+          const double reach = range + o.radius;
+          if (dx * dx + dy * dy <= reach * reach) sonar_targets_.push_back(nv_ + static_cast<int>(k));
+        }
+      }
+      sonar_from_[i + 1] = static_cast<std::int32_t>(sonar_targets_.size());
+    }
+  }
+  neighbours_valid_ = true;
+}
+
 void World::vehicleContacts() {
   const double rc = sc_->vehicle.collision_radius;
   const double lim2 = 4.0 * rc * rc;
   const double band = 2.0 * rc + kContactHysteresis;
   const double band2 = band * band;
-  // Broad phase, sweep and prune: the pairs closer than the contact band plus
-  // one hull diameter (what the separations below can move a pair in one
-  // step), from the vehicles sorted by x.
-  sortByX();
+  // Broad phase: the pairs closer than the contact band plus one hull
+  // diameter (what the separations below can move a pair in one step),
+  // from the neighbour lists.
+  ensureNeighbours();
   const double reach = band + 2.0 * rc;
   near_.clear();
-  for (int a = 0; a < nv_; ++a) {
-    const int i = by_x_[a];
-    if (!alive(i)) continue;
-    for (int b = a + 1; b < nv_; ++b) {
-      const int j = by_x_[b];
-      const double dx = X(j) - X(i);
-      if (dx >= reach) break;
-      if (!alive(j)) continue;
-      const double dy = Y(j) - Y(i);
-      if (dx * dx + dy * dy >= reach * reach) continue;
-      near_.emplace_back(i, j);
-      near_.emplace_back(j, i);
-    }
+  for (const auto& pr : contact_pairs_) {
+    const int i = pr.first, j = pr.second;
+    if (!alive(i) || !alive(j)) continue;
+    const double dx = X(j) - X(i), dy = Y(j) - Y(i);
+    if (dx * dx + dy * dy >= reach * reach) continue;
+    near_.emplace_back(i, j);
+    near_.emplace_back(j, i);
   }
   if (near_.empty()) {
     for (int i = 0; i < nv_; ++i)
@@ -558,40 +648,42 @@ void World::sonarStep() {
   const SensorParams& sp = sc_->sensors;
   const double range = sp.sonar_range;
   const double r2 = range * range;
-  const int no = static_cast<int>(obs_.size());
-  // Vehicles in range are found in a window of the vehicles sorted by x;
-  // each observer's held vehicle targets are listed, so only those need a
-  // look when they leave the window.
-  sortByX();
-  for (int a = 0; a < nv_; ++a) rank_[by_x_[a]] = a;
+  // Each observer's targets in range come from its neighbour list (in
+  // index order: vehicles, then obstacles); its held targets are listed,
+  // so only those need a look when they leave the range.
+  ensureNeighbours();
   for (int i = 0; i < nv_; ++i) {
     if (!alive(i)) continue;
     const double xi = X(i), yi = Y(i);
     const int team = sc_->vehicles[i].team_index;
     in_range_.clear();
-    for (int dir = -1; dir <= 1; dir += 2) {
-      for (int a = rank_[i] + dir; a >= 0 && a < nv_; a += dir) {
-        const int j = by_x_[a];
-        const double dx = X(j) - xi;
-        if (dx * dx > r2) break;
-        if (!alive(j)) continue;
-        const double dy = Y(j) - yi;
-        if (dx * dx + dy * dy <= r2) in_range_.push_back(j);
+    for (std::int32_t q = sonar_from_[i]; q < sonar_from_[i + 1]; ++q) {
+      const int t = sonar_targets_[q];
+      if (t < nv_) {
+        if (!alive(t)) continue;
+        const double dx = X(t) - xi, dy = Y(t) - yi;
+        if (dx * dx + dy * dy <= r2) in_range_.push_back(t);
+      } else {
+        // Obstacles: in range when the edge is, i.e. the centre within range + radius.
+        const ObstacleSpec& o = obs_[t - nv_];
+        const double dx = o.x - xi, dy = o.y - yi;
+        const double reach = range + o.radius;
+        if (dx * dx + dy * dy <= reach * reach) in_range_.push_back(t);
       }
     }
-    std::sort(in_range_.begin(), in_range_.end());
     // Held targets out of range (or gone) are dropped.
-    std::vector<int>& held = held_vehicles_[i];
+    std::vector<int>& held = held_targets_[i];
     std::size_t p = 0;
     for (int j : held) {
       while (p < in_range_.size() && in_range_[p] < j) ++p;
       if (p == in_range_.size() || in_range_[p] != j) sonar_.held(i, j) = -1;
     }
     held.clear();
-    // In-range targets in index order: vehicles, then obstacles.
-    auto sense = [&](int j, std::uint8_t kind) {
+    // In-range targets in index order.
+    for (int j : in_range_) {
       std::int32_t& h = sonar_.held(i, j);
       const int ov = j < nv_ ? j : -1, oo = j < nv_ ? -1 : j - nv_;
+      const std::uint8_t kind = j >= nv_ ? kObstacle : (sc_->vehicles[j].team_index == team ? kFriend : kEnemy);
       if (h >= 0) {
         ++h;
         if (h == dwell_updates_) pushEvent(kClassification, i, ov, oo, kind);
@@ -600,20 +692,7 @@ void World::sonarStep() {
         pushEvent(kDetection, i, ov, oo, 0.0);
         if (dwell_updates_ == 0) pushEvent(kClassification, i, ov, oo, kind);
       }
-    };
-    for (int j : in_range_) {
-      sense(j, sc_->vehicles[j].team_index == team ? kFriend : kEnemy);
-      if (sonar_.held(i, j) >= 0) held.push_back(j);
-    }
-    // Obstacles: in range when the edge is, i.e. the centre within range + radius.
-    for (int k = 0; k < no; ++k) {
-      const ObstacleSpec& o = obs_[k];
-      const double dx = o.x - xi, dy = o.y - yi;
-      const double reach = range + o.radius;
-      if (dx * dx + dy * dy <= reach * reach)
-        sense(nv_ + k, kObstacle);
-      else
-        sonar_.held(i, nv_ + k) = -1;
+      if (h >= 0) held.push_back(j);
     }
   }
 }

@@ -198,6 +198,8 @@ class World {
   void sortByX();
   void buildObstacleMap();
   bool nearObstacle(double x, double y) const;
+  void ensureNeighbours();
+  void buildNeighbours();
   void sonarStep();
   void coverageStep();
   void disable(int i);
@@ -234,10 +236,20 @@ class World {
   std::vector<std::uint64_t> obstacle_map_;  // bit per cell, row-major
   int obstacle_nx_ = 1, obstacle_ny_ = 1;
   double obstacle_cell_ = 1.0, obstacle_inv_cell_ = 1.0;
-  std::vector<int> by_x_;                               // vehicle indices sorted by x (sweep and prune)
-  std::vector<int> rank_;                               // position of each vehicle in by_x_ (sonar)
-  std::vector<std::vector<int>> held_vehicles_;         // per observer: vehicle targets held, ascending
-  std::vector<int> in_range_;                           // scratch: vehicles in sonar range of one observer
+  double obstacle_box_[4] = {0.0, 0.0, 0.0, 0.0};  // x_min, x_max, y_min, y_max of every obstacle's band
+  // Neighbour lists (see buildNeighbours): the vehicle pairs that may touch
+  // and each observer's sonar targets that may be in range, valid while no
+  // vehicle has moved more than neighbour_slack_ from its anchor.
+  bool neighbours_valid_ = false;
+  double neighbour_slack_ = 0.0;
+  std::vector<double> anchor_;                       // x, y per vehicle when the lists were built
+  std::vector<std::pair<int, int>> contact_pairs_;   // (i, j), i < j, ascending
+  std::vector<std::int32_t> sonar_from_;             // observer i's targets: sonar_targets_[from[i] .. from[i + 1])
+  std::vector<std::int32_t> sonar_targets_;          // ascending: vehicles j, then nv_ + obstacle k
+  std::vector<int> by_x_;                            // vehicle indices sorted by x (sweep and prune)
+  std::vector<int> rank_;                            // position of each vehicle in by_x_
+  std::vector<std::vector<int>> held_targets_;       // per observer: targets held, ascending
+  std::vector<int> in_range_;                        // scratch: targets in sonar range of one observer
   std::vector<std::int32_t> swept_cells_, swept_from_;  // scratch: cells swept this update, per vehicle
   std::vector<std::pair<int, int>> near_;               // scratch: vehicle pairs near enough to touch
   std::vector<int> prev_touching_;                      // scratch: touching_vehicle before this step
