@@ -401,14 +401,15 @@ void World::buildObstacleMap() {
 }
 
 inline bool World::nearObstacle(double x, double y) const {
-  // Outside the box of the obstacles' bands no obstacle is near (the test
-  // is false for NaN, which the map then reports as near, as it did).
-  if (x < obstacle_box_[0] || x > obstacle_box_[1] || y < obstacle_box_[2] || y > obstacle_box_[3]) return false;
+  // Branch-free. Outside the box of the obstacles' bands no obstacle is
+  // near; inside it, outside the map (or at NaN) every one may be.
+  const bool in_box = !((x < obstacle_box_[0]) | (x > obstacle_box_[1]) | (y < obstacle_box_[2]) | (y > obstacle_box_[3]));
   const Area& a = sc_->area;
   const double fx = (x - a.x_min) * obstacle_inv_cell_, fy = (y - a.y_min) * obstacle_inv_cell_;
-  if (!(fx >= 0.0 && fy >= 0.0 && fx < obstacle_nx_ && fy < obstacle_ny_)) return true;  // outside (or NaN)
-  const std::size_t c = static_cast<std::size_t>(fy) * obstacle_nx_ + static_cast<std::size_t>(fx);
-  return (obstacle_map_[c / 64] >> (c % 64)) & 1;
+  const bool on_map = (fx >= 0.0) & (fy >= 0.0) & (fx < obstacle_nx_) & (fy < obstacle_ny_);
+  const std::size_t c = on_map ? static_cast<std::size_t>(fy) * obstacle_nx_ + static_cast<std::size_t>(fx) : 0;
+  const bool marked = (obstacle_map_[c / 64] >> (c % 64)) & 1;
+  return in_box & (marked | !on_map);
 }
 
 void World::sortByX() {
@@ -435,8 +436,14 @@ void World::safetyStep() {
   double* x = L.x.data() + off_;
   double* y = L.y.data() + off_;
   const double* live = L.live.data() + off_;
+  // A branch-free pass finds the vehicles near an obstacle or still marked
+  // as touching one; most steps it finds none.
+  flagged_.clear();
   for (int i = 0; i < nv_; ++i) {
-    if (live[i] == 0.0) continue;
+    const bool near = nearObstacle(x[i], y[i]);
+    if ((live[i] != 0.0) & (near | (book_[i].touching_obstacle >= 0))) flagged_.push_back(i);
+  }
+  for (int i : flagged_) {
     Book& v = book_[i];
     if (!nearObstacle(x[i], y[i])) {
       v.touching_obstacle = -1;
@@ -483,12 +490,16 @@ void World::safetyStep() {
     v.touching_obstacle = touching;
   }
   if (rc > 0.0) vehicleContacts();
+  // Exits and returns, again from a branch-free pass.
   const Area& area = s.area;
+  flagged_.clear();
   for (int i = 0; i < nv_; ++i) {
-    if (live[i] == 0.0) continue;
+    const bool in = (x[i] >= area.x_min) & (x[i] <= area.x_max) & (y[i] >= area.y_min) & (y[i] <= area.y_max);
+    if ((live[i] != 0.0) & (in == book_[i].outside)) flagged_.push_back(i);
+  }
+  for (int i : flagged_) {
     Book& v = book_[i];
     const bool out = !area.contains(x[i], y[i]);
-    if (out == v.outside) continue;
     if (out) {
       ++v.out_of_bounds;
       pushEvent(kOutOfBounds, i, -1, -1, 0.0);
@@ -502,9 +513,10 @@ void World::ensureNeighbours() {
     // Valid while every vehicle is within the slack of its anchor.
     const double* x = L_->x.data() + off_;
     const double* y = L_->y.data() + off_;
-    bool moved = false;
-    for (int i = 0; i < nv_; ++i)
-      moved |= absLane(x[i] - anchor_[2 * i]) + absLane(y[i] - anchor_[2 * i + 1]) > neighbour_slack_;
+    const double* ax = anchor_.data();
+    const double* ay = anchor_.data() + nv_;
+    int moved = 0;
+    for (int i = 0; i < nv_; ++i) moved |= std::fabs(x[i] - ax[i]) + std::fabs(y[i] - ay[i]) > neighbour_slack_;
     if (!moved) return;
   }
   buildNeighbours();
@@ -519,8 +531,8 @@ void World::buildNeighbours() {
   sortByX();
   for (int a = 0; a < nv_; ++a) rank_[by_x_[a]] = a;
   for (int i = 0; i < nv_; ++i) {
-    anchor_[2 * i] = X(i);
-    anchor_[2 * i + 1] = Y(i);
+    anchor_[i] = X(i);
+    anchor_[nv_ + i] = Y(i);
   }
   const double rc = sc_->vehicle.collision_radius;
   const double contact_reach = 4.0 * rc + kContactHysteresis + kNeighbourMargin;

@@ -242,7 +242,7 @@ class World {
   // vehicle has moved more than neighbour_slack_ from its anchor.
   bool neighbours_valid_ = false;
   double neighbour_slack_ = 0.0;
-  std::vector<double> anchor_;                       // x, y per vehicle when the lists were built
+  std::vector<double> anchor_;                       // x of every vehicle when the lists were built, then y
   std::vector<std::pair<int, int>> contact_pairs_;   // (i, j), i < j, ascending
   std::vector<std::int32_t> sonar_from_;             // observer i's targets: sonar_targets_[from[i] .. from[i + 1])
   std::vector<std::int32_t> sonar_targets_;          // ascending: vehicles j, then nv_ + obstacle k
@@ -250,6 +250,7 @@ class World {
   std::vector<int> rank_;                            // position of each vehicle in by_x_
   std::vector<std::vector<int>> held_targets_;       // per observer: targets held, ascending
   std::vector<int> in_range_;                        // scratch: targets in sonar range of one observer
+  std::vector<int> flagged_;                         // scratch: vehicles a safety check must look at
   std::vector<std::int32_t> swept_cells_, swept_from_;  // scratch: cells swept this update, per vehicle
   std::vector<std::pair<int, int>> near_;               // scratch: vehicle pairs near enough to touch
   std::vector<int> prev_touching_;                      // scratch: touching_vehicle before this step
