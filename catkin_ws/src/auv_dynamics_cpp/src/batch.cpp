@@ -40,7 +40,21 @@ void Batch::stepWorlds(int first, int last, int k) {
     const int b1 = std::min(last, b0 + per_block);
     const std::size_t begin = static_cast<std::size_t>(b0) * nv_, end = static_cast<std::size_t>(b1) * nv_;
     for (int n = 0; n < k; ++n) {
-      for (int s = b0; s < b1; ++s) worlds_[s].beginStep();
+      // The controllers run over the whole block when its worlds are at the
+      // same step (as they are unless one was reset on its own).
+      bool lockstep = true;
+      for (int s = b0; s < b1; ++s) {
+        worlds_[s].holdStep();
+        lockstep &= worlds_[s].stepCount() == worlds_[b0].stepCount();
+      }
+      if (lockstep) {
+        controlLanes(w0.control(), *lanes_, begin, end, worlds_[b0].speedDue(), worlds_[b0].headingDue());
+      } else {
+        for (int s = b0; s < b1; ++s) {
+          const std::size_t first = static_cast<std::size_t>(s) * nv_;
+          controlLanes(w0.control(), *lanes_, first, first + nv_, worlds_[s].speedDue(), worlds_[s].headingDue());
+        }
+      }
       stepLanes(w0.model(), w0.energyParams(), w0.dt(), *lanes_, begin, end);
       for (int s = b0; s < b1; ++s) worlds_[s].endStep();
     }

@@ -71,8 +71,15 @@ void World::init(const WorldOptions& opt, std::uint64_t seed) {
   nv_ = static_cast<int>(s.vehicles.size());
   book_.resize(nv_);
   const double rmax = model_.params().rudder_max;
-  speed_pid_.assign(nv_, IncrementalPid(s.control.speed_gains, s.vehicle.thrust_min, s.vehicle.thrust_max, false));
-  heading_pid_.assign(nv_, IncrementalPid(s.control.heading_gains, -rmax, rmax, true));
+  control_.speed.gains = s.control.speed_gains;
+  control_.speed.out_min = s.vehicle.thrust_min;
+  control_.speed.out_max = s.vehicle.thrust_max;
+  control_.speed.angular = false;
+  control_.heading.gains = s.control.heading_gains;
+  control_.heading.out_min = -rmax;
+  control_.heading.out_max = rmax;
+  control_.heading.angular = true;
+  control_.heading_rate_lead = s.control.heading_rate_lead;
   obs_ = s.obstacles;
   sonar_.resize(nv_, static_cast<int>(obs_.size()));
   for (std::size_t t = 0; t < s.teams.size(); ++t) cov_.emplace_back(s.area, s.coverage.cell_size);
@@ -205,13 +212,16 @@ void World::reset(std::uint64_t seed) {
     Book b;
     b.survival = spec.survival;
     b.capacity = spec.capacity;
-    b.speed_cmd = speed;
-    b.heading_cmd = L.yaw[k];
+    L.speed_cmd[k] = speed;
+    L.heading_cmd[k] = L.yaw[k];
     b.cmd_time = 0.0;
     b.outside = !s.area.contains(x, y);
     book_[i] = b;
-    speed_pid_[i].reset(L.thrust[k]);
-    heading_pid_[i].reset(0.0);
+    // Controllers unprimed, holding the actuators where they are.
+    L.speed_e1[k] = L.speed_e2[k] = L.speed_primed[k] = 0.0;
+    L.speed_out[k] = clampLane(L.thrust[k], control_.speed.out_min, control_.speed.out_max);
+    L.heading_e1[k] = L.heading_e2[k] = L.heading_primed[k] = 0.0;
+    L.heading_out[k] = clampLane(0.0, control_.heading.out_min, control_.heading.out_max);
     double sn, c;
     sinCos(L.yaw[k], sn, c);
     const double w = s.sensors.swath_half_width;
@@ -245,8 +255,8 @@ VehicleState World::vehicle(int i) const {
   v.survival = b.survival;
   v.capacity = b.capacity;
   v.energy = L.energy[k];
-  v.speed_cmd = b.speed_cmd;
-  v.heading_cmd = b.heading_cmd;
+  v.speed_cmd = L.speed_cmd[k];
+  v.heading_cmd = L.heading_cmd[k];
   v.depth_cmd = L.depth_cmd[k];
   v.cmd_time = b.cmd_time;
   v.cmd_stale = b.cmd_stale;
@@ -272,8 +282,8 @@ std::vector<VehicleState> World::vehicles() const {
 void World::setCommand(int i, double speed, double heading, double depth) {
   Book& b = book_[i];
   // A NaN part (or an infinite heading) keeps the previous set-point, so NaN never enters the state.
-  if (!std::isnan(speed)) b.speed_cmd = std::min(std::max(speed, 0.0), sc_->vehicles[i].max_speed);
-  if (std::isfinite(heading)) b.heading_cmd = wrapAngle(heading);
+  if (!std::isnan(speed)) L_->speed_cmd[off_ + i] = std::min(std::max(speed, 0.0), sc_->vehicles[i].max_speed);
+  if (std::isfinite(heading)) L_->heading_cmd[off_ + i] = wrapAngle(heading);
   if (!std::isnan(depth)) L_->depth_cmd[off_ + i] = std::min(std::max(depth, 0.0), sc_->vehicle.max_depth);
   b.cmd_time = time();
   b.cmd_stale = false;
@@ -308,9 +318,8 @@ void World::step(int n) {
 }
 
 void World::beginStep() {
-  const bool speed_due = (steps_ % speed_every_) == 0;
-  const bool heading_due = (steps_ % heading_every_) == 0;
-  controlStep(speed_due, heading_due);
+  holdStep();
+  controlLanes(control_, *L_, off_, off_ + nv_, speedDue(), headingDue());
 }
 
 void World::endStep() {
@@ -320,41 +329,23 @@ void World::endStep() {
   if (opt_.coverage && steps_ % coverage_every_ == 0) coverageStep();
 }
 
-void World::controlStep(bool speed_due, bool heading_due) {
-  const ControlParams& c = sc_->control;
+void World::holdStep() {
+  const double timeout = sc_->control.command_timeout;
   const double t = time();
   // No set-point can be older than the hold limit while the oldest one is
   // not (oldest_cmd_time_ is a lower bound of the live ones): most steps
-  // skip the per-vehicle hold check, and many have nothing else due.
-  const bool hold_due = c.command_timeout > 0.0 && t - oldest_cmd_time_ > c.command_timeout + 1e-9;
-  if (!speed_due && !heading_due && !hold_due) return;
-  if (hold_due) oldest_cmd_time_ = std::numeric_limits<double>::infinity();
-  VehicleLanes& L = *L_;
+  // skip the per-vehicle check.
+  if (!(timeout > 0.0 && t - oldest_cmd_time_ > timeout + 1e-9)) return;
+  oldest_cmd_time_ = std::numeric_limits<double>::infinity();
   for (int i = 0; i < nv_; ++i) {
-    const std::size_t k = off_ + i;
-    if (L.live[k] == 0.0) continue;
+    if (!alive(i)) continue;
     Book& b = book_[i];
-    if (hold_due && !b.cmd_stale) {
-      if (t - b.cmd_time > c.command_timeout + 1e-9) {
-        b.cmd_stale = true;
-        b.speed_cmd = 0.0;
-      } else {
-        oldest_cmd_time_ = std::min(oldest_cmd_time_, b.cmd_time);
-      }
-    }
-    if (speed_due) {
-      if (L.energy[k] <= 0.0) {
-        speed_pid_[i].reset(0.0);
-        L.thrust_cmd[k] = 0.0;
-      } else {
-        L.thrust_cmd[k] = speed_pid_[i].update(b.speed_cmd - L.u[k]);
-      }
-    }
-    if (heading_due) {
-      // Predicted heading error; the PID wraps it. Positive error needs a
-      // positive yaw rate, which needs a NEGATIVE rudder angle (N_uudr < 0).
-      const double e = b.heading_cmd - L.yaw[k] - c.heading_rate_lead * L.r[k];
-      L.rudder_cmd[k] = -heading_pid_[i].update(e);
+    if (b.cmd_stale) continue;
+    if (t - b.cmd_time > timeout + 1e-9) {
+      b.cmd_stale = true;
+      L_->speed_cmd[off_ + i] = 0.0;
+    } else {
+      oldest_cmd_time_ = std::min(oldest_cmd_time_, b.cmd_time);
     }
   }
 }

@@ -21,6 +21,8 @@
 #include <cstdint>
 #include <cstring>
 
+#include "auv_dynamics_cpp/angles.hpp"
+
 namespace auv {
 
 // Forced inlining: the lane functions must be compiled inside the caller's
@@ -107,6 +109,25 @@ AUV_LANE_INLINE void sinCos(T x, T& s, T& c) {
   const T c0 = select(odd, -sr, cr);
   s = select(high, -s0, s0);
   c = select(high, -c0, c0);
+}
+
+// wrapAngle (angles.hpp) for one lane or four, with its bits: there the
+// remainder fmod(a + pi, 2 pi) is exact, and so is a + pi -+ 2 pi while
+// |a + pi| < 4 pi (Sterbenz); a pack with a lane beyond that (or NaN) is
+// wrapped lane by lane with fmod.
+AUV_LANE_INLINE double wrapLane(double a) { return wrapAngle(a); }
+AUV_LANE_INLINE Pack wrapLane(Pack a) {
+  const Pack b = a + kPi;
+  const PackMask inside = (a > -kPi) & (a <= kPi);
+  const PackMask near = (b < 2.0 * kTwoPi) & (b > -2.0 * kTwoPi);
+  if (!((inside | near)[0] & (inside | near)[1] & (inside | near)[2] & (inside | near)[3])) {
+    Pack w;
+    for (int l = 0; l < kPackLanes; ++l) w[l] = wrapAngle(a[l]);
+    return w;
+  }
+  Pack r = select(b >= kTwoPi, b - kTwoPi, select(b <= -kTwoPi, b + kTwoPi, b));
+  r = select(r <= 0.0, r + kTwoPi, r);
+  return select(inside, a, r - kPi);
 }
 
 // Wraps an angle that is at most one turn outside (-pi, pi] back into it

@@ -122,9 +122,15 @@ class World {
   // One physics step in three parts, for a Batch that runs the middle one
   // over many worlds at once: beginStep() (command hold, controllers), the
   // physics of this world's lanes (stepLanes), endStep() (time, collisions,
-  // out-of-bounds, sonar, coverage).
+  // out-of-bounds, sonar, coverage). beginStep() is holdStep() and then
+  // the controllers (controlLanes with control(), speedDue(), headingDue()
+  // over this world's lanes), which a Batch also runs over many worlds.
   void beginStep();
+  void holdStep();
   void endStep();
+  const LaneControl& control() const { return control_; }
+  bool speedDue() const { return steps_ % speed_every_ == 0; }
+  bool headingDue() const { return steps_ % heading_every_ == 0; }
 
   // Vehicle `shooter` strikes vehicle `target` now. See StrikeResult.
   int strike(int shooter, int target);
@@ -174,12 +180,11 @@ class World {
   double coveragePeriod() const { return coverage_every_ * dt_; }
 
  private:
-  // What a vehicle has besides its lanes: set-points, hold timer, safety
-  // and engagement bookkeeping.
+  // What a vehicle has besides its lanes: hold timer, safety and
+  // engagement bookkeeping.
   struct Book {
     double survival = 1.0;
     int capacity = 0;
-    double speed_cmd = 0.0, heading_cmd = 0.0;
     double cmd_time = 0.0;
     bool cmd_stale = false;
     int collisions = 0;
@@ -192,7 +197,6 @@ class World {
 
   void init(const WorldOptions& opt, std::uint64_t seed);
   void pushEvent(std::uint8_t type, int vehicle, int other_vehicle, int other_obstacle, double value);
-  void controlStep(bool speed_due, bool heading_due);
   void safetyStep();
   void vehicleContacts();
   void sortByX();
@@ -226,7 +230,7 @@ class World {
   std::size_t off_ = 0;
   std::vector<Book> book_;
   double oldest_cmd_time_ = 0.0;  // <= every live, fresh vehicle's cmd_time
-  std::vector<IncrementalPid> speed_pid_, heading_pid_;
+  LaneControl control_;
   std::vector<ObstacleSpec> obs_;
   SonarTracker sonar_;
   std::vector<CoverageGrid> cov_;
