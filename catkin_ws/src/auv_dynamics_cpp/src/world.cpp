@@ -90,6 +90,7 @@ void World::init(const WorldOptions& opt, std::uint64_t seed) {
   held_targets_.assign(nv_, {});
   anchor_.assign(2 * nv_, 0.0);
   sonar_from_.assign(nv_ + 1, 0);
+  obstacle_from_.assign(nv_ + 1, 0);
   // Displacements are measured as |dx| + |dy| (at least the distance); the
   // micrometre covers rounding.
   neighbour_slack_ = 0.5 * kNeighbourMargin - 1e-6;
@@ -145,7 +146,6 @@ void World::reset(std::uint64_t seed) {
     }
   }
 
-  buildObstacleMap();
 
   auto startOk = [&](double x, double y) {
     if (!s.area.contains(x, y)) return false;
@@ -350,59 +350,6 @@ void World::holdStep() {
   }
 }
 
-void World::buildObstacleMap() {
-  // Cells of 20 m over the area (a bit each); a cell is marked when any point of it
-  // is within an obstacle's contact band (radius + hull + hysteresis), with a
-  // margin for rounding. A vehicle outside the area is always checked.
-  const Area& a = sc_->area;
-  const double rc = sc_->vehicle.collision_radius;
-  obstacle_cell_ = 20.0;
-  obstacle_nx_ = std::max(1, static_cast<int>(std::ceil((a.x_max - a.x_min) / obstacle_cell_)));
-  obstacle_ny_ = std::max(1, static_cast<int>(std::ceil((a.y_max - a.y_min) / obstacle_cell_)));
-  if (static_cast<double>(obstacle_nx_) * obstacle_ny_ > 4e6) {  // a huge area: cells grow instead
-    obstacle_cell_ = std::max(a.x_max - a.x_min, a.y_max - a.y_min) / 2000.0;
-    obstacle_nx_ = std::max(1, static_cast<int>(std::ceil((a.x_max - a.x_min) / obstacle_cell_)));
-    obstacle_ny_ = std::max(1, static_cast<int>(std::ceil((a.y_max - a.y_min) / obstacle_cell_)));
-  }
-  obstacle_inv_cell_ = 1.0 / obstacle_cell_;
-  obstacle_map_.assign((static_cast<std::size_t>(obstacle_nx_) * obstacle_ny_ + 63) / 64, 0);
-  const double inf = std::numeric_limits<double>::infinity();
-  obstacle_box_[0] = obstacle_box_[2] = inf;
-  obstacle_box_[1] = obstacle_box_[3] = -inf;
-  for (const ObstacleSpec& o : obs_) {
-    const double band = o.radius + rc + kContactHysteresis + 1e-6;
-    obstacle_box_[0] = std::min(obstacle_box_[0], o.x - band);
-    obstacle_box_[1] = std::max(obstacle_box_[1], o.x + band);
-    obstacle_box_[2] = std::min(obstacle_box_[2], o.y - band);
-    obstacle_box_[3] = std::max(obstacle_box_[3], o.y + band);
-    const int i0 = std::max(0, static_cast<int>(std::floor((o.x - band - a.x_min) / obstacle_cell_)));
-    const int i1 = std::min(obstacle_nx_ - 1, static_cast<int>(std::floor((o.x + band - a.x_min) / obstacle_cell_)));
-    const int j0 = std::max(0, static_cast<int>(std::floor((o.y - band - a.y_min) / obstacle_cell_)));
-    const int j1 = std::min(obstacle_ny_ - 1, static_cast<int>(std::floor((o.y + band - a.y_min) / obstacle_cell_)));
-    for (int j = j0; j <= j1; ++j)
-      for (int i = i0; i <= i1; ++i) {
-        const double cx0 = a.x_min + i * obstacle_cell_, cy0 = a.y_min + j * obstacle_cell_;
-        const double dx = std::max(0.0, std::max(cx0 - o.x, o.x - (cx0 + obstacle_cell_)));
-        const double dy = std::max(0.0, std::max(cy0 - o.y, o.y - (cy0 + obstacle_cell_)));
-        if (dx * dx + dy * dy > band * band) continue;
-        const std::size_t c = static_cast<std::size_t>(j) * obstacle_nx_ + i;
-        obstacle_map_[c / 64] |= std::uint64_t{1} << (c % 64);
-      }
-  }
-}
-
-inline bool World::nearObstacle(double x, double y) const {
-  // Branch-free. Outside the box of the obstacles' bands no obstacle is
-  // near; inside it, outside the map (or at NaN) every one may be.
-  const bool in_box = !((x < obstacle_box_[0]) | (x > obstacle_box_[1]) | (y < obstacle_box_[2]) | (y > obstacle_box_[3]));
-  const Area& a = sc_->area;
-  const double fx = (x - a.x_min) * obstacle_inv_cell_, fy = (y - a.y_min) * obstacle_inv_cell_;
-  const bool on_map = (fx >= 0.0) & (fy >= 0.0) & (fx < obstacle_nx_) & (fy < obstacle_ny_);
-  const std::size_t c = on_map ? static_cast<std::size_t>(fy) * obstacle_nx_ + static_cast<std::size_t>(fx) : 0;
-  const bool marked = (obstacle_map_[c / 64] >> (c % 64)) & 1;
-  return in_box & (marked | !on_map);
-}
-
 void World::sortByX() {
   // Insertion sort: between two steps the order barely changes, so this is
   // about one comparison per vehicle.
@@ -422,27 +369,20 @@ void World::sortByX() {
 void World::safetyStep() {
   const Scenario& s = *sc_;
   const double rc = s.vehicle.collision_radius;
-  const int no = static_cast<int>(obs_.size());
   VehicleLanes& L = *L_;
   double* x = L.x.data() + off_;
   double* y = L.y.data() + off_;
   const double* live = L.live.data() + off_;
-  // A branch-free pass finds the vehicles near an obstacle or still marked
-  // as touching one; most steps it finds none.
-  flagged_.clear();
-  for (int i = 0; i < nv_; ++i) {
-    const bool near = nearObstacle(x[i], y[i]);
-    if ((live[i] != 0.0) & (near | (book_[i].touching_obstacle >= 0))) flagged_.push_back(i);
-  }
-  for (int i : flagged_) {
+  // Only the obstacles on a vehicle's neighbour list can be within its
+  // contact band (the others are left alone, as their test would).
+  ensureNeighbours();
+  for (int i : near_obstacle_) {
+    if (live[i] == 0.0) continue;
     Book& v = book_[i];
-    if (!nearObstacle(x[i], y[i])) {
-      v.touching_obstacle = -1;
-      continue;
-    }
     const std::size_t q = off_ + i;
     int touching = -1;
-    for (int k = 0; k < no; ++k) {
+    for (std::int32_t n = obstacle_from_[i]; n < obstacle_from_[i + 1]; ++n) {
+      const int k = obstacle_targets_[n];
       const ObstacleSpec& o = obs_[k];
       const double dx = x[i] - o.x, dy = y[i] - o.y;
       const double rr = o.radius + rc;
@@ -507,7 +447,7 @@ void World::ensureNeighbours() {
     const double* ax = anchor_.data();
     const double* ay = anchor_.data() + nv_;
     int moved = 0;
-    for (int i = 0; i < nv_; ++i) moved |= std::fabs(x[i] - ax[i]) + std::fabs(y[i] - ay[i]) > neighbour_slack_;
+    for (int i = 0; i < nv_; ++i) moved |= !(std::fabs(x[i] - ax[i]) + std::fabs(y[i] - ay[i]) <= neighbour_slack_);
     if (!moved) return;
   }
   buildNeighbours();
@@ -526,6 +466,27 @@ void World::buildNeighbours() {
     anchor_[nv_ + i] = Y(i);
   }
   const double rc = sc_->vehicle.collision_radius;
+  // Obstacles within a vehicle's contact band (radius + hull + hysteresis)
+  // plus the margin; a vehicle with none is touching none.
+  near_obstacle_.clear();
+  obstacle_targets_.clear();
+  obstacle_from_[0] = 0;
+  for (int i = 0; i < nv_; ++i) {
+    const std::size_t first = obstacle_targets_.size();
+    if (alive(i)) {
+      for (std::size_t k = 0; k < obs_.size(); ++k) {
+        const ObstacleSpec& o = obs_[k];
+        const double dx = X(i) - o.x, dy = Y(i) - o.y;
+        const double reach = o.radius + rc + kContactHysteresis + kNeighbourMargin;
+        if (!(dx * dx + dy * dy >= reach * reach)) obstacle_targets_.push_back(static_cast<std::int32_t>(k));
+      }
+      if (obstacle_targets_.size() > first)
+        near_obstacle_.push_back(i);
+      else
+        book_[i].touching_obstacle = -1;
+    }
+    obstacle_from_[i + 1] = static_cast<std::int32_t>(obstacle_targets_.size());
+  }
   const double contact_reach = 4.0 * rc + kContactHysteresis + kNeighbourMargin;
   contact_pairs_.clear();
   if (rc > 0.0) {

@@ -200,8 +200,6 @@ class World {
   void safetyStep();
   void vehicleContacts();
   void sortByX();
-  void buildObstacleMap();
-  bool nearObstacle(double x, double y) const;
   void ensureNeighbours();
   void buildNeighbours();
   void sonarStep();
@@ -235,18 +233,16 @@ class World {
   SonarTracker sonar_;
   std::vector<CoverageGrid> cov_;
   std::vector<double> cov_prev_;  // per vehicle: x, y and the swath half-vector at the previous coverage update
-  // Coarse grid over the area marking where a vehicle may touch an obstacle,
-  // so that the per-step obstacle test is one look-up, whatever their number.
-  std::vector<std::uint64_t> obstacle_map_;  // bit per cell, row-major
-  int obstacle_nx_ = 1, obstacle_ny_ = 1;
-  double obstacle_cell_ = 1.0, obstacle_inv_cell_ = 1.0;
-  double obstacle_box_[4] = {0.0, 0.0, 0.0, 0.0};  // x_min, x_max, y_min, y_max of every obstacle's band
-  // Neighbour lists (see buildNeighbours): the vehicle pairs that may touch
-  // and each observer's sonar targets that may be in range, valid while no
-  // vehicle has moved more than neighbour_slack_ from its anchor.
+  // Neighbour lists (see buildNeighbours): the obstacles and vehicle pairs
+  // that may touch and each observer's sonar targets that may be in range,
+  // valid while no vehicle has moved more than neighbour_slack_ from its
+  // anchor.
   bool neighbours_valid_ = false;
   double neighbour_slack_ = 0.0;
   std::vector<double> anchor_;                       // x of every vehicle when the lists were built, then y
+  std::vector<int> near_obstacle_;                   // vehicles with obstacles on their list, ascending
+  std::vector<std::int32_t> obstacle_from_;          // vehicle i's obstacles: obstacle_targets_[from[i] .. from[i + 1])
+  std::vector<std::int32_t> obstacle_targets_;       // ascending
   std::vector<std::pair<int, int>> contact_pairs_;   // (i, j), i < j, ascending
   std::vector<std::int32_t> sonar_from_;             // observer i's targets: sonar_targets_[from[i] .. from[i + 1])
   std::vector<std::int32_t> sonar_targets_;          // ascending: vehicles j, then nv_ + obstacle k
