@@ -3,10 +3,12 @@
 namespace auv {
 
 void VehicleLanes::resize(std::size_t n) {
-  for (auto* f : {&u,           &v,           &r,           &x,          &y,          &yaw,
-                 &thrust,      &rudder,      &depth,       &thrust_cmd, &rudder_cmd, &depth_cmd,
-                 &energy,      &live,        &speed_cmd,   &heading_cmd, &speed_e1,  &speed_e2,
-                 &speed_out,   &speed_primed, &heading_e1, &heading_e2, &heading_out, &heading_primed})
+  for (auto* f : {&u,          &v,          &r,           &x,
+                  &y,          &yaw,        &thrust,      &rudder,
+                  &depth,      &thrust_cmd, &rudder_cmd,  &depth_cmd,
+                  &energy,     &live,       &speed_cmd,   &heading_cmd,
+                  &speed_e1,   &speed_e2,   &speed_out,   &speed_primed,
+                  &heading_e1, &heading_e2, &heading_out, &heading_primed})
     f->assign(n, 0.0);
 }
 
@@ -14,8 +16,8 @@ namespace {
 
 // The due loops of the lanes at p[0..], as stepOne below.
 template <typename T, typename Load, typename Store>
-AUV_LANE_INLINE void controlOne(const LaneControl& c, VehicleLanes& L, std::size_t i, bool speed_due,
-                                bool heading_due, Load load, Store store) {
+AUV_LANE_INLINE void controlOne(const LaneControl& c, VehicleLanes& L, std::size_t i, bool speed_due, bool heading_due,
+                                Load load, Store store) {
   const auto alive = load(&L.live[i]) != 0.0;
   if (speed_due) {
     const T e10 = load(&L.speed_e1[i]), e20 = load(&L.speed_e2[i]), out0 = load(&L.speed_out[i]),
@@ -79,8 +81,8 @@ AUV_LANE_INLINE void stepOne(const RemusModel& model, const EnergyParams& ep, do
 }  // namespace
 
 __attribute__((target_clones("avx2", "default"))) void controlLanes(const LaneControl& c, VehicleLanes& L,
-                                                                    std::size_t begin, std::size_t end,
-                                                                    bool speed_due, bool heading_due) {
+                                                                    std::size_t begin, std::size_t end, bool speed_due,
+                                                                    bool heading_due) {
   if (!speed_due && !heading_due) return;
   std::size_t i = begin;
   for (; i + kPackLanes <= end; i += kPackLanes)

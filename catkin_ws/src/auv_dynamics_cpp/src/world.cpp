@@ -146,7 +146,6 @@ void World::reset(std::uint64_t seed) {
     }
   }
 
-
   auto startOk = [&](double x, double y) {
     if (!s.area.contains(x, y)) return false;
     for (const auto& o : obs_)

@@ -236,6 +236,87 @@ TEST(Lanes, PacksAndSingleLanesGiveTheSameBitsAsOneVehicleSteps) {
   EXPECT_EQ(lanes.energy[3], 0.0);  // an empty battery stays empty
 }
 
+TEST(LaneMath, WrapLaneHasTheBitsOfWrapAngle) {
+  // Inside (-pi, pi], one and two turns out, the boundaries, and a pack
+  // with a lane far out (wrapped lane by lane).
+  std::vector<double> xs{kPi, -kPi, 3 * kPi, -3 * kPi, 5 * kPi, -5 * kPi, 0.0, -0.0, 1e6, -1e6};
+  for (int k = -20000; k <= 20000; ++k) xs.push_back(k * 7.3e-4 + (k % 3) * 1e-12);
+  for (std::size_t i = 0; i + 4 <= xs.size(); ++i) {
+    const Pack p{xs[i], xs[i + 1], xs[i + 2], xs[i + 3]};
+    const Pack w = wrapLane(p);
+    for (int l = 0; l < 4; ++l) {
+      const double a = wrapAngle(xs[i + l]), b = w[l];
+      ASSERT_EQ(0, std::memcmp(&a, &b, sizeof a)) << xs[i + l];
+    }
+  }
+}
+
+TEST(Lanes, ControllerLanesGiveTheSameBitsAsOneControllerEach) {
+  // 11 vehicles' speed and heading loops run as lane ranges off the pack
+  // boundaries against IncrementalPid objects one by one: set-points that
+  // cross +-pi, an empty battery (thrust 0, loop reset), a dead vehicle
+  // (left alone), loops due on different steps.
+  const int n = 11;
+  LaneControl c;
+  c.speed.gains = {15.0, 1.5, 1.2};
+  c.speed.out_min = -5.0;
+  c.speed.out_max = 12.0;
+  c.heading.gains = {20.0, 0.2, 0.8};
+  c.heading.out_min = -0.35;
+  c.heading.out_max = 0.35;
+  c.heading.angular = true;
+  c.heading_rate_lead = 1.75;
+  VehicleLanes lanes(n);
+  std::vector<IncrementalPid> speed(n, IncrementalPid(c.speed.gains, -5.0, 12.0, false)),
+      heading(n, IncrementalPid(c.heading.gains, -0.35, 0.35, true));
+  std::vector<double> thrust(n, 0.0), rudder(n, 0.0);
+  Rng rng(9);
+  for (int i = 0; i < n; ++i) {
+    lanes.live[i] = i == 5 ? 0.0 : 1.0;
+    lanes.energy[i] = i == 3 ? 0.0 : 1.0;
+    lanes.speed_out[i] = 4.0;
+    speed[i].reset(4.0);
+    heading[i].reset(0.0);
+  }
+  for (int k = 0; k < 400; ++k) {
+    for (int i = 0; i < n; ++i) {
+      lanes.u[i] = 2.5 * rng.uniform();
+      lanes.yaw[i] = kPi * (2.0 * rng.uniform() - 1.0);
+      lanes.r[i] = 0.6 * (rng.uniform() - 0.5);
+      if (k % 7 == 0) {
+        lanes.speed_cmd[i] = 2.5 * rng.uniform();
+        lanes.heading_cmd[i] = kPi * (2.0 * rng.uniform() - 1.0);
+      }
+    }
+    const bool speed_due = k % 3 == 0, heading_due = k % 2 == 0;
+    if (k % 2 == 0) {
+      controlLanes(c, lanes, 0, 3, speed_due, heading_due);
+      controlLanes(c, lanes, 3, 10, speed_due, heading_due);
+      controlLanes(c, lanes, 10, 11, speed_due, heading_due);
+    } else {
+      controlLanes(c, lanes, 0, n, speed_due, heading_due);
+    }
+    for (int i = 0; i < n; ++i) {
+      if (i == 5) continue;
+      if (speed_due) {
+        if (i == 3) {
+          speed[i].reset(0.0);
+          thrust[i] = 0.0;
+        } else {
+          thrust[i] = speed[i].update(lanes.speed_cmd[i] - lanes.u[i]);
+        }
+      }
+      if (heading_due)
+        rudder[i] = -heading[i].update(lanes.heading_cmd[i] - lanes.yaw[i] - c.heading_rate_lead * lanes.r[i]);
+    }
+    for (int i = 0; i < n; ++i) {
+      const double a[] = {lanes.thrust_cmd[i], lanes.rudder_cmd[i]};
+      const double b[] = {i == 5 ? 0.0 : thrust[i], i == 5 ? 0.0 : rudder[i]};
+      ASSERT_EQ(0, std::memcmp(a, b, sizeof a)) << "lane " << i << " step " << k;
+    }
+  }
+}
+
 int main(int argc, char** argv) {
   testing::InitGoogleTest(&argc, argv);
   return RUN_ALL_TESTS();

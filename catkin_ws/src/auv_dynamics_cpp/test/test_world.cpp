@@ -324,6 +324,32 @@ TEST(World, CollisionBetweenVehicles) {
   EXPECT_GE(std::hypot(w.vehicle(0).dyn.x - w.vehicle(1).dyn.x, w.vehicle(0).dyn.y - w.vehicle(1).dyn.y), 2.0 - 1e-6);
 }
 
+TEST(World, ContactsFoundAfterTravelBeyondTheNeighbourMargin) {
+  // Vehicles that start hundreds of metres apart (far outside the margin of
+  // the neighbour lists, which are rebuilt as they travel) still meet: a
+  // head-on pair collides once, a third vehicle hits an obstacle once, and
+  // each sees the other vehicles and the obstacle by sonar.
+  auto sc = makeScenario(
+      "      - {start: [-200, 0, 0], speed: 2.0}\n"
+      "      - {start: [0, 300, -1.5707963], speed: 2.0}\n",
+      "      - {start: [200, 0, 3.14159265], speed: 2.0}\n",
+      "obstacles: [{x: 0, y: -150, radius: 10}]\ncontrol: {command_timeout: 0}\n"
+      "sensors: {sonar_range: 60, detection_prob_per_s: 1.0, update_period: 0.1}\n");
+  World w(sc, 1);
+  for (int i = 0; i < 3; ++i) w.setCommand(i, 2.0, w.vehicle(i).dyn.yaw, 0.0);
+  w.step(static_cast<int>(240.0 / w.dt()));
+  std::vector<std::pair<int, int>> vehicle_hits, obstacle_hits, seen;
+  for (const Event& e : w.events()) {
+    if (e.type == kCollision && e.other_vehicle >= 0) vehicle_hits.emplace_back(e.vehicle, e.other_vehicle);
+    if (e.type == kCollision && e.other_obstacle >= 0) obstacle_hits.emplace_back(e.vehicle, e.other_obstacle);
+    if (e.type == kDetection) seen.emplace_back(e.vehicle, e.other_vehicle);
+  }
+  EXPECT_EQ(vehicle_hits, (std::vector<std::pair<int, int>>{{0, 2}}));
+  EXPECT_EQ(obstacle_hits, (std::vector<std::pair<int, int>>{{1, 0}}));
+  for (int i : {0, 2}) EXPECT_NE(std::find(seen.begin(), seen.end(), std::make_pair(i, 2 - i)), seen.end()) << i;
+  EXPECT_NE(std::find(seen.begin(), seen.end(), std::make_pair(1, -1)), seen.end());  // the obstacle
+}
+
 TEST(World, OutOfBoundsProducesEvent) {
   auto sc = std::make_shared<const Scenario>(
       parseScenario("name: oob\ntime_budget: 100\narea: {x_min: 0, x_max: 100, y_min: 0, y_max: 100}\n"
@@ -433,7 +459,136 @@ void drive(World& w) {
   }
 }
 
+// FNV-1a digest of a driven batch: every vehicle's state and contacts, the
+// events and the coverage grids after each stretch of steps.
+struct Digest {
+  std::uint64_t h = 1469598103934665603ULL;
+  void add(const void* p, std::size_t n) {
+    const unsigned char* c = static_cast<const unsigned char*>(p);
+    for (std::size_t i = 0; i < n; ++i) {
+      h ^= c[i];
+      h *= 1099511628211ULL;
+    }
+  }
+  template <class T>
+  void v(T x) {
+    add(&x, sizeof x);
+  }
+  void world(const World& w) {
+    for (int i = 0; i < w.vehicleCount(); ++i) {
+      const VehicleState s = w.vehicle(i);
+      for (double d : {s.dyn.u, s.dyn.v, s.dyn.r, s.dyn.x, s.dyn.y, s.dyn.yaw, s.dyn.thrust, s.dyn.rudder, s.dyn.depth,
+                       s.survival, s.energy, s.speed_cmd, s.heading_cmd, s.depth_cmd, s.cmd_time, s.thrust_cmd,
+                       s.rudder_cmd, s.last_strike_time})
+        v(d);
+      for (int k : {int(s.alive), s.capacity, int(s.cmd_stale), s.collisions, s.out_of_bounds, int(s.outside),
+                    s.touching_obstacle, s.touching_vehicle, s.strikes_made})
+        v(k);
+      Contact c[64];
+      const int n = w.contacts(i, c, 64);
+      v(n);
+      for (int k = 0; k < n; ++k) {
+        v(c[k].vehicle);
+        v(c[k].obstacle);
+        v(c[k].kind);
+        v(c[k].range);
+        v(c[k].bearing);
+        v(c[k].held_time);
+      }
+    }
+    for (const Event& e : w.events()) {
+      v(e.time);
+      v(e.type);
+      v(e.vehicle);
+      v(e.other_vehicle);
+      v(e.other_obstacle);
+      v(e.x);
+      v(e.y);
+      v(e.value);
+    }
+    for (int t = 0; t < w.teamCount(); ++t) {
+      const auto c = w.coverage(t).counts();
+      add(c.data(), c.size() * sizeof(c[0]));
+    }
+  }
+};
+
+// Drives 6 worlds of a scenario for 60 stretches of 10-49 steps: half the
+// vehicles head for the centre of the area (so they meet, collide and see
+// each other), the rest on random headings and depths, some left without
+// commands (the hold limit), strikes at random, a lost vehicle and a reset.
+std::uint64_t drivenDigest(std::shared_ptr<const Scenario> sc, double dt) {
+  const int S = 6, V = static_cast<int>(sc->vehicles.size());
+  std::vector<std::uint64_t> seeds;
+  for (int s = 0; s < S; ++s) seeds.push_back(1000 + 7 * s);
+  WorldOptions opt;
+  opt.dt = dt;
+  Batch b(sc, seeds, opt);
+  Digest h;
+  Rng drive(5);
+  const double cx = 0.5 * (sc->area.x_min + sc->area.x_max), cy = 0.5 * (sc->area.y_min + sc->area.y_max);
+  std::vector<double> sp(S * V), hd(S * V), dp(S * V);
+  for (int round = 0; round < 60; ++round) {
+    for (int s = 0; s < S; ++s)
+      for (int v = 0; v < V; ++v) {
+        const VehicleState st = b.world(s).vehicle(v);
+        const double u = drive.uniform();
+        const int k = s * V + v;
+        sp[k] = (v % 5 == 4 && round > 20) ? NAN : 0.3 + 2.5 * drive.uniform();
+        hd[k] = u < 0.5 ? std::atan2(cy - st.dyn.y, cx - st.dyn.x) : (u < 0.6 ? NAN : 7.0 * drive.uniform() - 3.5);
+        dp[k] = u < 0.2 ? 10.0 * drive.uniform() : NAN;
+      }
+    b.setCommands(sp.data(), hd.data(), dp.data());
+    if (round % 3 == 1)
+      for (int s = 0; s < S; ++s)
+        for (int v = 0; v < V; ++v) {
+          const int target = static_cast<int>(drive.uniform() * V);
+          if (drive.uniform() < 0.3) h.v(b.world(s).strike(v, target));
+        }
+    if (round == 30) b.world(1).lose(0);
+    b.step(10 + static_cast<int>(drive.uniform() * 40));
+    for (int s = 0; s < S; ++s) {
+      h.world(b.world(s));
+      b.world(s).clearEvents();
+    }
+    if (round == 40) {
+      for (auto& s : seeds) s += 77;
+      b.reset(seeds);
+    }
+  }
+  return h.h;
+}
+
 }  // namespace
+
+TEST(Determinism, DrivenWorldsMatchTheRecordedDigests) {
+  // Digests of drivenDigest recorded with the world of commit e03dfe5 (per
+  // world controllers objects, every vehicle pair swept and every obstacle
+  // looked up in a grid each step, sonar windows re-sorted every update):
+  // the lane controllers and the neighbour lists change nothing, bit for
+  // bit, in states, contacts, events or coverage. A deliberate change of the
+  // world's arithmetic or rules records them anew.
+  struct Case {
+    const char* scenario;
+    double dt;
+    std::uint64_t digest;
+  };
+  const Case cases[] = {
+      {"default", 0, 0xced2b16e4ca45eebULL},
+      {"default", 0.05, 0x03d166a12bb03b0eULL},
+      {"coop_search", 0, 0x81a99e0ea87f99a2ULL},
+      {"coop_search", 0.05, 0xb7849dd8379bfebeULL},
+      {"coop_search_random", 0, 0x6dd7099bb60d59bbULL},
+      {"coop_search_random", 0.05, 0xb05df919578cf454ULL},
+      {"test_six", 0, 0x7c6295d869a322acULL},
+      {"test_six", 0.05, 0x22c09f0100034c66ULL},
+  };
+  for (const Case& c : cases) {
+    auto sc =
+        std::make_shared<const Scenario>(loadScenario(std::string(AUV_SCENARIO_DIR) + "/" + c.scenario + ".yaml"));
+    EXPECT_EQ(drivenDigest(sc, c.dt), c.digest) << c.scenario << " dt " << c.dt;
+  }
+}
 
 TEST(Determinism, SameSeedSameTrajectoryBitForBit) {
   auto sc = std::make_shared<const Scenario>(loadScenario(std::string(AUV_SCENARIO_DIR) + "/default.yaml"));
@@ -502,6 +657,41 @@ TEST(Determinism, BatchWorldsMatchWorldsOnTheirOwn) {
     ASSERT_EQ(a.size(), b.size());
     EXPECT_EQ(0, std::memcmp(a.data(), b.data(), a.size() * sizeof(double))) << s;
   }
+}
+
+TEST(Determinism, BatchWorldResetOnItsOwnMatchesAFreshWorld) {
+  // A world of a batch reset on its own runs its controllers on other steps
+  // than its neighbours; each still matches a World driven alike.
+  auto sc = std::make_shared<const Scenario>(loadScenario(std::string(AUV_SCENARIO_DIR) + "/test_six.yaml"));
+  std::vector<std::uint64_t> seeds{5, 6, 7};
+  Batch batch(sc, seeds);
+  World first(sc, 5), second(sc, 6);
+  const int nv = batch.vehicles();
+  std::vector<double> sp(3 * nv, 1.3), hd(3 * nv), dp(3 * nv, 0.0);
+  auto command = [&](int k) {
+    for (int i = 0; i < 3 * nv; ++i) hd[i] = 0.2 * k + i % nv;
+    batch.setCommands(sp.data(), hd.data(), dp.data());
+    for (int v = 0; v < nv; ++v) {
+      first.setCommand(v, 1.3, hd[v], 0.0);
+      second.setCommand(v, 1.3, hd[v], 0.0);
+    }
+  };
+  command(0);
+  batch.step(37);
+  first.step(37);
+  batch.world(1).reset(6);
+  second.reset(6);
+  for (int k = 1; k < 20; ++k) {
+    command(k);
+    batch.step(23);
+    first.step(23);
+    second.step(23);
+  }
+  const auto a = snapshot(first), b = snapshot(batch.world(0)), c = snapshot(second), d = snapshot(batch.world(1));
+  ASSERT_EQ(a.size(), b.size());
+  ASSERT_EQ(c.size(), d.size());
+  EXPECT_EQ(0, std::memcmp(a.data(), b.data(), a.size() * sizeof(double)));
+  EXPECT_EQ(0, std::memcmp(c.data(), d.data(), c.size() * sizeof(double)));
 }
 
 TEST(World, VehiclePairsFoundWhateverTheirOrderInX) {

@@ -29,11 +29,11 @@ namespace auv {
 // instruction-set clone (stepLanes), not called across it.
 #define AUV_LANE_INLINE inline __attribute__((always_inline))
 
-typedef double Pack __attribute__((vector_size(32)));
-typedef std::int64_t PackMask __attribute__((vector_size(32)));
 constexpr int kPackLanes = 4;
+typedef double Pack __attribute__((vector_size(8 * kPackLanes)));
+typedef std::int64_t PackMask __attribute__((vector_size(8 * kPackLanes)));
 
-AUV_LANE_INLINE Pack splat(double a) { return Pack{a, a, a, a}; }
+AUV_LANE_INLINE Pack splat(double a) { return Pack{} + a; }
 AUV_LANE_INLINE Pack loadPack(const double* p) {
   Pack v;
   std::memcpy(&v, p, sizeof v);
@@ -120,7 +120,10 @@ AUV_LANE_INLINE Pack wrapLane(Pack a) {
   const Pack b = a + kPi;
   const PackMask inside = (a > -kPi) & (a <= kPi);
   const PackMask near = (b < 2.0 * kTwoPi) & (b > -2.0 * kTwoPi);
-  if (!((inside | near)[0] & (inside | near)[1] & (inside | near)[2] & (inside | near)[3])) {
+  const PackMask ok = inside | near;
+  bool all = true;
+  for (int l = 0; l < kPackLanes; ++l) all &= ok[l] != 0;
+  if (!all) {
     Pack w;
     for (int l = 0; l < kPackLanes; ++l) w[l] = wrapAngle(a[l]);
     return w;

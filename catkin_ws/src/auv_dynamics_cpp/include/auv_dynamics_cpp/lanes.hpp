@@ -56,8 +56,8 @@ struct LaneControl {
 
 // Runs the loops that are due on lanes [begin, end): alive vehicles only;
 // a vehicle with an empty battery gets thrust 0 and its speed loop is reset.
-void controlLanes(const LaneControl& control, VehicleLanes& lanes, std::size_t begin, std::size_t end,
-                  bool speed_due, bool heading_due);
+void controlLanes(const LaneControl& control, VehicleLanes& lanes, std::size_t begin, std::size_t end, bool speed_due,
+                  bool heading_due);
 
 // Advances lanes [begin, end) by one physics step of length dt: RK4 of the
 // dynamics with the actuator commands held, kinematic depth, battery drain

@@ -239,18 +239,18 @@ class World {
   // anchor.
   bool neighbours_valid_ = false;
   double neighbour_slack_ = 0.0;
-  std::vector<double> anchor_;                       // x of every vehicle when the lists were built, then y
-  std::vector<int> near_obstacle_;                   // vehicles with obstacles on their list, ascending
-  std::vector<std::int32_t> obstacle_from_;          // vehicle i's obstacles: obstacle_targets_[from[i] .. from[i + 1])
-  std::vector<std::int32_t> obstacle_targets_;       // ascending
-  std::vector<std::pair<int, int>> contact_pairs_;   // (i, j), i < j, ascending
-  std::vector<std::int32_t> sonar_from_;             // observer i's targets: sonar_targets_[from[i] .. from[i + 1])
-  std::vector<std::int32_t> sonar_targets_;          // ascending: vehicles j, then nv_ + obstacle k
-  std::vector<int> by_x_;                            // vehicle indices sorted by x (sweep and prune)
-  std::vector<int> rank_;                            // position of each vehicle in by_x_
-  std::vector<std::vector<int>> held_targets_;       // per observer: targets held, ascending
-  std::vector<int> in_range_;                        // scratch: targets in sonar range of one observer
-  std::vector<int> flagged_;                         // scratch: vehicles a safety check must look at
+  std::vector<double> anchor_;                      // x of every vehicle when the lists were built, then y
+  std::vector<int> near_obstacle_;                  // vehicles with obstacles on their list, ascending
+  std::vector<std::int32_t> obstacle_from_;         // vehicle i's obstacles: obstacle_targets_[from[i] .. from[i + 1])
+  std::vector<std::int32_t> obstacle_targets_;      // ascending
+  std::vector<std::pair<int, int>> contact_pairs_;  // (i, j), i < j, ascending
+  std::vector<std::int32_t> sonar_from_;            // observer i's targets: sonar_targets_[from[i] .. from[i + 1])
+  std::vector<std::int32_t> sonar_targets_;         // ascending: vehicles j, then nv_ + obstacle k
+  std::vector<int> by_x_;                           // vehicle indices sorted by x (sweep and prune)
+  std::vector<int> rank_;                           // position of each vehicle in by_x_
+  std::vector<std::vector<int>> held_targets_;      // per observer: targets held, ascending
+  std::vector<int> in_range_;                       // scratch: targets in sonar range of one observer
+  std::vector<int> flagged_;                        // scratch: vehicles a safety check must look at
   std::vector<std::int32_t> swept_cells_, swept_from_;  // scratch: cells swept this update, per vehicle
   std::vector<std::pair<int, int>> near_;               // scratch: vehicle pairs near enough to touch
   std::vector<int> prev_touching_;                      // scratch: touching_vehicle before this step
