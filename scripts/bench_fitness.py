@@ -227,6 +227,9 @@ def main() -> int:
                   f"= {per_eval / alone:.2f} x); each worker busy "
                   f"{', '.join(f'{100 * s / workers.elapsed:.0f} %' for s in spent)} of the wall time; "
                   f"the caller {workers.cpu:.2f} CPU s (analysis, shapes, chunks)")
+        ceiling = _parallel_ceiling(args.jobs)
+        print(f"   what {args.jobs} processes get here now: {args.jobs} copies of a fixed Python + small-array task "
+              f"run {ceiling:.2f} x as fast as one (the ceiling of part 4 on this machine under its present load)")
 
     # 5. The search.
     search = None
@@ -249,6 +252,30 @@ def main() -> int:
         print(f"  synth --budget 1000 --runs 4: about {projected:.0f} s at part 5's {rate:.2f} evaluations/s "
               f"(target <= 90 s; time the command itself)  {_verdict(projected <= 90.0)}")
     return 0
+
+
+def _fixed_task(_: int = 0) -> float:
+    """About a second of the kind of work a rollout does (interpreter and small numpy arrays); its wall time."""
+    import numpy as np
+
+    start = time.perf_counter()
+    a = np.linspace(0.0, 1.0, 1536)
+    for _ in range(15000):
+        a = np.abs(np.sin(np.where(a > 0.5, a * 2.0, a - 1.0)))
+    return time.perf_counter() - start
+
+
+def _parallel_ceiling(jobs: int) -> float:
+    """Throughput of `jobs` concurrent copies of `_fixed_task` against one copy alone, in the same minute."""
+    import multiprocessing
+
+    alone = _fixed_task()
+    with multiprocessing.get_context("spawn").Pool(jobs) as pool:
+        pool.map(_fixed_task, range(jobs))                 # start-up
+        start = time.perf_counter()
+        pool.map(_fixed_task, range(jobs))
+        together = time.perf_counter() - start
+    return jobs * alone / together
 
 
 def _world_step_rate() -> float:

@@ -114,3 +114,18 @@ def test_validation_runs_go_to_the_same_workers_and_score_as_in_process():
         validator.close()                             # the workers stay with the search's evaluator
         assert pooled.evaluate(trees[0]).f == local.evaluator.evaluate(trees[0]).f
     assert [(e.f, e.reward, e.income) for e in got] == [(e.f, e.reward, e.income) for e in expected]
+
+
+def test_local_worker_processes_keep_the_system_allocator_threshold_and_no_profiler(monkeypatch):
+    """Dask would start workers with MALLOC_TRIM_THRESHOLD_=65536 (about 1.6 x the CPU time per rollout
+    in page faults) and a stack sampler every 10 ms; ours run with neither."""
+    import os
+
+    import dask
+
+    monkeypatch.delenv("MALLOC_TRIM_THRESHOLD_", raising=False)
+    spec = EvaluatorSpec(scenario=str(SCENARIO), runs=1, time_budget=5.0)
+    with ParallelEvaluator(spec, jobs=1) as pooled:
+        assert list(pooled.client.run(os.environ.get, "MALLOC_TRIM_THRESHOLD_").values()) == [None]
+        assert list(pooled.client.run(lambda: dask.config.get("distributed.worker.profile.enabled")).values()) \
+            == [False]

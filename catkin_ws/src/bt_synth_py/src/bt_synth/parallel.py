@@ -44,6 +44,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 
+import dask
+
 from bt_synth.engine import compile_tree
 from bt_synth.fitness import Fitness, FitnessEvaluator
 from bt_synth.rollout import filled, tree_shape
@@ -88,6 +90,16 @@ class EvaluatorSpec:
 
 
 _worker = threading.local()
+
+# How the local cluster's worker processes run. Dask starts workers with glibc told to hand freed
+# memory back to the system at once (MALLOC_TRIM_THRESHOLD_=65536): a rollout frees and allocates
+# its arrays every tick, so a worker then takes about ten times the page faults of the same rollout
+# in one process and about 1.6 times its CPU time (scripts/bench_fitness.py, part 4). Workers keep
+# glibc's own threshold, like any process. Their statistical profiler (a stack sample every 10 ms)
+# serves the dashboard, which a local cluster here does not have. Workers of a cluster given by its
+# scheduler's address run as that cluster was started.
+WORKER_CONFIG = {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+                 "distributed.worker.profile.enabled": False}
 
 SAME_SHAPE_COST = 0.35   # a further tree of a shape in the chunk, against a tree of a new shape
 
@@ -169,11 +181,12 @@ class ParallelEvaluator(FitnessEvaluator):
             previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if quiet else None
             try:
                 # On this machine only, with the scheduler's HTTP routes on a free port (not 8787,
-                # which another cluster may hold); no dashboard.
+                # which another cluster may hold); no dashboard. Workers as WORKER_CONFIG says.
                 where = {"host": "127.0.0.1"} if processes else {}
-                self._cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=processes,
-                                             dashboard_address=None, silence_logs=logging.ERROR,
-                                             scheduler_kwargs={"dashboard_address": "127.0.0.1:0"}, **where)
+                with dask.config.set(WORKER_CONFIG):
+                    self._cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=processes,
+                                                 dashboard_address=None, silence_logs=logging.ERROR,
+                                                 scheduler_kwargs={"dashboard_address": "127.0.0.1:0"}, **where)
             finally:
                 if previous is not None:
                     signal.signal(signal.SIGINT, previous)
