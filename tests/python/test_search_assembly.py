@@ -33,12 +33,36 @@ PURSUE = subtree("PT", Move(GROUP, 0), Move(ACTION_MOVE, 0), Move(END))
 SAFE_SEARCH = subtree("TS", Move(GROUP, 0), Move(ACTION_MOVE, 0), Move(CONDITION_MOVE, 2), Move(END))
 
 
+def committed(branch: Node) -> Node:
+    """A grammar branch as the scaffold writes a manoeuvre that needs no guard: a plain Sequence."""
+    assert branch.id == "ReactiveSequence"
+    return Node(id="Sequence", name=branch.name, ports=branch.ports, children=branch.children)
+
+
+def test_a_branch_whose_action_needs_no_guard_is_committed_and_the_others_stay_reactive():
+    # Evade (no guard needed) runs to its end once started; Search stays re-judged on every tick.
+    evade = subtree("ME", Move(GROUP, 0), Move(ACTION_MOVE, 0), Move(CONDITION_MOVE, 1), Move(END))
+    design = Design(slots=(Slot("ME", evade, 3.0), Slot("TS", SAFE_SEARCH, 2.0)))
+    root = ASSEMBLER.tree(design).root
+    reflex, search = root.children
+    assert reflex == committed(evade) and [c.id for c in reflex.children] == ["ObstacleAhead", "EvadeThreat"]
+    assert search == SAFE_SEARCH and search.id == "ReactiveSequence"
+    assert analyze(ASSEMBLER.tree(design), LIBRARY).safe
+
+
+def test_a_committed_branch_keeps_its_inverted_conditions_and_a_bare_action_stays_bare():
+    inverted = subtree("ME", Move(GROUP, 0), Move(ACTION_MOVE, 1), Move(CONDITION_MOVE, 0, True), Move(END))
+    assert ASSEMBLER.tree(Design(slots=(Slot("ME", inverted, 1.0),))).root == committed(inverted)
+    bare = subtree("ME", Move(GROUP, 0), Move(ACTION_MOVE, 1), Move(END))
+    assert ASSEMBLER.tree(Design(slots=(Slot("ME", bare, 1.0),))).root == bare
+
+
 def test_a_reflex_stands_before_the_guard_block_that_holds_the_unguarded_subtrees():
     design = Design(slots=(Slot("ME", AVOID, 3.0), Slot("TS", SEARCH, 2.0), Slot("PT", PURSUE, 1.0)))
     root = ASSEMBLER.tree(design).root
     assert root.id == "ReactiveFallback" and root.name == "Mission"
     reflex, block = root.children
-    assert reflex == AVOID
+    assert reflex == committed(AVOID)
     assert block.id == "ReactiveSequence" and block.name == "SecurityDomain"
     guard, body = block.children
     assert guard.id == "InSafeDomain"

@@ -30,6 +30,21 @@ How the tree is formed:
    what lets a vehicle that has left it steer back.
 4. The root is a `ReactiveFallback` of the items and guard blocks in order
    (higher priority pre-empts lower), or the single one of them.
+5. Committed manoeuvres. A branch whose action needs no guard (the
+   manoeuvres that restore safety, `AvoidObstacle` and `EvadeThreat` in the
+   default library) is written as a plain `Sequence`, whatever the
+   grammar's node shape: its conditions start the manoeuvre and the
+   manoeuvre then runs to its own end (clearance reached), while the
+   reactive parents above it still let a higher-priority item pre-empt it.
+   Defect seen: with the grammar's `ReactiveSequence` the trigger
+   (`ObstacleAhead`, a cone ahead of the bow) was judged again on every
+   tick, so avoidance stopped as soon as the turn took the obstacle out of
+   the cone; the next item (search, or ReturnHome once the security domain
+   was left) turned the bow back at it, and the vehicle chattered between
+   the two until it touched the obstacle. The hand-designed coop_search
+   tree with only its two reflex branches made reactive collided in 39 of
+   64 runs (seed 1000) against 0 of 64 as written. Actions that never
+   return RUNNING (`Strike`, `Hold`) behave the same either way.
 
 So every tree search produces passes the static half of S_r by
 construction (when the library declares a safety condition); the dynamic
@@ -45,6 +60,7 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, replace
 
 from bt_synth.analysis import analyze
+from bt_synth.nodes import ACTION, CONDITION
 from bt_synth.search.grammar import Grammar
 from bt_synth.tree import BehaviorTree, Node
 
@@ -180,7 +196,30 @@ class Assembler:
                 elements.append(item)
         flush()
         root = elements[0] if len(elements) == 1 else Node.make("ReactiveFallback", *elements, name="Mission")
-        return BehaviorTree.single(root, MAIN_TREE)
+        return BehaviorTree.single(self.commit_manoeuvres(root), MAIN_TREE)
+
+    def commit_manoeuvres(self, node: Node) -> Node:
+        """`node` with every branch whose action needs no guard written as a plain Sequence (step 5)."""
+        if not node.children:
+            return node
+        children = tuple(self.commit_manoeuvres(c) for c in node.children)
+        if node.id == "ReactiveSequence" and len(children) > 1 and self._unguarded_action(children[-1]) and \
+                all(self._is_condition(c) for c in children[:-1]):
+            return Node(id="Sequence", name=node.name, ports=node.ports, children=children, subtree=node.subtree)
+        return node if children == node.children else node.with_children(children)
+
+    def _unguarded_action(self, node: Node) -> bool:
+        if node.children or node.id not in self.library.catalogue:
+            return False
+        spec = self.library.catalogue.get(node.id)
+        return spec.category == ACTION and not spec.builtin and not spec.needs_safety
+
+    def _is_condition(self, node: Node) -> bool:
+        if node.id == "Inverter" and len(node.children) == 1:
+            node = node.children[0]
+        if node.children or node.id not in self.library.catalogue:
+            return False
+        return self.library.catalogue.get(node.id).category == CONDITION
 
     def safe_alone(self, node: Node) -> bool:
         """Whether every needs_safety action of `node` is guarded inside it (port values aside)."""
