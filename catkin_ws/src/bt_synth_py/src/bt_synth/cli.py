@@ -96,7 +96,7 @@ def _cmd_synth(args: argparse.Namespace) -> int:
                                     budget=args.budget, seed=args.seed, library=args.library, runs=args.runs,
                                     horizon=args.horizon, rollout_seed=args.rollout_seed,
                                     target_income=args.target_income, on_record=progress,
-                                    jobs=args.jobs, scheduler=args.scheduler)
+                                    jobs=args.jobs, scheduler=args.scheduler, start=args.start or ())
         except SynthInterrupted as stop:
             report, status = stop.report, INTERRUPTED
     if args.json:
@@ -224,6 +224,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="simulated time per run (default: the scenario's time_budget)")
     p.add_argument("--target-income", type=_finite_float, default=None, metavar="X",
                    help="stop once the best tree reaches this normalised income f / f_manual")
+    p.add_argument("--start", action="append", default=None, metavar="manual|TREE.xml",
+                   help="begin the search from this tree (manual: the scenario's hand-designed tree); repeatable")
     p.add_argument("-o", "--output", default=None, metavar="OUT.xml",
                    help="where to write the best tree (a scenario with roles: OUT.<role>.xml per role)")
     p.add_argument("--out", default=None, metavar="DIR",

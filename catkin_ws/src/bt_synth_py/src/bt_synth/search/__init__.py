@@ -21,6 +21,14 @@ it. A KeyboardInterrupt during the run (Ctrl-C, or SIGTERM turned into
 one) comes out as `SearchInterrupted` carrying the best result so far, or
 as the KeyboardInterrupt itself when no tree was evaluated yet.
 
+`start` trees (a hand-designed tree, a tree of an earlier search) are
+read back into designs of the search space (`Assembler.design_of`) and
+evaluated first, through the budget, before the algorithm runs: the best
+of them is the first incumbent, the context MCTS learns in and the
+particle a fusion starts from, so the search improves a known-good design
+instead of starting from nothing. A start tree the space cannot express
+is skipped with a note in the result.
+
 With an evaluator that can validate (the scenario objective) the run keeps
 a reserve of its budget to re-score its best few trees on other seeded
 runs at the end and hands back the best of them there
@@ -29,12 +37,13 @@ runs at the end and hands back the best of them there
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 from bt_synth.library import Library
 from bt_synth.search import baselines, mcts_qpso
 from bt_synth.search.budget import BudgetExhausted, Evaluation, EvaluationBudget, RecordPoint, TreeEvaluator
 from bt_synth.search.session import SearchResult, SearchSession, SearchSettings
+from bt_synth.tree import BehaviorTree
 
 # name -> (run function, pre-grouping on?)
 ALGORITHMS = {
@@ -59,7 +68,7 @@ class SearchInterrupted(Exception):
 def synthesize(library: Library, evaluator: TreeEvaluator, *, algorithm: str = "mcts-qpso", budget: int,
                seed: int, settings: SearchSettings | None = None,
                on_record: Callable[[RecordPoint], None] | None = None,
-               target_income: float | None = None) -> SearchResult:
+               target_income: float | None = None, start: Sequence[BehaviorTree] = ()) -> SearchResult:
     """Run one algorithm with an evaluation budget; see `SearchResult` for what comes back."""
     try:
         run, grouped = ALGORITHMS[algorithm]
@@ -68,6 +77,7 @@ def synthesize(library: Library, evaluator: TreeEvaluator, *, algorithm: str = "
     session = SearchSession(library, evaluator, budget=budget, seed=seed, settings=settings, grouped=grouped,
                             on_record=on_record, target_income=target_income)
     try:
+        begin(session, start)
         run(session)
         session.validate()
     except KeyboardInterrupt:
@@ -75,6 +85,20 @@ def synthesize(library: Library, evaluator: TreeEvaluator, *, algorithm: str = "
             raise
         raise SearchInterrupted(session.result(algorithm, interrupted=True)) from None
     return session.result(algorithm)
+
+
+def begin(session: SearchSession, start: Sequence[BehaviorTree]) -> None:
+    """Evaluate the start trees that are designs of the session's space (module docstring)."""
+    for k, tree in enumerate(start):
+        design = session.assembler.design_of(tree)
+        if design is None:
+            session.warnings.append(f"start tree {k + 1} is not a design of this library's search space "
+                                    "(grammar and scaffold); the search did not start from it")
+            continue
+        try:
+            session.evaluate_design(design)
+        except BudgetExhausted:
+            return
 
 
 __all__ = ["ALGORITHMS", "BudgetExhausted", "Evaluation", "EvaluationBudget", "RecordPoint", "SearchInterrupted",

@@ -46,6 +46,20 @@ How the tree is formed:
    64 runs (seed 1000) against 0 of 64 as written. Actions that never
    return RUNNING (`Strike`, `Hold`) behave the same either way.
 
+A known design as the start. `Assembler.design_of(tree)` is the inverse
+of `tree`: the design this scaffold assembles into the given tree (a
+hand-designed one, or one a previous search wrote), or None when there is
+none (a branch no group admits, more branches than the grammar allows, a
+port that is not tunable set to another value than the library's, a
+nesting the scaffold does not make). The root's children are split into
+consecutive runs, each run one subtask's subtree, guard blocks opened
+or not; a candidate counts only if it assembles into the tree given
+(canonical form, committed manoeuvres applied, unwritten ports at their
+defaults), up to a fallback written directly under a fallback of the same
+kind, which ticks the same (the hand-designed trees list a subtask's
+branches directly under the root). So a start design is the tree given,
+not an approximation of it.
+
 So every tree search produces passes the static half of S_r by
 construction (when the library declares a safety condition); the dynamic
 half, no collision and no exit from the area in any rollout, is what the
@@ -61,7 +75,7 @@ from dataclasses import dataclass, replace
 
 from bt_synth.analysis import analyze
 from bt_synth.nodes import ACTION, CONDITION
-from bt_synth.search.grammar import Grammar
+from bt_synth.search.grammar import STOP, Grammar, Move
 from bt_synth.tree import BehaviorTree, Node
 
 SEQUENCE = "sequence"
@@ -198,6 +212,109 @@ class Assembler:
         root = elements[0] if len(elements) == 1 else Node.make("ReactiveFallback", *elements, name="Mission")
         return BehaviorTree.single(self.commit_manoeuvres(root), MAIN_TREE)
 
+    def design_of(self, tree: BehaviorTree) -> Design | None:
+        """The design that assembles into `tree` (module docstring, "a known design"), or None."""
+        if len(tree.trees) != 1:
+            return None
+        root = tree.tree_map[tree.main]
+        target = _flat(self.commit_manoeuvres(self._with_defaults(root))).canonical()
+        guard_ids = [n.children[0].id if n.id == "Inverter" else n.id for n in self.grammar.guard_nodes()]
+        top = list(root.children if root.id == "ReactiveFallback" and root.children else (root,))
+        blocks = [k for k, e in enumerate(top) if self._open_guard_block(e, guard_ids, {}) is not None]
+        for opened in range(1 << len(blocks)):           # each guard-block-like item read as one or not
+            elements: list[Node] = []
+            guard_ports: dict[tuple[str, str], str] = {}
+            for k, element in enumerate(top):
+                items = self._open_guard_block(element, guard_ids, guard_ports) \
+                    if k in blocks and opened >> blocks.index(k) & 1 else None
+                elements.extend(items if items is not None else [element])
+            ports = tuple((GUARD_SCOPE, leaf, port, text) for (leaf, port), text in guard_ports.items())
+            for segments in _consecutive_runs(elements):
+                for slots in self._assignments(segments, set()):
+                    count = len(slots)
+                    design = Design(slots=tuple(Slot(subtask, subtree, float(count - k))
+                                                for k, (subtask, subtree, _) in enumerate(slots)),
+                                    ports=ports + tuple(p for _, _, tuned in slots for p in tuned))
+                    try:
+                        if _flat(self.tree(design).root).canonical() == target:
+                            return design
+                    except ValueError:
+                        continue
+        return None
+
+    def _open_guard_block(self, node: Node, guard_ids: list[str],
+                          guard_ports: dict[tuple[str, str], str]) -> list[Node] | None:
+        """The items under a guard block the scaffold writes (ReactiveSequence(guard, body)), else None."""
+        if node.id != "ReactiveSequence" or len(node.children) != len(guard_ids) + 1 or not guard_ids:
+            return None
+        *guard, body = node.children
+        leaves = [g.children[0] if g.id == "Inverter" and g.children else g for g in guard]
+        if [g.id for g in leaves] != guard_ids:
+            return None
+        for leaf in leaves:
+            for port, text in leaf.ports:
+                guard_ports[(leaf.id, port)] = text
+        return list(body.children) if body.id == "ReactiveFallback" and body.children else [body]
+
+    def _assignments(self, segments: list[list[Node]], used: set[str]):
+        """Every way of reading the segments, in order, as subtrees of distinct subtasks."""
+        if not segments:
+            yield []
+            return
+        first, rest = segments[0], segments[1:]
+        for subtask in self.grammar.subtasks:
+            if subtask in used:
+                continue
+            read = self._read_subtree(subtask, first)
+            if read is None:
+                continue
+            for tail in self._assignments(rest, used | {subtask}):
+                yield [(subtask, *read)] + tail
+
+    def _read_subtree(self, subtask: str, branches: list[Node]) -> tuple[Node, tuple] | None:
+        """(the grammar's subtree at default ports, its tuned port values) for `branches` in `subtask`."""
+        grammar = self.grammar
+        branches = [self._reactive(b) for b in branches]
+        node = branches[0] if len(branches) == 1 else Node.make(grammar.fallback_id, *branches)
+        try:
+            state = grammar.play(subtask, grammar.encode(subtask, node))
+            if not state.done:
+                state = grammar.apply(state, Move(STOP))
+            subtree = grammar.decode(state)
+        except (ValueError, KeyError):
+            return None
+        tuned: dict[tuple[str, str], str] = {}
+        for given, default in zip(_leaves(node), _leaves(subtree)):
+            if given.id != default.id:
+                return None
+            written = dict(given.ports)
+            for port, default_text in default.ports:
+                text = written.get(port, default_text)
+                if text != default_text:
+                    tuned.setdefault((given.id, port), text)
+        return subtree, tuple((subtask, leaf, port, text) for (leaf, port), text in tuned.items())
+
+    def _with_defaults(self, node: Node) -> Node:
+        """`node` with every library leaf's unwritten ports at their defaults (as BT.CPP reads them)."""
+        if node.children:
+            return node.with_children(tuple(self._with_defaults(c) for c in node.children))
+        if node.id not in self.library.catalogue:
+            return node
+        spec = self.library.catalogue.get(node.id)
+        if spec.builtin:
+            return node
+        ports = dict(node.ports)
+        missing = {p.name: p.default for p in spec.ports if p.name not in ports and p.default is not None}
+        return node.with_ports({**ports, **missing}) if missing else node
+
+    def _reactive(self, branch: Node) -> Node:
+        """A committed branch (step 5) in the grammar's own node shape."""
+        if branch.id == "Sequence" and len(branch.children) > 1 and self._unguarded_action(branch.children[-1]) \
+                and all(self._is_condition(c) for c in branch.children[:-1]):
+            return Node(id=self.grammar.sequence_id, name=branch.name, ports=branch.ports,
+                        children=branch.children, subtree=branch.subtree)
+        return branch
+
     def commit_manoeuvres(self, node: Node) -> Node:
         """`node` with every branch whose action needs no guard written as a plain Sequence (step 5)."""
         if not node.children:
@@ -227,6 +344,38 @@ class Assembler:
         if key not in self._safe_alone:
             self._safe_alone[key] = analyze(BehaviorTree.single(node, MAIN_TREE), self.library).safe
         return self._safe_alone[key]
+
+
+def _consecutive_runs(items: list[Node]):
+    """Every split of `items` into consecutive non-empty runs, fewest runs first."""
+    n = len(items)
+    cuts = sorted(range(1 << max(n - 1, 0)), key=lambda mask: (bin(mask).count("1"), mask))
+    for mask in cuts:
+        runs, current = [], [items[0]]
+        for k in range(1, n):
+            if mask >> (k - 1) & 1:
+                runs.append(current)
+                current = []
+            current.append(items[k])
+        runs.append(current)
+        yield runs
+
+
+def _flat(node: Node) -> Node:
+    """`node` with every fallback written directly under a fallback of its kind spliced into it (ticks the same)."""
+    if not node.children:
+        return node
+    children: list[Node] = []
+    for child in (_flat(c) for c in node.children):
+        if node.id in ("ReactiveFallback", "Fallback") and child.id == node.id and not child.subtree:
+            children.extend(child.children)
+        else:
+            children.append(child)
+    return node.with_children(tuple(children))
+
+
+def _leaves(node: Node) -> list[Node]:
+    return [n for n in node.walk() if not n.children and n.id not in ("Inverter",)]
 
 
 def apply_ports(node: Node, values: Mapping[str, Mapping[str, str]]) -> Node:

@@ -137,6 +137,8 @@ def fusion_phase(session: SearchSession, search: SubtreeSearch | None, space: Fu
     the budget refused a particle, after backing up the swarm's best.
     """
     budget = session.budget
+    if budget.exhausted:                           # an MCTS phase may end exactly at the end of the budget
+        raise BudgetExhausted(f"the budget of {budget.limit} evaluations is spent")
     start = budget.used
     baseline = session.incumbent_reward if session.settings.advantage else 0.0
     particles = swarm_size(session, space) if particles is None else particles

@@ -21,6 +21,13 @@ Seeds: `seed` drives the search; the rollouts use `rollout_seed` (the same
 number unless given), so one seed fixes the whole run and the same command
 writes the same file.
 
+Start trees: `start` names trees the search begins from ("manual": the
+scenario's hand-designed tree; or tree files), read back into designs of
+the search space and evaluated first (`bt_synth.search.synthesize`), so
+the search improves a known-good design; one the space cannot express is
+skipped with a note. With no start the search begins from nothing, as the
+paper's does.
+
 For people: `on_record` feeds a progress bar; `target_income` ends the
 search once the best tree reaches that normalised income; the tree file
 carries a provenance comment (algorithm, seeds, budget, evaluations, f,
@@ -42,7 +49,7 @@ import math
 import platform
 import signal
 import threading
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 from importlib import metadata
 from pathlib import Path
@@ -89,6 +96,7 @@ class SynthReport:
     settings: SearchSettings = field(default_factory=SearchSettings)
     out_dir: str | None = None
     role: str = ""                 # the role the tree is for ("": the whole team)
+    start: tuple[str, ...] = ()    # the start trees named (--start), in order
 
     def to_dict(self) -> dict:
         out: dict[str, Any] = {
@@ -98,6 +106,8 @@ class SynthReport:
                "manual_f": _number(self.manual_f)}
         if self.role:
             out["role"] = self.role
+        if self.start:
+            out["start"] = list(self.start)
         out.update(self.result.to_dict())
         out["nodes"] = self.result.tree.root.size()
         if self.income_note:
@@ -115,6 +125,8 @@ class SynthReport:
         """The fields of the tree file's provenance comment (nothing time-dependent)."""
         r = self.result
         role = {"role": self.role} if self.role else {}
+        if self.start:
+            role["start"] = ",".join(Path(name).name for name in self.start)
         return {**role, "algorithm": r.algorithm, "seed": r.seed, "rollout_seed": self.rollout_seed, "budget": r.budget,
                 "evaluations": r.evaluations, "stop": r.stop, "scenario": self.scenario, "library": self.library,
                 "runs": self.runs, "horizon_s": float(self.horizon), "f": float(r.evaluation.f),
@@ -169,7 +181,8 @@ def synth_scenario(scenario: str, *, output: Path | str | None = None, out_dir: 
                    settings: SearchSettings | None = None, target_income: float | None = None,
                    on_record: Callable[[RecordPoint], None] | None = None, jobs: int | None = 1,
                    scheduler: str | None = None, role: str | None = None,
-                   role_trees: dict[str, BehaviorTree] | None = None) -> SynthReport | RolesReport:
+                   role_trees: dict[str, BehaviorTree] | None = None,
+                   start: Sequence[str | Path] = ()) -> SynthReport | RolesReport:
     """Run the search for a scenario and write the best tree (see the module docstring).
 
     The tree goes to `output` and/or `out_dir`/tree.xml (at least one is
@@ -205,6 +218,10 @@ def synth_scenario(scenario: str, *, output: Path | str | None = None, out_dir: 
     rollout_seed = seed if rollout_seed is None else rollout_seed
     if role and not mission.roles:
         raise InputError(f"role '{role}': scenario '{loaded.name}' declares no roles")
+    if start and mission.roles:
+        raise InputError(f"--start: scenario '{loaded.name}' designs one tree per role, each starting from its "
+                         "role's hand-designed tree (or the role trees given); a start tree applies to a team's tree")
+    start_trees = read_start_trees(start, mission.manual_tree, lib)
     if mission.roles:
         if role and role not in mission.roles:
             raise InputError(f"role '{role}': not a role of scenario '{loaded.name}' "
@@ -220,7 +237,8 @@ def synth_scenario(scenario: str, *, output: Path | str | None = None, out_dir: 
     try:
         return _search_and_write(evaluator, lib, loaded, output=output, out_dir=out_dir, algorithm=algorithm,
                                  budget=budget, seed=seed, rollout_seed=rollout_seed, settings=settings,
-                                 target_income=target_income, on_record=on_record)
+                                 target_income=target_income, on_record=on_record, start=start_trees,
+                                 start_names=tuple(str(x) for x in start))
     finally:
         close = getattr(evaluator, "close", None)
         if close is not None:
@@ -285,7 +303,8 @@ def _synth_roles(loaded: Scenario, lib: Library, scenario_path: Path, library_pa
 def _search_and_write(evaluator: FitnessEvaluator, lib: Library, loaded: Scenario, *, output: Path | str | None,
                       out_dir: Path | str | None, algorithm: str, budget: int, seed: int, rollout_seed: int,
                       settings: SearchSettings | None, target_income: float | None,
-                      on_record: Callable[[RecordPoint], None] | None, role: str = "") -> SynthReport:
+                      on_record: Callable[[RecordPoint], None] | None, role: str = "",
+                      start: Sequence[BehaviorTree] = (), start_names: tuple[str, ...] = ()) -> SynthReport:
     mission = loaded.require_mission()
     objective = ScenarioObjective(evaluator)
     if target_income is not None and objective.income_note:
@@ -296,7 +315,7 @@ def _search_and_write(evaluator: FitnessEvaluator, lib: Library, loaded: Scenari
     interrupted = False
     try:
         result = synthesize(lib, objective, algorithm=algorithm, budget=budget, seed=seed, settings=settings,
-                            on_record=on_record, target_income=target_income)
+                            on_record=on_record, target_income=target_income, start=start)
     except SearchInterrupted as stop:
         result, interrupted = stop.result, True
     if output is not None:
@@ -308,12 +327,25 @@ def _search_and_write(evaluator: FitnessEvaluator, lib: Library, loaded: Scenari
                          runs=evaluator.runs, horizon=evaluator.time_budget, rollout_seed=rollout_seed,
                          weights=(mission.weights.task, mission.weights.time), manual_f=objective.manual.f,
                          income_note=objective.income_note, result=result, settings=settings,
-                         out_dir=None if out_dir is None else str(out_dir), role=role)
+                         out_dir=None if out_dir is None else str(out_dir), role=role, start=start_names)
     with _interrupts_held() if interrupted else contextlib.nullcontext():
         write_outputs(report, lib.catalogue, output=output, out_dir=out_dir)
     if interrupted:
         raise SynthInterrupted(report)
     return report
+
+
+def read_start_trees(start: Sequence[str | Path], manual: Path, lib: Library) -> list[BehaviorTree]:
+    """The start trees: "manual" is the scenario's hand-designed tree, anything else a tree file."""
+    from bt_synth.groot import read_tree_file
+
+    trees = []
+    for item in start:
+        path = manual if str(item) == "manual" else Path(item)
+        if not path.is_file():
+            raise InputError("no such tree file (--start takes 'manual' or a tree file)", str(item))
+        trees.append(read_tree_file(path, lib.catalogue))
+    return trees
 
 
 def check_destinations(output: Path | str | None, out_dir: Path | str | None) -> None:
