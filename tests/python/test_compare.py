@@ -124,9 +124,10 @@ def test_runs_made_with_other_settings_are_refused_naming_the_file_and_the_field
 @pytest.mark.parametrize("args, message", [
     (["--problem", "decision:x"], "unknown problem 'decision:x'"),
     (["--problem", PROBLEM, "--algorithms", "mcts,nope"], "--algorithms: unknown algorithm nope"),
-    (["--problem", PROBLEM, "--runs", "4"], "--runs and --horizon belong to scenarios"),
+    (["--problem", PROBLEM, "--runs", "4"], "--runs, --horizon and --start belong to scenarios"),
+    (["--problem", PROBLEM, "--start", "manual"], "--runs, --horizon and --start belong to scenarios"),
     (["--scenario", "nowhere"], "no scenario named 'nowhere'"),
-], ids=["bad problem", "bad algorithm", "runs on a problem", "bad scenario"])
+], ids=["bad problem", "bad algorithm", "runs on a problem", "start on a problem", "bad scenario"])
 def test_bad_campaign_input_is_one_clear_line(capsys, tmp_path, args, message):
     status = main(["compare", *args, "--budget", "5", "--out", str(tmp_path / "c")])
     out, err = capsys.readouterr()

@@ -136,3 +136,26 @@ def test_a_target_that_is_not_a_number_is_refused_by_the_parser(capsys, tmp_path
     with pytest.raises(SystemExit) as info:
         main(["synth", *QUICK, "--budget", "3", "--target-income", "nan", "-o", str(tmp_path / "x.xml")])
     assert info.value.code == 2 and "expected a finite number, got nan" in capsys.readouterr().err
+
+
+def test_synth_from_the_manual_tree_evaluates_it_first_and_says_so_in_the_file(capsys, tmp_path):
+    out = tmp_path / "run"
+    status, text, _ = synth(capsys, *QUICK, "--budget", "4", "--seed", "0", "--jobs", "1", "--no-progress",
+                            "--start", "manual", "--out", str(out))
+    assert status == 0
+    report = json.loads((out / "report.json").read_text())
+    assert report["start"] == ["manual"]
+    first = report["convergence"][0]
+    # the manual tree is the first design (its branches under one more fallback level: T_r a hair lower)
+    assert first["f"] == pytest.approx(report["manual_f"], rel=1e-3)
+    assert report["f"] >= first["f"]
+    provenance = read_provenance((out / "tree.xml").read_text())
+    assert provenance["start"] == "manual"
+
+
+def test_a_start_tree_that_is_not_a_file_is_one_clear_line(capsys, tmp_path):
+    status, text, err = synth(capsys, *QUICK, "--budget", "4", "--start", str(tmp_path / "none.xml"),
+                              "-o", str(tmp_path / "t.xml"))
+    assert status == 1 and text == ""
+    (line,) = err.strip().splitlines()
+    assert "none.xml" in line and "--start takes 'manual' or a tree file" in line

@@ -115,7 +115,8 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
     algorithms = parse_algorithms(args.algorithms)
     settings = make_settings(scenario=args.scenario, problem=args.problem, budget=args.budget, runs=args.runs,
-                             horizon=args.horizon, unseen_runs=args.unseen_runs, unseen_seed=args.unseen_seed)
+                             horizon=args.horizon, unseen_runs=args.unseen_runs, unseen_seed=args.unseen_seed,
+                             start=args.start or "")
     show = progress_wanted(args.progress)
     try:
         report = run_campaign(settings, algorithms=algorithms, seeds=list(range(args.first_seed,
@@ -257,6 +258,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--unseen-runs", type=_positive_int, default=16, metavar="N",
                    help="unseen runs each best tree is re-scored on (scenarios; default 16)")
     p.add_argument("--unseen-seed", type=int, default=1000, metavar="K", help="seed of the unseen runs (default 1000)")
+    p.add_argument("--start", choices=["manual"], default=None,
+                   help="every search starts from the scenario's manual tree (default: from nothing)")
     p.add_argument("--out", required=True, metavar="DIR",
                    help="campaign directory: runs/ (resumable), results.csv, results.md, convergence.png")
     p.add_argument("--jobs", type=_positive_int, default=None, metavar="J",

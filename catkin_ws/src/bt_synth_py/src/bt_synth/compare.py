@@ -21,6 +21,10 @@ measures it. Its pieces, in the order data flows:
   checks per action path as in Fig. 12, τ per action as in Eq. 12-13) and,
   for a scenario, re-scores it and the manual tree on `unseen_runs` runs of
   an unseen seed, so the final income is not the one the search fitted.
+- `--start manual` (scenarios): every algorithm's search begins from
+  the manual tree (`synthesize`, start trees), so the campaign measures
+  how far each improves a known-good design; evaluations to a level of
+  the manual tree are then 1 for every algorithm.
 - Storage: each finished run is written to `DIR/runs/<algorithm>-<seed>.json`
   (the record, the analysis, the best tree's XML; the XML also beside it as
   `.xml`) atomically, the moment it arrives. A rerun of the campaign
@@ -106,6 +110,7 @@ class CampaignSettings:
     version: str = ""
     code: str = ""                     # sha256 of the bt_synth sources and the simulator module
     search_settings: str = ""          # the SearchSettings, as JSON
+    start: str = ""                    # scenario: "manual" to start every search from the manual tree
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -117,7 +122,7 @@ class CampaignSettings:
 
 def make_settings(*, scenario: str | None = None, problem: str | None = None, budget: int,
                   runs: int | None = None, horizon: float | None = None, unseen_runs: int = 16,
-                  unseen_seed: int = DEFAULT_UNSEEN_SEED) -> CampaignSettings:
+                  unseen_seed: int = DEFAULT_UNSEEN_SEED, start: str = "") -> CampaignSettings:
     """Check the campaign's target and numbers; InputError with what is wrong."""
     from importlib import metadata
 
@@ -133,8 +138,8 @@ def make_settings(*, scenario: str | None = None, problem: str | None = None, bu
     if problem is not None:
         from bt_synth.search.decision import parse_problem
 
-        if runs is not None or horizon is not None:
-            raise InputError("--runs and --horizon belong to scenarios; a decision problem has neither",
+        if runs is not None or horizon is not None or start:
+            raise InputError("--runs, --horizon and --start belong to scenarios; a decision problem has none",
                              "bt-synth compare")
         parse_problem(problem)                                   # refuses a bad spec now, not on a worker
         return CampaignSettings(kind="problem", target=problem, budget=budget, unseen_runs=unseen_runs,
@@ -142,6 +147,9 @@ def make_settings(*, scenario: str | None = None, problem: str | None = None, bu
     from bt_synth.scenario import load_scenario, resolve_scenario
 
     assert scenario is not None                              # exactly one of the two, checked above
+    if start not in ("", "manual"):
+        raise InputError(f"--start takes 'manual' (every search starts from the manual tree), got '{start}'",
+                         "bt-synth compare")
     path = resolve_scenario(scenario)
     loaded = load_scenario(path)
     mission = loaded.require_mission()
@@ -151,7 +159,7 @@ def make_settings(*, scenario: str | None = None, problem: str | None = None, bu
         digest.update(Path(file).read_bytes())
     return CampaignSettings(kind="scenario", target=scenario, budget=budget, runs=runs, horizon=horizon,
                             unseen_runs=unseen_runs, unseen_seed=unseen_seed, content=digest.hexdigest(),
-                            version=version, code=code, search_settings=search)
+                            version=version, code=code, search_settings=search, start=start)
 
 
 def code_fingerprint() -> str:
@@ -268,8 +276,9 @@ def run_one(settings: CampaignSettings, algorithm: str, seed: int) -> dict:
 
     started = time.perf_counter()
     target = _Target(settings)
+    start = [target.yardstick_tree()] if settings.start == "manual" else []
     result = synthesize(target.library, target.objective(seed), algorithm=algorithm, budget=settings.budget,
-                        seed=seed, settings=SearchSettings())
+                        seed=seed, settings=SearchSettings(), start=start)
     search = result.to_dict()
     provenance = {"algorithm": algorithm, "seed": seed, "budget": settings.budget,
                   "evaluations": result.evaluations, "stop": result.stop, settings.kind: target.name,
@@ -579,6 +588,8 @@ def format_markdown(report: CampaignReport) -> str:
         settings_text += [f"{s.runs} runs per evaluation" if s.runs else "the scenario's mission.runs per evaluation",
                           f"horizon {s.horizon:g} s" if s.horizon else "the scenario's own horizon",
                           f"final income on {s.unseen_runs} unseen runs (seed {s.unseen_seed}) against the manual tree"]
+        if s.start == "manual":
+            settings_text.append("every search started from the manual tree (--start manual)")
     else:
         settings_text.append("income = f / optimum f (the optimal tree scores 1.0)")
     lines.append("Settings: " + "; ".join(settings_text) + f". bt_synth {s.version}.")

@@ -70,7 +70,7 @@ tunes the guard condition.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Iterator, Mapping
 from dataclasses import dataclass, replace
 
 from bt_synth.analysis import analyze
@@ -256,7 +256,7 @@ class Assembler:
                 guard_ports[(leaf.id, port)] = text
         return list(body.children) if body.id == "ReactiveFallback" and body.children else [body]
 
-    def _assignments(self, segments: list[list[Node]], used: set[str]):
+    def _assignments(self, segments: list[list[Node]], used: set[str]) -> Iterator[list[tuple[str, Node, tuple]]]:
         """Every way of reading the segments, in order, as subtrees of distinct subtasks."""
         if not segments:
             yield []
@@ -346,12 +346,13 @@ class Assembler:
         return self._safe_alone[key]
 
 
-def _consecutive_runs(items: list[Node]):
+def _consecutive_runs(items: list[Node]) -> Iterator[list[list[Node]]]:
     """Every split of `items` into consecutive non-empty runs, fewest runs first."""
     n = len(items)
     cuts = sorted(range(1 << max(n - 1, 0)), key=lambda mask: (bin(mask).count("1"), mask))
     for mask in cuts:
-        runs, current = [], [items[0]]
+        runs: list[list[Node]] = []
+        current = [items[0]]
         for k in range(1, n):
             if mask >> (k - 1) & 1:
                 runs.append(current)
