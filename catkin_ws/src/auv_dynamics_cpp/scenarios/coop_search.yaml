@@ -62,3 +62,8 @@ mission:
   runs: 16
   weights: {task: 1.0, time: 0.1}
   overlap_penalty: 0.5
+  # A run in which a red vehicle comes within 5 m of an obstacle or of the
+  # area's edge counts as unsafe, like a touch (S_r = -inf): about 2 s at top
+  # speed, too near to turn away. The manual tree keeps at least 7 m (64
+  # runs of seed 1000 and 4 runs of each seed 0-9).
+  safety_margin: 5.0

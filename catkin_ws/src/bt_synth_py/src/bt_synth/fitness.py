@@ -25,6 +25,19 @@ numbers with a stated meaning, and does it once per distinct tree:
 - S_r, the safety benefit: 1 if the tree is statically safe (every
   needs_safety action guarded, paper Def. 4) and no run had an unsafe event
   (a collision or leaving the area) of the designed team; -inf otherwise.
+  With the mission's `safety_margin` (m, default 0) a run also counts as
+  unsafe when a vehicle of the team came nearer than that to the area's
+  edge or to an obstacle's edge (the rollout's `clearance`): a near miss.
+  Why: hazards of a designed tree are rare events, and a search that sees
+  4 runs per evaluation (plus 16 at validation) hands back trees whose
+  hazard it never met. On coop_search a tree started from the manual tree
+  (Search at 2.32 m/s, the security domain's edge margin tuned down to
+  8.1 m) was safe on its 20 runs and left the area in 2 of 16 unseen runs
+  (at 550 s, turning back from the south edge under ReturnHome), and came
+  within 3 m of the edge in 3 more of 32; the hand-designed tree keeps at
+  least 14 m from the edge and 20 m from obstacles in every one of 64 runs.
+  Near misses are several times likelier than touches, so a margin makes
+  the same runs show the hazard. The default keeps the paper's S_r.
 
 f = w_task * M_r + w_time * T_r + S_r with the weights of the scenario's
 mission section.
@@ -292,7 +305,7 @@ class FitnessEvaluator:
             for (i, T_r, unguarded, static_safe, seconds), metrics in zip(chunk, all_metrics):
                 M_r = task_benefit(mission.metric, metrics, overlap_penalty=mission.overlap_penalty,
                                    time_budget=self.time_budget)
-                unsafe_runs = int(metrics.unsafe_runs().sum())
+                unsafe_runs = int(metrics.unsafe_runs(mission.safety_margin).sum())
                 S_r = 1.0 if static_safe and unsafe_runs == 0 else -math.inf
                 f = w.task * M_r + w.time * T_r + S_r
                 out[i] = Fitness(M_r=M_r, T_r=T_r, S_r=S_r, f=f, statically_safe=static_safe,
@@ -384,6 +397,7 @@ class EvaluationReport:
     normalised_income: float | None
     reward: float
     seconds: float
+    safety_margin: float = 0.0
 
     def to_dict(self) -> dict:
         return {"tree": self.tree, "scenario": self.scenario, "metric": self.metric, "runs": self.runs,
@@ -402,7 +416,8 @@ class EvaluationReport:
         elif not fit.statically_safe:
             safety = "-inf    statically UNSAFE, unguarded: " + ", ".join(fit.unguarded)
         else:
-            safety = f"-inf    {fit.unsafe_runs} of {self.runs} runs had a collision or left the area"
+            near = f" or came within the {self.safety_margin:g} m safety margin" if self.safety_margin > 0 else ""
+            safety = f"-inf    {fit.unsafe_runs} of {self.runs} runs had a collision or left the area{near}"
         lines = [
             f"Tree {self.tree}   scenario {self.scenario} ({self.metric})   runs {self.runs}, seed {self.seed}",
             f"  M_r (task)    {fit.M_r:.4f}    {_metric_note(self.metric, fit.metrics)}",
@@ -438,7 +453,8 @@ def evaluate_file(tree_path: Path, scenario: str, *, runs: int | None = None, se
                             runs=evaluator.runs, seed=evaluator.seed,
                             weights=(evaluator.mission.weights.task, evaluator.mission.weights.time),
                             fitness=fitness, manual=manual, normalised_income=income,
-                            reward=evaluator.reward(fitness), seconds=time.perf_counter() - start)
+                            reward=evaluator.reward(fitness), seconds=time.perf_counter() - start,
+                            safety_margin=evaluator.mission.safety_margin)
 
 
 def _metric_note(metric: str, metrics: dict) -> str:

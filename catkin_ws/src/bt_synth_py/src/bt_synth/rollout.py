@@ -62,6 +62,9 @@ fraction of ticks in which it holds the target on sonar, contacts it
 acquired and classified (seen at the control rate), strikes fired and hits
 (from the world's strike results), mean survival, vehicles disabled on
 each side, collisions and out-of-bounds exits (the world's counters), the
+clearance (the smallest distance, over the run's control ticks, from a live
+vehicle of the team to the area's edge or to an obstacle's edge: how near
+it came to a collision or an exit; negative once outside), the
 interception time, closest approach and initial distance to the target,
 and the response time: from the tick in which a vehicle first sees a
 contact classified as an enemy to the first tick in which it runs a
@@ -139,9 +142,12 @@ class RunMetrics:
     response_time: np.ndarray
     reactions: np.ndarray
     duration: np.ndarray
+    clearance: np.ndarray
 
-    def unsafe_runs(self) -> np.ndarray:
-        return (self.collisions > 0) | (self.out_of_bounds > 0)
+    def unsafe_runs(self, margin: float = 0.0) -> np.ndarray:
+        """Runs with a collision or an exit; with `margin` > 0 also those whose clearance fell below it."""
+        touched = (self.collisions > 0) | (self.out_of_bounds > 0)
+        return touched | (self.clearance < margin) if margin > 0 else touched
 
     def summary(self) -> dict:
         """Mean (and for counts, total) over runs, as plain floats for printing and JSON."""
@@ -343,7 +349,7 @@ class Rollout:
                                         [[self.population[k] for k in members] for members in shapes.values()],
                                         R, ops))
         own = teams[designed]
-        tally = _Tally(sc, self.mission, R, own.vehicles, self.catalogue)
+        tally = _Tally(sc, self.mission, R, own.vehicles, self.catalogue, obstacles=np.asarray(batch.obstacles))
         speed = np.full((R, V), np.nan)
         heading = np.full((R, V), np.nan)
         depth = np.full((R, V), np.nan)
@@ -534,8 +540,13 @@ def _per_agent_ports(compiled: list, agents_per_tree: int, first: int, n_agents:
 class _Tally:
     """The per-run metric accumulators of a rollout (what the world and the team did)."""
 
-    def __init__(self, scenario: Scenario, mission, runs: int, own: slice, catalogue):
+    def __init__(self, scenario: Scenario, mission, runs: int, own: slice, catalogue,
+                 obstacles: np.ndarray | None = None):
         S = runs
+        area = scenario.area
+        self.area = (area.x_min, area.x_max, area.y_min, area.y_max)
+        self.obstacles = np.zeros((S, 0, 3)) if obstacles is None else np.asarray(obstacles, dtype=float)
+        self.clearance = np.full(S, np.inf)
         V = len(scenario.vehicles)
         self.S, self.V = S, V
         self.own = own
@@ -578,6 +589,7 @@ class _Tally:
         enemy_now = (enemy & ~self.was_classified) != 0
         self.pending = np.where(enemy_now & np.isnan(self.pending), now, self.pending)
         self.was_held, self.was_classified = held, classified
+        self._clearance(snap)
         target = self.target
         if target < 0:
             return
@@ -597,6 +609,19 @@ class _Tally:
                 self.finished |= newly
                 self.frozen_collisions[newly] = states["collisions"][newly][:, own].sum(axis=1)
                 self.frozen_out_of_bounds[newly] = states["out_of_bounds"][newly][:, own].sum(axis=1)
+
+    def _clearance(self, snap: WorldSnapshot) -> None:
+        """The smallest distance of a live own vehicle to the area's edge or an obstacle's edge, so far."""
+        own = self.own
+        x, y = snap.x[:, own], snap.y[:, own]
+        x_min, x_max, y_min, y_max = self.area
+        near = np.minimum(np.minimum(x - x_min, x_max - x), np.minimum(y - y_min, y_max - y))
+        if self.obstacles.shape[1]:
+            o = self.obstacles
+            gap = np.hypot(x[:, :, None] - o[:, None, :, 0], y[:, :, None] - o[:, None, :, 1]) - o[:, None, :, 2]
+            near = np.minimum(near, gap.min(axis=2))
+        near = np.where(snap.alive[:, own], near, np.inf).min(axis=1)
+        self.clearance = np.where(self.finished, self.clearance, np.minimum(self.clearance, near))
 
     def actions(self, action_code: np.ndarray, now: float) -> None:
         """Response times: a reacting action run by a vehicle with an unanswered classification."""
@@ -636,7 +661,7 @@ class _Tally:
                                    final["out_of_bounds"][:, own].sum(axis=1)).astype(float),
             intercept_time=self.intercept_time, closest_approach=self.closest, initial_distance=self.initial,
             response_time=np.where(self.reactions > 0, self.response_sum / np.maximum(self.reactions, 1), np.nan),
-            reactions=self.reactions, duration=duration)
+            reactions=self.reactions, duration=duration, clearance=self.clearance.copy())
 
     def _contacts_seen(self, snap: WorldSnapshot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(held, classified, classified enemy), each (S, Vo) target bit sets of the own vehicles' sonar.

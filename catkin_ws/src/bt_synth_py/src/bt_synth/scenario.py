@@ -25,6 +25,8 @@ mapping). It says how a run of the world is scored and who drives whom:
       overlap_penalty: 0.5        # search: M_r = coverage - penalty * overlap
       target: blue_0              # tracking, hunting: the vehicle to hold / catch
       intercept_range: 30.0       # hunting: distance that counts as an interception
+      safety_margin: 5.0          # m: a run that brings a vehicle this near an obstacle or the
+                                  # area's edge counts as unsafe (S_r); default 0: only a touch does
       roles:                      # optional: one tree per role of the designed team
         patrol: {vehicles: [red_0, red_1], manual_tree: hunting_patrol.xml}
         trap: {vehicles: [red_2], manual_tree: hunting_trap.xml}
@@ -81,7 +83,7 @@ DEFAULT_RUNS = 16
 MISSION_FIELDS = {"metric": REQUIRED, "team": REQUIRED, "manual_tree": REQUIRED, "weights": REQUIRED,
                   "opponent_trees": None, "control_period": DEFAULT_CONTROL_PERIOD, "physics_dt": None,
                   "runs": DEFAULT_RUNS, "overlap_penalty": 0.0, "target": "", "intercept_range": 0.0,
-                  "library": None, "roles": None}
+                  "safety_margin": 0.0, "library": None, "roles": None}
 WEIGHT_FIELDS = {"task": REQUIRED, "time": REQUIRED}
 ROLE_FIELDS = {"vehicles": REQUIRED, "manual_tree": REQUIRED}
 ROLE_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
@@ -128,6 +130,7 @@ class Mission:
     target: str = ""
     intercept_range: float = 0.0
     roles: dict[str, Role] = field(default_factory=dict)
+    safety_margin: float = 0.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -342,12 +345,13 @@ class _MissionReader:
             if names[target].team == team:
                 self.fail(entries.value("target"), "target", f"'{target}' belongs to the designed team '{team}'")
         intercept_range = entries.number("intercept_range", above=0.0)
+        safety_margin = entries.number("safety_margin", minimum=0.0)
         roles = self._roles(entries.value("roles"), team) if "roles" in entries else {}
         self._check_trees(library, [manual_tree, *opponents.values(), *(r.manual_tree for r in roles.values())])
         return Mission(metric=metric, team=team, manual_tree=manual_tree, opponent_trees=opponents,
                        control_period=control_period, physics_dt=physics_dt, runs=runs, weights=weights,
                        library=library, overlap_penalty=overlap_penalty, target=target,
-                       intercept_range=intercept_range, roles=roles)
+                       intercept_range=intercept_range, roles=roles, safety_margin=safety_margin)
 
     def _roles(self, node: yaml.Node, team: str) -> dict[str, Role]:
         """`roles`: name -> {vehicles, manual_tree}; every vehicle of the team in exactly one role."""

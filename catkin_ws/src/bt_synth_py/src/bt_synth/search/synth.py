@@ -155,7 +155,7 @@ class SynthReport:
             lines.append("  UNSAFE: unguarded " + ", ".join(c.get("unguarded", [])))
         else:
             lines.append(f"  UNSAFE: {c.get('unsafe_runs', '?')} of {self.runs} runs had a collision or "
-                         "left the area")
+                         "left the area (or came within the mission's safety margin)")
         if ev.income is not None:
             lines.append(f"  normalised income f / f_manual = {_text(ev.income)}   (manual tree f = "
                          f"{_text(self.manual_f)})")
