@@ -161,3 +161,52 @@ def test_cli_evaluate_with_an_unsafe_manual_tree_reports_no_income_without_a_tra
                              capture_output=True, text=True)
     assert as_json.returncode == 0, as_json.stderr
     assert json.loads(as_json.stdout)["normalised_income"] is None
+
+
+# --------------------------------------------------------------------------- safety margin
+
+
+def test_a_near_miss_counts_as_unsafe_only_with_a_safety_margin():
+    m = metrics(clearance=[12.0, 3.0, 40.0], collisions=[0.0, 0.0, 1.0], out_of_bounds=[0.0, 0.0, 0.0])
+    assert m.unsafe_runs().tolist() == [False, False, True]               # the paper's S_r: touches only
+    assert m.unsafe_runs(5.0).tolist() == [False, True, True]             # 3 m from an edge: a near miss
+
+
+def test_the_rollout_clearance_is_the_nearest_approach_of_a_live_vehicle_to_an_edge_or_an_obstacle(scenarios):
+    from bt_synth.rollout import Rollout, load_team_trees
+
+    scenario = scenarios["coop_search"]
+    evaluator = FitnessEvaluator(scenario, runs=2, seed=3, time_budget=30.0)
+    tree = read_tree_file(scenario.mission.manual_tree, evaluator.library.catalogue)
+    seen = []
+    rollout = Rollout(scenario, load_team_trees(scenario, tree, evaluator.library.catalogue),
+                      evaluator.library.catalogue, runs=2, seed=3, time_budget=30.0, record=True,
+                      on_tick=lambda k, now, snap, teams: seen.append((snap.x.copy(), snap.y.copy())))
+    result = rollout.run()
+    own = [v.index for v in scenario.team_vehicles("red")]
+    x = np.array([p[0] for p in seen])[:, :, own]
+    y = np.array([p[1] for p in seen])[:, :, own]
+    a = scenario.area
+    edge = np.minimum(np.minimum(x - a.x_min, a.x_max - x), np.minimum(y - a.y_min, a.y_max - y)).min(axis=(0, 2))
+    o = np.asarray(result.batch.obstacles)
+    gap = (np.hypot(x[..., None] - o[None, :, None, :, 0], y[..., None] - o[None, :, None, :, 1])
+           - o[None, :, None, :, 2]).min(axis=(0, 2, 3))
+    assert result.metrics.clearance == pytest.approx(np.minimum(edge, gap))
+    assert (result.metrics.clearance > 0).all()
+
+
+def test_a_mission_safety_margin_makes_the_fitness_count_near_misses(scenarios, tmp_path):
+    source = (paths.SCENARIOS_DIR / "coop_search.yaml").read_text()
+    assert "safety_margin: 5.0" in source
+    wide = tmp_path / "wide_margin.yaml"
+    wide.write_text(source.replace("safety_margin: 5.0", "safety_margin: 500.0")
+                    .replace("manual_tree: coop_search_manual.xml",
+                             f"manual_tree: {paths.TREES_DIR / 'coop_search_manual.xml'}")
+                    .replace("opponent_trees: {blue: moored_threat.xml}",
+                             f"opponent_trees: {{blue: {paths.TREES_DIR / 'moored_threat.xml'}}}"))
+    loaded = load_scenario(wide)
+    assert loaded.mission.safety_margin == 500.0
+    fitness = FitnessEvaluator(loaded, runs=1, seed=0, time_budget=20.0).manual()
+    assert fitness.unsafe_runs == 1 and fitness.f == -math.inf          # every vehicle is nearer than 500 m to an edge
+    plain = FitnessEvaluator(scenarios["coop_search"], runs=1, seed=0, time_budget=20.0).manual()
+    assert plain.safe
