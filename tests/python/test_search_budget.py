@@ -229,3 +229,27 @@ def test_a_batch_that_crosses_the_target_is_charged_up_to_the_target_as_one_by_o
         assert [None if e is None else e.f for e in got] == [1.0, 2.0, None, 1.0] and budget.used == 2
         assert budget.stop_reason == "target" and budget.target_reached_at == 2
     assert budget.evaluate_many(batch_of("4.0", "2.0"))[0] is None      # nothing new after the target
+
+
+def test_the_shortlist_holds_one_tree_per_structure_and_a_pinned_tree_takes_its_last_place():
+    budget = EvaluationBudget(Counting(), 20, leaders=2, leader_key=lambda t: t.root.id)
+    start = tree("Hold", "1.0")
+    budget.evaluate(start)
+    budget.pin(start)
+    for action, speed in [("Search", "3.0"), ("Search", "4.0"), ("Track", "2.0"), ("Pursue", "5.0")]:
+        budget.evaluate(tree(action, speed))
+    # ranked: Pursue 5, Search 4 (one per structure); the pinned start is not among them, so it takes place 2
+    assert [(t.root.id, e.f) for t, e in budget.leaders] == [("Pursue", 5.0), ("Hold", 1.0)]
+    budget.evaluate(tree("Hold", "9.0"))            # the pinned structure ranks first on its own: no extra place
+    assert [(t.root.id, e.f) for t, e in budget.leaders] == [("Hold", 9.0), ("Pursue", 5.0)]
+
+
+def test_an_unsafe_or_unevaluated_tree_is_not_pinned():
+    budget = EvaluationBudget(Counting(), 20, leaders=2, leader_key=lambda t: t.root.id)
+    crash = BehaviorTree.single(Node.make("Crash", ports={"speed": "1.0"}))
+    budget.evaluate(crash)
+    budget.pin(crash)
+    budget.pin(tree("Hold", "7.0"))                 # never evaluated
+    for action, speed in [("Search", "3.0"), ("Track", "2.0"), ("Pursue", "5.0")]:
+        budget.evaluate(tree(action, speed))
+    assert [t.root.id for t, _ in budget.leaders] == ["Pursue", "Search"]

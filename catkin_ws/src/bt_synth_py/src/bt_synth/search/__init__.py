@@ -26,8 +26,10 @@ read back into designs of the search space (`Assembler.design_of`) and
 evaluated first, through the budget, before the algorithm runs: the best
 of them is the first incumbent, the context MCTS learns in and the
 particle a fusion starts from, so the search improves a known-good design
-instead of starting from nothing. A start tree the space cannot express
-is skipped with a note in the result.
+instead of starting from nothing; the first safe start tree is also kept in
+the validated shortlist (`EvaluationBudget.pin`), so a run whose better
+trees all prove unsafe on the validation runs hands back the start tree.
+A start tree the space cannot express is skipped with a note in the result.
 
 With an evaluator that can validate (the scenario objective) the run keeps
 a reserve of its budget to re-score its best few trees on other seeded
@@ -89,6 +91,7 @@ def synthesize(library: Library, evaluator: TreeEvaluator, *, algorithm: str = "
 
 def begin(session: SearchSession, start: Sequence[BehaviorTree]) -> None:
     """Evaluate the start trees that are designs of the session's space (module docstring)."""
+    pinned = False
     for k, tree in enumerate(start):
         design = session.assembler.design_of(tree)
         if design is None:
@@ -96,9 +99,12 @@ def begin(session: SearchSession, start: Sequence[BehaviorTree]) -> None:
                                     "(grammar and scaffold); the search did not start from it")
             continue
         try:
-            session.evaluate_design(design)
+            evaluation = session.evaluate_design(design)
         except BudgetExhausted:
             return
+        if not pinned and evaluation.safe:
+            session.budget.pin(session.assembler.tree(design))
+            pinned = True
 
 
 __all__ = ["ALGORITHMS", "BudgetExhausted", "Evaluation", "EvaluationBudget", "RecordPoint", "SearchInterrupted",

@@ -49,6 +49,16 @@ one); ties keep the tree found first, so the record is reproducible. With
 shortlist holds N different structures, not N tunings of one): the
 shortlist a final validation re-scores (`SearchSession.validate`), whose
 cost is charged with `charge`.
+
+`pin(tree)` keeps a tree in that shortlist whatever it ranks: a safe start
+tree (the hand-designed one, `synthesize(start=...)`) is then always
+validated beside the search's best, taking the last place when its
+structure is not among the best N (the shortlist, and so the validation's
+cost, stays N trees). Defect seen: started from the manual tree on
+coop_search, the search's best four structures were all faster variants
+of one design; had all four been unsafe on the validation runs, the tree
+handed back would have been one of them although a tree known to be safe
+was at hand. With the pin, validation picks the safe one.
 """
 
 from __future__ import annotations
@@ -140,7 +150,8 @@ class EvaluationBudget:
         self.best: Evaluation | None = None
         self._cache: dict[str, Evaluation] = {}
         self.leader_count = int(leaders)
-        self.leaders: list[tuple[BehaviorTree, Evaluation]] = []
+        self._ranked: list[tuple[BehaviorTree, Evaluation]] = []
+        self._pinned: tuple[str, BehaviorTree, Evaluation] | None = None
         self._leader_key = leader_key or (lambda tree: tree.canonical())
         self._leader_keys: list[str] = []
         self.on_record = on_record
@@ -199,20 +210,38 @@ class EvaluationBudget:
             self.on_record(point)
         return result
 
+    @property
+    def leaders(self) -> list[tuple[BehaviorTree, Evaluation]]:
+        """The shortlist: the best safe tree of each of the best `leader_count` structures, best first;
+        a pinned tree (`pin`) takes the last place when its structure is not among them."""
+        out = list(self._ranked)
+        if self._pinned is not None and self.leader_count:
+            key, tree, result = self._pinned
+            if key not in self._leader_keys:
+                out = out[:self.leader_count - 1] + [(tree, result)]
+        return out
+
+    def pin(self, tree: BehaviorTree) -> None:
+        """Keep `tree` (evaluated, safe) in the shortlist whatever it ranks; an unsafe or unknown tree is not pinned."""
+        result = self._cache.get(tree.canonical())
+        if result is not None and math.isfinite(result.f):
+            self._pinned = (self._leader_key(tree), tree, result)
+
     def _lead(self, tree: BehaviorTree, result: Evaluation) -> None:
         """Keep `tree` among the leaders if it is one of the best, one per leader key."""
         key = self._leader_key(tree)
+        ranked = self._ranked
         if key in self._leader_keys:
             k = self._leader_keys.index(key)
-            if result.f <= self.leaders[k][1].f:
+            if result.f <= ranked[k][1].f:
                 return
-            del self.leaders[k], self._leader_keys[k]
-        elif len(self.leaders) >= self.leader_count and result.f <= self.leaders[-1][1].f:
+            del ranked[k], self._leader_keys[k]
+        elif len(ranked) >= self.leader_count and result.f <= ranked[-1][1].f:
             return
-        rank = next((k for k, (_, e) in enumerate(self.leaders) if result.f > e.f), len(self.leaders))
-        self.leaders.insert(rank, (tree, result))
+        rank = next((k for k, (_, e) in enumerate(ranked) if result.f > e.f), len(ranked))
+        ranked.insert(rank, (tree, result))
         self._leader_keys.insert(rank, key)
-        del self.leaders[self.leader_count:], self._leader_keys[self.leader_count:]
+        del ranked[self.leader_count:], self._leader_keys[self.leader_count:]
 
     def evaluate_many(self, trees: Iterable[BehaviorTree]) -> list[Evaluation | None]:
         """`evaluate` for each tree in order, the new ones in one batch (see the module docstring)."""
