@@ -9,6 +9,8 @@
 #
 #   make demo                                   default settings below
 #   make demo SCENARIO=hunting BUDGET=200       any shipped scenario, larger budget
+#   make demo SCENARIO=coop_search START=manual  improve the hand-designed tree instead of
+#                                                designing from nothing (bt-synth synth --start)
 #
 # The search's result depends strongly on its seed and budget. Measured with
 # the current search (make demo defaults, seed 2, 200 evaluations x 4 runs):
@@ -29,6 +31,7 @@ scenario=${SCENARIO:-coop_search_random}
 budget=${BUDGET:-200}
 runs=${RUNS:-4}
 seed=${SEED:-2}
+start=${START:-}
 out=${OUT:-results/demo}
 lib=catkin_ws/src/bt_synth_py/library/auv_default.yaml
 mkdir -p "$out"
@@ -49,7 +52,7 @@ bt-synth validate "$lib" catkin_ws/src/bt_synth_py/trees/*.xml catkin_ws/src/auv
 
 echo; echo "== 2. synthesize"
 bt-synth synth --scenario "$scenario" --algorithm mcts-qpso --budget "$budget" --runs "$runs" \
-  --seed "$seed" -o "$tree"
+  --seed "$seed" ${start:+--start "$start"} -o "$tree"
 
 echo; echo "== 3. evaluate on unseen runs"
 manual=$(.venv/bin/python -c "
