@@ -546,7 +546,7 @@ class _Tally:
         area = scenario.area
         self.area = (area.x_min, area.x_max, area.y_min, area.y_max)
         self.obstacles = np.zeros((S, 0, 3)) if obstacles is None else np.asarray(obstacles, dtype=float)
-        self.clearance = np.full(S, np.inf)
+        self.clearance: np.ndarray = np.full(S, np.inf)
         V = len(scenario.vehicles)
         self.S, self.V = S, V
         self.own = own
@@ -620,8 +620,8 @@ class _Tally:
             o = self.obstacles
             gap = np.hypot(x[:, :, None] - o[:, None, :, 0], y[:, :, None] - o[:, None, :, 1]) - o[:, None, :, 2]
             near = np.minimum(near, gap.min(axis=2))
-        near = np.where(snap.alive[:, own], near, np.inf).min(axis=1)
-        self.clearance = np.where(self.finished, self.clearance, np.minimum(self.clearance, near))
+        nearest = np.where(snap.alive[:, own], near, np.inf).min(axis=1)
+        self.clearance = np.where(self.finished, self.clearance, np.minimum(self.clearance, nearest))
 
     def actions(self, action_code: np.ndarray, now: float) -> None:
         """Response times: a reacting action run by a vehicle with an unanswered classification."""

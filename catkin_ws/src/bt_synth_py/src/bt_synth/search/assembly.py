@@ -30,9 +30,10 @@ How the tree is formed:
    what lets a vehicle that has left it steer back.
 4. The root is a `ReactiveFallback` of the items and guard blocks in order
    (higher priority pre-empts lower), or the single one of them.
-5. Committed manoeuvres. A branch whose action needs no guard (the
-   manoeuvres that restore safety, `AvoidObstacle` and `EvadeThreat` in the
-   default library) is written as a plain `Sequence`, whatever the
+5. Committed manoeuvres. In a library with a security domain, a branch
+   whose action needs no guard (the manoeuvres that restore safety,
+   `AvoidObstacle` and `EvadeThreat` in the default library) is written as
+   a plain `Sequence`, whatever the
    grammar's node shape: its conditions start the manoeuvre and the
    manoeuvre then runs to its own end (clearance reached), while the
    reactive parents above it still let a higher-priority item pre-empt it.
@@ -326,7 +327,8 @@ class Assembler:
         return node if children == node.children else node.with_children(children)
 
     def _unguarded_action(self, node: Node) -> bool:
-        if node.children or node.id not in self.library.catalogue:
+        """A library action that needs no guard, in a library with a security domain (a safety manoeuvre)."""
+        if not self.grammar.guard or node.children or node.id not in self.library.catalogue:
             return False
         spec = self.library.catalogue.get(node.id)
         return spec.category == ACTION and not spec.builtin and not spec.needs_safety
