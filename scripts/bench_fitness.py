@@ -28,7 +28,7 @@ its load: parts 1-3 also give evaluations per CPU second of this process,
 which move much less.
 
     python scripts/bench_fitness.py [--evaluations N] [--population P] [--jobs J] [--runs S] [--seed K]
-                                    [--physics-dt DT] [--search-budget B]
+                                    [--physics-dt DT] [--search-budget B] [--search-only]
 """
 
 from __future__ import annotations
@@ -154,7 +154,14 @@ def main() -> int:
                         help="override the scenario's rollout physics step (s), to see the trade-off")
     parser.add_argument("--search-budget", type=int, default=120,
                         help="evaluations of the search in part 5 (default 120; 0 skips it)")
+    parser.add_argument("--search-only", action="store_true", help="run part 5 alone")
     args = parser.parse_args()
+    if args.search_only:
+        print(f"load average {' '.join(f'{x:.2f}' for x in os.getloadavg())} on {os.cpu_count()} cores")
+        rate, projected, free = _search(args, None)
+        print(f"  synth --budget 1000 --runs 4: about {projected:.0f} s at {rate:.2f} evaluations/s, "
+              f"about {free:.0f} s from its CPU seconds on free cores (target <= 90 s)")
+        return 0
 
     spec = EvaluatorSpec(scenario=str(paths.SCENARIOS_DIR / "coop_search.yaml"), runs=args.runs, seed=args.seed,
                          physics_dt=args.physics_dt, population=max(args.population, 1))
@@ -248,9 +255,10 @@ def main() -> int:
           f"{world / 1e6:.2f} M vehicle-steps per CPU second (target >= 20 M)  {_verdict(world >= 20e6)}; "
           f"in part 2's rollouts {step_rate / 1e6:.2f} M (coop_search's larger map and obstacles)")
     if search is not None:
-        rate, projected = search
-        print(f"  synth --budget 1000 --runs 4: about {projected:.0f} s at part 5's {rate:.2f} evaluations/s "
-              f"(target <= 90 s; time the command itself)  {_verdict(projected <= 90.0)}")
+        rate, projected, free = search
+        print(f"  synth --budget 1000 --runs 4: about {projected:.0f} s at part 5's {rate:.2f} evaluations/s, "
+              f"about {free:.0f} s from its CPU seconds on free cores (target <= 90 s; time the command itself)  "
+              f"{_verdict(projected <= 90.0)}")
     return 0
 
 
@@ -289,24 +297,31 @@ def _verdict(met: bool) -> str:
     return "met" if met else "MISSED"
 
 
-def _search(args, one: Measured) -> tuple[float, float]:
-    """Part 5: MCTS-QPSO with the synth command's evaluator (4 runs, J workers) for `search_budget` evaluations."""
+def _search(args, one: Measured | None) -> tuple[float, float, float]:
+    """Part 5: MCTS-QPSO with the synth command's evaluator (4 runs, J workers) for `search_budget` evaluations.
+
+    Returns (evaluations per second, seconds a budget of 1000 takes at that rate, the same from the CPU
+    seconds of the caller and the workers shared out over J free cores).
+    """
     from bt_synth.library import load_library
     from bt_synth.parallel import make_evaluator
     from bt_synth.search import synthesize
     from bt_synth.search.objective import ScenarioObjective
 
     runs = 4
+    jobs = max(args.jobs, 1)
     spec = EvaluatorSpec(scenario=str(paths.SCENARIOS_DIR / "coop_search.yaml"), runs=runs, seed=args.seed)
     start = time.perf_counter()
-    evaluator = make_evaluator(spec, jobs=max(args.jobs, 1))
+    evaluator = make_evaluator(spec, jobs=jobs)
     try:
         ready = time.perf_counter() - start
+        clock = WorkerClock(evaluator) if isinstance(evaluator, ParallelEvaluator) else None
         library = load_library(evaluator.mission.library)
-        begin = time.perf_counter()
+        begin, cpu = time.perf_counter(), time.process_time()
         objective = ScenarioObjective(evaluator)        # the yardstick, as synth evaluates it first
         result = synthesize(library, objective, algorithm="mcts-qpso", budget=args.search_budget, seed=args.seed)
-        elapsed = time.perf_counter() - begin
+        elapsed, caller = time.perf_counter() - begin, time.process_time() - cpu
+        spent = clock.seconds() if clock is not None else []
     finally:
         close = getattr(evaluator, "close", None)
         if close is not None:
@@ -314,10 +329,17 @@ def _search(args, one: Measured) -> tuple[float, float]:
     charged = result.evaluations
     rate = charged / elapsed
     equivalent = rate * runs / args.runs
-    print(f"5. search, {max(args.jobs, 1)} workers, {runs} runs each: {rate:6.2f} evaluations/s   ({charged} charged, "
+    versus = f" = {equivalent / one.rate:.2f} x part 1" if one is not None else ""
+    print(f"5. search, {jobs} workers, {runs} runs each: {rate:6.2f} evaluations/s   ({charged} charged, "
           f"{evaluator.rollouts} simulated, in {elapsed:.1f} s after {ready:.1f} s of cluster start; "
-          f"{equivalent:.2f} {args.runs}-run equivalents/s = {equivalent / one.rate:.2f} x part 1)")
-    return rate, ready + 1000.0 / rate
+          f"{equivalent:.2f} {args.runs}-run equivalents/s{versus})")
+    total = caller + sum(spent)
+    busiest = max(spent, default=caller)
+    free = max(busiest, total / jobs)
+    print(f"   CPU seconds: the caller {caller:.1f}, the workers {', '.join(f'{x:.1f}' for x in spent) or 'none'} "
+          f"({total / charged:.3f} per evaluation in all); on {jobs} free cores the search would take about "
+          f"{free:.1f} s (the busiest worker's CPU, or all of it shared out)")
+    return rate, ready + 1000.0 / rate, ready + 1000.0 / charged * free
 
 
 def _breakdown(watch: Stopwatch, part: Measured) -> None:
