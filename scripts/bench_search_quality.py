@@ -19,8 +19,14 @@ Two parts, printed as tables (nothing is asserted):
    the search handed back (and how many of the shortlist were unsafe on
    the validation runs).
 
+With `--settings JSON` every run uses those `SearchSettings` fields (an
+experiment: `--settings '{"even_ends": true}'`). For MCTS-QPSO and No-Group
+a second table says where the evaluations went: per phase (MCTS, fusion,
+local climb) the evaluations charged over all runs and the improvements of
+the best design they made.
+
     python scripts/bench_search_quality.py [--sizes 3x5,5x10] [--seeds 0-9] [--budget 2000]
-        [--algorithms mcts-qpso,mcts,...] [--scenario coop_search --scenario-budget 100
+        [--algorithms mcts-qpso,mcts,...] [--settings JSON] [--scenario coop_search --scenario-budget 100
         --scenario-seeds 0-2 --runs 4 --unseen 16]
 """
 
@@ -32,6 +38,7 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ[_var] = "1"
 
 import argparse  # noqa: E402
+import json  # noqa: E402
 import math  # noqa: E402
 import statistics  # noqa: E402
 import sys  # noqa: E402
@@ -40,7 +47,7 @@ from pathlib import Path  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "catkin_ws" / "src" / "bt_synth_py" / "src"))
 
-from bt_synth.search import ALGORITHMS, synthesize  # noqa: E402
+from bt_synth.search import ALGORITHMS, SearchSettings, synthesize  # noqa: E402
 from bt_synth.search.decision import parse_problem  # noqa: E402
 
 
@@ -68,16 +75,23 @@ def median_evaluations(values: list[int | None], budget: int) -> float:
     return statistics.median(ranked) if ranked else math.inf
 
 
-def decision_part(sizes: list[str], seeds: list[int], budget: int, algorithms: list[str]) -> None:
+def decision_part(sizes: list[str], seeds: list[int], budget: int, algorithms: list[str],
+                  settings: SearchSettings | None = None) -> None:
     for size in sizes:
         rows = {}
+        phases: dict[str, dict[str, list[int]]] = {}
         start = time.perf_counter()
         for algorithm in algorithms:
             to_optimum, finals, walls = [], [], []
             for seed in seeds:
                 problem = parse_problem(f"decision:{seed}:{size}")
                 t0 = time.perf_counter()
-                result = synthesize(problem.library, problem, algorithm=algorithm, budget=budget, seed=seed)
+                result = synthesize(problem.library, problem, algorithm=algorithm, budget=budget, seed=seed,
+                                    settings=settings)
+                for name, spent in result.stats.get("phases", {}).items():
+                    total = phases.setdefault(algorithm, {}).setdefault(name, [0, 0])
+                    total[0] += spent["evaluations"]
+                    total[1] += spent["improved"]
                 walls.append(time.perf_counter() - t0)
                 to_optimum.append(evaluations_to(result.record, problem.optimum_f))
                 finals.append(result.evaluation.f)
@@ -98,6 +112,9 @@ def decision_part(sizes: list[str], seeds: list[int], budget: int, algorithms: l
                   f"{statistics.median(finals):>8.3f} {_n(ratio, 2):>14} {statistics.mean(walls):>6.1f}")
         print("  (* misses counted as the full budget; ratio: MCTS-QPSO's median / this algorithm's;"
               f" {algorithms[0]} is the first row)")
+        for algorithm, split in phases.items():
+            text = ", ".join(f"{name} {spent} evaluations / {better} improvements" for name, (spent, better) in split.items())
+            print(f"  {algorithm} phases over all runs: {text}")
         print()
 
 
@@ -148,6 +165,7 @@ def main() -> None:
     parser.add_argument("--seeds", default="0-9")
     parser.add_argument("--budget", type=int, default=2000)
     parser.add_argument("--algorithms", default=",".join(ALGORITHMS))
+    parser.add_argument("--settings", default=None, help="SearchSettings fields as JSON, for every run")
     parser.add_argument("--scenario", default=None)
     parser.add_argument("--scenario-budget", type=int, default=100)
     parser.add_argument("--scenario-seeds", default="0-2")
@@ -159,8 +177,15 @@ def main() -> None:
     unknown = [a for a in algorithms if a not in ALGORITHMS]
     if unknown:
         parser.error(f"unknown algorithm(s) {', '.join(unknown)}; choose from {', '.join(ALGORITHMS)}")
+    settings = None
+    if args.settings:
+        try:
+            settings = SearchSettings(**json.loads(args.settings))
+        except (ValueError, TypeError) as exc:
+            parser.error(f"--settings: {exc}")
     if args.sizes:
-        decision_part([s for s in args.sizes.split(",") if s], seeds_of(args.seeds), args.budget, algorithms)
+        decision_part([s for s in args.sizes.split(",") if s], seeds_of(args.seeds), args.budget, algorithms,
+                      settings)
     if args.scenario:
         scenario_part(args.scenario, seeds_of(args.scenario_seeds), args.scenario_budget, args.runs,
                       args.unseen, [a for a in args.scenario_algorithms.split(",") if a])

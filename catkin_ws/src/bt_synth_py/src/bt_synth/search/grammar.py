@@ -430,10 +430,23 @@ class Grammar:
             state = self.apply(state, move)
         return state
 
-    def random_completion(self, state: BuildState, rng: np.random.Generator) -> BuildState:
-        """Finish `state` with uniformly random legal moves (the MCTS simulation policy)."""
+    def random_completion(self, state: BuildState, rng: np.random.Generator, *, even_ends: bool = False) -> BuildState:
+        """Finish `state` with random legal moves (the MCTS simulation policy).
+
+        Uniform over the legal moves by default. With `even_ends`, where a
+        move may end something (`end` a branch's conditions, `stop` the
+        subtree), ending and going on are first chosen with equal odds, then
+        a move among those that go on: uniform over moves, a branch of a group
+        with four conditions ends at once with odds 1 in 9, so nearly every
+        random branch is as long as allowed and a subtree as wide.
+        """
         while not state.done:
             legal = self.moves(state)
+            if even_ends and len(legal) > 1 and legal[-1].kind in (END, STOP):
+                if rng.random() < 0.5:
+                    state = self.apply(state, legal[-1])
+                    continue
+                legal = legal[:-1]
             state = self.apply(state, legal[int(rng.integers(len(legal)))])
         return state
 

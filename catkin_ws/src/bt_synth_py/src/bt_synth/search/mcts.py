@@ -157,8 +157,10 @@ class SubtreeSearch:
 
     def __init__(self, grammar: Grammar, rng: np.random.Generator, *,
                  exploration: float = DEFAULT_EXPLORATION, subtasks: Iterable[str] | None = None,
-                 best_weight: float = 0.0):
+                 best_weight: float = 0.0, balanced: bool = False, even_ends: bool = False):
         self.grammar = grammar
+        self.even_ends = bool(even_ends)
+        self.balanced = bool(balanced)
         self.rng = rng
         self.exploration = float(exploration)
         self.best_weight = float(best_weight)
@@ -187,10 +189,13 @@ class SubtreeSearch:
                 open_children = [c for c in node.children.values() if not c.exhausted]
                 if not open_children:
                     break
-                low, high = self._range.get(None if node is self.root else path[1].key, (0.0, 1.0))
-                parent_visits = node.visits + node.pending
-                node = max(open_children,
-                           key=lambda c: c.uct(parent_visits, self.exploration, low, high, self.best_weight))
+                if node is self.root and self.balanced:
+                    node = min(open_children, key=lambda c: c.visits + c.pending)
+                else:
+                    low, high = self._range.get(None if node is self.root else path[1].key, (0.0, 1.0))
+                    parent_visits = node.visits + node.pending
+                    node = max(open_children,
+                               key=lambda c: c.uct(parent_visits, self.exploration, low, high, self.best_weight))
                 path.append(node)
             if node.untried:
                 path.append(self._expand(node))
@@ -231,7 +236,7 @@ class SubtreeSearch:
                 break                                        # the whole tree has been simulated
             start = path[-1].state
             assert start is not None, "select() never ends a path at the root"
-            final = self.grammar.random_completion(start, self.rng)
+            final = self.grammar.random_completion(start, self.rng, even_ends=self.even_ends)
             for node in path:
                 node.pending += 1
             if path[-1].complete:

@@ -208,7 +208,8 @@ def run(session: SearchSession) -> None:
     session.sideways = settings.sideways              # plateau moves are MCTS-QPSO's (and No-Group's)
     restarts = 0
     search = SubtreeSearch(session.grammar, session.stream("mcts"), exploration=settings.exploration,
-                           best_weight=settings.best_weight)
+                           best_weight=settings.best_weight, balanced=settings.balanced_subtasks,
+                           even_ends=settings.even_ends)
     fusion_rng = session.stream("qpso")
     local_rng = session.stream("local")
     rounds = 0
@@ -243,7 +244,8 @@ def run(session: SearchSession) -> None:
                 restarts += 1
                 iterations += search.iterations
                 search = SubtreeSearch(session.grammar, session.stream(f"mcts-restart-{restarts}"),
-                                       exploration=settings.exploration, best_weight=settings.best_weight)
+                                       exploration=settings.exploration, best_weight=settings.best_weight,
+                                       balanced=settings.balanced_subtasks, even_ends=settings.even_ends)
                 if settings.fresh_restarts:
                     session.restart()
                 flat = 0

@@ -55,7 +55,11 @@ class SearchSettings:
       after which the run stops before its budget.
     - `advantage`: back up reward minus the context's reward (off by
       default: it did not pay on decision problems); `best_weight`: blend of
-      best and mean reward in Eq. 1 (0: the mean).
+      best and mean reward in Eq. 1 (0: the mean); `balanced_subtasks`:
+      MCTS selection at the root takes the least visited subtask instead of
+      Eq. 1; `even_ends`: MCTS random completions end a branch or a subtree
+      with odds 1/2 where they may (`Grammar.random_completion`). The last
+      two are off: neither paid on the decision benchmark (docs/SEARCH.md).
     - `front_placements`: a subtree of a subtask the context has is also
       tried in front of every slot when it declines and is safe alone
       (`placements`).
@@ -85,6 +89,9 @@ class SearchSettings:
     stale_rounds: int = 3
     advantage: bool = False
     best_weight: float = 0.0
+    balanced_subtasks: bool = False
+    even_ends: bool = False
+    earlier_placements: bool = False
     front_placements: bool = True
     local_search: bool = True
     local_chunk: int = 16
@@ -209,6 +216,7 @@ class SearchSession:
         self.best_f = -math.inf
         self.sideways = False                      # plateau moves: set by the algorithms that use them
         self._visited: set[str] = set()
+        self._placement_rng = self.stream("placements")
         self.stats: dict[str, Any] = {}
 
     def stream(self, name: str) -> np.random.Generator:
@@ -283,7 +291,12 @@ class SearchSession:
             out = [context.with_subtree(subtask, subtree)]
             if self.settings.front_placements and context.ordered()[0].subtask != subtask and \
                     self.assembler.safe_alone(subtree) and declines(subtree, self.grammar):
-                out.append(self.moved_first(context, subtask, subtree))
+                if self.settings.earlier_placements:
+                    own = next(k for k, s in enumerate(context.ordered()) if s.subtask == subtask)
+                    rank = int(self._placement_rng.integers(own))
+                    out.append(self.placed(context, subtask, subtree, rank))
+                else:
+                    out.append(self.moved_first(context, subtask, subtree))
             return out
         out = []
         if self.assembler.safe_alone(subtree) and declines(subtree, self.grammar):
