@@ -60,6 +60,8 @@ class SearchSettings:
       Eq. 1; `even_ends`: MCTS random completions end a branch or a subtree
       with odds 1/2 where they may (`Grammar.random_completion`). The last
       two are off: neither paid on the decision benchmark (docs/SEARCH.md).
+    - `earlier_placements`: the extra placement of `front_placements` is
+      at a random rank before the slot instead of first (off, as above).
     - `front_placements`: a subtree of a subtask the context has is also
       tried in front of every slot when it declines and is safe alone
       (`placements`).
@@ -276,7 +278,9 @@ class SearchSession:
         `front_placements` a subtree that declines and is safe alone is also
         tried in front of every slot (a rule that must pre-empt rules that
         now stand before its slot: judged only in its slot, its value would
-        depend on a reorder that has not happened yet). A new one
+        depend on a reorder that has not happened yet); with
+        `earlier_placements` (an experiment, off) at a rank drawn at random
+        before its slot instead of first. A new one
         is tried in two places: first, if its subtree declines (every
         branch is gated by a condition, so it passes the tick on when its
         conditions fail) and is safe on its own (a reflex such as obstacle
