@@ -28,13 +28,19 @@ The neighbourhood is shuffled (the session's own random stream, so the
 seed fixes the run) and evaluated `chunk` designs at a time; the first
 chunk holding a better design moves the incumbent to the best of it and
 the climb goes on from there. With plateau moves on (`SearchSession.
-sideways`), when the whole neighbourhood holds nothing better, a neighbour
-as good as the incumbent and never an incumbent before moves it: a decision list with one wrong assignment often
-needs two or three changes that are each neutral alone (make a rule more
-specific, then let a later rule take what it released), and a strict
-climb stops on the first of them. A climb ends when a whole neighbourhood
-holds nothing better, after `sideways_steps` plateau moves in a row, or
-once it has charged its limit of evaluations.
+sideways`), every evaluated design as good as the incumbent and never an
+incumbent before moves the incumbent as soon as it is met
+(`SearchSession._keep`; in every phase, not only here): a decision list
+with one wrong assignment often needs two or three changes that are each
+neutral alone (make a rule more specific, then let a later rule take what
+it released), and a strict climb stops on the first of them. A scan that
+found nothing better still runs over the whole neighbourhood of the design
+it started from; if the incumbent moved meanwhile, that scan counts as one
+plateau move and the next scan starts from where it moved to. Waiting for
+the end of the scan before moving was tried and was worse (docs/SEARCH.md).
+A climb ends when a whole neighbourhood holds nothing better and nothing
+equal and new, after `sideways_steps` plateau moves in a row, or once it
+has charged its limit of evaluations.
 """
 
 from __future__ import annotations
@@ -208,7 +214,7 @@ def climb(session: SearchSession, rng: np.random.Generator, *, chunk: int, sidew
         if better:
             plateau = 0
         elif session.incumbent is not here:
-            plateau += 1                       # nothing better anywhere around: a plateau move
+            plateau += 1                       # nothing better around, but the incumbent moved sideways
         else:
             break                              # a local optimum, and no equal design new to the walk
     return budget.used - start
