@@ -12,16 +12,19 @@
 #   make demo SCENARIO=coop_search START=manual  improve the hand-designed tree instead of
 #                                                designing from nothing (bt-synth synth --start)
 #
-# The search's result depends strongly on its seed and budget. Measured with
-# the current search (make demo defaults, seed 2, 200 evaluations x 4 runs):
-# on coop_search_random the designed tree reached 1.03 of the manual tree's
-# fitness on its own 4 runs, but every tree of its validated shortlist was
-# unsafe on the 16 validation runs (the synth report says so), and on the 16
-# unseen runs it covered 82.6 % (manual 95.2 %) and collided in 2 of them:
-# 4 runs per evaluation do not show every hazard of a random start. On the
-# earlier default, coop_search (vehicles at the mouths of their lawnmower
-# strips), search seed 0 gave a shortlist safe on all 16 validation runs
-# (income 0.96 there). SCENARIO=coop_search runs that one.
+# The search's result depends strongly on its seed and budget. Measured
+# before reflexes were committed manoeuvres (make demo defaults, seed 2, 200
+# evaluations x 4 runs): on coop_search_random the designed tree reached 1.03
+# of the manual tree's fitness on its own 4 runs, but every tree of its
+# validated shortlist was unsafe on the 16 validation runs (the synth report
+# says so), and on the 16 unseen runs it covered 82.6 % (manual 95.2 %) and
+# collided in 2 of them: 4 runs per evaluation do not show every hazard of a
+# random start (the hand-designed tree itself touches an obstacle or leaves
+# the area in 5 of 64 runs there). Not measured again since. On coop_search
+# (vehicles at the mouths of their lawnmower strips, a 5 m safety margin),
+# SCENARIO=coop_search SEED=0 START=manual improves the hand-designed tree:
+# 1.047 on its runs, 1.036 on the 16 unseen runs, safe in all of them
+# (docs/SEARCH.md, scenario targets).
 set -eo pipefail
 top=$(cd "$(dirname "$0")/.." && pwd)
 cd "$top"
