@@ -80,9 +80,8 @@ AUV_LANE_INLINE void stepOne(const RemusModel& model, const EnergyParams& ep, do
 
 }  // namespace
 
-__attribute__((target_clones("avx2", "default"))) void controlLanes(const LaneControl& c, VehicleLanes& L,
-                                                                    std::size_t begin, std::size_t end, bool speed_due,
-                                                                    bool heading_due) {
+__attribute__((target_clones("arch=x86-64-v4", "avx2", "default"))) void controlLanes(
+    const LaneControl& c, VehicleLanes& L, std::size_t begin, std::size_t end, bool speed_due, bool heading_due) {
   if (!speed_due && !heading_due) return;
   std::size_t i = begin;
   for (; i + kPackLanes <= end; i += kPackLanes)
@@ -97,9 +96,10 @@ __attribute__((target_clones("avx2", "default"))) void controlLanes(const LaneCo
 
 // Compiled for AVX2 and for the baseline instruction set; the loader picks
 // the clone for the CPU. Both give the same bits (no fused multiply-add).
-__attribute__((target_clones("avx2", "default"))) void stepLanes(const RemusModel& model, const EnergyParams& ep,
-                                                                 double dt, VehicleLanes& L, std::size_t begin,
-                                                                 std::size_t end) {
+__attribute__((target_clones("arch=x86-64-v4", "avx2", "default"))) void stepLanes(const RemusModel& model,
+                                                                                   const EnergyParams& ep, double dt,
+                                                                                   VehicleLanes& L, std::size_t begin,
+                                                                                   std::size_t end) {
   std::size_t i = begin;
   for (; i + kPackLanes <= end; i += kPackLanes)
     stepOne<Pack>(

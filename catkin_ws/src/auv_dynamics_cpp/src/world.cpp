@@ -401,6 +401,7 @@ void World::safetyStep() {
       // Put the hull back on the obstacle's surface and remove the inward
       // component of its velocity (inelastic contact).
       x[i] = o.x + rr * nx;
+      checked_step_ = -1;
       y[i] = o.y + rr * ny;
       double sn, c;
       sinCos(L.yaw[q], sn, c);
@@ -439,6 +440,10 @@ void World::safetyStep() {
 }
 
 void World::ensureNeighbours() {
+  // Positions change in the physics step and where contacts move vehicles,
+  // which clear checked_step_.
+  if (neighbours_valid_ && checked_step_ == steps_) return;
+  checked_step_ = steps_;
   if (neighbours_valid_) {
     // Valid while every vehicle is within the slack of its anchor.
     const double* x = L_->x.data() + off_;
@@ -592,6 +597,7 @@ void World::vehicleContacts() {
           ny = dy / dist;
         }
         const double push = 0.5 * (2.0 * rc - dist);
+        checked_step_ = -1;
         X(i) += push * nx;
         Y(i) += push * ny;
         X(j) -= push * nx;

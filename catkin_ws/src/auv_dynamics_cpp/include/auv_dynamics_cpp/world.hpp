@@ -238,6 +238,7 @@ class World {
   // valid while no vehicle has moved more than neighbour_slack_ from its
   // anchor.
   bool neighbours_valid_ = false;
+  std::int64_t checked_step_ = -1;  // the step whose positions the lists were last checked against
   double neighbour_slack_ = 0.0;
   std::vector<double> anchor_;                      // x of every vehicle when the lists were built, then y
   std::vector<int> near_obstacle_;                  // vehicles with obstacles on their list, ascending
