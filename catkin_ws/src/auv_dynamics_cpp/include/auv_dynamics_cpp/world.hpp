@@ -2,23 +2,29 @@
 // sonar, engagement, collisions, out-of-bounds checks and per-team coverage.
 // ROS-free; the ROS node steps one World, the batch module steps many.
 //
-// The vehicles' integrated state lives in a structure of arrays (lanes.hpp):
-// the world's own, or a range of a Batch's lanes shared by all its worlds so
-// that the physics runs over every vehicle of every world in one loop.
-// vehicle(i) assembles a VehicleState snapshot from the lanes.
+// The vehicles' integrated state and their controllers live in a structure
+// of arrays (lanes.hpp): the world's own, or a range of a Batch's lanes
+// shared by all its worlds so that the controllers and the physics run over
+// every vehicle of every world in one loop. vehicle(i) assembles a
+// VehicleState snapshot from the lanes.
 //
 // Order of one physics step (length dt):
 //   1. command hold: a command older than control.command_timeout (sim time)
 //      is replaced by speed 0 (heading and depth kept);
 //   2. controllers, each at its own period: speed loop (thrust) and heading
-//      loop (rudder), incremental PIDs with the paper's gains;
-//   3. RK4 step of every live vehicle's dynamics, kinematic depth, energy;
+//      loop (rudder), incremental PIDs with the paper's gains (controlLanes);
+//   3. RK4 step of every live vehicle's dynamics, kinematic depth, energy
+//      (stepLanes);
 //   4. collisions (obstacles, other vehicles) and out-of-bounds, every step;
-//      obstacles are only tested where a coarse grid says one is near;
-//      vehicle pairs are found by sweep and prune over the vehicles kept
-//      sorted by x, not by testing every pair;
-//   5. sonar update and coverage update, each at its own period; the sonar
-//      looks for vehicles in range in a window of the x-sorted vehicles.
+//   5. sonar update and coverage update, each at its own period.
+// Collisions and sonar take their candidates from neighbour lists: the
+// obstacles within each vehicle's contact band, the vehicle pairs within
+// contact reach and each observer's sonar targets within range, all plus a
+// 20 m margin, found by sweep and prune over the vehicles sorted by x (not
+// by testing every pair) and rebuilt once a vehicle has moved half the
+// margin (|dx| + |dy|, checked every step). Until then nothing off the
+// lists can come within reach, so the lists give exactly the contacts and
+// sonar targets a test of every pair would, in the same order.
 // Time is step_count * dt, so worlds stepped with the same seed and commands
 // are bit-identical.
 #pragma once
