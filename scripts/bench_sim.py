@@ -6,7 +6,15 @@ Sections (all by default; pick with --only):
               64 worlds x 12 vehicles, with sonar and coverage on and physics
               only; per second of wall time and per second of this thread's
               CPU time (the figure to compare on a machine shared with other
-              jobs);
+              jobs), with the load average around it. With --baseline DIR
+              (a directory holding another build's auv_world module, e.g. a
+              copy of catkin_ws/devel/lib/python3/dist-packages/auv_world*.so
+              taken before a change) every trial of this build is paired
+              with one of that build, run alternately, and the ratio of the
+              two is printed: the figure to trust on a loaded machine. (Two
+              builds of one pybind11 module cannot share a process: both
+              register the same C++ types; the baseline's trials run in a
+              child process of this script);
   node        fleet_sim, 12 vehicles at 50 Hz: highest real-time factor and
               CPU use (starts its own roscore on a free port);
   rk4         largest physics step whose closed-loop trajectory stays within
@@ -17,6 +25,7 @@ Sections (all by default; pick with --only):
 Run after `source env.sh` (needs the built catkin workspace):
   python scripts/bench_sim.py            # everything, about 2 minutes
   python scripts/bench_sim.py --only batch,rk4
+  python scripts/bench_sim.py --only batch --baseline /tmp/auv_world_before
 """
 import argparse
 import math
@@ -36,7 +45,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 DEVEL = ROOT / "catkin_ws" / "devel" / "lib" / "python3" / "dist-packages"
 if str(DEVEL) not in sys.path:
     sys.path.append(str(DEVEL))
-import auv_world  # noqa: E402
+import auv_world  # noqa: E402  (a baseline trial's PYTHONPATH puts its build first)
 
 SCENARIOS = ROOT / "catkin_ws" / "src" / "auv_dynamics_cpp" / "scenarios"
 DEFAULT = str(SCENARIOS / "default.yaml")
@@ -68,18 +77,54 @@ def measure_batch(worlds=64, seconds=4.0, sensors=True, mode="step only"):
     return steps * worlds * 12 / el, steps * worlds * 12 / cpu
 
 
-def bench_batch(worlds=64, seconds=4.0, trials=3):
-    print("== batch: %d worlds x 12 vehicles (default.yaml), dt 0.02 s, one thread" % worlds)
+def baseline_trial(baseline, worlds, seconds, sensors, mode):
+    """(wall rate, CPU rate) of one measure_batch trial of the build in `baseline`, in a child process."""
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(baseline), os.environ.get("PYTHONPATH", "")]))
+    out = subprocess.run([sys.executable, __file__, "--trial", "%d,%g,%d,%s" % (worlds, seconds, sensors, mode)],
+                         env=env, check=True, capture_output=True, text=True).stdout.split()
+    if pathlib.Path(out[2]).parent.resolve() != pathlib.Path(baseline).resolve():
+        sys.exit("--baseline %s: the trial imported %s instead" % (baseline, out[2]))
+    return float(out[0]), float(out[1])
+
+
+def trial_main(spec):
+    """--trial: one measure_batch trial of whichever auv_world comes first on the path; prints both rates."""
+    worlds, seconds, sensors, mode = spec.split(",", 3)
+    rate, cpu_rate = measure_batch(int(worlds), float(seconds), bool(int(sensors)), mode)
+    print(rate, cpu_rate, auv_world.__file__)
+
+
+def load_average():
+    return "load average %.1f (%d cores)" % (os.getloadavg()[0], os.cpu_count())
+
+
+def bench_batch(worlds=64, seconds=4.0, trials=3, baseline=None):
+    print("== batch: %d worlds x 12 vehicles (default.yaml), dt 0.02 s, one thread; %s"
+          % (worlds, load_average()))
+    if baseline is not None:
+        print("  baseline: the auv_world in %s, trials alternating with this build's" % baseline)
     for label, sensors in (("sonar + coverage on", True), ("physics only", False)):
         for mode in ("step only", "rollout loop"):
-            rates, cpu_rates = [], []
+            rates, cpu_rates, base_cpu, paired = [], [], [], []
             for _ in range(trials):
                 rate, cpu_rate = measure_batch(worlds, seconds, sensors, mode)
                 rates.append(rate)
                 cpu_rates.append(cpu_rate)
-            print("  %-20s %-13s %6.2f M vehicle-steps/s, %6.2f M per CPU second (best of %d; %.0fx real time "
-                  "per vehicle)" % (label, mode, max(rates) / 1e6, max(cpu_rates) / 1e6, trials,
-                                    max(rates) * 0.02 / (worlds * 12)))
+                if baseline is not None:
+                    base_cpu.append(baseline_trial(baseline, worlds, seconds, sensors, mode)[1])
+                    paired.append(cpu_rate / base_cpu[-1])
+            line = "  %-20s %-13s %6.2f M vehicle-steps/s, %6.2f M per CPU second (best of %d; %.0fx real time " \
+                   "per vehicle)" % (label, mode, max(rates) / 1e6, max(cpu_rates) / 1e6, trials,
+                                     max(rates) * 0.02 / (worlds * 12))
+            if baseline is not None:
+                line += "; baseline %.2f M per CPU second, ratio %.2f (best / best), %.2f (median of pairs)" % (
+                    max(base_cpu) / 1e6, max(cpu_rates) / max(base_cpu), float(np.median(paired)))
+            print(line)
+            if sensors and mode == "step only":
+                best = max(cpu_rates)
+                print("  %-34s target >= 20 M per CPU second (issue 'Fitness throughput'): %s"
+                      % ("", "met" if best >= 20e6 else "MISSED"))
+    print("  after the section: %s" % load_average())
 
 
 # ------------------------------------------------------------------------------ node
@@ -291,14 +336,22 @@ def bench_controller():
 def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--only", default="batch,node,rk4,controller")
+    ap.add_argument("--baseline", type=pathlib.Path, metavar="DIR",
+                    help="a directory with another build's auv_world module: batch trials alternate with it")
     ap.add_argument("--subscriber", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--trial", help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.subscriber:
         subscriber_main()
         return
+    if args.trial:
+        trial_main(args.trial)
+        return
+    if args.baseline is not None and not any(args.baseline.glob("auv_world*.so")):
+        ap.error("--baseline %s: no auv_world*.so in that directory" % args.baseline)
     sections = args.only.split(",")
     if "batch" in sections:
-        bench_batch()
+        bench_batch(baseline=args.baseline)
     if "node" in sections:
         bench_node()
     if "rk4" in sections:
