@@ -113,7 +113,8 @@ def decision_part(sizes: list[str], seeds: list[int], budget: int, algorithms: l
         print("  (* misses counted as the full budget; ratio: MCTS-QPSO's median / this algorithm's;"
               f" {algorithms[0]} is the first row)")
         for algorithm, split in phases.items():
-            text = ", ".join(f"{name} {spent} evaluations / {better} improvements" for name, (spent, better) in split.items())
+            text = ", ".join(f"{name} {spent} evaluations / {better} improvements"
+                             for name, (spent, better) in split.items())
             print(f"  {algorithm} phases over all runs: {text}")
         print()
 
