@@ -40,6 +40,7 @@
   <arg name="synth" default="false" doc="design red's tree at start with bt_synthesizer (red_tree is then unused)"/>
   <arg name="synth_budget" default="200" doc="synth: fitness evaluations of the start-up design"/>
   <arg name="synth_seed" default="0" doc="synth: seed of the search and its rollouts"/>
+  <arg name="synth_start" default="" doc="synth: manual (the scenario's hand-designed tree) or a tree file to start the search from; empty: from nothing"/>
   <arg name="synth_runs" default="0" doc="synth: seeded runs per evaluation; 0: the scenario's mission.runs"/>
   <arg name="synth_algorithm" default="mcts-qpso" doc="synth: mcts-qpso, mcts, qpso, no-group, gp, random"/>
   <arg name="synth_horizon" default="0" doc="synth: s of simulated time per rollout; 0: the scenario's time_budget"/>
@@ -92,6 +93,7 @@
       <param name="algorithm" value="$(arg synth_algorithm)"/>
       <param name="budget" value="$(arg synth_budget)"/>
       <param name="seed" value="$(arg synth_seed)"/>
+      <param name="start" value="$(arg synth_start)"/>
       <param name="runs" value="$(arg synth_runs)"/>
       <param name="horizon" value="$(arg synth_horizon)"/>
       <param name="output_dir" value="$(arg synth_output_dir)"/>

@@ -28,6 +28,8 @@ QUICK = dict(scenario="coop_search", budget=3, runs=1, seed=2)
     (dict(team="blue"), "team"),
     (dict(team="green"), "team"),
     (dict(role="trap"), "role"),
+    (dict(start="/nonexistent/start.xml"), "start"),
+    (dict(scenario="hunting_roles", start="manual"), "start"),
 ])
 def test_a_bad_request_names_its_field_in_one_line(tmp_path, fields, field):
     with pytest.raises(RequestError) as caught:
@@ -72,6 +74,20 @@ def test_should_stop_interrupts_with_the_best_tree_so_far(tmp_path):
     result = job.run(should_stop=lambda: calls.append(1) or len(calls) >= 2)
     assert result.preempted and result.stop == "interrupted" and result.evaluations == 2
     assert read_provenance(result.xml)["stop"] == "interrupted"
+
+
+def test_a_manual_start_is_evaluated_first_and_gives_the_cli_calls_tree(tmp_path):
+    job = prepare(SynthRequest(**QUICK, start="manual"), output_dir=tmp_path, horizon=20.0)
+    assert job.start == "manual"
+    seen = []
+    result = job.run(on_progress=seen.append)
+    manual = synth_scenario("coop_search", output=tmp_path / "manual.xml", budget=1, runs=1, seed=2, horizon=20.0,
+                            start=["manual"])
+    assert math.isclose(seen[0].best_f, manual.result.evaluation.f)       # the first evaluation is the start tree
+    assert result.f >= manual.result.evaluation.f
+    cli = synth_scenario("coop_search", output=tmp_path / "cli.xml", budget=3, runs=1, seed=2, horizon=20.0,
+                         start=["manual"])
+    assert (tmp_path / "cli.xml").read_text() == result.xml and math.isclose(cli.result.evaluation.f, result.f)
 
 
 def test_progress_eta_is_the_mean_rate_times_the_evaluations_left():

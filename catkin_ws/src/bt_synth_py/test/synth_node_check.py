@@ -5,9 +5,10 @@ fleet_sim runs coop_search at 5x real time; the red bt_executive starts without 
 holds) and the blue one runs its shipped tree; bt_synthesizer designs with tiny budgets and short
 rollout horizons so that a goal takes seconds. Checked, in order:
 
-- bad goals (unknown scenario, budget 0, a library file that does not exist, another team) are
+- bad goals (unknown scenario, budget 0, a library or start tree file that does not exist, another team) are
   aborted with a one-line reason that starts with the field at fault, and the node stays up;
-- a good goal: feedback arrives, the result's XML is a valid tree of the library, report.json
+- a good goal (starting from the hand-designed tree, `start: manual`, so that its 8 evaluations
+  cannot end on a tree that keeps the team still): feedback arrives, the result's XML is a valid tree of the library, report.json
   exists, the same XML is latched on /red_<k>/bt/xml for every red vehicle, the red executive
   runs it (its running_xml is that tree, BTStatus carries that tree's uids and it is ticked), the
   red vehicles, held until then, move, and red's coverage grows;
@@ -79,7 +80,7 @@ class SynthNodeCheck(unittest.TestCase):
     def test_1_bad_goals_abort_naming_the_field(self):
         cases = [(dict(scenario="no_such_scenario"), "scenario: "), (dict(budget=0), "budget: "),
                  (dict(library="/nonexistent/library.yaml"), "library: "), (dict(team="blue"), "team: "),
-                 (dict(algorithm="annealing"), "algorithm: ")]
+                 (dict(algorithm="annealing"), "algorithm: "), (dict(start="/nonexistent/start.xml"), "start: ")]
         for fields, prefix in cases:
             state, text, _, feedback = self.run_goal(self.goal(**fields), 30.0)
             self.assertEqual(state, GoalStatus.ABORTED, "%s: state %d (%s)" % (fields, state, text))
@@ -91,7 +92,7 @@ class SynthNodeCheck(unittest.TestCase):
         self.assertEqual(sum(self.record.count("/%s/bt/status" % n) for n in RED), 0,
                          "the red executive ran a tree before any was designed")
         wall0 = time.time()
-        state, text, result, feedback = self.run_goal(self.goal(), 60.0)
+        state, text, result, feedback = self.run_goal(self.goal(start="manual"), 60.0)
         took = time.time() - wall0
         self.assertEqual(state, GoalStatus.SUCCEEDED, text)
         self.assertTrue(feedback, "no feedback")

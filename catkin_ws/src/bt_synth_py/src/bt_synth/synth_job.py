@@ -34,6 +34,13 @@ Design choices:
   designed role's tree with its vehicles (`JobResult.roles`); `xml` is the
   first designed role's tree and `report_path` the roles' summary
   (`roles.json`, beside one directory per role).
+- Start: `start` is "manual" (the scenario's hand-designed tree), a tree
+  file, or empty (the search begins from nothing, as the paper's does);
+  the start tree is evaluated first and is the search's first incumbent,
+  as with `bt-synth synth --start`. It is read when the request is
+  checked, so a bad file fails the goal before any search. A scenario
+  with roles starts every role from its own hand-designed tree, so a
+  start there is refused.
 - Progress: after every charged evaluation the evaluations made, the best
   f and its income, and an ETA from the mean rate so far (wall seconds per
   evaluation times the evaluations left).
@@ -74,6 +81,7 @@ class SynthRequest:
     runs: int = 0
     team: str = ""
     role: str = ""
+    start: str = ""           # manual, a tree file, or empty: from nothing
 
 
 @dataclass(frozen=True)
@@ -118,6 +126,7 @@ class SynthJob:
     out_dir: Path
     horizon: float | None
     roles: dict[str, tuple[str, ...]] | None = None   # role -> vehicles of the roles to design; None: no roles
+    start: str = ""                                    # the start tree (manual or a file); "": from nothing
 
     def run(self, *, on_progress: Callable[[Progress], None] | None = None,
             should_stop: Callable[[], bool] | None = None, current_xml: dict | None = None) -> JobResult:
@@ -144,7 +153,8 @@ class SynthJob:
             report = synth_scenario(str(self.scenario_path), out_dir=self.out_dir, algorithm=self.algorithm,
                                     budget=request.budget, seed=request.seed, library=self.library_path,
                                     runs=request.runs or None, horizon=self.horizon, on_record=on_record,
-                                    role=request.role or None, role_trees=role_trees)
+                                    role=request.role or None, role_trees=role_trees,
+                                    start=(self.start,) if self.start else ())
         except SynthInterrupted as stop:
             report, preempted = stop.report, True
         if self.roles is not None:
@@ -242,6 +252,17 @@ def prepare(request: SynthRequest, *, output_dir: Path | str, horizon: float | N
         if request.budget < len(roles):
             raise RequestError("budget", f"{request.budget} evaluations cannot be split between the "
                                          f"{len(roles)} roles {', '.join(roles)}: give at least {len(roles)}")
+    start = request.start.strip()
+    if start and roles is not None:
+        raise RequestError("start", f"scenario {scenario.name} designs one tree per role, each from its role's "
+                                    "hand-designed tree; leave start empty")
+    if start:
+        from bt_synth.search.synth import read_start_trees
+        try:
+            read_start_trees([start], mission.manual_tree,
+                             load_library(library_path if library_path is not None else mission.library))
+        except InputError as err:
+            raise RequestError("start", _one_line(err)) from None
     vehicles = (tuple(v for vs in roles.values() for v in vs) if roles is not None
                 else tuple(v.name for v in scenario.team_vehicles(team)))
     role_word = f"_{_file_word(request.role)}" if request.role else ""
@@ -250,7 +271,7 @@ def prepare(request: SynthRequest, *, output_dir: Path | str, horizon: float | N
         raise RequestError("output_dir", f"{output_dir} is not a directory")
     return SynthJob(request=request, scenario_path=Path(scenario.path), scenario_name=scenario.name,
                     library_path=library_path, algorithm=algorithm, team=team, vehicles=vehicles,
-                    out_dir=out_dir, horizon=horizon, roles=roles)
+                    out_dir=out_dir, horizon=horizon, roles=roles, start=start)
 
 
 def _one_line(err: Exception) -> str:
