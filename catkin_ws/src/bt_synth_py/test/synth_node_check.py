@@ -9,9 +9,10 @@ rollout horizons so that a goal takes seconds. Checked, in order:
   aborted with a one-line reason that starts with the field at fault, and the node stays up;
 - a good goal (starting from the hand-designed tree, `start: manual`, so that its 8 evaluations
   cannot end on a tree that keeps the team still): feedback arrives, the result's XML is a valid
-  tree of the library, report.json exists, the same XML is latched on /red_<k>/bt/xml for every red vehicle, the red executive
-  runs it (its running_xml is that tree, BTStatus carries that tree's uids and it is ticked), the
-  red vehicles, held until then, move, and red's coverage grows;
+  tree of the library, report.json exists, the same XML is latched on /red_<k>/bt/xml for every
+  red vehicle, the red executive runs it (its running_xml is that tree, BTStatus carries that
+  tree's uids and it is ticked), the red vehicles, held until then, move, and red's coverage
+  grows;
 - a cancel in the middle of a large-budget search returns a valid best-so-far tree (PREEMPTED)
   and does not publish it.
 """
