@@ -12,6 +12,7 @@ import sys
 import time
 
 import pytest
+from foreground import start_in_foreground
 
 from bt_synth.cli import main
 from bt_synth.compare import CSV_COLUMNS, make_settings, run_campaign
@@ -156,8 +157,8 @@ def test_ctrl_c_on_a_campaign_exits_130_keeps_its_finished_runs_and_resumes(tmp_
     out = tmp_path / "c"
     args = ["compare", "--problem", PROBLEM, "--algorithms", "random", "--seeds", "3", "--budget", "800",
             "--out", str(out), "--jobs", "1"]
-    process = subprocess.Popen([sys.executable, "-m", "bt_synth.cli", *args, "--progress"],
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+    process = start_in_foreground([sys.executable, "-m", "bt_synth.cli", *args, "--progress"],
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
     seen = b""
     try:
         deadline = time.monotonic() + 120

@@ -13,6 +13,7 @@ import time
 from importlib import metadata
 
 import pytest
+from foreground import start_in_foreground
 
 from bt_synth import paths
 from bt_synth.cli import main
@@ -49,9 +50,9 @@ def wait_for_progress(process: subprocess.Popen, pattern: str, timeout: float = 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
 def test_an_interrupted_synth_writes_its_best_tree_so_far_and_exits_130_without_a_traceback(tmp_path, sig):
     out_dir = tmp_path / "run"
-    process = subprocess.Popen([sys.executable, "-m", "bt_synth.cli", "synth", *QUICK, "--algorithm", "random",
-                                "--budget", "100000", "--seed", "1", "--out", str(out_dir), "--progress"],
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    process = start_in_foreground([sys.executable, "-m", "bt_synth.cli", "synth", *QUICK, "--algorithm", "random",
+                                   "--budget", "100000", "--seed", "1", "--out", str(out_dir), "--progress"],
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     try:
         wait_for_progress(process, r"best income [0-9.]+\): [1-9][0-9]*/100000 evaluations")
         process.send_signal(sig)
