@@ -213,6 +213,32 @@ def _build_loop(node: CompiledNode, rt: Runtime, *, limit: int, until_success: b
     return tick, halt
 
 
+def _timed_child(child: int, rt: Runtime, started: list[int]) -> NodeFns:
+    """The child of a decorator with a per-agent timer (Timeout, Delay): `started[0]` holds the armed agents.
+
+    The tick function ticks the child on the agents given (none: all zero)
+    and disarms the timer of every agent whose child completed, resetting
+    the child's status there; the halt function disarms and halts.
+    """
+    child_tick, reset_status, halt_child = rt.tick_fns[child], rt.reset_status, rt.halt_child
+
+    def tick_child(agents: int) -> tuple[int, int, int]:
+        if not agents:
+            return 0, 0, 0
+        succeeded, failed, running = child_tick(agents)
+        done = succeeded | failed
+        if done:
+            started[0] &= ~done
+            reset_status(child, done)
+        return succeeded, failed, running
+
+    def halt(agents: int) -> None:
+        started[0] &= ~agents
+        halt_child(child, agents)
+
+    return tick_child, halt
+
+
 def build_timeout(node: CompiledNode, rt: Runtime) -> NodeFns:
     """Timeout: FAILURE if the child is still RUNNING `msec` milliseconds after the first tick.
 
@@ -227,13 +253,13 @@ def build_timeout(node: CompiledNode, rt: Runtime) -> NodeFns:
     """
     index = node.index
     (child,) = node.children
-    child_tick = rt.tick_fns[child]
-    finish, reset_status, halt_child = rt.finish, rt.reset_status, rt.halt_child
+    finish, halt_child = rt.finish, rt.halt_child
     sets = rt.sets
     limit = node.params["msec"] / 1000.0
     timed = node.params["msec"] > 0
     started = [0]
     start_time = np.zeros(sets.n_agents, dtype=np.float64)
+    tick_child, halt = _timed_child(child, rt, started)
 
     def tick(agents: int) -> tuple[int, int, int]:
         now = rt.ctx.time
@@ -250,21 +276,10 @@ def build_timeout(node: CompiledNode, rt: Runtime) -> NodeFns:
         if expired:
             halt_child(child, expired)
             started[0] &= ~expired
-        live = agents & ~expired
-        succeeded = failed = running = 0
-        if live:
-            succeeded, failed, running = child_tick(live)
-            done = succeeded | failed
-            if done:
-                started[0] &= ~done
-                reset_status(child, done)
+        succeeded, failed, running = tick_child(agents & ~expired)
         failed |= expired
         finish(index, agents, succeeded, failed, agents & ~(succeeded | failed))
         return succeeded, failed, running
-
-    def halt(agents: int) -> None:
-        started[0] &= ~agents
-        halt_child(child, agents)
 
     return tick, halt
 
@@ -326,12 +341,12 @@ def build_delay(node: CompiledNode, rt: Runtime) -> NodeFns:
     """
     index = node.index
     (child,) = node.children
-    child_tick = rt.tick_fns[child]
-    finish, reset_status, halt_child = rt.finish, rt.reset_status, rt.halt_child
+    finish = rt.finish
     sets = rt.sets
     length = node.params["delay_msec"] / 1000.0
     started = [0]
     start_time = np.zeros(sets.n_agents, dtype=np.float64)
+    tick_child, halt = _timed_child(child, rt, started)
 
     def tick(agents: int) -> tuple[int, int, int]:
         now = rt.ctx.time
@@ -341,20 +356,10 @@ def build_delay(node: CompiledNode, rt: Runtime) -> NodeFns:
             started[0] |= new
         waiting = agents & ~new
         ready = waiting & sets.from_bool(now - start_time >= length) if waiting else 0
-        succeeded = failed = running = 0
-        if ready:
-            succeeded, failed, running = child_tick(ready)
-            done = succeeded | failed
-            if done:
-                started[0] &= ~done
-                reset_status(child, done)
+        succeeded, failed, running = tick_child(ready)
         running |= agents & ~ready
         finish(index, agents, succeeded, failed, agents & ~(succeeded | failed))
         return succeeded, failed, running
-
-    def halt(agents: int) -> None:
-        started[0] &= ~agents
-        halt_child(child, agents)
 
     return tick, halt
 
