@@ -56,11 +56,8 @@ import dataclasses
 import hashlib
 import io
 import json
-import logging
 import math
 import os
-import signal
-import threading
 import time
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass
@@ -405,7 +402,9 @@ class CampaignInterrupted(Exception):
 @contextlib.contextmanager
 def dask_client(*, jobs: int | None, scheduler: str | None) -> Iterator[Any]:
     """A Dask client: on an existing scheduler, or on a LocalCluster of `jobs` single-threaded processes."""
-    from distributed import Client, LocalCluster
+    from distributed import Client
+
+    from bt_synth.parallel import start_local_cluster
 
     if scheduler is not None:
         try:
@@ -417,9 +416,7 @@ def dask_client(*, jobs: int | None, scheduler: str | None) -> Iterator[Any]:
         finally:
             client.close()
         return
-    with _workers_deaf_to_ctrl_c():
-        cluster = LocalCluster(n_workers=jobs or os.cpu_count() or 1, threads_per_worker=1, processes=True,
-                               dashboard_address=":0", silence_logs=logging.ERROR)   # any free port: no clash
+    cluster = start_local_cluster(jobs or os.cpu_count() or 1)
     try:
         client = Client(cluster)
         try:
@@ -428,24 +425,6 @@ def dask_client(*, jobs: int | None, scheduler: str | None) -> Iterator[Any]:
             client.close()
     finally:
         cluster.close()
-
-
-@contextlib.contextmanager
-def _workers_deaf_to_ctrl_c() -> Iterator[None]:
-    """Start worker processes with SIGINT ignored (inherited through exec).
-
-    Ctrl-C in a terminal goes to the whole process group: without this every
-    worker would die with its own traceback. The campaign process alone
-    handles the interrupt, cancels the tasks and shuts the workers down.
-    """
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
 
 
 def run_campaign(settings: CampaignSettings, *, algorithms: Sequence[str], seeds: Sequence[int], out: Path,

@@ -43,6 +43,7 @@ import threading
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import dask
 
@@ -50,6 +51,9 @@ from bt_synth.engine import compile_tree
 from bt_synth.fitness import Fitness, FitnessEvaluator
 from bt_synth.rollout import filled, tree_shape
 from bt_synth.tree import BehaviorTree
+
+if TYPE_CHECKING:
+    from distributed import LocalCluster
 
 
 @dataclass(frozen=True)
@@ -100,6 +104,32 @@ _worker = threading.local()
 # scheduler's address run as that cluster was started.
 WORKER_CONFIG = {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
                  "distributed.worker.profile.enabled": False}
+
+
+def start_local_cluster(jobs: int, *, processes: bool = True) -> LocalCluster:
+    """A LocalCluster of `jobs` single-threaded workers on this machine (the evaluator's and the campaigns').
+
+    Workers start with SIGINT ignored (they inherit it): a Ctrl-C reaches the
+    calling process only, which stops its work and then the cluster, rather
+    than killing workers under work that would wait for them to come back.
+    The scheduler's HTTP routes listen on a free localhost port (not 8787,
+    which another cluster may hold); no dashboard. Workers run as
+    WORKER_CONFIG says.
+    """
+    from distributed import LocalCluster
+
+    quiet = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if quiet else None
+    try:
+        where = {"host": "127.0.0.1"} if processes else {}
+        with dask.config.set(WORKER_CONFIG):
+            return LocalCluster(n_workers=jobs, threads_per_worker=1, processes=processes, dashboard_address=None,
+                                silence_logs=logging.ERROR, scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
+                                **where)
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGINT, previous)
+
 
 SAME_SHAPE_COST = 0.35   # a further tree of a shape in the chunk, against a tree of a new shape
 
@@ -154,7 +184,7 @@ class ParallelEvaluator(FitnessEvaluator):
 
     def __init__(self, spec: EvaluatorSpec, *, jobs: int | None = None, scheduler: str | None = None,
                  processes: bool = True):
-        from distributed import Client, LocalCluster
+        from distributed import Client
 
         from bt_synth.library import load_library
         from bt_synth.scenario import load_scenario
@@ -174,22 +204,7 @@ class ParallelEvaluator(FitnessEvaluator):
                 jobs = os.cpu_count() or 1
             if jobs < 1:
                 raise ValueError(f"jobs must be at least 1, got {jobs}")
-            # Workers start with SIGINT ignored (they inherit it): a Ctrl-C reaches this process
-            # only, which stops the search and then the cluster, rather than killing workers
-            # under a search that would wait for them to come back.
-            quiet = threading.current_thread() is threading.main_thread()
-            previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if quiet else None
-            try:
-                # On this machine only, with the scheduler's HTTP routes on a free port (not 8787,
-                # which another cluster may hold); no dashboard. Workers as WORKER_CONFIG says.
-                where = {"host": "127.0.0.1"} if processes else {}
-                with dask.config.set(WORKER_CONFIG):
-                    self._cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=processes,
-                                                 dashboard_address=None, silence_logs=logging.ERROR,
-                                                 scheduler_kwargs={"dashboard_address": "127.0.0.1:0"}, **where)
-            finally:
-                if previous is not None:
-                    signal.signal(signal.SIGINT, previous)
+            self._cluster = start_local_cluster(jobs, processes=processes)
             self.client = Client(self._cluster)
         addresses = sorted(self.client.scheduler_info().get("workers", {}))
         self.workers = max(1, len(addresses))
