@@ -159,4 +159,4 @@ def test_a_start_tree_that_is_not_a_file_is_one_clear_line(capsys, tmp_path):
                               "-o", str(tmp_path / "t.xml"))
     assert status == 1 and text == ""
     (line,) = err.strip().splitlines()
-    assert "none.xml" in line and "--start takes 'manual' or a tree file" in line
+    assert "none.xml" in line and "a start tree is 'manual' or a tree file" in line

@@ -343,7 +343,7 @@ def read_start_trees(start: Sequence[str | Path], manual: Path, lib: Library) ->
     for item in start:
         path = manual if str(item) == "manual" else Path(item)
         if not path.is_file():
-            raise InputError("no such tree file (--start takes 'manual' or a tree file)", str(item))
+            raise InputError("no such tree file (a start tree is 'manual' or a tree file)", str(item))
         trees.append(read_tree_file(path, lib.catalogue))
     return trees
 
