@@ -11,9 +11,12 @@ Batch::Batch(std::shared_ptr<const Scenario> scenario, const std::vector<std::ui
     : sc_(std::move(scenario)), nv_(static_cast<int>(sc_->vehicles.size())) {
   if (seeds.empty()) throw std::invalid_argument("a batch needs at least one seed");
   lanes_ = std::make_unique<VehicleLanes>(seeds.size() * static_cast<std::size_t>(nv_));
+  const std::size_t teams = sc_->teams.size();
+  coverage_ =
+      std::make_unique<CoverageStore>(seeds.size() * teams, CoverageGrid::cellsFor(sc_->area, sc_->coverage.cell_size));
   worlds_.reserve(seeds.size());
   for (std::size_t s = 0; s < seeds.size(); ++s)
-    worlds_.emplace_back(sc_, seeds[s], opt, *lanes_, s * static_cast<std::size_t>(nv_));
+    worlds_.emplace_back(sc_, seeds[s], opt, *lanes_, s * static_cast<std::size_t>(nv_), coverage_.get(), s * teams);
 }
 
 void Batch::setCommands(const double* speed, const double* heading, const double* depth) {

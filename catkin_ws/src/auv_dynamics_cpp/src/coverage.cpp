@@ -1,63 +1,103 @@
 #include "auv_dynamics_cpp/coverage.hpp"
 
+#include <sys/mman.h>
+
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <limits>
+#include <new>
 
 namespace auv {
 
-CoverageGrid::CoverageGrid(const Area& area, double cell_size) : cell_(cell_size), x0_(area.x_min), y0_(area.y_min) {
+namespace {
+
+// Huge pages are 2 MB on x86-64; buffers are aligned to them so that the
+// system can back them with huge pages.
+constexpr std::size_t kHugePage = std::size_t{2} << 20;
+
+template <typename T>
+T* hugeArray(std::size_t n) {
+  const std::size_t bytes = std::max<std::size_t>((n * sizeof(T) + kHugePage - 1) / kHugePage * kHugePage, kHugePage);
+  void* p = std::aligned_alloc(kHugePage, bytes);
+  if (!p) throw std::bad_alloc();
+#ifdef MADV_HUGEPAGE
+  madvise(p, bytes, MADV_HUGEPAGE);  // a hint: without huge pages the grids work the same
+#endif
+  return static_cast<T*>(p);
+}
+
+}  // namespace
+
+CoverageStore::CoverageStore(std::size_t grids, std::size_t cells) : cells_(cells) {
+  slots_ = hugeArray<CoverageSlot>(grids * cells);
+  counts_ = hugeArray<std::uint16_t>(grids * cells);
+  std::fill(slots_, slots_ + grids * cells, CoverageSlot());
+  std::fill(counts_, counts_ + grids * cells, std::uint16_t{0});
+}
+
+CoverageStore::~CoverageStore() {
+  std::free(slots_);
+  std::free(counts_);
+}
+
+std::size_t CoverageGrid::cellsFor(const Area& area, double cell_size) {
+  const int nx = std::max(1, static_cast<int>(std::ceil((area.x_max - area.x_min) / cell_size - 1e-9)));
+  const int ny = std::max(1, static_cast<int>(std::ceil((area.y_max - area.y_min) / cell_size - 1e-9)));
+  return static_cast<std::size_t>(nx) * ny;
+}
+
+CoverageGrid::CoverageGrid(const Area& area, double cell_size) : CoverageGrid(area, cell_size, nullptr, nullptr) {}
+
+CoverageGrid::CoverageGrid(const Area& area, double cell_size, CoverageSlot* slots, std::uint16_t* counts)
+    : cell_(cell_size), inv_cell_(1.0 / cell_size), x0_(area.x_min), y0_(area.y_min) {
   nx_ = std::max(1, static_cast<int>(std::ceil((area.x_max - area.x_min) / cell_size - 1e-9)));
   ny_ = std::max(1, static_cast<int>(std::ceil((area.y_max - area.y_min) / cell_size - 1e-9)));
-  cell_state_.assign(static_cast<std::size_t>(nx_) * ny_, Cell());
+  n_ = static_cast<std::size_t>(nx_) * ny_;
+  if (slots && counts) {
+    slots_ = slots;
+    counts_ = counts;
+  } else {
+    own_slots_.assign(n_, CoverageSlot());
+    own_counts_.assign(n_, 0);
+    slots_ = own_slots_.data();
+    counts_ = own_counts_.data();
+  }
+  clear();
+}
+
+CoverageGrid& CoverageGrid::operator=(const CoverageGrid& o) {
+  if (this == &o) return *this;
+  nx_ = o.nx_;
+  ny_ = o.ny_;
+  n_ = o.n_;
+  cell_ = o.cell_;
+  inv_cell_ = o.inv_cell_;
+  x0_ = o.x0_;
+  y0_ = o.y0_;
+  own_slots_ = o.own_slots_;
+  own_counts_ = o.own_counts_;
+  // A grid of a store shares the store's cells; one of its own gets a copy.
+  slots_ = o.own_slots_.empty() ? o.slots_ : own_slots_.data();
+  counts_ = o.own_counts_.empty() ? o.counts_ : own_counts_.data();
+  covered_ = o.covered_;
+  overlap_ = o.overlap_;
+  visits_ = o.visits_;
+  return *this;
 }
 
 void CoverageGrid::clear() {
-  std::fill(cell_state_.begin(), cell_state_.end(), Cell());
+  std::fill(slots_, slots_ + n_, CoverageSlot());
+  std::fill(counts_, counts_ + n_, std::uint16_t{0});
   covered_ = overlap_ = 0;
   visits_ = 0;
 }
 
-std::vector<std::uint16_t> CoverageGrid::counts() const {
-  std::vector<std::uint16_t> out(cell_state_.size());
-  copyCounts(out.data());
-  return out;
-}
+std::vector<std::uint16_t> CoverageGrid::counts() const { return std::vector<std::uint16_t>(counts_, counts_ + n_); }
 
-void CoverageGrid::copyCounts(std::uint16_t* out) const {
-  for (std::size_t c = 0; c < cell_state_.size(); ++c) out[c] = cell_state_[c].count;
-}
-
-void CoverageGrid::visit(int c, int vehicle, double t, double revisit_time) {
-  Cell& cell = cell_state_[c];
-  if (cell.last_vehicle == vehicle && t - cell.last_time < revisit_time) {
-    cell.last_time = static_cast<float>(t);
-    return;
-  }
-  cell.last_vehicle = static_cast<std::int16_t>(vehicle);
-  cell.last_time = static_cast<float>(t);
-  std::uint16_t& n = cell.count;
-  if (n == 0) ++covered_;
-  if (n == 1) ++overlap_;
-  if (n < std::numeric_limits<std::uint16_t>::max()) ++n;
-  ++visits_;
-}
+void CoverageGrid::copyCounts(std::uint16_t* out) const { std::copy(counts_, counts_ + n_, out); }
 
 namespace {
-
-// ceil and floor to int by truncation (std::ceil and std::floor are calls
-// without SSE4.1); arguments are first clamped into +-1e9, which the callers
-// clamp to the grid anyway. NaN gives the lower bound.
-inline int floorToInt(double v) {
-  v = v > -1e9 ? (v < 1e9 ? v : 1e9) : -1e9;
-  const int t = static_cast<int>(v);
-  return t - (static_cast<double>(t) > v);
-}
-inline int ceilToInt(double v) {
-  v = v > -1e9 ? (v < 1e9 ? v : 1e9) : -1e9;
-  const int t = static_cast<int>(v);
-  return t + (static_cast<double>(t) < v);
-}
 
 // One edge of the swept polygon in sweep-line coordinates: a line at
 // a = const within [a_lo, a_hi] meets it over [lo, hi] with
@@ -94,8 +134,8 @@ void CoverageGrid::sweep(int vehicle, double a0x, double a0y, double b0x, double
   for (std::int32_t c : cells) visit(c, vehicle, t, revisit_time);
 }
 
-void CoverageGrid::cellsIn(double a0x, double a0y, double b0x, double b0y, double b1x, double b1y, double a1x,
-                           double a1y, std::vector<std::int32_t>& cells) const {
+void CoverageGrid::cellsOnLines(double a0x, double a0y, double b0x, double b0y, double b1x, double b1y, double a1x,
+                                double a1y, int j0, int j1, int i0, int i1, std::vector<std::int32_t>& cells) const {
   // Cells whose centre lies in the polygon (a0, b0, b1, a1), found line by
   // line: per line of cell centres, the interval between the outermost
   // crossings of its four sides and of the diagonal a0-b1 (exact for a
@@ -103,21 +143,8 @@ void CoverageGrid::cellsIn(double a0x, double a0y, double b0x, double b0y, doubl
   // the two triangles on either side of the diagonal). The lines run along
   // rows or along columns, whichever the polygon spans fewer of: a swath
   // moving 0.3 m per update across 10 m cells crosses 10 rows or 10
-  // columns one way and 0 or 1 the other.
-  const double xmin = std::min(std::min(a0x, b0x), std::min(a1x, b1x));
-  const double xmax = std::max(std::max(a0x, b0x), std::max(a1x, b1x));
-  const double ymin = std::min(std::min(a0y, b0y), std::min(a1y, b1y));
-  const double ymax = std::max(std::max(a0y, b0y), std::max(a1y, b1y));
-  const double inv = 1.0 / cell_;
-  // Lines of centres inside [lo, hi] along an axis of origin o and n cells.
-  auto lines = [inv](double lo, double hi, double o, int n, int& k0, int& k1) {
-    k0 = std::max(ceilToInt((lo - o) * inv - 0.5), 0);
-    k1 = std::min(floorToInt((hi - o) * inv - 0.5), n - 1);
-  };
-  int j0, j1, i0, i1;
-  lines(ymin, ymax, y0_, ny_, j0, j1);
-  lines(xmin, xmax, x0_, nx_, i0, i1);
-  if (j1 < j0 || i1 < i0) return;
+  // columns one way and 0 or 1 the other. [j0, j1] and [i0, i1] are the
+  // rows and columns of centres within its bounding box (cellsIn).
   const bool by_rows = (j1 - j0) <= (i1 - i0);
   // Sweep axis a (y for rows, x for columns), span axis b.
   const double pa[4] = {by_rows ? a0y : a0x, by_rows ? b0y : b0x, by_rows ? b1y : b1x, by_rows ? a1y : a1x};
@@ -145,7 +172,8 @@ void CoverageGrid::cellsIn(double a0x, double a0y, double b0x, double b0y, doubl
     const int base = k * stride_a;
     for (int m = m0; m <= m1; ++m) {
       const int c = base + m * stride_b;
-      __builtin_prefetch(&cell_state_[c], 1);
+      __builtin_prefetch(&slots_[c], 1);
+      __builtin_prefetch(&counts_[c], 1);
       cells.push_back(c);
     }
   }

@@ -41,17 +41,17 @@ World::World(std::shared_ptr<const Scenario> scenario, std::uint64_t seed, const
   own_lanes_ = std::make_unique<VehicleLanes>(sc_->vehicles.size());
   L_ = own_lanes_.get();
   off_ = 0;
-  init(opt, seed);
+  init(opt, seed, nullptr, 0);
 }
 
 World::World(std::shared_ptr<const Scenario> scenario, std::uint64_t seed, const WorldOptions& opt, VehicleLanes& lanes,
-             std::size_t offset)
+             std::size_t offset, CoverageStore* store, std::size_t first_grid)
     : sc_(std::move(scenario)), opt_(opt), L_(&lanes), off_(offset) {
   if (offset + sc_->vehicles.size() > lanes.size()) throw std::invalid_argument("World: lane range out of bounds");
-  init(opt, seed);
+  init(opt, seed, store, first_grid);
 }
 
-void World::init(const WorldOptions& opt, std::uint64_t seed) {
+void World::init(const WorldOptions& opt, std::uint64_t seed, CoverageStore* store, std::size_t first_grid) {
   const Scenario& s = *sc_;
   dt_ = opt.dt > 0.0 ? opt.dt : s.dt;
   if (dt_ > 1.0) throw ScenarioError(s.file, "dt", "the physics step must be <= 1 s");
@@ -82,12 +82,25 @@ void World::init(const WorldOptions& opt, std::uint64_t seed) {
   control_.heading_rate_lead = s.control.heading_rate_lead;
   obs_ = s.obstacles;
   sonar_.resize(nv_, static_cast<int>(obs_.size()));
-  for (std::size_t t = 0; t < s.teams.size(); ++t) cov_.emplace_back(s.area, s.coverage.cell_size);
+  cov_.reserve(s.teams.size());
+  for (std::size_t t = 0; t < s.teams.size(); ++t) {
+    if (store && store->cells() != CoverageGrid::cellsFor(s.area, s.coverage.cell_size))
+      throw std::invalid_argument("World: the coverage store's grids are not this scenario's");
+    if (store)
+      cov_.emplace_back(s.area, s.coverage.cell_size, store->slots(first_grid + t), store->counts(first_grid + t));
+    else
+      cov_.emplace_back(s.area, s.coverage.cell_size);
+  }
+  swept_from_.assign(nv_ + 1, 0);
+  swath_sin_.assign(nv_, 0.0);
+  swath_cos_.assign(nv_, 0.0);
   cov_prev_.assign(4 * nv_, 0.0);
   by_x_.resize(nv_);
   for (int i = 0; i < nv_; ++i) by_x_[i] = i;
   rank_.assign(nv_, 0);
-  held_targets_.assign(nv_, {});
+  in_range_.assign(sonar_.words(), 0);
+  team_of_.resize(nv_);
+  for (int i = 0; i < nv_; ++i) team_of_[i] = s.vehicles[i].team_index;
   anchor_.assign(2 * nv_, 0.0);
   sonar_from_.assign(nv_ + 1, 0);
   obstacle_from_.assign(nv_ + 1, 0);
@@ -231,7 +244,6 @@ void World::reset(std::uint64_t seed) {
   }
   oldest_cmd_time_ = 0.0;
   sonar_.clear();
-  for (auto& h : held_targets_) h.clear();
   for (auto& c : cov_) c.clear();
   neighbours_valid_ = false;
 }
@@ -617,51 +629,56 @@ void World::sonarStep() {
   const SensorParams& sp = sc_->sensors;
   const double range = sp.sonar_range;
   const double r2 = range * range;
-  // Each observer's targets in range come from its neighbour list (in
-  // index order: vehicles, then obstacles); its held targets are listed,
-  // so only those need a look when they leave the range.
+  const double* live = L_->live.data() + off_;
+  const int words = sonar_.words();
+  // Each observer's targets in range come from its neighbour list, as a
+  // bit set (bit j: vehicle j, bit nv_ + k: obstacle k); the held targets
+  // are a bit set too, so the targets dropped and those kept or acquired
+  // are found by bit operations, in index order.
   ensureNeighbours();
   for (int i = 0; i < nv_; ++i) {
-    if (!alive(i)) continue;
+    if (live[i] == 0.0) continue;
     const double xi = X(i), yi = Y(i);
-    const int team = sc_->vehicles[i].team_index;
-    in_range_.clear();
+    const int team = team_of_[i];
+    std::uint64_t* in = in_range_.data();
+    std::fill(in, in + words, 0);
     for (std::int32_t q = sonar_from_[i]; q < sonar_from_[i + 1]; ++q) {
       const int t = sonar_targets_[q];
+      bool inside;
       if (t < nv_) {
-        if (!alive(t)) continue;
         const double dx = X(t) - xi, dy = Y(t) - yi;
-        if (dx * dx + dy * dy <= r2) in_range_.push_back(t);
+        inside = (live[t] != 0.0) & (dx * dx + dy * dy <= r2);
       } else {
         // Obstacles: in range when the edge is, i.e. the centre within range + radius.
         const ObstacleSpec& o = obs_[t - nv_];
         const double dx = o.x - xi, dy = o.y - yi;
         const double reach = range + o.radius;
-        if (dx * dx + dy * dy <= reach * reach) in_range_.push_back(t);
+        inside = dx * dx + dy * dy <= reach * reach;
       }
+      in[t >> 6] |= static_cast<std::uint64_t>(inside) << (t & 63);
     }
-    // Held targets out of range (or gone) are dropped.
-    std::vector<int>& held = held_targets_[i];
-    std::size_t p = 0;
-    for (int j : held) {
-      while (p < in_range_.size() && in_range_[p] < j) ++p;
-      if (p == in_range_.size() || in_range_[p] != j) sonar_.held(i, j) = -1;
-    }
-    held.clear();
-    // In-range targets in index order.
-    for (int j : in_range_) {
-      std::int32_t& h = sonar_.held(i, j);
-      const int ov = j < nv_ ? j : -1, oo = j < nv_ ? -1 : j - nv_;
-      const std::uint8_t kind = j >= nv_ ? kObstacle : (sc_->vehicles[j].team_index == team ? kFriend : kEnemy);
-      if (h >= 0) {
-        ++h;
-        if (h == dwell_updates_) pushEvent(kClassification, i, ov, oo, kind);
-      } else if (rng_.uniform() < p_detect_update_) {
-        h = 0;
-        pushEvent(kDetection, i, ov, oo, 0.0);
-        if (dwell_updates_ == 0) pushEvent(kClassification, i, ov, oo, kind);
+    std::uint64_t* held = sonar_.heldSet(i);
+    for (int w = 0; w < words; ++w) {
+      // Held targets out of range (or gone) are dropped.
+      for (std::uint64_t b = held[w] & ~in[w]; b != 0; b &= b - 1) sonar_.held(i, 64 * w + __builtin_ctzll(b)) = -1;
+      // In-range targets in index order.
+      std::uint64_t kept = 0;
+      for (std::uint64_t b = in[w]; b != 0; b &= b - 1) {
+        const int j = 64 * w + __builtin_ctzll(b);
+        std::int32_t& h = sonar_.held(i, j);
+        const int ov = j < nv_ ? j : -1, oo = j < nv_ ? -1 : j - nv_;
+        const std::uint8_t kind = j >= nv_ ? kObstacle : (team_of_[j] == team ? kFriend : kEnemy);
+        if (h >= 0) {
+          ++h;
+          if (h == dwell_updates_) pushEvent(kClassification, i, ov, oo, kind);
+        } else if (rng_.uniform() < p_detect_update_) {
+          h = 0;
+          pushEvent(kDetection, i, ov, oo, 0.0);
+          if (dwell_updates_ == 0) pushEvent(kClassification, i, ov, oo, kind);
+        }
+        kept |= static_cast<std::uint64_t>(h >= 0) << (j & 63);
       }
-      if (h >= 0) held.push_back(j);
+      held[w] = kept;
     }
   }
 }
@@ -670,20 +687,30 @@ void World::coverageStep() {
   const double w = sc_->sensors.swath_half_width;
   const double t = time();
   const double revisit = sc_->coverage.revisit_time;
-  // Every vehicle's swept cells first (prefetched), then the visits in
+  // The headings' sines and cosines four at a time (the same bits as one by
+  // one), then every vehicle's swept cells (prefetched), then the visits in
   // vehicle order, cell order: the same visits as sweeping vehicle by vehicle.
+  const double* yaw = L_->yaw.data() + off_;
+  double* sn = swath_sin_.data();
+  double* cs = swath_cos_.data();
+  int i = 0;
+  for (; i + kPackLanes <= nv_; i += kPackLanes) {
+    Pack s4, c4;
+    sinCos(loadPack(yaw + i), s4, c4);
+    storePack(sn + i, s4);
+    storePack(cs + i, c4);
+  }
+  for (; i < nv_; ++i) sinCos(yaw[i], sn[i], cs[i]);
   swept_cells_.clear();
-  swept_from_.assign(nv_ + 1, 0);
-  for (int i = 0; i < nv_; ++i) {
+  const bool sweeping = w > 0.0;
+  for (i = 0; i < nv_; ++i) {
     double* prev = &cov_prev_[4 * i];
-    double sn, c;
-    sinCos(L_->yaw[off_ + i], sn, c);
-    const double n1x = -sn * w, n1y = c * w;
+    const double n1x = -sn[i] * w, n1y = cs[i] * w;
     const double x = X(i), y = Y(i);
-    if (alive(i) && w > 0.0) {
+    if (alive(i) && sweeping) {
       const double n0x = prev[2], n0y = prev[3];
-      cov_[sc_->vehicles[i].team_index].cellsIn(prev[0] + n0x, prev[1] + n0y, prev[0] - n0x, prev[1] - n0y, x - n1x,
-                                                y - n1y, x + n1x, y + n1y, swept_cells_);
+      cov_[team_of_[i]].cellsIn(prev[0] + n0x, prev[1] + n0y, prev[0] - n0x, prev[1] - n0y, x - n1x, y - n1y, x + n1x,
+                                y + n1y, swept_cells_);
     }
     swept_from_[i + 1] = static_cast<std::int32_t>(swept_cells_.size());
     prev[0] = x;
@@ -691,8 +718,9 @@ void World::coverageStep() {
     prev[2] = n1x;
     prev[3] = n1y;
   }
-  for (int i = 0; i < nv_; ++i) {
-    CoverageGrid& g = cov_[sc_->vehicles[i].team_index];
+  if (swept_cells_.empty()) return;
+  for (i = 0; i < nv_; ++i) {
+    CoverageGrid& g = cov_[team_of_[i]];
     for (std::int32_t k = swept_from_[i]; k < swept_from_[i + 1]; ++k) g.visit(swept_cells_[k], i, t, revisit);
   }
 }
@@ -705,9 +733,8 @@ void World::disable(int i) {
   L.thrust[k] = L.rudder[k] = 0.0;
   L.thrust_cmd[k] = L.rudder_cmd[k] = 0.0;
   book_[i].touching_obstacle = book_[i].touching_vehicle = -1;
-  const int n = sonar_.targets();
-  for (int j = 0; j < n; ++j) sonar_.held(i, j) = -1;
-  for (int q = 0; q < nv_; ++q) sonar_.held(q, i) = -1;
+  sonar_.dropObserver(i);
+  sonar_.dropTarget(i);
 }
 
 bool World::lose(int i) {
@@ -747,12 +774,7 @@ int World::strike(int shooter, int target) {
   return kStrikeHit;
 }
 
-int World::contactCount(int i) const {
-  int n = 0;
-  for (int j = 0; j < sonar_.targets(); ++j)
-    if (sonar_.held(i, j) >= 0) ++n;
-  return n;
-}
+int World::contactCount(int i) const { return sonar_.heldCount(i); }
 
 int World::contacts(int i, Contact* out, int max_n) const {
   const double period = sensorPeriod();
@@ -760,9 +782,8 @@ int World::contacts(int i, Contact* out, int max_n) const {
   const double xi = X(i), yi = Y(i);
   // Insertion into a list kept sorted by range; max_n is small.
   int n = 0;
-  for (int j = 0; j < sonar_.targets(); ++j) {
+  sonar_.forEachHeld(i, [&](int j) {
     const std::int32_t h = sonar_.held(i, j);
-    if (h < 0) continue;
     Contact c;
     c.held_time = h * period;
     const bool classified = h >= dwell_updates_;
@@ -771,7 +792,7 @@ int World::contacts(int i, Contact* out, int max_n) const {
       c.x = X(j);
       c.y = Y(j);
       c.range = std::hypot(c.x - xi, c.y - yi);
-      c.kind = classified ? (sc_->vehicles[j].team_index == team ? kFriend : kEnemy) : kUnknown;
+      c.kind = classified ? (team_of_[j] == team ? kFriend : kEnemy) : kUnknown;
     } else {
       const ObstacleSpec& o = obs_[j - nv_];
       c.obstacle = j - nv_;
@@ -784,12 +805,12 @@ int World::contacts(int i, Contact* out, int max_n) const {
     c.bearing = std::atan2(c.y - yi, c.x - xi);
     int pos = n;
     while (pos > 0 && out[pos - 1].range > c.range) --pos;
-    if (pos >= max_n) continue;
+    if (pos >= max_n) return;
     const int last = std::min(n, max_n - 1);
     for (int k = last; k > pos; --k) out[k] = out[k - 1];
     out[pos] = c;
     if (n < max_n) ++n;
-  }
+  });
   return n;
 }
 

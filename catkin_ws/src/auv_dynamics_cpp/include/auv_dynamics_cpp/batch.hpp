@@ -32,6 +32,9 @@ class Batch {
   const Scenario& scenario() const { return *sc_; }
   // Every vehicle's state; world s, vehicle v is lane s * vehicles() + v.
   const VehicleLanes& lanes() const { return *lanes_; }
+  // Every world's coverage counts: world s, team t is grid s * T + t, each
+  // world(s).coverage(t).cells() counts, row-major (one array for the batch).
+  const std::uint16_t* coverageCounts() const { return coverage_->counts(); }
 
   // S x V arrays; a NaN speed leaves that vehicle's command untouched
   // (and does not refresh its hold timer); NaN heading or depth keep the
@@ -50,7 +53,8 @@ class Batch {
 
   std::shared_ptr<const Scenario> sc_;
   int nv_ = 0;
-  std::unique_ptr<VehicleLanes> lanes_;  // heap-held: the worlds point into it
+  std::unique_ptr<VehicleLanes> lanes_;      // heap-held: the worlds point into it
+  std::unique_ptr<CoverageStore> coverage_;  // every world's grids, world by world, team by team
   std::vector<World> worlds_;
 };
 

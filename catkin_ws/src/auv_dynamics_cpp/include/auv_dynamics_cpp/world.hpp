@@ -110,9 +110,11 @@ class World {
   // A world with lanes of its own.
   World(std::shared_ptr<const Scenario> scenario, std::uint64_t seed, const WorldOptions& opt = WorldOptions());
   // A world whose vehicles are lanes [offset, offset + V) of `lanes` (owned
-  // by the caller, who keeps it alive and at the same address).
+  // by the caller, who keeps it alive and at the same address) and, given
+  // a store, whose coverage grids are grids [first_grid, first_grid + T) of
+  // it (kept alive by the caller too).
   World(std::shared_ptr<const Scenario> scenario, std::uint64_t seed, const WorldOptions& opt, VehicleLanes& lanes,
-        std::size_t offset);
+        std::size_t offset, CoverageStore* store = nullptr, std::size_t first_grid = 0);
 
   // Restarts the scenario: new random initial conditions from `seed`, time 0,
   // events, contacts and coverage cleared.
@@ -165,6 +167,14 @@ class World {
   VehicleState vehicle(int i) const;
   std::vector<VehicleState> vehicles() const;
   bool alive(int i) const { return L_->live[off_ + i] != 0.0; }
+  // Parts of vehicle(i) that are not in the lanes, one at a time (for a
+  // read-out that takes the rest straight from the lanes).
+  double survival(int i) const { return book_[i].survival; }
+  int capacity(int i) const { return book_[i].capacity; }
+  bool commandStale(int i) const { return book_[i].cmd_stale; }
+  int collisions(int i) const { return book_[i].collisions; }
+  int outOfBounds(int i) const { return book_[i].out_of_bounds; }
+  bool outside(int i) const { return book_[i].outside; }
   const std::vector<ObstacleSpec>& obstacles() const { return obs_; }
   const CoverageGrid& coverage(int team) const { return cov_[team]; }
   int teamCount() const { return static_cast<int>(sc_->teams.size()); }
@@ -201,7 +211,7 @@ class World {
     int strikes_made = 0;
   };
 
-  void init(const WorldOptions& opt, std::uint64_t seed);
+  void init(const WorldOptions& opt, std::uint64_t seed, CoverageStore* store, std::size_t first_grid);
   void pushEvent(std::uint8_t type, int vehicle, int other_vehicle, int other_obstacle, double value);
   void safetyStep();
   void vehicleContacts();
@@ -255,10 +265,11 @@ class World {
   std::vector<std::int32_t> sonar_targets_;         // ascending: vehicles j, then nv_ + obstacle k
   std::vector<int> by_x_;                           // vehicle indices sorted by x (sweep and prune)
   std::vector<int> rank_;                           // position of each vehicle in by_x_
-  std::vector<std::vector<int>> held_targets_;      // per observer: targets held, ascending
-  std::vector<int> in_range_;                       // scratch: targets in sonar range of one observer
+  std::vector<int> team_of_;                        // team index of each vehicle
+  std::vector<std::uint64_t> in_range_;             // scratch: bit set of the targets in range of one observer
   std::vector<int> flagged_;                        // scratch: vehicles a safety check must look at
   std::vector<std::int32_t> swept_cells_, swept_from_;  // scratch: cells swept this update, per vehicle
+  std::vector<double> swath_sin_, swath_cos_;           // scratch: sine and cosine of each heading
   std::vector<std::pair<int, int>> near_;               // scratch: vehicle pairs near enough to touch
   std::vector<int> prev_touching_;                      // scratch: touching_vehicle before this step
   std::vector<Event> events_;
