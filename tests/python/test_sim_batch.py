@@ -236,6 +236,52 @@ def test_coverage_fractions_match_grids():
     assert 0.8 * 72000 / 4e6 < cov[0, 0] < 1.2 * 72000 / 4e6
 
 
+def test_coverage_view_is_the_batch_s_own_counts_read_only_and_live():
+    b = aw.Batch(DEFAULT, seeds=[1, 2, 3])
+    b.set_commands(2.0)
+    b.step(200)
+    view = b.coverage_view()
+    assert view.dtype == np.uint16 and view.shape == b.coverage().shape
+    assert np.array_equal(view, b.coverage())
+    assert not view.flags.writeable
+    with pytest.raises(ValueError):
+        view[0, 0, 0, 0] = 7
+    before = view.copy()
+    b.step(200)
+    assert np.array_equal(view, b.coverage())          # no copy: the view follows the worlds
+    assert not np.array_equal(view, before)
+    del b
+    assert view.sum() > 0                              # the view keeps the batch alive
+
+
+def test_trimmed_contacts_are_the_full_arrays_cut_to_the_slots_filled(tmp_path):
+    b = aw.Batch(write(tmp_path, CLOSE), seeds=[1, 2])
+    trimmed = b.contacts(trim=True)
+    assert trimmed["kind"].shape == (2, 3, 1)          # nothing held yet: one slot
+    b.step(105)
+    full, trimmed = b.contacts(), b.contacts(trim=True)
+    K = max(int(full["count"].max()), 1)
+    assert K == 3 and trimmed["range"].shape == (2, 3, K)
+    for name, values in full.items():
+        expect = values[:, :, :K] if values.ndim == 3 else values
+        assert np.array_equal(trimmed[name], expect), name
+    assert b.contacts(max_contacts=2, trim=True)["kind"].shape == (2, 3, 2)
+
+
+def test_commands_from_arrays_in_place_or_expanded_agree():
+    a, b = aw.Batch(DEFAULT, seeds=[1, 2]), aw.Batch(DEFAULT, seeds=[1, 2])
+    rng = np.random.default_rng(3)
+    speed = rng.uniform(0.5, 2.0, (2, 12))
+    heading = rng.uniform(-3.0, 3.0, (2, 12))
+    heading[1, 4] = np.nan
+    a.set_commands(speed, heading, np.full((2, 12), np.nan))          # float64 (S, V): read where it is
+    b.set_commands(speed.tolist(), np.asfortranarray(heading), None)  # a list, a Fortran-order array, None
+    a.step(100)
+    b.step(100)
+    for name in ("x", "y", "speed_cmd", "heading_cmd", "depth_cmd"):
+        assert np.array_equal(a.states()[name], b.states()[name]), name
+
+
 def test_comms_matrix():
     b = aw.Batch(SIX, seeds=1)
     m = b.comms()[0]

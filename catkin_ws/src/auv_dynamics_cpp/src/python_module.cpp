@@ -7,6 +7,7 @@
 #include <pybind11/stl.h>
 
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <memory>
 #include <string>
@@ -77,33 +78,41 @@ class PyBatch {
     batch_ = std::make_unique<Batch>(sc_, list, opt);
   }
 
-  // Expands a scalar, a (V,) array or an (S, V) array to S*V values.
-  std::vector<double> expand(py::object obj, const char* what, double fill) const {
+  // S*V values from a scalar, a (V,) array or an (S, V) array: an (S, V)
+  // float64 array in C order is read where it is, anything else is
+  // expanded into `store`.
+  const double* expand(py::object obj, const char* what, double fill, std::vector<double>& store) const {
     const std::size_t n = static_cast<std::size_t>(S()) * V();
-    std::vector<double> out(n, fill);
-    if (obj.is_none()) return out;
+    if (py::isinstance<py::array_t<double>>(obj)) {
+      auto a = obj.cast<py::array>();
+      if (a.ndim() == 2 && a.shape(0) == S() && a.shape(1) == V() && (a.flags() & py::array::c_style))
+        return static_cast<const double*>(a.data());
+    }
+    store.assign(n, fill);
+    if (obj.is_none()) return store.data();
     DArray a = DArray::ensure(obj);
     if (!a) throw py::type_error(std::string(what) + ": expected a number or an array of numbers");
     const double* p = a.data();
     if (a.ndim() == 0 || (a.ndim() == 1 && a.shape(0) == 1)) {
-      std::fill(out.begin(), out.end(), p[0]);
+      std::fill(store.begin(), store.end(), p[0]);
     } else if (a.ndim() == 1 && a.shape(0) == V()) {
-      for (int s = 0; s < S(); ++s) std::copy(p, p + V(), out.begin() + static_cast<std::size_t>(s) * V());
+      for (int s = 0; s < S(); ++s) std::copy(p, p + V(), store.begin() + static_cast<std::size_t>(s) * V());
     } else if (a.ndim() == 2 && a.shape(0) == S() && a.shape(1) == V()) {
-      std::copy(p, p + n, out.begin());
+      std::copy(p, p + n, store.begin());
     } else {
       throw py::value_error(std::string(what) + ": expected a scalar, shape (V,) or (S, V) = (" + std::to_string(S()) +
                             ", " + std::to_string(V()) + ")");
     }
-    return out;
+    return store.data();
   }
 
   void setCommands(py::object speed, py::object heading, py::object depth) {
     const double nan = std::numeric_limits<double>::quiet_NaN();
-    const auto sp = expand(speed, "speed", nan);
-    const auto hd = expand(heading, "heading", nan);
-    const auto dp = expand(depth, "depth", nan);
-    batch_->setCommands(sp.data(), hd.data(), dp.data());
+    std::vector<double> sp_store, hd_store, dp_store;
+    const double* sp = expand(speed, "speed", nan, sp_store);
+    const double* hd = expand(heading, "heading", nan, hd_store);
+    const double* dp = expand(depth, "depth", nan, dp_store);
+    batch_->setCommands(sp, hd, dp);
   }
 
   void step(int k, int threads) {
@@ -114,59 +123,51 @@ class PyBatch {
 
   py::dict states() const {
     const int s_n = S(), v_n = V();
+    const std::size_t n = static_cast<std::size_t>(s_n) * v_n;
     std::vector<py::ssize_t> shape{s_n, v_n};
-    auto x = zeros<double>(shape), y = zeros<double>(shape), yaw = zeros<double>(shape);
-    auto u = zeros<double>(shape), v = zeros<double>(shape), r = zeros<double>(shape);
-    auto depth = zeros<double>(shape), survival = zeros<double>(shape), energy = zeros<double>(shape);
-    auto thrust = zeros<double>(shape), rudder = zeros<double>(shape);
-    auto speed_cmd = zeros<double>(shape), heading_cmd = zeros<double>(shape), depth_cmd = zeros<double>(shape);
-    auto alive = zeros<bool>(shape), stale = zeros<bool>(shape), outside = zeros<bool>(shape);
-    auto capacity = zeros<std::int32_t>(shape), collisions = zeros<std::int32_t>(shape);
-    auto oob = zeros<std::int32_t>(shape);
+    const VehicleLanes& L = batch_->lanes();
+    // The lanes are world-major (S, V) arrays already: copied whole.
+    auto lane = [&](const std::vector<double>& src) {
+      py::array_t<double> a(shape);
+      std::memcpy(a.mutable_data(), src.data(), n * sizeof(double));
+      return a;
+    };
+    py::array_t<double> survival(shape);
+    py::array_t<bool> alive(shape), stale(shape), outside(shape);
+    py::array_t<std::int32_t> capacity(shape), collisions(shape), oob(shape);
+    double* sv = survival.mutable_data();
+    bool *al = alive.mutable_data(), *st = stale.mutable_data(), *ou = outside.mutable_data();
+    std::int32_t *ca = capacity.mutable_data(), *co = collisions.mutable_data(), *ob = oob.mutable_data();
     for (int s = 0; s < s_n; ++s) {
       const World& w = batch_->world(s);
       for (int i = 0; i < v_n; ++i) {
-        const VehicleState& st = w.vehicle(i);
-        const py::ssize_t k = static_cast<py::ssize_t>(s) * v_n + i;
-        x.mutable_data()[k] = st.dyn.x;
-        y.mutable_data()[k] = st.dyn.y;
-        yaw.mutable_data()[k] = st.dyn.yaw;
-        u.mutable_data()[k] = st.dyn.u;
-        v.mutable_data()[k] = st.dyn.v;
-        r.mutable_data()[k] = st.dyn.r;
-        depth.mutable_data()[k] = st.dyn.depth;
-        thrust.mutable_data()[k] = st.dyn.thrust;
-        rudder.mutable_data()[k] = st.dyn.rudder;
-        survival.mutable_data()[k] = st.survival;
-        energy.mutable_data()[k] = st.energy;
-        speed_cmd.mutable_data()[k] = st.speed_cmd;
-        heading_cmd.mutable_data()[k] = st.heading_cmd;
-        depth_cmd.mutable_data()[k] = st.depth_cmd;
-        alive.mutable_data()[k] = st.alive;
-        stale.mutable_data()[k] = st.cmd_stale;
-        outside.mutable_data()[k] = st.outside;
-        capacity.mutable_data()[k] = st.capacity;
-        collisions.mutable_data()[k] = st.collisions;
-        oob.mutable_data()[k] = st.out_of_bounds;
+        const std::size_t k = static_cast<std::size_t>(s) * v_n + i;
+        sv[k] = w.survival(i);
+        al[k] = L.live[k] != 0.0;
+        st[k] = w.commandStale(i);
+        ou[k] = w.outside(i);
+        ca[k] = w.capacity(i);
+        co[k] = w.collisions(i);
+        ob[k] = w.outOfBounds(i);
       }
     }
     py::dict d;
-    d["x"] = x;
-    d["y"] = y;
-    d["yaw"] = yaw;
-    d["u"] = u;
-    d["v"] = v;
-    d["r"] = r;
-    d["depth"] = depth;
+    d["x"] = lane(L.x);
+    d["y"] = lane(L.y);
+    d["yaw"] = lane(L.yaw);
+    d["u"] = lane(L.u);
+    d["v"] = lane(L.v);
+    d["r"] = lane(L.r);
+    d["depth"] = lane(L.depth);
     d["alive"] = alive;
     d["survival"] = survival;
     d["capacity"] = capacity;
-    d["energy"] = energy;
-    d["thrust"] = thrust;
-    d["rudder"] = rudder;
-    d["speed_cmd"] = speed_cmd;
-    d["heading_cmd"] = heading_cmd;
-    d["depth_cmd"] = depth_cmd;
+    d["energy"] = lane(L.energy);
+    d["thrust"] = lane(L.thrust);
+    d["rudder"] = lane(L.rudder);
+    d["speed_cmd"] = lane(L.speed_cmd);
+    d["heading_cmd"] = lane(L.heading_cmd);
+    d["depth_cmd"] = lane(L.depth_cmd);
     d["cmd_stale"] = stale;
     d["collisions"] = collisions;
     d["out_of_bounds"] = oob;
@@ -174,10 +175,18 @@ class PyBatch {
     return d;
   }
 
-  py::dict contacts(py::object max_contacts) const {
-    const int K = max_contacts.is_none() ? sc_->sensors.max_contacts : max_contacts.cast<int>();
-    if (K < 1) throw py::value_error("max_contacts must be >= 1");
+  py::dict contacts(py::object max_contacts, bool trim) const {
+    const int K_max = max_contacts.is_none() ? sc_->sensors.max_contacts : max_contacts.cast<int>();
+    if (K_max < 1) throw py::value_error("max_contacts must be >= 1");
     const int s_n = S(), v_n = V();
+    // Trimmed: as many slots as the fullest vehicle fills (at least one);
+    // every vehicle reports min(held, max_contacts) contacts.
+    int K = K_max;
+    if (trim) {
+      K = 1;
+      for (int s = 0; s < s_n; ++s)
+        for (int i = 0; i < v_n; ++i) K = std::max(K, std::min(batch_->world(s).contactCount(i), K_max));
+    }
     std::vector<py::ssize_t> sv{s_n, v_n}, svk{s_n, v_n, K};
     auto count = zeros<std::int32_t>(sv), total = zeros<std::int32_t>(sv);
     py::array_t<std::int32_t> vehicle(svk), obstacle(svk);
@@ -186,7 +195,7 @@ class PyBatch {
     auto kind = zeros<std::uint8_t>(svk);
     auto range = zeros<double>(svk), bearing = zeros<double>(svk), cx = zeros<double>(svk), cy = zeros<double>(svk);
     auto radius = zeros<double>(svk), held = zeros<double>(svk);
-    std::vector<Contact> buf(K);
+    std::vector<Contact> buf(K_max);
     // Target sets of the reported contacts (bit v: vehicle v, bit V + o: obstacle o), when they fit in
     // 64 bits: what a rollout tallies detections and classifications from, without a pass over the slots.
     const bool sets = v_n + static_cast<int>(sc_->obstacles.size()) <= 64;
@@ -197,7 +206,7 @@ class PyBatch {
       const World& w = batch_->world(s);
       for (int i = 0; i < v_n; ++i) {
         const py::ssize_t k = static_cast<py::ssize_t>(s) * v_n + i;
-        const int n = w.contacts(i, buf.data(), K);
+        const int n = w.contacts(i, buf.data(), K_max);  // n <= K
         count.mutable_data()[k] = n;
         total.mutable_data()[k] = w.contactCount(i);
         if (sets) {
@@ -284,6 +293,20 @@ class PyBatch {
         batch_->world(s).coverage(t).copyCounts(p + (static_cast<std::size_t>(s) * T + t) * cells);
       }
     return a;
+  }
+
+  // The batch's coverage counts where they are: (S, T, ny, nx), read-only,
+  // keeping the batch alive; they change as the worlds step.
+  static py::array coverageView(py::object self) {
+    const PyBatch& b = self.cast<const PyBatch&>();
+    const World& w0 = b.batch_->world(0);
+    const py::ssize_t T = w0.teamCount(), ny = w0.coverage(0).ny(), nx = w0.coverage(0).nx();
+    const py::ssize_t item = sizeof(std::uint16_t);
+    py::array_t<std::uint16_t> a({static_cast<py::ssize_t>(b.S()), T, ny, nx},
+                                 {T * ny * nx * item, ny * nx * item, nx * item, item},
+                                 const_cast<std::uint16_t*>(b.batch_->coverageCounts()), self);
+    a.attr("setflags")(py::arg("write") = false);
+    return std::move(a);
   }
 
   py::tuple coverageFractions() const {
@@ -637,13 +660,14 @@ reference.)doc";
            "Dict of (S, V) arrays: x, y, yaw, u, v, r, depth, thrust, rudder, survival, energy, speed_cmd, "
            "heading_cmd, depth_cmd (float64); alive, cmd_stale, outside (bool); capacity, collisions, "
            "out_of_bounds (int32 counts).")
-      .def("contacts", &PyBatch::contacts, py::arg("max_contacts") = py::none(),
+      .def("contacts", &PyBatch::contacts, py::arg("max_contacts") = py::none(), py::arg("trim") = false,
            "Sonar contacts, nearest first, K = max_contacts (default sensors.max_contacts). Dict: count, total "
            "(S, V) int32 (reported, held); vehicle, obstacle (S, V, K) int32 target index or -1; kind (S, V, "
            "K) uint8 CONTACT_*; range (to an obstacle's edge), bearing (absolute), x, y, radius, held_time "
            "(S, V, K) float64. Entries past count are zero / -1. When vehicles + obstacles <= 64 also held_set, "
            "classified_set, enemy_set (S, V) uint64: the targets of the reported contacts as bit sets (bit v "
-           "vehicle v, bit V + o obstacle o), all of them, those classified, those classified enemy.")
+           "vehicle v, bit V + o obstacle o), all of them, those classified, those classified enemy. trim=True: "
+           "K is the most contacts any vehicle reports (at least 1), the same arrays cut to the slots used.")
       .def("events", &PyBatch::events, py::arg("clear") = true,
            "Events since the last call, as a structured array of EVENT_DTYPE (world, time, type, vehicle, "
            "other_vehicle, other_obstacle, x, y, value), world by world in time order. clear=False peeks.")
@@ -651,6 +675,9 @@ reference.)doc";
            "(S,) int64: events not kept because a world's buffer (65536) was full since the last drain.")
       .def("coverage", &PyBatch::coverage,
            "(S, T, ny, nx) uint16 visit counts per team; row j covers y in [y_min + j c, y_min + (j+1) c).")
+      .def("coverage_view", &PyBatch::coverageView,
+           "(S, T, ny, nx) uint16 visit counts as coverage() gives them, without a copy: a read-only view of the "
+           "batch's own counts, which the next step, strike or reset changes (copy it to keep it).")
       .def("coverage_fractions", &PyBatch::coverageFractions,
            "(covered, overlap), each (S, T) float64: fraction of cells visited at least once, and fraction "
            "of the visited cells visited more than once.")

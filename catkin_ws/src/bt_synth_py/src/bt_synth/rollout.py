@@ -477,24 +477,23 @@ class Rollout:
         """This tick's world facts; contact arrays cut to the slots some vehicle fills.
 
         The world reports a fixed number of contact slots per vehicle (16),
-        nearest first, and rarely more than a few are filled: every contact
-        computation of the tick (observations, leaves, tallies) then works
-        on the filled slots only. The slots cut off are invalid for every
-        vehicle, so no result depends on the cut. The world's bit-set
-        summary of the contacts (`contact_sets`) comes along when it has
-        one, so the tallies need no pass over the slots.
+        nearest first, and rarely more than a few are filled: the world cuts
+        its contact arrays to the slots the fullest vehicle fills
+        (`contacts(trim=True)`), so every contact computation of the tick
+        (observations, leaves, tallies) works on the filled slots only and
+        the world fills no more than those. The slots cut off are invalid
+        for every vehicle, so no result depends on the cut. The world's
+        bit-set summary of the contacts (`contact_sets`) comes along when it
+        has one, so the tallies need no pass over the slots.
         """
-        ct = batch.contacts()
-        count = ct["count"]
-        filled = max(int(count.max()), 1) if count.size else 1
-        cut = slice(0, filled)
+        ct = batch.contacts(trim=True)
         return WorldSnapshot(
             time=now, x=st["x"], y=st["y"], yaw=st["yaw"], speed=st["u"], depth=st["depth"],
             alive=st["alive"], survival=st["survival"], capacity=st["capacity"], energy=st["energy"],
-            contact_count=count, contact_kind=ct["kind"][:, :, cut], contact_range=ct["range"][:, :, cut],
-            contact_bearing=ct["bearing"][:, :, cut], contact_x=ct["x"][:, :, cut], contact_y=ct["y"][:, :, cut],
-            contact_radius=ct["radius"][:, :, cut], contact_vehicle=ct["vehicle"][:, :, cut],
-            contact_obstacle=ct["obstacle"][:, :, cut], coverage=None,
+            contact_count=ct["count"], contact_kind=ct["kind"], contact_range=ct["range"],
+            contact_bearing=ct["bearing"], contact_x=ct["x"], contact_y=ct["y"],
+            contact_radius=ct["radius"], contact_vehicle=ct["vehicle"],
+            contact_obstacle=ct["obstacle"], coverage=None,
             contact_sets={name: ct[name] for name in _SET_NAMES} if "held_set" in ct else None)
 
     @staticmethod
@@ -687,7 +686,12 @@ class _Tally:
 
 
 class _CoverageReader:
-    """This tick's coverage: fractions always, the grids only if a leaf asks for a map."""
+    """This tick's coverage: fractions always, the grids only if a leaf asks for a map.
+
+    The grids are the world's own counts (`coverage_view`, read-only, no
+    copy): valid for this tick, which is all a reader lives for (the next
+    step changes them in place).
+    """
 
     def __init__(self, batch):
         self.batch = batch
@@ -696,7 +700,7 @@ class _CoverageReader:
 
     def grids(self) -> np.ndarray:
         if self._grids is None:
-            self._grids = np.asarray(self.batch.coverage())
+            self._grids = np.asarray(self.batch.coverage_view())
         return self._grids
 
     def team(self, index: int) -> _TeamCoverage:
