@@ -6,7 +6,14 @@ Sections (all by default; pick with --only):
               64 worlds x 12 vehicles, with sonar and coverage on and physics
               only; per second of wall time and per second of this thread's
               CPU time (the figure to compare on a machine shared with other
-              jobs), with the load average around it. With --baseline DIR
+              jobs), with the load average around it. Then the world of the
+              fitness rollouts (bench_fitness.py's population of 16 trees x
+              16 runs): coop_search.yaml, 256 worlds x 8 vehicles, physics
+              step 0.05 s, 20 steps per 1 s control tick, the red vehicles
+              sweeping north-south lanes at 2 m/s (coverage and sonar at work
+              as in a search), step only and with the rollout's per-tick
+              read-out (states, trimmed contacts, coverage fractions, the
+              coverage map every 5 ticks) and commands. With --baseline DIR
               (a directory holding another build's auv_world module, e.g. a
               copy of catkin_ws/devel/lib/python3/dist-packages/auv_world*.so
               taken before a change) every trial of this build is paired
@@ -49,6 +56,8 @@ import auv_world  # noqa: E402  (a baseline trial's PYTHONPATH puts its build fi
 
 SCENARIOS = ROOT / "catkin_ws" / "src" / "auv_dynamics_cpp" / "scenarios"
 DEFAULT = str(SCENARIOS / "default.yaml")
+COOP = str(SCENARIOS / "coop_search.yaml")
+ROLLOUT_WORLDS, ROLLOUT_DT, ROLLOUT_STEPS = 256, 0.05, 20   # bench_fitness.py's part 2, coop_search's mission
 
 
 # ----------------------------------------------------------------------------- batch
@@ -77,10 +86,76 @@ def measure_batch(worlds=64, seconds=4.0, sensors=True, mode="step only"):
     return steps * worlds * 12 / el, steps * worlds * 12 / cpu
 
 
-def baseline_trial(baseline, worlds, seconds, sensors, mode):
-    """(wall rate, CPU rate) of one measure_batch trial of the build in `baseline`, in a child process."""
+class LaneSweep:
+    """Commands of a search over coop_search: each red vehicle sweeps a north-south lane at 2 m/s.
+
+    Every vehicle heads north until it is 40 m from the top edge, then south
+    until 40 m from the bottom, and so on, drifting 40 m east or west at
+    every turn to stay on its 200 m strip; the blue threats stay moored
+    (speed 0). The swaths sweep new cells and revisit old ones, and the
+    vehicles meet the obstacles and one another on sonar, as the designed
+    trees' vehicles do.
+    """
+
+    def __init__(self, batch):
+        sc = batch.scenario
+        self.area = sc.area
+        red = np.array([v.team == sc.teams[0] for v in sc.vehicles])
+        self.red = np.broadcast_to(red, (batch.num_worlds, batch.num_vehicles))
+        self.north = np.ones((batch.num_worlds, batch.num_vehicles), dtype=bool)
+        self.target_x = np.asarray(batch.states()["x"]).copy()
+
+    def commands(self, states):
+        x, y = states["x"], states["y"]
+        a = self.area
+        turn = (self.north & (y > a.y_max - 40.0)) | (~self.north & (y < a.y_min + 40.0))
+        self.north ^= turn
+        self.target_x = np.clip(self.target_x + np.where(turn, 40.0, 0.0) * np.where(self.north, 1.0, -1.0),
+                                a.x_min + 30.0, a.x_max - 30.0)
+        lane = np.where(self.north, math.pi / 2, -math.pi / 2)
+        heading = lane - np.where(self.north, 1.0, -1.0) * np.clip(0.02 * (self.target_x - x), -0.6, 0.6)
+        speed = np.where(self.red, 2.0, 0.0)
+        return speed, np.where(self.red, heading, 0.0)
+
+
+def measure_rollout_world(worlds=ROLLOUT_WORLDS, seconds=4.0, mode="step only"):
+    """(vehicle-steps per wall second, per CPU second) of coop_search stepped as the fitness rollouts step it."""
+    b = auv_world.Batch(COOP, seeds=list(range(worlds)), dt=ROLLOUT_DT)
+    sweep = LaneSweep(b)
+    ticks = 0
+    elapsed = cpu = 0.0
+    V = b.num_vehicles
+    try:                                  # a baseline build may lack trimmed contacts and the coverage view
+        b.contacts(trim=True)
+        trimmed = True
+    except TypeError:
+        trimmed = False
+    view = getattr(b, "coverage_view", b.coverage)
+    while elapsed < seconds:
+        states = b.states()              # the commands come from the states; only mode's reads are timed
+        speed, heading = sweep.commands(states)
+        t0, c0 = time.perf_counter(), time.thread_time()
+        if mode == "rollout loop":
+            b.states()
+            b.contacts(trim=True) if trimmed else b.contacts()
+            b.coverage_fractions()
+            if ticks % 5 == 0:
+                view()
+        b.set_commands(speed, heading)
+        b.step(ROLLOUT_STEPS)
+        elapsed += time.perf_counter() - t0
+        cpu += time.thread_time() - c0
+        ticks += 1
+    steps = ticks * ROLLOUT_STEPS * worlds * V
+    return steps / elapsed, steps / cpu
+
+
+def baseline_trial(baseline, worlds, seconds, sensors, mode, world="default"):
+    """(wall rate, CPU rate) of one measure_batch (or, world "coop_search", measure_rollout_world) trial of the
+    build in `baseline`, in a child process."""
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(baseline), os.environ.get("PYTHONPATH", "")]))
-    out = subprocess.run([sys.executable, __file__, "--trial", "%d,%g,%d,%s" % (worlds, seconds, sensors, mode)],
+    spec = "%s,%d,%g,%d,%s" % (world, worlds, seconds, sensors, mode)
+    out = subprocess.run([sys.executable, __file__, "--trial", spec],
                          env=env, check=True, capture_output=True, text=True).stdout.split()
     if pathlib.Path(out[2]).parent.resolve() != pathlib.Path(baseline).resolve():
         sys.exit("--baseline %s: the trial imported %s instead" % (baseline, out[2]))
@@ -89,8 +164,11 @@ def baseline_trial(baseline, worlds, seconds, sensors, mode):
 
 def trial_main(spec):
     """--trial: one measure_batch trial of whichever auv_world comes first on the path; prints both rates."""
-    worlds, seconds, sensors, mode = spec.split(",", 3)
-    rate, cpu_rate = measure_batch(int(worlds), float(seconds), bool(int(sensors)), mode)
+    world, worlds, seconds, sensors, mode = spec.split(",", 4)
+    if world == "coop_search":
+        rate, cpu_rate = measure_rollout_world(int(worlds), float(seconds), mode)
+    else:
+        rate, cpu_rate = measure_batch(int(worlds), float(seconds), bool(int(sensors)), mode)
     print(rate, cpu_rate, auv_world.__file__)
 
 
@@ -124,6 +202,23 @@ def bench_batch(worlds=64, seconds=4.0, trials=3, baseline=None):
                 best = max(cpu_rates)
                 print("  %-34s target >= 20 M per CPU second (issue 'Fitness throughput'): %s"
                       % ("", "met" if best >= 20e6 else "MISSED"))
+    print("  the fitness rollouts' world: coop_search.yaml, %d worlds x 8 vehicles, dt %g s, %d steps per tick; %s"
+          % (ROLLOUT_WORLDS, ROLLOUT_DT, ROLLOUT_STEPS, load_average()))
+    for mode in ("step only", "rollout loop"):
+        rates, cpu_rates, base_cpu, paired = [], [], [], []
+        for _ in range(trials):
+            rate, cpu_rate = measure_rollout_world(ROLLOUT_WORLDS, seconds, mode)
+            rates.append(rate)
+            cpu_rates.append(cpu_rate)
+            if baseline is not None:
+                base_cpu.append(baseline_trial(baseline, ROLLOUT_WORLDS, seconds, True, mode, "coop_search")[1])
+                paired.append(cpu_rate / base_cpu[-1])
+        line = "  %-20s %-13s %6.2f M vehicle-steps/s, %6.2f M per CPU second (best of %d)" % (
+            "sonar + coverage on", mode, max(rates) / 1e6, max(cpu_rates) / 1e6, trials)
+        if baseline is not None:
+            line += "; baseline %.2f M per CPU second, ratio %.2f (best / best), %.2f (median of pairs)" % (
+                max(base_cpu) / 1e6, max(cpu_rates) / max(base_cpu), float(np.median(paired)))
+        print(line)
     print("  after the section: %s" % load_average())
 
 
