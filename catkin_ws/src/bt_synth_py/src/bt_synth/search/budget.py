@@ -29,7 +29,10 @@ statistics, unsafe -> 0, see `bt_synth.fitness`), `safe` and optionally `income`
 (f / f_manual), `components` (a mapping for reports) and `reached` (the
 names of the named nodes the evaluation ticked, None when the evaluator
 does not say; search uses it to tell a subtree that ran from one that was
-shadowed). `Evaluation` is the project's own form of it; `Evaluation.of`
+shadowed) and `cases` (a score per case the objective is made of, e.g.
+per truth assignment of a decision problem, None when it does not say;
+search keeps designs that are better on some case, `SearchSession.archive`).
+`Evaluation` is the project's own form of it; `Evaluation.of`
 converts any such result.
 
 Two hooks for the people and programs watching a run: `on_record` is
@@ -86,6 +89,7 @@ class Evaluation:
     income: float | None = None
     components: Mapping[str, Any] = field(default_factory=dict)
     reached: frozenset[str] | None = None
+    cases: tuple[float, ...] | None = None
 
     @staticmethod
     def of(result: Any) -> Evaluation:
@@ -98,9 +102,11 @@ class Evaluation:
         income = getattr(result, "income", None)
         components = getattr(result, "components", None) or {}
         reached = getattr(result, "reached", None)
+        cases = getattr(result, "cases", None)
         return Evaluation(f=f, reward=min(max(reward, 0.0), 1.0), safe=bool(result.safe),
                           income=None if income is None else float(income), components=dict(components),
-                          reached=None if reached is None else frozenset(reached))
+                          reached=None if reached is None else frozenset(reached),
+                          cases=None if cases is None else tuple(float(c) for c in cases))
 
     def ran(self, name: str) -> bool:
         """Whether the node named `name` was ticked (True when the evaluator does not report it)."""

@@ -31,7 +31,9 @@ tree equivalent to it. Every tree is safe (the problem has no hazards),
 `reward` is f and `income` is f / optimum f = f. The components report the
 accuracy, the mean condition checks per assignment and the named nodes the
 tick reached (`Evaluation.reached`), so a search can tell a subtree that
-was judged from one that never ran.
+was judged from one that never ran, and `Evaluation.cases` is 1 or 0 per
+assignment (answered right or not), so a search can tell two trees of the
+same f that are right on different assignments apart.
 
 The library (`.library`, a normal `Library` made by parsing generated
 YAML, so it passes the same validation as a file would). Pre-grouping as
@@ -172,7 +174,7 @@ class DecisionProblem:
         components = {"accuracy": f, "answered": int((answers.chosen >= 0).sum()), "assignments": int(right.size),
                       "condition_checks_per_assignment": checks / right.size}
         return Evaluation(f=f, reward=f, safe=True, income=f / self.optimum_f, components=components,
-                          reached=reached)
+                          reached=reached, cases=tuple(float(r) for r in right))
 
     def evaluate_many(self, trees: Iterable[BehaviorTree]) -> list[Evaluation]:
         return [self.evaluate(tree) for tree in trees]

@@ -49,6 +49,16 @@ problems with known optima, `decision.py`; docs/SEARCH.md has the figures):
   changes that are each neutral alone can follow one another.
 - Front placements: a subtree that declines and is safe alone is also
   tried in front of every slot (`SearchSession.placements`).
+- Per-case credit (`archive_climb`, evaluations per round; 0, off, by
+  default): objectives that score a tree on several cases (a decision
+  problem on each truth assignment, `Evaluation.cases`) feed a case
+  archive of the designs no other is as good as on every case
+  (`SearchSession.archive`); after the climb from the incumbent, a second
+  climb starts from an archived design chosen by lexicase selection
+  (`archive_phase`), so a design that holds a partial answer (right on
+  cases the incumbent misses, wrong on others, no better in total) is
+  climbed from instead of forgotten. Without per-case scores the archive
+  stays empty and the run is unchanged.
 - The whole budget is used: a phase that only meets known trees ends
   early, but the run goes on; after `restart_after` rounds without a
   better incumbent the MCTS statistics start afresh (a new tree, its own
@@ -202,19 +212,58 @@ def local_phase(session: SearchSession, search: SubtreeSearch | None, rng: np.ra
                        limit=settings.local_per_round)
 
 
+def archive_phase(session: SearchSession, search: SubtreeSearch | None, rng: np.random.Generator) -> int:
+    """A local climb from a design of the case archive (`archive_climb` evaluations); returns evaluations charged.
+
+    The start is chosen by lexicase selection among the archived designs
+    whose case vector differs from the incumbent's (`SearchSession.lexicase`),
+    so it is a design right on some case the incumbent is not. The climb
+    from it runs like the one from the incumbent (`local_phase`); if it
+    ends no higher than the incumbent it started beside, the incumbent is
+    put back. Nothing happens without an incumbent or another archived design.
+    """
+    settings = session.settings
+    held, held_evaluation = session.incumbent, session.incumbent_evaluation
+    if held is None or held_evaluation is None:
+        return 0
+    pick = session.lexicase(exclude=held_evaluation.cases)
+    if pick is None:
+        return 0
+    candidates = fusion_candidates(session, search) if search is not None else {}
+    baseline = session.incumbent_reward if settings.advantage else 0.0
+
+    def better(design: Design, evaluation: Evaluation) -> None:
+        if search is not None:
+            for subtask, subtree in design.subtrees():
+                search.back_up(subtask, subtree, evaluation, baseline)
+
+    session.adopt(*pick)
+    try:
+        return local.climb(session, rng, chunk=settings.local_chunk, sideways_steps=settings.sideways_steps,
+                           candidates=candidates, on_better=better, edits=settings.local_edits,
+                           limit=settings.archive_climb)
+    finally:
+        if session.incumbent_f <= held_evaluation.f:
+            session.adopt(held, held_evaluation)
+
+
 def run(session: SearchSession) -> None:
     """MCTS-QPSO rounds until the budget is spent (see the module docstring for restarts and the stop)."""
     settings = session.settings
     session.sideways = settings.sideways              # plateau moves are MCTS-QPSO's (and No-Group's)
+    session.archiving = settings.archive_climb > 0
     restarts = 0
     search = SubtreeSearch(session.grammar, session.stream("mcts"), exploration=settings.exploration,
                            best_weight=settings.best_weight, balanced=settings.balanced_subtasks,
                            even_ends=settings.even_ends)
     fusion_rng = session.stream("qpso")
     local_rng = session.stream("local")
+    archive_rng = session.stream("archive-climb")
     rounds = 0
     iterations = 0
     phases = {"mcts": [0, 0], "fusion": [0, 0], "local": [0, 0]}     # evaluations, improvements of the best
+    if settings.archive_climb:
+        phases["archive"] = [0, 0]
 
     def phase(name: str, work: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
         used, best = session.budget.used, session.best_f
@@ -236,6 +285,8 @@ def run(session: SearchSession) -> None:
                              updates=settings.qpso_updates)
             if settings.local_search:
                 charged += phase("local", local_phase, session, search, local_rng)
+            if settings.archive_climb:
+                charged += phase("archive", archive_phase, session, search, archive_rng)
             stale = stale + 1 if charged == 0 else 0
             if stale >= settings.stale_rounds:
                 break                                       # nothing new even after restarts: spent

@@ -70,6 +70,10 @@ class SearchSettings:
       `local_per_round` evaluations per round; `sideways`: plateau
       moves (an equally good design never an incumbent before becomes the
       incumbent), at most `sideways_steps` in a row in one climb.
+    - `archive_climb`: evaluations per MCTS-QPSO round of a second local
+      climb, started from a design of the case archive chosen by lexicase
+      selection (`SearchSession.lexicase`); 0: none. `archive_size`: most
+      designs the archive keeps (`SearchSession.archive`).
     - `validation_runs`, `validation_top`: with an evaluator that can
       validate (`ScenarioObjective`), the `validation_top` best safe trees
       are re-scored on `validation_runs` other runs at the end, charged to
@@ -102,6 +106,8 @@ class SearchSettings:
     sideways: bool = True
     sideways_steps: int = 4
     fresh_restarts: bool = True
+    archive_climb: int = 0
+    archive_size: int = 32
     validation_runs: int = 16
     validation_top: int = 4
     gp_population: int = 16
@@ -114,12 +120,14 @@ class SearchSettings:
 
     def __post_init__(self) -> None:
         for name in ("top_k", "mcts_per_round", "batch", "particles", "qpso_pool", "idle_limit",
-                     "restart_after", "stale_rounds", "local_chunk", "local_per_round", "gp_population",
+                     "restart_after", "stale_rounds", "local_chunk", "local_per_round", "archive_size", "gp_population",
                      "gp_tournament", "gp_max_nodes", "gp_max_depth"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be at least 1")
         if self.validation_runs < 0 or self.validation_top < 0:
             raise ValueError("validation_runs and validation_top must not be negative")
+        if self.archive_climb < 0:
+            raise ValueError("archive_climb must not be negative")
         if self.qpso_updates < 0 or self.sideways_steps < 0 or self.gp_elite < 0 or \
                 self.gp_elite >= self.gp_population:
             raise ValueError("qpso_updates and sideways_steps must be >= 0 and gp_elite within the population")
@@ -214,11 +222,16 @@ class SearchSession:
         self.incumbent: Design | None = None
         self.incumbent_f = -math.inf
         self.incumbent_reward = 0.0
+        self.incumbent_evaluation: Evaluation | None = None
         self.best_design: Design | None = None
         self.best_f = -math.inf
         self.sideways = False                      # plateau moves: set by the algorithms that use them
         self._visited: set[str] = set()
         self._placement_rng = self.stream("placements")
+        self.archiving = False                     # keep the case archive: set by the algorithms that use it
+        self.archive: list[tuple[np.ndarray, Design, Evaluation]] = []
+        self._offered: set[int] = set()            # ids of the (cached, so kept alive) evaluations offered to it
+        self._archive_rng = self.stream("archive")
         self.stats: dict[str, Any] = {}
 
     def stream(self, name: str) -> np.random.Generator:
@@ -261,15 +274,69 @@ class SearchSession:
             key = key or self.assembler.tree(design).canonical()
             better = key not in self._visited
         if better:
-            self.incumbent, self.incumbent_f, self.incumbent_reward = design, evaluation.f, evaluation.reward
+            self.adopt(design, evaluation)
             if self.sideways:
                 self._visited.add(key or self.assembler.tree(design).canonical())
         if self.best_design is None or evaluation.f > self.best_f:
             self.best_design, self.best_f = design, evaluation.f
+        if self.archiving and evaluation.cases is not None and evaluation.safe and math.isfinite(evaluation.f):
+            self._archive(design, evaluation)
+
+    def adopt(self, design: Design | None, evaluation: Evaluation | None) -> None:
+        """Make `design` (evaluated as `evaluation`) the incumbent; None, None: no incumbent."""
+        if design is None or evaluation is None:
+            self.incumbent, self.incumbent_f, self.incumbent_reward = None, -math.inf, 0.0
+            self.incumbent_evaluation = None
+        else:
+            self.incumbent, self.incumbent_f = design, evaluation.f
+            self.incumbent_reward, self.incumbent_evaluation = evaluation.reward, evaluation
+
+    def _archive(self, design: Design, evaluation: Evaluation) -> None:
+        """Keep `design` in the case archive unless a design there is at least as good on every case.
+
+        The archive holds designs whose case vectors (`Evaluation.cases`)
+        no other kept design dominates: a design that fixes some cases and
+        breaks others scores like the incumbent in total, but it is the one
+        that holds a partial answer. Designs it dominates leave; beyond
+        `archive_size` the lowest f leaves (the latest of equals).
+        """
+        if id(evaluation) in self._offered:
+            return                                 # a cache hit: this evaluation was offered before
+        self._offered.add(id(evaluation))
+        cases = np.asarray(evaluation.cases, dtype=float)
+        for kept, _, _ in self.archive:
+            if kept.shape == cases.shape and bool((kept >= cases).all()):
+                return
+        self.archive = [m for m in self.archive if not (m[0].shape == cases.shape and bool((cases >= m[0]).all()))]
+        self.archive.append((cases, design, evaluation))
+        if len(self.archive) > self.settings.archive_size:
+            worst = min(range(len(self.archive)), key=lambda k: (self.archive[k][2].f, -k))
+            del self.archive[worst]
+
+    def lexicase(self, exclude: tuple[float, ...] | None = None) -> tuple[Design, Evaluation] | None:
+        """A design of the archive by lexicase selection (None if there is none other than `exclude`'s cases).
+
+        The cases are taken in a random order (the session's "archive"
+        stream); each keeps only the designs best on it, until one is
+        left (ties at the end: a random one). So a design that is the
+        only one right on some case is chosen whenever that case comes
+        early, however low its total.
+        """
+        skip = None if exclude is None else np.asarray(exclude, dtype=float)
+        pool = [m for m in self.archive if skip is None or not np.array_equal(m[0], skip)]
+        if not pool:
+            return None
+        for case in self._archive_rng.permutation(len(pool[0][0])):
+            top = max(float(m[0][case]) for m in pool)
+            pool = [m for m in pool if float(m[0][case]) == top]
+            if len(pool) == 1:
+                break
+        _, design, evaluation = pool[int(self._archive_rng.integers(len(pool)))]
+        return design, evaluation
 
     def restart(self) -> None:
         """Start the context afresh (a restart of the search); the best design so far is kept."""
-        self.incumbent, self.incumbent_f, self.incumbent_reward = None, -math.inf, 0.0
+        self.adopt(None, None)
 
     def placements(self, subtask: str, subtree: Node, context: Design | None = None) -> list[Design]:
         """Where a subtree is tried in context: the incumbent (or `context`) with `subtask`'s slot holding it.
