@@ -258,7 +258,6 @@ def run(session: SearchSession) -> None:
                            even_ends=settings.even_ends)
     fusion_rng = session.stream("qpso")
     local_rng = session.stream("local")
-    archive_rng = session.stream("archive-climb")
     rounds = 0
     iterations = 0
     phases = {"mcts": [0, 0], "fusion": [0, 0], "local": [0, 0]}     # evaluations, improvements of the best
@@ -286,7 +285,7 @@ def run(session: SearchSession) -> None:
             if settings.local_search:
                 charged += phase("local", local_phase, session, search, local_rng)
             if settings.archive_climb:
-                charged += phase("archive", archive_phase, session, search, archive_rng)
+                charged += phase("archive", archive_phase, session, search, local_rng)
             stale = stale + 1 if charged == 0 else 0
             if stale >= settings.stale_rounds:
                 break                                       # nothing new even after restarts: spent
