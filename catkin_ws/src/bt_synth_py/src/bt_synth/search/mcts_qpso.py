@@ -49,9 +49,9 @@ problems with known optima, `decision.py`; docs/SEARCH.md has the figures):
   changes that are each neutral alone can follow one another.
 - Front placements: a subtree that declines and is safe alone is also
   tried in front of every slot (`SearchSession.placements`).
-- Per-case credit (`archive_climb`, evaluations per round; 0, off, by
-  default): objectives that score a tree on several cases (a decision
-  problem on each truth assignment, `Evaluation.cases`) feed a case
+- Per-case credit (`archive_climb`, 64 evaluations a round): objectives
+  that score a tree on several cases (a decision problem on each truth
+  assignment, `Evaluation.cases`) feed a case
   archive of the designs no other is as good as on every case
   (`SearchSession.archive`); after the climb from the incumbent, a second
   climb starts from an archived design chosen by lexicase selection

@@ -72,7 +72,9 @@ class SearchSettings:
       incumbent), at most `sideways_steps` in a row in one climb.
     - `archive_climb`: evaluations per MCTS-QPSO round of a second local
       climb, started from a design of the case archive chosen by lexicase
-      selection (`SearchSession.lexicase`); 0: none. `archive_size`: most
+      selection (`SearchSession.lexicase`); 0: none (the archive holds
+      nothing for objectives without per-case scores, such as the
+      scenario fitness, so it costs them nothing). `archive_size`: most
       designs the archive keeps (`SearchSession.archive`).
     - `validation_runs`, `validation_top`: with an evaluator that can
       validate (`ScenarioObjective`), the `validation_top` best safe trees
@@ -106,7 +108,7 @@ class SearchSettings:
     sideways: bool = True
     sideways_steps: int = 4
     fresh_restarts: bool = True
-    archive_climb: int = 0
+    archive_climb: int = 64
     archive_size: int = 32
     validation_runs: int = 16
     validation_top: int = 4
