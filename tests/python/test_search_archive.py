@@ -73,12 +73,13 @@ def test_lexicase_picks_the_design_alone_right_on_a_case_whatever_its_total():
 def test_the_archive_climb_changes_nothing_for_an_objective_without_per_case_scores():
     manual = read_tree_file(paths.TREES_DIR / "coop_search_manual.xml", LIBRARY.catalogue)
     objective = SyntheticObjective.coop_search_like(LIBRARY, manual=manual)
-    plain = synthesize(LIBRARY, objective, algorithm="mcts-qpso", budget=120, seed=2)
-    archived = synthesize(LIBRARY, objective, algorithm="mcts-qpso", budget=120, seed=2,
+    plain = synthesize(LIBRARY, objective, algorithm="mcts-qpso", budget=240, seed=2,
+                       settings=SearchSettings(archive_climb=0))
+    archived = synthesize(LIBRARY, objective, algorithm="mcts-qpso", budget=240, seed=2,
                           settings=SearchSettings(archive_climb=64))
     assert write_tree(plain.tree, LIBRARY.catalogue) == write_tree(archived.tree, LIBRARY.catalogue)
     assert [p.f for p in plain.record] == [p.f for p in archived.record]
-    assert archived.stats["phases"]["archive"]["evaluations"] == 0
+    assert archived.stats["rounds"] >= 2 and archived.stats["phases"]["archive"]["evaluations"] == 0
 
 
 def test_the_archive_climb_spends_evaluations_and_the_same_seed_gives_the_same_run():
