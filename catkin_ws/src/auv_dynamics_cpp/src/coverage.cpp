@@ -12,17 +12,22 @@ namespace auv {
 
 namespace {
 
-// Huge pages are 2 MB on x86-64; buffers are aligned to them so that the
-// system can back them with huge pages.
+// Huge pages are 2 MB on x86-64; a buffer of at least that size is aligned
+// to them so that the system can back it with huge pages. Smaller ones (a
+// batch of a few worlds) are plain cache-line-aligned allocations.
 constexpr std::size_t kHugePage = std::size_t{2} << 20;
+constexpr std::size_t kCacheLine = 64;
 
 template <typename T>
-T* hugeArray(std::size_t n) {
-  const std::size_t bytes = std::max<std::size_t>((n * sizeof(T) + kHugePage - 1) / kHugePage * kHugePage, kHugePage);
-  void* p = std::aligned_alloc(kHugePage, bytes);
+T* gridArray(std::size_t n) {
+  const std::size_t bytes = std::max<std::size_t>(n * sizeof(T), 1);
+  const bool huge = bytes >= kHugePage;
+  const std::size_t align = huge ? kHugePage : kCacheLine;
+  const std::size_t rounded = (bytes + align - 1) / align * align;
+  void* p = std::aligned_alloc(align, rounded);
   if (!p) throw std::bad_alloc();
 #ifdef MADV_HUGEPAGE
-  madvise(p, bytes, MADV_HUGEPAGE);  // a hint: without huge pages the grids work the same
+  if (huge) madvise(p, rounded, MADV_HUGEPAGE);  // a hint: without huge pages the grids work the same
 #endif
   return static_cast<T*>(p);
 }
@@ -30,8 +35,13 @@ T* hugeArray(std::size_t n) {
 }  // namespace
 
 CoverageStore::CoverageStore(std::size_t grids, std::size_t cells) : cells_(cells) {
-  slots_ = hugeArray<CoverageSlot>(grids * cells);
-  counts_ = hugeArray<std::uint16_t>(grids * cells);
+  slots_ = gridArray<CoverageSlot>(grids * cells);
+  try {
+    counts_ = gridArray<std::uint16_t>(grids * cells);
+  } catch (...) {
+    std::free(slots_);
+    throw;
+  }
   std::fill(slots_, slots_ + grids * cells, CoverageSlot());
   std::fill(counts_, counts_ + grids * cells, std::uint16_t{0});
 }

@@ -17,9 +17,9 @@
 // read at every sweep). Either array is its own or part of a CoverageStore
 // that holds the grids of every world of a batch in two buffers (world by
 // world, team by team): the counts of a whole batch are then one array that
-// can be read without a copy, and the buffers sit on huge pages where the
-// system grants them, so that sweeps over hundreds of worlds do not miss
-// the TLB at every cell.
+// can be read without a copy, and buffers of 2 MB or more sit on huge pages
+// where the system grants them, so that sweeps over hundreds of worlds do
+// not miss the TLB at every cell.
 #pragma once
 
 #include <algorithm>
