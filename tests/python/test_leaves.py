@@ -289,13 +289,15 @@ def test_adjust_heading_turns_to_the_focus_until_within_tolerance():
 
 def test_pursue_aims_ahead_of_the_target_and_shadows_it_inside_the_standoff():
     lay = layout(2, others=2)
-    first = snapshot([(0, 0, 0, 2), (0, 500, 0, 2), (100, 0, 0, 1), (20, 500, 0, 1)],
-                     {0: [(ENEMY, 100, 0, 0, 2, -1)], 1: [(ENEMY, 20, 500, 0, 3, -1)]}, time=0.0)
+    # Agent 1's target is 22 m off: inside the standoff, and far enough that turning onto its
+    # course (predicted with the turn) keeps the two clear, so no collision avoidance steps in.
+    first = snapshot([(0, 0, 0, 2), (0, 500, 0, 2), (100, 0, 0, 1), (24, 500, 0, 1)],
+                     {0: [(ENEMY, 100, 0, 0, 2, -1)], 1: [(ENEMY, 24, 500, 0, 3, -1)]}, time=0.0)
     obs = observe(lay, first)
     leaf = Leaf("Pursue", obs, speed=2.5, standoff=25.0, lead_time=10.0)
     # The targets move north at 1 m/s; the next tick knows their velocity.
-    second = snapshot([(2, 0, 0, 2), (2, 500, 0, 2), (100, 1, 0, 1), (20, 501, 0, 1)],
-                      {0: [(ENEMY, 100, 1, 0, 2, -1)], 1: [(ENEMY, 20, 501, 0, 3, -1)]}, time=1.0)
+    second = snapshot([(2, 0, 0, 2), (2, 500, 0, 2), (100, 1, 0, 1), (24, 501, 0, 1)],
+                      {0: [(ENEMY, 100, 1, 0, 2, -1)], 1: [(ENEMY, 24, 501, 0, 3, -1)]}, time=1.0)
     assert leaf.tick(second) == [RUNNING, SUCCESS]
     assert obs.focus_vy[0] == pytest.approx(1.0)
     assert obs.cmd_heading[0] == pytest.approx(math.atan2(11.0, 98.0))          # 10 s ahead of the target
@@ -444,6 +446,55 @@ def test_a_vehicle_on_a_collision_course_makes_the_other_turn_away_but_not_the_p
     assert abs(obs.cmd_heading[0]) > 0.2             # the GoTo leg is blocked by a vehicle head-on
     pursue.tick(second)
     assert abs(obs.cmd_heading[1]) < 1e-6           # a pursuit heads for its target
+
+
+def test_collision_avoidance_predicts_the_turn_to_the_new_heading():
+    # Heading south, told to come about to the north-north-west: the turn to the right sweeps
+    # toward a vehicle lying 16 m off to the south-west, though the new heading itself leads away.
+    lay = layout(1, others=1)
+    wanted = math.pi / 2 + 0.6
+    alone = observe(lay, snapshot([(100, 100, -math.pi / 2, 2), (85, 95, 0, 0)]))
+    alone.command(np.array([True]), heading=np.array([wanted]))
+    finish_commands(alone)
+    assert wrap_angle(alone.cmd_heading[0] + math.pi / 2) < 0            # no contact held: turns right
+    beside = observe(lay, snapshot([(100, 100, -math.pi / 2, 2), (85, 95, 0, 0)],
+                                   {0: [(ENEMY, 85, 95, 0, 1, -1)]}))
+    beside.command(np.array([True]), heading=np.array([wanted]))
+    finish_commands(beside)
+    assert wrap_angle(beside.cmd_heading[0] + math.pi / 2) > 0           # comes about to the left, clear of it
+
+
+def test_two_vehicles_closing_head_on_both_turn_to_starboard():
+    lay = layout(2)
+    first = snapshot([(500, 500, 0, 2.5), (527.5, 500, math.pi, 2.5)],
+                     {0: [(FRIEND, 527.5, 500, 0, 1, -1)], 1: [(FRIEND, 500, 500, 0, 0, -1)]}, time=0.0)
+    obs = observe(lay, first)
+    obs.update(snapshot([(502.5, 500, 0, 2.5), (525, 500, math.pi, 2.5)],
+                        {0: [(FRIEND, 525, 500, 0, 1, -1)], 1: [(FRIEND, 502.5, 500, 0, 0, -1)]}, time=1.0))
+    obs.command(np.array([True, True]), heading=np.array([0.0, math.pi]))     # both hold their course
+    finish_commands(obs)
+    assert wrap_angle(obs.cmd_heading[0] - 0.0) < -0.1                       # to its right
+    assert wrap_angle(obs.cmd_heading[1] - math.pi) < -0.1                   # to its right as well
+
+
+def test_evade_threat_along_the_edge_keeps_the_way_it_is_heading():
+    # 30 m from the south edge, the threat to the north: away is blocked; east and west are
+    # equally far from away, and the vehicle heading west keeps going west instead of reversing.
+    lay = layout(2, others=2)
+    snap = snapshot([(500, 30, math.pi, 2), (500, 30, 0.0, 2), (500, 100, 0, 0), (500, 100, 0, 0)],
+                    {0: [(ENEMY, 500, 100, 0, 2, -1)], 1: [(ENEMY, 500, 100, 0, 3, -1)]})
+    obs = observe(lay, snap)
+    assert Leaf("EvadeThreat", obs, speed=2.5, clearance=120.0).tick() == [RUNNING, RUNNING]
+    assert math.cos(obs.cmd_heading[0]) < 0 and math.cos(obs.cmd_heading[1]) > 0
+
+
+def test_avoid_obstacle_near_and_abeam_turns_away_from_it_even_toward_the_edge():
+    # Heading west 60 m from the south edge, an obstacle 17 m off the starboard bow: turning right
+    # (clear of the edge) would sweep into it; the vehicle turns left, away from it.
+    lay = layout(1, obstacles=1)
+    obs = observe(lay, snapshot([(500, 60, math.pi, 1.5)], {0: [(OBSTACLE, 480, 85, 15, -1, 0)]}))
+    assert Leaf("AvoidObstacle", obs, speed=1.5, turn_angle=0.6, clearance=40.0).tick() == [RUNNING]
+    assert wrap_angle(obs.cmd_heading[0] - math.pi) > 0
 
 
 def test_a_heading_set_point_behind_the_vehicle_is_a_bounded_turn_that_keeps_its_direction():

@@ -41,7 +41,7 @@ import numpy as np
 
 from bt_synth.engine.status import FAILURE, RUNNING, SUCCESS
 from bt_synth.leaves.conditions import heading_reference
-from bt_synth.observation import STRIKE_DESTROYED, STRIKE_HIT, Observation, row_any, wrap_angle
+from bt_synth.observation import REVERSAL, STRIKE_DESTROYED, STRIKE_HIT, Observation, row_any, wrap_angle
 
 if TYPE_CHECKING:
     from bt_synth.engine.leaves import LeafSetup, Ports, TickContext
@@ -55,11 +55,15 @@ DECONFLICT_CPA = 15.0        # m: a closest approach nearer than this is a colli
 DECONFLICT_TIME = 20.0       # s: ... if it comes within this time
 DECONFLICT_RUN_TIME = 10.0   # s of the new heading that must stay inside the area ...
 DECONFLICT_EDGE = 10.0       # m ... this far from its edge
+TURN_RATE = 0.3              # rad/s: the vehicles' turn rate in a hard turn (REMUS 100 at 1.5-2.5 m/s)
+PREDICT_STEP = 0.5           # s between the predicted positions of a collision course
+STARBOARD_BIAS = 5.0         # m of predicted miss a turn to starboard is worth when no way out is clear
 ARRIVAL_SPEED_GAIN = 0.05    # 1/s, speed change per metre of distance error while tracking
 
 # Candidate heading offsets (rad) tried by clear_heading, nearest to the wanted heading first.
 _FAN = np.array([0.0, 0.3, -0.3, 0.6, -0.6, 0.9, -0.9, 1.2, -1.2, 1.5, -1.5, 1.8, -1.8,
                  2.1, -2.1, 2.4, -2.4, 2.8, -2.8, np.pi])
+_PREDICT_TIMES = np.arange(1, round(DECONFLICT_TIME / PREDICT_STEP) + 1) * PREDICT_STEP   # (T,) s ahead
 
 
 def status(success: ArrayOrScalar, running: ArrayOrScalar | None = None,
@@ -99,13 +103,18 @@ def deconflict(obs: Observation, heading: np.ndarray, speed: ArrayOrScalar,
 
     For each vehicle contact within `DECONFLICT_RANGE` the closest point of
     approach over the next `DECONFLICT_TIME` seconds is predicted from the
-    contact's estimated velocity and the own velocity the command asks for
-    (`heading` at `speed`). Where some contact would come nearer than
+    contact's estimated velocity and the own motion the command asks for
+    (the turn from the current heading to `heading`, then straight on, at
+    `speed`; `_closest_approach`). Where some contact would come nearer than
     `DECONFLICT_CPA`, the heading is replaced by the one nearest to it, from
     a fan of candidates, that keeps every contact at least that far and
     whose next `DECONFLICT_RUN_TIME` seconds stay inside the area (or, if
     none does, the one inside that keeps them farthest): a velocity-obstacle
-    manoeuvre. A vehicle nearer than `VEHICLE_CLEARANCE` makes the vehicle
+    manoeuvre; the fan is tried starboard side first, and when no heading is
+    clear a turn to starboard is preferred (`STARBOARD_BIAS`), as the rule of
+    the road has two vessels meeting head-on both alter to starboard: each
+    predicts the other running straight, and without a common side both
+    would swerve the same way. A vehicle nearer than `VEHICLE_CLEARANCE` makes the vehicle
     head straight away from it. `exempt` (N,) names one vehicle per agent
     (its pursuit or tracking target, -1 none) left out of the prediction; only
     the too-close rule applies to it.
@@ -126,14 +135,18 @@ def deconflict(obs: Observation, heading: np.ndarray, speed: ArrayOrScalar,
     cvx, cvy = obs.contact_vx[rows], obs.contact_vy[rows]
     # First the heading asked for: only rows on a collision course try the fan.
     wanted = heading[rows]
-    miss = _closest_approach(px, py, cvx, cvy, speed[:, None], wanted[:, None], predicted)
+    yaw, side = obs.yaw[rows], obs.turn_side[rows]
+    miss = _closest_approach(px, py, cvx, cvy, speed[:, None], yaw[:, None],
+                             _turn(wanted - yaw, side)[:, None], predicted)
     conflict = miss < DECONFLICT_CPA
     out = wanted.copy()
     if conflict.any():
         c = np.flatnonzero(conflict)
-        cand = wanted[c, None] + _FAN[None, :]                                   # (C, F)
+        cand = wanted[c, None] - _FAN[None, :]                                   # (C, F), starboard first
+        turn = _turn(cand - yaw[c, None], side[c, None])
         fan_miss = _closest_approach(px[c, None, :], py[c, None, :], cvx[c, None, :], cvy[c, None, :],
-                                     speed[c, None, None], cand[:, :, None], predicted[c, None, :])
+                                     speed[c, None, None], yaw[c, None, None], turn[:, :, None],
+                                     predicted[c, None, :])
         # A way out must not leave the operating area either.
         run = np.maximum(speed[c, None] * DECONFLICT_RUN_TIME, 20.0)
         ex = obs.x[rows[c], None] + run * np.cos(cand)
@@ -141,8 +154,11 @@ def deconflict(obs: Observation, heading: np.ndarray, speed: ArrayOrScalar,
         m = DECONFLICT_EDGE
         inside = (ex >= obs.x_min + m) & (ex <= obs.x_max - m) & (ey >= obs.y_min + m) & (ey <= obs.y_max - m)
         clear = (fan_miss >= DECONFLICT_CPA) & inside
-        best = np.where(clear.any(axis=1), np.argmax(clear, axis=1),
-                        np.argmax(np.where(inside, fan_miss, -1.0), axis=1))
+        # No way out clear: the farthest miss, a turn to starboard counted STARBOARD_BIAS farther,
+        # so two vehicles closing head-on both turn to starboard instead of mirroring each other.
+        starboard = turn < 0.0
+        score = np.where(inside, fan_miss + STARBOARD_BIAS * starboard, -1.0)
+        best = np.where(clear.any(axis=1), np.argmax(clear, axis=1), np.argmax(score, axis=1))
         out[c] = cand[np.arange(len(c)), best]
     # Too close to any vehicle (the exempt one included): head straight away from the nearest.
     if close.any():
@@ -167,30 +183,53 @@ def finish_commands(obs: Observation) -> None:
     obs.bound_turns()
 
 
+def _turn(change: np.ndarray, side: np.ndarray) -> np.ndarray:
+    """The turn a heading change becomes (`Observation.bound_turns`): a reversal keeps the side it was started on."""
+    turn = wrap_angle(change)
+    flip = (np.abs(turn) > REVERSAL) & (side != 0) & (np.sign(turn) != side)
+    return np.where(flip, turn - np.sign(turn) * 2.0 * np.pi, turn)
+
+
 def _closest_approach(px: np.ndarray, py: np.ndarray, cvx: np.ndarray, cvy: np.ndarray, speed: np.ndarray,
-                      heading: np.ndarray, counted: np.ndarray) -> np.ndarray:
-    """Nearest predicted approach (next DECONFLICT_TIME s) over the `counted` contacts (last axis)."""
-    vx = cvx - speed * np.cos(heading)
-    vy = cvy - speed * np.sin(heading)
-    vv = np.maximum(vx * vx + vy * vy, 1e-9)
-    t = np.minimum(np.maximum(-(px * vx + py * vy) / vv, 0.0), DECONFLICT_TIME)
-    miss = np.hypot(px + vx * t, py + vy * t)
+                      yaw: np.ndarray, turn: np.ndarray, counted: np.ndarray) -> np.ndarray:
+    """Nearest predicted approach (next DECONFLICT_TIME s) over the `counted` contacts (last axis).
+
+    The own vehicle is predicted turning from its `yaw` by `turn` (rad,
+    signed, `_turn`) at `TURN_RATE`, then running straight, at `speed`; a contact runs straight at
+    its estimated velocity. The turn matters: a vehicle reversing its course
+    sweeps a circle about 15 m across, which a prediction on the new heading
+    alone misses (two vehicles turning toward each other 20 m apart, or one
+    turning away from a contact closing head-on).
+    """
+    turn = turn[..., None]                                                       # (..., 1, 1)
+    swing = np.sign(turn) * np.minimum(np.abs(turn), TURN_RATE * (_PREDICT_TIMES - 0.5 * PREDICT_STEP))
+    psi = yaw[..., None] + swing                                                 # (..., 1, T)
+    step = (speed * PREDICT_STEP)[..., None]
+    ox = np.cumsum(step * np.cos(psi), axis=-1)
+    oy = np.cumsum(step * np.sin(psi), axis=-1)
+    dx = px[..., None] + cvx[..., None] * _PREDICT_TIMES - ox                    # (..., K, T)
+    dy = py[..., None] + cvy[..., None] * _PREDICT_TIMES - oy
+    miss = np.minimum(np.sqrt(np.min(dx * dx + dy * dy, axis=-1)), np.hypot(px, py))
     miss = np.where(counted, miss, np.inf)
-    slot = np.argmin(miss, axis=-1)
-    return np.take_along_axis(miss, slot[..., None], axis=-1)[..., 0]
+    return np.min(miss, axis=-1)
 
 
 def clear_heading(obs: Observation, wanted: ArrayOrScalar, lookahead: ArrayOrScalar, margin: ArrayOrScalar,
                   rows: np.ndarray | None = None) -> np.ndarray:
-    """From a fan around `wanted`, the first heading whose run of `lookahead` m stays clear.
+    """From a fan around `wanted`, the nearest heading whose run of `lookahead` m stays clear.
 
     Clear means: the end point lies inside the operating area at least
     `margin` m from its edge, and the segment passes every obstacle-like
     contact at least `margin` m outside its radius. If no candidate is
-    clear, the one with the fewest violations (nearest to `wanted` among
-    them) is taken. Only `rows` (agent indices; all if None) are worked
-    out; the other entries keep `wanted`. The fan is tried only where
-    `wanted` itself is not clear.
+    clear, the one that misses it by the fewest metres (`_shortfall`) is
+    taken. Nearest counts the
+    angle from `wanted` plus the turn from the current heading, so of two
+    clear ways equally far from `wanted` (along an edge, either way) the one
+    the vehicle is already turning to wins and the choice does not flip
+    between them from tick to tick (an evading vehicle that did reversed
+    through the edge zone until it left the area). Only `rows` (agent
+    indices; all if None) are worked out; the other entries keep `wanted`.
+    The fan is tried only where `wanted` itself is not clear.
     """
     N = obs.n_agents
     wanted = per_agent(wanted, N, copy=True)
@@ -200,28 +239,36 @@ def clear_heading(obs: Observation, wanted: ArrayOrScalar, lookahead: ArrayOrSca
         return wanted
     look = per_agent(lookahead, N)
     marg = per_agent(margin, N)
-    blocked = _violations(obs, rows, wanted[rows, None], look, marg)[:, 0] > 0
+    blocked = _shortfall(obs, rows, wanted[rows, None], look, marg)[:, 0] > 0
     if blocked.any():
         rows = rows[blocked]
         cand = wanted[rows, None] + _FAN[None, :]                    # (M, F)
-        violations = _violations(obs, rows, cand, look, marg)
-        best = np.argmin(violations * len(_FAN) + np.arange(len(_FAN))[None, :], axis=1)
+        short = _shortfall(obs, rows, cand, look, marg)
+        cost = np.abs(_FAN)[None, :] + np.abs(wrap_angle(cand - obs.yaw[rows, None]))   # at most 2 pi
+        best = np.argmin(np.where(short > 0.0, 100.0 + 10.0 * short, 0.0) + cost, axis=1)
         wanted[rows] = wrap_angle(cand[np.arange(len(rows)), best])
     return wanted
 
 
-def _violations(obs: Observation, rows: np.ndarray, cand: np.ndarray, look: np.ndarray,
-                marg: np.ndarray) -> np.ndarray:
-    """(M, F): for agents `rows` and candidate headings `cand`, area-edge (2) and obstacle (1 each) hits."""
+def _shortfall(obs: Observation, rows: np.ndarray, cand: np.ndarray, look: np.ndarray,
+               marg: np.ndarray) -> np.ndarray:
+    """(M, F): for agents `rows` and candidate headings `cand`, how many metres the run misses being clear by.
+
+    The larger of the end point's shortfall from `marg` inside the area edge
+    and the segment's deepest shortfall from `marg` outside an obstacle; 0
+    when clear. In metres, so an obstacle passed too close and an edge
+    approached too close are weighed alike (a count of violations had the
+    edge count double, and a vehicle between an obstacle and the edge chose
+    the obstacle).
+    """
     look = look[rows, None]
     marg = marg[rows, None]
     px, py = obs.x[rows, None], obs.y[rows, None]
     ux, uy = np.cos(cand), np.sin(cand)
     ex = px + look * ux
     ey = py + look * uy
-    inside = ((ex >= obs.x_min + marg) & (ex <= obs.x_max - marg)
-              & (ey >= obs.y_min + marg) & (ey <= obs.y_max - marg))
-    violations = (~inside).astype(np.int64) * 2
+    edge = np.minimum(np.minimum(ex - obs.x_min, obs.x_max - ex), np.minimum(ey - obs.y_min, obs.y_max - ey))
+    short = np.maximum(marg - edge, 0.0)
     solid = obs.obstacle_like[rows]                                     # (M, K)
     if np.count_nonzero(solid):
         # One dense (rows x candidates x slots) block, the slots that are not obstacle-like
@@ -232,17 +279,9 @@ def _violations(obs: Observation, rows: np.ndarray, cand: np.ndarray, look: np.n
         t = np.minimum(np.maximum(cx * fx + cy * fy, 0.0), look[:, :, None])
         dx, dy = cx - t * fx, cy - t * fy
         limit = obs.contact_radius[rows][:, None, :] + marg[:, :, None]
-        hit = (dx * dx + dy * dy < limit * limit) & solid[:, None, :]
-        violations += hit.sum(axis=2)
-    return violations
-
-
-def _edge_room(obs: Observation, heading: ArrayOrScalar, distance: ArrayOrScalar,
-               rows: np.ndarray) -> np.ndarray:
-    """For agents `rows`: distance to the area edge of the point `distance` m ahead on `heading`."""
-    ex = obs.x[rows] + distance * np.cos(heading)
-    ey = obs.y[rows] + distance * np.sin(heading)
-    return np.minimum(np.minimum(ex - obs.x_min, obs.x_max - ex), np.minimum(ey - obs.y_min, obs.y_max - ey))
+        deep = np.where(solid[:, None, :], limit - np.sqrt(dx * dx + dy * dy), 0.0)
+        short = np.maximum(short, deep.max(axis=2))
+    return short
 
 
 def drive(obs: Observation, agents: np.ndarray, *, speed: ArrayOrScalar, heading: ArrayOrScalar, code: int,
@@ -566,9 +605,10 @@ class AvoidObstacle:
     - FAILURE when started with nothing within `clearance` ahead (inside
       the look-ahead sector, or on the course within its corridor).
     - On start it picks the nearest such obstacle and a side: away from
-      the obstacle's side, unless the area edge makes the other side
-      clearer; the obstacle, the side and the course at the start are kept
-      until done.
+      the obstacle's side, unless the tangent run past it on the other side
+      is clearer of the area edge and the obstacles held (`clear_heading`'s
+      measure) and the obstacle is farther than `PASS_MARGIN`; the
+      obstacle, the side and the course at the start are kept until done.
     - RUNNING until that obstacle is behind the vehicle (measured along
       the course held at the start) and the course is clear within
       `clearance`: the heading is the tangent that passes the nearest
@@ -615,17 +655,21 @@ class AvoidObstacle:
         slot = np.argmin(np.where(mask, obs.contact_range[rows], np.inf), axis=1)
         return mask[np.arange(len(rows)), slot], slot
 
-    def _steer(self, obs: Observation, ports: Ports, rows: np.ndarray, slot: np.ndarray) -> None:
-        """Command agents `rows` past the obstacle in contact `slot` (one per row)."""
-        if len(rows) == 0:
-            return
+    def _tangent(self, obs: Observation, rows: np.ndarray, slot: np.ndarray, side: np.ndarray) -> np.ndarray:
+        """For agents `rows`: the heading that passes the obstacle in `slot` with PASS_MARGIN on `side`."""
         b = obs.contact_bearing[rows, slot]
         radius = obs.contact_radius[rows, slot]
         centre = np.maximum(obs.contact_range[rows, slot] + radius, 1e-6)
         ratio = (radius + self.PASS_MARGIN) / centre
         half = np.where(ratio < 1.0, np.arcsin(np.minimum(np.maximum(ratio, 0.0), 1.0)), 0.5 * np.pi + 0.3)
+        return wrap_angle(b + side * half)
+
+    def _steer(self, obs: Observation, ports: Ports, rows: np.ndarray, slot: np.ndarray) -> None:
+        """Command agents `rows` past the obstacle in contact `slot` (one per row)."""
+        if len(rows) == 0:
+            return
         side, course = self.side[rows], self.course[rows]
-        turned = wrap_angle(b + side * half - course) * side
+        turned = wrap_angle(self._tangent(obs, rows, slot, side) - course) * side
         wanted = np.zeros(obs.n_agents)
         wanted[rows] = course + side * np.maximum(turned, _column(ports["turn_angle"], rows)[:, 0])
         heading = clear_heading(obs, wanted, ports["clearance"], 0.5 * self.PASS_MARGIN, rows=rows)
@@ -647,11 +691,19 @@ class AvoidObstacle:
         rows, slot = rows[ahead], slot[ahead]
         rel = wrap_angle(obs.contact_bearing[rows, slot] - obs.yaw[rows])
         side = np.where(rel >= 0, -1.0, 1.0)                 # obstacle on the left -> turn right
-        # Prefer the other side when the chosen one runs into the area edge sooner.
+        # The other side when its way past is clearer: the tangent run on each side, checked
+        # against the area edge and every obstacle held (a narrow gap between the obstacle and
+        # the edge is not a way past). Not nearer than PASS_MARGIN: the turn to the other side
+        # sweeps across the obstacle's bearing, and that close it turns into the obstacle.
+        look = per_agent(clearance, obs.n_agents)
+        marg = np.full(obs.n_agents, 0.5 * self.PASS_MARGIN)
+        here = self._tangent(obs, rows, slot, side)
+        there = self._tangent(obs, rows, slot, -side)
+        short_here = _shortfall(obs, rows, here[:, None], look, marg)[:, 0]
+        short_there = _shortfall(obs, rows, there[:, None], look, marg)[:, 0]
         yaw = obs.yaw[rows]
-        room_chosen = _edge_room(obs, yaw + side * 1.0, 100.0, rows)
-        room_other = _edge_room(obs, yaw - side * 1.0, 100.0, rows)
-        self.side[rows] = np.where((room_chosen < 30.0) & (room_other > room_chosen), -side, side)
+        flip = (short_there + 1.0 < short_here) & (obs.contact_range[rows, slot] > self.PASS_MARGIN)
+        self.side[rows] = np.where(flip, -side, side)
         self.course[rows] = yaw
         self.obstacle[rows] = obs.contact_obstacle[rows, slot]
         self._steer(obs, ports, rows, slot)
