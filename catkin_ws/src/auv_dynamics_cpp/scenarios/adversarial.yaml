@@ -1,11 +1,18 @@
 # Adversarial engagement (paper §5.2, Eq. 2): four red AUVs against four blue
-# AUVs in a 1 km square with three obstacles. Blue runs a hand-designed tree
-# (blue_adversarial.xml: avoid, strike, pursue, patrol). The task benefit is
+# AUVs in a 1 km square with three obstacles. Red waits together in its
+# staging area in the west; blue's pickets are spread over the east at
+# different distances from it and converge on it at full speed
+# (blue_adversarial.xml: avoid, strike, pursue, advance), so they arrive one
+# by one. Engaging pays: a red team that meets each picket together disables
+# it before the next one comes (the hand-designed tree, Eq. 2 about +0.14 on
+# the 16 runs of seed 1000), one that holds, strikes only what comes within
+# range or only evades is beaten in detail or caught (Eq. 2 -0.7 to -0.03), and
+# fleeing cannot outrun pursuers as fast as the evader. The task benefit is
 # Eq. 2 at the end of the run: sum over red of L_i * v_i minus sum over blue
 # of L_j * v_j (v: survival probability, 0 once disabled), divided by the red
 # total of L. The mission section is read by bt_synth (bt_synth/scenario.py).
 name: adversarial
-description: Four red against four blue AUVs; blue runs a hand-designed tree
+description: Four red AUVs in a staging area against four blue pickets that converge on it one by one
 seed: 23
 time_budget: 400.0
 dt: 0.02
@@ -40,16 +47,16 @@ randomize:
 teams:
   red:
     vehicles:
-      - {start: [120.0, 200.0, 0.0], role: striker, L: 1.0, speed: 1.5}
-      - {start: [120.0, 400.0, 0.0], role: striker, L: 1.0, speed: 1.5}
-      - {start: [120.0, 600.0, 0.0], role: striker, L: 1.0, speed: 1.5}
-      - {start: [120.0, 800.0, 0.0], role: striker, L: 1.0, speed: 1.5}
+      - {start: [210.0, 500.0, 0.0], role: striker, L: 1.0, speed: 0.0}
+      - {start: [150.0, 440.0, 0.0], role: striker, L: 1.0, speed: 0.0}
+      - {start: [150.0, 560.0, 0.0], role: striker, L: 1.0, speed: 0.0}
+      - {start: [90.0, 500.0, 0.0], role: striker, L: 1.0, speed: 0.0}
   blue:
     vehicles:
-      - {start: [700.0, 200.0, 3.1415927], role: defender, L: 1.0, speed: 1.5}
-      - {start: [700.0, 400.0, 3.1415927], role: defender, L: 1.0, speed: 1.5}
-      - {start: [700.0, 600.0, 3.1415927], role: defender, L: 1.0, speed: 1.5}
-      - {start: [700.0, 800.0, 3.1415927], role: defender, L: 1.0, speed: 1.5}
+      - {start: [480.0, 700.0, 3.1415927], role: picket, L: 1.0, speed: 1.5}
+      - {start: [650.0, 250.0, 3.1415927], role: picket, L: 1.0, speed: 1.5}
+      - {start: [820.0, 600.0, 3.1415927], role: picket, L: 1.0, speed: 1.5}
+      - {start: [950.0, 350.0, 3.1415927], role: picket, L: 1.0, speed: 1.5}
 mission:
   metric: adversarial
   team: red
@@ -59,3 +66,7 @@ mission:
   physics_dt: 0.05
   runs: 16
   weights: {task: 1.0, time: 0.1}
+  # A run in which a red vehicle comes within 5 m of an obstacle or of the
+  # area's edge counts as unsafe, like a touch (S_r = -inf), as in
+  # coop_search; the manual tree keeps at least 18 m (64 runs of seed 1000).
+  safety_margin: 5.0

@@ -73,3 +73,9 @@ mission:
   runs: 16
   weights: {task: 1.0, time: 0.1}
   overlap_penalty: 0.5
+  # A run in which a red vehicle comes within 3 m of an obstacle or of the
+  # area's edge counts as unsafe, like a touch (S_r = -inf), so a search sees
+  # the near misses of a tree before its rarer touches. 3 m, not coop_search's
+  # 5: random obstacles may stand near the edge, and the manual tree keeps at
+  # least 5.0 m in 64 runs of seed 1000 (6.7 m in the first 16).
+  safety_margin: 3.0

@@ -5,7 +5,8 @@
   (paper Fig. 8, right) in one BehaviorTree: steer around an obstacle ahead;
   strike a classified enemy in strike range; with strikes left, pursue an
   enemy in pursue range inside the security domain; without, evade it;
-  otherwise search the area; outside the domain head home while clear.
+  otherwise go back to the staging area (the start) while clear, and hold
+  there, so the team meets the next enemy together.
 -->
 <root BTCPP_format="4" main_tree_to_execute="MainTree">
     <BehaviorTree ID="MainTree">
@@ -33,10 +34,6 @@
                     </ReactiveSequence>
                     <EvadeThreat speed="2.5" clearance="120.0"/>
                 </Fallback>
-            </ReactiveSequence>
-            <ReactiveSequence name="SearchInSafeDomain">
-                <InSafeDomain boundary_margin="20.0" clearance="15.0"/>
-                <Search speed="2.0" separation="150.0" lookahead="150.0"/>
             </ReactiveSequence>
             <ReactiveSequence name="ReturnWhileClear">
                 <Inverter>

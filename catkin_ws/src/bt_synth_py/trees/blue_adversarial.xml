@@ -2,9 +2,10 @@
 <!--
   Blue's hand-designed tree in the adversarial scenario: steer around an
   obstacle ahead; strike an enemy in strike range while strikes are left;
-  pursue an enemy in pursue range while strikes are left; otherwise, inside
-  the security domain, advance on red's staging area in the west and hold
-  there; outside the domain, head home while the way is clear, else stop.
+  pursue an enemy in sonar range while strikes are left, as fast as red can
+  evade; otherwise, inside the security domain, converge on red's staging
+  area in the west at full speed; outside the domain, head home while the
+  way is clear, else stop.
 -->
 <root BTCPP_format="4" main_tree_to_execute="MainTree">
     <BehaviorTree ID="MainTree">
@@ -25,12 +26,12 @@
                 <TargetDetected range="150.0"/>
                 <IsEnemy/>
                 <CapacityLeft min_strikes="1"/>
-                <InPursueRange range="120.0"/>
-                <Pursue speed="2.0" standoff="25.0" lead_time="3.0"/>
+                <InPursueRange range="150.0"/>
+                <Pursue speed="2.5" standoff="25.0" lead_time="3.0"/>
             </ReactiveSequence>
             <ReactiveSequence name="Advance">
                 <InSafeDomain boundary_margin="20.0" clearance="15.0"/>
-                <GoTo x="200.0" y="500.0" speed="2.0" acceptance_radius="50.0"/>
+                <GoTo x="150.0" y="500.0" speed="2.5" acceptance_radius="50.0"/>
             </ReactiveSequence>
             <ReactiveSequence name="ReturnWhileClear">
                 <Inverter>
