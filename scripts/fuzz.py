@@ -19,7 +19,8 @@ commands, its state checked finite. Outcomes:
 - `unlocated` (an InputError that does not name the file), `error` (any
   other exception: a traceback a user would see), `crash` (the process died
   by a signal, e.g. SIGFPE or SIGSEGV), `hang` (no answer within the
-  timeout), `nonfinite` (a validated world produced NaN or inf): findings.
+  timeout of CPU time, or within `STARVED_FACTOR` timeouts of wall time, so
+  a slow valid input on a loaded machine is not a hang), `nonfinite` (a validated world produced NaN or inf): findings.
 
 Inputs run in worker subprocesses, many per process; a crash or hang is
 charged to the input after the last one answered, the worker is replaced
@@ -57,6 +58,7 @@ FORMATS = ("xml", "library", "scenario")
 SUFFIX = {"xml": ".xml", "library": ".yaml", "scenario": ".yaml"}
 GOOD = ("valid", "rejected")
 FINDINGS = ("unlocated", "error", "crash", "hang", "nonfinite")
+STARVED_FACTOR = 4.0   # wall time, in timeouts, a worker short of CPU gets before it counts as hung
 
 EXTREMES = ["0", "-0", "-1", "1", "2", "0.5", "1e308", "-1e308", "1e-320", "-1e-320", "1.0e-320", "1e999",
             "2147483647", "2147483648", "-2147483649", "4294967297", "9223372036854775807",
@@ -286,11 +288,19 @@ def run(fmt: str, *, seed: int, count: int, start: int = 0, timeout: float = 20.
                                     preexec_fn=(lambda: os.nice(nice)) if nice else None)
             answers = _Lines(proc.stdout.fileno())
             last_answer = time.monotonic()
+            cpu_mark = 0.0                          # the worker's CPU seconds at its last answer
             first = True
             try:
                 while index < end:
                     limit = timeout + 30.0 if first else timeout     # the first answer includes the imports
                     line = answers.next(limit - (time.monotonic() - last_answer))
+                    # Starved, not hung: on a loaded machine a slow input may use far less CPU than
+                    # the wall time gone by; wait on while it has had less than `limit` s of CPU,
+                    # up to STARVED_FACTOR x the limit of wall time (a worker blocked without
+                    # using CPU is still a hang then).
+                    while (line is None and _cpu_seconds(proc.pid) - cpu_mark < limit
+                           and time.monotonic() - last_answer < STARVED_FACTOR * limit):
+                        line = answers.next(1.0)
                     if line is None:
                         proc.kill()
                         proc.wait()
@@ -308,6 +318,7 @@ def run(fmt: str, *, seed: int, count: int, start: int = 0, timeout: float = 20.
                         break
                     first = False
                     last_answer = time.monotonic()
+                    cpu_mark = _cpu_seconds(proc.pid)
                     answered, outcome, detail = json.loads(line)
                     assert answered == index, (answered, index)
                     counts[outcome] += 1
@@ -324,6 +335,15 @@ def run(fmt: str, *, seed: int, count: int, start: int = 0, timeout: float = 20.
                 proc.wait()
                 proc.stdout.close()
     return counts, findings
+
+
+def _cpu_seconds(pid: int) -> float:
+    """User + system CPU time of a live process (Linux /proc); 0 if it is gone."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return 0.0
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 class _Lines:
