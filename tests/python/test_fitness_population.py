@@ -143,29 +143,6 @@ def test_per_agent_port_values_must_name_literal_ports_and_fit_the_batch():
         goto.instantiate(4, port_values={0: {"x": np.zeros(3)}})
 
 
-def test_search_cell_counts_by_block_sums_equal_the_pooling_matrices_bit_for_bit(monkeypatch):
-    import bt_synth.leaves.search as search
-
-    scenario = load_scenario(paths.SCENARIOS_DIR / "coop_search.yaml")
-    tree = read_tree_file(scenario.require_mission().manual_tree, CATALOGUE)
-    blocks = []
-    original = search.SearchCells._pooling
-
-    def pooling(self, obs, ny, nx, matrices_only):
-        original(self, obs, ny, nx)
-        blocks.append(self._blocks)
-        if matrices_only:
-            self._blocks = None
-
-    outcomes = []
-    for matrices_only in (False, True):
-        monkeypatch.setattr(search.SearchCells, "_pooling",
-                            lambda self, obs, ny, nx, m=matrices_only: pooling(self, obs, ny, nx, m))
-        outcomes.append(FitnessEvaluator(scenario, runs=2, seed=1, time_budget=60.0).evaluate(tree).metrics)
-    assert blocks[0] is not None            # coop_search's search cells tile its map
-    assert outcomes[0] == outcomes[1]
-
-
 def test_partition_searches_of_several_shapes_in_one_batch_give_what_each_gives_alone():
     """PartitionSearch nodes of different trees share what they derive from the observation each tick
     (the cells near held obstacles and threats, the cells swept): each tree's numbers are still its own."""

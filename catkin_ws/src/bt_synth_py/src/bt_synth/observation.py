@@ -52,6 +52,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from bt_synth.compiled import kernel
 from bt_synth.world_codes import ContactKind, StrikeResult
 
 # The world's codes (bt_synth.world_codes) as plain ints for the array code.
@@ -82,6 +83,99 @@ def row_min(values: np.ndarray) -> np.ndarray:
 def row_any(flags: np.ndarray) -> np.ndarray:
     """flags.any(axis=1) for a 2-D bool array, the same way."""
     return flags[np.arange(flags.shape[0]), np.argmax(flags, axis=1)]
+
+
+def _observe_team(x, y, yaw, speed, depth, alive, survival, capacity, energy, count, kind, rng, bearing,
+                  cx, cy, radius, vehicle, obstacle, members, friend, unknown, far):
+    """The team's per-agent fields of an update, and its focus contacts, in one compiled pass.
+
+    The inputs are the snapshot's (S, V) and (S, V, K) arrays; agent
+    s * Vt + v is member v of the team in run s. Every output is what the
+    array formulation gives, dtype included: own-state copies, `alive` as
+    bool, `valid` = slot < count, ranges of the slots past count set to
+    `far`, and the focus slot: the first slot with the smallest key (range,
+    + 2 far for a friend, 4 far past count), NaN first as numpy's argmin
+    takes it. Returns the fields in the order `Observation.update` unpacks.
+    """
+    S = x.shape[0]
+    Vt = members.shape[0]
+    K = kind.shape[2]
+    N = S * Vt
+    o_x = np.empty(N, dtype=x.dtype)
+    o_y = np.empty(N, dtype=y.dtype)
+    o_yaw = np.empty(N, dtype=yaw.dtype)
+    o_speed = np.empty(N, dtype=speed.dtype)
+    o_depth = np.empty(N, dtype=depth.dtype)
+    o_survival = np.empty(N, dtype=survival.dtype)
+    o_energy = np.empty(N, dtype=energy.dtype)
+    o_alive = np.empty(N, dtype=np.bool_)
+    o_capacity = np.empty(N, dtype=capacity.dtype)
+    valid = np.empty((N, K), dtype=np.bool_)
+    o_kind = np.empty((N, K), dtype=kind.dtype)
+    o_range = np.empty((N, K), dtype=rng.dtype)
+    o_bearing = np.empty((N, K), dtype=bearing.dtype)
+    o_cx = np.empty((N, K), dtype=cx.dtype)
+    o_cy = np.empty((N, K), dtype=cy.dtype)
+    o_radius = np.empty((N, K), dtype=radius.dtype)
+    o_vehicle = np.empty((N, K), dtype=vehicle.dtype)
+    o_obstacle = np.empty((N, K), dtype=obstacle.dtype)
+    slot = np.empty(N, dtype=np.int64)
+    has = np.empty(N, dtype=np.bool_)
+    f_slot = np.empty(N, dtype=np.int64)
+    f_range = np.empty(N, dtype=rng.dtype)
+    f_bearing = np.empty(N, dtype=bearing.dtype)
+    f_kind = np.empty(N, dtype=kind.dtype)
+    f_x = np.empty(N, dtype=cx.dtype)
+    f_y = np.empty(N, dtype=cy.dtype)
+    f_radius = np.empty(N, dtype=radius.dtype)
+    f_vehicle = np.empty(N, dtype=vehicle.dtype)
+    for s in range(S):
+        for m in range(Vt):
+            v = members[m]
+            a = s * Vt + m
+            o_x[a] = x[s, v]
+            o_y[a] = y[s, v]
+            o_yaw[a] = yaw[s, v]
+            o_speed[a] = speed[s, v]
+            o_depth[a] = depth[s, v]
+            o_alive[a] = alive[s, v] != 0
+            o_survival[a] = survival[s, v]
+            o_capacity[a] = capacity[s, v]
+            o_energy[a] = energy[s, v]
+            n = count[s, v]
+            best = 0
+            best_key = 0.0
+            for k in range(K):
+                ok = k < n
+                valid[a, k] = ok
+                kd = kind[s, v, k]
+                o_kind[a, k] = kd
+                r = rng[s, v, k] if ok else far
+                o_range[a, k] = r
+                o_bearing[a, k] = bearing[s, v, k]
+                o_cx[a, k] = cx[s, v, k]
+                o_cy[a, k] = cy[s, v, k]
+                o_radius[a, k] = radius[s, v, k]
+                o_vehicle[a, k] = vehicle[s, v, k]
+                o_obstacle[a, k] = obstacle[s, v, k]
+                key = (r + 2.0 * far if kd == friend else r) if ok else 4.0 * far
+                if k == 0 or (key < best_key and not np.isnan(best_key)) or (np.isnan(key) and not np.isnan(best_key)):
+                    best = k
+                    best_key = key
+            slot[a] = best
+            h = valid[a, best]
+            has[a] = h
+            f_slot[a] = best if h else -1
+            f_range[a] = o_range[a, best]
+            f_bearing[a] = o_bearing[a, best]
+            f_kind[a] = o_kind[a, best] if h else unknown
+            f_x[a] = o_cx[a, best]
+            f_y[a] = o_cy[a, best]
+            f_radius[a] = o_radius[a, best]
+            f_vehicle[a] = o_vehicle[a, best] if h else -1
+    return (o_x, o_y, o_yaw, o_speed, o_depth, o_alive, o_survival, o_capacity, o_energy, valid, o_kind, o_range,
+            o_bearing, o_cx, o_cy, o_radius, o_vehicle, o_obstacle, slot, has, f_slot, f_range, f_bearing, f_kind,
+            f_x, f_y, f_radius, f_vehicle)
 
 
 @dataclass
@@ -251,6 +345,7 @@ class Observation:
         idx = lay.vehicle_indices
         contiguous = len(idx) > 0 and np.array_equal(idx, np.arange(idx[0], idx[0] + len(idx)))
         self._select = slice(int(idx[0]), int(idx[0]) + len(idx)) if contiguous else idx
+        self._members = np.ascontiguousarray(idx, dtype=np.int64)
         self.time = 0.0
         self.dt = 0.0  # time since the previous update
         # Command channel (cleared by update()).
@@ -272,7 +367,6 @@ class Observation:
         self.cache: dict = {}   # per-tick derived data leaves share (cleared by update())
         self.static: dict = {}  # derived data that never changes during a run (layouts)
         self._rows = np.arange(N)
-        self._slot_numbers: dict = {}   # K -> (1, K) slot numbers 0..K-1
         # (contact_vehicle, contact_x, contact_y) of the last update
         self._previous: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
         self._snapshot: WorldSnapshot | None = None
@@ -298,15 +392,41 @@ class Observation:
         self.dt = snap.time - self.time if self.started else 0.0
         self.time = float(snap.time)
         self._snapshot = snap
-        self.x = snap.x[:, sel].reshape(N)
-        self.y = snap.y[:, sel].reshape(N)
-        self.yaw = snap.yaw[:, sel].reshape(N)
-        self.speed = snap.speed[:, sel].reshape(N)
-        self.depth = snap.depth[:, sel].reshape(N)
-        self.alive = snap.alive[:, sel].reshape(N).astype(bool, copy=False)
-        self.survival = snap.survival[:, sel].reshape(N)
-        self.capacity = snap.capacity[:, sel].reshape(N)
-        self.energy = snap.energy[:, sel].reshape(N)
+        K = snap.contact_kind.shape[2]
+        self.n_slots = K
+        if K:
+            (self.x, self.y, self.yaw, self.speed, self.depth, self.alive, self.survival, self.capacity,
+             self.energy, valid, self.contact_kind, self.contact_range, self.contact_bearing, self.contact_x,
+             self.contact_y, self.contact_radius, self.contact_vehicle, self.contact_obstacle, slot, has,
+             self.focus_slot, self.focus_range, self.focus_bearing, self.focus_kind, self.focus_x, self.focus_y,
+             self.focus_radius, self.focus_vehicle) = kernel(_observe_team)(
+                snap.x, snap.y, snap.yaw, snap.speed, snap.depth, snap.alive, snap.survival, snap.capacity,
+                snap.energy, snap.contact_count, snap.contact_kind, snap.contact_range, snap.contact_bearing,
+                snap.contact_x, snap.contact_y, snap.contact_radius, snap.contact_vehicle, snap.contact_obstacle,
+                self._members, FRIEND, UNKNOWN, _FAR)
+            self.contact_valid = valid
+            self.has_focus = has
+            self._focus_take = (self._rows, slot)
+        else:
+            self.x = snap.x[:, sel].reshape(N)
+            self.y = snap.y[:, sel].reshape(N)
+            self.yaw = snap.yaw[:, sel].reshape(N)
+            self.speed = snap.speed[:, sel].reshape(N)
+            self.depth = snap.depth[:, sel].reshape(N)
+            self.alive = snap.alive[:, sel].reshape(N).astype(bool, copy=False)
+            self.survival = snap.survival[:, sel].reshape(N)
+            self.capacity = snap.capacity[:, sel].reshape(N)
+            self.energy = snap.energy[:, sel].reshape(N)
+            self.contact_valid = np.zeros((N, 0), dtype=bool)
+            self.contact_kind = snap.contact_kind[:, sel].reshape(N, 0)
+            self.contact_range = snap.contact_range[:, sel].reshape(N, 0)
+            self.contact_bearing = snap.contact_bearing[:, sel].reshape(N, 0)
+            self.contact_x = snap.contact_x[:, sel].reshape(N, 0)
+            self.contact_y = snap.contact_y[:, sel].reshape(N, 0)
+            self.contact_radius = snap.contact_radius[:, sel].reshape(N, 0)
+            self.contact_vehicle = snap.contact_vehicle[:, sel].reshape(N, 0)
+            self.contact_obstacle = snap.contact_obstacle[:, sel].reshape(N, 0)
+            self._no_focus()
         if not self.started:
             self.last_speed_cmd = self.speed.copy()
             self.started = True
@@ -316,24 +436,6 @@ class Observation:
         if first.any():
             self.start_x[first] = self.x[first]
             self.start_y[first] = self.y[first]
-
-        K = snap.contact_kind.shape[2]
-        self.n_slots = K
-        count = snap.contact_count[:, sel].reshape(N)
-        slots = self._slot_numbers.get(K)
-        if slots is None:
-            slots = self._slot_numbers[K] = np.arange(K)[None, :]
-        valid = slots < count[:, None]
-        self.contact_valid = valid
-        self.contact_kind = snap.contact_kind[:, sel].reshape(N, K)          # UNKNOWN past count
-        self.contact_range = np.where(valid, snap.contact_range[:, sel].reshape(N, K), _FAR)
-        self.contact_bearing = snap.contact_bearing[:, sel].reshape(N, K)
-        self.contact_x = snap.contact_x[:, sel].reshape(N, K)
-        self.contact_y = snap.contact_y[:, sel].reshape(N, K)
-        self.contact_radius = snap.contact_radius[:, sel].reshape(N, K)
-        self.contact_vehicle = snap.contact_vehicle[:, sel].reshape(N, K)    # -1 past count
-        self.contact_obstacle = snap.contact_obstacle[:, sel].reshape(N, K)
-        self._focus()
         if snap.coverage_fraction is not None:
             self.covered_fraction_run = np.asarray(snap.coverage_fraction, dtype=float)
         elif snap.coverage is None:
@@ -350,36 +452,16 @@ class Observation:
         self.action_code.fill(0)
         self.cache.clear()
 
-    def _focus(self) -> None:
-        N, K = self.n_agents, self.n_slots
-        if K == 0:
-            self.has_focus = np.zeros(N, dtype=bool)
-            self.focus_slot: np.ndarray = np.full(N, -1)
-            self.focus_range = np.full(N, _FAR)
-            zeros = np.zeros(N)
-            self.focus_bearing = self.focus_x = self.focus_y = self.focus_radius = zeros
-            self.focus_kind: np.ndarray = np.zeros(N, dtype=np.int64)
-            self.focus_vehicle: np.ndarray = np.full(N, -1)
-            return
-        rng = self.contact_range
-        key = np.where(self.contact_kind == FRIEND, rng + 2.0 * _FAR, rng)
-        key = np.where(self.contact_valid, key, 4.0 * _FAR)
-        slot = np.argmin(key, axis=1)
-        # The focus slot's entries gathered by flat index into the (N, K) arrays (take reads them
-        # in row-major order whatever their strides): one index array instead of a pair, about
-        # half the cost of each gather.
-        flat = self._rows * K + slot
-        has = self.contact_valid.take(flat)
-        self.has_focus = has
-        self.focus_slot = np.where(has, slot, -1)
-        self._focus_take = (self._rows, slot)
-        self.focus_range = rng.take(flat)
-        self.focus_bearing = self.contact_bearing.take(flat)
-        self.focus_kind = np.where(has, self.contact_kind.take(flat), UNKNOWN)
-        self.focus_x = self.contact_x.take(flat)
-        self.focus_y = self.contact_y.take(flat)
-        self.focus_radius = self.contact_radius.take(flat)
-        self.focus_vehicle = np.where(has, self.contact_vehicle.take(flat), -1)
+    def _no_focus(self) -> None:
+        """The focus fields without contact slots: no focus for anyone."""
+        N = self.n_agents
+        self.has_focus = np.zeros(N, dtype=bool)
+        self.focus_slot = np.full(N, -1)
+        self.focus_range = np.full(N, _FAR)
+        zeros = np.zeros(N)
+        self.focus_bearing = self.focus_x = self.focus_y = self.focus_radius = zeros
+        self.focus_kind = np.zeros(N, dtype=np.int64)
+        self.focus_vehicle = np.full(N, -1)
 
     # -- derived on first use -------------------------------------------------------------
 

@@ -65,6 +65,7 @@ from typing import TYPE_CHECKING, cast
 import numpy as np
 
 from bt_synth import coverage_allocation
+from bt_synth.compiled import kernel
 from bt_synth.leaves.actions import ArrayOrScalar, distance_to, drive, per_agent, status
 from bt_synth.observation import ENEMY, Observation, row_any
 
@@ -115,90 +116,101 @@ class SearchCells:
         self.row = np.tile(np.arange(self.rows), self.lanes)
         self.count = self.lanes * self.rows
         self.end_margin = END_MARGIN * swath
-        # 0/1 pooling matrices (rows, ny) and (nx, lanes), made on the first map (_pooling).
-        self._pool_rows: np.ndarray | None = None
-        self._pool_lanes: np.ndarray | None = None
-        # (map rows, map columns) per search cell when they tile the map exactly
-        self._blocks: tuple[int, int] | None = None
+        # Which search-cell row each map row falls in, where each lane's map columns begin, and the
+        # map cells of each search cell: made on the first map (_layout_on_map).
+        self._map_rows: np.ndarray | None = None
+        self._lane_start: np.ndarray | None = None
+        self._cells_per: np.ndarray | None = None
 
-    def fractions(self, obs: Observation, runs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """((S, cells) covered fraction of each search cell per run as last shared, runs refreshed now).
+    def refresh(self, obs: Observation, runs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """((S, lanes, rows) uncovered search cells, (S,) runs with any, as of each run's last map exchange).
 
         The team's map is exchanged every MAP_SHARE_PERIOD seconds, so a
-        run's fractions are recomputed from the coverage map only that often:
-        when a Search leaf of that run asks (`runs`, bool (S,)) and the run's
-        last exchange is at least MAP_SHARE_PERIOD old. Each run keeps its own
-        exchange times, so a run's search never depends on the other runs of
-        the batch (a run simulated alone or beside others searches alike).
-        Rows of runs not asked for may be stale; the second value lists the
-        runs whose rows were recomputed in this call.
+        run's search cells are worked out from the coverage map only that
+        often: when a Search leaf of that run asks (`runs`, bool (S,)) and
+        the run's last exchange is at least MAP_SHARE_PERIOD old. Each run
+        keeps its own exchange times, so a run's search never depends on the
+        other runs of the batch (a run simulated alone or beside others
+        searches alike). Rows of runs not asked for may be stale.
+
+        A search cell's fraction is its covered map cells (each map cell
+        counted in the search cell its centre falls in) over its map cells,
+        in single precision; it is uncovered below COVERED. One compiled
+        pass over the map's visit counts does all of it
+        (`_count_search_cells`), instead of a boolean copy of the map and a
+        dozen array reductions.
         """
-        state = obs.static.get("search_cell_fractions")
+        state = obs.static.get("search_cell_state")
         if state is None:
-            state = obs.static["search_cell_fractions"] = (np.full(obs.n_runs, -np.inf),
-                                                           np.zeros((obs.n_runs, self.count)))
-        times, frac = state
+            state = obs.static["search_cell_state"] = (
+                np.full(obs.n_runs, -np.inf), np.zeros((obs.n_runs, self.lanes, self.rows), dtype=bool),
+                np.zeros(obs.n_runs, dtype=bool))
+        times, open_cells, open_runs = state
         now = obs.time
         stale = runs & ~((now - times < MAP_SHARE_PERIOD - 1e-9) & (now >= times))
         which = np.flatnonzero(stale)
         if not len(which):
-            return frac, which
+            return open_cells, open_runs
         cov = obs.coverage
         if cov is None:
-            frac[which] = 0.0
+            open_cells[which] = True
+            open_runs[which] = True
         else:
-            covered = cov[which] > 0
-            n, ny, nx = covered.shape
-            if self._pool_rows is None:
-                self._pooling(obs, ny, nx)
-            if self._blocks is not None:
-                # Search cells tile the map in whole blocks of map cells: a sum over each block, as
-                # a + b slab additions (numpy's reductions over inner axes this short are slow).
-                counts = self._block_sums(covered)                                      # (n, rows, lanes)
-            else:
-                # Covered map cells summed per search cell: (rows x ny) @ covered (ny x nx) @ (nx x lanes)
-                # per run, with 0/1 pooling matrices. Both ways count exactly, so they agree to the bit.
-                pool_rows, pool_lanes = self._pool_rows, self._pool_lanes
-                assert pool_rows is not None and pool_lanes is not None   # made by _pooling above
-                counts = pool_rows @ covered.view(np.uint8).astype(np.float32) @ pool_lanes
-            frac[which] = counts.transpose(0, 2, 1).reshape(n, self.count) / self._cells_per
+            if self._map_rows is None:
+                self._layout_on_map(obs, cov.shape[1], cov.shape[2])
+            assert self._map_rows is not None and self._lane_start is not None and self._cells_per is not None
+            kernel(_count_search_cells)(cov, which, self._map_rows, self._lane_start, self.rows, self._cells_per,
+                                        COVERED, open_cells, open_runs)
         times[which] = now
-        return frac, which
+        return open_cells, open_runs
 
-    def _block_sums(self, covered: np.ndarray) -> np.ndarray:
-        """(n, rows, lanes) covered map cells per search cell of (n, ny, nx) bool maps tiled in blocks."""
-        assert self._blocks is not None   # the map is tiled in whole blocks (_pooling)
-        a, b = self._blocks
-        n = covered.shape[0]
-        wide = np.uint8 if a * b < 256 else np.int64
-        slabs = covered.view(np.uint8).reshape(n, self.rows, a, self.lanes * b)
-        rows: np.ndarray = slabs[:, :, 0].astype(wide)
-        for k in range(1, a):
-            np.add(rows, slabs[:, :, k], out=rows)
-        cols = rows.reshape(n, self.rows, self.lanes, b)
-        counts: np.ndarray = cols[..., 0].copy()
-        for k in range(1, b):
-            np.add(counts, cols[..., k], out=counts)
-        return counts
-
-    def _pooling(self, obs: Observation, ny: int, nx: int) -> None:
-        """0/1 matrices assigning each map cell (by its centre) to its search-cell row and lane."""
+    def _layout_on_map(self, obs: Observation, ny: int, nx: int) -> None:
+        """Each map cell (by its centre) in its search-cell row and lane; the map cells per search cell."""
         fx = obs.x_min + (np.arange(nx) + 0.5) * obs.cell_size
         fy = obs.y_min + (np.arange(ny) + 0.5) * obs.cell_size
         lane = np.minimum(((fx - obs.x_min) / self.lane_width).astype(np.int64), self.lanes - 1)
         row = np.minimum(((fy - obs.y_min) / self.row_height).astype(np.int64), self.rows - 1)
-        self._pool_rows = (row[None, :] == np.arange(self.rows)[:, None]).astype(np.float32)     # (rows, ny)
-        self._pool_lanes = (lane[:, None] == np.arange(self.lanes)[None, :]).astype(np.float32)  # (nx, lanes)
-        per = self._pool_lanes.sum(axis=0)[:, None] * self._pool_rows.sum(axis=1)[None, :]      # (lanes, rows)
-        self._cells_per = np.maximum(per.reshape(self.count), 1.0)
-        a, b = ny // self.rows, nx // self.lanes
-        regular = (a * self.rows == ny and b * self.lanes == nx
-                   and np.array_equal(row, np.arange(ny) // max(a, 1))
-                   and np.array_equal(lane, np.arange(nx) // max(b, 1)))
-        self._blocks = (a, b) if regular and a > 0 and b > 0 else None
+        self._map_rows = row
+        # Lanes grow with the column (centres left to right): lane l is columns lane_start[l]..lane_start[l+1]-1.
+        self._lane_start = np.searchsorted(lane, np.arange(self.lanes + 1), side="left").astype(np.int64)
+        per_lane = np.bincount(lane, minlength=self.lanes).astype(np.float32)
+        per_row = np.bincount(row, minlength=self.rows).astype(np.float32)
+        self._cells_per = np.maximum((per_lane[:, None] * per_row[None, :]).reshape(self.count), np.float32(1.0))
 
     def row_of(self, obs: Observation, y: np.ndarray) -> np.ndarray:
         return np.minimum(np.maximum(((y - obs.y_min) / self.row_height).astype(np.int64), 0), self.rows - 1)
+
+
+def _count_search_cells(cov: np.ndarray, which: np.ndarray, map_rows: np.ndarray, lane_start: np.ndarray,
+                        rows: int, cells_per: np.ndarray, covered_at: float, open_cells: np.ndarray,
+                        open_runs: np.ndarray) -> None:
+    """For runs `which` of the (S, ny, nx) map: open_cells[run, lane, row] and open_runs[run] (compiled).
+
+    A search cell's covered fraction is float32(covered map cells) / float32(its map cells), the
+    single-precision quotient the array formulation (0/1 pooling matrices) gave; it is open below
+    `covered_at`.
+    """
+    ny = cov.shape[1]
+    lanes = lane_start.shape[0] - 1
+    counts = np.zeros(lanes * rows, dtype=np.int64)
+    for w in range(which.shape[0]):
+        run = which[w]
+        counts[:] = 0
+        for j in range(ny):
+            row = map_rows[j]
+            for lane in range(lanes):
+                covered = 0
+                for i in range(lane_start[lane], lane_start[lane + 1]):
+                    if cov[run, j, i] > 0:
+                        covered += 1
+                counts[lane * rows + row] += covered
+        any_open = False
+        for k in range(lanes * rows):
+            fraction = np.float32(counts[k]) / cells_per[k]
+            is_open = fraction < covered_at
+            open_cells[run, k // rows, k % rows] = is_open
+            any_open = any_open or is_open
+        open_runs[run] = any_open
 
 
 def _cells(obs: Observation) -> SearchCells:
@@ -276,17 +288,7 @@ class Search:
     @staticmethod
     def _open(obs: Observation, cells: SearchCells, runs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(S, lanes, rows) uncovered search cells and (S,) runs with any, as of each run's last map exchange."""
-        view = obs.static.get("search_open")
-        if view is None:
-            view = obs.static["search_open"] = (np.zeros((obs.n_runs, cells.lanes, cells.rows), dtype=bool),
-                                                np.zeros(obs.n_runs, dtype=bool))
-        frac, refreshed = cells.fractions(obs, runs)         # (S, C)
-        if len(refreshed):
-            open_cells, open_runs = view
-            fresh = (frac[refreshed] < COVERED).reshape(len(refreshed), cells.lanes, cells.rows)
-            open_cells[refreshed] = fresh
-            open_runs[refreshed] = fresh.reshape(len(refreshed), -1).any(axis=1)
-        return view
+        return cells.refresh(obs, runs)
 
     @staticmethod
     def _work_left(obs: Observation, cells: SearchCells, open_cells: np.ndarray, lane: np.ndarray,

@@ -1,0 +1,33 @@
+"""Compiled kernels for the per-tick hot paths of the observations and the leaves.
+
+A rollout of a population ticks a few thousand agents, and most of what a
+tick costs in Python is the fixed price of each numpy call (a few
+microseconds), paid some hundred times a tick whatever the batch size. The
+passes below replace a dozen such calls each with one loop compiled by
+numba. They are written so that they give the numpy formulation's results
+to the bit: only comparisons, gathers, integer counts and the four basic
+operations of IEEE arithmetic, in the same order (transcendental functions
+stay in numpy, whose vectorised versions may round differently from the C
+library numba calls). The tests compare each kernel with its numpy
+formulation on random input.
+
+`kernel(function)` compiles on first use and caches the machine code on
+disk (numba's `cache=True`), so importing a module stays cheap and a new
+process (a worker, the executive) does not compile again.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+_COMPILED: dict = {}
+
+
+def kernel(function: Callable) -> Callable:
+    """`function` compiled by numba (nopython, cached on disk), made on first use."""
+    compiled = _COMPILED.get(function)
+    if compiled is None:
+        import numba
+
+        compiled = _COMPILED[function] = numba.njit(cache=True)(function)
+    return compiled

@@ -1,0 +1,136 @@
+"""The compiled kernels of the hot paths give what their numpy formulations give, to the bit and dtype.
+
+Each test states the array formulation a kernel replaced (as the code ran
+before it was compiled) and compares the two on random input shaped like a
+rollout's: several runs, a team that is not the first in the vehicle list,
+contacts of every kind, empty slots, friends and ties.
+"""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from bt_synth.leaves.search import COVERED, SearchCells
+from bt_synth.observation import _FAR, FRIEND, UNKNOWN, Observation, TeamLayout, WorldSnapshot
+
+
+def random_snapshot(rng: np.random.Generator, runs: int, vehicles: int, slots: int, *, ties: bool) -> WorldSnapshot:
+    def state():
+        return rng.normal(size=(runs, vehicles)) * 100.0
+
+    def contact():
+        return rng.normal(size=(runs, vehicles, slots)) * 100.0
+
+    ranges = np.abs(contact())
+    if ties:      # equal keys in one row: the first slot must win, as numpy's argmin takes it
+        ranges = np.round(ranges / 50.0) * 50.0
+    big = np.abs(contact())
+    return WorldSnapshot(
+        time=1.0, x=state(), y=state(), yaw=state(), speed=state(), depth=state(),
+        alive=rng.random((runs, vehicles)) < 0.8, survival=rng.random((runs, vehicles)),
+        capacity=rng.integers(0, 3, (runs, vehicles)).astype(np.int32), energy=rng.random((runs, vehicles)),
+        contact_count=rng.integers(0, slots + 1, (runs, vehicles)).astype(np.int32),
+        contact_kind=rng.integers(0, 4, (runs, vehicles, slots)).astype(np.uint8),
+        contact_range=ranges, contact_bearing=contact(), contact_x=contact(), contact_y=contact(),
+        contact_radius=np.where(big > 100.0, big, 0.0),
+        contact_vehicle=rng.integers(-1, vehicles, (runs, vehicles, slots)).astype(np.int32),
+        contact_obstacle=rng.integers(-1, 3, (runs, vehicles, slots)).astype(np.int32),
+        coverage_fraction=rng.random(runs))
+
+
+def numpy_update(snap: WorldSnapshot, sel) -> dict:
+    """The array formulation of the fields `Observation.update` computes in one compiled pass."""
+    S = snap.x.shape[0]
+    K = snap.contact_kind.shape[2]
+    Vt = len(range(*sel.indices(snap.x.shape[1])))
+    N = S * Vt
+    out = {name: getattr(snap, name)[:, sel].reshape(N)
+           for name in ("x", "y", "yaw", "speed", "depth", "survival", "capacity", "energy")}
+    out["alive"] = snap.alive[:, sel].reshape(N).astype(bool, copy=False)
+    count = snap.contact_count[:, sel].reshape(N)
+    valid = np.arange(K)[None, :] < count[:, None]
+    out["contact_valid"] = valid
+    for name in ("kind", "bearing", "x", "y", "radius", "vehicle", "obstacle"):
+        out[f"contact_{name}"] = getattr(snap, f"contact_{name}")[:, sel].reshape(N, K)
+    rng = out["contact_range"] = np.where(valid, snap.contact_range[:, sel].reshape(N, K), _FAR)
+    key = np.where(out["contact_kind"] == FRIEND, rng + 2.0 * _FAR, rng)
+    key = np.where(valid, key, 4.0 * _FAR)
+    slot = np.argmin(key, axis=1)
+    flat = np.arange(N) * K + slot
+    has = valid.take(flat)
+    out.update(has_focus=has, focus_slot=np.where(has, slot, -1), focus_range=rng.take(flat),
+               focus_bearing=out["contact_bearing"].take(flat),
+               focus_kind=np.where(has, out["contact_kind"].take(flat), UNKNOWN),
+               focus_x=out["contact_x"].take(flat), focus_y=out["contact_y"].take(flat),
+               focus_radius=out["contact_radius"].take(flat),
+               focus_vehicle=np.where(has, out["contact_vehicle"].take(flat), -1))
+    return out
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_the_compiled_observation_update_equals_the_array_formulation(seed):
+    rng = np.random.default_rng(seed)
+    runs, vehicles, team, slots = 5, 7, (2, 6), 1 + seed % 5
+    snap = random_snapshot(rng, runs, vehicles, slots, ties=seed % 2 == 0)
+    # A NaN range in a valid slot: numpy's argmin takes the first NaN.
+    snap.contact_range[1, 3, slots - 1] = np.nan
+    snap.contact_count[1, 3] = slots
+    layout = TeamLayout(team="red", n_runs=runs, vehicle_indices=np.arange(*team), n_vehicles=vehicles,
+                        n_obstacles=3, home_x=np.zeros(4), home_y=np.zeros(4), max_speed=np.full(4, 2.5),
+                        x_min=0.0, x_max=1.0, y_min=0.0, y_max=1.0, sonar_range=1.0, strike_range=1.0,
+                        comms_range=1.0, swath_half_width=1.0, cell_size=1.0,
+                        target_kinds=np.zeros(vehicles + 3, dtype=np.uint8))
+    obs = Observation(layout)
+    obs.update(snap)
+    expected = numpy_update(snap, slice(*team))
+    for name, value in expected.items():
+        got = getattr(obs, name)
+        assert got.dtype == value.dtype and got.shape == value.shape, name
+        np.testing.assert_array_equal(got, value, err_msg=name)
+
+
+def pooled_open_cells(cells: SearchCells, obs, cov: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The array formulation: covered map cells pooled by 0/1 matrices, over float32 map cells per cell."""
+    S, ny, nx = cov.shape
+    fx = obs.x_min + (np.arange(nx) + 0.5) * obs.cell_size
+    fy = obs.y_min + (np.arange(ny) + 0.5) * obs.cell_size
+    lane = np.minimum(((fx - obs.x_min) / cells.lane_width).astype(np.int64), cells.lanes - 1)
+    row = np.minimum(((fy - obs.y_min) / cells.row_height).astype(np.int64), cells.rows - 1)
+    pool_rows = (row[None, :] == np.arange(cells.rows)[:, None]).astype(np.float32)
+    pool_lanes = (lane[:, None] == np.arange(cells.lanes)[None, :]).astype(np.float32)
+    per = pool_lanes.sum(axis=0)[:, None] * pool_rows.sum(axis=1)[None, :]
+    cells_per = np.maximum(per.reshape(cells.count), 1.0)
+    counts = pool_rows @ (cov > 0).view(np.uint8).astype(np.float32) @ pool_lanes
+    frac = counts.transpose(0, 2, 1).reshape(S, cells.count) / cells_per
+    open_cells = (frac < COVERED).reshape(S, cells.lanes, cells.rows)
+    return open_cells, open_cells.reshape(S, -1).any(axis=1)
+
+
+@pytest.mark.parametrize("area, cell", [((0.0, 1200.0, 0.0, 600.0), 10.0),     # search cells tile the map
+                                        ((0.0, 1130.0, 0.0, 575.0), 10.0),     # they do not
+                                        ((-50.0, 415.0, 20.0, 333.0), 7.0)])
+def test_search_cells_counted_by_the_compiled_pass_equal_the_pooling_matrices(area, cell):
+    rng = np.random.default_rng(7)
+    x_min, x_max, y_min, y_max = area
+    ny, nx = int(np.ceil((y_max - y_min) / cell)), int(np.ceil((x_max - x_min) / cell))
+    runs = 6
+    # Visit counts thick and thin in patches, and fully covered and empty runs, so cells land on both sides.
+    density = rng.random((runs, 1, 1)) * rng.random((runs, ny, nx))
+    cov = np.where(rng.random((runs, ny, nx)) < density * 1.6, rng.integers(1, 40, (runs, ny, nx)), 0)
+    cov[0] = 0
+    cov[1] = 3
+    grids = np.stack([cov[:, ::-1], cov], axis=1).astype(np.uint16)       # (S, teams, ny, nx): a strided team view
+    obs = SimpleNamespace(swath_half_width=25.0, x_min=x_min, x_max=x_max, y_min=y_min, y_max=y_max,
+                          cell_size=cell, n_runs=runs, static={}, time=0.0, coverage=grids[:, 1])
+    cells = SearchCells(obs)
+    asked = np.array([True, True, True, False, True, True])
+    open_cells, open_runs = cells.refresh(obs, asked)
+    expected_cells, expected_runs = pooled_open_cells(cells, obs, grids[:, 1])
+    np.testing.assert_array_equal(open_cells[asked], expected_cells[asked])
+    np.testing.assert_array_equal(open_runs[asked], expected_runs[asked])
+    assert not open_cells[3].any() and not open_runs[3]                 # not asked for: not worked out
+    assert open_runs[0] and not open_runs[1]
+    assert 0 < expected_cells[asked].mean() < 1
