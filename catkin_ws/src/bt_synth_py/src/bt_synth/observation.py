@@ -628,3 +628,84 @@ class Observation:
         np.copyto(self.turn_side, np.where(np.abs(turn) > 0.1, np.sign(turn), 0.0), where=given)
         bounded = wrap_angle(self.yaw + np.minimum(np.maximum(turn, -MAX_TURN_COMMAND), MAX_TURN_COMMAND))
         np.copyto(self.cmd_heading, bounded, where=given)
+
+
+class ObservationWindow:
+    """Runs r0..r1-1 of a team's `Observation`, seen by a tree instance as an observation of its own.
+
+    A rollout of a population of trees of several shapes ticks one tree
+    instance per shape, each on its own block of runs. Ticked on the whole
+    observation with a mask, every leaf of every instance would compute
+    its arrays for all the population's agents and keep its own; on a
+    window it computes them for its block only, so the leaf work of a tick
+    is shared out among the shapes instead of multiplied by their number.
+
+    The team's observation is still updated once per tick for everyone;
+    `refresh()` (after each update) forgets what the window has read. An
+    attribute is read from the observation on first use in a tick (its
+    lazy fields are then derived once for all windows) and cut to the
+    window: (N,) and (N, K) arrays to the window's agents, (S, ...) arrays
+    to its runs, as views, so the set-points and memory an action writes
+    land in the team's arrays. What is the window's own: `agent_run`
+    (numbered from the window's first run), the per-tick `cache` of the
+    conditions, the `static` state of the searches (a run's state is its
+    own, so a block of runs keeps it apart) and the strike channel, which
+    numbers the window's agents as the team's. The agents never interact
+    across runs, so every agent gets the numbers it gets on the whole
+    observation, bit for bit.
+    """
+
+    def __init__(self, parent: Observation, runs: slice):
+        r0, r1 = int(runs.start), int(runs.stop)
+        if not 0 <= r0 < r1 <= parent.n_runs:
+            raise ValueError(f"runs {r0}..{r1 - 1} are not runs of an observation of {parent.n_runs}")
+        Vt = parent.team_size
+        first = r0 * Vt
+        self.parent = parent
+        self.layout = parent.layout
+        self.n_runs = r1 - r0
+        self.team_size = Vt
+        self.n_agents = self.n_runs * Vt
+        self._agents = slice(first, r1 * Vt)
+        self._runs = slice(r0, r1)
+        self._parent_agents = parent.n_agents
+        self._parent_runs = parent.n_runs
+        self.agent_run = np.repeat(np.arange(self.n_runs), Vt)
+        self.x_min, self.x_max, self.y_min, self.y_max = parent.x_min, parent.x_max, parent.y_min, parent.y_max
+        self.sonar_range = parent.sonar_range
+        self.strike_range = parent.strike_range
+        self.comms_range = parent.comms_range
+        self.swath_half_width = parent.swath_half_width
+        self.cell_size = parent.cell_size
+        self.effectors = StrikeChannel(lambda agents, targets: parent.effectors.strike(agents + first, targets))
+        self.cache: dict = {}
+        self.static: dict = {}
+        self._kept = frozenset(self.__dict__) | {"_kept"}
+
+    def refresh(self) -> None:
+        """Forget this tick's reads (call after every update of the team's observation)."""
+        kept = self._kept
+        for name in [n for n in self.__dict__ if n not in kept]:
+            del self.__dict__[name]
+        self.cache.clear()
+
+    def __getattr__(self, name: str):
+        if name.startswith("__"):
+            raise AttributeError(name)
+        value = getattr(self.parent, name)
+        if isinstance(value, np.ndarray) and value.ndim:
+            if value.shape[0] == self._parent_agents:
+                value = value[self._agents]
+            elif value.shape[0] == self._parent_runs:
+                value = value[self._runs]
+            else:
+                raise AttributeError(f"observation field '{name}' of shape {value.shape} is neither per agent "
+                                     f"nor per run")
+        self.__dict__[name] = value
+        return value
+
+    obstacle_ahead = Observation.obstacle_ahead
+    nearest_obstacle_edge = Observation.nearest_obstacle_edge
+    boundary_distance = Observation.boundary_distance
+    command = Observation.command
+    bound_turns = Observation.bound_turns

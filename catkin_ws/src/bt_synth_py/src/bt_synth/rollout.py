@@ -92,6 +92,7 @@ from bt_synth.observation import (
     STRIKE_HIT,
     STRIKE_MISS,
     Observation,
+    ObservationWindow,
     StrikeChannel,
     TeamLayout,
     WorldSnapshot,
@@ -176,28 +177,33 @@ class RolloutResult:
 class TeamRun:
     """One team over every run of the batch world: its observation and the tree instances it ticks.
 
-    `instances` lists (instance, agents): each instance is ticked with
-    its agent mask (None: all agents) on the team's one observation. A team
-    running one tree has one entry; the designed team of a population has
-    one per group of trees of one shape (masked to the group's runs) and,
-    with roles, one per other role (masked to that role's vehicles), so the
-    observation, the command finishing and the read-out are paid once per
-    tick for all of them. `vehicles` are the team's columns in (R, V)
-    world arrays.
+    `instances` lists (instance, agents, view): each instance is ticked
+    with its agent mask (None: all its agents) on `view`, the team's one
+    observation or a window of it. A team running one tree has one entry;
+    the designed team of a population has one per group of trees of one
+    shape, each on the window of the group's runs
+    (`observation.ObservationWindow`, an instance for the group's agents
+    only) and, with roles, one per other role (masked to that role's
+    vehicles, on the whole observation), so the observation, the command
+    finishing and the read-out are paid once per tick for all of them.
+    `vehicles` are the team's columns in (R, V) world arrays.
     """
 
     name: str
     team_index: int
     vehicles: slice               # the team's columns in (R, V) world arrays
     observation: Observation
-    instances: list               # [(TreeInstance, agent mask or None)], ticked in order
+    instances: list               # [(TreeInstance, agent mask or None, observation or window)], in order
     strikes: np.ndarray           # (R,) strikes fired by the team, per world run
     hits: np.ndarray
 
     def tick(self, now: float) -> None:
-        """Tick the team's tree instances once on its observation (updated by the caller)."""
-        for instance, agents in self.instances:
-            instance.tick_once(time=now, observations=self.observation, agents=agents)
+        """Tick the team's tree instances once on its observation (updated by the caller) or their windows."""
+        observation = self.observation
+        for instance, agents, view in self.instances:
+            if view is not observation:
+                view.refresh()
+            instance.tick_once(time=now, observations=view, agents=agents)
 
 
 def load_team_trees(scenario: Scenario, tree: BehaviorTree, catalogue) -> dict[str, BehaviorTree]:
@@ -231,11 +237,14 @@ class Rollout:
     and one tally per tick for all. The designed team's trees are grouped
     by `tree_shape`; a group of trees differing only in leaf literals ticks
     as one tree instance with per-agent port values, so its leaves run once
-    per tick for the whole group. Every group ticks on the team's one
-    observation of all K x S runs, masked to its own runs: the observation
-    update and the command finishing are paid once per tick for the
-    population, whatever its shapes. The other teams' trees tick once for
-    all K x S runs. `run_population()`
+    per tick for the whole group. The team's one observation of all K x S
+    runs is updated once per tick, and the command finishing is paid once,
+    for the population whatever its shapes; with several groups each ticks
+    on the window of its own runs (`observation.ObservationWindow`), so its
+    leaves work on its agents' arrays only and the leaf work of a tick
+    grows with the population's agents, not with the agents times the
+    shapes. The other teams' trees tick once for all K x S runs.
+    `run_population()`
     returns one `RolloutResult` per tree, in order, each equal bit for bit
     to what that tree gives alone: every leaf, observation and tally works
     run by run, and a hunting tree's rollout ends when all of its own runs
@@ -420,8 +429,9 @@ class Rollout:
         """The team `name` over all `total_runs` world runs; `groups` lists its trees, one shape per group.
 
         Group g's trees take the next len(groups[g]) blocks of S runs (tree j
-        of the group block j of them) and tick as one instance masked to
-        those runs, with per-agent values for the leaf literals its trees
+        of the group block j of them) and tick as one instance for the
+        agents of those runs, on the window of them (when there are several
+        groups), with per-agent values for the leaf literals its trees
         disagree on.
         """
         sc = self.scenario
@@ -450,25 +460,25 @@ class Rollout:
         role = self.role if name == self.mission.team else None
         roles = role is not None
         members = np.tile(self.role_members[role], total_runs) if role is not None else None
-        instances = []
+        instances: list = []
         start = 0
         for trees in groups:
             runs = slice(start * S, (start + len(trees)) * S) if len(groups) > 1 else slice(0, total_runs)
+            view: Observation | ObservationWindow = obs if len(groups) == 1 else ObservationWindow(obs, runs)
+            n = view.n_agents
             agents: np.ndarray | None = None
-            if len(groups) > 1 or roles:
-                agents = np.zeros(N, dtype=bool)
-                agents[runs.start * Vt:runs.stop * Vt] = True
-                if members is not None:
-                    agents &= members
+            if roles:
+                assert members is not None   # the role's vehicles, tiled over every run
+                agents = members[runs.start * Vt:runs.stop * Vt].copy()
                 agents.flags.writeable = False
-            ports = _per_agent_ports(trees, S * Vt, runs.start * Vt, N)
-            instances.append((trees[0].instantiate(N, port_values=ports), agents))
+            ports = _per_agent_ports(trees, S * Vt, 0, n)
+            instances.append((trees[0].instantiate(n, port_values=ports), agents, view))
             start += len(trees)
         if roles:
             for r, tree in self.role_compiled.items():
                 role_agents = np.tile(self.role_members[r], total_runs)
                 role_agents.flags.writeable = False
-                instances.append((tree.instantiate(N), role_agents))
+                instances.append((tree.instantiate(N), role_agents, obs))
         return TeamRun(name=name, team_index=index, vehicles=vehicles, observation=obs, instances=instances,
                        strikes=strikes, hits=hits)
 
