@@ -134,3 +134,38 @@ def test_search_cells_counted_by_the_compiled_pass_equal_the_pooling_matrices(ar
     assert not open_cells[3].any() and not open_runs[3]                 # not asked for: not worked out
     assert open_runs[0] and not open_runs[1]
     assert 0 < expected_cells[asked].mean() < 1
+
+
+def test_a_window_reads_its_runs_of_the_team_writes_into_the_teams_arrays_and_strikes_as_its_agents():
+    from bt_synth.observation import ObservationWindow, StrikeChannel
+
+    rng = np.random.default_rng(3)
+    runs, vehicles = 4, 5
+    snap = random_snapshot(rng, runs, vehicles, 3, ties=False)
+    layout = TeamLayout(team="red", n_runs=runs, vehicle_indices=np.arange(1, 3), n_vehicles=vehicles,
+                        n_obstacles=3, home_x=np.zeros(2), home_y=np.zeros(2), max_speed=np.full(2, 2.5),
+                        x_min=-500.0, x_max=500.0, y_min=-500.0, y_max=500.0, sonar_range=1.0, strike_range=1.0,
+                        comms_range=150.0, swath_half_width=1.0, cell_size=1.0,
+                        target_kinds=np.zeros(vehicles + 3, dtype=np.uint8))
+    fired = []
+    team = Observation(layout, StrikeChannel(lambda agents, targets: fired.append((agents, targets)) or agents))
+    team.update(snap)
+    window = ObservationWindow(team, slice(1, 3))                      # runs 1 and 2: the team's agents 2..5
+    assert (window.n_agents, window.n_runs) == (4, 2)
+    np.testing.assert_array_equal(window.x, team.x[2:6])
+    np.testing.assert_array_equal(window.contact_range, team.contact_range[2:6])
+    np.testing.assert_array_equal(window.comms, team.comms[1:3])        # a lazy field, derived for the team
+    np.testing.assert_array_equal(window.agent_run, [0, 0, 1, 1])
+    np.testing.assert_array_equal(window.boundary_distance(), team.boundary_distance()[2:6])
+    window.command(np.array([True, False, False, True]), speed=1.5, code=7)
+    np.testing.assert_array_equal(team.cmd_speed, [np.nan, np.nan, 1.5, np.nan, np.nan, 1.5, np.nan, np.nan])
+    np.testing.assert_array_equal(team.action_code, [0, 0, 7, 0, 0, 7, 0, 0])
+    np.testing.assert_array_equal(window.effectors.strike(np.array([0, 3]), np.array([4, 0])), [2, 5])
+    window.static["mine"] = 1
+    window.cache["tick"] = 1
+    team.update(snap)
+    window.refresh()                                                  # the next tick: fresh reads, same state
+    assert window.static == {"mine": 1} and window.cache == {} and "x" not in window.__dict__
+    assert window.x is not team.x and np.array_equal(window.x, team.x[2:6])
+    with pytest.raises(ValueError, match="not runs"):
+        ObservationWindow(team, slice(3, 5))
