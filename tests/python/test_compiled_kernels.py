@@ -13,8 +13,9 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from bt_synth.leaves import search
 from bt_synth.leaves.search import COVERED, SearchCells
-from bt_synth.observation import _FAR, FRIEND, UNKNOWN, Observation, TeamLayout, WorldSnapshot
+from bt_synth.observation import COMPILED_FROM, Observation, TeamLayout, WorldSnapshot
 
 
 def random_snapshot(rng: np.random.Generator, runs: int, vehicles: int, slots: int, *, ties: bool) -> WorldSnapshot:
@@ -41,39 +42,11 @@ def random_snapshot(rng: np.random.Generator, runs: int, vehicles: int, slots: i
         coverage_fraction=rng.random(runs))
 
 
-def numpy_update(snap: WorldSnapshot, sel) -> dict:
-    """The array formulation of the fields `Observation.update` computes in one compiled pass."""
-    S = snap.x.shape[0]
-    K = snap.contact_kind.shape[2]
-    Vt = len(range(*sel.indices(snap.x.shape[1])))
-    N = S * Vt
-    out = {name: getattr(snap, name)[:, sel].reshape(N)
-           for name in ("x", "y", "yaw", "speed", "depth", "survival", "capacity", "energy")}
-    out["alive"] = snap.alive[:, sel].reshape(N).astype(bool, copy=False)
-    count = snap.contact_count[:, sel].reshape(N)
-    valid = np.arange(K)[None, :] < count[:, None]
-    out["contact_valid"] = valid
-    for name in ("kind", "bearing", "x", "y", "radius", "vehicle", "obstacle"):
-        out[f"contact_{name}"] = getattr(snap, f"contact_{name}")[:, sel].reshape(N, K)
-    rng = out["contact_range"] = np.where(valid, snap.contact_range[:, sel].reshape(N, K), _FAR)
-    key = np.where(out["contact_kind"] == FRIEND, rng + 2.0 * _FAR, rng)
-    key = np.where(valid, key, 4.0 * _FAR)
-    slot = np.argmin(key, axis=1)
-    flat = np.arange(N) * K + slot
-    has = valid.take(flat)
-    out.update(has_focus=has, focus_slot=np.where(has, slot, -1), focus_range=rng.take(flat),
-               focus_bearing=out["contact_bearing"].take(flat),
-               focus_kind=np.where(has, out["contact_kind"].take(flat), UNKNOWN),
-               focus_x=out["contact_x"].take(flat), focus_y=out["contact_y"].take(flat),
-               focus_radius=out["contact_radius"].take(flat),
-               focus_vehicle=np.where(has, out["contact_vehicle"].take(flat), -1))
-    return out
-
-
 @pytest.mark.parametrize("seed", range(6))
 def test_the_compiled_observation_update_equals_the_array_formulation(seed):
     rng = np.random.default_rng(seed)
-    runs, vehicles, team, slots = 5, 7, (2, 6), 1 + seed % 5
+    runs, vehicles, team, slots = 20, 7, (2, 6), 1 + seed % 5
+    assert runs * (team[1] - team[0]) >= COMPILED_FROM      # the update runs compiled
     snap = random_snapshot(rng, runs, vehicles, slots, ties=seed % 2 == 0)
     # A NaN range in a valid slot: numpy's argmin takes the first NaN.
     snap.contact_range[1, 3, slots - 1] = np.nan
@@ -83,13 +56,20 @@ def test_the_compiled_observation_update_equals_the_array_formulation(seed):
                         x_min=0.0, x_max=1.0, y_min=0.0, y_max=1.0, sonar_range=1.0, strike_range=1.0,
                         comms_range=1.0, swath_half_width=1.0, cell_size=1.0,
                         target_kinds=np.zeros(vehicles + 3, dtype=np.uint8))
-    obs = Observation(layout)
-    obs.update(snap)
-    expected = numpy_update(snap, slice(*team))
-    for name, value in expected.items():
-        got = getattr(obs, name)
+    compiled = Observation(layout)
+    compiled.update(snap)
+    arrays = Observation(layout)
+    arrays.update(snap)
+    arrays._update_arrays(snap, slots)
+    fields = ("x", "y", "yaw", "speed", "depth", "alive", "survival", "capacity", "energy", "contact_valid",
+              "contact_kind", "contact_range", "contact_bearing", "contact_x", "contact_y", "contact_radius",
+              "contact_vehicle", "contact_obstacle", "has_focus", "focus_slot", "focus_range", "focus_bearing",
+              "focus_kind", "focus_x", "focus_y", "focus_radius", "focus_vehicle")
+    for name in fields:
+        got, value = getattr(compiled, name), getattr(arrays, name)
         assert got.dtype == value.dtype and got.shape == value.shape, name
         np.testing.assert_array_equal(got, value, err_msg=name)
+    np.testing.assert_array_equal(compiled._focus_take[1], arrays._focus_take[1])
 
 
 def pooled_open_cells(cells: SearchCells, obs, cov: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -112,7 +92,7 @@ def pooled_open_cells(cells: SearchCells, obs, cov: np.ndarray) -> tuple[np.ndar
 @pytest.mark.parametrize("area, cell", [((0.0, 1200.0, 0.0, 600.0), 10.0),     # search cells tile the map
                                         ((0.0, 1130.0, 0.0, 575.0), 10.0),     # they do not
                                         ((-50.0, 415.0, 20.0, 333.0), 7.0)])
-def test_search_cells_counted_by_the_compiled_pass_equal_the_pooling_matrices(area, cell):
+def test_search_cells_counted_compiled_or_with_arrays_equal_the_pooling_matrices(area, cell, monkeypatch):
     rng = np.random.default_rng(7)
     x_min, x_max, y_min, y_max = area
     ny, nx = int(np.ceil((y_max - y_min) / cell)), int(np.ceil((x_max - x_min) / cell))
@@ -125,13 +105,15 @@ def test_search_cells_counted_by_the_compiled_pass_equal_the_pooling_matrices(ar
     grids = np.stack([cov[:, ::-1], cov], axis=1).astype(np.uint16)       # (S, teams, ny, nx): a strided team view
     obs = SimpleNamespace(swath_half_width=25.0, x_min=x_min, x_max=x_max, y_min=y_min, y_max=y_max,
                           cell_size=cell, n_runs=runs, static={}, time=0.0, coverage=grids[:, 1])
-    cells = SearchCells(obs)
     asked = np.array([True, True, True, False, True, True])
-    open_cells, open_runs = cells.refresh(obs, asked)
-    expected_cells, expected_runs = pooled_open_cells(cells, obs, grids[:, 1])
-    np.testing.assert_array_equal(open_cells[asked], expected_cells[asked])
-    np.testing.assert_array_equal(open_runs[asked], expected_runs[asked])
-    assert not open_cells[3].any() and not open_runs[3]                 # not asked for: not worked out
+    expected_cells, expected_runs = pooled_open_cells(SearchCells(obs), obs, grids[:, 1])
+    for compiled_from in (0, 10**9):                                      # compiled, then with numpy arrays
+        monkeypatch.setattr(search, "COMPILED_FROM", compiled_from)
+        obs.static.clear()
+        open_cells, open_runs = SearchCells(obs).refresh(obs, asked)
+        np.testing.assert_array_equal(open_cells[asked], expected_cells[asked])
+        np.testing.assert_array_equal(open_runs[asked], expected_runs[asked])
+        assert not open_cells[3].any() and not open_runs[3]             # not asked for: not worked out
     assert open_runs[0] and not open_runs[1]
     assert 0 < expected_cells[asked].mean() < 1
 

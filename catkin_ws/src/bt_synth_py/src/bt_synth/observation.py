@@ -68,6 +68,9 @@ STRIKE_DESTROYED = int(StrikeResult.DESTROYED)
 _FAR = 1.0e9
 MAX_TURN_COMMAND = 2.4   # rad: a heading set-point is never farther than this from the current heading
 REVERSAL = 2.6           # rad: a turn this large keeps the direction it was started in
+# Agents from which an update runs compiled (`_observe_team`): below, numpy's array formulation, which
+# needs no compilation (the executive's few vehicles, small tests).
+COMPILED_FROM = 64
 
 
 def wrap_angle(a):
@@ -384,7 +387,6 @@ class Observation:
     def update(self, snap: WorldSnapshot) -> None:
         """Refresh every sensor field from `snap` and clear this tick's commands."""
         N = self.n_agents
-        sel = self._select
         for name in Observation._LAZY:
             self.__dict__.pop(name, None)
         if self.started:
@@ -394,7 +396,7 @@ class Observation:
         self._snapshot = snap
         K = snap.contact_kind.shape[2]
         self.n_slots = K
-        if K:
+        if K and N >= COMPILED_FROM:
             (self.x, self.y, self.yaw, self.speed, self.depth, self.alive, self.survival, self.capacity,
              self.energy, valid, self.contact_kind, self.contact_range, self.contact_bearing, self.contact_x,
              self.contact_y, self.contact_radius, self.contact_vehicle, self.contact_obstacle, slot, has,
@@ -408,25 +410,7 @@ class Observation:
             self.has_focus = has
             self._focus_take = (self._rows, slot)
         else:
-            self.x = snap.x[:, sel].reshape(N)
-            self.y = snap.y[:, sel].reshape(N)
-            self.yaw = snap.yaw[:, sel].reshape(N)
-            self.speed = snap.speed[:, sel].reshape(N)
-            self.depth = snap.depth[:, sel].reshape(N)
-            self.alive = snap.alive[:, sel].reshape(N).astype(bool, copy=False)
-            self.survival = snap.survival[:, sel].reshape(N)
-            self.capacity = snap.capacity[:, sel].reshape(N)
-            self.energy = snap.energy[:, sel].reshape(N)
-            self.contact_valid = np.zeros((N, 0), dtype=bool)
-            self.contact_kind = snap.contact_kind[:, sel].reshape(N, 0)
-            self.contact_range = snap.contact_range[:, sel].reshape(N, 0)
-            self.contact_bearing = snap.contact_bearing[:, sel].reshape(N, 0)
-            self.contact_x = snap.contact_x[:, sel].reshape(N, 0)
-            self.contact_y = snap.contact_y[:, sel].reshape(N, 0)
-            self.contact_radius = snap.contact_radius[:, sel].reshape(N, 0)
-            self.contact_vehicle = snap.contact_vehicle[:, sel].reshape(N, 0)
-            self.contact_obstacle = snap.contact_obstacle[:, sel].reshape(N, 0)
-            self._no_focus()
+            self._update_arrays(snap, K)
         if not self.started:
             self.last_speed_cmd = self.speed.copy()
             self.started = True
@@ -452,16 +436,55 @@ class Observation:
         self.action_code.fill(0)
         self.cache.clear()
 
-    def _no_focus(self) -> None:
-        """The focus fields without contact slots: no focus for anyone."""
-        N = self.n_agents
-        self.has_focus = np.zeros(N, dtype=bool)
-        self.focus_slot = np.full(N, -1)
-        self.focus_range = np.full(N, _FAR)
-        zeros = np.zeros(N)
-        self.focus_bearing = self.focus_x = self.focus_y = self.focus_radius = zeros
-        self.focus_kind = np.zeros(N, dtype=np.int64)
-        self.focus_vehicle = np.full(N, -1)
+    def _update_arrays(self, snap: WorldSnapshot, K: int) -> None:
+        """The array formulation of `_observe_team` (batches too small for the compiled pass to pay)."""
+        N, sel = self.n_agents, self._select
+        self.x = snap.x[:, sel].reshape(N)
+        self.y = snap.y[:, sel].reshape(N)
+        self.yaw = snap.yaw[:, sel].reshape(N)
+        self.speed = snap.speed[:, sel].reshape(N)
+        self.depth = snap.depth[:, sel].reshape(N)
+        self.alive = snap.alive[:, sel].reshape(N).astype(bool, copy=False)
+        self.survival = snap.survival[:, sel].reshape(N)
+        self.capacity = snap.capacity[:, sel].reshape(N)
+        self.energy = snap.energy[:, sel].reshape(N)
+        count = snap.contact_count[:, sel].reshape(N)
+        valid = np.arange(K)[None, :] < count[:, None]
+        self.contact_valid = valid
+        self.contact_kind = snap.contact_kind[:, sel].reshape(N, K)          # UNKNOWN past count
+        self.contact_range = np.where(valid, snap.contact_range[:, sel].reshape(N, K), _FAR)
+        self.contact_bearing = snap.contact_bearing[:, sel].reshape(N, K)
+        self.contact_x = snap.contact_x[:, sel].reshape(N, K)
+        self.contact_y = snap.contact_y[:, sel].reshape(N, K)
+        self.contact_radius = snap.contact_radius[:, sel].reshape(N, K)
+        self.contact_vehicle = snap.contact_vehicle[:, sel].reshape(N, K)    # -1 past count
+        self.contact_obstacle = snap.contact_obstacle[:, sel].reshape(N, K)
+        if K == 0:
+            self.has_focus = np.zeros(N, dtype=bool)
+            self.focus_slot = np.full(N, -1)
+            self.focus_range = np.full(N, _FAR)
+            zeros = np.zeros(N)
+            self.focus_bearing = self.focus_x = self.focus_y = self.focus_radius = zeros
+            self.focus_kind = np.zeros(N, dtype=np.int64)
+            self.focus_vehicle = np.full(N, -1)
+            return
+        rng = self.contact_range
+        key = np.where(self.contact_kind == FRIEND, rng + 2.0 * _FAR, rng)
+        key = np.where(valid, key, 4.0 * _FAR)
+        slot = np.argmin(key, axis=1)
+        # The focus slot's entries gathered by flat index into the (N, K) arrays.
+        flat = self._rows * K + slot
+        has = valid.take(flat)
+        self.has_focus = has
+        self.focus_slot = np.where(has, slot, -1)
+        self._focus_take = (self._rows, slot)
+        self.focus_range = rng.take(flat)
+        self.focus_bearing = self.contact_bearing.take(flat)
+        self.focus_kind = np.where(has, self.contact_kind.take(flat), UNKNOWN)
+        self.focus_x = self.contact_x.take(flat)
+        self.focus_y = self.contact_y.take(flat)
+        self.focus_radius = self.contact_radius.take(flat)
+        self.focus_vehicle = np.where(has, self.contact_vehicle.take(flat), -1)
 
     # -- derived on first use -------------------------------------------------------------
 

@@ -91,6 +91,9 @@ END_MARGIN = 0.25       # lanes end this many swath widths short of the area edg
 EAST_BIAS = 2.0         # m of cost taken off per lane eastward: near-ties go east, consistently
 MAP_SHARE_PERIOD = 5.0  # s between two exchanges of the team's coverage map over acoustic comms
 START_WAIT = 10.0       # s ZSearch waits at most for every teammate's start position
+# Map cells (runs refreshed x map cells) from which search cells are counted compiled
+# (`_count_search_cells`); fewer (the executive's one map, small tests) are counted with numpy.
+COMPILED_FROM = 50_000
 
 
 class SearchCells:
@@ -159,8 +162,11 @@ class SearchCells:
             if self._map_rows is None:
                 self._layout_on_map(obs, cov.shape[1], cov.shape[2])
             assert self._map_rows is not None and self._lane_start is not None and self._cells_per is not None
-            kernel(_count_search_cells)(cov, which, self._map_rows, self._lane_start, self.rows, self._cells_per,
-                                        COVERED, open_cells, open_runs)
+            if len(which) * cov.shape[1] * cov.shape[2] >= COMPILED_FROM:
+                kernel(_count_search_cells)(cov, which, self._map_rows, self._lane_start, self.rows,
+                                            self._cells_per, COVERED, open_cells, open_runs)
+            else:
+                self._count_with_arrays(cov, which, open_cells, open_runs)
         times[which] = now
         return open_cells, open_runs
 
@@ -176,6 +182,25 @@ class SearchCells:
         per_lane = np.bincount(lane, minlength=self.lanes).astype(np.float32)
         per_row = np.bincount(row, minlength=self.rows).astype(np.float32)
         self._cells_per = np.maximum((per_lane[:, None] * per_row[None, :]).reshape(self.count), np.float32(1.0))
+
+    def _count_with_arrays(self, cov: np.ndarray, which: np.ndarray, open_cells: np.ndarray,
+                           open_runs: np.ndarray) -> None:
+        """The array formulation of `_count_search_cells` (maps too small for the compiled pass to pay).
+
+        Covered map cells are summed per search cell with 0/1 pooling
+        matrices, (rows x ny) @ covered (ny x nx) @ (nx x lanes), in float32:
+        integer counts, exactly.
+        """
+        nx = cov.shape[2]
+        assert self._map_rows is not None and self._lane_start is not None and self._cells_per is not None
+        pool_rows = (self._map_rows[None, :] == np.arange(self.rows)[:, None]).astype(np.float32)
+        lane = np.searchsorted(self._lane_start, np.arange(nx), side="right") - 1
+        pool_lanes = (lane[:, None] == np.arange(self.lanes)[None, :]).astype(np.float32)
+        counts = pool_rows @ (cov[which] > 0).view(np.uint8).astype(np.float32) @ pool_lanes   # (n, rows, lanes)
+        fraction = counts.transpose(0, 2, 1).reshape(len(which), self.count) / self._cells_per
+        fresh = (fraction < COVERED).reshape(len(which), self.lanes, self.rows)
+        open_cells[which] = fresh
+        open_runs[which] = fresh.reshape(len(which), -1).any(axis=1)
 
     def row_of(self, obs: Observation, y: np.ndarray) -> np.ndarray:
         return np.minimum(np.maximum(((y - obs.y_min) / self.row_height).astype(np.int64), 0), self.rows - 1)
