@@ -149,5 +149,7 @@ def test_a_window_reads_its_runs_of_the_team_writes_into_the_teams_arrays_and_st
     window.refresh()                                                  # the next tick: fresh reads, same state
     assert window.static == {"mine": 1} and window.cache == {} and "x" not in window.__dict__
     assert window.x is not team.x and np.array_equal(window.x, team.x[2:6])
+    with pytest.raises(AttributeError, match="no method 'update'"):
+        window.update(snap)
     with pytest.raises(ValueError, match="not runs"):
         ObservationWindow(team, slice(3, 5))

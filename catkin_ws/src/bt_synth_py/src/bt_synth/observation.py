@@ -716,6 +716,10 @@ class ObservationWindow:
         if name.startswith("__"):
             raise AttributeError(name)
         value = getattr(self.parent, name)
+        if callable(value):
+            # A method of the team's observation would work on all its agents, not the window's.
+            raise AttributeError(f"'ObservationWindow' has no method '{name}' (the team's observation's would "
+                                 f"work on every agent of the team)")
         if isinstance(value, np.ndarray) and value.ndim:
             if value.shape[0] == self._parent_agents:
                 value = value[self._agents]
