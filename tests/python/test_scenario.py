@@ -140,6 +140,15 @@ def test_scenario_names_resolve_to_shipped_files():
         resolve_scenario("nowhere")
 
 
+def test_a_scenario_name_means_the_shipped_file_even_beside_a_folder_of_that_name(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "coop_search").mkdir()
+    (tmp_path / "runs").mkdir()
+    assert resolve_scenario("coop_search") == COOP
+    with pytest.raises(InputError, match="is a directory, not a scenario file"):
+        resolve_scenario("./runs")
+
+
 def test_cli_validate_accepts_the_shipped_scenarios_and_reports_a_bad_one(tmp_path):
     bad = _variant(tmp_path, "metric: search", "metric: patrol")
     good = subprocess.run([sys.executable, "-m", "bt_synth.cli", "validate", *map(str, SHIPPED)],

@@ -178,9 +178,14 @@ class Scenario:
 
 
 def resolve_scenario(name_or_path: str | Path) -> Path:
-    """A path as given if it exists, else a shipped scenario of that name."""
+    """A file as given if it exists, else a shipped scenario of that name.
+
+    A bare name (no "/", no YAML extension) that is also a directory here,
+    such as a campaign's output folder named after its scenario, still means
+    the shipped scenario; a directory given as a path is refused as such.
+    """
     candidate = Path(name_or_path)
-    if candidate.exists():
+    if candidate.is_file():
         return candidate
     text = str(name_or_path)
     if "/" not in text and not text.endswith((".yaml", ".yml")):
@@ -189,6 +194,8 @@ def resolve_scenario(name_or_path: str | Path) -> Path:
             return shipped
         names = sorted(p.stem for p in paths.SCENARIOS_DIR.glob("*.yaml"))
         raise InputError(f"no scenario named '{text}' (shipped: {', '.join(names) or 'none'})", text)
+    if candidate.is_dir():
+        raise InputError("is a directory, not a scenario file", text)
     raise InputError("no such scenario file", text)
 
 
