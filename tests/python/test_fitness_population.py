@@ -133,6 +133,29 @@ def test_the_objective_evaluates_a_batch_as_it_evaluates_tree_by_tree():
     assert [one.evaluate(t) for t in trees] == many.evaluate_many(trees)
 
 
+def test_the_yardstick_rides_with_the_first_batch_and_counts_as_if_it_had_come_first():
+    scenario = load_scenario(paths.SCENARIOS_DIR / "coop_search.yaml")
+    manual = read_tree_file(scenario.require_mission().manual_tree, CATALOGUE)
+    trees = population(scenario)[:3] + [manual]
+    distinct = len({t.canonical() for t in trees})
+    first = FitnessEvaluator(scenario, runs=1, seed=2, time_budget=40.0)
+    expected_manual = first.manual()
+    expected = first.evaluate_many(trees)
+    riding = FitnessEvaluator(scenario, runs=1, seed=2, time_budget=40.0)
+    batches = []
+    compute = riding.compute
+    riding.compute = lambda batch: (batches.append(len(batch)) if batch else None) or compute(batch)
+    objective = ScenarioObjective(riding)
+    assert batches == []                                  # nothing is simulated before the search asks
+    got = objective.evaluate_many(trees)
+    assert batches == [distinct]                          # the new trees and the yardstick, in one batch
+    assert objective.manual == expected_manual and not objective.income_note
+    assert [e.f for e in got] == [f.f for f in expected]
+    assert riding.stats() == first.stats()                # the manual tree in the batch: a cache hit
+    objective.evaluate_many(trees[:1])
+    assert batches == [distinct]
+
+
 def test_per_agent_port_values_must_name_literal_ports_and_fit_the_batch():
     from bt_synth.engine import EngineError
     compiled = compile_tree(body_tree('<Hold/>'), catalogue=CATALOGUE, leaves=default_registry())

@@ -96,6 +96,33 @@ def test_a_batch_is_dealt_out_by_shape_so_every_worker_gets_about_the_same_simul
     assert balanced_chunks(["a"], 2) == [[0]] and balanced_chunks(distinct, 1) == [list(range(8))]
 
 
+def test_the_chunks_shape_key_groups_trees_as_the_compiled_shape_does():
+    from bt_synth.engine import compile_tree
+    from bt_synth.parallel import shape_key
+    from bt_synth.rollout import tree_shape
+    from bt_synth.search import synthesize
+    from bt_synth.search.budget import Evaluation
+
+    spec = EvaluatorSpec(scenario=str(paths.SCENARIOS_DIR / "coop_search.yaml"), runs=1)
+    evaluator = spec.build()
+    catalogue = evaluator.library.catalogue
+    designs: list[BehaviorTree] = []
+
+    class Collect:
+        def evaluate(self, tree):
+            designs.append(tree)
+            return Evaluation(f=0.0, reward=0.0, safe=True)
+
+    synthesize(evaluator.library, Collect(), algorithm="random", budget=12, seed=5)
+    manual = read_tree_file(evaluator.mission.manual_tree, catalogue)
+    trees = designs + variants(manual, 3) + [d for t in designs[:4] for d in variants(t, 2)]
+    keys = [shape_key(t, catalogue) for t in trees]
+    shapes = [tree_shape(compile_tree(t, catalogue=catalogue, leaves=evaluator.registry)) for t in trees]
+    pairs = set(zip(keys, shapes))
+    assert len(pairs) == len(set(keys)) == len(set(shapes))        # one key per shape, one shape per key
+    assert len(set(keys)) < len(trees)                              # port variants share their shape
+
+
 def test_validation_runs_go_to_the_same_workers_and_score_as_in_process():
     from bt_synth.search.objective import ScenarioObjective
 
@@ -111,6 +138,7 @@ def test_validation_runs_go_to_the_same_workers_and_score_as_in_process():
         assert isinstance(validator, ParallelEvaluator) and validator.client is pooled.client
         assert (validator.runs, validator.seed) == (2, local._validators[2].seed)
         assert validator.rollouts == 4                 # the three trees and the manual tree (the income)
+        assert validator.manual().f == local._validators[2].manual().f
         validator.close()                             # the workers stay with the search's evaluator
         assert pooled.evaluate(trees[0]).f == local.evaluator.evaluate(trees[0]).f
     assert [(e.f, e.reward, e.income) for e in got] == [(e.f, e.reward, e.income) for e in expected]

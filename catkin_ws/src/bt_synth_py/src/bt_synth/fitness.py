@@ -223,16 +223,29 @@ class FitnessEvaluator:
         """The fitness of `tree` (cached by its canonical form; every call is counted)."""
         return self.evaluate_many([tree])[0]
 
-    def evaluate_many(self, trees: Sequence[BehaviorTree]) -> list[Fitness]:
+    def evaluate_many(self, trees: Sequence[BehaviorTree], *, yardstick: bool = False) -> list[Fitness]:
         """The fitness of each tree, equal to `[self.evaluate(t) for t in trees]` bit for bit.
 
         Counting is the same as one `evaluate` per tree in order (a tree
         met earlier in the same batch is a cache hit); the distinct trees
         that need a rollout are simulated together, `population` at a time,
-        in one batch world (`Rollout`, population).
+        in one batch world (`Rollout`, population). With `yardstick`, the
+        hand-designed tree is worked out in the same batch when `manual()`
+        does not know it yet (not counted, as if `manual()` had been called
+        first), so the yardstick costs no round of its own.
         """
         results: list[Fitness | None] = [None] * len(trees)
         waiting: dict[str, list[int]] = {}
+        first: dict[str, BehaviorTree] = {}
+        manual_key = None
+        if yardstick and self._manual is None and self.role is None:
+            manual_tree = read_tree_file(self.mission.manual_tree, self.library.catalogue)
+            manual_key = manual_tree.canonical()
+            if manual_key in self._cache:
+                self._manual = self._cache[manual_key]
+                manual_key = None
+            else:
+                waiting[manual_key], first[manual_key] = [], manual_tree
         for i, tree in enumerate(trees):
             self.evaluations += 1
             key = tree.canonical()
@@ -244,13 +257,15 @@ class FitnessEvaluator:
                 self.cache_hits += 1
                 waiting[key].append(i)
             else:
-                waiting[key] = [i]
+                waiting[key], first[key] = [i], tree
         keys = list(waiting)
-        fresh = self.compute([trees[waiting[key][0]] for key in keys])
+        fresh = self.compute([first[key] for key in keys])
         for key, fitness in zip(keys, fresh):
             self._cache[key] = fitness
             for i in waiting[key]:
                 results[i] = fitness
+        if manual_key is not None:
+            self._manual = self._cache[manual_key]
         return filled(results, "fitness values")
 
     def compute(self, trees: list[BehaviorTree]) -> list[Fitness]:

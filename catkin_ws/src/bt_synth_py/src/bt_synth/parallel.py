@@ -8,19 +8,23 @@ its address (more machines). What crosses to a worker is small and
 picklable: an `EvaluatorSpec` (scenario and library paths, runs, seed,
 horizon, ...) from which each worker builds its own evaluator once, and
 the trees themselves (frozen values). Each worker builds its evaluator
-when the cluster starts (a warm-up task), so the first batch finds every
-worker ready.
+and loads the coverage leaves' compiled kernel when the cluster starts (a
+warm-up task the first batch waits for, so it overlaps the caller's own
+set-up), so the first batch finds every worker ready.
 
-Spreading a batch. Of a batch of distinct uncached trees, those that are
-not simulated (statically unsafe) are answered here; the others are cut
-into one chunk per worker, balanced by what a chunk costs to simulate: a
+Spreading a batch. A batch of distinct uncached trees is cut into one
+chunk per worker, balanced by what a chunk costs to simulate: a
 population rollout pays most of its time per distinct tree shape (the
 engine and the leaves tick once per shape and tick), so a tree whose shape
 is already in the chunk counts `SAME_SHAPE_COST` of a new one, and the
 groups of one shape are dealt out largest first to the least loaded worker
-(a group worth more than a worker's share is cut). Every worker simulates
-its chunk as one population rollout and the results are put back in the
-order of the trees.
+(a group worth more than a worker's share is cut). The shape is read off
+the tree's text (`shape_key`), not compiled, and the static analysis is
+left to the workers too: what this process does between two batches is
+kept small, because the workers wait for it. Every worker simulates its
+chunk as one population rollout (a statically unsafe tree is answered
+from its analysis, unsimulated) and the results are put back in the order
+of the trees.
 
 Determinism. A tree's fitness does not depend on the batch it was
 simulated in (`FitnessEvaluator.evaluate_many`), and the results are
@@ -47,13 +51,14 @@ from typing import TYPE_CHECKING
 
 import dask
 
-from bt_synth.engine import compile_tree
 from bt_synth.fitness import Fitness, FitnessEvaluator
-from bt_synth.rollout import filled, tree_shape
-from bt_synth.tree import BehaviorTree
+from bt_synth.rollout import filled
+from bt_synth.tree import BehaviorTree, Node
 
 if TYPE_CHECKING:
     from distributed import LocalCluster
+
+    from bt_synth.nodes import NodeCatalogue
 
 
 @dataclass(frozen=True)
@@ -161,6 +166,28 @@ def balanced_chunks(shapes: Sequence, parts: int) -> list[list[int]]:
     return [sorted(chunk) for chunk in chunks if chunk]
 
 
+def shape_key(tree: BehaviorTree, catalogue: NodeCatalogue) -> str:
+    """The tree's text without the literal port values of its custom leaves: what chunking groups by.
+
+    It stands in for `rollout.tree_shape` (which needs the tree compiled):
+    trees of one true shape have one key, and trees with one key but
+    another shape (two literal values of a built-in node's port) are rare.
+    The key only steers the balance of the chunks; a rollout groups its
+    trees by their true shape.
+    """
+    def text(node: Node) -> str:
+        head = node.id + (f"@{node.subtree}" if node.subtree else "")
+        if node.ports:
+            literal = not node.children and node.id in catalogue and not catalogue.get(node.id).builtin
+            head += "[" + ",".join(k if literal and not v.startswith("{") else f"{k}={v}"
+                                   for k, v in node.ports) + "]"
+        if not node.children:
+            return head
+        return head + "(" + " ".join(text(c) for c in node.children) + ")"
+
+    return ";".join(f"{tid}:{text(root)}" for tid, root in tree.trees) + f"|main={tree.main}"
+
+
 def compute_on_worker(spec: EvaluatorSpec, trees: Sequence[BehaviorTree]) -> list[Fitness]:
     """The task a worker runs: `compute` with the worker's evaluator for `spec` (built on first use)."""
     evaluators = getattr(_worker, "evaluators", None)
@@ -170,6 +197,22 @@ def compute_on_worker(spec: EvaluatorSpec, trees: Sequence[BehaviorTree]) -> lis
     if evaluator is None:
         evaluator = evaluators[spec] = spec.build()
     return evaluator.compute(list(trees)) if trees else []
+
+
+def warm_up_worker(spec: EvaluatorSpec) -> None:
+    """The first task of every worker: its evaluator for `spec`, and the coverage kernel loaded.
+
+    The kernel of the coverage leaves (numba, cached on disk) takes about a
+    second to import and load on first use; here it is paid while the
+    caller sets up its search, not inside the first batch that meets it.
+    """
+    import numpy as np
+
+    from bt_synth import coverage_allocation
+
+    compute_on_worker(spec, [])
+    coverage_allocation.allocate(np.ones((1, 2), dtype=bool), np.array([0.0, 1.0]), np.zeros(2), np.zeros((1, 1)),
+                                 np.zeros((1, 1)), np.ones((1, 1), dtype=bool), cell_length=1.0)
 
 
 class ParallelEvaluator(FitnessEvaluator):
@@ -208,9 +251,10 @@ class ParallelEvaluator(FitnessEvaluator):
             self.client = Client(self._cluster)
         addresses = sorted(self.client.scheduler_info().get("workers", {}))
         self.workers = max(1, len(addresses))
-        # Warm-up: every worker builds its evaluator now, all at once.
-        self.client.gather([self.client.submit(compute_on_worker, self.spec, [], workers=[address], pure=False)
-                            for address in addresses])
+        # Warm-up: every worker builds its evaluator now, all at once, while this process goes on
+        # setting up its search; the first batch waits for it (and raises what it raised).
+        self._warming = [self.client.submit(warm_up_worker, self.spec, workers=[address], pure=False)
+                         for address in addresses]
 
     def with_runs(self, runs: int, seed: int) -> ParallelEvaluator:
         """`FitnessEvaluator.with_runs` on the same workers: the same client, a spec with the other runs.
@@ -227,20 +271,26 @@ class ParallelEvaluator(FitnessEvaluator):
         other._owns_client = False
         other.client = self.client
         other.workers = self.workers
+        other._warming = self._warming
         return other
 
     def compute(self, trees: list[BehaviorTree]) -> list[Fitness]:
+        """`FitnessEvaluator.compute` on the workers: every tree goes there, in balanced chunks.
+
+        This process neither analyses nor compiles the trees (the workers
+        do, and a statically unsafe tree costs them its analysis only), so
+        nothing of that stands between two batches.
+        """
         trees = list(trees)
         results: list[Fitness | None] = [None] * len(trees)
-        remote = [i for i, tree in enumerate(trees) if self.needs_rollout(tree)]
-        local = sorted(set(range(len(trees))) - set(remote))
-        for i, fitness in zip(local, FitnessEvaluator.compute(self, [trees[i] for i in local]), strict=True):
-            results[i] = fitness
-        if not remote:
-            return filled(results, "fitness values")
+        if not trees:
+            return []
+        if self._warming:
+            warming, self._warming = self._warming, []
+            self.client.gather(warming)
         catalogue = self.library.catalogue
-        shapes = [tree_shape(compile_tree(trees[i], catalogue=catalogue, leaves=self.registry)) for i in remote]
-        chunks = [[remote[k] for k in chunk] for chunk in balanced_chunks(shapes, self.workers)]
+        shapes = [shape_key(tree, catalogue) for tree in trees]
+        chunks = balanced_chunks(shapes, self.workers)
         futures = [self.client.submit(compute_on_worker, self.spec, [trees[i] for i in chunk], pure=False)
                    for chunk in chunks]
         # Wait here rather than inside the client's gather: a Ctrl-C then interrupts this wait,

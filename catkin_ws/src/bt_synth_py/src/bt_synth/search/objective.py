@@ -6,8 +6,11 @@ MCTS statistics and the normalised income f / f_manual for the convergence
 record. `ScenarioObjective` asks the evaluator for all three and returns
 them as one `Evaluation`, with the components for reports.
 
-The manual tree is evaluated once, when the objective is made (the
-evaluator does not count it as an evaluation). If it is unsafe or has
+The manual tree is evaluated once, in the same batch as the first trees
+the search asks for (the evaluator does not count it as an evaluation;
+`FitnessEvaluator.evaluate_many`, yardstick), so that it costs no round
+of the workers of its own; the validation runs' yardstick likewise rides
+with the shortlist. If it is unsafe or has
 f <= 0 there is no meaningful income; the objective then reports none
 (`income` None) and says why in `income_note`, rather than a made-up number.
 
@@ -46,19 +49,28 @@ class ScenarioObjective:
 
     def __init__(self, evaluator: FitnessEvaluator) -> None:
         self.evaluator = evaluator
-        self.manual = evaluator.manual()
         self._validators: dict[int, FitnessEvaluator] = {}
-        self.income_note = ""
-        if not (math.isfinite(self.manual.f) and self.manual.f > 0):
-            self.income_note = (f"no normalised income: the manual tree has f = {self.manual.f}, "
-                                "income needs a safe manual tree with f > 0")
+
+    @property
+    def manual(self) -> Fitness:
+        """The hand-designed tree's fitness on the search's runs (worked out with the first batch)."""
+        return self.evaluator.manual()
+
+    @property
+    def income_note(self) -> str:
+        """Why there is no normalised income ("" when there is one)."""
+        manual = self.manual
+        if math.isfinite(manual.f) and manual.f > 0:
+            return ""
+        return (f"no normalised income: the manual tree has f = {manual.f}, "
+                "income needs a safe manual tree with f > 0")
 
     def evaluate(self, tree: BehaviorTree) -> Evaluation:
         return self.evaluate_many([tree])[0]
 
     def evaluate_many(self, trees: Sequence[BehaviorTree]) -> list[Evaluation]:
-        """`[self.evaluate(t) for t in trees]`, the rollouts of the batch run together."""
-        return [self._evaluation(fitness) for fitness in self.evaluator.evaluate_many(trees)]
+        """`[self.evaluate(t) for t in trees]`, the rollouts of the batch (and of the yardstick) run together."""
+        return [self._evaluation(fitness) for fitness in self.evaluator.evaluate_many(trees, yardstick=True)]
 
     @property
     def runs(self) -> int:
@@ -76,7 +88,8 @@ class ScenarioObjective:
         if validator is None:          # on the search's own workers when it has them (bt_synth.parallel)
             e = self.evaluator
             validator = self._validators[runs] = e.with_runs(runs, validation_seed(e.seed))
-        return [self._evaluation(fitness, validator) for fitness in validator.evaluate_many(trees)]
+        return [self._evaluation(fitness, validator)
+                for fitness in validator.evaluate_many(trees, yardstick=not self.income_note)]
 
     def _evaluation(self, fitness: Fitness, evaluator: FitnessEvaluator | None = None) -> Evaluation:
         evaluator = evaluator or self.evaluator
