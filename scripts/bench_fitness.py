@@ -15,10 +15,14 @@ from the cache. Measured in one run, each figure beside the one it improves on:
 4. J worker processes on a local Dask cluster (`bt_synth.parallel`), each
    simulating a population of P one-shape trees (a batch of J x P trees),
    against 2;
-5. the search itself (`bt-synth synth`'s MCTS-QPSO with its 4 runs per
-   evaluation) for a budget of B evaluations on J workers: evaluations per
-   second as the search gets them (its own batches, the cache, the
-   cluster), and the time a budget of 1000 would take at that rate.
+5. the synth command itself (`synth_scenario`: MCTS-QPSO with its 4 runs
+   per evaluation, validation, writing) for a budget of B evaluations on J
+   workers, by phase (start-up, search, validation, writing, closing the
+   cluster): evaluations per second as the search gets them (its own
+   batches, the cache, the cluster), how busy each worker was over the
+   batches and where the idle time went (waiting for the other worker's
+   chunk, or for this process between batches), and the time a budget of
+   1000 would take at that rate with the fixed phases as measured.
 
 The end of the output lists every target of the issue with the figure
 measured here, as a ratio against part 1 where the target is one. One core
@@ -297,49 +301,144 @@ def _verdict(met: bool) -> str:
     return "met" if met else "MISSED"
 
 
-def _search(args, one: Measured | None) -> tuple[float, float, float]:
-    """Part 5: MCTS-QPSO with the synth command's evaluator (4 runs, J workers) for `search_budget` evaluations.
+class SynthPhases:
+    """Wall seconds of the phases of one `synth_scenario` call, and the worker tasks it ran (part 5).
 
-    Returns (evaluations per second, seconds a budget of 1000 takes at that rate, the same from the CPU
-    seconds of the caller and the workers shared out over J free cores).
+    Wraps, for the duration of a `with` block, the functions the command
+    calls for each phase: making the evaluator (cluster start and the
+    workers' warm-up), the shortlist's validation, writing the files and
+    closing the evaluator; the search is what `synthesize` takes beyond its
+    validation. Every batch the workers get is recorded (`ParallelEvaluator
+    .compute`: its wall span), and the cluster's task stream gives each
+    worker task's start and end.
     """
-    from bt_synth.library import load_library
-    from bt_synth.parallel import make_evaluator
-    from bt_synth.search import synthesize
-    from bt_synth.search.objective import ScenarioObjective
+
+    def __init__(self):
+        self.seconds: dict[str, float] = {}
+        self.calls: list[tuple[float, float]] = []
+        self.tasks: list[tuple[str, float, float]] = []
+        self.evaluator = None
+        self._undo: list = []
+
+    def _wrap(self, owner, name, label=None, after=None):
+        original = getattr(owner, name)
+
+        def timed(*args, **kwargs):
+            start = time.perf_counter()
+            try:
+                value = original(*args, **kwargs)
+            finally:
+                end = time.perf_counter()
+                if label is not None:
+                    self.seconds[label] = self.seconds.get(label, 0.0) + end - start
+                else:
+                    self.calls.append((start, end))
+            if after is not None:
+                after(value)
+            return value
+
+        setattr(owner, name, timed)
+        self._undo.append((owner, name, original))
+
+    def __enter__(self):
+        import bt_synth.parallel as parallel
+        import bt_synth.search.synth as synth
+        from bt_synth.search.session import SearchSession
+
+        def made(evaluator):
+            self.evaluator = evaluator
+            if isinstance(evaluator, ParallelEvaluator):
+                from distributed import get_task_stream
+                self._stream = get_task_stream(evaluator.client)
+                self._stream.__enter__()
+                self.clock = WorkerClock(evaluator)
+
+        def closing(self_evaluator):
+            if getattr(self, "_stream", None) is not None and self_evaluator is self.evaluator:
+                self.worker_cpu = self.clock.seconds()
+                self._stream.__exit__(None, None, None)
+                self.tasks = [(task["worker"], ss["start"], ss["stop"]) for task in self._stream.data
+                              for ss in task["startstops"] if ss["action"] == "compute"]
+                self._stream = None
+
+        original_close = ParallelEvaluator.close
+
+        def close(evaluator):
+            closing(evaluator)
+            start = time.perf_counter()
+            original_close(evaluator)
+            self.seconds["closing the cluster"] = self.seconds.get("closing the cluster", 0.0) + \
+                time.perf_counter() - start
+
+        self._wrap(parallel, "make_evaluator", "start-up: cluster and warm-up", after=made)
+        self._wrap(SearchSession, "validate", "validation")
+        self._wrap(synth, "synthesize", "search and validation")
+        self._wrap(synth, "write_outputs", "writing the files")
+        self._wrap(ParallelEvaluator, "compute")
+        ParallelEvaluator.close = close
+        self._undo.append((ParallelEvaluator, "close", original_close))
+        return self
+
+    def __exit__(self, *exc):
+        for owner, name, original in reversed(self._undo):
+            setattr(owner, name, original)
+
+    def idle(self, jobs: int) -> tuple[float, float, float, list[float]]:
+        """(worker-seconds idle within batches, idle between batches, span, busy seconds per worker)."""
+        per: dict[str, float] = {}
+        for worker, a, b in self.tasks:
+            per[worker] = per.get(worker, 0.0) + b - a
+        within = sum(jobs * (b - a) for a, b in self.calls) - sum(per.values())
+        span = self.calls[-1][1] - self.calls[0][0] if self.calls else 0.0
+        between = jobs * (span - sum(b - a for a, b in self.calls))
+        return within, between, span, sorted(per.values(), reverse=True)
+
+
+def _search(args, one: Measured | None) -> tuple[float, float, float]:
+    """Part 5: `bt-synth synth` (MCTS-QPSO, 4 runs, J workers) for `search_budget` evaluations, by phase.
+
+    Returns (evaluations per second of the search phase, seconds a budget of 1000 takes: the fixed
+    phases as measured plus 1000 evaluations at that rate, the same from the CPU seconds of the caller and
+    the workers shared out over J free cores).
+    """
+    import tempfile
+
+    from bt_synth.search.synth import synth_scenario
 
     runs = 4
     jobs = max(args.jobs, 1)
-    spec = EvaluatorSpec(scenario=str(paths.SCENARIOS_DIR / "coop_search.yaml"), runs=runs, seed=args.seed)
-    start = time.perf_counter()
-    evaluator = make_evaluator(spec, jobs=jobs)
-    try:
-        ready = time.perf_counter() - start
-        clock = WorkerClock(evaluator) if isinstance(evaluator, ParallelEvaluator) else None
-        library = load_library(evaluator.mission.library)
+    with tempfile.TemporaryDirectory() as out, SynthPhases() as phases:
         begin, cpu = time.perf_counter(), time.process_time()
-        objective = ScenarioObjective(evaluator)        # the yardstick, as synth evaluates it first
-        result = synthesize(library, objective, algorithm="mcts-qpso", budget=args.search_budget, seed=args.seed)
-        elapsed, caller = time.perf_counter() - begin, time.process_time() - cpu
-        spent = clock.seconds() if clock is not None else []
-    finally:
-        close = getattr(evaluator, "close", None)
-        if close is not None:
-            close()
-    charged = result.evaluations
-    rate = charged / elapsed
+        report = synth_scenario("coop_search", output=Path(out) / "tree.xml", budget=args.search_budget,
+                                seed=args.seed, runs=runs, jobs=jobs)
+        total, caller = time.perf_counter() - begin, time.process_time() - cpu
+    result, seconds = report.result, phases.seconds
+    validation = seconds.get("validation", 0.0)
+    searching = seconds["search and validation"] - validation
+    charged = result.evaluations - int(result.stats.get("validation", {}).get("charged", 0))
+    rate = charged / searching
     equivalent = rate * runs / args.runs
     versus = f" = {equivalent / one.rate:.2f} x part 1" if one is not None else ""
-    print(f"5. search, {jobs} workers, {runs} runs each: {rate:6.2f} evaluations/s   ({charged} charged, "
-          f"{evaluator.rollouts} simulated, in {elapsed:.1f} s after {ready:.1f} s of cluster start; "
+    print(f"5. synth, {jobs} workers, {runs} runs each: {rate:6.2f} evaluations/s in the search   ({charged} "
+          f"charged by the search, {phases.evaluator.rollouts} simulated, in {searching:.1f} s; "
           f"{equivalent:.2f} {args.runs}-run equivalents/s{versus})")
-    total = caller + sum(spent)
-    busiest = max(spent, default=caller)
-    free = max(busiest, total / jobs)
+    fixed = total - searching
+    print(f"   the command by phase: {total:.1f} s in all = search {searching:.1f} s + "
+          + " + ".join(f"{label} {value:.1f} s" for label, value in seconds.items()
+                       if label != "search and validation")
+          + f" + the rest {total - sum(seconds.values()) + validation:.1f} s (loading, checks, set-up)")
+    spent = getattr(phases, "worker_cpu", [])
+    if phases.tasks:
+        within, between, span, busy = phases.idle(jobs)
+        print(f"   the workers over the {len(phases.calls)} batches ({span:.1f} s from the first to the last): busy "
+              f"{', '.join(f'{100 * b / span:.0f} %' for b in busy)} of it; idle {within:.1f} worker-seconds "
+              f"waiting for the other's chunk, {between:.1f} between batches (the caller's work)")
+    total_cpu = caller + sum(spent)
+    free = max(max(spent, default=caller), total_cpu / jobs)
     print(f"   CPU seconds: the caller {caller:.1f}, the workers {', '.join(f'{x:.1f}' for x in spent) or 'none'} "
-          f"({total / charged:.3f} per evaluation in all); on {jobs} free cores the search would take about "
-          f"{free:.1f} s (the busiest worker's CPU, or all of it shared out)")
-    return rate, ready + 1000.0 / rate, ready + 1000.0 / charged * free
+          f"({total_cpu / result.evaluations:.3f} per evaluation in all); on {jobs} free cores the evaluations "
+          f"would take about {free:.1f} s (the busiest worker's CPU, or all of it shared out)")
+    return rate, fixed + 1000.0 / rate, fixed + (1000.0 / result.evaluations) * free
 
 
 def _breakdown(watch: Stopwatch, part: Measured) -> None:

@@ -96,6 +96,42 @@ def test_a_batch_is_dealt_out_by_shape_so_every_worker_gets_about_the_same_simul
     assert balanced_chunks(["a"], 2) == [[0]] and balanced_chunks(distinct, 1) == [list(range(8))]
 
 
+def test_a_large_batch_of_many_shapes_is_cut_into_pieces_the_first_free_worker_takes():
+    from bt_synth.parallel import pieces
+
+    assert [len(p) for p in pieces(list("abcdefgh"), 2)] == [4, 4]          # no finer than a worker's chunk
+    sixteen = pieces(list("abcdefghijklmnop"), 2)
+    assert [len(p) for p in sixteen] == [4, 4, 4, 4]
+    assert sorted(i for p in sixteen for i in p) == list(range(16))
+    assert len(pieces(list("abcdefghijkl"), 2)) == 3
+    assert len(pieces([chr(65 + k) for k in range(48)], 2)) == 4          # at most twice the workers
+    assert [len(p) for p in pieces(["a"] * 16, 2)] == [8, 8]                # one shape: one chunk a worker
+
+
+def test_a_worker_error_reaches_the_caller_and_the_workers_stay_usable(monkeypatch):
+    import bt_synth.parallel as parallel
+
+    spec = EvaluatorSpec(scenario=str(SCENARIO), runs=1, seed=1, time_budget=10.0)
+    local = spec.build()
+    manual = read_tree_file(local.mission.manual_tree, local.library.catalogue)
+    trees = variants(manual, 3)
+    with ParallelEvaluator(spec, jobs=2, processes=False) as pooled:
+        real = parallel.compute_on_worker
+
+        def failing(spec, batch):
+            raise RuntimeError("a worker failed")
+
+        monkeypatch.setattr(parallel, "compute_on_worker", failing)
+        try:
+            pooled.compute(trees)
+        except RuntimeError as err:
+            assert "a worker failed" in str(err)
+        else:
+            raise AssertionError("the worker's error did not reach the caller")
+        monkeypatch.setattr(parallel, "compute_on_worker", real)
+        assert [f.f for f in pooled.compute(trees)] == [f.f for f in local.compute(trees)]
+
+
 def test_the_chunks_shape_key_groups_trees_as_the_compiled_shape_does():
     from bt_synth.engine import compile_tree
     from bt_synth.parallel import shape_key
