@@ -257,7 +257,8 @@ def main() -> int:
     world = max(_world_step_rate() for _ in range(3))
     print(f"  world step, sonar and coverage on (bench_sim.py's batch: 64 worlds x 12 vehicles, best of 3): "
           f"{world / 1e6:.2f} M vehicle-steps per CPU second (target >= 20 M)  {_verdict(world >= 20e6)}; "
-          f"in part 2's rollouts {step_rate / 1e6:.2f} M (coop_search's larger map and obstacles)")
+          f"in part 2's rollouts {step_rate / 1e6:.2f} M (its 0.05 s physics step runs sonar and coverage "
+          "2.5 times as often per vehicle-step)")
     if search is not None:
         rate, projected, free = search
         print(f"  synth --budget 1000 --runs 4: about {projected:.0f} s at part 5's {rate:.2f} evaluations/s, "
