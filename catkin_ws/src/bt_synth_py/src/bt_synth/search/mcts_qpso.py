@@ -192,11 +192,12 @@ def fusion_phase(session: SearchSession, search: SubtreeSearch | None, space: Fu
     return budget.used - start
 
 
-def local_phase(session: SearchSession, search: SubtreeSearch | None, rng: np.random.Generator) -> int:
-    """The local climb after a fusion phase (`local.climb`); returns evaluations charged.
+def _climber(session: SearchSession, search: SubtreeSearch | None):
+    """A local climb as this round sets it up: `climb(rng, limit)` returns evaluations charged.
 
-    Missing subtasks may join with their MCTS candidates; each strictly
-    better incumbent's result is backed up like a fused tree's.
+    What it needs is fixed when it is made: the MCTS candidates of missing
+    subtasks, and the back-up of each strictly better design against the
+    reward of the incumbent of that moment.
     """
     settings = session.settings
     candidates = fusion_candidates(session, search) if search is not None else {}
@@ -207,9 +208,20 @@ def local_phase(session: SearchSession, search: SubtreeSearch | None, rng: np.ra
             for subtask, subtree in design.subtrees():
                 search.back_up(subtask, subtree, evaluation, baseline)
 
-    return local.climb(session, rng, chunk=settings.local_chunk, sideways_steps=settings.sideways_steps,
-                       candidates=candidates, on_better=better, edits=settings.local_edits,
-                       limit=settings.local_per_round)
+    def climb(rng: np.random.Generator, limit: int) -> int:
+        return local.climb(session, rng, chunk=settings.local_chunk, sideways_steps=settings.sideways_steps,
+                           candidates=candidates, on_better=better, edits=settings.local_edits, limit=limit)
+
+    return climb
+
+
+def local_phase(session: SearchSession, search: SubtreeSearch | None, rng: np.random.Generator) -> int:
+    """The local climb after a fusion phase (`local.climb`); returns evaluations charged.
+
+    Missing subtasks may join with their MCTS candidates; each strictly
+    better incumbent's result is backed up like a fused tree's.
+    """
+    return _climber(session, search)(rng, session.settings.local_per_round)
 
 
 def archive_phase(session: SearchSession, search: SubtreeSearch | None, rng: np.random.Generator) -> int:
@@ -229,19 +241,10 @@ def archive_phase(session: SearchSession, search: SubtreeSearch | None, rng: np.
     pick = session.lexicase(exclude=held_evaluation.cases)
     if pick is None:
         return 0
-    candidates = fusion_candidates(session, search) if search is not None else {}
-    baseline = session.incumbent_reward if settings.advantage else 0.0
-
-    def better(design: Design, evaluation: Evaluation) -> None:
-        if search is not None:
-            for subtask, subtree in design.subtrees():
-                search.back_up(subtask, subtree, evaluation, baseline)
-
+    climb = _climber(session, search)       # set up beside the incumbent, before the archived design is adopted
     session.adopt(*pick)
     try:
-        return local.climb(session, rng, chunk=settings.local_chunk, sideways_steps=settings.sideways_steps,
-                           candidates=candidates, on_better=better, edits=settings.local_edits,
-                           limit=settings.archive_climb)
+        return climb(rng, settings.archive_climb)
     finally:
         if session.incumbent_f <= held_evaluation.f:
             session.adopt(held, held_evaluation)
