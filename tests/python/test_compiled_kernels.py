@@ -153,3 +153,54 @@ def test_a_window_reads_its_runs_of_the_team_writes_into_the_teams_arrays_and_st
         window.update(snap)
     with pytest.raises(ValueError, match="not runs"):
         ObservationWindow(team, slice(3, 5))
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_compiled_tally_counts_contacts_and_clearance_as_the_array_formulation(seed, monkeypatch):
+    from bt_synth import paths, rollout
+    from bt_synth.library import load_library
+    from bt_synth.scenario import load_scenario
+
+    coop = load_scenario(paths.SCENARIOS_DIR / "coop_search.yaml")
+    catalogue = load_library(coop.mission.library).catalogue
+    rng = np.random.default_rng(seed)
+    runs, vehicles, own = 24, len(coop.vehicles), slice(2, 7)           # not the first vehicles
+    assert runs * (own.stop - own.start) >= rollout.COMPILED_FROM
+    a = coop.area
+    # Obstacles of each run's own (as a scenario with random obstacles has), a few runs without any near.
+    obstacles = np.stack([rng.uniform(a.x_min, a.x_max, (runs, 4)), rng.uniform(a.y_min, a.y_max, (runs, 4)),
+                          rng.uniform(10.0, 40.0, (runs, 4))], axis=2)
+    tallies = {}
+    for compiled_from in (0, 10**9):                                    # compiled, then with numpy arrays
+        monkeypatch.setattr(rollout, "COMPILED_FROM", compiled_from)
+        tally = rollout._Tally(coop, coop.mission, runs, own, catalogue, obstacles=obstacles)
+        ticks = np.random.default_rng(seed + 100)
+        def sets(draw=ticks):
+            bits = draw.integers(0, 2**12, (runs, vehicles), dtype=np.uint64)
+            return bits & draw.integers(0, 2**12, (runs, vehicles), dtype=np.uint64)
+
+        for k in range(6):
+            held = sets()
+            classified = held & sets()
+            # Vehicles inside, on the edge and outside the area, some on an obstacle's edge.
+            x = ticks.uniform(a.x_min - 30.0, a.x_max + 30.0, (runs, vehicles))
+            y = ticks.uniform(a.y_min - 30.0, a.y_max + 30.0, (runs, vehicles))
+            x[0, 3], y[1, 4] = a.x_min, a.y_max
+            x[2, 2], y[2, 2] = obstacles[2, 1, 0] + obstacles[2, 1, 2], obstacles[2, 1, 1]
+            snap = WorldSnapshot(
+                time=2.0 * k, x=x, y=y, yaw=x, speed=x, depth=x, alive=ticks.random((runs, vehicles)) < 0.85,
+                survival=x, capacity=x, energy=x, contact_count=x, contact_kind=x, contact_range=x,
+                contact_bearing=x, contact_x=x, contact_y=x, contact_radius=x, contact_vehicle=x,
+                contact_obstacle=x, contact_sets={"held_set": held, "classified_set": classified,
+                                                  "enemy_set": classified & sets()})
+            if k == 3:
+                tally.finished[ticks.random(runs) < 0.3] = True             # ended runs keep their clearance
+            tally.observe(snap, {}, 2.0 * k)
+        tallies[compiled_from] = tally
+    compiled, arrays = tallies[0], tallies[10**9]
+    for name in ("detections", "classifications", "pending", "clearance", "was_held", "was_classified"):
+        got, value = getattr(compiled, name), getattr(arrays, name)
+        assert got.dtype == value.dtype and got.shape == value.shape, name
+        np.testing.assert_array_equal(got, value, err_msg=name)
+    assert np.isfinite(compiled.pending).any() and np.isnan(compiled.pending).any()
+    assert (compiled.clearance < 0).any() and np.isfinite(compiled.clearance).all()

@@ -82,11 +82,13 @@ from typing import TypeVar, cast
 
 import numpy as np
 
+from bt_synth.compiled import kernel
 from bt_synth.engine import compile_tree
 from bt_synth.groot import read_tree_file
 from bt_synth.leaves import finish_commands
 from bt_synth.leaves.registry import default_registry
 from bt_synth.observation import (
+    COMPILED_FROM,
     ENEMY,
     STRIKE_DESTROYED,
     STRIKE_HIT,
@@ -591,14 +593,25 @@ class _Tally:
         self.frozen_out_of_bounds = np.zeros(S)
 
     def observe(self, snap: WorldSnapshot, states: dict, now: float) -> None:
-        """Contacts acquired and classified since the last tick; the target's distance."""
+        """Contacts acquired and classified since the last tick; the clearance; the target's distance.
+
+        With the world's contact sets and at least `COMPILED_FROM` own
+        vehicles over the runs, the contacts and the clearance are counted
+        in one compiled pass (`_contacts_and_clearance`); otherwise by the
+        array formulation (`_count_contacts`, `_clearance`), which gives
+        the same numbers to the bit.
+        """
         held, classified, enemy = self._contacts_seen(snap)
-        self.detections += np.bitwise_count(held & ~self.was_held).sum(axis=1)
-        self.classifications += np.bitwise_count(classified & ~self.was_classified).sum(axis=1)
-        enemy_now = (enemy & ~self.was_classified) != 0
-        self.pending = np.where(enemy_now & np.isnan(self.pending), now, self.pending)
+        if snap.contact_sets is not None and held.size >= COMPILED_FROM:
+            x_min, x_max, y_min, y_max = self.area
+            kernel(_contacts_and_clearance)(
+                held, classified, enemy, self.was_held, self.was_classified, self.pending, float(now),
+                self.detections, self.classifications, snap.x, snap.y, snap.alive, self.own.start,
+                x_min, x_max, y_min, y_max, self.obstacles, self.finished, self.clearance)
+        else:
+            self._count_contacts(held, classified, enemy, now)
+            self._clearance(snap)
         self.was_held, self.was_classified = held, classified
-        self._clearance(snap)
         target = self.target
         if target < 0:
             return
@@ -618,6 +631,13 @@ class _Tally:
                 self.finished |= newly
                 self.frozen_collisions[newly] = states["collisions"][newly][:, own].sum(axis=1)
                 self.frozen_out_of_bounds[newly] = states["out_of_bounds"][newly][:, own].sum(axis=1)
+
+    def _count_contacts(self, held: np.ndarray, classified: np.ndarray, enemy: np.ndarray, now: float) -> None:
+        """Acquisitions and classifications since the last tick; the enemy classifications not yet answered."""
+        self.detections += np.bitwise_count(held & ~self.was_held).sum(axis=1)
+        self.classifications += np.bitwise_count(classified & ~self.was_classified).sum(axis=1)
+        enemy_now = (enemy & ~self.was_classified) != 0
+        self.pending = np.where(enemy_now & np.isnan(self.pending), now, self.pending)
 
     def _clearance(self, snap: WorldSnapshot) -> None:
         """The smallest distance of a live own vehicle to the area's edge or an obstacle's edge, so far."""
@@ -693,6 +713,55 @@ class _Tally:
         classified = np.bitwise_or.reduce(np.where(kind != 0, bits, np.uint64(0)), axis=2)
         enemy = np.bitwise_or.reduce(np.where(kind == ENEMY, bits, np.uint64(0)), axis=2)
         return held, classified, enemy
+
+
+def _contacts_and_clearance(held, classified, enemy, was_held, was_classified, pending, now, detections,
+                            classifications, x, y, alive, first, x_min, x_max, y_min, y_max, obstacles, finished,
+                            clearance):
+    """`_Tally._count_contacts` and `_Tally._clearance` in one compiled pass, in place, run by run.
+
+    held, classified, enemy, was_held, was_classified, pending: (S, Vo), the
+    own vehicles' sets; x, y, alive: (S, V) of every vehicle, the own ones
+    from column `first`; obstacles (S, O, 3). The same operations as the
+    array formulation (integer bit counts; hypot, the C library's in both;
+    minima that keep a NaN as numpy's do), so the same numbers to the bit.
+    """
+    S, Vo = held.shape
+    n_obstacles = obstacles.shape[1]
+    one = np.uint64(1)
+    for s in range(S):
+        acquired = 0
+        named = 0
+        nearest = np.inf
+        for m in range(Vo):
+            fresh = held[s, m] & ~was_held[s, m]
+            while fresh:
+                fresh &= fresh - one
+                acquired += 1
+            fresh = classified[s, m] & ~was_classified[s, m]
+            while fresh:
+                fresh &= fresh - one
+                named += 1
+            if (enemy[s, m] & ~was_classified[s, m]) != 0 and np.isnan(pending[s, m]):
+                pending[s, m] = now
+            v = first + m
+            if not alive[s, v]:
+                continue
+            px, py = x[s, v], y[s, v]
+            a, b = px - x_min, x_max - px
+            ex = a if a <= b or a != a else b
+            a, b = py - y_min, y_max - py
+            ey = a if a <= b or a != a else b
+            near = ex if ex <= ey or ex != ex else ey
+            for j in range(n_obstacles):
+                gap = math.hypot(px - obstacles[s, j, 0], py - obstacles[s, j, 1]) - obstacles[s, j, 2]
+                near = near if near <= gap or near != near else gap
+            nearest = nearest if nearest <= near or nearest != nearest else near
+        detections[s] += acquired
+        classifications[s] += named
+        if not finished[s]:
+            c = clearance[s]
+            clearance[s] = c if c <= nearest or c != c else nearest
 
 
 class _CoverageReader:
