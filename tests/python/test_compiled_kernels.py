@@ -204,3 +204,87 @@ def test_the_compiled_tally_counts_contacts_and_clearance_as_the_array_formulati
         np.testing.assert_array_equal(got, value, err_msg=name)
     assert np.isfinite(compiled.pending).any() and np.isnan(compiled.pending).any()
     assert (compiled.clearance < 0).any() and np.isfinite(compiled.clearance).all()
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_compiled_contact_velocities_and_collision_avoidance_equal_the_array_formulation(seed, monkeypatch):
+    from bt_synth import observation
+    from bt_synth.leaves import actions
+    from bt_synth.leaves.actions import finish_commands
+
+    rng = np.random.default_rng(seed)
+    runs, vehicles, team, slots = 16, 7, (1, 6), 4
+    assert runs * (team[1] - team[0]) >= COMPILED_FROM
+    layout = TeamLayout(team="red", n_runs=runs, vehicle_indices=np.arange(*team), n_vehicles=vehicles,
+                        n_obstacles=3, home_x=np.zeros(5), home_y=np.zeros(5), max_speed=np.full(5, 2.5),
+                        x_min=-300.0, x_max=300.0, y_min=-300.0, y_max=300.0, sonar_range=150.0,
+                        strike_range=10.0, comms_range=150.0, swath_half_width=10.0, cell_size=10.0,
+                        target_kinds=np.zeros(vehicles + 3, dtype=np.uint8))
+    first = random_snapshot(rng, runs, vehicles, slots, ties=False)
+    second = random_snapshot(rng, runs, vehicles, slots, ties=False)
+    second.time = 3.7
+    # Contacts held on both updates, moved a little (nearby, so collision courses and the fan are met);
+    # slots of no vehicle and one vehicle in two slots of an agent.
+    second.contact_vehicle[:, :, :2] = first.contact_vehicle[:, :, :2]
+    second.contact_x = first.contact_x + rng.normal(size=first.contact_x.shape) * 4.0
+    second.contact_range = np.abs(rng.normal(size=first.contact_range.shape)) * 40.0
+    second.contact_vehicle[0, 2, 3] = second.contact_vehicle[0, 2, 2] = 4
+    first.contact_vehicle[0, 2, 1] = first.contact_vehicle[0, 2, 0] = 4
+    second.contact_y[3, 3, :] = np.nan                                       # a NaN position kept as NaN
+    headings = rng.uniform(-4.0, 4.0, runs * (team[1] - team[0]))
+    headings[::7] = np.nan                                                  # agents without a heading command
+    n = len(headings)
+    speeds = np.where(rng.random(n) < 0.2, np.nan, 1.5)
+    exempt = rng.integers(-1, vehicles, n)
+    sides = rng.integers(-1, 2, n).astype(float)
+    results = {}
+    for compiled_from in (0, 10**9):                                        # compiled, then with numpy arrays
+        monkeypatch.setattr(observation, "COMPILED_FROM", compiled_from)
+        monkeypatch.setattr(actions, "COMPILED_FROM", compiled_from)
+        obs = Observation(layout)
+        obs.update(first)
+        obs.turn_side[:] = sides
+        obs.update(second)
+        obs.cmd_heading[:] = headings
+        obs.cmd_speed[:] = speeds
+        obs.cmd_exempt[:] = exempt
+        finish_commands(obs)
+        results[compiled_from] = (obs.contact_vx, obs.contact_vy, obs.cmd_heading.copy(), obs.turn_side.copy(),
+                                  obs.focus_vx, obs.focus_vy)
+    for name, got, value in zip(("vx", "vy", "heading", "turn side", "focus vx", "focus vy"),
+                                results[0], results[10**9]):
+        assert got.dtype == value.dtype and got.shape == value.shape, name
+        np.testing.assert_array_equal(got, value, err_msg=name)
+    vx, heading = results[0][0], results[0][2]
+    assert (vx != 0).any() and np.isnan(results[0][1]).any()
+    assert (heading != np.where(np.isnan(headings), heading, headings)).any()     # some headings were changed
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_compiled_closest_approaches_equal_the_array_formulation_for_one_heading_and_for_the_fan(seed):
+    from bt_synth.leaves.actions import _FAN, _closest_approach, _closest_approaches, _turn
+
+    rng = np.random.default_rng(seed)
+    M, K = 40, 1 + seed
+    px, py, cvx, cvy = (rng.normal(size=(M, K)) * scale for scale in (30.0, 30.0, 2.0, 2.0))
+    py[3, 0] = np.nan                                                    # a NaN kept as numpy's minima keep it
+    counted = rng.random((M, K)) < 0.7
+    counted[0], counted[3, 0] = False, True                              # row 0: no contact counted, no miss
+    speed, yaw = rng.uniform(0.3, 2.5, M), rng.uniform(-np.pi, np.pi, M)
+    side = rng.integers(-1, 2, M).astype(float)
+    wanted = rng.uniform(-4.0, 4.0, M)
+    contacts = (px, py, cvx, cvy, np.hypot(px, py), counted)
+    expected = _closest_approach(px, py, cvx, cvy, speed[:, None], yaw[:, None], _turn(wanted - yaw, side)[:, None],
+                                 counted)
+    got = _closest_approaches(contacts, np.arange(M), speed, yaw, _turn(wanted - yaw, side))
+    np.testing.assert_array_equal(got, expected)
+    assert np.isinf(got[0]) and np.isnan(got[3]) and (got < 15.0).any()
+    c = np.flatnonzero(rng.random(M) < 0.5)
+    turn = _turn(wanted[c, None] - _FAN[None, :] - yaw[c, None], side[c, None])      # (C, F)
+    expected = _closest_approach(px[c, None, :], py[c, None, :], cvx[c, None, :], cvy[c, None, :],
+                                 speed[c, None, None], yaw[c, None, None], turn[:, :, None], counted[c, None, :])
+    F = len(_FAN)
+    got = _closest_approaches(contacts, np.repeat(c, F), np.repeat(speed[c], F), np.repeat(yaw[c], F),
+                              turn.reshape(-1)).reshape(turn.shape)
+    np.testing.assert_array_equal(got, expected)
+    assert (got < 15.0).any() and (got > 15.0).any()

@@ -181,6 +181,37 @@ def _observe_team(x, y, yaw, speed, depth, alive, survival, capacity, energy, co
             f_x, f_y, f_radius, f_vehicle)
 
 
+def _contact_velocity_pass(prev_vehicle, prev_x, prev_y, vehicle, cx, cy, dt, n_vehicles):
+    """`Observation._contact_velocities`' (N, K) velocity arrays in one compiled pass, agent by agent.
+
+    Each agent's table of where its sonar put each vehicle last update (one
+    entry more for the slots of no vehicle, the last such slot's position
+    kept, as numpy's assignment keeps it; NaN: not held), then each slot's
+    change over `dt` where the table has its vehicle: the array
+    formulation's operations, so the same numbers to the bit.
+    """
+    N, K = vehicle.shape
+    vx = np.zeros((N, K))
+    vy = np.zeros((N, K))
+    bx = np.empty(n_vehicles + 1)
+    by = np.empty(n_vehicles + 1)
+    for a in range(N):
+        bx[:] = np.nan
+        by[:] = np.nan
+        for k in range(prev_vehicle.shape[1]):
+            v = prev_vehicle[a, k]
+            i = v if v >= 0 else n_vehicles
+            bx[i] = prev_x[a, k]
+            by[i] = prev_y[a, k]
+        for k in range(K):
+            v = vehicle[a, k]
+            i = v if v >= 0 else n_vehicles
+            if not np.isnan(bx[i]):
+                vx[a, k] = (cx[a, k] - bx[i]) / dt
+                vy[a, k] = (cy[a, k] - by[i]) / dt
+    return vx, vy
+
+
 @dataclass
 class WorldSnapshot:
     """The raw world facts one observation is built from, for all S runs.
@@ -538,7 +569,10 @@ class Observation:
         N, K = self.n_agents, self.n_slots
         vx = np.zeros((N, K))
         vy = np.zeros((N, K))
-        if self._previous is not None and self.dt > 0 and K:
+        if self._previous is not None and self.dt > 0 and K and N >= COMPILED_FROM:
+            vx, vy = kernel(_contact_velocity_pass)(*self._previous, self.contact_vehicle, self.contact_x,
+                                                    self.contact_y, float(self.dt), self.layout.n_vehicles)
+        elif self._previous is not None and self.dt > 0 and K:
             # Where each agent's sonar put each vehicle last update (NaN: not held), then a gather.
             V = self.layout.n_vehicles
             prev_vehicle, prev_x, prev_y = self._previous

@@ -39,9 +39,18 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from bt_synth.compiled import kernel
 from bt_synth.engine.status import FAILURE, RUNNING, SUCCESS
 from bt_synth.leaves.conditions import heading_reference
-from bt_synth.observation import REVERSAL, STRIKE_DESTROYED, STRIKE_HIT, Observation, row_any, wrap_angle
+from bt_synth.observation import (
+    COMPILED_FROM,
+    REVERSAL,
+    STRIKE_DESTROYED,
+    STRIKE_HIT,
+    Observation,
+    row_any,
+    wrap_angle,
+)
 
 if TYPE_CHECKING:
     from bt_synth.engine.leaves import LeafSetup, Ports, TickContext
@@ -136,17 +145,27 @@ def deconflict(obs: Observation, heading: np.ndarray, speed: ArrayOrScalar,
     # First the heading asked for: only rows on a collision course try the fan.
     wanted = heading[rows]
     yaw, side = obs.yaw[rows], obs.turn_side[rows]
-    miss = _closest_approach(px, py, cvx, cvy, speed[:, None], yaw[:, None],
-                             _turn(wanted - yaw, side)[:, None], predicted)
+    compiled = obs.n_agents >= COMPILED_FROM
+    if compiled:
+        contacts = (px, py, cvx, cvy, np.hypot(px, py), predicted)
+        miss = _closest_approaches(contacts, np.arange(len(rows)), speed, yaw, _turn(wanted - yaw, side))
+    else:
+        miss = _closest_approach(px, py, cvx, cvy, speed[:, None], yaw[:, None],
+                                 _turn(wanted - yaw, side)[:, None], predicted)
     conflict = miss < DECONFLICT_CPA
     out = wanted.copy()
     if conflict.any():
         c = np.flatnonzero(conflict)
         cand = wanted[c, None] - _FAN[None, :]                                   # (C, F), starboard first
         turn = _turn(cand - yaw[c, None], side[c, None])
-        fan_miss = _closest_approach(px[c, None, :], py[c, None, :], cvx[c, None, :], cvy[c, None, :],
-                                     speed[c, None, None], yaw[c, None, None], turn[:, :, None],
-                                     predicted[c, None, :])
+        if compiled:
+            F = len(_FAN)
+            fan_miss = _closest_approaches(contacts, np.repeat(c, F), np.repeat(speed[c], F),
+                                           np.repeat(yaw[c], F), turn.reshape(-1)).reshape(turn.shape)
+        else:
+            fan_miss = _closest_approach(px[c, None, :], py[c, None, :], cvx[c, None, :], cvy[c, None, :],
+                                         speed[c, None, None], yaw[c, None, None], turn[:, :, None],
+                                         predicted[c, None, :])
         # A way out must not leave the operating area either.
         run = np.maximum(speed[c, None] * DECONFLICT_RUN_TIME, 20.0)
         ex = obs.x[rows[c], None] + run * np.cos(cand)
@@ -212,6 +231,69 @@ def _closest_approach(px: np.ndarray, py: np.ndarray, cvx: np.ndarray, cvy: np.n
     miss = np.minimum(np.sqrt(np.min(dx * dx + dy * dy, axis=-1)), np.hypot(px, py))
     miss = np.where(counted, miss, np.inf)
     return np.min(miss, axis=-1)
+
+
+def _closest_approaches(contacts: tuple, rows: np.ndarray, speed: np.ndarray, yaw: np.ndarray,
+                        turn: np.ndarray) -> np.ndarray:
+    """`_closest_approach` for Q predicted motions, each against the contacts of one row, compiled.
+
+    `contacts` = (px, py, cvx, cvy, hypot(px, py), counted), each (M, K);
+    motion q uses row `rows[q]` of them and its own `speed`, `yaw` and
+    `turn` (Q,). The headings along the predicted turn and their cosines
+    and sines are numpy's, as in `_closest_approach`; the compiled pass
+    (`_approach_pass`) does the rest with the same operations in the same
+    order, so the misses are the same to the bit.
+    """
+    px, py, cvx, cvy, distance, counted = contacts
+    turn = turn[:, None]
+    swing = np.sign(turn) * np.minimum(np.abs(turn), TURN_RATE * (_PREDICT_TIMES - 0.5 * PREDICT_STEP))
+    psi = yaw[:, None] + swing                                                   # (Q, T)
+    return kernel(_approach_pass)(px, py, cvx, cvy, distance, counted, np.ascontiguousarray(rows, dtype=np.int64),
+                                  speed * PREDICT_STEP, np.cos(psi), np.sin(psi), _PREDICT_TIMES)
+
+
+def _approach_pass(px, py, cvx, cvy, distance, counted, rows, step, cos_psi, sin_psi, times):
+    """The arithmetic of `_closest_approach` after its cosines and sines, motion by motion (`_closest_approaches`).
+
+    The own track is the running sum of step * (cos, sin), each contact's
+    offset at time t is (p + v t) - track, and a miss is the square root of
+    the smallest squared offset, or the distance now if smaller; minima keep
+    a NaN, as numpy's do.
+    """
+    Q, T = cos_psi.shape
+    K = px.shape[1]
+    out = np.empty(Q)
+    ox = np.empty(T)
+    oy = np.empty(T)
+    for q in range(Q):
+        r = rows[q]
+        h = step[q]
+        ax = h * cos_psi[q, 0]
+        ay = h * sin_psi[q, 0]
+        ox[0] = ax
+        oy[0] = ay
+        for t in range(1, T):
+            ax = ax + h * cos_psi[q, t]
+            ay = ay + h * sin_psi[q, t]
+            ox[t] = ax
+            oy[t] = ay
+        best = np.inf
+        for k in range(K):
+            if not counted[r, k]:
+                continue
+            x0, y0, vx, vy = px[r, k], py[r, k], cvx[r, k], cvy[r, k]
+            nearest = np.inf
+            for t in range(T):
+                dx = x0 + vx * times[t] - ox[t]
+                dy = y0 + vy * times[t] - oy[t]
+                d = dx * dx + dy * dy
+                nearest = nearest if nearest <= d or nearest != nearest else d
+            m = np.sqrt(nearest)
+            now = distance[r, k]
+            m = m if m <= now or m != m else now
+            best = best if best <= m or best != best else m
+        out[q] = best
+    return out
 
 
 def clear_heading(obs: Observation, wanted: ArrayOrScalar, lookahead: ArrayOrScalar, margin: ArrayOrScalar,
