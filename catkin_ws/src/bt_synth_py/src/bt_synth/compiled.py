@@ -5,11 +5,14 @@ tick costs in Python is the fixed price of each numpy call (a few
 microseconds), paid some hundred times a tick whatever the batch size. The
 passes below replace a dozen such calls each with one loop compiled by
 numba. They are written so that they give the numpy formulation's results
-to the bit: only comparisons, gathers, integer counts and the four basic
-operations of IEEE arithmetic, in the same order (transcendental functions
-stay in numpy, whose vectorised versions may round differently from the C
-library numba calls). The tests compare each kernel with its numpy
-formulation on random input.
+to the bit: only comparisons, gathers, integer counts, the four basic
+operations of IEEE arithmetic and the square root (all correctly rounded
+everywhere), in the same order, and `math.hypot`, the C library's function
+that numpy's hypot calls too; minima keep a NaN, as numpy's do.
+Transcendental functions (cos, sin, arctan2, mod) stay in numpy, whose
+vectorised versions may round differently from the C library numba calls:
+a kernel takes their values as input. The tests compare each kernel with
+its numpy formulation on random input.
 
 `kernel(function)` compiles on first use and caches the machine code on
 disk (numba's `cache=True`), so importing a module stays cheap and a new
