@@ -288,3 +288,43 @@ def test_compiled_closest_approaches_equal_the_array_formulation_for_one_heading
                               turn.reshape(-1)).reshape(turn.shape)
     np.testing.assert_array_equal(got, expected)
     assert (got < 15.0).any() and (got > 15.0).any()
+
+
+def test_windows_asking_a_condition_with_the_same_literals_share_one_judgment_of_the_team_per_tick():
+    from bt_synth.engine.leaves import Ports
+    from bt_synth.engine.runtime import TickContext
+    from bt_synth.leaves.conditions import in_safe_domain, judged_once_per_tick
+    from bt_synth.observation import ObservationWindow, StrikeChannel
+
+    rng = np.random.default_rng(4)
+    runs, vehicles = 4, 5
+    snap = random_snapshot(rng, runs, vehicles, 3, ties=False)
+    layout = TeamLayout(team="red", n_runs=runs, vehicle_indices=np.arange(1, 3), n_vehicles=vehicles,
+                        n_obstacles=3, home_x=np.zeros(2), home_y=np.zeros(2), max_speed=np.full(2, 2.5),
+                        x_min=-500.0, x_max=500.0, y_min=-500.0, y_max=500.0, sonar_range=1.0, strike_range=1.0,
+                        comms_range=150.0, swath_half_width=1.0, cell_size=1.0,
+                        target_kinds=np.zeros(vehicles + 3, dtype=np.uint8))
+    team = Observation(layout, StrikeChannel(lambda agents, targets: agents))
+    team.update(snap)
+    windows = [ObservationWindow(team, slice(0, 1)), ObservationWindow(team, slice(1, 4))]
+    judged = []
+
+    def counted(agents, ctx, ports):
+        judged.append(ctx.observations)
+        return in_safe_domain(agents, ctx, ports)
+
+    condition = judged_once_per_tick(counted)
+    literals = {"boundary_margin": 300.0, "clearance": 0.2}
+    for window in windows:
+        mask = np.ones(window.n_agents, dtype=bool)
+        ctx = TickContext(time=0.0, observations=window, blackboard=None, n_agents=window.n_agents, tick_index=0)
+        for _ in range(2):                                            # a guard re-judged in the tick
+            answer = condition(mask, ctx, Ports("InSafeDomain", dict(literals), {}, {}))
+            alone = in_safe_domain(mask, ctx, Ports("InSafeDomain", dict(literals), {}, {}))
+            np.testing.assert_array_equal(answer, alone)
+    assert judged == [team]                                           # once, for the whole team
+    per_agent = {"boundary_margin": np.full(6, 300.0), "clearance": 0.2}   # a window's own values
+    window = windows[1]
+    ctx = TickContext(time=0.0, observations=window, blackboard=None, n_agents=6, tick_index=0)
+    condition(np.ones(6, dtype=bool), ctx, Ports("InSafeDomain", per_agent, {}, {}))
+    assert judged == [team, window]

@@ -723,7 +723,7 @@ class ObservationWindow:
         self.n_runs = r1 - r0
         self.team_size = Vt
         self.n_agents = self.n_runs * Vt
-        self._agents = slice(first, r1 * Vt)
+        self._agents = self.window_agents = slice(first, r1 * Vt)
         self._runs = slice(r0, r1)
         self._parent_agents = parent.n_agents
         self._parent_runs = parent.n_runs

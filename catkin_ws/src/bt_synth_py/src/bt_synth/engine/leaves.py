@@ -148,7 +148,7 @@ class LeafRegistry:
 class Ports(Mapping):
     """The ports of one leaf node, resolved against its blackboard scope."""
 
-    __slots__ = ("_label", "_literals", "_inputs", "_outputs", "agents", "literal_key")
+    __slots__ = ("_label", "_literals", "_inputs", "_outputs", "agents", "literal_key", "scalar_key")
 
     def __init__(self, label: str, literals: dict[str, object],
                  inputs: dict[str, tuple[Entry, PortSpec]], outputs: dict[str, Entry]):
@@ -161,6 +161,11 @@ class Ports(Mapping):
         # some port reads the blackboard): two nodes with equal keys read equal values. A
         # per-agent array stands for itself (it lives, read-only, as long as its instance).
         self.literal_key = None if inputs else _literal_key(literals)
+        # The same when no literal is a per-agent array: then the values mean the same for any
+        # batch of agents, so an answer worked out for a larger batch holds for this one.
+        self.scalar_key = (None if self.literal_key is None
+                           or any(isinstance(value, np.ndarray) for value in literals.values())
+                           else self.literal_key)
 
     def __getitem__(self, name: str):
         try:

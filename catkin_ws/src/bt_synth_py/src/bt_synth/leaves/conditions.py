@@ -29,6 +29,7 @@ judged afresh each time.
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -259,7 +260,28 @@ def in_safe_domain(agents: np.ndarray, ctx: TickContext, ports: Ports) -> np.nda
 
 def judged_once_per_tick(condition: ConditionFn) -> ConditionFn:
     """`condition` with its answer kept for the tick (module docstring); ports reading the blackboard:
-    judged afresh."""
+    judged afresh.
+
+    On a window of a team's observation (a population's shape ticking on
+    its own runs) the answer is worked out once for the whole team, on the
+    team's observation and in its cache, when the node's literals are plain
+    values (no per-agent array of the window's own): every shape asking for
+    it in the tick then reads its rows (kept, for the tick, in the window's
+    cache), so sixteen shapes asking cost one computation, not sixteen. The
+    agents never interact, so the rows are what the window would compute.
+    """
+    def judge(obs, ctx: TickContext, agents: np.ndarray, ports: Ports, key) -> np.ndarray:
+        cache = obs.cache
+        answer = cache.get(key)
+        if answer is None:
+            if ctx.observations is not obs:     # the team's: judged for all of its agents
+                ctx = replace(ctx, observations=obs, n_agents=obs.n_agents)
+                agents = np.ones(obs.n_agents, dtype=bool)
+            answer = np.asarray(condition(agents, ctx, ports))
+            answer.flags.writeable = False
+            cache[key] = answer
+        return answer
+
     def tick(agents: np.ndarray, ctx: TickContext, ports: Ports) -> np.ndarray:
         obs = ctx.observations
         cache = getattr(obs, "cache", None)
@@ -269,9 +291,13 @@ def judged_once_per_tick(condition: ConditionFn) -> ConditionFn:
         key = (condition, key)
         answer = cache.get(key)
         if answer is None:
-            answer = np.asarray(condition(agents, ctx, ports))
-            answer.flags.writeable = False
-            cache[key] = answer
+            team = getattr(obs, "parent", None)
+            if team is None or ports.scalar_key is None:
+                answer = judge(obs, ctx, agents, ports, key)
+            else:
+                answer = judge(team, ctx, agents, ports, key)[obs.window_agents].copy()
+                answer.flags.writeable = False
+                cache[key] = answer
         return answer
 
     tick.__doc__ = condition.__doc__
