@@ -192,3 +192,59 @@ def test_partition_searches_of_several_shapes_in_one_batch_give_what_each_gives_
     got = evaluator().evaluate_many(trees)
     for k, (a, b) in enumerate(zip(expected, got)):
         assert same_fitness(a, b), f"tree {k}: {a} != {b}"
+
+
+def test_shapes_that_share_an_action_have_it_computed_for_all_of_them_at_once_and_get_their_own_numbers(
+        monkeypatch):
+    """Several shapes ticking Search in a tick make far fewer Search calls than one per shape (`leaf_pool`)."""
+    from bt_synth.leaves import search
+
+    scenario = load_scenario(paths.SCENARIOS_DIR / "coop_search.yaml")
+    manual = read_tree_file(scenario.require_mission().manual_tree, CATALOGUE)
+    guarded = body_tree('<ReactiveSequence><InSafeDomain boundary_margin="10.0" clearance="10.0"/>'
+                        '<Search speed="2.0" separation="100.0" lookahead="150.0"/></ReactiveSequence>')
+    other = body_tree('<ReactiveFallback><Sequence><EnergyLow threshold="0.1"/><Hold/></Sequence>'
+                      '<ReactiveSequence><InSafeDomain boundary_margin="20.0" clearance="10.0"/>'
+                      '<Search speed="1.6" separation="80.0" lookahead="150.0"/></ReactiveSequence><Hold/>'
+                      '</ReactiveFallback>')
+    trees = [manual, guarded, other, with_ports(manual, slower(0.8))]
+    calls = []
+    tick = search.Search.tick
+
+    def counted(self, agents, ctx, ports):
+        calls.append(ctx.observations.n_agents)
+        return tick(self, agents, ctx, ports)
+
+    def evaluator():
+        return FitnessEvaluator(scenario, runs=2, seed=1, time_budget=60.0)
+
+    expected = [evaluator().evaluate(t) for t in trees]
+    monkeypatch.setattr(search.Search, "tick", counted)
+    got = evaluator().evaluate_many(trees)
+    for k, (a, b) in enumerate(zip(expected, got)):
+        assert same_fitness(a, b), f"tree {k}: {a} != {b}"
+    ticks = int(60.0 / scenario.require_mission().control_period)
+    assert len(calls) <= ticks                                    # three shapes tick Search: once for all
+    assert max(calls) == 4 * 2 * 6                                # all four trees' agents (2 runs x 6 red)
+
+
+def test_an_action_pools_when_another_shape_has_it_and_the_searches_pool_all_or_none_in_a_tree():
+    from bt_synth.leaf_pool import LeafPool
+
+    registry = default_registry()
+
+    def compiled(body):
+        return compile_tree(body_tree(body), catalogue=CATALOGUE, leaves=registry)
+
+    search = '<Search speed="2.0" separation="100.0" lookahead="150.0"/>'
+    partition = '<PartitionSearch speed="2.0" replan_period="30.0" strip_bias="2.0"/>'
+    shapes = [compiled(f'<Fallback>{search}<Hold/></Fallback>'),
+              compiled(f'<Sequence>{search}<Hold/></Sequence>'),
+              compiled(f'<Fallback>{search}{partition}<Hold/></Fallback>'),   # its PartitionSearch: its own
+              compiled('<Fallback><GoTo x="1.0" y="2.0"/><Hold/></Fallback>')]
+    chosen = LeafPool.choose(shapes, registry)
+    names = [sorted(shapes[k].nodes[i].id for i in nodes) for k, nodes in enumerate(chosen)]
+    assert names == [["Hold", "Search"], ["Hold", "Search"], ["Hold"], ["Hold"]]
+    pair = LeafPool.choose(shapes[2:], registry)
+    assert [sorted(shapes[2 + k].nodes[i].id for i in nodes) for k, nodes in enumerate(pair)] == [["Hold"], ["Hold"]]
+    assert LeafPool.choose([shapes[0]], registry) == [frozenset()]
