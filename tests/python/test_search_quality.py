@@ -224,3 +224,61 @@ def test_the_local_climb_repairs_a_design_one_condition_from_the_optimum_within_
     capped = SearchSession(problem.library, problem, budget=2000, seed=0)
     capped.evaluate_design(Design(slots=tuple(slots)))
     assert climb(capped, capped.stream("local"), chunk=16, sideways_steps=4, limit=5) <= 16
+
+
+def _search_speed(tree) -> float:
+    """The speed of the tree's `Search` (0 without one)."""
+    node = next((n for n in tree.root.walk() if n.id == "Search"), None)
+    return 0.0 if node is None else float(dict(node.ports)["speed"])
+
+
+def test_port_steps_move_each_tunable_port_of_the_design_within_its_bounds_and_nothing_else():
+    from bt_synth.search.local import port_steps
+
+    grammar = Grammar(LIBRARY)
+    search = grammar.decode(grammar.play("TS", [m for m in _search_moves(grammar)]))
+    design = Design(slots=(Slot("TS", search, 1.0),), ports=(("TS", "Search", "speed", "2.5"),))
+    steps = port_steps(design, grammar)
+    moved = {(scope, leaf, port, step > 0) for _, (scope, leaf, port, step) in steps}
+    assert ("TS", "Search", "speed", True) not in moved                   # at its upper bound
+    assert ("TS", "Search", "speed", False) in moved
+    held = {n.id for n in search.walk()}
+    assert {leaf for _, leaf, _, _ in moved} <= held | {leaf.id for leaf, _ in grammar.guard}
+    assert all(d.slots == design.slots for d, _ in steps)                 # the structure is kept
+    for d, (scope, leaf, port, _) in steps:
+        spec = next(p for p in grammar.ports_of(leaf) if p.port == port)
+        value = float(d.port_values(scope)[leaf][port])
+        assert spec.minimum <= value <= spec.maximum
+
+
+def _search_moves(grammar):
+    """Moves of a TS subtree holding one branch: `Search` alone."""
+    from bt_synth.search.grammar import ACTION_MOVE, END, GROUP, Move
+
+    pools = grammar.pools("TS")
+    pool = next(k for k, p in enumerate(pools) if any(a.id == "Search" for a in p.actions))
+    action = next(k for k, a in enumerate(pools[pool].actions) if a.id == "Search")
+    return [Move(GROUP, pool), Move(ACTION_MOVE, action), Move(END)]
+
+
+def test_the_local_climb_tunes_a_port_to_its_best_value_trying_the_step_that_paid_first():
+    from bt_synth.search.local import climb, neighbourhood
+
+    class SpeedObjective:                    # f peaks at a search speed of 2.5 m/s, the port's upper bound
+        def evaluate(self, tree):
+            return Evaluation(f=-abs(_search_speed(tree) - 2.5), reward=0.5, safe=True)
+
+    grammar = Grammar(LIBRARY)
+    search = grammar.decode(grammar.play("TS", _search_moves(grammar)))
+    design = Design(slots=(Slot("TS", search, 1.0),), ports=(("TS", "Search", "speed", "0.5"),))
+    session = SearchSession(LIBRARY, SpeedObjective(), budget=400, seed=0)
+    session.evaluate_design(design)
+    scan = len(neighbourhood(design, grammar, ports=True))
+    charged = climb(session, session.stream("local"), chunk=4, sideways_steps=0, ports=True, limit=300)
+    assert session.incumbent_f == 0.0
+    print(scan, charged)
+    assert charged <= scan + 12 * 4         # one scan, then each further step in the first chunk of its scan
+    off = SearchSession(LIBRARY, SpeedObjective(), budget=400, seed=0)
+    off.evaluate_design(design)
+    climb(off, off.stream("local"), chunk=4, sideways_steps=0, ports=False, limit=300)
+    assert off.incumbent_f == -2.0                                      # without port steps the speed stays

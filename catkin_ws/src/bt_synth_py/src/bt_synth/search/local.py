@@ -19,10 +19,27 @@ designs one edit away (`neighbourhood`):
   it), and a new one-condition branch (every condition of the branch's
   group, both signs, with the branch's action) added in front of it;
 - subtasks missing from the incumbent joined with their MCTS candidates at
-  every rank (`insertions`).
+  every rank (`insertions`);
+- port steps (`port_steps`, with `ports`): every tunable port of a leaf
+  the design holds (and of the guard condition) moved up and down by a
+  quarter and by a twelfth of its range, the rest of the design kept.
 
 Subtree edits go through the grammar (moves replayed with `Grammar.play`),
 so every neighbour is a tree of the search space; port values stay.
+
+Why port steps. On a scenario the income is mostly a few continuous ports
+(coop_search: the search speed, the margins of the security domain), and
+within the default budget of 200 evaluations a run has one or two fusion
+phases, whose swarm redraws structure and ports together: the incumbent's
+structure was tuned only by the particles that kept it. From nothing the
+first structures run the library's defaults (`Search` at 1.5 m/s where
+the hand-designed tree runs 2.0), and that is where the search ended. A
+step of each port from the incumbent is what a coordinate search does;
+when a step was the better move, the same step from the new incumbent is
+evaluated first in the next scan (an extrapolation, one evaluation), so a
+port far from its best value gets there in a few evaluations instead of a
+scan each. Decision problems have no tunable ports: their neighbourhood,
+and so their run, is unchanged.
 
 The neighbourhood is shuffled (the session's own random stream, so the
 seed fixes the run) and evaluated `chunk` designs at a time; the first
@@ -45,15 +62,17 @@ has charged its limit of evaluations.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import replace
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from bt_synth.search.assembly import FALLBACK, SEQUENCE, Design, Slot
+from bt_synth.search.assembly import FALLBACK, GUARD_SCOPE, SEQUENCE, Design, Slot
 from bt_synth.search.budget import BudgetExhausted, Evaluation
-from bt_synth.search.grammar import ACTION_MOVE, CONDITION_MOVE, END, GROUP, STOP, BranchChoice, Grammar, Move
+from bt_synth.search.grammar import (ACTION_MOVE, CONDITION_MOVE, END, GROUP, STOP, BranchChoice, Grammar, Move,
+                                     TunablePort)
 from bt_synth.tree import Node
 
 if TYPE_CHECKING:                                  # the session imports this module's callers
@@ -161,23 +180,91 @@ def insertions(design: Design, candidates: dict[str, list[Node]]) -> list[Design
     return out
 
 
-def neighbourhood(design: Design, grammar: Grammar, candidates: dict[str, list[Node]] | None = None, *,
-                  edits: bool = True) -> list[Design]:
-    """Every design one edit from `design`: order, subtree edits, insertions (module docstring)."""
-    out = order_neighbours(design)
-    if not edits:
-        return out
+PORT_STEPS = (0.25, 1.0 / 12.0)        # port steps, as fractions of the port's range
+
+PortMove = tuple[str, str, str, float]   # (scope, leaf, port, signed step as a fraction of the range)
+
+
+def with_port(design: Design, scope: str, leaf: str, port: str, text: str) -> Design:
+    """`design` with one port value set (the other values kept, in their order)."""
+    ports = [p for p in design.ports if p[:3] != (scope, leaf, port)]
+    return replace(design, ports=tuple(ports) + ((scope, leaf, port, text),))
+
+
+def _tunable_in(design: Design, grammar: Grammar) -> list[tuple[str, TunablePort]]:
+    """(scope, port) of every tunable port of a leaf the design holds, then the guard's, in a fixed order."""
+    out: list[tuple[str, TunablePort]] = []
     for slot in design.ordered():
-        out += [design.with_subtree(slot.subtask, node) for node in subtree_edits(grammar, slot.subtask,
-                                                                                     slot.subtree)]
-    out += insertions(design, candidates or {})
+        present: dict[str, None] = {}
+        for node in slot.subtree.walk():
+            present.setdefault(node.id, None)
+        out += [(slot.subtask, p) for leaf in present for p in grammar.ports_of(leaf)]
+    out += [(GUARD_SCOPE, p) for p in grammar.guard_ports()]
     return out
+
+
+def stepped(design: Design, scope: str, port: TunablePort, step: float) -> Design | None:
+    """`design` with `port` of `scope` moved by `step` (a fraction of its range); None if that changes nothing."""
+    held = design.port_values(scope).get(port.leaf, {}).get(port.port)
+    value = float(held) if held is not None else port.default
+    span = port.maximum - port.minimum
+    delta = step * span
+    if port.integer:
+        delta = math.copysign(max(1.0, round(abs(delta))), step)
+    text = port.text(value + delta)
+    if text == port.text(value):
+        return None                                          # at its bound, or a step below the resolution
+    return with_port(design, scope, port.leaf, port.port, text)
+
+
+def port_steps(design: Design, grammar: Grammar) -> list[tuple[Design, PortMove]]:
+    """Every tunable port of the design stepped up and down by each of `PORT_STEPS`, with the move made."""
+    out: list[tuple[Design, PortMove]] = []
+    for scope, port in _tunable_in(design, grammar):
+        for size in PORT_STEPS:
+            for step in (size, -size):
+                moved = stepped(design, scope, port, step)
+                if moved is not None:
+                    out.append((moved, (scope, port.leaf, port.port, step)))
+    return out
+
+
+def neighbourhood(design: Design, grammar: Grammar, candidates: dict[str, list[Node]] | None = None, *,
+                  edits: bool = True, ports: bool = False) -> list[Design]:
+    """Every design one edit from `design`: order, subtree edits, insertions, port steps (module docstring)."""
+    return _neighbourhood(design, grammar, candidates, edits=edits, ports=ports)[0]
+
+
+def _neighbourhood(design: Design, grammar: Grammar, candidates: dict[str, list[Node]] | None, *,
+                   edits: bool, ports: bool) -> tuple[list[Design], list[PortMove | None]]:
+    """`neighbourhood`, and for each design the port move that made it (None: another edit)."""
+    out = order_neighbours(design)
+    if edits:
+        for slot in design.ordered():
+            out += [design.with_subtree(slot.subtask, node) for node in subtree_edits(grammar, slot.subtask,
+                                                                                         slot.subtree)]
+        out += insertions(design, candidates or {})
+    moves: list[PortMove | None] = [None] * len(out)
+    if ports:
+        for moved, move in port_steps(design, grammar):
+            out.append(moved)
+            moves.append(move)
+    return out, moves
+
+
+def _repeated(design: Design, grammar: Grammar, move: PortMove) -> Design | None:
+    """`design` with the port `move` made once more (None when the port is gone or at its bound)."""
+    scope, leaf, name, step = move
+    for held_scope, port in _tunable_in(design, grammar):
+        if (held_scope, port.leaf, port.port) == (scope, leaf, name):
+            return stepped(design, scope, port, step)
+    return None
 
 
 def climb(session: SearchSession, rng: np.random.Generator, *, chunk: int, sideways_steps: int,
           candidates: dict[str, list[Node]] | None = None,
           on_better: Callable[[Design, Evaluation], None] | None = None, edits: bool = True,
-          limit: int | None = None) -> int:
+          ports: bool = False, limit: int | None = None) -> int:
     """First-improvement hill climbing from the incumbent (module docstring); returns evaluations charged.
 
     `on_better(design, evaluation)` is called for each strictly better
@@ -189,20 +276,29 @@ def climb(session: SearchSession, rng: np.random.Generator, *, chunk: int, sidew
     budget = session.budget
     start = budget.used
     plateau = 0
+    repeat: PortMove | None = None                 # the port move that made the incumbent, to be tried again
     while session.incumbent is not None and plateau <= sideways_steps and \
             (limit is None or budget.used - start < limit):
         here, here_f = session.incumbent, session.incumbent_f
-        designs = neighbourhood(here, session.grammar, candidates, edits=edits)
+        designs, moves = _neighbourhood(here, session.grammar, candidates, edits=edits, ports=ports)
         if not designs:
             break
-        order = rng.permutation(len(designs))
+        order = [int(k) for k in rng.permutation(len(designs))]
+        again = _repeated(here, session.grammar, repeat) if repeat is not None else None
+        if again is not None:
+            designs.append(again)
+            moves.append(repeat)
+            order.insert(0, len(designs) - 1)      # the extrapolation first
+        repeat = None
         better = False
         for first in range(0, len(designs), chunk):
-            batch = [designs[int(k)] for k in order[first:first + chunk]]
+            picked = order[first:first + chunk]
+            batch = [designs[k] for k in picked]
             evaluations = session.evaluate_designs(batch)
             if session.incumbent_f > here_f:
+                best = max((e.f, -k) for k, e in enumerate(evaluations) if e is not None)
+                repeat = moves[picked[-best[1]]]
                 if on_better is not None:
-                    best = max((e.f, -k) for k, e in enumerate(evaluations) if e is not None)
                     chosen = evaluations[-best[1]]
                     assert chosen is not None                  # best is one of the answered designs
                     on_better(batch[-best[1]], chosen)

@@ -210,7 +210,8 @@ def _climber(session: SearchSession, search: SubtreeSearch | None):
 
     def climb(rng: np.random.Generator, limit: int) -> int:
         return local.climb(session, rng, chunk=settings.local_chunk, sideways_steps=settings.sideways_steps,
-                           candidates=candidates, on_better=better, edits=settings.local_edits, limit=limit)
+                           candidates=candidates, on_better=better, edits=settings.local_edits,
+                           ports=settings.local_ports, limit=limit)
 
     return climb
 

@@ -105,6 +105,7 @@ class SearchSettings:
     local_chunk: int = 16
     local_per_round: int = 64
     local_edits: bool = True
+    local_ports: bool = True
     sideways: bool = True
     sideways_steps: int = 4
     fresh_restarts: bool = True
