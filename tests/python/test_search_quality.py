@@ -282,3 +282,11 @@ def test_the_local_climb_tunes_a_port_to_its_best_value_trying_the_step_that_pai
     off.evaluate_design(design)
     climb(off, off.stream("local"), chunk=4, sideways_steps=0, ports=False, limit=300)
     assert off.incumbent_f == -2.0                                      # without port steps the speed stays
+
+
+def test_port_steps_leave_the_run_on_a_decision_problem_unchanged():
+    problem = parse_problem("decision:5:4x8")              # a library without tunable ports
+    runs = [synthesize(problem.library, problem, algorithm="mcts-qpso", budget=300, seed=1,
+                       settings=SearchSettings(local_ports=on)) for on in (True, False)]
+    assert runs[0].tree.canonical() == runs[1].tree.canonical()
+    assert [p.f for p in runs[0].record] == [p.f for p in runs[1].record]

@@ -35,11 +35,15 @@ structure was tuned only by the particles that kept it. From nothing the
 first structures run the library's defaults (`Search` at 1.5 m/s where
 the hand-designed tree runs 2.0), and that is where the search ended. A
 step of each port from the incumbent is what a coordinate search does;
-when a step was the better move, the same step from the new incumbent is
-evaluated first in the next scan (an extrapolation, one evaluation), so a
-port far from its best value gets there in a few evaluations instead of a
-scan each. Decision problems have no tunable ports: their neighbourhood,
-and so their run, is unchanged.
+when a step was the better move, the same step from the new incumbent
+leads the first chunk of the next scan (an extrapolation), so a port far
+from its best value moves on within one chunk a step instead of waiting
+for its turn in a shuffled scan. The guard condition's margins matter as
+much as the speed: on coop_search the library's default edge margin
+(20 m) sends `Search` to cells in the margin band and out of the security
+domain, where a tree without a way back stalls (coverage 0.52 against
+0.79 at 15 m or less, 16 runs). Decision problems have no tunable ports:
+their neighbourhood, and so their run, is unchanged.
 
 The neighbourhood is shuffled (the session's own random stream, so the
 seed fixes the run) and evaluated `chunk` designs at a time; the first

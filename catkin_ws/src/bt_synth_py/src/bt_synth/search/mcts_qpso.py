@@ -43,7 +43,9 @@ problems with known optima, `decision.py`; docs/SEARCH.md has the figures):
   candidates of missing subtasks, at most `local_per_round` evaluations a
   round, because a swarm of a few particles rarely lands on the one swap
   that is still wrong and a random completion rarely on the subtree one
-  condition away.
+  condition away. With `local_ports` the climb also steps each tunable
+  port of the incumbent (a coordinate search on the ports of the structure
+  in hand; the swarm tunes ports only together with structure).
 - Plateau moves (`sideways`): a design as good as the incumbent and never
   an incumbent before becomes the incumbent (`SearchSession._keep`), so
   changes that are each neutral alone can follow one another.
