@@ -120,7 +120,7 @@ def decision_part(sizes: list[str], seeds: list[int], budget: int, algorithms: l
 
 
 def scenario_part(scenario: str, seeds: list[int], budget: int, runs: int, unseen: int,
-                  algorithms: list[str]) -> None:
+                  algorithms: list[str], settings: SearchSettings | None = None) -> None:
     from bt_synth.fitness import FitnessEvaluator
     from bt_synth.library import load_library
     from bt_synth.scenario import load_scenario, resolve_scenario
@@ -140,7 +140,8 @@ def scenario_part(scenario: str, seeds: list[int], budget: int, runs: int, unsee
         for seed in seeds:
             t0 = time.perf_counter()
             objective = ScenarioObjective(FitnessEvaluator(loaded, runs=runs, seed=seed, library=library))
-            result = synthesize(library, objective, algorithm=algorithm, budget=budget, seed=seed)
+            result = synthesize(library, objective, algorithm=algorithm, budget=budget, seed=seed,
+                                settings=settings)
             fitness = judge.evaluate(result.tree)
             income = judge.normalised_income(fitness)
             check = result.stats.get("validation")
@@ -189,7 +190,7 @@ def main() -> None:
                       settings)
     if args.scenario:
         scenario_part(args.scenario, seeds_of(args.scenario_seeds), args.scenario_budget, args.runs,
-                      args.unseen, [a for a in args.scenario_algorithms.split(",") if a])
+                      args.unseen, [a for a in args.scenario_algorithms.split(",") if a], settings)
 
 
 if __name__ == "__main__":
