@@ -75,8 +75,17 @@ import numpy as np
 
 from bt_synth.search.assembly import FALLBACK, GUARD_SCOPE, SEQUENCE, Design, Slot
 from bt_synth.search.budget import BudgetExhausted, Evaluation
-from bt_synth.search.grammar import (ACTION_MOVE, CONDITION_MOVE, END, GROUP, STOP, BranchChoice, Grammar, Move,
-                                     TunablePort)
+from bt_synth.search.grammar import (
+    ACTION_MOVE,
+    CONDITION_MOVE,
+    END,
+    GROUP,
+    STOP,
+    BranchChoice,
+    Grammar,
+    Move,
+    TunablePort,
+)
 from bt_synth.tree import Node
 
 if TYPE_CHECKING:                                  # the session imports this module's callers
