@@ -69,7 +69,10 @@ class SearchSettings:
       `local_chunk` neighbours evaluated at a time, at most
       `local_per_round` evaluations per round; `sideways`: plateau
       moves (an equally good design never an incumbent before becomes the
-      incumbent), at most `sideways_steps` in a row in one climb.
+      incumbent), at most `sideways_steps` in a row in one climb;
+      `local_ports`: the climb also steps every tunable port of the
+      incumbent (`local.port_steps`; a design without tunable ports, such
+      as a decision problem's, is unaffected).
     - `archive_climb`: evaluations per MCTS-QPSO round of a second local
       climb, started from a design of the case archive chosen by lexicase
       selection (`SearchSession.lexicase`); 0: none (the archive holds
