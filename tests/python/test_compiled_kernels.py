@@ -262,7 +262,7 @@ def test_compiled_contact_velocities_and_collision_avoidance_equal_the_array_for
 
 @pytest.mark.parametrize("seed", range(4))
 def test_compiled_closest_approaches_equal_the_array_formulation_for_one_heading_and_for_the_fan(seed):
-    from bt_synth.leaves.actions import _FAN, _closest_approach, _closest_approaches, _turn
+    from bt_synth.leaves.actions import _FAN, _SWING_LIMIT, _closest_approach, _closest_approaches, _turn
 
     rng = np.random.default_rng(seed)
     M, K = 40, 1 + seed
@@ -273,12 +273,15 @@ def test_compiled_closest_approaches_equal_the_array_formulation_for_one_heading
     speed, yaw = rng.uniform(0.3, 2.5, M), rng.uniform(-np.pi, np.pi, M)
     side = rng.integers(-1, 2, M).astype(float)
     wanted = rng.uniform(-4.0, 4.0, M)
+    turns = _turn(wanted - yaw, side)
+    # No turn, a turn of exactly a swing limit either way, a NaN: the predicted headings' edge cases.
+    turns[5], turns[6], turns[7], turns[8], turns[9] = 0.0, -0.0, _SWING_LIMIT[9], -_SWING_LIMIT[0], np.nan
+    counted[5:10] = True
     contacts = (px, py, cvx, cvy, np.hypot(px, py), counted)
-    expected = _closest_approach(px, py, cvx, cvy, speed[:, None], yaw[:, None], _turn(wanted - yaw, side)[:, None],
-                                 counted)
-    got = _closest_approaches(contacts, np.arange(M), speed, yaw, _turn(wanted - yaw, side))
+    expected = _closest_approach(px, py, cvx, cvy, speed[:, None], yaw[:, None], turns[:, None], counted)
+    got = _closest_approaches(contacts, np.arange(M), speed, yaw, turns)
     np.testing.assert_array_equal(got, expected)
-    assert np.isinf(got[0]) and np.isnan(got[3]) and (got < 15.0).any()
+    assert np.isinf(got[0]) and np.isnan(got[3]) and np.isnan(got[9]) and (got < 15.0).any()
     c = np.flatnonzero(rng.random(M) < 0.5)
     turn = _turn(wanted[c, None] - _FAN[None, :] - yaw[c, None], side[c, None])      # (C, F)
     expected = _closest_approach(px[c, None, :], py[c, None, :], cvx[c, None, :], cvy[c, None, :],

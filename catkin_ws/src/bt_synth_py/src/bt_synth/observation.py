@@ -398,6 +398,7 @@ class Observation:
         self.search_goal_y = np.full(N, np.nan)
         self.start_x = np.full(N, np.nan)   # where each vehicle began (update())
         self.start_y = np.full(N, np.nan)
+        self._unstarted = True              # some vehicle has not begun yet (start_x NaN)
         self.cache: dict = {}   # per-tick derived data leaves share (cleared by update())
         self.static: dict = {}  # derived data that never changes during a run (layouts)
         self._rows = np.arange(N)
@@ -447,10 +448,12 @@ class Observation:
             self.started = True
         # Where each vehicle began: its position in the first update in which it is alive (the
         # executive's view holds a vehicle it has not heard from yet as not alive).
-        first = self.alive & np.isnan(self.start_x)
-        if first.any():
-            self.start_x[first] = self.x[first]
-            self.start_y[first] = self.y[first]
+        if self._unstarted:
+            first = self.alive & np.isnan(self.start_x)
+            if first.any():
+                self.start_x[first] = self.x[first]
+                self.start_y[first] = self.y[first]
+                self._unstarted = bool(np.isnan(self.start_x).any())
         if snap.coverage_fraction is not None:
             self.covered_fraction_run = np.asarray(snap.coverage_fraction, dtype=float)
         elif snap.coverage is None:

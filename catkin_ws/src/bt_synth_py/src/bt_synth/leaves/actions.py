@@ -73,6 +73,7 @@ ARRIVAL_SPEED_GAIN = 0.05    # 1/s, speed change per metre of distance error whi
 _FAN = np.array([0.0, 0.3, -0.3, 0.6, -0.6, 0.9, -0.9, 1.2, -1.2, 1.5, -1.5, 1.8, -1.8,
                  2.1, -2.1, 2.4, -2.4, 2.8, -2.8, np.pi])
 _PREDICT_TIMES = np.arange(1, round(DECONFLICT_TIME / PREDICT_STEP) + 1) * PREDICT_STEP   # (T,) s ahead
+_SWING_LIMIT = TURN_RATE * (_PREDICT_TIMES - 0.5 * PREDICT_STEP)   # (T,) rad: the most a turn swings by then
 
 
 def status(success: ArrayOrScalar, running: ArrayOrScalar | None = None,
@@ -221,7 +222,7 @@ def _closest_approach(px: np.ndarray, py: np.ndarray, cvx: np.ndarray, cvy: np.n
     turning away from a contact closing head-on).
     """
     turn = turn[..., None]                                                       # (..., 1, 1)
-    swing = np.sign(turn) * np.minimum(np.abs(turn), TURN_RATE * (_PREDICT_TIMES - 0.5 * PREDICT_STEP))
+    swing = np.sign(turn) * np.minimum(np.abs(turn), _SWING_LIMIT)
     psi = yaw[..., None] + swing                                                 # (..., 1, T)
     step = (speed * PREDICT_STEP)[..., None]
     ox = np.cumsum(step * np.cos(psi), axis=-1)
@@ -239,44 +240,73 @@ def _closest_approaches(contacts: tuple, rows: np.ndarray, speed: np.ndarray, ya
 
     `contacts` = (px, py, cvx, cvy, hypot(px, py), counted), each (M, K);
     motion q uses row `rows[q]` of them and its own `speed`, `yaw` and
-    `turn` (Q,). The headings along the predicted turn and their cosines
-    and sines are numpy's, as in `_closest_approach`; the compiled pass
-    (`_approach_pass`) does the rest with the same operations in the same
-    order, so the misses are the same to the bit.
+    `turn` (Q,). The predicted heading swings by `_SWING_LIMIT` until the
+    turn is complete and stays there: only the headings of the times before
+    (`ramp`) and the final one are distinct, and only those get a cosine
+    and a sine, numpy's, as in `_closest_approach` (`_turn_headings` lays
+    them out). The compiled pass (`_approach_pass`) does the rest with the
+    same operations in the same order, so the misses are the same to the bit.
     """
     px, py, cvx, cvy, distance, counted = contacts
-    turn = turn[:, None]
-    swing = np.sign(turn) * np.minimum(np.abs(turn), TURN_RATE * (_PREDICT_TIMES - 0.5 * PREDICT_STEP))
-    psi = yaw[:, None] + swing                                                   # (Q, T)
+    size = np.abs(turn)
+    ramp = np.searchsorted(_SWING_LIMIT, size)             # the limits below the turn's size (NaN: all of them)
+    psi = kernel(_turn_headings)(yaw, np.sign(turn), size, ramp, _SWING_LIMIT)
     return kernel(_approach_pass)(px, py, cvx, cvy, distance, counted, np.ascontiguousarray(rows, dtype=np.int64),
-                                  speed * PREDICT_STEP, np.cos(psi), np.sin(psi), _PREDICT_TIMES)
+                                  speed * PREDICT_STEP, ramp, np.cos(psi), np.sin(psi), _PREDICT_TIMES)
 
 
-def _approach_pass(px, py, cvx, cvy, distance, counted, rows, step, cos_psi, sin_psi, times):
+def _turn_headings(yaw, sign, size, ramp, limit):
+    """The distinct predicted headings of each motion q, one after the other: yaw + sign * limit[t] for
+    the `ramp[q]` times before the turn is complete, then yaw + sign * size (`_closest_approach`'s
+    swing, sign * min(size, limit), where it is the limit, then the size)."""
+    total = 0
+    for q in range(yaw.shape[0]):
+        total += ramp[q] + 1
+    psi = np.empty(total)
+    i = 0
+    for q in range(yaw.shape[0]):
+        for t in range(ramp[q]):
+            psi[i] = yaw[q] + sign[q] * limit[t]
+            i += 1
+        psi[i] = yaw[q] + sign[q] * size[q]
+        i += 1
+    return psi
+
+
+def _approach_pass(px, py, cvx, cvy, distance, counted, rows, step, ramp, cos_psi, sin_psi, times):
     """The arithmetic of `_closest_approach` after its cosines and sines, motion by motion (`_closest_approaches`).
 
-    The own track is the running sum of step * (cos, sin), each contact's
+    Motion q's headings are its ramp[q] + 1 entries of `cos_psi`, `sin_psi`
+    (`_turn_headings`), the last one for every time from ramp[q] on. The
+    own track is the running sum of step * (cos, sin), each contact's
     offset at time t is (p + v t) - track, and a miss is the square root of
     the smallest squared offset, or the distance now if smaller; minima keep
     a NaN, as numpy's do.
     """
-    Q, T = cos_psi.shape
+    Q = rows.shape[0]
+    T = times.shape[0]
     K = px.shape[1]
     out = np.empty(Q)
     ox = np.empty(T)
     oy = np.empty(T)
+    first = 0
     for q in range(Q):
         r = rows[q]
         h = step[q]
-        ax = h * cos_psi[q, 0]
-        ay = h * sin_psi[q, 0]
-        ox[0] = ax
-        oy[0] = ay
-        for t in range(1, T):
-            ax = ax + h * cos_psi[q, t]
-            ay = ay + h * sin_psi[q, t]
+        n = ramp[q]
+        ax = 0.0
+        ay = 0.0
+        for t in range(T):
+            j = first + (t if t < n else n)
+            if t == 0:
+                ax = h * cos_psi[j]
+                ay = h * sin_psi[j]
+            else:
+                ax = ax + h * cos_psi[j]
+                ay = ay + h * sin_psi[j]
             ox[t] = ax
             oy[t] = ay
+        first += n + 1
         best = np.inf
         for k in range(K):
             if not counted[r, k]:
