@@ -331,3 +331,51 @@ def test_windows_asking_a_condition_with_the_same_literals_share_one_judgment_of
     ctx = TickContext(time=0.0, observations=window, blackboard=None, n_agents=6, tick_index=0)
     condition(np.ones(6, dtype=bool), ctx, Ports("InSafeDomain", per_agent, {}, {}))
     assert judged == [team, window]
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_the_compiled_lane_check_equals_the_array_formulation(seed, monkeypatch):
+    rng = np.random.default_rng(seed)
+    runs, team = 20, 5
+    n = runs * team
+    obs = SimpleNamespace(swath_half_width=25.0, x_min=0.0, x_max=1130.0, y_min=20.0, y_max=575.0, cell_size=10.0,
+                          n_runs=runs, n_agents=n, agent_run=np.repeat(np.arange(runs), team),
+                          y=rng.uniform(-40.0, 640.0, n))
+    cells = SearchCells(obs)
+    # Vehicles on a row's edge, at a lane end, beyond the area, NaN; lanes held and not, both ways.
+    obs.y[:6] = [obs.y_min + 3 * cells.row_height, obs.y_max - cells.end_margin - 10.0, -1e30, 1e30, np.nan,
+                 obs.y_min]
+    lane = rng.integers(-1, cells.lanes, n)
+    direction = np.where(rng.random(n) < 0.5, 1, -1)
+    open_cells = rng.random((runs, cells.lanes, cells.rows)) < 0.15
+    found = {}
+    for compiled_from in (0, 10**9):
+        monkeypatch.setattr(search, "OBSERVATION_COMPILED_FROM", compiled_from)
+        with np.errstate(invalid="ignore"):                              # numpy's cast of NaN and 1e30
+            found[compiled_from] = search.Search._work_left(obs, cells, open_cells, lane, direction)
+    assert found[0].dtype == found[10**9].dtype == np.bool_
+    np.testing.assert_array_equal(found[0], found[10**9])
+    assert found[0].any() and not found[0].all()
+
+
+def test_the_compiled_crowded_cells_equal_the_array_formulation():
+    from bt_synth.compiled import kernel
+
+    rng = np.random.default_rng(11)
+    runs, team, M, C = 9, 6, 25, 144
+    cell_x, cell_y = rng.uniform(0.0, 1200.0, C), rng.uniform(0.0, 600.0, C)
+    team_x = rng.uniform(0.0, 1200.0, (runs, team + 2))[:, 1:team + 1]     # a strided view, as the team's columns
+    team_y = rng.uniform(0.0, 600.0, (runs, team + 2))[:, 1:team + 1]
+    team_x[2, 3] = np.nan                                                   # never near
+    team_x[4, 1], team_y[4, 1] = cell_x[7] + 60.0, cell_y[7]                # exactly at the separation: not near
+    run = rng.integers(0, runs, M)
+    run[0] = 4
+    mates = rng.random((M, team)) < 0.6
+    separation = np.full(M, 60.0)
+    separation[1:] = rng.uniform(50.0, 200.0, M - 1)
+    near = np.hypot(cell_x[None, None, :] - team_x[run][:, :, None],
+                    cell_y[None, None, :] - team_y[run][:, :, None]) < separation[:, None, None]
+    expected = (near & mates[:, :, None]).any(axis=1)
+    got = kernel(search._crowded_cells)(cell_x, cell_y, team_x, team_y, run, mates, separation)
+    np.testing.assert_array_equal(got, expected)
+    assert expected.any() and not expected.all()

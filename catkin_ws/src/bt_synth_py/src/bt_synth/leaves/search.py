@@ -59,6 +59,7 @@ on.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import TYPE_CHECKING, cast
 
@@ -67,6 +68,7 @@ import numpy as np
 from bt_synth import coverage_allocation
 from bt_synth.compiled import kernel
 from bt_synth.leaves.actions import ArrayOrScalar, distance_to, drive, per_agent, status
+from bt_synth.observation import COMPILED_FROM as OBSERVATION_COMPILED_FROM
 from bt_synth.observation import ENEMY, Observation, row_any
 
 if TYPE_CHECKING:
@@ -238,6 +240,55 @@ def _count_search_cells(cov: np.ndarray, which: np.ndarray, map_rows: np.ndarray
         open_runs[run] = any_open
 
 
+def _lane_work_left(y, agent_run, lane, direction, open_cells, y_min, y_max, row_height, rows, end_margin,
+                    leg_accept):
+    """`Search._work_left` agent by agent (compiled): the same row, comparisons and products as its arrays.
+
+    The row is numpy's: the quotient truncated (a value beyond int64, or NaN, as numpy's conversion makes
+    it, the smallest int64), then clamped to the rows.
+    """
+    N = y.shape[0]
+    out = np.empty(N, dtype=np.bool_)
+    for a in range(N):
+        q = (y[a] - y_min) / row_height
+        row = int(q) if -9.2e18 < q < 9.2e18 else 0
+        row = min(max(row, 0), rows - 1)
+        d = direction[a]
+        held = max(lane[a], 0)
+        run = agent_run[a]
+        ahead = False
+        for k in range(rows):
+            if open_cells[run, held, k] and (k - row) * d > 0:
+                ahead = True
+                break
+        end_y = y_max - end_margin if d > 0 else y_min + end_margin
+        at_end = (end_y - y[a]) * d <= leg_accept
+        out[a] = ahead or (open_cells[run, held, row] and not at_end)
+    return out
+
+
+def _crowded_cells(cell_x, cell_y, team_x, team_y, run, mates, separation):
+    """(M, C): cells nearer than `separation` to a teammate in comms (`mates`, (M, Vt)) of each chooser.
+
+    `Search._choose`'s array formulation agent by agent (compiled), with the C library's hypot as
+    numpy's, so the same cells.
+    """
+    M, Vt = mates.shape
+    C = cell_x.shape[0]
+    out = np.zeros((M, C), dtype=np.bool_)
+    for m in range(M):
+        r = run[m]
+        limit = separation[m]
+        for v in range(Vt):
+            if not mates[m, v]:
+                continue
+            tx, ty = team_x[r, v], team_y[r, v]
+            for c in range(C):
+                if math.hypot(cell_x[c] - tx, cell_y[c] - ty) < limit:
+                    out[m, c] = True
+    return out
+
+
 def _cells(obs: Observation) -> SearchCells:
     """The observation's search-cell layout, made on first use (the area never changes)."""
     cells = obs.static.get("search_cells")
@@ -319,7 +370,13 @@ class Search:
     @staticmethod
     def _work_left(obs: Observation, cells: SearchCells, open_cells: np.ndarray, lane: np.ndarray,
                    direction: np.ndarray) -> np.ndarray:
-        """(N,) the lane held still has an uncovered cell ahead, or its current one, short of the end."""
+        """(N,) the lane held still has an uncovered cell ahead, or its current one, short of the end.
+
+        Compiled (`_lane_work_left`) from `observation.COMPILED_FROM` agents, with numpy's arrays below.
+        """
+        if obs.n_agents >= OBSERVATION_COMPILED_FROM:
+            return kernel(_lane_work_left)(obs.y, obs.agent_run, lane, direction, open_cells, obs.y_min, obs.y_max,
+                                           cells.row_height, cells.rows, cells.end_margin, LEG_ACCEPT)
         row = cells.row_of(obs, obs.y)
         lane_open = open_cells[obs.agent_run, np.maximum(lane, 0), :]         # (N, rows)
         step = (np.arange(cells.rows)[None, :] - row[:, None]) * direction[:, None]
@@ -356,9 +413,12 @@ class Search:
         taken_lane[rows_m, cols] = True
         taken = taken_lane[:, cells.lane]                              # (M, C)
         sep = separation[who, None]
-        near = np.hypot(cells.x[None, None, :] - obs.team_x[run][:, :, None],
-                        cells.y[None, None, :] - obs.team_y[run][:, :, None]) < sep[:, :, None]
-        crowded = (near & mates[:, :, None]).any(axis=1)
+        if obs.n_agents >= OBSERVATION_COMPILED_FROM:
+            crowded = kernel(_crowded_cells)(cells.x, cells.y, obs.team_x, obs.team_y, run, mates, sep[:, 0])
+        else:
+            near = np.hypot(cells.x[None, None, :] - obs.team_x[run][:, :, None],
+                            cells.y[None, None, :] - obs.team_y[run][:, :, None]) < sep[:, :, None]
+            crowded = (near & mates[:, :, None]).any(axis=1)
         # Cells inside obstacles held on sonar, and cells near held enemies, are not goals.
         avoid = obs.obstacle_like[who] | (obs.contact_valid[who] & (obs.contact_kind[who] == ENEMY))
         rows, slots = np.nonzero(avoid)
