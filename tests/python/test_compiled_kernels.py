@@ -107,9 +107,11 @@ def test_search_cells_counted_compiled_or_with_arrays_equal_the_pooling_matrices
                           cell_size=cell, n_runs=runs, static={}, time=0.0, coverage=grids[:, 1])
     asked = np.array([True, True, True, False, True, True])
     expected_cells, expected_runs = pooled_open_cells(SearchCells(obs), obs, grids[:, 1])
-    for compiled_from in (0, 10**9):                                      # compiled, then with numpy arrays
+    # Compiled on the team's view, compiled on a map laid out column by column (copied first), with numpy arrays.
+    for compiled_from, coverage in ((0, grids[:, 1]), (0, np.asfortranarray(grids[:, 1])), (10**9, grids[:, 1])):
         monkeypatch.setattr(search, "COMPILED_FROM", compiled_from)
         obs.static.clear()
+        obs.coverage = coverage
         open_cells, open_runs = SearchCells(obs).refresh(obs, asked)
         np.testing.assert_array_equal(open_cells[asked], expected_cells[asked])
         np.testing.assert_array_equal(open_runs[asked], expected_runs[asked])

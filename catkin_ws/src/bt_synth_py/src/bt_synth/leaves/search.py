@@ -165,8 +165,10 @@ class SearchCells:
                 self._layout_on_map(obs, cov.shape[1], cov.shape[2])
             assert self._map_rows is not None and self._lane_start is not None and self._cells_per is not None
             if len(which) * cov.shape[1] * cov.shape[2] >= COMPILED_FROM:
-                kernel(_count_search_cells)(cov, which, self._map_rows, self._lane_start, self.rows,
-                                            self._cells_per, COVERED, open_cells, open_runs)
+                flat, run_stride = _flat_map(cov)
+                kernel(_count_search_cells)(flat, run_stride, cov.shape[1], cov.shape[2], which, self._map_rows,
+                                            self._lane_start, self.rows, self._cells_per, COVERED, open_cells,
+                                            open_runs)
             else:
                 self._count_with_arrays(cov, which, open_cells, open_runs)
         times[which] = now
@@ -208,28 +210,57 @@ class SearchCells:
         return np.minimum(np.maximum(((y - obs.y_min) / self.row_height).astype(np.int64), 0), self.rows - 1)
 
 
-def _count_search_cells(cov: np.ndarray, which: np.ndarray, map_rows: np.ndarray, lane_start: np.ndarray,
-                        rows: int, cells_per: np.ndarray, covered_at: float, open_cells: np.ndarray,
-                        open_runs: np.ndarray) -> None:
-    """For runs `which` of the (S, ny, nx) map: open_cells[run, lane, row] and open_runs[run] (compiled).
+def _flat_map(cov: np.ndarray) -> tuple[np.ndarray, int]:
+    """The (S, ny, nx) map as one contiguous run of cells (a view) and the cells from one run to the next.
 
-    A search cell's covered fraction is float32(covered map cells) / float32(its map cells), the
-    single-precision quotient the array formulation (0/1 pooling matrices) gave; it is open below
-    `covered_at`.
+    A team's map is a view of the batch's grids, every run's rows whole and
+    contiguous, the runs apart by the other teams' grids; seen as one flat
+    array the compiled count reads each row as contiguous memory (which a
+    strided three-dimensional view does not tell the compiler). A map laid
+    out otherwise is copied first.
     """
-    ny = cov.shape[1]
+    S, ny, nx = cov.shape
+    size = cov.itemsize
+    if (cov.strides[2] != size or cov.strides[1] != nx * size or cov.strides[0] % size
+            or cov.strides[0] < ny * nx * size):
+        cov = np.ascontiguousarray(cov)
+    run_stride = cov.strides[0] // size
+    flat = np.lib.stride_tricks.as_strided(cov, shape=((S - 1) * run_stride + ny * nx,), strides=(size,),
+                                           writeable=False)
+    return flat, run_stride
+
+
+def _count_search_cells(flat: np.ndarray, run_stride: int, ny: int, nx: int, which: np.ndarray,
+                        map_rows: np.ndarray, lane_start: np.ndarray, rows: int, cells_per: np.ndarray,
+                        covered_at: float, open_cells: np.ndarray, open_runs: np.ndarray) -> None:
+    """For runs `which` of the map (`_flat_map`): open_cells[run, lane, row] and open_runs[run] (compiled).
+
+    The covered map cells are counted column by column over the map rows of
+    one search-cell row, then summed over each lane's columns. A search
+    cell's covered fraction is float32(covered map cells) / float32(its map
+    cells), the single-precision quotient the array formulation (0/1
+    pooling matrices) gave; it is open below `covered_at`.
+    """
     lanes = lane_start.shape[0] - 1
     counts = np.zeros(lanes * rows, dtype=np.int64)
+    column = np.zeros(nx, dtype=np.int32)
     for w in range(which.shape[0]):
         run = which[w]
         counts[:] = 0
-        for j in range(ny):
+        j = 0
+        while j < ny:
             row = map_rows[j]
+            column[:] = 0
+            while j < ny and map_rows[j] == row:
+                start = run * run_stride + j * nx
+                line = flat[start:start + nx]
+                for i in range(nx):
+                    column[i] += line[i] > 0
+                j += 1
             for lane in range(lanes):
                 covered = 0
                 for i in range(lane_start[lane], lane_start[lane + 1]):
-                    if cov[run, j, i] > 0:
-                        covered += 1
+                    covered += column[i]
                 counts[lane * rows + row] += covered
         any_open = False
         for k in range(lanes * rows):
