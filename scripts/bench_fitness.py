@@ -24,12 +24,10 @@ from the cache. Measured in one run, each figure beside the one it improves on:
    chunk, or for this process between batches), and the time a budget of
    1000 would take at that rate with the fixed phases as measured.
 
-Before part 1 one tree and one population of P trees are evaluated
-unmeasured: imports, layouts, caches, compiled kernels loaded, and the
-memory of a batch world of a population's size, which the first such
-batch of a process takes fresh from the system (page faults on tens of
-megabytes of coverage grids) and later ones reuse; part 2 says what that
-first one cost.
+Making each batch world is timed on its own line: a population's batch
+world holds tens of megabytes of coverage grids, and one made after
+smaller ones takes that memory fresh from the system (page faults), which
+one made right after another of its size mostly does not.
 
 The end of the output lists every target of the issue with the figure
 measured here, as a ratio against part 1 where the target is one. One core
@@ -183,11 +181,6 @@ def main() -> int:
     P = args.population
     speeds = iter(2.0 - 0.001 * k for k in range(100000))     # every tree below is new to the cache
     evaluator.evaluate(_with_search_speed(manual, 1.5))       # warm-up: imports, layouts, caches
-    # ... and a batch world of a population: the first of a size takes its memory fresh from the system.
-    first_batch = Stopwatch()
-    undo = instrument(first_batch)
-    evaluator.evaluate_many([_with_search_speed(manual, next(speeds)) for _ in range(P)])
-    undo()
     vehicles = len(scenario.vehicles)
     steps_per_eval = int(round(scenario.time_budget / physics_dt)) * args.runs * vehicles
     print(f"coop_search: {args.runs} runs x {scenario.time_budget:g} s, {vehicles} vehicles, control period "
@@ -217,9 +210,6 @@ def main() -> int:
           f"{steps_per_eval * same.rate / 1e6:.2f} M vehicle-steps/s overall, {step_rate / 1e6:.2f} M per CPU "
           f"second of the world's step)")
     _breakdown(watch, same)
-    print(f"   (the warm-up's batch world of the same size took {first_batch.seconds[BUILD]:.2f} s to make, "
-          f"{first_batch.cpu[BUILD]:.2f} CPU s: the first batch world of a size in a process takes its memory "
-          "fresh from the system, a later one reuses it)")
 
     # 3. A population of different shapes.
     designs = _random_designs(evaluator.library, P, args.seed)
