@@ -31,7 +31,11 @@ names of the named nodes the evaluation ticked, None when the evaluator
 does not say; search uses it to tell a subtree that ran from one that was
 shadowed) and `cases` (a score per case the objective is made of, e.g.
 per truth assignment of a decision problem, None when it does not say;
-search keeps designs that are better on some case, `SearchSession.archive`).
+search keeps designs that are better on some case, `SearchSession.archive`)
+and `case_reached` (for each named node the evaluation ticked, the indices
+of the cases on which it was ticked, None when the evaluator does not say;
+search uses it to tell from one evaluation where else a subtree would pay,
+`SearchSession.predicted_ranks`).
 `Evaluation` is the project's own form of it; `Evaluation.of`
 converts any such result.
 
@@ -90,6 +94,7 @@ class Evaluation:
     components: Mapping[str, Any] = field(default_factory=dict)
     reached: frozenset[str] | None = None
     cases: tuple[float, ...] | None = None
+    case_reached: Mapping[str, frozenset[int]] | None = None
 
     @staticmethod
     def of(result: Any) -> Evaluation:
@@ -103,10 +108,13 @@ class Evaluation:
         components = getattr(result, "components", None) or {}
         reached = getattr(result, "reached", None)
         cases = getattr(result, "cases", None)
+        case_reached = getattr(result, "case_reached", None)
         return Evaluation(f=f, reward=min(max(reward, 0.0), 1.0), safe=bool(result.safe),
                           income=None if income is None else float(income), components=dict(components),
                           reached=None if reached is None else frozenset(reached),
-                          cases=None if cases is None else tuple(float(c) for c in cases))
+                          cases=None if cases is None else tuple(float(c) for c in cases),
+                          case_reached=None if case_reached is None else
+                          {str(name): frozenset(int(k) for k in ks) for name, ks in case_reached.items()})
 
     def ran(self, name: str) -> bool:
         """Whether the node named `name` was ticked (True when the evaluator does not report it)."""

@@ -33,7 +33,8 @@ accuracy, the mean condition checks per assignment and the named nodes the
 tick reached (`Evaluation.reached`), so a search can tell a subtree that
 was judged from one that never ran, and `Evaluation.cases` is 1 or 0 per
 assignment (answered right or not), so a search can tell two trees of the
-same f that are right on different assignments apart.
+same f that are right on different assignments apart; `Evaluation.
+case_reached` says on which assignments each named node was ticked.
 
 The library (`.library`, a normal `Library` made by parsing generated
 YAML, so it passes the same validation as a file would). Pre-grouping as
@@ -168,13 +169,19 @@ class DecisionProblem:
         result = instance.tick_once(time=0.0, observations=answers)
         right = answers.chosen == self.answer
         f = float(right.mean())
-        ticks = result.node_ticks.sum(axis=1)
+        per_case = result.node_ticks
+        ticks = per_case.sum(axis=1)
         reached = frozenset(node.name for node, count in zip(compiled.nodes, ticks) if count > 0 and node.name)
+        case_reached: dict[str, frozenset[int]] = {}
+        for node, row in zip(compiled.nodes, per_case):
+            if node.name and node.name in reached:
+                case_reached[node.name] = case_reached.get(node.name, frozenset()) | \
+                    frozenset(int(k) for k in np.flatnonzero(row))
         checks = sum(int(count) for node, count in zip(compiled.nodes, ticks) if node.category == "condition")
         components = {"accuracy": f, "answered": int((answers.chosen >= 0).sum()), "assignments": int(right.size),
                       "condition_checks_per_assignment": checks / right.size}
         return Evaluation(f=f, reward=f, safe=True, income=f / self.optimum_f, components=components,
-                          reached=reached, cases=tuple(float(r) for r in right))
+                          reached=reached, cases=tuple(float(r) for r in right), case_reached=case_reached)
 
     def evaluate_many(self, trees: Iterable[BehaviorTree]) -> list[Evaluation]:
         return [self.evaluate(tree) for tree in trees]

@@ -42,13 +42,16 @@ and rewards that sit close together (MCTS-QPSO's docstring lists why):
   reward (`best_weight`). An evaluation that says the subtree did not run
   (`Evaluation.ran`) backs up a neutral visit.
 
-Two experiments, off by default because neither paid on the decision
-benchmark (docs/SEARCH.md has the figures): `balanced` selects, at the
-root, the least visited open subtask instead of the best by Eq. 1 (a
-subtask whose sampled subtrees all hurt is the one whose right subtree is
-still missing, and Eq. 1 starves it: in one 5x10 run a subtask got 5
-simulations and another 105); `even_ends` makes random completions end a
-branch or a subtree with odds 1/2 where they may
+At the root, `balanced` (MCTS-QPSO's default, `balanced_subtasks`)
+selects the least visited open subtask instead of the best by Eq. 1: the
+rewards of a subtask's simulations are mostly what the context already
+scores, so a subtask whose first sampled subtrees hurt is the one whose
+right subtree is still missing, and Eq. 1 starves it (in one 5x10 run two
+subtasks got 5 simulations each of 381, another 125, and the rules
+missing from the final tree were those two subtasks'); below the root
+Eq. 1 chooses as before. An experiment, off because it did not pay on the
+decision benchmark (docs/SEARCH.md has the figures): `even_ends` makes
+random completions end a branch or a subtree with odds 1/2 where they may
 (`Grammar.random_completion`), so they are not nearly always as long as
 allowed.
 

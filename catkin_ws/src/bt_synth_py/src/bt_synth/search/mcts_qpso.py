@@ -50,7 +50,13 @@ problems with known optima, `decision.py`; docs/SEARCH.md has the figures):
   an incumbent before becomes the incumbent (`SearchSession._keep`), so
   changes that are each neutral alone can follow one another.
 - Front placements: a subtree that declines and is safe alone is also
-  tried in front of every slot (`SearchSession.placements`).
+  tried in front of every slot (`SearchSession.placements`); with
+  per-case scores and reach (`Evaluation.case_reached`) also at the rank
+  between slots that this evaluation in front predicts to be best
+  (`predicted_placements`, `SearchSession.predicted_rank`).
+- Balanced subtasks: MCTS's root takes the least visited subtask, not the
+  best by Eq. 1, whose means mostly measure the context and starved the
+  subtasks whose right subtree was still missing (`mcts.py`).
 - Per-case credit (`archive_climb`, 64 evaluations a round): objectives
   that score a tree on several cases (a decision problem on each truth
   assignment, `Evaluation.cases`) feed a case

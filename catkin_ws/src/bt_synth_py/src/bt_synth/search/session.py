@@ -57,14 +57,17 @@ class SearchSettings:
       default: it did not pay on decision problems); `best_weight`: blend of
       best and mean reward in Eq. 1 (0: the mean); `balanced_subtasks`:
       MCTS selection at the root takes the least visited subtask instead of
-      Eq. 1; `even_ends`: MCTS random completions end a branch or a subtree
-      with odds 1/2 where they may (`Grammar.random_completion`). The last
-      two are off: neither paid on the decision benchmark (docs/SEARCH.md).
+      Eq. 1 (on: Eq. 1 starved the subtasks whose right subtree was still
+      missing); `even_ends`: MCTS random completions end a branch or a
+      subtree with odds 1/2 where they may (`Grammar.random_completion`;
+      off: it did not pay on the decision benchmark, docs/SEARCH.md).
     - `earlier_placements`: the extra placement of `front_placements` is
       at a random rank before the slot instead of first (off, as above).
     - `front_placements`: a subtree of a subtask the context has is also
       tried in front of every slot when it declines and is safe alone
-      (`placements`).
+      (`placements`); `predicted_placements`: with an objective that
+      reports per-case scores and reach, also at the rank its evaluation
+      in front predicts to be best (`predicted_rank`).
     - `local_search`: the local climb after each fusion phase (`local.py`),
       `local_chunk` neighbours evaluated at a time, at most
       `local_per_round` evaluations per round; `sideways`: plateau
@@ -100,10 +103,11 @@ class SearchSettings:
     stale_rounds: int = 3
     advantage: bool = False
     best_weight: float = 0.0
-    balanced_subtasks: bool = False
+    balanced_subtasks: bool = True
     even_ends: bool = False
     earlier_placements: bool = False
     front_placements: bool = True
+    predicted_placements: bool = True
     local_search: bool = True
     local_chunk: int = 16
     local_per_round: int = 64
@@ -412,18 +416,38 @@ class SearchSession:
         evaluation ticked its slot. A subtree whose slot no placement ticked
         (shadowed by an earlier slot that always answers, as the evaluator's
         `reached` says) is evaluated once more with its slot moved first,
-        so that what is backed up for it is about it. Every evaluation is
+        so that what is backed up for it is about it. With
+        `predicted_placements` and an objective that reports per-case
+        scores and reach, a subtree tried in front is also tried at the
+        rank `predicted_rank` reads off that evaluation, when that rank
+        promises more than the placements tried. Every evaluation is
         charged.
         """
-        context = self.context
+        context, context_evaluation = self.context, self.incumbent_evaluation
         tried = [self.placements(s, t, context) for s, t in items]
         flat = self.evaluate_designs([d for designs in tried for d in designs])
+        grouped: list[list[Evaluation | None]] = []
+        at = 0
+        for designs in tried:
+            grouped.append(list(flat[at:at + len(designs)]))
+            at += len(designs)
+        if self.settings.predicted_placements and context_evaluation is not None and \
+                context_evaluation.case_reached is not None:
+            extra: list[tuple[int, Design]] = []
+            for k, ((subtask, subtree), designs, results) in enumerate(zip(items, tried, grouped)):
+                front = self.moved_first(context, subtask, subtree)
+                if front not in designs or results[designs.index(front)] is None:
+                    continue
+                rank = self.predicted_rank(context, context_evaluation, subtask,
+                                           results[designs.index(front)], [e for e in results if e is not None])
+                if rank is not None:
+                    extra.append((k, self.placed(context, subtask, subtree, rank)))
+            if extra:
+                for (k, _), evaluation in zip(extra, self.evaluate_designs([d for _, d in extra])):
+                    grouped[k].append(evaluation)
         answers: list[Evaluation | None] = []
         retry = []
-        at = 0
-        for k, ((subtask, _), designs) in enumerate(zip(items, tried)):
-            results = flat[at:at + len(designs)]
-            at += len(designs)
+        for k, ((subtask, _), results) in enumerate(zip(items, grouped)):
             ran = [e for e in results if e is not None and e.ran(subtask)]
             if ran:
                 answers.append(max(ran, key=lambda e: e.f))
@@ -439,6 +463,43 @@ class SearchSession:
                 if evaluation is not None:
                     answers[k] = evaluation
         return answers
+
+    def predicted_rank(self, context: Design, context_evaluation: Evaluation, subtask: str,
+                       front: Evaluation, tried: list[Evaluation]) -> int | None:
+        """The rank, other than first and its own, where a subtree should stand, read off one evaluation.
+
+        `front` is the evaluation of `context` with `subtask`'s slot holding
+        the subtree and standing first. With per-case scores and per-case
+        reach (`Evaluation.cases`, `Evaluation.case_reached`) the subtree
+        standing at rank k (before its own slot, at the start of an item)
+        changes only the cases that reach rank k in the context, and on
+        those it answers as it does in front: the cases reaching rank k are
+        those on which the slot standing there was ticked. So the case
+        vector of every such placement is predicted without evaluating it:
+        `front`'s cases where rank k is reached, the context's elsewhere.
+        Returns the rank whose predicted case total is highest if it beats
+        every placement tried (`tried`), else None (also when the
+        evaluations do not report cases and reach). The prediction only
+        chooses where to look: the placement is evaluated like any other.
+        """
+        mine, theirs = front.cases, context_evaluation.cases
+        reach = context_evaluation.case_reached
+        if mine is None or theirs is None or reach is None or len(mine) != len(theirs):
+            return None
+        order = context.ordered()
+        own = next((k for k, slot in enumerate(order) if slot.subtask == subtask), len(order))
+        floor = max((sum(e.cases) for e in tried if e.cases is not None), default=-math.inf)
+        best: tuple[float, int] | None = None
+        for rank in range(1, own):
+            if order[rank].fusion != FALLBACK:
+                continue                                    # inside a Sequence item: not a place of its own
+            reached = reach.get(order[rank].subtask)
+            if not reached:
+                continue                                    # nothing gets there: the context's cases
+            total = sum(m if c in reached else t for c, (m, t) in enumerate(zip(mine, theirs)))
+            if total > floor + 1e-12 and (best is None or total > best[0]):
+                best = (total, rank)
+        return None if best is None else best[1]
 
     def evaluate_items(self, items: list[Node]) -> Evaluation:
         return self.budget.evaluate(self.assembler.wrap(items))
