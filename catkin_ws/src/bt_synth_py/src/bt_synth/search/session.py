@@ -436,10 +436,11 @@ class SearchSession:
             extra: list[tuple[int, Design]] = []
             for k, ((subtask, subtree), designs, results) in enumerate(zip(items, tried, grouped)):
                 front = self.moved_first(context, subtask, subtree)
-                if front not in designs or results[designs.index(front)] is None:
+                in_front = results[designs.index(front)] if front in designs else None
+                if in_front is None:
                     continue
-                rank = self.predicted_rank(context, context_evaluation, subtask,
-                                           results[designs.index(front)], [e for e in results if e is not None])
+                rank = self.predicted_rank(context, context_evaluation, subtask, in_front,
+                                           [e for e in results if e is not None])
                 if rank is not None:
                     extra.append((k, self.placed(context, subtask, subtree, rank)))
             if extra:
