@@ -56,6 +56,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "catkin_ws" / "src"
 
 from bt_synth import paths  # noqa: E402
 from bt_synth import rollout as rollout_module  # noqa: E402
+from bt_synth.engine import instance as engine_instance  # noqa: E402
 from bt_synth.groot import read_tree_file  # noqa: E402
 from bt_synth.observation import Observation  # noqa: E402
 from bt_synth.parallel import EvaluatorSpec, ParallelEvaluator  # noqa: E402
@@ -89,7 +90,7 @@ def instrument(watch: Stopwatch):
     auv_world = world_module()
     original_batch = auv_world.Batch
     original_update = Observation.update
-    original_tick = rollout_module.TeamRun.tick    # all of a team's instances (the pooled ones tick interleaved)
+    original_tick = engine_instance.TreeInstance.tick_once
     original_finish = rollout_module.finish_commands
 
     class TimedBatch:
@@ -104,13 +105,13 @@ def instrument(watch: Stopwatch):
 
     auv_world.Batch = TimedBatch
     Observation.update = watch.wrap("observations (update)", original_update)
-    rollout_module.TeamRun.tick = watch.wrap("trees (engine + leaves)", original_tick)
+    engine_instance.TreeInstance.tick_once = watch.wrap("trees (engine + leaves)", original_tick)
     rollout_module.finish_commands = watch.wrap("collision avoidance, turn bounds (finish)", original_finish)
 
     def undo():
         auv_world.Batch = original_batch
         Observation.update = original_update
-        rollout_module.TeamRun.tick = original_tick
+        engine_instance.TreeInstance.tick_once = original_tick
         rollout_module.finish_commands = original_finish
     return undo
 

@@ -78,7 +78,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from functools import partial
 from typing import TypeVar, cast
 
 import numpy as np
@@ -86,7 +85,6 @@ import numpy as np
 from bt_synth.compiled import kernel
 from bt_synth.engine import compile_tree
 from bt_synth.groot import read_tree_file
-from bt_synth.leaf_pool import LeafPool
 from bt_synth.leaves import finish_commands
 from bt_synth.leaves.registry import default_registry
 from bt_synth.observation import (
@@ -200,28 +198,14 @@ class TeamRun:
     instances: list               # [(TreeInstance, agent mask or None, observation or window)], in order
     strikes: np.ndarray           # (R,) strikes fired by the team, per world run
     hits: np.ndarray
-    pool: LeafPool | None = None  # the shapes' shared actions, when several shapes tick
-    pooled: frozenset = frozenset()   # positions in `instances` of the instances ticking through `pool`
 
     def tick(self, now: float) -> None:
-        """Tick the team's tree instances once on its observation (updated by the caller) or their windows.
-
-        The instances whose actions are pooled tick side by side (`leaf_pool`), after the others;
-        every instance has agents of its own, so the order is free.
-        """
+        """Tick the team's tree instances once on its observation (updated by the caller) or their windows."""
         observation = self.observation
-        pooled = self.pooled
-        together = []
-        for position, (instance, agents, view) in enumerate(self.instances):
+        for instance, agents, view in self.instances:
             if view is not observation:
                 view.refresh()
-            if position in pooled:
-                together.append(partial(instance.tick_once, time=now, observations=view, agents=agents))
-            else:
-                instance.tick_once(time=now, observations=view, agents=agents)
-        if together:
-            assert self.pool is not None
-            self.pool.tick(together)
+            instance.tick_once(time=now, observations=view, agents=agents)
 
 
 def load_team_trees(scenario: Scenario, tree: BehaviorTree, catalogue) -> dict[str, BehaviorTree]:
@@ -261,11 +245,7 @@ class Rollout:
     on the window of its own runs (`observation.ObservationWindow`), so its
     leaves work on its agents' arrays only and the leaf work of a tick
     grows with the population's agents, not with the agents times the
-    shapes. The actions several shapes share are called once per tick for
-    all of them (`leaf_pool`: the shapes tick side by side, their windows
-    first among the team's runs), and the conditions they share are judged
-    once on the team's observation. The other teams' trees tick once for
-    all K x S runs.
+    shapes. The other teams' trees tick once for all K x S runs.
     `run_population()`
     returns one `RolloutResult` per tree, in order, each equal bit for bit
     to what that tree gives alone: every leaf, observation and tally works
@@ -367,8 +347,7 @@ class Rollout:
         shapes: dict = {}
         for k, c in enumerate(self.population):
             shapes.setdefault(tree_shape(c), []).append(k)
-        groups, pooled = self._pooled_first(list(shapes.values()))
-        order = [k for members in groups for k in members]
+        order = [k for members in shapes.values() for k in members]
         batch = auv_world.Batch(str(sc.path), seeds * K, dt=self.physics_dt)
         ops: list = []
         V = batch.num_vehicles
@@ -378,8 +357,8 @@ class Rollout:
                 teams.append(self._team(batch, name, index, [[self.compiled[name]]], R, ops))
             else:
                 teams.append(self._team(batch, name, index,
-                                        [[self.population[k] for k in members] for members in groups],
-                                        R, ops, pooled))
+                                        [[self.population[k] for k in members] for members in shapes.values()],
+                                        R, ops))
         own = teams[designed]
         tally = _Tally(sc, self.mission, R, own.vehicles, self.catalogue, obstacles=np.asarray(batch.obstacles))
         speed = np.full((R, V), np.nan)
@@ -448,21 +427,7 @@ class Rollout:
                                               vehicle_steps=ticks * self.steps_per_tick * S * V,
                                               operations=ops, batch=batch if self.record else None)
 
-    def _pooled_first(self, groups: list[list[int]]) -> tuple[list[list[int]], list[frozenset]]:
-        """The groups of trees of one shape, those with pooled actions first, and each one's pooled nodes.
-
-        See `leaf_pool.LeafPool.choose`; the order of the blocks of runs
-        changes no tree's results (every run is simulated apart).
-        """
-        if len(groups) < 2:
-            return groups, [frozenset()] * len(groups)
-        compiled = [[self.population[k] for k in members] for members in groups]
-        chosen = LeafPool.choose([trees[0] for trees in compiled], self.registry)
-        first = sorted(range(len(groups)), key=lambda g: not chosen[g])     # stable: pooled, then the others
-        return [groups[g] for g in first], [chosen[g] for g in first]
-
-    def _team(self, batch, name: str, index: int, groups: list, total_runs: int, ops: list,
-              pooled_nodes: list[frozenset] | None = None) -> TeamRun:
+    def _team(self, batch, name: str, index: int, groups: list, total_runs: int, ops: list) -> TeamRun:
         """The team `name` over all `total_runs` world runs; `groups` lists its trees, one shape per group.
 
         Group g's trees take the next len(groups[g]) blocks of S runs (tree j
@@ -498,11 +463,6 @@ class Rollout:
         roles = role is not None
         members = np.tile(self.role_members[role], total_runs) if role is not None else None
         instances: list = []
-        pooled_nodes = pooled_nodes or [frozenset()] * len(groups)
-        pool = (LeafPool(obs, self.registry, S * sum(len(trees) for trees, nodes in zip(groups, pooled_nodes)
-                                                     if nodes))
-                if any(pooled_nodes) else None)
-        pooled: set[int] = set()
         start = 0
         for trees in groups:
             runs = slice(start * S, (start + len(trees)) * S) if len(groups) > 1 else slice(0, total_runs)
@@ -514,13 +474,7 @@ class Rollout:
                 agents = members[runs.start * Vt:runs.stop * Vt].copy()
                 agents.flags.writeable = False
             ports = _per_agent_ports(trees, S * Vt, 0, n)
-            binder = None
-            nodes = pooled_nodes[len(instances)]
-            if nodes:
-                assert pool is not None and isinstance(view, ObservationWindow)
-                binder = pool.binder(view, trees[0], nodes)
-                pooled.add(len(instances))
-            instances.append((trees[0].instantiate(n, port_values=ports, leaf_objects=binder), agents, view))
+            instances.append((trees[0].instantiate(n, port_values=ports), agents, view))
             start += len(trees)
         if roles:
             for r, tree in self.role_compiled.items():
@@ -528,7 +482,7 @@ class Rollout:
                 role_agents.flags.writeable = False
                 instances.append((tree.instantiate(N), role_agents, obs))
         return TeamRun(name=name, team_index=index, vehicles=vehicles, observation=obs, instances=instances,
-                       strikes=strikes, hits=hits, pool=pool if pooled else None, pooled=frozenset(pooled))
+                       strikes=strikes, hits=hits)
 
     @staticmethod
     def _snapshot(batch, now: float, st: dict) -> WorldSnapshot:

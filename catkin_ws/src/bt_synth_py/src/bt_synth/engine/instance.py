@@ -34,12 +34,6 @@ those ports reads as a read-only (N,) array, as a `{key}` input does, so a
 leaf sees agent i's tree's value in entry i. Leaves must then accept arrays
 wherever a literal is allowed, which the library's do.
 
-Leaf objects from elsewhere. `leaf_objects(node, ports, scope)`, when
-given, is asked for each leaf node first and may return the object to tick
-for it instead of one the registry makes (a population rollout's stand-in
-for an action shared by several instances, `bt_synth.leaf_pool`); None
-keeps the registry's.
-
 Every tick returns a `TickResult` with per-tick node tick counts. Running
 totals per node and agent (`node_tick_counts`) cost a little on every tick,
 so an instance keeps them only when made with `count_ticks=True`.
@@ -47,7 +41,6 @@ so an instance keeps them only when made with `count_ticks=True`.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -57,7 +50,7 @@ from bt_synth.engine.compiler import CompiledNode, compile_nodes
 from bt_synth.engine.conditions import wrap_conditions
 from bt_synth.engine.controls import BUILDERS as CONTROL_BUILDERS
 from bt_synth.engine.decorators import BUILDERS as DECORATOR_BUILDERS
-from bt_synth.engine.leaves import LeafRegistry, LeafSetup, Ports, TickContext, build_leaf, make_ports
+from bt_synth.engine.leaves import LeafRegistry, LeafSetup, TickContext, build_leaf, make_ports
 from bt_synth.engine.results import TickResult, status_matrix
 from bt_synth.engine.runtime import Runtime
 from bt_synth.engine.script_nodes import BUILDERS as SCRIPT_BUILDERS
@@ -67,8 +60,6 @@ from bt_synth.plan import PlanScope, TreePlan, build_plan
 from bt_synth.tree import BehaviorTree, Node
 
 _BUILDERS = {**CONTROL_BUILDERS, **DECORATOR_BUILDERS}
-# (leaf node, its ports, its scope) -> the object to tick for it, or None for the registry's own.
-LeafObjects = Callable[[CompiledNode, Ports, BlackboardScope], object | None]
 _FOLD_THRESHOLD = 65536  # pending log entries before folding into the cumulative counts
 
 
@@ -93,15 +84,14 @@ class CompiledTree:
         return self.nodes[uid - 1]
 
     def instantiate(self, n_agents: int, *, count_ticks: bool = False,
-                    port_values: dict | None = None, leaf_objects: LeafObjects | None = None) -> TreeInstance:
+                    port_values: dict | None = None) -> TreeInstance:
         """A `TreeInstance` for `n_agents`; `count_ticks` keeps running tick totals.
 
         `port_values` ({node index: {port: (n_agents,) array}}) gives literal
         leaf ports a value per agent instead of the tree's own literal (see
-        `TreeInstance`); `leaf_objects` may supply leaf objects (see there).
+        `TreeInstance`).
         """
-        return TreeInstance(self, n_agents=n_agents, count_ticks=count_ticks, port_values=port_values,
-                            leaf_objects=leaf_objects)
+        return TreeInstance(self, n_agents=n_agents, count_ticks=count_ticks, port_values=port_values)
 
 
 def compile_tree(tree: BehaviorTree | Node, *, catalogue: NodeCatalogue, leaves: LeafRegistry) -> CompiledTree:
@@ -114,7 +104,7 @@ class TreeInstance:
     """State, blackboard and leaves of one compiled tree for `n_agents` agents."""
 
     def __init__(self, compiled: CompiledTree, *, n_agents: int, count_ticks: bool = False,
-                 port_values: dict | None = None, leaf_objects: LeafObjects | None = None):
+                 port_values: dict | None = None):
         self.compiled = compiled
         self.n_agents = n_agents
         self.count_ticks = count_ticks
@@ -136,11 +126,10 @@ class TreeInstance:
         for node in reversed(nodes):
             if node.kind == "leaf":
                 scope = self.scopes[node.scope]
-                ports = make_ports(node, scope, (port_values or {}).get(node.index), n_agents)
-                leaf = None if leaf_objects is None else leaf_objects(node, ports, scope)
-                if leaf is None:
-                    leaf = compiled.leaves.create(LeafSetup(node=node, n_agents=n_agents, blackboard=scope))
+                leaf = compiled.leaves.create(LeafSetup(node=node, n_agents=n_agents,
+                                                        blackboard=scope))
                 self.leaves[node.index] = leaf
+                ports = make_ports(node, scope, (port_values or {}).get(node.index), n_agents)
                 tick, halt = build_leaf(node, rt, leaf, ports)
             elif node.kind in SCRIPT_BUILDERS:
                 tick, halt = SCRIPT_BUILDERS[node.kind](node, rt, self.scopes[node.scope])

@@ -108,7 +108,6 @@ class LeafRegistry:
 
     def __init__(self) -> None:
         self._factories: dict[str, Callable[[LeafSetup], object]] = {}
-        self._observation_state: set[str] = set()
 
     def register(self, node_id: str, *, tick: LeafTick, halt: LeafTick | None = None) -> None:
         """Register stateless functions `tick(agents, ctx, ports)` (and `halt`) for `node_id`."""
@@ -117,23 +116,11 @@ class LeafRegistry:
         leaf = _FunctionLeaf(tick, halt)
         self._add(node_id, lambda setup: leaf)
 
-    def register_factory(self, node_id: str, factory: Callable[[LeafSetup], object], *,
-                         observation_state: bool = False) -> None:
-        """Register `factory(setup) -> leaf object`, called once per node of each instance.
-
-        `observation_state` says the objects keep memory in the observation
-        they are ticked on (shared by the tree's nodes of that ID and its
-        kin, like the searches' lanes), not only in themselves.
-        """
+    def register_factory(self, node_id: str, factory: Callable[[LeafSetup], object]) -> None:
+        """Register `factory(setup) -> leaf object`, called once per node of each instance."""
         if not callable(factory):
             raise TypeError(f"leaf '{node_id}': the factory must be callable")
         self._add(node_id, factory)
-        if observation_state:
-            self._observation_state.add(node_id)
-
-    def keeps_observation_state(self, node_id: str) -> bool:
-        """Whether `node_id`'s objects keep memory in the observation (`register_factory`)."""
-        return node_id in self._observation_state
 
     def _add(self, node_id: str, factory) -> None:
         if node_id in self._factories:

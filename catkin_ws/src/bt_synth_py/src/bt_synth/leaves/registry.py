@@ -50,8 +50,7 @@ def default_registry() -> LeafRegistry:
     for node_id, fn in CONDITIONS.items():
         registry.register(node_id, tick=judged_once_per_tick(fn) if node_id in TICK_INVARIANT else fn)
     for node_id, cls in ACTION_CLASSES.items():
-        registry.register_factory(node_id, partial(_coded_action, cls),
-                                  observation_state=getattr(cls, "observation_state", False))
+        registry.register_factory(node_id, partial(_coded_action, cls))
     return registry
 
 

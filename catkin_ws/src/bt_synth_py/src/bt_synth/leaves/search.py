@@ -345,7 +345,6 @@ class Search:
     """
 
     code = 0
-    observation_state = True    # lanes held and the map's exchanges live in obs.static (`_cells`)
 
     def __init__(self, setup: LeafSetup | None = None) -> None:
         pass
@@ -658,7 +657,6 @@ class PartitionSearch:
     """
 
     code = 0
-    observation_state = True    # the map's exchanges live in obs.static, with Search's
 
     def __init__(self, setup: LeafSetup) -> None:
         n = setup.n_agents
