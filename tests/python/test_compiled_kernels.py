@@ -42,6 +42,15 @@ def random_snapshot(rng: np.random.Generator, runs: int, vehicles: int, slots: i
         coverage_fraction=rng.random(runs))
 
 
+def two_vehicle_red_team(runs: int, vehicles: int) -> TeamLayout:
+    """Team red = vehicles 1 and 2 of `vehicles`, in a 1 km square, with 3 obstacles."""
+    return TeamLayout(team="red", n_runs=runs, vehicle_indices=np.arange(1, 3), n_vehicles=vehicles,
+                      n_obstacles=3, home_x=np.zeros(2), home_y=np.zeros(2), max_speed=np.full(2, 2.5),
+                      x_min=-500.0, x_max=500.0, y_min=-500.0, y_max=500.0, sonar_range=1.0, strike_range=1.0,
+                      comms_range=150.0, swath_half_width=1.0, cell_size=1.0,
+                      target_kinds=np.zeros(vehicles + 3, dtype=np.uint8))
+
+
 @pytest.mark.parametrize("seed", range(6))
 def test_the_compiled_observation_update_equals_the_array_formulation(seed):
     rng = np.random.default_rng(seed)
@@ -126,11 +135,7 @@ def test_a_window_reads_its_runs_of_the_team_writes_into_the_teams_arrays_and_st
     rng = np.random.default_rng(3)
     runs, vehicles = 4, 5
     snap = random_snapshot(rng, runs, vehicles, 3, ties=False)
-    layout = TeamLayout(team="red", n_runs=runs, vehicle_indices=np.arange(1, 3), n_vehicles=vehicles,
-                        n_obstacles=3, home_x=np.zeros(2), home_y=np.zeros(2), max_speed=np.full(2, 2.5),
-                        x_min=-500.0, x_max=500.0, y_min=-500.0, y_max=500.0, sonar_range=1.0, strike_range=1.0,
-                        comms_range=150.0, swath_half_width=1.0, cell_size=1.0,
-                        target_kinds=np.zeros(vehicles + 3, dtype=np.uint8))
+    layout = two_vehicle_red_team(runs, vehicles)
     fired = []
     team = Observation(layout, StrikeChannel(lambda agents, targets: fired.append((agents, targets)) or agents))
     team.update(snap)
@@ -304,11 +309,7 @@ def test_windows_asking_a_condition_with_the_same_literals_share_one_judgment_of
     rng = np.random.default_rng(4)
     runs, vehicles = 4, 5
     snap = random_snapshot(rng, runs, vehicles, 3, ties=False)
-    layout = TeamLayout(team="red", n_runs=runs, vehicle_indices=np.arange(1, 3), n_vehicles=vehicles,
-                        n_obstacles=3, home_x=np.zeros(2), home_y=np.zeros(2), max_speed=np.full(2, 2.5),
-                        x_min=-500.0, x_max=500.0, y_min=-500.0, y_max=500.0, sonar_range=1.0, strike_range=1.0,
-                        comms_range=150.0, swath_half_width=1.0, cell_size=1.0,
-                        target_kinds=np.zeros(vehicles + 3, dtype=np.uint8))
+    layout = two_vehicle_red_team(runs, vehicles)
     team = Observation(layout, StrikeChannel(lambda agents, targets: agents))
     team.update(snap)
     windows = [ObservationWindow(team, slice(0, 1)), ObservationWindow(team, slice(1, 4))]
