@@ -232,7 +232,7 @@ def test_a_batch_that_crosses_the_target_is_charged_up_to_the_target_as_one_by_o
 
 
 def test_the_shortlist_holds_one_tree_per_structure_and_a_pinned_tree_takes_its_last_place():
-    budget = EvaluationBudget(Counting(), 20, leaders=2, leader_key=lambda t: t.root.id)
+    budget = EvaluationBudget(Counting(), 20, leaders=2, leader_key=lambda t, e: t.root.id)
     start = tree("Hold", "1.0")
     budget.evaluate(start)
     budget.pin(start)
@@ -245,7 +245,7 @@ def test_the_shortlist_holds_one_tree_per_structure_and_a_pinned_tree_takes_its_
 
 
 def test_an_unsafe_or_unevaluated_tree_is_not_pinned():
-    budget = EvaluationBudget(Counting(), 20, leaders=2, leader_key=lambda t: t.root.id)
+    budget = EvaluationBudget(Counting(), 20, leaders=2, leader_key=lambda t, e: t.root.id)
     crash = BehaviorTree.single(Node.make("Crash", ports={"speed": "1.0"}))
     budget.evaluate(crash)
     budget.pin(crash)

@@ -11,13 +11,14 @@ from bt_synth.convergence_plot import TITLE_WIDTH, counted
 from bt_synth.groot import read_tree_file
 from bt_synth.library import load_library
 from bt_synth.search import SearchSettings, synthesize
-from bt_synth.search.assembly import Design, Slot
+from bt_synth.search.assembly import Design, Slot, shape
 from bt_synth.search.budget import Evaluation
 from bt_synth.search.decision import parse_problem
 from bt_synth.search.grammar import Grammar
 from bt_synth.search.local import neighbourhood, subtree_edits
 from bt_synth.search.session import SearchSession
 from bt_synth.search.synthetic import SyntheticObjective
+from bt_synth.tree import BehaviorTree
 
 LIBRARY = load_library(paths.DEFAULT_LIBRARY)
 MANUAL = read_tree_file(paths.TREES_DIR / "coop_search_manual.xml", LIBRARY.catalogue)
@@ -290,3 +291,47 @@ def test_port_steps_leave_the_run_on_a_decision_problem_unchanged():
                        settings=SearchSettings(local_ports=on)) for on in (True, False)]
     assert runs[0].tree.canonical() == runs[1].tree.canonical()
     assert [p.f for p in runs[0].record] == [p.f for p in runs[1].record]
+
+
+def test_the_validation_shortlist_holds_one_tree_per_behaviour_not_one_per_shape():
+    session = SearchSession(LIBRARY, Validating(), budget=200, seed=0)
+    one, other = MANUAL, read_tree_file(paths.TREES_DIR / "coop_search_manual.xml", LIBRARY.catalogue)
+    did = {"M_r": 0.7, "metrics": {"coverage": 0.8, "clearance": 12.0}}
+    # two shapes that did the same on every run are one entry; one shape tuned two ways is two
+    assert session.leader_key(one, Evaluation(1.7, 0.5, True, components=did)) == \
+        session.leader_key(BehaviorTree.single(one.root.children[0]), Evaluation(1.6, 0.5, True, components=did))
+    faster = {"M_r": 0.7, "metrics": {"coverage": 0.81, "clearance": 12.0}}
+    assert session.leader_key(one, Evaluation(1.7, 0.5, True, components=did)) != \
+        session.leader_key(other, Evaluation(1.7, 0.5, True, components=faster))
+    # without the components that say what a tree did, or with the setting off: by shape
+    assert session.leader_key(one, Evaluation(1.7, 0.5, True)) == shape(one.root)
+    by_shape = SearchSession(LIBRARY, Validating(), budget=200, seed=0,
+                             settings=SearchSettings(distinct_behaviour=False))
+    assert by_shape.leader_key(one, Evaluation(1.7, 0.5, True, components=did)) == shape(one.root)
+
+
+def test_behaviour_keyed_shortlist_leaves_a_run_without_run_metrics_unchanged():
+    # the synthetic objective reports no run metrics, so the shortlist is keyed by shape either way
+    runs = [synthesize(LIBRARY, Validating(), algorithm="mcts-qpso", budget=200, seed=5,
+                       settings=SearchSettings(validation_runs=8, distinct_behaviour=flag)) for flag in (True, False)]
+    assert runs[0].tree.canonical() == runs[1].tree.canonical()
+    assert [(p.evaluations, p.best_f, p.f) for p in runs[0].record] == \
+        [(p.evaluations, p.best_f, p.f) for p in runs[1].record]
+    assert runs[0].stats["validation"] == runs[1].stats["validation"]
+
+
+def test_the_validated_trees_each_did_something_different_on_the_search_runs():
+    class Behaving(Validating):
+        """Trees whose f rounds to the same tenth "did the same" (M_r reports only that tenth)."""
+
+        def evaluate(self, tree):
+            e = self.inner.evaluate(tree)
+            return Evaluation(e.f, e.reward, e.safe, e.income, components={"M_r": round(e.f, 1), "metrics": {}})
+
+    objective = Behaving()
+    seen = []
+    objective.validate_many = lambda trees, runs: seen.extend(trees) or [objective.inner.evaluate(t) for t in trees]
+    synthesize(LIBRARY, objective, algorithm="mcts-qpso", budget=200, seed=3,
+               settings=SearchSettings(validation_runs=8, validation_top=4))
+    tenths = [objective.evaluate(t).components["M_r"] for t in seen]
+    assert len(tenths) == 4 and len(set(tenths)) == 4

@@ -52,15 +52,15 @@ Ranking uses f with -inf kept (an unsafe tree is never preferred to a safe
 one); ties keep the tree found first, so the record is reproducible. With
 `leaders=N` the budget also keeps the N best safe trees evaluated
 (`leaders`, best first, first found first on ties), at most one per
-`leader_key` (the session's: the tree's shape without port values, so the
-shortlist holds N different structures, not N tunings of one): the
+`leader_key(tree, evaluation)` (the session's, `SearchSession.leader_key`:
+what the tree did on the runs, or its shape without port values): the
 shortlist a final validation re-scores (`SearchSession.validate`), whose
 cost is charged with `charge`.
 
 `pin(tree)` keeps a tree in that shortlist whatever it ranks: a safe start
 tree (the hand-designed one, `synthesize(start=...)`) is then always
 validated beside the search's best, taking the last place when its
-structure is not among the best N (the shortlist, and so the validation's
+key is not among the best N (the shortlist, and so the validation's
 cost, stays N trees). Defect seen: started from the manual tree on
 coop_search, the search's best four structures were all faster variants
 of one design; had all four been unsafe on the validation runs, the tree
@@ -147,7 +147,7 @@ class EvaluationBudget:
     def __init__(self, evaluator: TreeEvaluator | Callable[[BehaviorTree], Any], limit: int, *,
                  clock: Callable[[], float] = time.perf_counter,
                  on_record: Callable[[RecordPoint], None] | None = None, target_income: float | None = None,
-                 leaders: int = 0, leader_key: Callable[[BehaviorTree], str] | None = None):
+                 leaders: int = 0, leader_key: Callable[[BehaviorTree, Evaluation], str] | None = None):
         if limit < 1:
             raise ValueError("the evaluation budget must be at least 1")
         if target_income is not None and not math.isfinite(target_income):
@@ -166,7 +166,7 @@ class EvaluationBudget:
         self.leader_count = int(leaders)
         self._ranked: list[tuple[BehaviorTree, Evaluation]] = []
         self._pinned: tuple[str, BehaviorTree, Evaluation] | None = None
-        self._leader_key = leader_key or (lambda tree: tree.canonical())
+        self._leader_key = leader_key or (lambda tree, result: tree.canonical())
         self._leader_keys: list[str] = []
         self.on_record = on_record
         self.target_income = None if target_income is None else float(target_income)
@@ -226,8 +226,8 @@ class EvaluationBudget:
 
     @property
     def leaders(self) -> list[tuple[BehaviorTree, Evaluation]]:
-        """The shortlist: the best safe tree of each of the best `leader_count` structures, best first;
-        a pinned tree (`pin`) takes the last place when its structure is not among them."""
+        """The shortlist: the best safe tree of each of the best `leader_count` leader keys, best first;
+        a pinned tree (`pin`) takes the last place when its key is not among them."""
         out = list(self._ranked)
         if self._pinned is not None and self.leader_count:
             key, tree, result = self._pinned
@@ -239,11 +239,11 @@ class EvaluationBudget:
         """Keep `tree` (evaluated, safe) in the shortlist whatever it ranks; an unsafe or unknown tree is not pinned."""
         result = self._cache.get(tree.canonical())
         if result is not None and math.isfinite(result.f):
-            self._pinned = (self._leader_key(tree), tree, result)
+            self._pinned = (self._leader_key(tree, result), tree, result)
 
     def _lead(self, tree: BehaviorTree, result: Evaluation) -> None:
         """Keep `tree` among the leaders if it is one of the best, one per leader key."""
-        key = self._leader_key(tree)
+        key = self._leader_key(tree, result)
         ranked = self._ranked
         if key in self._leader_keys:
             k = self._leader_keys.index(key)

@@ -86,6 +86,9 @@ class SearchSettings:
       validate (`ScenarioObjective`), the `validation_top` best safe trees
       are re-scored on `validation_runs` other runs at the end, charged to
       the budget (`SearchSession.validate`); 0 runs: no validation.
+      `distinct_behaviour`: the shortlist holds the best tree of each
+      behaviour (what the tree did on the search's runs, `leader_key`)
+      instead of the best of each shape (structure without port values).
     - GP: population, tournament size, elites kept, crossover and mutation
       probabilities, size limits of a genome.
     """
@@ -120,6 +123,7 @@ class SearchSettings:
     archive_size: int = 32
     validation_runs: int = 16
     validation_top: int = 4
+    distinct_behaviour: bool = True
     gp_population: int = 16
     gp_tournament: int = 3
     gp_elite: int = 2
@@ -223,7 +227,7 @@ class SearchSession:
         reserve = self._validation[1] if self._validation else 0
         self.budget = EvaluationBudget(evaluator, budget - reserve, on_record=on_record, target_income=target_income,
                                        leaders=self.settings.validation_top if self._validation else 0,
-                                       leader_key=lambda tree: shape(tree.root))
+                                       leader_key=self.leader_key)
         self._evaluator = evaluator
         self._designs: dict[str, Design] = {}
         self.chosen: tuple[BehaviorTree, Evaluation] | None = None
@@ -243,6 +247,29 @@ class SearchSession:
         self._offered: set[int] = set()            # ids of the (cached, so kept alive) evaluations offered to it
         self._archive_rng = self.stream("archive")
         self.stats: dict[str, Any] = {}
+
+    def leader_key(self, tree: BehaviorTree, evaluation: Evaluation) -> str:
+        """What makes two trees the same entry of the validation shortlist (`EvaluationBudget.leaders`).
+
+        With `distinct_behaviour` and an evaluation that reports what the
+        tree did (the scenario objective's M_r and run metrics), trees that
+        did the same on every run are one entry, whatever their shape, and
+        different tunings of one shape are different entries; otherwise
+        (or without those components, as from the synthetic objective,
+        which scores structure) the tree's shape without port values.
+        Defect seen: keyed by shape, the shortlist of coop_search runs held
+        four trees whose pooled f on 20 runs lay within 1e-3 of each other
+        (a dead branch more or less: the same behaviour), so validation had
+        nothing to choose between, while the tunings the last climb steps
+        chose for their luck on the search's runs were never re-scored.
+        """
+        components = evaluation.components
+        if self.settings.distinct_behaviour and "M_r" in components and "metrics" in components:
+            metrics = components["metrics"] or {}
+            parts = [_signature(components["M_r"])]
+            parts += [f"{k}={_signature(metrics[k])}" for k in sorted(metrics)]
+            return "behaviour:" + " ".join(parts)
+        return shape(tree.root)
 
     def stream(self, name: str) -> np.random.Generator:
         return np.random.default_rng(np.random.SeedSequence([self.seed, zlib.crc32(name.encode("utf-8"))]))
@@ -530,10 +557,11 @@ class SearchSession:
     def validate(self) -> None:
         """Re-score the shortlist on the validation runs and choose the tree to hand back.
 
-        The shortlist is the budget's `leaders` (the best safe tree of each of
-        the best few structures the search met, best first). Each is scored on the validation runs in one
-        batch, charged to the budget at the objective's `validation_cost`
-        per tree. The choice is the tree with the best pooled f, the
+        The shortlist is the budget's `leaders` (the best safe tree of each
+        of the best few behaviours, or shapes, the search met: `leader_key`;
+        best first). Each is scored on the validation runs in one batch,
+        charged to the budget at the objective's `validation_cost` per
+        tree. The choice is the tree with the best pooled f, the
         runs-weighted mean of its f on the search's runs and on the
         validation runs, -inf if it was unsafe in any of them (ties: the
         better on the search's runs). Nothing happens without a validation
@@ -574,7 +602,7 @@ class SearchSession:
         if not math.isfinite(scores[pick]):
             unsafe = checks[pick].components.get("unsafe_runs")
             self.warnings.append(
-                f"every tree of the validated shortlist ({len(shortlist)} structures) was unsafe on the "
+                f"every tree of the validated shortlist ({len(shortlist)} trees) was unsafe on the "
                 f"{runs} validation runs; the one handed back was unsafe in "
                 f"{'some' if unsafe is None else unsafe} of them: more runs per evaluation or a larger "
                 "budget may find a safe tree")
@@ -618,3 +646,10 @@ def _json_number(value: Any) -> Any:
     if isinstance(value, float) and math.isinf(value):
         return "-inf" if value < 0 else "inf"
     return value
+
+
+def _signature(value: Any) -> str:
+    """A number as a behaviour signature: 12 significant digits (summation order may differ beyond)."""
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return f"{float(value):.12g}"
+    return repr(value)
