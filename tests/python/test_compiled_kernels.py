@@ -382,3 +382,97 @@ def test_the_compiled_crowded_cells_equal_the_array_formulation():
     got = kernel(search._crowded_cells)(cell_x, cell_y, team_x, team_y, run, mates, separation)
     np.testing.assert_array_equal(got, expected)
     assert expected.any() and not expected.all()
+
+
+def search_team(runs: int, vehicles: int) -> TeamLayout:
+    """`two_vehicle_red_team` with a 50 m swath: a search-cell layout of 10 lanes x 20 rows."""
+    from dataclasses import replace
+
+    return replace(two_vehicle_red_team(runs, vehicles), swath_half_width=50.0)
+
+
+def _held_cells_measuring_every_cell(obs: Observation, cells: SearchCells):
+    """The held cells as PartitionSearch worked them out before the box: one hypot per holding and cell."""
+    avoid = obs.obstacle_like | (obs.contact_valid & (obs.contact_kind == search.ENEMY))
+    rows, slots = np.nonzero(avoid & obs.alive[:, None])
+    if not len(rows):
+        return None
+    enemy = obs.contact_kind[rows, slots] == search.ENEMY
+    limit = np.where(enemy, search.BLOCK_THREAT, obs.contact_radius[rows, slots] + search.BLOCK_OBSTACLE)
+    inside = np.hypot(cells.x[None, :] - obs.contact_x[rows, slots][:, None],
+                      cells.y[None, :] - obs.contact_y[rows, slots][:, None]) < limit[:, None]
+    run = obs.agent_run[rows]
+    first = np.flatnonzero(np.r_[True, run[1:] != run[:-1]])
+    return run[first], np.logical_or.reduceat(inside, first, axis=0)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_held_cells_measured_in_a_box_around_each_holding_equal_measuring_every_cell(seed):
+    rng = np.random.default_rng(seed)
+    runs, vehicles = 6, 5
+    snap = random_snapshot(rng, runs, vehicles, 4, ties=False)
+    snap.contact_x[:] = rng.uniform(-600.0, 600.0, snap.contact_x.shape)
+    snap.contact_y[:] = rng.uniform(-600.0, 600.0, snap.contact_y.shape)
+    snap.contact_radius[:] = rng.choice([0.0, 10.0, 30.0], snap.contact_radius.shape)
+    team = Observation(search_team(runs, vehicles), None)
+    team.update(snap)
+    cells = SearchCells(team)
+    # Holdings exactly a limit away from a cell centre along a lane or a row: the box's edge and hypot's agree.
+    team.contact_x[0, 0], team.contact_y[0, 0] = cells.x[7] + search.BLOCK_THREAT, cells.y[7]
+    team.contact_x[1, 1], team.contact_y[1, 1] = cells.x[30], cells.y[30] - search.BLOCK_THREAT
+    got = search._held_cells_of(team, cells)
+    expected = _held_cells_measuring_every_cell(team, cells)
+    assert expected is not None and got is not None
+    np.testing.assert_array_equal(got[0], expected[0])
+    np.testing.assert_array_equal(got[1], expected[1])
+    assert expected[1].any() and not expected[1].all()
+
+
+def test_numpys_hypot_is_never_below_the_larger_leg_which_the_held_cells_box_relies_on():
+    rng = np.random.default_rng(0)
+    a = rng.normal(size=200_000) * rng.choice([1e-300, 1e-3, 1.0, 70.0, 1e3, 1e300], 200_000)
+    b = rng.normal(size=200_000) * rng.choice([1e-300, 0.0, 1e-3, 1.0, 70.0, 1e3], 200_000)
+    assert (np.hypot(a, b) >= np.maximum(np.abs(a), np.abs(b))).all()
+
+
+def test_windows_share_one_working_out_of_the_held_and_swept_cells_of_the_team_per_tick(monkeypatch):
+    from bt_synth.observation import ObservationWindow
+
+    rng = np.random.default_rng(5)
+    runs, vehicles = 5, 5
+    snap = random_snapshot(rng, runs, vehicles, 4, ties=False)
+    snap.contact_x[:] = rng.uniform(-600.0, 600.0, snap.contact_x.shape)
+    snap.contact_y[:] = rng.uniform(-600.0, 600.0, snap.contact_y.shape)
+    snap.x[:] = rng.choice(np.arange(-450.0, 500.0, 100.0), snap.x.shape)      # on lane centres
+    snap.yaw[:] = rng.choice([np.pi / 2, -np.pi / 2, 0.0], snap.yaw.shape)
+    snap.speed[:] = 2.0
+    layout = search_team(runs, vehicles)
+    team = Observation(layout, None)
+    team.update(snap)
+    computed = []
+    held_of, swept_of = search._held_cells_of, search._swept_cells_of
+    monkeypatch.setattr(search, "_held_cells_of", lambda obs, cells: computed.append(obs) or held_of(obs, cells))
+    monkeypatch.setattr(search, "_swept_cells_of", lambda obs, cells: computed.append(obs) or swept_of(obs, cells))
+    windows = [ObservationWindow(team, slice(0, 2)), ObservationWindow(team, slice(2, 3)),
+               ObservationWindow(team, slice(3, 5))]
+    for window in windows:
+        cells = search._cells(window)
+        for _ in range(2):                                  # two PartitionSearch nodes of one shape
+            held, swept = search._held_cells(window, cells), search._swept_cells(window, cells)
+        alone = Observation(search_team(window.n_runs, vehicles), None)
+        part = random_snapshot(rng, window.n_runs, vehicles, 4, ties=False)
+        for name, values in vars(snap).items():
+            if isinstance(values, np.ndarray) and values.ndim and values.shape[0] == runs:
+                setattr(part, name, values[window.window_runs])
+        alone.update(part)
+        expected_held = held_of(alone, cells)
+        expected_swept = swept_of(alone, cells)
+        if expected_held is None:
+            assert held is None
+        else:
+            np.testing.assert_array_equal(held[0], expected_held[0])
+            np.testing.assert_array_equal(held[1], expected_held[1])
+        np.testing.assert_array_equal(swept[0], expected_swept[0])
+        np.testing.assert_array_equal(swept[1], expected_swept[1])
+    assert computed == [team, team]                         # once each, for the whole team
+    assert team.cache["partition_held_cells"] is not None and len(team.cache["partition_swept_cells"][0]) > 0

@@ -257,8 +257,13 @@ def lane_segments(own: np.ndarray, max_gap: int = MAX_GAP_ROWS) -> list[tuple[in
     lane, row = np.nonzero(own)                 # lane by lane, rows ascending
     if not len(lane):
         return []
-    starts = np.flatnonzero(np.r_[True, (lane[1:] != lane[:-1]) | (row[1:] - row[:-1] > max_gap + 1)])
-    ends = np.r_[starts[1:] - 1, len(lane) - 1]
+    new = np.empty(len(lane), dtype=bool)        # a run begins here (np.r_ costs more than the work)
+    new[0] = True
+    np.logical_or(lane[1:] != lane[:-1], row[1:] - row[:-1] > max_gap + 1, out=new[1:])
+    starts = np.flatnonzero(new)
+    ends = np.empty_like(starts)
+    ends[:-1] = starts[1:] - 1
+    ends[-1] = len(lane) - 1
     return list(zip(lane[starts].tolist(), row[starts].tolist(), row[ends].tolist(), strict=True))
 
 
@@ -306,7 +311,7 @@ def plan_route(own: np.ndarray, lane_x: np.ndarray, row_edges: np.ndarray, x: fl
         dist = np.hypot(dx, dy)
         turn = np.abs(np.angle(np.exp(1j * (np.arctan2(dy, dx) - heading))))
         cost = np.where(left[:, None], dist + TURN_COST * np.where(dist > 1.0, turn, 0.0), np.inf)
-        k, end = np.unravel_index(np.argmin(cost), cost.shape)
+        k, end = divmod(int(np.argmin(cost)), 2)
         entry, exit_ = ends[k, end], ends[k, 1 - end]
         points.append((sx[k], entry))
         points.append((sx[k], exit_))

@@ -727,7 +727,7 @@ class ObservationWindow:
         self.team_size = Vt
         self.n_agents = self.n_runs * Vt
         self._agents = self.window_agents = slice(first, r1 * Vt)
-        self._runs = slice(r0, r1)
+        self._runs = self.window_runs = slice(r0, r1)
         self._parent_agents = parent.n_agents
         self._parent_runs = parent.n_runs
         self.agent_run = np.repeat(np.arange(self.n_runs), Vt)

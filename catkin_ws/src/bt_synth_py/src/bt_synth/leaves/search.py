@@ -61,7 +61,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from typing import TYPE_CHECKING, cast
+from typing import TYPE_CHECKING, TypeVar, cast
 
 import numpy as np
 
@@ -806,36 +806,87 @@ def _held_cells(obs: Observation, cells: SearchCells) -> tuple[np.ndarray, np.nd
     """(runs, (len(runs), C) bool): this tick, the search cells near an obstacle or enemy held in each run.
 
     Only runs holding one are listed (ascending); None when no run does.
-    Kept in the observation's per-tick cache.
+    Kept in the observation's per-tick cache; on a window of a team's
+    observation, worked out once per tick for the whole team
+    (`_team_wide`) and cut to the window's runs.
     """
-    key = "partition_held_cells"
-    if key in obs.cache:
-        return obs.cache[key]
+    def cut(found, runs: slice):
+        if found is None:
+            return None
+        part = _cut_to_runs(found, runs)
+        return part if len(part[0]) else None
+
+    return _team_wide(obs, "partition_held_cells", lambda team: _held_cells_of(team, cells), cut)
+
+
+def _held_cells_of(obs: Observation, cells: SearchCells) -> tuple[np.ndarray, np.ndarray] | None:
     avoid = obs.obstacle_like | (obs.contact_valid & (obs.contact_kind == ENEMY))
     rows, slots = np.nonzero(avoid & obs.alive[:, None])
-    out = None
-    if len(rows):
-        enemy = obs.contact_kind[rows, slots] == ENEMY
-        limit = np.where(enemy, BLOCK_THREAT, obs.contact_radius[rows, slots] + BLOCK_OBSTACLE)
-        inside = np.hypot(cells.x[None, :] - obs.contact_x[rows, slots][:, None],
-                          cells.y[None, :] - obs.contact_y[rows, slots][:, None]) < limit[:, None]
-        run = obs.agent_run[rows]                       # ascending: np.nonzero lists rows in order
-        first = np.flatnonzero(np.r_[True, run[1:] != run[:-1]])
-        out = (run[first], np.logical_or.reduceat(inside, first, axis=0))
-    obs.cache[key] = out
-    return out
+    if not len(rows):
+        return None
+    enemy = obs.contact_kind[rows, slots] == ENEMY
+    limit = np.where(enemy, BLOCK_THREAT, obs.contact_radius[rows, slots] + BLOCK_OBSTACLE)
+    dx = cells.x[None, :] - obs.contact_x[rows, slots][:, None]
+    dy = cells.y[None, :] - obs.contact_y[rows, slots][:, None]
+    # hypot(dx, dy) < limit needs |dx| < limit and |dy| < limit (numpy's hypot is never below the larger
+    # of the two, which is a float), so only the few cells in that box around each holding are measured:
+    # the same answers as measuring all of them, at a fraction of the hypots.
+    inside = (np.abs(dx) < limit[:, None]) & (np.abs(dy) < limit[:, None])
+    near_row, near_cell = np.nonzero(inside)
+    inside[near_row, near_cell] = np.hypot(dx[near_row, near_cell], dy[near_row, near_cell]) < limit[near_row]
+    run = obs.agent_run[rows]                       # ascending: np.nonzero lists rows in order
+    new = np.empty(len(run), dtype=bool)
+    new[0] = True
+    np.not_equal(run[1:], run[:-1], out=new[1:])
+    first = np.flatnonzero(new)
+    return run[first], np.logical_or.reduceat(inside, first, axis=0)
 
 
 def _swept_cells(obs: Observation, cells: SearchCells) -> tuple[np.ndarray, np.ndarray]:
-    """(runs, cells): the search cells a vehicle sweeps along its lane's centre this tick (per-tick cache)."""
-    key = "partition_swept_cells"
-    found = obs.cache.get(key)
-    if found is not None:
-        return found
+    """(runs, cells): the search cells a vehicle sweeps along its lane's centre this tick, runs ascending.
+
+    Per-tick cache; on a window, worked out once for the whole team (`_team_wide`).
+    """
+    return _team_wide(obs, "partition_swept_cells", lambda team: _swept_cells_of(team, cells), _cut_to_runs)
+
+
+def _swept_cells_of(obs: Observation, cells: SearchCells) -> tuple[np.ndarray, np.ndarray]:
     lane = np.minimum(np.maximum(((obs.x - obs.x_min) / cells.lane_width).astype(np.int64), 0), cells.lanes - 1)
     centred = np.abs(obs.x - cells.lane_x[lane]) <= 0.15 * cells.lane_width
     along = np.abs(np.sin(obs.yaw)) > 0.9
     inside = (obs.y >= obs.y_min) & (obs.y <= obs.y_max)
     rows = np.flatnonzero(obs.alive & centred & along & inside & (obs.speed > 0.5))
-    found = obs.cache[key] = (obs.agent_run[rows], lane[rows] * cells.rows + cells.row_of(obs, obs.y[rows]))
+    return obs.agent_run[rows], lane[rows] * cells.rows + cells.row_of(obs, obs.y[rows])
+
+
+_T = TypeVar("_T")
+
+
+def _team_wide(obs, key: str, compute: Callable[[Observation], _T], cut: Callable[[_T, slice], _T]) -> _T:
+    """What `compute` derives from a team's observation this tick, kept in the per-tick cache under `key`.
+
+    On a window of the team's observation (`observation.ObservationWindow`,
+    one shape of a population on its block of runs), it is computed once
+    per tick on the team's observation, for every run, and cut to the
+    window's runs (`cut`), so the shapes of a population that ask for it
+    in a tick share one computation. Every run's part depends on that
+    run's agents alone, so the window gets what it would compute itself.
+    """
+    cache = obs.cache
+    if key in cache:
+        return cache[key]
+    team = getattr(obs, "parent", None)
+    if team is None:
+        found = compute(obs)
+    else:
+        whole = team.cache[key] if key in team.cache else team.cache.setdefault(key, compute(team))
+        found = cut(whole, obs.window_runs)
+    cache[key] = found
     return found
+
+
+def _cut_to_runs(found: tuple[np.ndarray, np.ndarray], runs: slice) -> tuple[np.ndarray, np.ndarray]:
+    """(run, rows) of the whole team (run ascending, a row per entry) cut to `runs`, numbered from its first."""
+    run, rows = found
+    lo, hi = np.searchsorted(run, [runs.start, runs.stop])
+    return run[lo:hi] - runs.start, rows[lo:hi]
