@@ -156,6 +156,74 @@ def test_empty_share_gives_no_route():
     assert ca.plan_route(np.zeros((LANES, ROWS), dtype=bool), LANE_X, ROW_EDGES, 0, 0, 0, 25, 575).shape == (0, 2)
 
 
+def _route_alone(own, lane_x, row_edges, x, y, yaw, y_low, y_high):
+    """One vehicle's route as plan_route made it before routes were planned together: a loop of its own."""
+    segments = ca.lane_segments(np.asarray(own, dtype=bool))
+    if not segments:
+        return np.zeros((0, 2))
+    seg = np.array(segments, dtype=np.int64)
+    sx = lane_x[seg[:, 0]]
+    south = np.clip(row_edges[seg[:, 1]], y_low, y_high)
+    north = np.clip(row_edges[seg[:, 2] + 1], y_low, y_high)
+    px, py, heading = float(x), float(y), float(yaw)
+    points = []
+    half = 0.5 * (lane_x[1] - lane_x[0]) if len(lane_x) > 1 else np.inf
+    on = np.flatnonzero((np.abs(sx - px) < half) & (south <= py) & (py <= north))
+    if len(on):
+        k = on[np.argmin(np.abs(sx[on] - px))]
+        up = np.sin(heading) >= 0
+        points += [(sx[k], py), (sx[k], north[k] if up else south[k])]
+        if up:
+            north[k] = py
+        else:
+            south[k] = py
+        px, py = points[-1]
+        heading = np.pi / 2 if up else -np.pi / 2
+        keep = north - south > 0.5 * (row_edges[1] - row_edges[0])
+        sx, south, north = sx[keep], south[keep], north[keep]
+    ends = np.stack([south, north], axis=1)
+    left = np.ones(len(sx), dtype=bool)
+    for _ in range(len(sx)):
+        dx = sx[:, None] - px
+        dy = ends - py
+        dist = np.hypot(dx, dy)
+        turn = np.abs(np.angle(np.exp(1j * (np.arctan2(dy, dx) - heading))))
+        cost = np.where(left[:, None], dist + ca.TURN_COST * np.where(dist > 1.0, turn, 0.0), np.inf)
+        k, end = np.unravel_index(np.argmin(cost), cost.shape)
+        entry, exit_ = ends[k, end], ends[k, 1 - end]
+        points.append((sx[k], entry))
+        points.append((sx[k], exit_))
+        left[k] = False
+        px, py = sx[k], exit_
+        heading = np.pi / 2 if exit_ >= entry else -np.pi / 2
+    return np.array(points, dtype=float)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_routes_planned_together_are_each_the_route_the_vehicle_gets_alone(seed):
+    rng = np.random.default_rng(seed)
+    for trial in range(60):
+        V = int(rng.integers(1, 9))
+        density = rng.choice([0.02, 0.1, 0.3, 0.7])
+        shares = [rng.random((LANES, ROWS)) < density for _ in range(V)]
+        if trial % 5 == 0:
+            shares[0][:] = False                                      # an empty share beside others
+        if trial % 6 == 0:
+            shares[-1][:] = False
+            shares[-1][4, 2:9] = True                                  # one segment, the vehicle on it
+        x = rng.choice(LANE_X, V) + rng.normal(size=V) * rng.choice([0.0, 10.0, 80.0])
+        y = rng.uniform(-20.0, 620.0, V)
+        yaw = rng.uniform(-4.0, 4.0, V)
+        if trial % 7 == 0:
+            yaw[:] = np.pi / 2
+        together = ca.plan_routes(shares, LANE_X, ROW_EDGES, x, y, yaw, 25.0, 575.0)
+        assert len(together) == V
+        for v in range(V):
+            alone = _route_alone(shares[v], LANE_X, ROW_EDGES, x[v], y[v], yaw[v], 25.0, 575.0)
+            assert together[v].dtype == alone.dtype and together[v].shape == alone.shape, (trial, v)
+            np.testing.assert_array_equal(together[v], alone, err_msg=f"trial {trial}, vehicle {v}")
+
+
 def _allocate_as_arrays(open_cells, cell_x, cell_y, vx, vy, live, *, cell_length, strip_bias=1.0, weights=None,
                         bonus=None, iterations=ca.ITERATIONS):
     """The balanced power diagram as numpy array expressions over all runs at once (the reference)."""

@@ -49,6 +49,7 @@ array formulation, so that the results are the same to the bit.
 from __future__ import annotations
 
 import itertools
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -278,44 +279,89 @@ def plan_route(own: np.ndarray, lane_x: np.ndarray, row_edges: np.ndarray, x: fl
     TURN_COST per radian of turn toward it, then the exit becomes the new
     pose (heading along the lane). Empty share: no waypoint.
     """
-    segments = lane_segments(np.asarray(own, dtype=bool))
-    if not segments:
-        return np.zeros((0, 2))
-    seg = np.array(segments, dtype=np.int64)
-    sx = lane_x[seg[:, 0]]
-    south = np.clip(row_edges[seg[:, 1]], y_low, y_high)
-    north = np.clip(row_edges[seg[:, 2] + 1], y_low, y_high)
-    px, py, heading = float(x), float(y), float(yaw)
-    points = []
-    # Already on a segment (within half a lane of its line, between its ends): sweep on from here
-    # the way it is heading; the part behind it stays a segment of its own.
+    return plan_routes([own], lane_x, row_edges, [x], [y], [yaw], y_low, y_high)[0]
+
+
+def plan_routes(shares: Sequence[np.ndarray], lane_x: np.ndarray, row_edges: np.ndarray, x: Sequence[float],
+                y: Sequence[float], yaw: Sequence[float], y_low: float, y_high: float) -> list[np.ndarray]:
+    """`plan_route` for several vehicles at once: share k swept from pose (x[k], y[k], yaw[k]).
+
+    A replanning routes every vehicle of a run, and one vehicle's route is a
+    short greedy loop (one pick per segment) of small array operations whose
+    fixed cost is most of the work; here the loop runs once for all the
+    vehicles, step i picking every route's i-th segment in one set of array
+    operations over (vehicles, segments, 2) ends (a vehicle with fewer
+    segments has the others at an infinite cost, and stops picking). Every
+    cost is the same elementwise operation on the same numbers as for one
+    vehicle, so each route is the one that vehicle gets alone.
+    """
+    routes = [np.zeros((0, 2)) for _ in shares]
+    starts = []
     half = 0.5 * (lane_x[1] - lane_x[0]) if len(lane_x) > 1 else np.inf
-    on = np.flatnonzero((np.abs(sx - px) < half) & (south <= py) & (py <= north))
-    if len(on):
-        k = on[np.argmin(np.abs(sx[on] - px))]
-        up = np.sin(heading) >= 0
-        points += [(sx[k], py), (sx[k], north[k] if up else south[k])]
-        if up:
-            north[k] = py
-        else:
-            south[k] = py
-        px, py = points[-1]
-        heading = np.pi / 2 if up else -np.pi / 2
-        keep = north - south > 0.5 * (row_edges[1] - row_edges[0])
-        sx, south, north = sx[keep], south[keep], north[keep]
-    ends = np.stack([south, north], axis=1)                 # (n, 2): end 0 south, end 1 north
-    left = np.ones(len(sx), dtype=bool)
-    for _ in range(len(sx)):
-        dx = sx[:, None] - px
-        dy = ends - py
+    for v, own in enumerate(shares):
+        segments = lane_segments(np.asarray(own, dtype=bool))
+        if not segments:
+            continue
+        seg = np.array(segments, dtype=np.int64)
+        sx = lane_x[seg[:, 0]]
+        south = np.clip(row_edges[seg[:, 1]], y_low, y_high)
+        north = np.clip(row_edges[seg[:, 2] + 1], y_low, y_high)
+        px, py, heading = float(x[v]), float(y[v]), float(yaw[v])
+        points = []
+        # Already on a segment (within half a lane of its line, between its ends): sweep on from here
+        # the way it is heading; the part behind it stays a segment of its own.
+        on = np.flatnonzero((np.abs(sx - px) < half) & (south <= py) & (py <= north))
+        if len(on):
+            k = on[np.argmin(np.abs(sx[on] - px))]
+            up = np.sin(heading) >= 0
+            points += [(sx[k], py), (sx[k], north[k] if up else south[k])]
+            if up:
+                north[k] = py
+            else:
+                south[k] = py
+            px, py = points[-1]
+            heading = np.pi / 2 if up else -np.pi / 2
+            keep = north - south > 0.5 * (row_edges[1] - row_edges[0])
+            sx, south, north = sx[keep], south[keep], north[keep]
+        starts.append((v, points, sx, np.stack([south, north], axis=1), px, py, heading))
+    if not starts:
+        return routes
+    A = len(starts)
+    n = max(len(start[2]) for start in starts)
+    sx = np.zeros((A, n))
+    ends = np.zeros((A, n, 2))                                   # end 0 south, end 1 north
+    left = np.zeros((A, n), dtype=bool)
+    at_x, at_y, facing = np.empty(A), np.empty(A), np.empty(A)
+    for a, (_, _, x_a, ends_a, px_a, py_a, heading_a) in enumerate(starts):
+        m = len(x_a)
+        sx[a, :m], ends[a, :m], left[a, :m] = x_a, ends_a, True
+        at_x[a], at_y[a], facing[a] = px_a, py_a, heading_a
+    count = left.sum(axis=1)
+    picked = np.zeros((A, n), dtype=np.int64)                    # the segment of each step
+    entered = np.zeros((A, n), dtype=np.int64)                   # and the end it is entered by
+    rows = np.arange(A)
+    for i in range(n):
+        dx = sx[:, :, None] - at_x[:, None, None]
+        dy = ends - at_y[:, None, None]
         dist = np.hypot(dx, dy)
-        turn = np.abs(np.angle(np.exp(1j * (np.arctan2(dy, dx) - heading))))
-        cost = np.where(left[:, None], dist + TURN_COST * np.where(dist > 1.0, turn, 0.0), np.inf)
-        k, end = divmod(int(np.argmin(cost)), 2)
-        entry, exit_ = ends[k, end], ends[k, 1 - end]
-        points.append((sx[k], entry))
-        points.append((sx[k], exit_))
-        left[k] = False
-        px, py = sx[k], exit_
-        heading = np.pi / 2 if exit_ >= entry else -np.pi / 2
-    return np.array(points, dtype=float)
+        turn = np.abs(np.angle(np.exp(1j * (np.arctan2(dy, dx) - facing[:, None, None]))))
+        cost = np.where(left[:, :, None], dist + TURN_COST * np.where(dist > 1.0, turn, 0.0), np.inf)
+        k, end = np.divmod(np.argmin(cost.reshape(A, 2 * n), axis=1), 2)
+        going = count > i
+        k, end = k[going], end[going]
+        at = rows[going]
+        entry, exit_ = ends[at, k, end], ends[at, k, 1 - end]
+        picked[at, i], entered[at, i] = k, end
+        left[at, k] = False
+        at_x[at], at_y[at] = sx[at, k], exit_
+        facing[at] = np.where(exit_ >= entry, np.pi / 2, -np.pi / 2)
+    for a, (v, points, *_) in enumerate(starts):
+        k, end = picked[a, :count[a]], entered[a, :count[a]]
+        route = np.empty((len(points) + 2 * len(k), 2))
+        route[:len(points)] = np.array(points, dtype=float).reshape(-1, 2)
+        swept = route[len(points):]
+        swept[0::2, 0] = swept[1::2, 0] = sx[a, k]           # entry, then exit, of each segment in turn
+        swept[0::2, 1] = ends[a, k, end]
+        swept[1::2, 1] = ends[a, k, 1 - end]
+        routes[v] = route
+    return routes

@@ -789,17 +789,18 @@ class PartitionSearch:
         plan["time"][runs] = obs.time
         plan["live"][runs] = obs.team_alive[runs]
         low, high = obs.y_min + cells.end_margin, obs.y_max - cells.end_margin
-        for r, s in enumerate(runs):
-            for v in range(Vt):
-                a = agents[r, v]
-                own = ((owner[r] == v) & work[s]).reshape(cells.lanes, cells.rows)
-                route = coverage_allocation.plan_route(own, cells.lane_x, self._edges, obs.x[a], obs.y[a],
-                                                       obs.yaw[a], low, high)[:MAX_WAYPOINTS]
-                self.route[a] = np.nan
-                self.route[a, :len(route)] = route
-                self.length[a] = len(route)
-                self.waypoint[a] = 0
-                self.from_x[a], self.from_y[a] = obs.x[a], obs.y[a]
+        shares = [((owner[r] == v) & work[s]).reshape(cells.lanes, cells.rows)
+                  for r, s in enumerate(runs) for v in range(Vt)]
+        routed = agents.reshape(-1)
+        routes = coverage_allocation.plan_routes(shares, cells.lane_x, self._edges, obs.x[routed], obs.y[routed],
+                                                 obs.yaw[routed], low, high)
+        self.route[routed] = np.nan
+        for a, route in zip(routed.tolist(), routes, strict=True):
+            route = route[:MAX_WAYPOINTS]
+            self.route[a, :len(route)] = route
+            self.length[a] = len(route)
+        self.waypoint[routed] = 0
+        self.from_x[routed], self.from_y[routed] = obs.x[routed], obs.y[routed]
 
 
 def _held_cells(obs: Observation, cells: SearchCells) -> tuple[np.ndarray, np.ndarray] | None:
