@@ -404,7 +404,7 @@ def dask_client(*, jobs: int | None, scheduler: str | None) -> Iterator[Any]:
     """A Dask client: on an existing scheduler, or on a LocalCluster of `jobs` single-threaded processes."""
     from distributed import Client
 
-    from bt_synth.parallel import start_local_cluster
+    from bt_synth.parallel import close_quietly, start_local_cluster
 
     if scheduler is not None:
         try:
@@ -419,12 +419,13 @@ def dask_client(*, jobs: int | None, scheduler: str | None) -> Iterator[Any]:
     cluster = start_local_cluster(jobs or os.cpu_count() or 1)
     try:
         client = Client(cluster)
-        try:
-            yield client
-        finally:
-            client.close()
-    finally:
+    except BaseException:
         cluster.close()
+        raise
+    try:
+        yield client
+    finally:
+        close_quietly(client, cluster)
 
 
 def run_campaign(settings: CampaignSettings, *, algorithms: Sequence[str], seeds: Sequence[int], out: Path,

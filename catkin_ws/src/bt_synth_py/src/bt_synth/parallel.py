@@ -354,20 +354,29 @@ class ParallelEvaluator(FitnessEvaluator):
         if self._cluster is None:
             self.client.close()
             return
-        # Closing races the workers' heartbeats: a heartbeat that meets the closed scheduler
-        # logs a traceback at ERROR. The work is over, so our cluster's processes go quiet first.
-        with contextlib.suppress(Exception):
-            self.client.run(_quiet_dask_logs)
-        with _dask_logs_quiet():
-            self.client.close()
-            self._cluster.close()
-            self._cluster = None
+        close_quietly(self.client, self._cluster)
+        self._cluster = None
 
     def __enter__(self) -> ParallelEvaluator:
         return self
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def close_quietly(client: Any, cluster: Any) -> None:
+    """Close a client and the local cluster it runs on without the workers' dying words.
+
+    Closing races the workers' heartbeats: a heartbeat that meets the closed
+    scheduler logs a traceback at ERROR in the worker's process, which a
+    user would read after a finished search or a Ctrl-C. The work is over,
+    so the cluster's processes go quiet first, then close.
+    """
+    with contextlib.suppress(Exception):
+        client.run(_quiet_dask_logs)
+    with _dask_logs_quiet():
+        client.close()
+        cluster.close()
 
 
 def _quiet_dask_logs() -> None:
