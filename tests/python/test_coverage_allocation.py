@@ -158,30 +158,10 @@ def test_empty_share_gives_no_route():
 
 def _route_alone(own, lane_x, row_edges, x, y, yaw, y_low, y_high):
     """One vehicle's route as plan_route made it before routes were planned together: a loop of its own."""
-    segments = ca.lane_segments(np.asarray(own, dtype=bool))
-    if not segments:
+    start = ca.route_start(own, lane_x, row_edges, x, y, yaw, y_low, y_high)
+    if start is None:
         return np.zeros((0, 2))
-    seg = np.array(segments, dtype=np.int64)
-    sx = lane_x[seg[:, 0]]
-    south = np.clip(row_edges[seg[:, 1]], y_low, y_high)
-    north = np.clip(row_edges[seg[:, 2] + 1], y_low, y_high)
-    px, py, heading = float(x), float(y), float(yaw)
-    points = []
-    half = 0.5 * (lane_x[1] - lane_x[0]) if len(lane_x) > 1 else np.inf
-    on = np.flatnonzero((np.abs(sx - px) < half) & (south <= py) & (py <= north))
-    if len(on):
-        k = on[np.argmin(np.abs(sx[on] - px))]
-        up = np.sin(heading) >= 0
-        points += [(sx[k], py), (sx[k], north[k] if up else south[k])]
-        if up:
-            north[k] = py
-        else:
-            south[k] = py
-        px, py = points[-1]
-        heading = np.pi / 2 if up else -np.pi / 2
-        keep = north - south > 0.5 * (row_edges[1] - row_edges[0])
-        sx, south, north = sx[keep], south[keep], north[keep]
-    ends = np.stack([south, north], axis=1)
+    points, sx, ends, px, py, heading = start
     left = np.ones(len(sx), dtype=bool)
     for _ in range(len(sx)):
         dx = sx[:, None] - px

@@ -282,6 +282,41 @@ def plan_route(own: np.ndarray, lane_x: np.ndarray, row_edges: np.ndarray, x: fl
     return plan_routes([own], lane_x, row_edges, [x], [y], [yaw], y_low, y_high)[0]
 
 
+def route_start(own: np.ndarray, lane_x: np.ndarray, row_edges: np.ndarray, x: float, y: float, yaw: float,
+                y_low: float, y_high: float) -> tuple[list, np.ndarray, np.ndarray, float, float, float] | None:
+    """Where one vehicle's greedy sweep of its share begins: None for an empty share, else
+    (points so far, segment x, (n, 2) segment ends south/north, x, y, heading after them).
+
+    A vehicle already on a segment (within half a lane of its line, between
+    its ends) sweeps on from there the way it is heading; those two points
+    are the route's first, and the part behind it stays a segment of its own.
+    """
+    segments = lane_segments(np.asarray(own, dtype=bool))
+    if not segments:
+        return None
+    seg = np.array(segments, dtype=np.int64)
+    sx = lane_x[seg[:, 0]]
+    south = np.clip(row_edges[seg[:, 1]], y_low, y_high)
+    north = np.clip(row_edges[seg[:, 2] + 1], y_low, y_high)
+    px, py, heading = float(x), float(y), float(yaw)
+    points: list = []
+    half = 0.5 * (lane_x[1] - lane_x[0]) if len(lane_x) > 1 else np.inf
+    on = np.flatnonzero((np.abs(sx - px) < half) & (south <= py) & (py <= north))
+    if len(on):
+        k = on[np.argmin(np.abs(sx[on] - px))]
+        up = np.sin(heading) >= 0
+        points += [(sx[k], py), (sx[k], north[k] if up else south[k])]
+        if up:
+            north[k] = py
+        else:
+            south[k] = py
+        px, py = points[-1]
+        heading = np.pi / 2 if up else -np.pi / 2
+        keep = north - south > 0.5 * (row_edges[1] - row_edges[0])
+        sx, south, north = sx[keep], south[keep], north[keep]
+    return points, sx, np.stack([south, north], axis=1), px, py, heading
+
+
 def plan_routes(shares: Sequence[np.ndarray], lane_x: np.ndarray, row_edges: np.ndarray, x: Sequence[float],
                 y: Sequence[float], yaw: Sequence[float], y_low: float, y_high: float) -> list[np.ndarray]:
     """`plan_route` for several vehicles at once: share k swept from pose (x[k], y[k], yaw[k]).
@@ -297,33 +332,10 @@ def plan_routes(shares: Sequence[np.ndarray], lane_x: np.ndarray, row_edges: np.
     """
     routes = [np.zeros((0, 2)) for _ in shares]
     starts = []
-    half = 0.5 * (lane_x[1] - lane_x[0]) if len(lane_x) > 1 else np.inf
     for v, own in enumerate(shares):
-        segments = lane_segments(np.asarray(own, dtype=bool))
-        if not segments:
-            continue
-        seg = np.array(segments, dtype=np.int64)
-        sx = lane_x[seg[:, 0]]
-        south = np.clip(row_edges[seg[:, 1]], y_low, y_high)
-        north = np.clip(row_edges[seg[:, 2] + 1], y_low, y_high)
-        px, py, heading = float(x[v]), float(y[v]), float(yaw[v])
-        points = []
-        # Already on a segment (within half a lane of its line, between its ends): sweep on from here
-        # the way it is heading; the part behind it stays a segment of its own.
-        on = np.flatnonzero((np.abs(sx - px) < half) & (south <= py) & (py <= north))
-        if len(on):
-            k = on[np.argmin(np.abs(sx[on] - px))]
-            up = np.sin(heading) >= 0
-            points += [(sx[k], py), (sx[k], north[k] if up else south[k])]
-            if up:
-                north[k] = py
-            else:
-                south[k] = py
-            px, py = points[-1]
-            heading = np.pi / 2 if up else -np.pi / 2
-            keep = north - south > 0.5 * (row_edges[1] - row_edges[0])
-            sx, south, north = sx[keep], south[keep], north[keep]
-        starts.append((v, points, sx, np.stack([south, north], axis=1), px, py, heading))
+        start = route_start(own, lane_x, row_edges, x[v], y[v], yaw[v], y_low, y_high)
+        if start is not None:
+            starts.append((v, *start))
     if not starts:
         return routes
     A = len(starts)
