@@ -12,19 +12,18 @@
 #   make demo SCENARIO=coop_search START=manual  improve the hand-designed tree instead of
 #                                                designing from nothing (bt-synth synth --start)
 #
-# The search's result depends strongly on its seed and budget. Measured
-# before reflexes were committed manoeuvres (make demo defaults, seed 2, 200
-# evaluations x 4 runs): on coop_search_random the designed tree reached 1.03
-# of the manual tree's fitness on its own 4 runs, but every tree of its
-# validated shortlist was unsafe on the 16 validation runs (the synth report
-# says so), and on the 16 unseen runs it covered 82.6 % (manual 95.2 %) and
-# collided in 2 of them: 4 runs per evaluation do not show every hazard of a
-# random start (the hand-designed tree itself touches an obstacle or leaves
-# the area in 5 of 64 runs there). Not measured again since. On coop_search
-# (vehicles at the mouths of their lawnmower strips, a 5 m safety margin),
-# SCENARIO=coop_search SEED=0 START=manual improves the hand-designed tree:
-# 1.047 on its runs, 1.036 on the 16 unseen runs, safe in all of them
-# (docs/SEARCH.md, scenario targets).
+# The search's result depends strongly on its seed and budget. Measured on
+# 2026-12-24 (make demo defaults: coop_search_random, seed 2, 200 evaluations
+# x 4 runs): the designed tree scored 0.990 of the manual tree's fitness on
+# its own 4 runs and 1.003 on the 16 unseen runs (coverage 95.8 % against
+# 95.1 %), 0 of 16 unsafe. The whole demo took 1 min 51 s on a quiet
+# 2-core machine (the synth step 5 min 16 s beside three other jobs).
+# Earlier, before reflexes were committed manoeuvres, the same seed handed
+# back a tree that collided in 2 of the 16 unseen runs: 4 runs per evaluation do not show every hazard of a random start.
+# On coop_search (vehicles at the mouths of their lawnmower strips, a 5 m
+# safety margin), SCENARIO=coop_search SEED=0 START=manual improves the
+# hand-designed tree: 1.047 on its runs, 1.036 on the 16 unseen runs, safe in
+# all of them (docs/SEARCH.md, scenario targets).
 set -eo pipefail
 top=$(cd "$(dirname "$0")/.." && pwd)
 cd "$top"
