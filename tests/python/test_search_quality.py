@@ -152,6 +152,57 @@ def test_a_shortlist_unsafe_on_every_validation_run_is_reported_not_hidden():
     assert any("unsafe on the 8 validation runs" in note and "unsafe in 3" in note for note in result.notes)
 
 
+def test_validation_incomes_missing_because_the_manual_tree_is_unsafe_there_are_explained():
+    class ManualUnsafeThere(Validating):
+        def validate_many(self, trees, runs):
+            self.validated.append(len(trees))
+            return [Evaluation(f=e.f, reward=e.reward, safe=e.safe, income=None) for e in
+                    (self.inner.evaluate(t) for t in trees)]
+
+        def validation_income_note(self, runs):
+            return f"no normalised income on the {runs} validation runs: the manual tree has f = -inf there"
+
+    result = synthesize(LIBRARY, ManualUnsafeThere(), algorithm="mcts-qpso", budget=200, seed=3,
+                        settings=SearchSettings(validation_runs=8, validation_top=4))
+    info = result.stats["validation"]
+    assert info["validation_income"] == [None] * info["shortlist"]
+    assert info["validation_income_note"].startswith("no normalised income on the 8 validation runs")
+    plain = synthesize(LIBRARY, Validating(), algorithm="mcts-qpso", budget=200, seed=3,
+                       settings=SearchSettings(validation_runs=8, validation_top=4))
+    assert "validation_income_note" not in plain.stats["validation"]
+
+
+def test_the_scenario_objective_says_why_its_validation_runs_have_no_income():
+    from bt_synth.search.objective import ScenarioObjective
+
+    class Manual:
+        def __init__(self, f, unsafe_runs):
+            self.f, self.unsafe_runs = f, unsafe_runs
+
+    class Evaluator:
+        """Duck-typed `FitnessEvaluator`: its validation twin finds the manual tree unsafe in 2 runs."""
+
+        runs, seed = 4, 0
+
+        def __init__(self, manual):
+            self._manual = manual
+
+        def manual(self):
+            return self._manual
+
+        def with_runs(self, runs, seed):
+            return Evaluator(Manual(-math.inf, 2))
+
+        def evaluate_many(self, trees, yardstick=False):
+            return []
+
+    objective = ScenarioObjective(Evaluator(Manual(1.8, 0)))   # type: ignore[arg-type]
+    assert objective.income_note == "" and objective.validation_income_note(16) == ""
+    objective.validate_many([], 16)
+    assert objective.validation_income_note(16) == (
+        "no normalised income on the 16 validation runs: the manual tree has f = -inf there, unsafe in 2 of them")
+
+
 def test_no_validation_without_an_evaluator_that_can_or_with_a_small_budget():
     objective = Validating()
     small = synthesize(LIBRARY, objective, algorithm="random", budget=20, seed=0)

@@ -91,6 +91,26 @@ class ScenarioObjective:
         return [self._evaluation(fitness, validator)
                 for fitness in validator.evaluate_many(trees, yardstick=not self.income_note)]
 
+    def validation_income_note(self, runs: int) -> str:
+        """Why the trees validated on `runs` runs have no normalised income ("" when they have one).
+
+        The validation runs have a yardstick of their own, the hand-designed
+        tree on those runs; when it is unsafe there (or scores f <= 0) the
+        validated trees' incomes are None, and this says so. Only meaningful
+        after `validate_many` on `runs` runs.
+        """
+        if self.income_note:
+            return self.income_note
+        validator = self._validators.get(runs)
+        if validator is None:
+            return ""
+        manual = validator.manual()
+        if math.isfinite(manual.f) and manual.f > 0:
+            return ""
+        unsafe = f", unsafe in {manual.unsafe_runs} of them" if manual.unsafe_runs else ""
+        return (f"no normalised income on the {runs} validation runs: the manual tree has f = {manual.f} "
+                f"there{unsafe}")
+
     def _evaluation(self, fitness: Fitness, evaluator: FitnessEvaluator | None = None) -> Evaluation:
         evaluator = evaluator or self.evaluator
         income = None

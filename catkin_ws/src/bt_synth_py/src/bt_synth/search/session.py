@@ -599,6 +599,9 @@ class SearchSession:
                     validation_safe=[bool(c.safe) for c in checks],
                     validation_income=[_json_number(c.income) for c in checks],
                     validation_unsafe_runs=[c.components.get("unsafe_runs") for c in checks])
+        income_note = getattr(evaluator, "validation_income_note", None)
+        if callable(income_note) and any(c.income is None for c in checks) and income_note(runs):
+            info["validation_income_note"] = income_note(runs)
         if not math.isfinite(scores[pick]):
             unsafe = checks[pick].components.get("unsafe_runs")
             self.warnings.append(
