@@ -15,9 +15,10 @@ Two parts, printed as tables (nothing is asserted):
    algorithm and search seed, the best tree's normalised income on the
    search's own runs and on `--unseen` unseen runs (rollout seeds the
    search never saw), against the scenario's hand-designed tree, the
-   unseen runs it was unsafe in, and which tree of the validated shortlist
+   unseen runs it was unsafe in, which tree of the validated shortlist
    the search handed back (and how many of the shortlist were unsafe on
-   the validation runs).
+   the validation runs) and, for a scenario with confirmation runs, the
+   trees confirmed and the evaluations they were charged.
 
 With `--settings JSON` every run uses those `SearchSettings` fields (an
 experiment: `--settings '{"even_ends": true}'`). For MCTS-QPSO and No-Group
@@ -133,7 +134,7 @@ def scenario_part(scenario: str, seeds: list[int], budget: int, runs: int, unsee
     print(f"Scenario {scenario}: budget {budget}, {runs} runs per evaluation, judged on {unseen} unseen runs "
           f"(manual tree f = {manual_unseen:.4f} there)")
     header = (f"  {'algorithm':<11} {'seed':>4} {'income (search runs)':>21} {'income (unseen)':>16} "
-              f"{'unsafe unseen':>13} {'validation':>18} {'s':>6}")
+              f"{'unsafe unseen':>13} {'validation':>18} {'confirmed (charged)':>19} {'s':>6}")
     print(header)
     print("  " + "-" * (len(header) - 2))
     for algorithm in algorithms:
@@ -148,8 +149,11 @@ def scenario_part(scenario: str, seeds: list[int], budget: int, runs: int, unsee
             picked = (f"#{check['chosen'] + 1} of {check['shortlist']}, "
                       f"{sum(not s for s in check['validation_safe'])} unsafe"
                       if check and "chosen" in check else "-")
+            confirmation = result.stats.get("confirmation")
+            confirmed = f"{confirmation['confirmed']} ({confirmation['charged']})" if confirmation else "-"
             print(f"  {algorithm:<11} {seed:>4} {_n(result.evaluation.income, 3):>21} {_n(income, 3):>16} "
-                  f"{fitness.unsafe_runs:>13} {picked:>18} {time.perf_counter() - t0:>6.0f}", flush=True)
+                  f"{fitness.unsafe_runs:>13} {picked:>18} {confirmed:>19} {time.perf_counter() - t0:>6.0f}",
+                  flush=True)
     print()
 
 

@@ -70,3 +70,9 @@ mission:
   # area's edge counts as unsafe, like a touch (S_r = -inf), as in
   # coop_search; the manual tree keeps at least 18 m (64 runs of seed 1000).
   safety_margin: 5.0
+  # Its runs disagree: 4 runs per evaluation rank trees largely by chance
+  # (campaign trees at 1.02-1.15 of the manual tree on their own runs,
+  # 0.76-0.96 on unseen ones), so a search confirms a tree better than its
+  # incumbent on 8 more runs before it moves on, charged 8 / 4 evaluations
+  # (docs/SEARCH.md, "Confirmation runs, measured").
+  confirmation_runs: 8

@@ -27,6 +27,8 @@ mapping). It says how a run of the world is scored and who drives whom:
       intercept_range: 30.0       # hunting: distance that counts as an interception
       safety_margin: 5.0          # m: a run that brings a vehicle this near an obstacle or the
                                   # area's edge counts as unsafe (S_r); default 0: only a touch does
+      confirmation_runs: 4        # more runs on which a search confirms a better tree before it
+                                  # moves on (for runs that disagree); default 0: none
       roles:                      # optional: one tree per role of the designed team
         patrol: {vehicles: [red_0, red_1], manual_tree: hunting_patrol.xml}
         trap: {vehicles: [red_2], manual_tree: hunting_trap.xml}
@@ -83,7 +85,7 @@ DEFAULT_RUNS = 16
 MISSION_FIELDS = {"metric": REQUIRED, "team": REQUIRED, "manual_tree": REQUIRED, "weights": REQUIRED,
                   "opponent_trees": None, "control_period": DEFAULT_CONTROL_PERIOD, "physics_dt": None,
                   "runs": DEFAULT_RUNS, "overlap_penalty": 0.0, "target": "", "intercept_range": 0.0,
-                  "safety_margin": 0.0, "library": None, "roles": None}
+                  "safety_margin": 0.0, "confirmation_runs": 0, "library": None, "roles": None}
 WEIGHT_FIELDS = {"task": REQUIRED, "time": REQUIRED}
 ROLE_FIELDS = {"vehicles": REQUIRED, "manual_tree": REQUIRED}
 ROLE_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
@@ -131,6 +133,7 @@ class Mission:
     intercept_range: float = 0.0
     roles: dict[str, Role] = field(default_factory=dict)
     safety_margin: float = 0.0
+    confirmation_runs: int = 0
 
 
 @dataclass(frozen=True, eq=False)
@@ -353,12 +356,14 @@ class _MissionReader:
                 self.fail(entries.value("target"), "target", f"'{target}' belongs to the designed team '{team}'")
         intercept_range = entries.number("intercept_range", above=0.0)
         safety_margin = entries.number("safety_margin", minimum=0.0)
+        confirmation_runs = entries.integer("confirmation_runs", minimum=0)
         roles = self._roles(entries.value("roles"), team) if "roles" in entries else {}
         self._check_trees(library, [manual_tree, *opponents.values(), *(r.manual_tree for r in roles.values())])
         return Mission(metric=metric, team=team, manual_tree=manual_tree, opponent_trees=opponents,
                        control_period=control_period, physics_dt=physics_dt, runs=runs, weights=weights,
                        library=library, overlap_penalty=overlap_penalty, target=target,
-                       intercept_range=intercept_range, roles=roles, safety_margin=safety_margin)
+                       intercept_range=intercept_range, roles=roles, safety_margin=safety_margin,
+                       confirmation_runs=confirmation_runs)
 
     def _roles(self, node: yaml.Node, team: str) -> dict[str, Role]:
         """`roles`: name -> {vehicles, manual_tree}; every vehicle of the team in exactly one role."""

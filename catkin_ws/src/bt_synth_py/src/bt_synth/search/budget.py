@@ -66,6 +66,11 @@ coop_search, the search's best four structures were all faster variants
 of one design; had all four been unsafe on the validation runs, the tree
 handed back would have been one of them although a tree known to be safe
 was at hand. With the pin, validation picks the safe one.
+
+With `lead_on_charge=False` the shortlist is not fed by the charged
+evaluations: the caller offers trees with `lead(tree, evaluation)`, with
+an evaluation of its own (the session's confirmed trees, scored on more
+runs than the search's; `SearchSession`, confirmation).
 """
 
 from __future__ import annotations
@@ -147,7 +152,8 @@ class EvaluationBudget:
     def __init__(self, evaluator: TreeEvaluator | Callable[[BehaviorTree], Any], limit: int, *,
                  clock: Callable[[], float] = time.perf_counter,
                  on_record: Callable[[RecordPoint], None] | None = None, target_income: float | None = None,
-                 leaders: int = 0, leader_key: Callable[[BehaviorTree, Evaluation], str] | None = None):
+                 leaders: int = 0, leader_key: Callable[[BehaviorTree, Evaluation], str] | None = None,
+                 lead_on_charge: bool = True):
         if limit < 1:
             raise ValueError("the evaluation budget must be at least 1")
         if target_income is not None and not math.isfinite(target_income):
@@ -168,6 +174,7 @@ class EvaluationBudget:
         self._pinned: tuple[str, BehaviorTree, Evaluation] | None = None
         self._leader_key = leader_key or (lambda tree, result: tree.canonical())
         self._leader_keys: list[str] = []
+        self._lead_on_charge = bool(lead_on_charge)
         self.on_record = on_record
         self.target_income = None if target_income is None else float(target_income)
         self.target_reached_at: int | None = None
@@ -213,8 +220,8 @@ class EvaluationBudget:
         self._cache[key] = result
         if self.best is None or result.f > self.best.f:
             self.best, self.best_tree = result, tree
-        if self.leader_count and math.isfinite(result.f):
-            self._lead(tree, result)
+        if self._lead_on_charge:
+            self.lead(tree, result)
         point = RecordPoint(self.used, self.best.f, self.best.income, result.f, self.elapsed)
         self.record.append(point)
         if (self.target_income is not None and self.target_reached_at is None and point.best_income is not None
@@ -241,8 +248,14 @@ class EvaluationBudget:
         if result is not None and math.isfinite(result.f):
             self._pinned = (self._leader_key(tree, result), tree, result)
 
-    def _lead(self, tree: BehaviorTree, result: Evaluation) -> None:
-        """Keep `tree` among the leaders if it is one of the best, one per leader key."""
+    def known(self, tree: BehaviorTree) -> Evaluation | None:
+        """The charged evaluation of `tree` (None if it was never evaluated); no cache hit is counted."""
+        return self._cache.get(tree.canonical())
+
+    def lead(self, tree: BehaviorTree, result: Evaluation) -> None:
+        """Keep `tree` (evaluated as `result`) among the leaders if safe and one of the best, one per leader key."""
+        if not self.leader_count or not math.isfinite(result.f):
+            return
         key = self._leader_key(tree, result)
         ranked = self._ranked
         if key in self._leader_keys:

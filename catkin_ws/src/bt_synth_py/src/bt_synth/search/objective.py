@@ -23,6 +23,17 @@ the same scenario (a second evaluator with rollout seed
 search's own runs, nor the small seeds unseen judges use). One validated
 tree costs V / R evaluations (`validation_cost`); the search charges it to
 its budget (`SearchSession.validate`).
+
+Confirmation runs. On a scenario whose runs disagree (adversarial: own-run
+income 1.02-1.15 against 0.76-0.96 on unseen runs in 6 of 10 campaign
+seeds) the search's own climb chases lucky trees: every design better on
+the R search runs moves the incumbent. The mission may ask for
+`confirmation_runs` C (`scenarios/FORMAT.md`; default 0, none):
+`confirm_many(trees, C)` scores trees on C more runs (rollout seed
+`confirmation_seed(seed)`, neither the search's, the validation's nor the
+judges'), so that the search moves its incumbent only on a gain that
+holds on R + C runs (`SearchSession`, confirmation). Each confirmed tree
+costs C / R evaluations, charged like validation.
 """
 
 from __future__ import annotations
@@ -44,12 +55,18 @@ def validation_seed(seed: int) -> int:
     return 1_000_000 + zlib.crc32(f"validation:{int(seed)}".encode()) % 1_000_000_000
 
 
+def confirmation_seed(seed: int) -> int:
+    """The rollout seed of the confirmation runs of a search whose runs use rollout seed `seed`."""
+    return 1_000_000 + zlib.crc32(f"confirmation:{int(seed)}".encode()) % 1_000_000_000
+
+
 class ScenarioObjective:
     """Adapts a `FitnessEvaluator` to the search's evaluator protocol (optionally with validation runs)."""
 
     def __init__(self, evaluator: FitnessEvaluator) -> None:
         self.evaluator = evaluator
-        self._validators: dict[int, FitnessEvaluator] = {}
+        self._validators: dict[int, FitnessEvaluator] = {}        # validation runs -> their evaluator
+        self._confirmers: dict[int, FitnessEvaluator] = {}        # confirmation runs -> their evaluator
 
     @property
     def manual(self) -> Fitness:
@@ -82,12 +99,27 @@ class ScenarioObjective:
 
     def validate_many(self, trees: Sequence[BehaviorTree], runs: int) -> list[Evaluation]:
         """The trees scored on `runs` validation runs (module docstring), as one batch."""
+        return self._scored("validation", trees, runs)
+
+    @property
+    def confirmation_runs(self) -> int:
+        """Runs on which the search confirms a better design before it moves on (the mission's; 0: none)."""
+        return self.evaluator.mission.confirmation_runs
+
+    def confirm_many(self, trees: Sequence[BehaviorTree], runs: int) -> list[Evaluation]:
+        """The trees scored on `runs` confirmation runs (module docstring), as one batch."""
+        return self._scored("confirmation", trees, runs)
+
+    def _scored(self, purpose: str, trees: Sequence[BehaviorTree], runs: int) -> list[Evaluation]:
+        """The trees scored on `runs` runs of `purpose` ("validation" or "confirmation"), one evaluator each."""
         if runs < 1:
-            raise ValueError("validation needs at least one run")
-        validator = self._validators.get(runs)
+            raise ValueError(f"{purpose} needs at least one run")
+        made = self._validators if purpose == "validation" else self._confirmers
+        validator = made.get(runs)
         if validator is None:          # on the search's own workers when it has them (bt_synth.parallel)
             e = self.evaluator
-            validator = self._validators[runs] = e.with_runs(runs, validation_seed(e.seed))
+            seed = validation_seed(e.seed) if purpose == "validation" else confirmation_seed(e.seed)
+            validator = made[runs] = e.with_runs(runs, seed)
         return [self._evaluation(fitness, validator)
                 for fitness in validator.evaluate_many(trees, yardstick=not self.income_note)]
 

@@ -15,6 +15,26 @@ share for a comparison to be fair and a run to be reproducible:
 `result(algorithm)` gathers the best tree (highest f, first found on
 ties), its evaluation, the design it came from, the budget's counters and
 the convergence record.
+
+Confirmation (an improvement on top of the paper's method, for objectives
+whose runs disagree). Defect seen: on the adversarial scenario, 4 runs
+per evaluation rank trees largely by chance, and the incumbent moves to
+every design that is better on them: the climb walks from one lucky tree
+to the next (own-run income 1.02-1.15 against 0.76-0.96 on unseen runs in
+6 of 10 campaign seeds), and the validated shortlist at the end holds the
+luckiest tunings of one design. With `confirmation_runs` C (the
+scenario's `mission.confirmation_runs`, or the setting) and an evaluator
+that can confirm (`confirm_many`), a design better than the incumbent on
+the search's R runs is a challenger: after each batch the best challenger
+of the batch is scored on C confirmation runs (charged C / R
+evaluations, rounded up, like validation) and becomes the incumbent only
+if its runs-weighted mean f over the R + C runs (-inf if it was unsafe in
+any) beats the incumbent's. So the incumbent's f (`incumbent_f`) is
+that pooled f, the bar a later challenger must clear on the search's
+runs alone to be confirmed at all; the shortlist the final validation
+re-scores holds confirmed trees only, ranked by their pooled f. Without
+confirmation runs (every shipped scenario but adversarial, decision
+problems, the synthetic objective) nothing changes.
 """
 
 from __future__ import annotations
@@ -89,6 +109,12 @@ class SearchSettings:
       `distinct_behaviour`: the shortlist holds the best tree of each
       behaviour (what the tree did on the search's runs, `leader_key`)
       instead of the best of each shape (structure without port values).
+    - `confirmation_runs`: with an evaluator that can confirm
+      (`ScenarioObjective.confirm_many`), a design better than the
+      incumbent on the search's runs is scored on this many more runs and
+      becomes the incumbent only if it is better on all of them together
+      (`SearchSession`, confirmation); None: the evaluator's own number
+      (the scenario's `mission.confirmation_runs`), 0: no confirmation.
     - GP: population, tournament size, elites kept, crossover and mutation
       probabilities, size limits of a genome.
     """
@@ -124,6 +150,7 @@ class SearchSettings:
     validation_runs: int = 16
     validation_top: int = 4
     distinct_behaviour: bool = True
+    confirmation_runs: int | None = None
     gp_population: int = 16
     gp_tournament: int = 3
     gp_elite: int = 2
@@ -142,6 +169,8 @@ class SearchSettings:
             raise ValueError("validation_runs and validation_top must not be negative")
         if self.archive_climb < 0:
             raise ValueError("archive_climb must not be negative")
+        if self.confirmation_runs is not None and self.confirmation_runs < 0:
+            raise ValueError("confirmation_runs must not be negative")
         if self.qpso_updates < 0 or self.sideways_steps < 0 or self.gp_elite < 0 or \
                 self.gp_elite >= self.gp_population:
             raise ValueError("qpso_updates and sideways_steps must be >= 0 and gp_elite within the population")
@@ -212,6 +241,17 @@ class ValidatingEvaluator(TreeEvaluator, Protocol):
     def validate_many(self, trees: Sequence[BehaviorTree], runs: int) -> Sequence[Any]: ...
 
 
+class ConfirmingEvaluator(TreeEvaluator, Protocol):
+    """An evaluator that can also score trees on separate confirmation runs (`ScenarioObjective`)."""
+
+    @property
+    def runs(self) -> int: ...
+
+    def validation_cost(self, runs: int) -> float: ...
+
+    def confirm_many(self, trees: Sequence[BehaviorTree], runs: int) -> Sequence[Any]: ...
+
+
 class SearchSession:
     """Shared state of one search run (see the module docstring)."""
 
@@ -224,10 +264,13 @@ class SearchSession:
         self.grammar = Grammar(library, config=replace(self.settings.grammar, grouped=grouped))
         self.assembler = Assembler(self.grammar)
         self._validation = self._validation_plan(evaluator, budget)
+        self._confirmation = self._confirmation_plan(evaluator)
         reserve = self._validation[1] if self._validation else 0
         self.budget = EvaluationBudget(evaluator, budget - reserve, on_record=on_record, target_income=target_income,
                                        leaders=self.settings.validation_top if self._validation else 0,
-                                       leader_key=self.leader_key)
+                                       leader_key=self.leader_key, lead_on_charge=self._confirmation is None)
+        self._challenger: tuple[Design, Evaluation] | None = None
+        self._confirmed: dict[str, tuple[BehaviorTree, Evaluation]] = {}  # canonical -> tree, pooled f
         self._evaluator = evaluator
         self._designs: dict[str, Design] = {}
         self.chosen: tuple[BehaviorTree, Evaluation] | None = None
@@ -282,6 +325,7 @@ class SearchSession:
         """Assemble, evaluate through the budget, and keep the design if it is the best so far."""
         evaluation = self.budget.evaluate(self.assembler.tree(design))
         self._keep(design, evaluation)
+        self._settle()
         return evaluation
 
     def evaluate_designs(self, designs: list[Design]) -> list[Evaluation | None]:
@@ -290,6 +334,7 @@ class SearchSession:
         for design, evaluation in zip(designs, evaluations):
             if evaluation is not None:
                 self._keep(design, evaluation)
+        self._settle()
         return evaluations
 
     def _keep(self, design: Design, evaluation: Evaluation) -> None:
@@ -310,7 +355,10 @@ class SearchSession:
         if not better and self.sideways and evaluation.f == self.incumbent_f and math.isfinite(evaluation.f):
             key = key or self.assembler.tree(design).canonical()
             better = key not in self._visited
-        if better:
+        if better and self._confirmation is not None and math.isfinite(evaluation.f):
+            if self._challenger is None or evaluation.f > self._challenger[1].f:
+                self._challenger = (design, evaluation)         # confirmed after the batch (`_settle`)
+        elif better:
             self.adopt(design, evaluation)
             if self.sideways:
                 self._visited.add(key or self.assembler.tree(design).canonical())
@@ -318,6 +366,66 @@ class SearchSession:
             self.best_design, self.best_f = design, evaluation.f
         if self.archiving and evaluation.cases is not None and evaluation.safe and math.isfinite(evaluation.f):
             self._archive(design, evaluation)
+
+    def _confirmation_plan(self, evaluator: TreeEvaluator) -> tuple[int, int] | None:
+        """(confirmation runs, evaluations charged per confirmed tree) when this run confirms, else None."""
+        runs = self.settings.confirmation_runs
+        if runs is None:
+            runs = int(getattr(evaluator, "confirmation_runs", 0) or 0)
+        if runs < 1 or not callable(getattr(evaluator, "confirm_many", None)):
+            return None
+        return runs, math.ceil(cast(ConfirmingEvaluator, evaluator).validation_cost(runs) - 1e-9)
+
+    def _settle(self) -> None:
+        """Confirm the batch's best challenger and make it the incumbent if it holds (module docstring)."""
+        if self._challenger is None:
+            return
+        design, evaluation = self._challenger
+        self._challenger = None
+        pooled = self.confirmed(design, evaluation)
+        if pooled is not None and (self.incumbent is None or pooled.f > self.incumbent_f):
+            self.adopt(design, pooled)
+            self.stats["confirmation"]["adopted"] += 1
+            if self.sideways:
+                self._visited.add(self.assembler.tree(design).canonical())
+
+    def confirmed(self, design: Design, evaluation: Evaluation) -> Evaluation | None:
+        """`design`'s evaluation pooled over the search's and the confirmation runs (charged once per tree).
+
+        f is the runs-weighted mean of its f on both sets of runs, -inf if it
+        was unsafe in either; reward and income are pooled likewise; the
+        components are the search runs' (what the shortlist keys on).
+        None when the budget cannot pay for the confirmation.
+        """
+        assert self._confirmation is not None
+        tree = self.assembler.tree(design)
+        key = tree.canonical()
+        known = self._confirmed.get(key)
+        if known is not None:
+            return known[1]
+        runs, cost = self._confirmation
+        budget = self.budget
+        if budget.remaining < cost:
+            return None
+        evaluator = cast(ConfirmingEvaluator, self._evaluator)
+        start = budget.clock()
+        (check,) = [Evaluation.of(e) for e in evaluator.confirm_many([tree], runs)]
+        budget.charge(cost, budget.clock() - start)
+        own = evaluator.runs
+        info = self.stats.setdefault("confirmation", {"runs": runs, "confirmed": 0, "charged": 0, "adopted": 0})
+        info["confirmed"] += 1
+        info["charged"] += cost
+        if evaluation.safe and check.safe and math.isfinite(evaluation.f) and math.isfinite(check.f):
+            f = (own * evaluation.f + runs * check.f) / (own + runs)
+            reward = (own * evaluation.reward + runs * check.reward) / (own + runs)
+            income = None if evaluation.income is None or check.income is None else \
+                (own * evaluation.income + runs * check.income) / (own + runs)
+            pooled = Evaluation(f=f, reward=reward, safe=True, income=income, components=evaluation.components)
+        else:
+            pooled = Evaluation(f=-math.inf, reward=0.0, safe=False, income=None, components=evaluation.components)
+        self._confirmed[key] = (tree, pooled)
+        budget.lead(tree, pooled)
+        return pooled
 
     def adopt(self, design: Design | None, evaluation: Evaluation | None) -> None:
         """Make `design` (evaluated as `evaluation`) the incumbent; None, None: no incumbent."""
@@ -565,9 +673,17 @@ class SearchSession:
         runs-weighted mean of its f on the search's runs and on the
         validation runs, -inf if it was unsafe in any of them (ties: the
         better on the search's runs). Nothing happens without a validation
-        plan or with fewer than two safe trees to choose from.
+        plan or with fewer than two safe trees to choose from. With
+        confirmation the shortlist holds confirmed trees, whose f on the
+        search's side is their f on the R + C runs; without a validation
+        plan, or with one confirmed tree only, that best confirmed tree is
+        handed back instead of the tree luckiest on the search's runs.
         """
         if self._validation is None:
+            if self._confirmed:                 # no validation: the best confirmed tree, not the luckiest one
+                best = max(self._confirmed.values(), key=lambda entry: entry[1].f)
+                if math.isfinite(best[1].f):
+                    self.chosen = self._as_charged(best)
             return
         runs, reserve = self._validation
         # a validation plan exists only for an evaluator with `validate_many` (`_validation_plan`)
@@ -579,21 +695,26 @@ class SearchSession:
         info: dict[str, Any] = {"runs": runs, "shortlist": len(shortlist), "charged": 0}
         self.stats["validation"] = info
         if len(shortlist) < 2:
+            if shortlist and self._confirmation is not None:
+                self.chosen = self._as_charged(shortlist[0])        # the one confirmed tree, not the luckiest
             return
         charged = math.ceil(len(shortlist) * evaluator.validation_cost(runs) - 1e-9)
         start = budget.clock()
         checks = [Evaluation.of(e) for e in evaluator.validate_many([t for t, _ in shortlist], runs)]
         budget.charge(charged, budget.clock() - start)
-        own = evaluator.runs
 
-        def pooled(search: Evaluation, check: Evaluation) -> float:
+        def pooled(tree: BehaviorTree, search: Evaluation, check: Evaluation) -> float:
+            own = evaluator.runs
+            confirmed = self._confirmed.get(tree.canonical())
+            if confirmed is not None and self._confirmation is not None:
+                search, own = confirmed[1], own + self._confirmation[0]       # its f on R + C runs
             if not (search.safe and check.safe and math.isfinite(search.f) and math.isfinite(check.f)):
                 return -math.inf
             return (own * search.f + runs * check.f) / (own + runs)
 
-        scores = [pooled(e, c) for (_, e), c in zip(shortlist, checks)]
+        scores = [pooled(t, e, c) for (t, e), c in zip(shortlist, checks)]
         pick = max(range(len(scores)), key=lambda k: (scores[k], -k))
-        self.chosen = shortlist[pick]
+        self.chosen = self._as_charged(shortlist[pick])
         info.update(charged=charged, chosen=pick, pooled_f=[_json_number(v) for v in scores],
                     validation_f=[_json_number(c.f) for c in checks],
                     validation_safe=[bool(c.safe) for c in checks],
@@ -609,6 +730,11 @@ class SearchSession:
                 f"{runs} validation runs; the one handed back was unsafe in "
                 f"{'some' if unsafe is None else unsafe} of them: more runs per evaluation or a larger "
                 "budget may find a safe tree")
+
+    def _as_charged(self, entry: tuple[BehaviorTree, Evaluation]) -> tuple[BehaviorTree, Evaluation]:
+        """A shortlist entry with its evaluation on the search's runs (a confirmed tree's entry holds its pooled f)."""
+        tree, evaluation = entry
+        return tree, self.budget.known(tree) or evaluation
 
     def result(self, algorithm: str, *, interrupted: bool = False) -> SearchResult:
         budget = self.budget
