@@ -348,6 +348,7 @@ class Observation:
         "focus_vx": "_contact_velocities", "focus_vy": "_contact_velocities",
         "obstacle_like": "_obstacles", "nearest_enemy_range": "_enemies",
         "coverage": "_coverage_grid",
+        "boundary_gap": "_boundary_gap", "obstacle_gap": "_obstacle_gap",
     }
 
     # (N, K) contact fields set by update(), which also keeps the previous tick's.
@@ -611,6 +612,16 @@ class Observation:
         self.nearest_enemy_range = (row_min(np.where(enemy, self.contact_range, _FAR)) if self.n_slots
                                     else np.full(self.n_agents, _FAR))
 
+    def _boundary_gap(self) -> None:
+        """boundary_gap (N,): distance to the nearest edge of the operating area (negative outside)."""
+        self.boundary_gap = np.minimum(np.minimum(self.x - self.x_min, self.x_max - self.x),
+                                       np.minimum(self.y - self.y_min, self.y_max - self.y))
+
+    def _obstacle_gap(self) -> None:
+        """obstacle_gap (N,): distance to the edge of the nearest obstacle-like contact (far if none)."""
+        self.obstacle_gap = (row_min(np.where(self.obstacle_like, self.contact_range, _FAR)) if self.n_slots
+                             else np.full(self.n_agents, _FAR))
+
     def _coverage_grid(self) -> None:
         snap = self._snapshot
         assert snap is not None   # lazy fields are derived only after an update
@@ -639,16 +650,6 @@ class Observation:
         hit = solid & (self.contact_range <= dist) & (rel <= half + widen)
         return row_any(hit)
 
-    def nearest_obstacle_edge(self) -> np.ndarray:
-        """(N,) distance to the edge of the nearest obstacle-like contact (far if none)."""
-        if not self.n_slots:
-            return np.full(self.n_agents, _FAR)
-        return row_min(np.where(self.obstacle_like, self.contact_range, _FAR))
-
-    def boundary_distance(self) -> np.ndarray:
-        """(N,) distance to the nearest edge of the operating area (negative outside)."""
-        return np.minimum(np.minimum(self.x - self.x_min, self.x_max - self.x),
-                          np.minimum(self.y - self.y_min, self.y_max - self.y))
 
     def command(self, agents: np.ndarray, *, speed=None, heading=None, depth=None, code: int = 0,
                 exempt=None) -> None:
@@ -769,7 +770,5 @@ class ObservationWindow:
         return value
 
     obstacle_ahead = Observation.obstacle_ahead
-    nearest_obstacle_edge = Observation.nearest_obstacle_edge
-    boundary_distance = Observation.boundary_distance
     command = Observation.command
     bound_turns = Observation.bound_turns

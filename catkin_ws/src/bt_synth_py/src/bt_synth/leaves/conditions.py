@@ -253,8 +253,8 @@ def in_safe_domain(agents: np.ndarray, ctx: TickContext, ports: Ports) -> np.nda
         <InSafeDomain boundary_margin="20.0" clearance="15.0"/>
     """
     obs = ctx.observations
-    inside = obs.boundary_distance() >= ports["boundary_margin"]
-    clear = obs.nearest_obstacle_edge() >= ports["clearance"]
+    inside = obs.boundary_gap >= ports["boundary_margin"]
+    clear = obs.obstacle_gap >= ports["clearance"]
     return obs.alive & inside & clear
 
 
@@ -275,8 +275,7 @@ def judged_once_per_tick(condition: ConditionFn) -> ConditionFn:
         answer = cache.get(key)
         if answer is None:
             if ctx.observations is not obs:     # the team's: judged for all of its agents
-                ctx = replace(ctx, observations=obs, n_agents=obs.n_agents)
-                agents = np.ones(obs.n_agents, dtype=bool)
+                ctx, agents = _team_context(obs, ctx)
             answer = np.asarray(condition(agents, ctx, ports))
             answer.flags.writeable = False
             cache[key] = answer
@@ -303,6 +302,25 @@ def judged_once_per_tick(condition: ConditionFn) -> ConditionFn:
     tick.__doc__ = condition.__doc__
     tick.__name__ = condition.__name__
     return tick
+
+
+_TEAM_CONTEXT = "judged_once_per_tick: team context"
+
+
+def _team_context(team, ctx: TickContext) -> tuple[TickContext, np.ndarray]:
+    """(context, agents) to judge a condition for every agent of the team's observation this tick.
+
+    Made once per tick and kept in the team's per-tick cache: the shapes of
+    a population ask for several conditions each, and a condition judged
+    once per tick reads nothing of the context but the observation (its
+    ports are plain literals), so one context serves them all.
+    """
+    made = team.cache.get(_TEAM_CONTEXT)
+    if made is None:
+        everyone = np.ones(team.n_agents, dtype=bool)
+        everyone.flags.writeable = False
+        made = team.cache[_TEAM_CONTEXT] = (replace(ctx, observations=team, n_agents=team.n_agents), everyone)
+    return made
 
 
 CONDITIONS = {
