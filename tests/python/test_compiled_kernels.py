@@ -145,7 +145,7 @@ def test_a_window_reads_its_runs_of_the_team_writes_into_the_teams_arrays_and_st
     np.testing.assert_array_equal(window.contact_range, team.contact_range[2:6])
     np.testing.assert_array_equal(window.comms, team.comms[1:3])        # a lazy field, derived for the team
     np.testing.assert_array_equal(window.agent_run, [0, 0, 1, 1])
-    np.testing.assert_array_equal(window.boundary_distance(), team.boundary_distance()[2:6])
+    np.testing.assert_array_equal(window.boundary_gap, team.boundary_gap[2:6])     # lazy, for the team
     window.command(np.array([True, False, False, True]), speed=1.5, code=7)
     np.testing.assert_array_equal(team.cmd_speed, [np.nan, np.nan, 1.5, np.nan, np.nan, 1.5, np.nan, np.nan])
     np.testing.assert_array_equal(team.action_code, [0, 0, 7, 0, 0, 7, 0, 0])
@@ -476,3 +476,129 @@ def test_windows_share_one_working_out_of_the_held_and_swept_cells_of_the_team_p
         np.testing.assert_array_equal(swept[1], expected_swept[1])
     assert computed == [team, team]                         # once each, for the whole team
     assert team.cache["partition_held_cells"] is not None and len(team.cache["partition_swept_cells"][0]) > 0
+
+
+def _obstacle_team(rng: np.random.Generator, runs: int, vehicles: int):
+    """A team of two vehicles per run holding obstacles near the area's edge, the contacts' positions
+    around the vehicles (some slots not obstacle-like, some NaN), updated from a random snapshot."""
+    snap = random_snapshot(rng, runs, vehicles, 4, ties=False)
+    snap.x[:] = rng.uniform(-520.0, 520.0, snap.x.shape)
+    snap.y[:] = rng.uniform(-520.0, 520.0, snap.y.shape)
+    snap.contact_x[:] = snap.x[:, :, None] + rng.normal(size=snap.contact_x.shape) * 40.0
+    snap.contact_y[:] = snap.y[:, :, None] + rng.normal(size=snap.contact_y.shape) * 40.0
+    snap.contact_radius[:] = rng.choice([0.0, 10.0, 30.0], snap.contact_radius.shape)
+    snap.contact_kind[:] = rng.choice([0, 1, 2, 3], snap.contact_kind.shape)     # every kind
+    snap.contact_x[1, 1, 0] = np.nan
+    team = Observation(search_team(runs, vehicles), None)
+    team.update(snap)
+    return team
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_compiled_shortfall_of_the_candidate_headings_equals_the_array_formulation(seed, monkeypatch):
+    from bt_synth.leaves import actions
+    from bt_synth.observation import ObservationWindow
+
+    rng = np.random.default_rng(seed)
+    runs, vehicles = 40, 5
+    team = _obstacle_team(rng, runs, vehicles)
+    assert team.n_agents >= COMPILED_FROM
+    window = ObservationWindow(team, slice(4, 9))               # a shape's block of runs: compiled too
+    for obs in (team, window):
+        N = obs.n_agents
+        rows = np.sort(rng.choice(N, size=N // 2, replace=False))
+        cand = rng.uniform(-4.0, 4.0, (len(rows), len(actions._FAN)))
+        cand[0, 3] = np.nan
+        look = rng.uniform(20.0, 80.0, N)
+        marg = np.full(N, 10.0)
+        results = []
+        for compiled_from in (0, 10**9):                        # compiled, then with numpy arrays
+            monkeypatch.setattr(actions, "COMPILED_FROM", compiled_from)
+            results.append(actions._shortfall(obs, rows, cand, look, marg))
+        got, expected = results
+        assert got.dtype == expected.dtype and got.shape == expected.shape
+        np.testing.assert_array_equal(got, expected)
+        assert (got > 0).any() and (got == 0).any() and np.isnan(got).any()
+        # A block of rows holding no obstacle: only the area edge counts.
+        clear = np.flatnonzero(~obs.obstacle_like.any(axis=1))[:4]
+        results = []
+        for compiled_from in (0, 10**9):
+            monkeypatch.setattr(actions, "COMPILED_FROM", compiled_from)
+            results.append(actions._shortfall(obs, clear, cand[:len(clear)], look, marg))
+        np.testing.assert_array_equal(results[0], results[1])
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_compiled_held_cells_equal_the_array_formulation(seed, monkeypatch):
+    rng = np.random.default_rng(seed)
+    runs, vehicles = 40, 5
+    team = _obstacle_team(rng, runs, vehicles)
+    team.alive[rng.random(team.n_agents) < 0.2] = False
+    team.obstacle_like[3:9] = False                             # runs 1-4 hold less, some nothing
+    team.contact_valid[3:9] = False
+    cells = SearchCells(team)
+    results = []
+    for compiled_from in (0, 10**9):                            # compiled, then with numpy arrays
+        monkeypatch.setattr(search, "OBSERVATION_COMPILED_FROM", compiled_from)
+        results.append(search._held_cells_of(team, cells))
+    (runs_got, got), (runs_expected, expected) = results
+    assert runs_got.dtype == runs_expected.dtype and got.dtype == expected.dtype
+    np.testing.assert_array_equal(runs_got, runs_expected)
+    np.testing.assert_array_equal(got, expected)
+    assert len(runs_got) < runs and got.any() and not got.all()
+    team.contact_valid[:] = False
+    team.obstacle_like[:] = False
+    assert search._held_cells_of(team, cells) is None           # nothing held: None, compiled or not
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_compiled_leg_following_equals_the_array_formulation(seed, monkeypatch):
+    from bt_synth.engine.leaves import Ports
+    from bt_synth.leaves.search import MAX_WAYPOINTS, PartitionSearch
+    from bt_synth.observation import ObservationWindow
+
+    rng = np.random.default_rng(seed)
+    runs, vehicles = 40, 5
+    team = _obstacle_team(rng, runs, vehicles)
+    window = ObservationWindow(team, slice(10, 30))
+    N = window.n_agents
+    # Routes of legs 5-40 m long from near each vehicle: some reached at once, some two legs at once,
+    # some finished, some without a route (NaN beyond its length).
+    route = np.full((N, MAX_WAYPOINTS, 2), np.nan)
+    length = rng.integers(0, 6, N)
+    start_x = window.x + rng.normal(size=N) * 5.0
+    start_y = window.y + rng.normal(size=N) * 5.0
+    steps = rng.choice([3.0, 8.0, 40.0], (N, 6, 2)) * rng.choice([-1.0, 1.0], (N, 6, 2))
+    legs = np.stack([start_x, start_y], axis=1)[:, None, :] + np.cumsum(steps, axis=1)
+    live = window.alive & (rng.random(N) < 0.9)
+    short = np.flatnonzero(live)[:4]                           # two legs of 3 m from where they are
+    start_x[short], start_y[short] = window.x[short], window.y[short]
+    legs[short] = np.stack([start_x[short], start_y[short]], axis=1)[:, None, :] + np.cumsum(
+        np.full((len(short), 6, 2), 2.0), axis=1)
+    length[short] = 5
+    for a in range(N):
+        route[a, :length[a]] = legs[a, :length[a]]
+    waypoint = np.minimum(rng.integers(0, 3, N), length)
+    waypoint[short] = 0
+    results = []
+    for compiled_from in (0, 10**9):                            # compiled, then with numpy arrays
+        monkeypatch.setattr(search, "OBSERVATION_COMPILED_FROM", compiled_from)
+        team.cmd_heading.fill(np.nan)
+        team.cmd_speed.fill(np.nan)
+        team.goal_x.fill(np.nan)
+        team.goal_y.fill(np.nan)
+        team.search_goal_x.fill(0.0)
+        team.search_goal_y.fill(0.0)
+        leaf = PartitionSearch.__new__(PartitionSearch)
+        leaf.route, leaf.length, leaf.waypoint = route.copy(), length.copy(), waypoint.copy()
+        leaf.from_x, leaf.from_y = start_x.copy(), start_y.copy()
+        leaf._follow(window, live, Ports("PartitionSearch", {"speed": 2.0}, {}, {}))
+        results.append((leaf.waypoint, leaf.from_x, leaf.from_y, team.cmd_heading.copy(), team.cmd_speed.copy(),
+                        team.goal_x.copy(), team.goal_y.copy(), team.search_goal_x.copy(),
+                        team.search_goal_y.copy()))
+    names = ("waypoint", "from x", "from y", "heading", "speed", "goal x", "goal y", "search goal x", "search goal y")
+    for name, got, expected in zip(names, *results, strict=True):
+        assert got.dtype == expected.dtype, name
+        np.testing.assert_array_equal(got, expected, err_msg=name)
+    moved = results[0][0] - waypoint
+    assert (moved == 0).any() and (moved == 1).any() and (moved == 2).any()

@@ -372,11 +372,22 @@ def _shortfall(obs: Observation, rows: np.ndarray, cand: np.ndarray, look: np.nd
     approached too close are weighed alike (a count of violations had the
     edge count double, and a vehicle between an obstacle and the edge chose
     the obstacle).
+
+    When the team's observation has `COMPILED_FROM` agents or more (a
+    rollout's, not the executive's few vehicles), everything after the
+    candidates' cosines and sines runs as one compiled pass
+    (`_shortfall_pass`), on windows of a population too: the fan is worked
+    out on a handful of rows per call, where the array formulation's two
+    dozen numpy calls cost far more than the arithmetic.
     """
+    ux, uy = np.cos(cand), np.sin(cand)
+    if obs.layout.n_runs * obs.team_size >= COMPILED_FROM:
+        return kernel(_shortfall_pass)(obs.x, obs.y, np.ascontiguousarray(rows, dtype=np.int64), ux, uy, look, marg,
+                                       obs.x_min, obs.x_max, obs.y_min, obs.y_max, obs.obstacle_like,
+                                       obs.contact_x, obs.contact_y, obs.contact_radius)
     look = look[rows, None]
     marg = marg[rows, None]
     px, py = obs.x[rows, None], obs.y[rows, None]
-    ux, uy = np.cos(cand), np.sin(cand)
     ex = px + look * ux
     ey = py + look * uy
     edge = np.minimum(np.minimum(ex - obs.x_min, obs.x_max - ex), np.minimum(ey - obs.y_min, obs.y_max - ey))
@@ -394,6 +405,60 @@ def _shortfall(obs: Observation, rows: np.ndarray, cand: np.ndarray, look: np.nd
         deep = np.where(solid[:, None, :], limit - np.sqrt(dx * dx + dy * dy), 0.0)
         short = np.maximum(short, deep.max(axis=2))
     return short
+
+
+def _shortfall_pass(x, y, rows, ux, uy, look, marg, x_min, x_max, y_min, y_max, solid, contact_x, contact_y,
+                    contact_radius):
+    """`_shortfall`'s arithmetic after the cosines `ux` and sines `uy` of the candidates (M, F), compiled.
+
+    x, y, look, marg: (N,) of every agent; solid, contact_x, contact_y,
+    contact_radius: (N, K); row m of the result is agent rows[m]. The same
+    operations in the same order as the array formulation (the end point's
+    edge distance, then each obstacle-like slot's projection clamped to the
+    run, its distance to the run and the shortfall from its radius plus the
+    margin), with minima and maxima that keep a NaN as numpy's do; slots
+    that are not obstacle-like count 0, as the formulation's `where` makes
+    them, and only when the rows hold some obstacle.
+    """
+    M, F = ux.shape
+    K = solid.shape[1]
+    out = np.empty((M, F))
+    any_solid = False
+    for m in range(M):
+        for k in range(K):
+            if solid[rows[m], k]:
+                any_solid = True
+    for m in range(M):
+        a = rows[m]
+        px, py, run, margin = x[a], y[a], look[a], marg[a]
+        for f in range(F):
+            fx, fy = ux[m, f], uy[m, f]
+            ex = px + run * fx
+            ey = py + run * fy
+            p, q = ex - x_min, x_max - ex
+            edge_x = p if p <= q or p != p else q
+            p, q = ey - y_min, y_max - ey
+            edge_y = p if p <= q or p != p else q
+            edge = edge_x if edge_x <= edge_y or edge_x != edge_x else edge_y
+            p = margin - edge
+            short = p if p >= 0.0 or p != p else 0.0
+            if any_solid:
+                deepest = -np.inf
+                for k in range(K):
+                    if solid[a, k]:
+                        cx = contact_x[a, k] - px
+                        cy = contact_y[a, k] - py
+                        t = cx * fx + cy * fy
+                        t = t if t >= 0.0 or t != t else 0.0
+                        t = t if t <= run or t != t else run
+                        dx, dy = cx - t * fx, cy - t * fy
+                        deep = (contact_radius[a, k] + margin) - np.sqrt(dx * dx + dy * dy)
+                    else:
+                        deep = 0.0
+                    deepest = deepest if deepest >= deep or deepest != deepest else deep
+                short = short if short >= deepest or short != short else deepest
+            out[m, f] = short
+    return out
 
 
 def drive(obs: Observation, agents: np.ndarray, *, speed: ArrayOrScalar, heading: ArrayOrScalar, code: int,

@@ -706,7 +706,21 @@ class PartitionSearch:
         return status(obs.alive & ~any_open, running=obs.alive & any_open)
 
     def _follow(self, obs: Observation, live: np.ndarray, ports: Ports) -> None:
-        """Line-of-sight guidance along the current leg of each live agent's route."""
+        """Line-of-sight guidance along the current leg of each live agent's route.
+
+        From `observation.COMPILED_FROM` agents in the team the legs are
+        followed in one compiled pass (`_follow_pass`) and only the
+        headings' arctangents are numpy's; fewer, by the array formulation.
+        """
+        if obs.layout.n_runs * obs.team_size >= OBSERVATION_COMPILED_FROM:
+            bx, by, going, east, north = kernel(_follow_pass)(self.route, self.waypoint, self.length, self.from_x,
+                                                              self.from_y, obs.x, obs.y, live, LEG_ACCEPT,
+                                                              LOS_AHEAD)
+            heading = np.arctan2(north, east)
+            np.copyto(obs.search_goal_x, np.where(going, bx, np.nan), where=live)
+            np.copyto(obs.search_goal_y, np.where(going, by, np.nan), where=live)
+            drive(obs, going, speed=ports["speed"], heading=heading, code=self.code, goal=(bx, by))
+            return
         rows = np.arange(obs.n_agents)
         for _ in range(2):
             w = np.minimum(self.waypoint, MAX_WAYPOINTS - 1)
@@ -821,6 +835,12 @@ def _held_cells(obs: Observation, cells: SearchCells) -> tuple[np.ndarray, np.nd
 
 
 def _held_cells_of(obs: Observation, cells: SearchCells) -> tuple[np.ndarray, np.ndarray] | None:
+    """The team's held cells (`_held_cells`); compiled (`_held_cells_pass`) from `observation.COMPILED_FROM` agents."""
+    if obs.n_agents >= OBSERVATION_COMPILED_FROM:
+        runs, inside = kernel(_held_cells_pass)(obs.obstacle_like, obs.contact_valid, obs.contact_kind, obs.alive,
+                                                obs.contact_radius, obs.contact_x, obs.contact_y, obs.agent_run,
+                                                cells.x, cells.y, ENEMY, BLOCK_THREAT, BLOCK_OBSTACLE)
+        return (runs, inside) if len(runs) else None
     avoid = obs.obstacle_like | (obs.contact_valid & (obs.contact_kind == ENEMY))
     rows, slots = np.nonzero(avoid & obs.alive[:, None])
     if not len(rows):
@@ -841,6 +861,106 @@ def _held_cells_of(obs: Observation, cells: SearchCells) -> tuple[np.ndarray, np
     np.not_equal(run[1:], run[:-1], out=new[1:])
     first = np.flatnonzero(new)
     return run[first], np.logical_or.reduceat(inside, first, axis=0)
+
+
+def _follow_pass(route, waypoint, length, from_x, from_y, x, y, live, accept, ahead):
+    """`PartitionSearch._follow`'s array formulation up to the arctangent, agent by agent, in place.
+
+    The formulation looks at the leg ahead of every agent, moves the
+    live agents that reached its end on to the next leg, and looks once
+    more if any did; an agent that did not reach its end gets the same
+    numbers again, so each agent is looked at once more only if it moved
+    on. Its leg's end (bx, by), length and direction and the distance
+    along it are those of the last look; the start of the leg is its
+    start as it is now (the formulation reads it after the moves, as this
+    does). Returns bx, by, going (live with route left), and the aim
+    point minus the position (east, north) for numpy's arctan2. Maxima and
+    minima keep a NaN as numpy's do; `math.hypot` is the C library's, as
+    numpy's hypot.
+    """
+    N = x.shape[0]
+    last = route.shape[1] - 1
+    out_bx = np.empty(N)
+    out_by = np.empty(N)
+    going = np.empty(N, dtype=np.bool_)
+    east = np.empty(N)
+    north = np.empty(N)
+    for a in range(N):
+        bx = by = seg = ux = uy = along = 0.0
+        for look in range(2):
+            w = waypoint[a] if waypoint[a] <= last else last
+            bx, by = route[a, w, 0], route[a, w, 1]
+            ax, ay = from_x[a], from_y[a]
+            h = math.hypot(bx - ax, by - ay)
+            seg = h if h >= 1e-9 or h != h else 1e-9
+            ux, uy = (bx - ax) / seg, (by - ay) / seg
+            along = (x[a] - ax) * ux + (y[a] - ay) * uy
+            arrived = (live[a] and waypoint[a] < length[a]
+                       and (along >= seg - accept or math.hypot(bx - x[a], by - y[a]) < accept))
+            if not arrived:
+                break
+            from_x[a] = bx
+            from_y[a] = by
+            waypoint[a] += 1
+        going[a] = live[a] and waypoint[a] < length[a]
+        m = along if along >= 0.0 or along != along else 0.0
+        m = m + ahead
+        aim = m if m <= seg or m != m else seg
+        east[a] = (from_x[a] + aim * ux) - x[a]
+        north[a] = (from_y[a] + aim * uy) - y[a]
+        out_bx[a] = bx
+        out_by[a] = by
+    return out_bx, out_by, going, east, north
+
+
+def _held_cells_pass(obstacle_like, valid, kind, alive, radius, contact_x, contact_y, agent_run, cell_x, cell_y,
+                     enemy, threat_limit, obstacle_margin):
+    """`_held_cells_of`'s array formulation in one compiled pass: (runs, (len(runs), C) bool), runs ascending.
+
+    A holding is a live agent's obstacle-like or enemy slot; its limit is
+    `threat_limit` for an enemy, else the radius plus `obstacle_margin`; a
+    cell is near it when |dx| and |dy| are below the limit and then
+    `math.hypot(dx, dy)` (the C library's, which numpy's hypot calls) is,
+    dx and dy being the cell's centre minus the contact's position, as in
+    the formulation. The runs listed are those holding something.
+    """
+    N, K = kind.shape
+    C = cell_x.shape[0]
+    holds = np.zeros(N, dtype=np.bool_)
+    for a in range(N):
+        if alive[a]:
+            for k in range(K):
+                if obstacle_like[a, k] or (valid[a, k] and kind[a, k] == enemy):
+                    holds[a] = True
+                    break
+    n_runs = 0
+    last = -1
+    for a in range(N):
+        if holds[a] and agent_run[a] != last:
+            last = agent_run[a]
+            n_runs += 1
+    runs = np.empty(n_runs, dtype=agent_run.dtype)
+    inside = np.zeros((n_runs, C), dtype=np.bool_)
+    i = -1
+    last = -1
+    for a in range(N):
+        if not holds[a]:
+            continue
+        if agent_run[a] != last:
+            last = agent_run[a]
+            i += 1
+            runs[i] = last
+        for k in range(K):
+            if not (obstacle_like[a, k] or (valid[a, k] and kind[a, k] == enemy)):
+                continue
+            limit = threat_limit if kind[a, k] == enemy else radius[a, k] + obstacle_margin
+            px, py = contact_x[a, k], contact_y[a, k]
+            for c in range(C):
+                dx = cell_x[c] - px
+                dy = cell_y[c] - py
+                if abs(dx) < limit and abs(dy) < limit and math.hypot(dx, dy) < limit:
+                    inside[i, c] = True
+    return runs, inside
 
 
 def _swept_cells(obs: Observation, cells: SearchCells) -> tuple[np.ndarray, np.ndarray]:
