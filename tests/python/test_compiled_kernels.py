@@ -216,7 +216,6 @@ def test_the_compiled_tally_counts_contacts_and_clearance_as_the_array_formulati
 @pytest.mark.parametrize("seed", range(4))
 def test_compiled_contact_velocities_and_collision_avoidance_equal_the_array_formulation(seed, monkeypatch):
     from bt_synth import observation
-    from bt_synth.leaves import actions
     from bt_synth.leaves.actions import finish_commands
 
     rng = np.random.default_rng(seed)
@@ -246,8 +245,7 @@ def test_compiled_contact_velocities_and_collision_avoidance_equal_the_array_for
     sides = rng.integers(-1, 2, n).astype(float)
     results = {}
     for compiled_from in (0, 10**9):                                        # compiled, then with numpy arrays
-        monkeypatch.setattr(observation, "COMPILED_FROM", compiled_from)
-        monkeypatch.setattr(actions, "COMPILED_FROM", compiled_from)
+        monkeypatch.setattr(observation, "COMPILED_FROM", compiled_from)    # Observation.compiled's default
         obs = Observation(layout)
         obs.update(first)
         obs.turn_side[:] = sides
@@ -495,7 +493,7 @@ def _obstacle_team(rng: np.random.Generator, runs: int, vehicles: int):
 
 
 @pytest.mark.parametrize("seed", range(4))
-def test_the_compiled_shortfall_of_the_candidate_headings_equals_the_array_formulation(seed, monkeypatch):
+def test_the_compiled_shortfall_of_the_candidate_headings_equals_the_array_formulation(seed):
     from bt_synth.leaves import actions
     from bt_synth.observation import ObservationWindow
 
@@ -512,8 +510,8 @@ def test_the_compiled_shortfall_of_the_candidate_headings_equals_the_array_formu
         look = rng.uniform(20.0, 80.0, N)
         marg = np.full(N, 10.0)
         results = []
-        for compiled_from in (0, 10**9):                        # compiled, then with numpy arrays
-            monkeypatch.setattr(actions, "COMPILED_FROM", compiled_from)
+        for compiled in (True, False):                          # compiled, then with numpy arrays
+            team.compiled = window.compiled = compiled
             results.append(actions._shortfall(obs, rows, cand, look, marg))
         got, expected = results
         assert got.dtype == expected.dtype and got.shape == expected.shape
@@ -522,14 +520,14 @@ def test_the_compiled_shortfall_of_the_candidate_headings_equals_the_array_formu
         # A block of rows holding no obstacle: only the area edge counts.
         clear = np.flatnonzero(~obs.obstacle_like.any(axis=1))[:4]
         results = []
-        for compiled_from in (0, 10**9):
-            monkeypatch.setattr(actions, "COMPILED_FROM", compiled_from)
+        for compiled in (True, False):
+            team.compiled = window.compiled = compiled
             results.append(actions._shortfall(obs, clear, cand[:len(clear)], look, marg))
         np.testing.assert_array_equal(results[0], results[1])
 
 
 @pytest.mark.parametrize("seed", range(4))
-def test_the_compiled_held_cells_equal_the_array_formulation(seed, monkeypatch):
+def test_the_compiled_held_cells_equal_the_array_formulation(seed):
     rng = np.random.default_rng(seed)
     runs, vehicles = 40, 5
     team = _obstacle_team(rng, runs, vehicles)
@@ -538,8 +536,8 @@ def test_the_compiled_held_cells_equal_the_array_formulation(seed, monkeypatch):
     team.contact_valid[3:9] = False
     cells = SearchCells(team)
     results = []
-    for compiled_from in (0, 10**9):                            # compiled, then with numpy arrays
-        monkeypatch.setattr(search, "OBSERVATION_COMPILED_FROM", compiled_from)
+    for compiled in (True, False):                              # compiled, then with numpy arrays
+        team.compiled = compiled
         results.append(search._held_cells_of(team, cells))
     (runs_got, got), (runs_expected, expected) = results
     assert runs_got.dtype == runs_expected.dtype and got.dtype == expected.dtype
@@ -548,11 +546,13 @@ def test_the_compiled_held_cells_equal_the_array_formulation(seed, monkeypatch):
     assert len(runs_got) < runs and got.any() and not got.all()
     team.contact_valid[:] = False
     team.obstacle_like[:] = False
-    assert search._held_cells_of(team, cells) is None           # nothing held: None, compiled or not
+    for compiled in (True, False):
+        team.compiled = compiled
+        assert search._held_cells_of(team, cells) is None       # nothing held: None, compiled or not
 
 
 @pytest.mark.parametrize("seed", range(4))
-def test_the_compiled_leg_following_equals_the_array_formulation(seed, monkeypatch):
+def test_the_compiled_leg_following_equals_the_array_formulation(seed):
     from bt_synth.engine.leaves import Ports
     from bt_synth.leaves.search import MAX_WAYPOINTS, PartitionSearch
     from bt_synth.observation import ObservationWindow
@@ -581,8 +581,8 @@ def test_the_compiled_leg_following_equals_the_array_formulation(seed, monkeypat
     waypoint = np.minimum(rng.integers(0, 3, N), length)
     waypoint[short] = 0
     results = []
-    for compiled_from in (0, 10**9):                            # compiled, then with numpy arrays
-        monkeypatch.setattr(search, "OBSERVATION_COMPILED_FROM", compiled_from)
+    for compiled in (True, False):                              # compiled, then with numpy arrays
+        team.compiled = window.compiled = compiled
         team.cmd_heading.fill(np.nan)
         team.cmd_speed.fill(np.nan)
         team.goal_x.fill(np.nan)
@@ -602,3 +602,13 @@ def test_the_compiled_leg_following_equals_the_array_formulation(seed, monkeypat
         np.testing.assert_array_equal(got, expected, err_msg=name)
     moved = results[0][0] - waypoint
     assert (moved == 0).any() and (moved == 1).any() and (moved == 2).any()
+
+
+def test_an_observation_runs_compiled_from_compiled_from_agents_unless_told_and_its_windows_follow_it():
+    from bt_synth.observation import ObservationWindow
+
+    small, large = two_vehicle_red_team(2, 5), two_vehicle_red_team(COMPILED_FROM // 2, 5)
+    assert not Observation(small).compiled and Observation(large).compiled          # the executive's default
+    told = Observation(small, compiled=True)                                        # a rollout's
+    assert told.compiled and ObservationWindow(told, slice(1, 2)).compiled
+    assert not ObservationWindow(Observation(large, compiled=False), slice(0, 3)).compiled

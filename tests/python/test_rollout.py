@@ -143,3 +143,36 @@ def test_the_worlds_contact_bit_sets_equal_the_sets_worked_out_from_the_contact_
             np.testing.assert_array_equal(world_set, array_set)
         seen_any |= bool(from_world[0].any())
     assert seen_any
+
+
+# A designed tree's mix of leaves: a guarded PartitionSearch, AvoidObstacle behind ObstacleAhead, EvadeThreat.
+DESIGNED_SEARCH = ('<ReactiveFallback>'
+                   '<ReactiveSequence><InSafeDomain boundary_margin="14.3" clearance="24.4"/>'
+                   '<PartitionSearch replan_period="52.6" speed="2.35" strip_bias="2.66"/></ReactiveSequence>'
+                   '<Sequence><ObstacleAhead half_angle="0.849" range="48.3"/>'
+                   '<AvoidObstacle clearance="49.9" speed="1.274" turn_angle="0.578"/></Sequence>'
+                   '<EvadeThreat speed="2.5" clearance="80.0"/>'
+                   '</ReactiveFallback>')
+
+
+def test_a_rollouts_compiled_observations_give_the_metrics_of_the_array_formulations(coop, monkeypatch):
+    """A rollout's observations run the compiled passes at any size (here 12 red and 4 blue agents, below
+    COMPILED_FROM); with the array formulations instead every metric is the same, to the bit."""
+    from bt_synth import rollout as rollout_module
+    from bt_synth.observation import COMPILED_FROM, Observation
+
+    flags = []
+
+    def record(k, now, snap, teams):
+        flags.extend(team.observation.compiled for team in teams)
+
+    compiled = rollout(coop, DESIGNED_SEARCH, runs=2, seed=3, time_budget=240.0, on_tick=record)
+    assert all(flags) and 2 * 6 < COMPILED_FROM
+    flags.clear()
+    monkeypatch.setattr(rollout_module, "Observation",
+                        lambda layout, effectors, compiled: Observation(layout, effectors, compiled=False))
+    arrays = rollout(coop, DESIGNED_SEARCH, runs=2, seed=3, time_budget=240.0, on_tick=record)
+    assert flags and not any(flags)
+    for name, value in vars(compiled.metrics).items():
+        np.testing.assert_array_equal(value, getattr(arrays.metrics, name), err_msg=name)
+    assert compiled.metrics.coverage.min() > 0.05

@@ -68,8 +68,9 @@ STRIKE_DESTROYED = int(StrikeResult.DESTROYED)
 _FAR = 1.0e9
 MAX_TURN_COMMAND = 2.4   # rad: a heading set-point is never farther than this from the current heading
 REVERSAL = 2.6           # rad: a turn this large keeps the direction it was started in
-# Agents from which an update runs compiled (`_observe_team`): below, numpy's array formulation, which
-# needs no compilation (the executive's few vehicles, small tests).
+# Agents from which an observation runs its compiled passes by default (`Observation.compiled`): below,
+# numpy's array formulation, which needs no compilation (the executive's few vehicles, small tests).
+# A rollout's observations run them whatever their size.
 COMPILED_FROM = 64
 
 
@@ -337,6 +338,14 @@ class Observation:
     coverage map) is worked out the first time a leaf reads it in a tick
     and kept until the next update, so a tree pays only for what its
     leaves look at.
+
+    `compiled`: the update and the leaves use the compiled passes
+    (`bt_synth.compiled`) instead of their array formulations, which give
+    the same numbers to the bit. By default from `COMPILED_FROM` agents; a
+    rollout asks for them at any size (its workers load the kernels once,
+    and a population's one-tree windows and small teams tick thousands of
+    times), the executive keeps the default, so its few vehicles never wait
+    for a compiler.
     """
 
     # Derived fields computed on first access in a tick: field -> method that sets it.
@@ -356,12 +365,14 @@ class Observation:
     contact_x: np.ndarray
     contact_y: np.ndarray
 
-    def __init__(self, layout: TeamLayout, effectors: StrikeChannel | None = None):
+    def __init__(self, layout: TeamLayout, effectors: StrikeChannel | None = None, *,
+                 compiled: bool | None = None):
         self.layout = layout
         lay = layout
         S, Vt = lay.n_runs, lay.team_size
         N = S * Vt
         self.n_agents = N
+        self.compiled = N >= COMPILED_FROM if compiled is None else bool(compiled)
         self.n_runs = S
         self.team_size = Vt
         self.agent_run = np.repeat(np.arange(S), Vt)
@@ -429,7 +440,7 @@ class Observation:
         self._snapshot = snap
         K = snap.contact_kind.shape[2]
         self.n_slots = K
-        if K and N >= COMPILED_FROM:
+        if K and self.compiled:
             (self.x, self.y, self.yaw, self.speed, self.depth, self.alive, self.survival, self.capacity,
              self.energy, valid, self.contact_kind, self.contact_range, self.contact_bearing, self.contact_x,
              self.contact_y, self.contact_radius, self.contact_vehicle, self.contact_obstacle, slot, has,
@@ -573,7 +584,7 @@ class Observation:
         N, K = self.n_agents, self.n_slots
         vx = np.zeros((N, K))
         vy = np.zeros((N, K))
-        if self._previous is not None and self.dt > 0 and K and N >= COMPILED_FROM:
+        if self._previous is not None and self.dt > 0 and K and self.compiled:
             vx, vy = kernel(_contact_velocity_pass)(*self._previous, self.contact_vehicle, self.contact_x,
                                                     self.contact_y, float(self.dt), self.layout.n_vehicles)
         elif self._previous is not None and self.dt > 0 and K:
@@ -738,6 +749,7 @@ class ObservationWindow:
         self.comms_range = parent.comms_range
         self.swath_half_width = parent.swath_half_width
         self.cell_size = parent.cell_size
+        self.compiled = parent.compiled
         self.effectors = StrikeChannel(lambda agents, targets: parent.effectors.strike(agents + first, targets))
         self.cache: dict = {}
         self.static: dict = {}

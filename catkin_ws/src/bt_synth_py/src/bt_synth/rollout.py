@@ -457,7 +457,7 @@ class Rollout:
             np.add.at(hits, run, (mine == STRIKE_HIT) | (mine == STRIKE_DESTROYED))
             return mine
 
-        obs = Observation(layout, StrikeChannel(fire))
+        obs = Observation(layout, StrikeChannel(fire), compiled=True)
         N, Vt, S = layout.n_agents, layout.team_size, self.runs
         role = self.role if name == self.mission.team else None
         roles = role is not None

@@ -43,7 +43,6 @@ from bt_synth.compiled import kernel
 from bt_synth.engine.status import FAILURE, RUNNING, SUCCESS
 from bt_synth.leaves.conditions import heading_reference
 from bt_synth.observation import (
-    COMPILED_FROM,
     REVERSAL,
     STRIKE_DESTROYED,
     STRIKE_HIT,
@@ -146,7 +145,7 @@ def deconflict(obs: Observation, heading: np.ndarray, speed: ArrayOrScalar,
     # First the heading asked for: only rows on a collision course try the fan.
     wanted = heading[rows]
     yaw, side = obs.yaw[rows], obs.turn_side[rows]
-    compiled = obs.n_agents >= COMPILED_FROM
+    compiled = obs.compiled
     if compiled:
         contacts = (px, py, cvx, cvy, np.hypot(px, py), predicted)
         miss = _closest_approaches(contacts, np.arange(len(rows)), speed, yaw, _turn(wanted - yaw, side))
@@ -373,15 +372,14 @@ def _shortfall(obs: Observation, rows: np.ndarray, cand: np.ndarray, look: np.nd
     edge count double, and a vehicle between an obstacle and the edge chose
     the obstacle).
 
-    When the team's observation has `COMPILED_FROM` agents or more (a
-    rollout's, not the executive's few vehicles), everything after the
-    candidates' cosines and sines runs as one compiled pass
-    (`_shortfall_pass`), on windows of a population too: the fan is worked
-    out on a handful of rows per call, where the array formulation's two
-    dozen numpy calls cost far more than the arithmetic.
+    On a compiled observation (`Observation.compiled`: a rollout's, not
+    the executive's few vehicles) everything after the candidates' cosines
+    and sines runs as one compiled pass (`_shortfall_pass`): the fan is
+    worked out on a handful of rows per call, where the array
+    formulation's two dozen numpy calls cost far more than the arithmetic.
     """
     ux, uy = np.cos(cand), np.sin(cand)
-    if obs.layout.n_runs * obs.team_size >= COMPILED_FROM:
+    if obs.compiled:
         return kernel(_shortfall_pass)(obs.x, obs.y, np.ascontiguousarray(rows, dtype=np.int64), ux, uy, look, marg,
                                        obs.x_min, obs.x_max, obs.y_min, obs.y_max, obs.obstacle_like,
                                        obs.contact_x, obs.contact_y, obs.contact_radius)

@@ -94,7 +94,8 @@ EAST_BIAS = 2.0         # m of cost taken off per lane eastward: near-ties go ea
 MAP_SHARE_PERIOD = 5.0  # s between two exchanges of the team's coverage map over acoustic comms
 START_WAIT = 10.0       # s ZSearch waits at most for every teammate's start position
 # Map cells (runs refreshed x map cells) from which search cells are counted compiled
-# (`_count_search_cells`); fewer (the executive's one map, small tests) are counted with numpy.
+# (`_count_search_cells`), and always on a compiled observation (a rollout's); fewer (the executive's
+# one map, small tests) are counted with numpy.
 COMPILED_FROM = 50_000
 
 
@@ -164,7 +165,7 @@ class SearchCells:
             if self._map_rows is None:
                 self._layout_on_map(obs, cov.shape[1], cov.shape[2])
             assert self._map_rows is not None and self._lane_start is not None and self._cells_per is not None
-            if len(which) * cov.shape[1] * cov.shape[2] >= COMPILED_FROM:
+            if getattr(obs, "compiled", False) or len(which) * cov.shape[1] * cov.shape[2] >= COMPILED_FROM:
                 flat, run_stride = _flat_map(cov)
                 kernel(_count_search_cells)(flat, run_stride, cov.shape[1], cov.shape[2], which, self._map_rows,
                                             self._lane_start, self.rows, self._cells_per, COVERED, open_cells,
@@ -708,11 +709,11 @@ class PartitionSearch:
     def _follow(self, obs: Observation, live: np.ndarray, ports: Ports) -> None:
         """Line-of-sight guidance along the current leg of each live agent's route.
 
-        From `observation.COMPILED_FROM` agents in the team the legs are
+        On a compiled observation (`Observation.compiled`) the legs are
         followed in one compiled pass (`_follow_pass`) and only the
-        headings' arctangents are numpy's; fewer, by the array formulation.
+        headings' arctangents are numpy's.
         """
-        if obs.layout.n_runs * obs.team_size >= OBSERVATION_COMPILED_FROM:
+        if obs.compiled:
             bx, by, going, east, north = kernel(_follow_pass)(self.route, self.waypoint, self.length, self.from_x,
                                                               self.from_y, obs.x, obs.y, live, LEG_ACCEPT,
                                                               LOS_AHEAD)
@@ -835,8 +836,8 @@ def _held_cells(obs: Observation, cells: SearchCells) -> tuple[np.ndarray, np.nd
 
 
 def _held_cells_of(obs: Observation, cells: SearchCells) -> tuple[np.ndarray, np.ndarray] | None:
-    """The team's held cells (`_held_cells`); compiled (`_held_cells_pass`) from `observation.COMPILED_FROM` agents."""
-    if obs.n_agents >= OBSERVATION_COMPILED_FROM:
+    """The team's held cells (`_held_cells`); compiled (`_held_cells_pass`) on a compiled observation."""
+    if obs.compiled:
         runs, inside = kernel(_held_cells_pass)(obs.obstacle_like, obs.contact_valid, obs.contact_kind, obs.alive,
                                                 obs.contact_radius, obs.contact_x, obs.contact_y, obs.agent_run,
                                                 cells.x, cells.y, ENEMY, BLOCK_THREAT, BLOCK_OBSTACLE)
