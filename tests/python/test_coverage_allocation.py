@@ -156,9 +156,45 @@ def test_empty_share_gives_no_route():
     assert ca.plan_route(np.zeros((LANES, ROWS), dtype=bool), LANE_X, ROW_EDGES, 0, 0, 0, 25, 575).shape == (0, 2)
 
 
+def _route_start_as_arrays(own: np.ndarray, lane_x: np.ndarray, row_edges: np.ndarray, x: float, y: float,
+                           yaw: float, y_low: float, y_high: float) -> tuple | None:
+    """Where one vehicle's greedy sweep of its share begins, as plan_route worked it out before it was
+    compiled: None for an empty share, else (points so far, segment x, (n, 2) segment ends south/north,
+    x, y, heading after them).
+
+    A vehicle already on a segment (within half a lane of its line, between
+    its ends) sweeps on from there the way it is heading; those two points
+    are the route's first, and the part behind it stays a segment of its own.
+    """
+    segments = ca.lane_segments(np.asarray(own, dtype=bool))
+    if not segments:
+        return None
+    seg = np.array(segments, dtype=np.int64)
+    sx = lane_x[seg[:, 0]]
+    south = np.clip(row_edges[seg[:, 1]], y_low, y_high)
+    north = np.clip(row_edges[seg[:, 2] + 1], y_low, y_high)
+    px, py, heading = float(x), float(y), float(yaw)
+    points: list = []
+    half = 0.5 * (lane_x[1] - lane_x[0]) if len(lane_x) > 1 else np.inf
+    on = np.flatnonzero((np.abs(sx - px) < half) & (south <= py) & (py <= north))
+    if len(on):
+        k = on[np.argmin(np.abs(sx[on] - px))]
+        up = np.sin(heading) >= 0
+        points += [(sx[k], py), (sx[k], north[k] if up else south[k])]
+        if up:
+            north[k] = py
+        else:
+            south[k] = py
+        px, py = points[-1]
+        heading = np.pi / 2 if up else -np.pi / 2
+        keep = north - south > 0.5 * (row_edges[1] - row_edges[0])
+        sx, south, north = sx[keep], south[keep], north[keep]
+    return points, sx, np.stack([south, north], axis=1), px, py, heading
+
+
 def _route_alone(own, lane_x, row_edges, x, y, yaw, y_low, y_high):
     """One vehicle's route as plan_route made it before routes were planned together: a loop of its own."""
-    start = ca.route_start(own, lane_x, row_edges, x, y, yaw, y_low, y_high)
+    start = _route_start_as_arrays(own, lane_x, row_edges, x, y, yaw, y_low, y_high)
     if start is None:
         return np.zeros((0, 2))
     points, sx, ends, px, py, heading = start

@@ -92,7 +92,7 @@ def allocate(open_cells: np.ndarray, cell_x: np.ndarray, cell_y: np.ndarray, vx:
     n_open = open_cells.sum(axis=1)                                      # (S,)
     n_live = live.sum(axis=1)
     active = (n_open > 0) & (n_live > 0)
-    best_owner, best_w = _compiled_balance()(np.ascontiguousarray(base), np.ascontiguousarray(plain),
+    best_owner, best_w = _compiled("balance", _balance)(np.ascontiguousarray(base), np.ascontiguousarray(plain),
                                              np.ascontiguousarray(open_cells), np.ascontiguousarray(live),
                                              np.ascontiguousarray(w), n_live.astype(np.int64), active,
                                              float(cell_length), max(1, int(iterations)))
@@ -103,13 +103,13 @@ def allocate(open_cells: np.ndarray, cell_x: np.ndarray, cell_y: np.ndarray, vx:
 _COMPILED: dict = {}
 
 
-def _compiled_balance():
-    """`_balance` compiled by numba (cached on disk), on first use: importing this module stays cheap."""
-    kernel = _COMPILED.get("balance")
+def _compiled(name: str, function):
+    """`function` compiled by numba (cached on disk), on first use: importing this module stays cheap."""
+    kernel = _COMPILED.get(name)
     if kernel is None:
         import numba
 
-        kernel = _COMPILED["balance"] = numba.njit(cache=True)(_balance)
+        kernel = _COMPILED[name] = numba.njit(cache=True)(function)
     return kernel
 
 
@@ -282,39 +282,89 @@ def plan_route(own: np.ndarray, lane_x: np.ndarray, row_edges: np.ndarray, x: fl
     return plan_routes([own], lane_x, row_edges, [x], [y], [yaw], y_low, y_high)[0]
 
 
-def route_start(own: np.ndarray, lane_x: np.ndarray, row_edges: np.ndarray, x: float, y: float, yaw: float,
-                y_low: float, y_high: float) -> tuple[list, np.ndarray, np.ndarray, float, float, float] | None:
-    """Where one vehicle's greedy sweep of its share begins: None for an empty share, else
-    (points so far, segment x, (n, 2) segment ends south/north, x, y, heading after them).
+def _route_starts(shares, lane_x, row_edges, x, y, up, y_low, y_high, max_gap):
+    """Where each vehicle's greedy sweep of its share begins, compiled, for all the vehicles at once.
 
-    A vehicle already on a segment (within half a lane of its line, between
-    its ends) sweeps on from there the way it is heading; those two points
-    are the route's first, and the part behind it stays a segment of its own.
+    shares (A, lanes, rows) bool; x, y (A,) the vehicles' positions; up
+    (A,) whether each one heads north (numpy's sine of its heading >= 0).
+    Returns (segments, sx, south, north, on_lane, points, px, py): the
+    number of lane segments left to sweep per vehicle (-1 for an empty
+    share), their x and south and north ends (A, lanes * rows; zeros past
+    each vehicle's count), whether the vehicle was already on a segment and
+    the two points of that sweep (A, 2, 2), and where the vehicle stands
+    after them. The segments are `lane_segments`' runs, lane by lane and
+    rows ascending; a vehicle within half a lane of a segment's line and
+    between its ends sweeps on from there the way it heads (the nearest
+    such segment, the first of equals), the part behind it stays a segment
+    of its own if longer than half a row. Only comparisons, clips and the
+    four operations, as in the array formulation (the test's), so the same
+    numbers.
     """
-    segments = lane_segments(np.asarray(own, dtype=bool))
-    if not segments:
-        return None
-    seg = np.array(segments, dtype=np.int64)
-    sx = lane_x[seg[:, 0]]
-    south = np.clip(row_edges[seg[:, 1]], y_low, y_high)
-    north = np.clip(row_edges[seg[:, 2] + 1], y_low, y_high)
-    px, py, heading = float(x), float(y), float(yaw)
-    points: list = []
-    half = 0.5 * (lane_x[1] - lane_x[0]) if len(lane_x) > 1 else np.inf
-    on = np.flatnonzero((np.abs(sx - px) < half) & (south <= py) & (py <= north))
-    if len(on):
-        k = on[np.argmin(np.abs(sx[on] - px))]
-        up = np.sin(heading) >= 0
-        points += [(sx[k], py), (sx[k], north[k] if up else south[k])]
-        if up:
-            north[k] = py
-        else:
-            south[k] = py
-        px, py = points[-1]
-        heading = np.pi / 2 if up else -np.pi / 2
-        keep = north - south > 0.5 * (row_edges[1] - row_edges[0])
-        sx, south, north = sx[keep], south[keep], north[keep]
-    return points, sx, np.stack([south, north], axis=1), px, py, heading
+    A, L, rows = shares.shape
+    cap = L * rows
+    segments = np.full(A, -1, dtype=np.int64)
+    sx = np.zeros((A, cap))
+    south = np.zeros((A, cap))
+    north = np.zeros((A, cap))
+    on_lane = np.zeros(A, dtype=np.bool_)
+    points = np.zeros((A, 2, 2))
+    px = np.empty(A)
+    py = np.empty(A)
+    half = 0.5 * (lane_x[1] - lane_x[0]) if L > 1 else np.inf
+    shortest = 0.5 * (row_edges[1] - row_edges[0])
+    first = np.empty(cap, dtype=np.int64)
+    last = np.empty(cap, dtype=np.int64)
+    lane = np.empty(cap, dtype=np.int64)
+    for a in range(A):
+        m = 0
+        for l in range(L):
+            previous = -1
+            for r in range(rows):
+                if not shares[a, l, r]:
+                    continue
+                if previous >= 0 and r - previous <= max_gap + 1:
+                    last[m - 1] = r
+                else:
+                    lane[m], first[m], last[m] = l, r, r
+                    m += 1
+                previous = r
+        px[a], py[a] = x[a], y[a]
+        if m == 0:
+            continue
+        for k in range(m):
+            sx[a, k] = lane_x[lane[k]]
+            low = row_edges[first[k]]
+            low = low if low >= y_low else y_low
+            south[a, k] = low if low <= y_high else y_high
+            high = row_edges[last[k] + 1]
+            high = high if high >= y_low else y_low
+            north[a, k] = high if high <= y_high else y_high
+        best, pick = np.inf, -1
+        for k in range(m):
+            gap = abs(sx[a, k] - x[a])
+            if gap < half and south[a, k] <= y[a] and y[a] <= north[a, k] and gap < best:
+                best, pick = gap, k
+        if pick >= 0:
+            on_lane[a] = True
+            points[a, 0, 0], points[a, 0, 1] = sx[a, pick], y[a]
+            points[a, 1, 0] = sx[a, pick]
+            if up[a]:
+                points[a, 1, 1] = north[a, pick]
+                north[a, pick] = y[a]
+            else:
+                points[a, 1, 1] = south[a, pick]
+                south[a, pick] = y[a]
+            px[a], py[a] = points[a, 1, 0], points[a, 1, 1]
+            kept = 0
+            for k in range(m):
+                if north[a, k] - south[a, k] > shortest:
+                    sx[a, kept], south[a, kept], north[a, kept] = sx[a, k], south[a, k], north[a, k]
+                    kept += 1
+            for k in range(kept, m):
+                sx[a, k] = south[a, k] = north[a, k] = 0.0
+            m = kept
+        segments[a] = m
+    return segments, sx, south, north, on_lane, points, px, py
 
 
 def plan_routes(shares: Sequence[np.ndarray], lane_x: np.ndarray, row_edges: np.ndarray, x: Sequence[float],
@@ -331,24 +381,25 @@ def plan_routes(shares: Sequence[np.ndarray], lane_x: np.ndarray, row_edges: np.
     vehicle, so each route is the one that vehicle gets alone.
     """
     routes = [np.zeros((0, 2)) for _ in shares]
-    starts = []
-    for v, own in enumerate(shares):
-        start = route_start(own, lane_x, row_edges, x[v], y[v], yaw[v], y_low, y_high)
-        if start is not None:
-            starts.append((v, *start))
-    if not starts:
+    if not len(shares):
         return routes
-    A = len(starts)
-    n = max(len(start[2]) for start in starts)
-    sx = np.zeros((A, n))
-    ends = np.zeros((A, n, 2))                                   # end 0 south, end 1 north
-    left = np.zeros((A, n), dtype=bool)
-    at_x, at_y, facing = np.empty(A), np.empty(A), np.empty(A)
-    for a, (_, _, x_a, ends_a, px_a, py_a, heading_a) in enumerate(starts):
-        m = len(x_a)
-        sx[a, :m], ends[a, :m], left[a, :m] = x_a, ends_a, True
-        at_x[a], at_y[a], facing[a] = px_a, py_a, heading_a
-    count = left.sum(axis=1)
+    yaw = np.asarray(yaw, dtype=float)
+    up = np.sin(yaw) >= 0
+    segments, sx_all, south, north, on_lane, points, px, py = _compiled("route_starts", _route_starts)(
+        np.ascontiguousarray(np.array(shares, dtype=bool)), np.asarray(lane_x, dtype=float),
+        np.asarray(row_edges, dtype=float), np.asarray(x, dtype=float), np.asarray(y, dtype=float), up,
+        float(y_low), float(y_high), MAX_GAP_ROWS)
+    vehicles = np.flatnonzero(segments >= 0)
+    if not len(vehicles):
+        return routes
+    A = len(vehicles)
+    count = segments[vehicles]
+    n = int(count.max())
+    sx = sx_all[vehicles, :n]
+    ends = np.stack([south[vehicles, :n], north[vehicles, :n]], axis=2)   # end 0 south, end 1 north
+    left = np.arange(n)[None, :] < count[:, None]
+    at_x, at_y = px[vehicles], py[vehicles]
+    facing = np.where(on_lane, np.where(up, np.pi / 2, -np.pi / 2), yaw)[vehicles]
     picked = np.zeros((A, n), dtype=np.int64)                    # the segment of each step
     entered = np.zeros((A, n), dtype=np.int64)                   # and the end it is entered by
     rows = np.arange(A)
@@ -367,11 +418,12 @@ def plan_routes(shares: Sequence[np.ndarray], lane_x: np.ndarray, row_edges: np.
         left[at, k] = False
         at_x[at], at_y[at] = sx[at, k], exit_
         facing[at] = np.where(exit_ >= entry, np.pi / 2, -np.pi / 2)
-    for a, (v, points, *_) in enumerate(starts):
+    for a, v in enumerate(vehicles.tolist()):
         k, end = picked[a, :count[a]], entered[a, :count[a]]
-        route = np.empty((len(points) + 2 * len(k), 2))
-        route[:len(points)] = np.array(points, dtype=float).reshape(-1, 2)
-        swept = route[len(points):]
+        first = 2 if on_lane[v] else 0
+        route = np.empty((first + 2 * len(k), 2))
+        route[:first] = points[v, :first]
+        swept = route[first:]
         swept[0::2, 0] = swept[1::2, 0] = sx[a, k]           # entry, then exit, of each segment in turn
         swept[0::2, 1] = ends[a, k, end]
         swept[1::2, 1] = ends[a, k, 1 - end]
