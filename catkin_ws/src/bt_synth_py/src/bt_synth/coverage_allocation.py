@@ -317,15 +317,15 @@ def _route_starts(shares, lane_x, row_edges, x, y, up, y_low, y_high, max_gap):
     lane = np.empty(cap, dtype=np.int64)
     for a in range(A):
         m = 0
-        for l in range(L):
+        for column in range(L):
             previous = -1
             for r in range(rows):
-                if not shares[a, l, r]:
+                if not shares[a, column, r]:
                     continue
                 if previous >= 0 and r - previous <= max_gap + 1:
                     last[m - 1] = r
                 else:
-                    lane[m], first[m], last[m] = l, r, r
+                    lane[m], first[m], last[m] = column, r, r
                     m += 1
                 previous = r
         px[a], py[a] = x[a], y[a]
@@ -383,8 +383,8 @@ def plan_routes(shares: Sequence[np.ndarray], lane_x: np.ndarray, row_edges: np.
     routes = [np.zeros((0, 2)) for _ in shares]
     if not len(shares):
         return routes
-    yaw = np.asarray(yaw, dtype=float)
-    up = np.sin(yaw) >= 0
+    headings = np.asarray(yaw, dtype=float)
+    up = np.sin(headings) >= 0
     segments, sx_all, south, north, on_lane, points, px, py = _compiled("route_starts", _route_starts)(
         np.ascontiguousarray(np.array(shares, dtype=bool)), np.asarray(lane_x, dtype=float),
         np.asarray(row_edges, dtype=float), np.asarray(x, dtype=float), np.asarray(y, dtype=float), up,
@@ -399,7 +399,7 @@ def plan_routes(shares: Sequence[np.ndarray], lane_x: np.ndarray, row_edges: np.
     ends = np.stack([south[vehicles, :n], north[vehicles, :n]], axis=2)   # end 0 south, end 1 north
     left = np.arange(n)[None, :] < count[:, None]
     at_x, at_y = px[vehicles], py[vehicles]
-    facing = np.where(on_lane, np.where(up, np.pi / 2, -np.pi / 2), yaw)[vehicles]
+    facing = np.where(on_lane, np.where(up, np.pi / 2, -np.pi / 2), headings)[vehicles]
     picked = np.zeros((A, n), dtype=np.int64)                    # the segment of each step
     entered = np.zeros((A, n), dtype=np.int64)                   # and the end it is entered by
     rows = np.arange(A)

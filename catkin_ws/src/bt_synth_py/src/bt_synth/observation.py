@@ -430,7 +430,6 @@ class Observation:
 
     def update(self, snap: WorldSnapshot) -> None:
         """Refresh every sensor field from `snap` and clear this tick's commands."""
-        N = self.n_agents
         for name in Observation._LAZY:
             self.__dict__.pop(name, None)
         if self.started:

@@ -888,7 +888,7 @@ def _follow_pass(route, waypoint, length, from_x, from_y, x, y, live, accept, ah
     north = np.empty(N)
     for a in range(N):
         bx = by = seg = ux = uy = along = 0.0
-        for look in range(2):
+        for _ in range(2):
             w = waypoint[a] if waypoint[a] <= last else last
             bx, by = route[a, w, 0], route[a, w, 1]
             ax, ay = from_x[a], from_y[a]
