@@ -156,6 +156,12 @@ def test_a_window_reads_its_runs_of_the_team_writes_into_the_teams_arrays_and_st
     window.refresh()                                                  # the next tick: fresh reads, same state
     assert window.static == {"mine": 1} and window.cache == {} and "x" not in window.__dict__
     assert window.x is not team.x and np.array_equal(window.x, team.x[2:6])
+    later = random_snapshot(rng, runs, vehicles, 3, ties=False)
+    team.update(later)
+    window.refresh()                                                  # the cuts learned, the values this tick's
+    np.testing.assert_array_equal(window.x, team.x[2:6])
+    np.testing.assert_array_equal(window.comms, team.comms[1:3])
+    np.testing.assert_array_equal(window.covered_fraction_run, team.covered_fraction_run[1:3])
     with pytest.raises(AttributeError, match="no method 'update'"):
         window.update(snap)
     with pytest.raises(ValueError, match="not runs"):

@@ -17,11 +17,13 @@ its numpy formulation on random input.
 `kernel(function)` compiles on first use and caches the machine code on
 disk (numba's `cache=True`), so importing a module stays cheap and a new
 process (a rollout worker) does not compile again. A first compilation
-takes seconds, so each caller keeps its array formulation for batches too
-small for the kernel to pay (`observation.COMPILED_FROM`,
-`leaves.search.COMPILED_FROM`): the executive's few vehicles never wait
-for a compiler in the middle of a mission, and the tests compare the two
-ways on the same input.
+takes seconds, so each caller keeps its array formulation for the
+executive: an observation runs the compiled passes from
+`observation.COMPILED_FROM` agents, or at any size when its owner asks
+(`Observation.compiled`; a rollout always does, its one-tree windows and
+small teams ticking thousands of times), and `leaves.search.COMPILED_FROM`
+map cells; the executive's few vehicles never wait for a compiler in the
+middle of a mission, and the tests compare the two ways on the same input.
 """
 
 from __future__ import annotations

@@ -48,7 +48,9 @@ result codes.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
+from types import MappingProxyType
 
 import numpy as np
 
@@ -726,6 +728,10 @@ class ObservationWindow:
     observation, bit for bit.
     """
 
+    # Until __init__ gives the window its own (a read-only default, so that a read before then fails
+    # plainly instead of looking itself up again).
+    _cuts: Mapping[str, slice] = MappingProxyType({})
+
     def __init__(self, parent: Observation, runs: slice):
         r0, r1 = int(runs.start), int(runs.stop)
         if not 0 <= r0 < r1 <= parent.n_runs:
@@ -752,6 +758,8 @@ class ObservationWindow:
         self.effectors = StrikeChannel(lambda agents, targets: parent.effectors.strike(agents + first, targets))
         self.cache: dict = {}
         self.static: dict = {}
+        # The cut of each array field read so far (its rows of agents or of runs): the same every tick.
+        self._cuts: dict[str, slice] = {}
         self._kept = frozenset(self.__dict__) | {"_kept"}
 
     def refresh(self) -> None:
@@ -762,6 +770,17 @@ class ObservationWindow:
         self.cache.clear()
 
     def __getattr__(self, name: str):
+        cut = self._cuts.get(name)
+        if cut is not None:
+            value = getattr(self.parent, name)
+            if type(value) is np.ndarray:
+                value = value[cut]
+                self.__dict__[name] = value
+                return value
+        return self._first_read(name)
+
+    def _first_read(self, name: str):
+        """A field read from the team's observation, cut to the window; an array's cut is kept for the next reads."""
         if name.startswith("__"):
             raise AttributeError(name)
         value = getattr(self.parent, name)
@@ -770,10 +789,13 @@ class ObservationWindow:
             raise AttributeError(f"'ObservationWindow' has no method '{name}' (the team's observation's would "
                                  f"work on every agent of the team)")
         if isinstance(value, np.ndarray) and value.ndim:
+            cuts: dict[str, slice] = self.__dict__["_cuts"]   # the window's own (read-only before __init__)
             if value.shape[0] == self._parent_agents:
                 value = value[self._agents]
+                cuts[name] = self._agents
             elif value.shape[0] == self._parent_runs:
                 value = value[self._runs]
+                cuts[name] = self._runs
             else:
                 raise AttributeError(f"observation field '{name}' of shape {value.shape} is neither per agent "
                                      f"nor per run")
