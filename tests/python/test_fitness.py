@@ -120,6 +120,21 @@ def test_reward_maps_the_safe_range_onto_zero_to_one(scenarios):
     assert evaluator.reward(-math.inf) == 0.0
 
 
+def test_the_fitness_names_the_actions_the_team_ran_and_not_the_ones_it_never_reached(scenarios):
+    evaluator = FitnessEvaluator(scenarios["coop_search"], runs=1, seed=0, time_budget=60.0)
+    search = "<ReactiveSequence><InSafeDomain/><Search/></ReactiveSequence>"
+    shadowed = body_tree(evaluator, "<ReactiveFallback><ReactiveSequence><InSafeDomain/><Hold/></ReactiveSequence>"
+                                    f"{search}</ReactiveFallback>")
+    searching = body_tree(evaluator, "<ReactiveFallback><ReactiveSequence><ObstacleAhead/><Hold/>"
+                                     f"</ReactiveSequence>{search}</ReactiveFallback>")
+    held, searched = evaluator.evaluate_many([shadowed, searching])
+    assert held.actions_run == frozenset({"Hold"})            # Search stands behind a branch that always acts
+    assert "Search" in searched.actions_run
+    assert searched.actions_run <= {"Hold", "Search"}
+    unsafe = body_tree(evaluator, "<Search/>")                 # statically unsafe: not simulated
+    assert evaluator.evaluate(unsafe).actions_run is None
+
+
 # --------------------------------------------------------------------------- CLI
 
 

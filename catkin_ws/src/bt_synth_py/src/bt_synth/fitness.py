@@ -82,6 +82,11 @@ is then every role on its own hand-designed tree (`mission.roles[r]
 .manual_tree`), whatever `role_trees` holds. Without `role` the tree runs
 for the whole team, as in a mission without roles, bit for bit.
 
+Actions run. A simulated tree's `Fitness.actions_run` holds the ids of
+the library actions a vehicle of the team ran in some tick of some run
+(`RolloutResult.actions_run`); search uses it to find branches whose
+action never ran (`bt_synth.search.local`, revivals). It changes no score.
+
 Everything is seeded: the same scenario, runs and seed give the same
 numbers bit for bit, whatever the batch a tree was evaluated in.
 """
@@ -101,7 +106,7 @@ from bt_synth.engine import CompiledTree, compile_tree
 from bt_synth.groot import read_tree_file
 from bt_synth.leaves import default_registry
 from bt_synth.library import Library, load_library
-from bt_synth.rollout import Rollout, RunMetrics, filled
+from bt_synth.rollout import Rollout, RolloutResult, RunMetrics, filled
 from bt_synth.scenario import Scenario
 from bt_synth.tree import BehaviorTree
 
@@ -120,6 +125,7 @@ class Fitness:
     metrics: dict = field(default_factory=dict, compare=False)
     simulated: bool = True
     seconds: float = field(default=0.0, compare=False)
+    actions_run: frozenset[str] | None = None     # ids of the actions the team ran in some run (None: not simulated)
 
     @property
     def safe(self) -> bool:
@@ -189,6 +195,7 @@ class FitnessEvaluator:
         self.time_budget = float(time_budget or scenario.time_budget)
         self.registry = default_registry()
         catalogue = self.library.catalogue
+        self._action_ids = {spec.code: spec.id for spec in catalogue.actions()}
         self.opponents = {team: compile_tree(read_tree_file(path, catalogue), catalogue=catalogue,
                                              leaves=self.registry)
                           for team, path in mission.opponent_trees.items()}
@@ -314,10 +321,11 @@ class FitnessEvaluator:
         for first in range(0, len(simulate), self.population):
             chunk = simulate[first:first + self.population]
             start = time.perf_counter()
-            all_metrics = self._rollouts([trees[i] for i, *_ in chunk], role_trees)
+            results = self._rollouts([trees[i] for i, *_ in chunk], role_trees)
             share = (time.perf_counter() - start) / len(chunk)
             self.rollouts += len(chunk)
-            for (i, T_r, unguarded, static_safe, seconds), metrics in zip(chunk, all_metrics):
+            for (i, T_r, unguarded, static_safe, seconds), result in zip(chunk, results):
+                metrics = result.metrics
                 M_r = task_benefit(mission.metric, metrics, overlap_penalty=mission.overlap_penalty,
                                    time_budget=self.time_budget)
                 unsafe_runs = int(metrics.unsafe_runs(mission.safety_margin).sum())
@@ -325,7 +333,8 @@ class FitnessEvaluator:
                 f = w.task * M_r + w.time * T_r + S_r
                 out[i] = Fitness(M_r=M_r, T_r=T_r, S_r=S_r, f=f, statically_safe=static_safe,
                                  unsafe_runs=unsafe_runs, unguarded=unguarded, metrics=metrics.summary(),
-                                 simulated=True, seconds=seconds + share)
+                                 simulated=True, seconds=seconds + share,
+                                 actions_run=frozenset(self._action_ids[c] for c in result.actions_run))
         return filled(out, "fitness values")
 
     def with_runs(self, runs: int, seed: int) -> FitnessEvaluator:
@@ -342,10 +351,10 @@ class FitnessEvaluator:
 
     def rollout(self, tree: BehaviorTree) -> RunMetrics:
         """Run the scenario with `tree` for the designed team (no caching, no counting)."""
-        return self._rollouts([tree], self.role_trees)[0]
+        return self._rollouts([tree], self.role_trees)[0].metrics
 
-    def _rollouts(self, trees: list[BehaviorTree], role_trees: dict | None = None) -> list[RunMetrics]:
-        """The run metrics of each tree, all simulated in one batch world (with the other roles' trees)."""
+    def _rollouts(self, trees: list[BehaviorTree], role_trees: dict | None = None) -> list[RolloutResult]:
+        """The rollout of each tree, all simulated in one batch world (with the other roles' trees)."""
         catalogue = self.library.catalogue
         compiled: dict[str, CompiledTree | list[CompiledTree]] = dict(self.opponents)
         compiled[self.mission.team] = [compile_tree(t, catalogue=catalogue, leaves=self.registry) for t in trees]
@@ -356,7 +365,7 @@ class FitnessEvaluator:
                           time_budget=self.time_budget, registry=self.registry,
                           compiled=compiled, role=self.role,
                           role_trees=role_trees if self.role is not None else None).run_population()
-        return [r.metrics for r in results]
+        return results
 
     # -- yardstick and rewards ----------------------------------------------------------
 

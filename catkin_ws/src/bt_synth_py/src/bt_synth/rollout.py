@@ -72,6 +72,13 @@ reacting action (one whose library entry says `reacts: true`: in the
 default library Pursue, Strike, Track and EvadeThreat; AvoidObstacle
 answers an obstacle, not the enemy, and does not count), averaged over the
 classifications answered (`reactions` counts them).
+
+Actions run (`RolloutResult.actions_run`): the codes of the actions a
+vehicle of the designed team ran in some control tick of some run, per
+tree of the population. Search uses it to tell a branch whose action never
+ran (shadowed by an earlier branch that always acts, or gated by a
+condition that never held) from one that did (`bt_synth.search.local`,
+revivals); it costs one boolean write per vehicle and tick.
 """
 
 from __future__ import annotations
@@ -173,6 +180,7 @@ class RolloutResult:
     vehicle_steps: int
     operations: list = field(default_factory=list, repr=False)
     batch: object = field(default=None, repr=False)
+    actions_run: frozenset[int] = frozenset()       # codes of the actions the designed team ran (module docstring)
 
 
 @dataclass
@@ -423,9 +431,12 @@ class Rollout:
         for b in blocks:
             part = RunMetrics(**{name: np.array(values[b * S:(b + 1) * S])
                                  for name, values in metrics.__dict__.items()})
+            ran = tally.ran[b * S:(b + 1) * S].any(axis=0)
+            ran[0] = False                                   # code 0: no action this tick
             results[order[b]] = RolloutResult(metrics=part, seeds=list(seeds), ticks=ticks,
                                               vehicle_steps=ticks * self.steps_per_tick * S * V,
-                                              operations=ops, batch=batch if self.record else None)
+                                              operations=ops, batch=batch if self.record else None,
+                                              actions_run=frozenset(int(c) for c in np.flatnonzero(ran)))
 
     def _team(self, batch, name: str, index: int, groups: list, total_runs: int, ops: list) -> TeamRun:
         """The team `name` over all `total_runs` world runs; `groups` lists its trees, one shape per group.
@@ -580,6 +591,7 @@ class _Tally:
         reacting = np.zeros(max((a.code for a in actions), default=0) + 1, dtype=bool)
         reacting[[a.code for a in actions if a.reacts]] = True
         self.reacting = reacting
+        self.ran = np.zeros((S, reacting.size), dtype=bool)   # (run, action code): some own vehicle ran it
         self.target = scenario.vehicle(mission.target).index if mission.target else -1
         self.intercept_range = mission.intercept_range
         self.held_ticks = np.zeros(S)
@@ -653,8 +665,11 @@ class _Tally:
         self.clearance = np.where(self.finished, self.clearance, np.minimum(self.clearance, nearest))
 
     def actions(self, action_code: np.ndarray, now: float) -> None:
-        """Response times: a reacting action run by a vehicle with an unanswered classification."""
-        reacted = self.reacting[action_code].reshape(self.S, -1)
+        """The actions run (per run, `ran`); response times: a reacting action run by a vehicle with an
+        unanswered classification."""
+        codes = action_code.reshape(self.S, -1)
+        self.ran[np.arange(self.S)[:, None], codes] = True
+        reacted = self.reacting[codes]
         answered = reacted & np.isfinite(self.pending)
         if answered.any():
             self.response_sum += np.where(answered, now - self.pending, 0.0).sum(axis=1)

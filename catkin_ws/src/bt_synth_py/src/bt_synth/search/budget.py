@@ -35,7 +35,9 @@ search keeps designs that are better on some case, `SearchSession.archive`)
 and `case_reached` (for each named node the evaluation ticked, the indices
 of the cases on which it was ticked, None when the evaluator does not say;
 search uses it to tell from one evaluation where else a subtree would pay,
-`SearchSession.predicted_ranks`).
+`SearchSession.predicted_ranks`) and `acted` (the ids of the actions the
+evaluation ran, None when the evaluator does not say; the local climb
+tries first to revive a branch whose action never ran, `local.revivals`).
 `Evaluation` is the project's own form of it; `Evaluation.of`
 converts any such result.
 
@@ -100,6 +102,7 @@ class Evaluation:
     reached: frozenset[str] | None = None
     cases: tuple[float, ...] | None = None
     case_reached: Mapping[str, frozenset[int]] | None = None
+    acted: frozenset[str] | None = None
 
     @staticmethod
     def of(result: Any) -> Evaluation:
@@ -114,12 +117,14 @@ class Evaluation:
         reached = getattr(result, "reached", None)
         cases = getattr(result, "cases", None)
         case_reached = getattr(result, "case_reached", None)
+        acted = getattr(result, "acted", None)
         return Evaluation(f=f, reward=min(max(reward, 0.0), 1.0), safe=bool(result.safe),
                           income=None if income is None else float(income), components=dict(components),
                           reached=None if reached is None else frozenset(reached),
                           cases=None if cases is None else tuple(float(c) for c in cases),
                           case_reached=None if case_reached is None else
-                          {str(name): frozenset(int(k) for k in ks) for name, ks in case_reached.items()})
+                          {str(name): frozenset(int(k) for k in ks) for name, ks in case_reached.items()},
+                          acted=None if acted is None else frozenset(str(a) for a in acted))
 
     def ran(self, name: str) -> bool:
         """Whether the node named `name` was ticked (True when the evaluator does not report it)."""

@@ -24,6 +24,17 @@ designs one edit away (`neighbourhood`):
   the design holds (and of the guard condition) moved up and down by a
   quarter and by a twelfth of its range, the rest of the design kept.
 
+- revivals (`revivals`, with `revive` and an evaluation that says which
+  actions ran, `Evaluation.acted`): for every shadowed branch (its
+  action never ran, the action of a branch before it did), the design
+  with it moved to the front of its subtree, or with the branches before
+  it that ran dropped; a slot holding a branch whose action never ran
+  also moved before each slot whose action ran; then the MCTS candidates
+  of missing subtasks revived the same way (`revived_subtrees`, from what
+  their own evaluations in MCTS ran) joined at every rank. At most
+  `chunk` of them, nearest first, are evaluated once the climb has
+  ended, as a batch of their own and without plateau moves.
+
 Subtree edits go through the grammar (moves replayed with `Grammar.play`),
 so every neighbour is a tree of the search space; port values stay.
 
@@ -44,6 +55,33 @@ much as the speed: on coop_search the library's default edge margin
 domain, where a tree without a way back stalls (coverage 0.52 against
 0.79 at 15 m or less, 16 runs). Decision problems have no tunable ports:
 their neighbourhood, and so their run, is unchanged.
+
+Why revivals. A branch whose action never ran cannot change what the
+tree does by any edit of its own: it is shadowed (an earlier branch, or
+an earlier slot, always acts first) or its conditions never held. On
+coop_search the runs that end near 0.6 of the hand-designed tree hold a
+tree that runs no action at all (f from T_r and S_r alone), while the
+subtree that would search was an MCTS candidate of the missing subtask,
+judged at 0.6 because its first branch `Inverter(ObstacleAhead) -> Hold`
+always holds the vehicles (dev seed 23). The edits that let it run (the branch first,
+the branches that shadow it gone, its slot earlier, or both at once) are
+a handful among the 150 or more neighbours of a shuffled scan, and the
+climb of one round at a budget of 200 evaluates some 70; some need two
+edits at once, and the subtree that would run may be an MCTS candidate
+of a subtask the incumbent lacks. Which actions ran costs the rollouts
+one boolean write a vehicle and tick (`RolloutResult.actions_run`); no
+simulation is spent on finding out. Revivals come after the climb, as
+one batch, so that the climb is the climb without them: tried before
+each scan (or in its first chunk) they cost the scans evaluations, and a
+revival that paid a little sent the first-improvement climb down a path
+that ended lower, on 10 dev seeds of coop_search (docs/SEARCH.md). A
+revival that only ties is no plateau move: it let nothing new run. Only
+shadowed branches count: a branch whose action never ran while nothing
+before it ran either is gated by its own conditions, and moving it
+changes nothing (on the dev seeds, reviving every branch whose action
+never ran cost more than it found: docs/SEARCH.md). Objectives that do
+not report what ran (decision problems) get no revivals and the run they
+had.
 
 The neighbourhood is shuffled (the session's own random stream, so the
 seed fixes the run) and evaluated `chunk` designs at a time; the first
@@ -179,6 +217,101 @@ def subtree_edits(grammar: Grammar, subtask: str, subtree: Node) -> list[Node]:
     return out
 
 
+def _branch_action(grammar: Grammar, subtask: str, branch: BranchChoice) -> str:
+    """The library id of the action `branch` ends in."""
+    return grammar.pools(subtask)[branch.pool].actions[branch.action].id
+
+
+def revived_subtrees(grammar: Grammar, subtask: str, subtree: Node, acted: frozenset[str]) -> list[Node]:
+    """Subtrees in which a shadowed branch of `subtree` may run, each once.
+
+    A branch is shadowed when its action is not in `acted` and the action
+    of a branch before it is (one whose action did not run either is gated
+    by its own conditions, and moving it changes nothing). For each, in
+    order: the subtree with it moved first, and the subtree with the
+    earlier branches whose action did run dropped (each when the grammar
+    allows it and it differs from `subtree`).
+    """
+    try:
+        branches = list(grammar.play(subtask, grammar.encode(subtask, subtree)).branches)
+    except ValueError:
+        return []                                       # not a subtree of this grammar
+    out: list[Node] = []
+    seen = {subtree.canonical()}
+    for i, branch in enumerate(branches):
+        if _branch_action(grammar, subtask, branch) in acted or \
+                not any(_branch_action(grammar, subtask, b) in acted for b in branches[:i]):
+            continue
+        for variant in ([branch] + branches[:i] + branches[i + 1:],
+                        [b for b in branches[:i] if _branch_action(grammar, subtask, b) not in acted]
+                        + branches[i:]):
+            try:
+                node = grammar.decode(grammar.play(subtask, _moves_of(variant, grammar)))
+            except ValueError:
+                continue                                # outside the grammar's limits
+            if node.canonical() not in seen:
+                seen.add(node.canonical())
+                out.append(node)
+    return out
+
+
+def revivals(design: Design, grammar: Grammar, acted: frozenset[str],
+             revived: dict[str, list[Node]] | None = None) -> list[Design]:
+    """Designs in which an action `design` did not run may run (module docstring), nearest first, each once.
+
+    For every slot with a branch whose action is not in `acted`: the slot
+    with each of its `revived_subtrees` at its rank, then with those or its
+    own subtree at every earlier rank that puts it before a slot whose
+    action ran (sorted by ranks moved). Then every subtree of `revived`
+    (subtrees of subtasks the design lacks whose branch was shadowed where
+    MCTS tried them, revived the same way) joined at every rank, front first.
+    """
+    order = design.ordered()
+    found: list[tuple[int, Design]] = []
+    seen: set[tuple] = {_design_key(design)}
+
+    def add(distance: int, candidate: Design) -> None:
+        key = _design_key(candidate)
+        if key not in seen:
+            seen.add(key)
+            found.append((distance, candidate))
+
+    acting = [any(_branch_action(grammar, s.subtask, b) in acted for b in _branches(grammar, s)) for s in order]
+    for rank, slot in enumerate(order):
+        if all(_branch_action(grammar, slot.subtask, b) in acted for b in _branches(grammar, slot)):
+            continue
+        revived_here = revived_subtrees(grammar, slot.subtask, slot.subtree, acted)
+        rest = order[:rank] + order[rank + 1:]
+        for subtree in revived_here:
+            add(0, reordered(design, order[:rank] + [replace(slot, subtree=subtree)] + order[rank + 1:]))
+        for to in range(rank - 1, -1, -1):
+            if not any(acting[to:rank]):
+                continue                                # no slot that acts stands between: nothing to pass
+            for subtree in revived_here + [slot.subtree]:
+                add(rank - to, reordered(design, rest[:to] + [replace(slot, subtree=subtree)] + rest[to:]))
+    found.sort(key=lambda item: item[0])
+    joined = [d for subtask, subtrees in (revived or {}).items() if design.slot(subtask) is None
+              for subtree in subtrees
+              for d in insertions(design, {subtask: [subtree]})]
+    for candidate in joined:
+        add(len(order) + 1, candidate)
+    return [d for _, d in found]
+
+
+def _branches(grammar: Grammar, slot: Slot) -> list[BranchChoice]:
+    """The grammar's branches of a slot's subtree (none when it is not a subtree of the grammar)."""
+    try:
+        return list(grammar.play(slot.subtask, grammar.encode(slot.subtask, slot.subtree)).branches)
+    except ValueError:
+        return []
+
+
+def _design_key(design: Design) -> tuple:
+    """What tells two designs apart: slots in order (subtask, subtree, fusion) and port values."""
+    return (tuple((s.subtask, s.subtree.canonical(), s.fusion) for s in design.ordered()),
+            tuple(sorted(design.ports)))
+
+
 def insertions(design: Design, candidates: dict[str, list[Node]]) -> list[Design]:
     """`design` with one missing subtask joined, each of its candidates at every rank (by Fallback)."""
     order = design.ordered()
@@ -274,17 +407,45 @@ def _repeated(design: Design, grammar: Grammar, move: PortMove) -> Design | None
     return None
 
 
+def _revived_better(session: SearchSession, lead: list[Design], here_f: float,
+                    on_better: Callable[[Design, Evaluation], None] | None) -> bool:
+    """Evaluate revivals as one batch without plateau moves; True when one beat `here_f` (it is the incumbent).
+
+    A revival only as good as the incumbent let nothing new pay: taking it
+    sideways would spend a plateau step on a twin of the incumbent.
+    """
+    sideways, session.sideways = session.sideways, False
+    try:
+        evaluations = session.evaluate_designs(lead)
+    finally:
+        session.sideways = sideways
+    if session.incumbent_f > here_f:
+        best = max((e.f, -k) for k, e in enumerate(evaluations) if e is not None)
+        chosen = evaluations[-best[1]]
+        assert chosen is not None                          # best is one of the answered designs
+        if on_better is not None:
+            on_better(lead[-best[1]], chosen)
+    if any(e is None for e in evaluations):
+        raise BudgetExhausted(f"the budget of {session.budget.limit} evaluations is spent")
+    return session.incumbent_f > here_f
+
+
 def climb(session: SearchSession, rng: np.random.Generator, *, chunk: int, sideways_steps: int,
           candidates: dict[str, list[Node]] | None = None,
           on_better: Callable[[Design, Evaluation], None] | None = None, edits: bool = True,
-          ports: bool = False, limit: int | None = None) -> int:
+          ports: bool = False, revive: bool = False, revived: dict[str, list[Node]] | None = None,
+          limit: int | None = None) -> int:
     """First-improvement hill climbing from the incumbent (module docstring); returns evaluations charged.
 
     `on_better(design, evaluation)` is called for each strictly better
-    incumbent (MCTS-QPSO backs its subtrees up). The climb also ends once
-    it has charged `limit` evaluations (None: no limit), so that a round
-    keeps its share for MCTS and fusion. Raises BudgetExhausted when the
-    budget refused a neighbour.
+    incumbent (MCTS-QPSO backs its subtrees up). The climb ends once it
+    has charged `limit` evaluations (None: no limit), so that a round
+    keeps its share for MCTS and fusion. Then, with `revive` and an
+    incumbent whose evaluation says which actions ran, up to `chunk`
+    revivals (`revivals`: of its shadowed branches, then the `revived`
+    subtrees of missing subtasks joined) are evaluated as one batch; a
+    better one is the incumbent the round goes on with. Raises
+    BudgetExhausted when the budget refused a neighbour.
     """
     budget = session.budget
     start = budget.used
@@ -326,4 +487,9 @@ def climb(session: SearchSession, rng: np.random.Generator, *, chunk: int, sidew
             plateau += 1                       # nothing better around, but the incumbent moved sideways
         else:
             break                              # a local optimum, and no equal design new to the walk
+    evaluation = session.incumbent_evaluation
+    if revive and edits and session.incumbent is not None and evaluation is not None and evaluation.acted is not None:
+        lead = revivals(session.incumbent, session.grammar, evaluation.acted, revived)[:chunk]
+        if lead:
+            _revived_better(session, lead, session.incumbent_f, on_better)
     return budget.used - start

@@ -139,6 +139,7 @@ class Candidate:
     total: float = 0.0
     best_reward: float = 0.0
     best_f: float = -math.inf
+    acted: frozenset[str] | None = None      # actions some evaluation of it ran (None: not reported)
 
     @property
     def mean(self) -> float:
@@ -149,6 +150,8 @@ class Candidate:
         self.total += evaluation.reward
         self.best_reward = max(self.best_reward, evaluation.reward)
         self.best_f = max(self.best_f, evaluation.f)
+        if evaluation.acted is not None:
+            self.acted = evaluation.acted if self.acted is None else self.acted | evaluation.acted
 
 
 @dataclass(eq=False)

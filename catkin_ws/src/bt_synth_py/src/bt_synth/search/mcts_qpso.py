@@ -45,7 +45,12 @@ problems with known optima, `decision.py`; docs/SEARCH.md has the figures):
   that is still wrong and a random completion rarely on the subtree one
   condition away. With `local_ports` the climb also steps each tunable
   port of the incumbent (a coordinate search on the ports of the structure
-  in hand; the swarm tunes ports only together with structure).
+  in hand; the swarm tunes ports only together with structure). With
+  `local_revivals` and an objective that says which actions ran
+  (`Evaluation.acted`), the designs that let a shadowed branch run are
+  tried once the climb has ended (`local.revivals`), and so are the MCTS
+  candidates of missing subtasks revived where their own evaluations did
+  not run an action of theirs (`revived_candidates`).
 - Plateau moves (`sideways`): a design as good as the incumbent and never
   an incumbent before becomes the incumbent (`SearchSession._keep`), so
   changes that are each neutral alone can follow one another.
@@ -95,6 +100,7 @@ from bt_synth.search.budget import BudgetExhausted, Evaluation
 from bt_synth.search.mcts import SubtreeSearch
 from bt_synth.search.qpso import FusionSpace, QuantumSwarm
 from bt_synth.search.session import SearchSession
+from bt_synth.tree import Node
 
 REDRAW_NEAR_INCUMBENT = 0.3        # chance that a particle started near the incumbent redraws a coordinate
 
@@ -200,6 +206,28 @@ def fusion_phase(session: SearchSession, search: SubtreeSearch | None, space: Fu
     return budget.used - start
 
 
+def revived_candidates(session: SearchSession, search: SubtreeSearch) -> dict[str, list[Node]]:
+    """For each subtask the incumbent lacks: its top-K subtrees revived where an action of theirs never ran.
+
+    What ran is what the subtree's evaluations in MCTS ran (`Candidate.acted`);
+    `local.revived_subtrees` moves such a branch first or drops the branches
+    that shadowed it. Empty when the objective does not say which actions ran.
+    """
+    held = session.incumbent
+    out: dict[str, list[Node]] = {}
+    for subtask in search.subtasks:
+        if held is not None and held.slot(subtask) is not None:
+            continue
+        subtrees: dict[str, Node] = {}
+        for candidate in search.top(subtask, session.settings.top_k):
+            if candidate.acted is not None:
+                for node in local.revived_subtrees(session.grammar, subtask, candidate.subtree, candidate.acted):
+                    subtrees.setdefault(node.canonical(), node)
+        if subtrees:
+            out[subtask] = list(subtrees.values())
+    return out
+
+
 def _climber(session: SearchSession, search: SubtreeSearch | None):
     """A local climb as this round sets it up: `climb(rng, limit)` returns evaluations charged.
 
@@ -209,6 +237,7 @@ def _climber(session: SearchSession, search: SubtreeSearch | None):
     """
     settings = session.settings
     candidates = fusion_candidates(session, search) if search is not None else {}
+    revived = revived_candidates(session, search) if search is not None and settings.local_revivals else {}
     baseline = session.incumbent_reward if settings.advantage else 0.0
 
     def better(design: Design, evaluation: Evaluation) -> None:
@@ -219,7 +248,8 @@ def _climber(session: SearchSession, search: SubtreeSearch | None):
     def climb(rng: np.random.Generator, limit: int) -> int:
         return local.climb(session, rng, chunk=settings.local_chunk, sideways_steps=settings.sideways_steps,
                            candidates=candidates, on_better=better, edits=settings.local_edits,
-                           ports=settings.local_ports, limit=limit)
+                           ports=settings.local_ports, revive=settings.local_revivals, revived=revived,
+                           limit=limit)
 
     return climb
 

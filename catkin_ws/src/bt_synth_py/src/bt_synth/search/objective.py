@@ -4,7 +4,8 @@
 components; search needs, per tree, f for ranking, the [0, 1] reward for
 MCTS statistics and the normalised income f / f_manual for the convergence
 record. `ScenarioObjective` asks the evaluator for all three and returns
-them as one `Evaluation`, with the components for reports.
+them as one `Evaluation`, with the components for reports and the
+actions the runs ran (`Evaluation.acted`, for the local climb's revivals).
 
 The manual tree is evaluated once, in the same batch as the first trees
 the search asks for (the evaluator does not count it as an evaluation;
@@ -155,4 +156,4 @@ class ScenarioObjective:
                       "statically_safe": fitness.statically_safe, "unsafe_runs": fitness.unsafe_runs,
                       "unguarded": list(fitness.unguarded), "metrics": dict(fitness.metrics)}
         return Evaluation(f=fitness.f, reward=evaluator.reward(fitness), safe=fitness.safe,
-                          income=income, components=components)
+                          income=income, components=components, acted=fitness.actions_run)

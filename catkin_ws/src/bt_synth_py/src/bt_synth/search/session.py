@@ -95,7 +95,10 @@ class SearchSettings:
       incumbent), at most `sideways_steps` in a row in one climb;
       `local_ports`: the climb also steps every tunable port of the
       incumbent (`local.port_steps`; a design without tunable ports, such
-      as a decision problem's, is unaffected).
+      as a decision problem's, is unaffected); `local_revivals`: designs
+      that let a shadowed branch run (`local.revivals`) are tried after
+      the climb, when the objective says which actions ran (the scenario
+      fitness does, decision problems do not).
     - `archive_climb`: evaluations per MCTS-QPSO round of a second local
       climb, started from a design of the case archive chosen by lexicase
       selection (`SearchSession.lexicase`); 0: none (the archive holds
@@ -142,6 +145,7 @@ class SearchSettings:
     local_per_round: int = 64
     local_edits: bool = True
     local_ports: bool = True
+    local_revivals: bool = True
     sideways: bool = True
     sideways_steps: int = 4
     fresh_restarts: bool = True
