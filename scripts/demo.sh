@@ -13,13 +13,17 @@
 #                                                designing from nothing (bt-synth synth --start)
 #
 # The search's result depends strongly on its seed and budget. Measured on
-# 2026-12-24 (make demo defaults: coop_search_random, seed 2, 200 evaluations
-# x 4 runs): the designed tree scored 0.990 of the manual tree's fitness on
-# its own 4 runs and 1.003 on the 16 unseen runs (coverage 95.8 % against
-# 95.1 %), 0 of 16 unsafe. The whole demo took 1 min 51 s on a quiet
-# 2-core machine (the synth step 5 min 16 s beside three other jobs).
-# Earlier, before reflexes were committed manoeuvres, the same seed handed
-# back a tree that collided in 2 of the 16 unseen runs: 4 runs per evaluation do not show every hazard of a random start.
+# 2026-12-25 (make demo defaults: coop_search_random, seed 2, 200 evaluations
+# x 4 runs): the designed tree scored 0.981 of the manual tree's fitness on
+# its own 4 runs and 0.989 on the 16 unseen runs (coverage 93.5 % against
+# 95.1 %), 0 of 16 unsafe; the whole demo took 1 min 9 s on a quiet 2-core
+# machine, the search 40 s of it. (The day before, without the local
+# climb's revivals, the same seed's tree scored 0.990 and 1.003.) Earlier,
+# before reflexes were committed manoeuvres, the same seed handed back a
+# tree that collided in 2 of the 16 unseen runs: 4 runs per evaluation do
+# not show every hazard of a random start. The report's validation block
+# says why it has no income there: the hand-designed tree itself is unsafe
+# in 1 of the 16 validation runs.
 # On coop_search (vehicles at the mouths of their lawnmower strips, a 5 m
 # safety margin), SCENARIO=coop_search SEED=0 START=manual improves the
 # hand-designed tree: 1.047 on its runs, 1.036 on the 16 unseen runs, safe in
