@@ -37,6 +37,7 @@
   <arg name="btlog_dir" default="" doc="if set, one Groot2 replay file per vehicle: DIR/VEHICLE.btlog"/>
   <arg name="record" default="false" doc="record a bag of the run"/>
   <arg name="bag" default="$(env HOME)/.ros/mission.bag" doc="bag file written when record:=true"/>
+  <arg name="record_topics" default="" doc="topics the bag records, space-separated (python -m auv_bt_exec.mission_topics SCENARIO); empty: the regex below"/>
   <arg name="synth" default="false" doc="design red's tree at start with bt_synthesizer (red_tree is then unused)"/>
   <arg name="synth_budget" default="200" doc="synth: fitness evaluations of the start-up design"/>
   <arg name="synth_seed" default="0" doc="synth: seed of the search and its rollouts"/>
@@ -117,6 +118,11 @@
        its sonar contacts, the coverage grid of each team, the vehicles' tf frames. -->
   <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz" args="-d $(dirname)/mission.rviz" output="log"/>
 
-  <node if="$(arg record)" pkg="rosbag" type="record" name="mission_recorder" output="log"
+  <!-- Named topics are subscribed at once; the regex finds topics only when it next asks the master,
+       so a vehicle's first seconds can be missing (auv_bt_exec.mission_topics; run_mission.sh names them). -->
+  <node if="$(eval arg('record') and arg('record_topics') != '')" pkg="rosbag" type="record" name="mission_recorder"
+        output="log" args="-O $(arg bag) $(arg record_topics)"/>
+  <node if="$(eval arg('record') and arg('record_topics') == '')" pkg="rosbag" type="record" name="mission_recorder"
+        output="log"
         args="-O $(arg bag) -e '/clock|/fleet/(state|events|markers|coverage(/.*)?)|/[a-z]+_[0-9]+/(odom|cmd|status|contacts|bt/status|bt/running_xml)'"/>
 </launch>

@@ -60,6 +60,9 @@ PY
 )
 read -r physics_dt world_seed <<<"$world"
 args+=(physics_dt:="$physics_dt" seed:="$world_seed")
+# The bag's topics named from the scenario: subscribed at once, none lost at the start (auv_bt_exec.mission_topics).
+topics=$(python -m auv_bt_exec.mission_topics "$scenario") || exit 2
+args+=(record_topics:="$topics")
 roslaunch -p "$port" "$top/launch/mission.launch" "${args[@]}" >"$out/roslaunch.log" 2>&1 &
 launch_pid=$!
 trap 'kill -INT $launch_pid 2>/dev/null || true' EXIT
