@@ -51,14 +51,19 @@ if TYPE_CHECKING:                                  # the rollout stack is import
     from bt_synth.fitness import Fitness, FitnessEvaluator
 
 
+def _other_runs_seed(purpose: str, seed: int) -> int:
+    """The rollout seed of a search's `purpose` runs when its own runs use rollout seed `seed`."""
+    return 1_000_000 + zlib.crc32(f"{purpose}:{int(seed)}".encode()) % 1_000_000_000
+
+
 def validation_seed(seed: int) -> int:
     """The rollout seed of the validation runs of a search whose runs use rollout seed `seed`."""
-    return 1_000_000 + zlib.crc32(f"validation:{int(seed)}".encode()) % 1_000_000_000
+    return _other_runs_seed("validation", seed)
 
 
 def confirmation_seed(seed: int) -> int:
     """The rollout seed of the confirmation runs of a search whose runs use rollout seed `seed`."""
-    return 1_000_000 + zlib.crc32(f"confirmation:{int(seed)}".encode()) % 1_000_000_000
+    return _other_runs_seed("confirmation", seed)
 
 
 class ScenarioObjective:

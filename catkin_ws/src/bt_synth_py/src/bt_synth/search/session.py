@@ -234,24 +234,23 @@ class SearchResult:
         }
 
 
-class ValidatingEvaluator(TreeEvaluator, Protocol):
-    """An evaluator that can also score trees on separate validation runs (`ScenarioObjective`)."""
+class RunsEvaluator(TreeEvaluator, Protocol):
+    """An evaluator scoring trees on seeded runs, which can say what scoring a tree on other runs costs."""
 
     @property
     def runs(self) -> int: ...
 
     def validation_cost(self, runs: int) -> float: ...
+
+
+class ValidatingEvaluator(RunsEvaluator, Protocol):
+    """An evaluator that can also score trees on separate validation runs (`ScenarioObjective`)."""
 
     def validate_many(self, trees: Sequence[BehaviorTree], runs: int) -> Sequence[Any]: ...
 
 
-class ConfirmingEvaluator(TreeEvaluator, Protocol):
+class ConfirmingEvaluator(RunsEvaluator, Protocol):
     """An evaluator that can also score trees on separate confirmation runs (`ScenarioObjective`)."""
-
-    @property
-    def runs(self) -> int: ...
-
-    def validation_cost(self, runs: int) -> float: ...
 
     def confirm_many(self, trees: Sequence[BehaviorTree], runs: int) -> Sequence[Any]: ...
 
@@ -419,14 +418,7 @@ class SearchSession:
         info = self.stats.setdefault("confirmation", {"runs": runs, "confirmed": 0, "charged": 0, "adopted": 0})
         info["confirmed"] += 1
         info["charged"] += cost
-        if evaluation.safe and check.safe and math.isfinite(evaluation.f) and math.isfinite(check.f):
-            f = (own * evaluation.f + runs * check.f) / (own + runs)
-            reward = (own * evaluation.reward + runs * check.reward) / (own + runs)
-            income = None if evaluation.income is None or check.income is None else \
-                (own * evaluation.income + runs * check.income) / (own + runs)
-            pooled = Evaluation(f=f, reward=reward, safe=True, income=income, components=evaluation.components)
-        else:
-            pooled = Evaluation(f=-math.inf, reward=0.0, safe=False, income=None, components=evaluation.components)
+        pooled = pool(evaluation, own, check, runs)
         self._confirmed[key] = (tree, pooled)
         budget.lead(tree, pooled)
         return pooled
@@ -712,9 +704,7 @@ class SearchSession:
             confirmed = self._confirmed.get(tree.canonical())
             if confirmed is not None and self._confirmation is not None:
                 search, own = confirmed[1], own + self._confirmation[0]       # its f on R + C runs
-            if not (search.safe and check.safe and math.isfinite(search.f) and math.isfinite(check.f)):
-                return -math.inf
-            return (own * search.f + runs * check.f) / (own + runs)
+            return pool(search, own, check, runs).f
 
         scores = [pooled(t, e, c) for (t, e), c in zip(shortlist, checks)]
         pick = max(range(len(scores)), key=lambda k: (scores[k], -k))
@@ -725,8 +715,8 @@ class SearchSession:
                     validation_income=[_json_number(c.income) for c in checks],
                     validation_unsafe_runs=[c.components.get("unsafe_runs") for c in checks])
         income_note = getattr(evaluator, "validation_income_note", None)
-        if callable(income_note) and any(c.income is None for c in checks) and income_note(runs):
-            info["validation_income_note"] = income_note(runs)
+        if callable(income_note) and any(c.income is None for c in checks) and (note := income_note(runs)):
+            info["validation_income_note"] = note
         if not math.isfinite(scores[pick]):
             unsafe = checks[pick].components.get("unsafe_runs")
             self.warnings.append(
@@ -779,6 +769,19 @@ def _json_number(value: Any) -> Any:
     if isinstance(value, float) and math.isinf(value):
         return "-inf" if value < 0 else "inf"
     return value
+
+
+def pool(search: Evaluation, own: int, check: Evaluation, runs: int) -> Evaluation:
+    """An evaluation on `own` runs and one on `runs` other runs as one: the runs-weighted mean of f, reward
+    and income (None if either has none); unsafe (f -inf) if either was unsafe or not finite. The
+    components are `search`'s (what the shortlist keys on)."""
+    if not (search.safe and check.safe and math.isfinite(search.f) and math.isfinite(check.f)):
+        return Evaluation(f=-math.inf, reward=0.0, safe=False, income=None, components=search.components)
+    f = (own * search.f + runs * check.f) / (own + runs)
+    reward = (own * search.reward + runs * check.reward) / (own + runs)
+    income = None if search.income is None or check.income is None else \
+        (own * search.income + runs * check.income) / (own + runs)
+    return Evaluation(f=f, reward=reward, safe=True, income=income, components=search.components)
 
 
 def _signature(value: Any) -> str:
