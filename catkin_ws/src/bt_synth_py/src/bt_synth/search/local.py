@@ -173,11 +173,9 @@ def _with_condition(branch: BranchChoice, condition: int, negated: bool, ordered
 
 def subtree_edits(grammar: Grammar, subtask: str, subtree: Node) -> list[Node]:
     """Subtrees of `subtask` one edit from `subtree` (module docstring), each once, in a fixed order."""
-    try:
-        state = grammar.play(subtask, grammar.encode(subtask, subtree))
-    except ValueError:
+    branches = _branches(grammar, subtask, subtree)
+    if branches is None:
         return []                                           # not a subtree of this grammar: no edits
-    branches = list(state.branches)
     pools = grammar.pools(subtask)
     ordered = grammar.config.ordered_conditions
     variants: list[list[BranchChoice]] = []
@@ -232,19 +230,17 @@ def revived_subtrees(grammar: Grammar, subtask: str, subtree: Node, acted: froze
     earlier branches whose action did run dropped (each when the grammar
     allows it and it differs from `subtree`).
     """
-    try:
-        branches = list(grammar.play(subtask, grammar.encode(subtask, subtree)).branches)
-    except ValueError:
+    branches = _branches(grammar, subtask, subtree)
+    if branches is None:
         return []                                       # not a subtree of this grammar
+    ran = [_branch_action(grammar, subtask, b) in acted for b in branches]
     out: list[Node] = []
     seen = {subtree.canonical()}
     for i, branch in enumerate(branches):
-        if _branch_action(grammar, subtask, branch) in acted or \
-                not any(_branch_action(grammar, subtask, b) in acted for b in branches[:i]):
+        if ran[i] or not any(ran[:i]):
             continue
         for variant in ([branch] + branches[:i] + branches[i + 1:],
-                        [b for b in branches[:i] if _branch_action(grammar, subtask, b) not in acted]
-                        + branches[i:]):
+                        [b for b, r in zip(branches[:i], ran[:i]) if not r] + branches[i:]):
             try:
                 node = grammar.decode(grammar.play(subtask, _moves_of(variant, grammar)))
             except ValueError:
@@ -276,9 +272,11 @@ def revivals(design: Design, grammar: Grammar, acted: frozenset[str],
             seen.add(key)
             found.append((distance, candidate))
 
-    acting = [any(_branch_action(grammar, s.subtask, b) in acted for b in _branches(grammar, s)) for s in order]
+    ran = [[_branch_action(grammar, s.subtask, b) in acted for b in _branches(grammar, s.subtask, s.subtree) or []]
+           for s in order]
+    acting = [any(r) for r in ran]
     for rank, slot in enumerate(order):
-        if all(_branch_action(grammar, slot.subtask, b) in acted for b in _branches(grammar, slot)):
+        if all(ran[rank]):
             continue
         revived_here = revived_subtrees(grammar, slot.subtask, slot.subtree, acted)
         rest = order[:rank] + order[rank + 1:]
@@ -298,12 +296,12 @@ def revivals(design: Design, grammar: Grammar, acted: frozenset[str],
     return [d for _, d in found]
 
 
-def _branches(grammar: Grammar, slot: Slot) -> list[BranchChoice]:
-    """The grammar's branches of a slot's subtree (none when it is not a subtree of the grammar)."""
+def _branches(grammar: Grammar, subtask: str, subtree: Node) -> list[BranchChoice] | None:
+    """The grammar's branches of a subtree of `subtask` (None when it is not a subtree of the grammar)."""
     try:
-        return list(grammar.play(slot.subtask, grammar.encode(slot.subtask, slot.subtree)).branches)
+        return list(grammar.play(subtask, grammar.encode(subtask, subtree)).branches)
     except ValueError:
-        return []
+        return None
 
 
 def _design_key(design: Design) -> tuple:
