@@ -156,6 +156,26 @@ def test_empty_share_gives_no_route():
     assert ca.plan_route(np.zeros((LANES, ROWS), dtype=bool), LANE_X, ROW_EDGES, 0, 0, 0, 25, 575).shape == (0, 2)
 
 
+def lane_segments(own: np.ndarray, max_gap: int = ca.MAX_GAP_ROWS) -> list[tuple[int, int, int]]:
+    """(lane, first row, last row) of each run of the share's cells along a lane (own: (lanes, rows) bool),
+    as plan_route worked its segments out before they were compiled (`coverage_allocation._route_starts`).
+
+    Runs separated by at most `max_gap` rows that are not in the share are
+    joined: sweeping through a short gap is cheaper than turning twice.
+    """
+    lane, row = np.nonzero(own)                 # lane by lane, rows ascending
+    if not len(lane):
+        return []
+    new = np.empty(len(lane), dtype=bool)        # a run begins here (np.r_ costs more than the work)
+    new[0] = True
+    np.logical_or(lane[1:] != lane[:-1], row[1:] - row[:-1] > max_gap + 1, out=new[1:])
+    starts = np.flatnonzero(new)
+    ends = np.empty_like(starts)
+    ends[:-1] = starts[1:] - 1
+    ends[-1] = len(lane) - 1
+    return list(zip(lane[starts].tolist(), row[starts].tolist(), row[ends].tolist(), strict=True))
+
+
 def _route_start_as_arrays(own: np.ndarray, lane_x: np.ndarray, row_edges: np.ndarray, x: float, y: float,
                            yaw: float, y_low: float, y_high: float) -> tuple | None:
     """Where one vehicle's greedy sweep of its share begins, as plan_route worked it out before it was
@@ -166,7 +186,7 @@ def _route_start_as_arrays(own: np.ndarray, lane_x: np.ndarray, row_edges: np.nd
     its ends) sweeps on from there the way it is heading; those two points
     are the route's first, and the part behind it stays a segment of its own.
     """
-    segments = ca.lane_segments(np.asarray(own, dtype=bool))
+    segments = lane_segments(np.asarray(own, dtype=bool))
     if not segments:
         return None
     seg = np.array(segments, dtype=np.int64)
@@ -305,6 +325,6 @@ def test_lane_segments_join_runs_across_short_gaps_lane_by_lane():
     own[0, [8, 9]] = True                  # a three-row gap: a new segment
     own[2, [5]] = True
     own[3, [0, 11]] = True
-    assert ca.lane_segments(own) == [(0, 0, 4), (0, 8, 9), (2, 5, 5), (3, 0, 0), (3, 11, 11)]
-    assert ca.lane_segments(own, max_gap=0) == [(0, 0, 1), (0, 3, 4), (0, 8, 9), (2, 5, 5), (3, 0, 0), (3, 11, 11)]
-    assert ca.lane_segments(np.zeros((3, 3), dtype=bool)) == []
+    assert lane_segments(own) == [(0, 0, 4), (0, 8, 9), (2, 5, 5), (3, 0, 0), (3, 11, 11)]
+    assert lane_segments(own, max_gap=0) == [(0, 0, 1), (0, 3, 4), (0, 8, 9), (2, 5, 5), (3, 0, 0), (3, 11, 11)]
+    assert lane_segments(np.zeros((3, 3), dtype=bool)) == []

@@ -53,6 +53,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from bt_synth.compiled import kernel
+
 ITERATIONS = 80        # weight updates per allocation
 MAX_VEHICLES = 128     # vehicles of a team one allocation shares out among
 STEP_START = 1.0       # first weight step, in cell lengths
@@ -92,25 +94,12 @@ def allocate(open_cells: np.ndarray, cell_x: np.ndarray, cell_y: np.ndarray, vx:
     n_open = open_cells.sum(axis=1)                                      # (S,)
     n_live = live.sum(axis=1)
     active = (n_open > 0) & (n_live > 0)
-    best_owner, best_w = _compiled("balance", _balance)(np.ascontiguousarray(base), np.ascontiguousarray(plain),
+    best_owner, best_w = kernel(_balance)(np.ascontiguousarray(base), np.ascontiguousarray(plain),
                                              np.ascontiguousarray(open_cells), np.ascontiguousarray(live),
                                              np.ascontiguousarray(w), n_live.astype(np.int64), active,
                                              float(cell_length), max(1, int(iterations)))
     best_owner = np.where(open_cells & active[:, None], best_owner, -1)
     return best_owner, best_w
-
-
-_COMPILED: dict = {}
-
-
-def _compiled(name: str, function):
-    """`function` compiled by numba (cached on disk), on first use: importing this module stays cheap."""
-    kernel = _COMPILED.get(name)
-    if kernel is None:
-        import numba
-
-        kernel = _COMPILED[name] = numba.njit(cache=True)(function)
-    return kernel
 
 
 def _balance(base: np.ndarray, plain: np.ndarray, open_cells: np.ndarray, live: np.ndarray, w0: np.ndarray,
@@ -249,25 +238,6 @@ TURN_COST = 60.0        # m per rad of heading change when ordering the segments
 MAX_GAP_ROWS = 1        # runs of a share in one lane this many rows apart are swept as one segment
 
 
-def lane_segments(own: np.ndarray, max_gap: int = MAX_GAP_ROWS) -> list[tuple[int, int, int]]:
-    """(lane, first row, last row) of each run of the share's cells along a lane (own: (lanes, rows) bool).
-
-    Runs separated by at most `max_gap` rows that are not in the share are
-    joined: sweeping through a short gap is cheaper than turning twice.
-    """
-    lane, row = np.nonzero(own)                 # lane by lane, rows ascending
-    if not len(lane):
-        return []
-    new = np.empty(len(lane), dtype=bool)        # a run begins here (np.r_ costs more than the work)
-    new[0] = True
-    np.logical_or(lane[1:] != lane[:-1], row[1:] - row[:-1] > max_gap + 1, out=new[1:])
-    starts = np.flatnonzero(new)
-    ends = np.empty_like(starts)
-    ends[:-1] = starts[1:] - 1
-    ends[-1] = len(lane) - 1
-    return list(zip(lane[starts].tolist(), row[starts].tolist(), row[ends].tolist(), strict=True))
-
-
 def plan_route(own: np.ndarray, lane_x: np.ndarray, row_edges: np.ndarray, x: float, y: float, yaw: float,
                y_low: float, y_high: float) -> np.ndarray:
     """(W, 2) waypoints sweeping a vehicle's share: entry, exit of each lane segment in turn.
@@ -292,7 +262,8 @@ def _route_starts(shares, lane_x, row_edges, x, y, up, y_low, y_high, max_gap):
     share), their x and south and north ends (A, lanes * rows; zeros past
     each vehicle's count), whether the vehicle was already on a segment and
     the two points of that sweep (A, 2, 2), and where the vehicle stands
-    after them. The segments are `lane_segments`' runs, lane by lane and
+    after them. The segments are the share's runs along each lane (runs at most
+    `max_gap` rows apart joined), lane by lane and
     rows ascending; a vehicle within half a lane of a segment's line and
     between its ends sweeps on from there the way it heads (the nearest
     such segment, the first of equals), the part behind it stays a segment
@@ -385,7 +356,7 @@ def plan_routes(shares: Sequence[np.ndarray], lane_x: np.ndarray, row_edges: np.
         return routes
     headings = np.asarray(yaw, dtype=float)
     up = np.sin(headings) >= 0
-    segments, sx_all, south, north, on_lane, points, px, py = _compiled("route_starts", _route_starts)(
+    segments, sx_all, south, north, on_lane, points, px, py = kernel(_route_starts)(
         np.ascontiguousarray(np.array(shares, dtype=bool)), np.asarray(lane_x, dtype=float),
         np.asarray(row_edges, dtype=float), np.asarray(x, dtype=float), np.asarray(y, dtype=float), up,
         float(y_low), float(y_high), MAX_GAP_ROWS)
