@@ -46,18 +46,13 @@ class FirstActionObjective:
         if spec.category == ACTION:
             ran.append(node.id)
             return "running"
-        if spec.family == SEQUENCE:
+        if spec.family in (SEQUENCE, FALLBACK):
+            passes_on = "success" if spec.family == SEQUENCE else "failure"   # the status that ticks the next child
             for child in node.children:
                 status = self._tick(child, ran)
-                if status != "success":
+                if status != passes_on:
                     return status
-            return "success"
-        if spec.family == FALLBACK:
-            for child in node.children:
-                status = self._tick(child, ran)
-                if status != "failure":
-                    return status
-            return "failure"
+            return passes_on
         return self._tick(node.children[0], ran)
 
 
