@@ -11,6 +11,7 @@
   <depend>std_msgs</depend>
   <exec_depend>message_runtime</exec_depend>
   <exec_depend>rospy</exec_depend>
+  <exec_depend>rosgraph</exec_depend>
   <exec_depend>auv_dynamics_cpp</exec_depend>
   <exec_depend>bt_synth_py</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
