@@ -30,8 +30,10 @@ def synth(capsys, *args: str) -> tuple[int, str, str]:
     return status, out, err
 
 
-def wait_for_progress(process: subprocess.Popen, pattern: str, timeout: float = 60.0) -> str:
-    """Read stderr (tqdm writes carriage returns, not lines) until `pattern` shows up."""
+def wait_for_progress(process: subprocess.Popen, pattern: str, timeout: float = 240.0) -> str:
+    """Read stderr (tqdm writes carriage returns, not lines) until `pattern` shows up. The bound is generous:
+    a process whose compiled-kernel cache is stale compiles them before its first evaluation, which takes
+    over a minute on a loaded 2-core machine."""
     seen = b""
     deadline = time.monotonic() + timeout
     fd = process.stderr.fileno()
@@ -56,7 +58,7 @@ def test_an_interrupted_synth_writes_its_best_tree_so_far_and_exits_130_without_
     try:
         wait_for_progress(process, r"best income [0-9.]+\): [1-9][0-9]*/100000 evaluations")
         process.send_signal(sig)
-        out, err = process.communicate(timeout=60)
+        out, err = process.communicate(timeout=240)
     finally:
         if process.poll() is None:
             process.kill()
