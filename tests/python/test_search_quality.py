@@ -386,3 +386,31 @@ def test_the_validated_trees_each_did_something_different_on_the_search_runs():
                settings=SearchSettings(validation_runs=8, validation_top=4))
     tenths = [objective.evaluate(t).components["M_r"] for t in seen]
     assert len(tenths) == 4 and len(set(tenths)) == 4
+
+
+class TiedBehaviours:
+    """Every tree ties (f 0.5); what it did is what a decision problem's tick answered right on each case."""
+
+    def __init__(self, problem):
+        self.problem = problem
+
+    def evaluate(self, tree):
+        cases = self.problem.evaluate(tree).cases
+        return Evaluation(f=0.5, reward=0.5, safe=True, components={"M_r": 0.5, "metrics": {"right": cases}})
+
+
+def test_a_tie_that_did_what_the_incumbent_did_is_no_plateau_move_and_a_tie_that_did_otherwise_is():
+    problem = parse_problem("decision:3")
+    session = SearchSession(problem.library, TiedBehaviours(problem), budget=50, seed=0)
+    session.sideways = True
+    items = problem.optimal_tree().root.children
+    default, rules = items[-1], items[:-1]
+    alone = Design(slots=(Slot(default.name, default, 10.0),))
+    dead = Design(slots=alone.slots + (Slot(rules[0].name, rules[0], -1.0),))   # after an action that always acts
+    ruled = Design(slots=(Slot(rules[0].name, rules[0], 20.0),) + alone.slots)
+    session.evaluate_design(alone)
+    assert session.incumbent is alone
+    session.evaluate_design(dead)                     # the same answers on every case: the incumbent's twin
+    assert session.incumbent is alone
+    session.evaluate_design(ruled)                    # a tie that answers otherwise: a plateau move
+    assert session.incumbent is ruled

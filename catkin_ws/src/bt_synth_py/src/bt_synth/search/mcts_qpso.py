@@ -53,7 +53,9 @@ problems with known optima, `decision.py`; docs/SEARCH.md has the figures):
   not run an action of theirs (`revived_candidates`).
 - Plateau moves (`sideways`): a design as good as the incumbent and never
   an incumbent before becomes the incumbent (`SearchSession._keep`), so
-  changes that are each neutral alone can follow one another.
+  changes that are each neutral alone can follow one another; a tie that
+  did exactly what the incumbent did on every run (the scenario
+  objective's behaviour) is its twin and no plateau move.
 - Front placements: a subtree that declines and is safe alone is also
   tried in front of every slot (`SearchSession.placements`); with
   per-case scores and reach (`Evaluation.case_reached`) also at the rank

@@ -309,13 +309,8 @@ class SearchSession:
         nothing to choose between, while the tunings the last climb steps
         chose for their luck on the search's runs were never re-scored.
         """
-        components = evaluation.components
-        if self.settings.distinct_behaviour and "M_r" in components and "metrics" in components:
-            metrics = components["metrics"] or {}
-            parts = [_signature(components["M_r"])]
-            parts += [f"{k}={_signature(metrics[k])}" for k in sorted(metrics)]
-            return "behaviour:" + " ".join(parts)
-        return shape(tree.root)
+        signature = behaviour(evaluation) if self.settings.distinct_behaviour else None
+        return signature if signature is not None else shape(tree.root)
 
     def stream(self, name: str) -> np.random.Generator:
         return np.random.default_rng(np.random.SeedSequence([self.seed, zlib.crc32(name.encode("utf-8"))]))
@@ -347,8 +342,10 @@ class SearchSession:
         incumbent's f, safe, and never an incumbent before becomes the
         incumbent, so that the next phase searches from there; the
         canonical trees of past incumbents are remembered, so a plateau is
-        walked, not circled. The best design (the result) only ever moves
-        to a strictly better f.
+        walked, not circled. A tie that did exactly what the incumbent did
+        (`_twin`: the same behaviour on every run, as the scenario objective
+        reports it) is no plateau move. The best design (the result) only
+        ever moves to a strictly better f.
         """
         key = None
         if self._validation and math.isfinite(evaluation.f):
@@ -357,7 +354,7 @@ class SearchSession:
         better = self.incumbent is None or evaluation.f > self.incumbent_f
         if not better and self.sideways and evaluation.f == self.incumbent_f and math.isfinite(evaluation.f):
             key = key or self.assembler.tree(design).canonical()
-            better = key not in self._visited
+            better = key not in self._visited and not self._twin(evaluation)
         if better and self._confirmation is not None and math.isfinite(evaluation.f):
             if self._challenger is None or evaluation.f > self._challenger[1].f:
                 self._challenger = (design, evaluation)         # confirmed after the batch (`_settle`)
@@ -369,6 +366,28 @@ class SearchSession:
             self.best_design, self.best_f = design, evaluation.f
         if self.archiving and evaluation.cases is not None and evaluation.safe and math.isfinite(evaluation.f):
             self._archive(design, evaluation)
+
+    def _twin(self, evaluation: Evaluation) -> bool:
+        """Whether `evaluation` says its tree did exactly what the incumbent did on every run (`behaviour`).
+
+        Such a tie is no plateau move. Defect seen: on coop_search about a
+        fifth of the local climb's evaluations (145 of some 700 on the dev
+        seeds 20-29) scored exactly what an earlier design had, nearly all
+        of them a port step of a leaf that mattered on none of the runs
+        (a condition's margin no vehicle came near, an action that never
+        ran); each such tie was a "new" design, so the incumbent walked
+        onto it, spent a plateau step, and the next scan started from a
+        twin whose neighbours are twins of neighbours already scanned. The
+        plateau walk is for designs that do something different yet score
+        the same (a decision list's rule made more specific). Objectives
+        that report no behaviour (decision problems, the synthetic one)
+        have no twins: their ties are plateau moves as before.
+        """
+        held = self.incumbent_evaluation
+        if held is None:
+            return False
+        signature = behaviour(evaluation)
+        return signature is not None and signature == behaviour(held)
 
     def _confirmation_plan(self, evaluator: TreeEvaluator) -> tuple[int, int] | None:
         """(confirmation runs, evaluations charged per confirmed tree) when this run confirms, else None."""
@@ -782,6 +801,23 @@ def pool(search: Evaluation, own: int, check: Evaluation, runs: int) -> Evaluati
     income = None if search.income is None or check.income is None else \
         (own * search.income + runs * check.income) / (own + runs)
     return Evaluation(f=f, reward=reward, safe=True, income=income, components=search.components)
+
+
+def behaviour(evaluation: Evaluation) -> str | None:
+    """What the tree did on the runs, as a string (None when the objective does not say).
+
+    The scenario objective reports M_r and the run metrics (coverage,
+    detections, collisions, ...): two trees with the same signature did
+    the same on every run of the evaluation, whatever their shapes and
+    port values.
+    """
+    components = evaluation.components
+    if "M_r" not in components or "metrics" not in components:
+        return None
+    metrics = components["metrics"] or {}
+    parts = [_signature(components["M_r"])]
+    parts += [f"{k}={_signature(metrics[k])}" for k in sorted(metrics)]
+    return "behaviour:" + " ".join(parts)
 
 
 def _signature(value: Any) -> str:
