@@ -41,7 +41,7 @@ from __future__ import annotations
 
 import math
 import zlib
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING
 
 from bt_synth.search.budget import Evaluation
@@ -105,7 +105,7 @@ class ScenarioObjective:
 
     def validate_many(self, trees: Sequence[BehaviorTree], runs: int) -> list[Evaluation]:
         """The trees scored on `runs` validation runs (module docstring), as one batch."""
-        return self._scored("validation", trees, runs)
+        return self._scored(trees, runs, purpose="validation", evaluators=self._validators, seed=validation_seed)
 
     @property
     def confirmation_runs(self) -> int:
@@ -114,20 +114,20 @@ class ScenarioObjective:
 
     def confirm_many(self, trees: Sequence[BehaviorTree], runs: int) -> list[Evaluation]:
         """The trees scored on `runs` confirmation runs (module docstring), as one batch."""
-        return self._scored("confirmation", trees, runs)
+        return self._scored(trees, runs, purpose="confirmation", evaluators=self._confirmers,
+                            seed=confirmation_seed)
 
-    def _scored(self, purpose: str, trees: Sequence[BehaviorTree], runs: int) -> list[Evaluation]:
-        """The trees scored on `runs` runs of `purpose` ("validation" or "confirmation"), one evaluator each."""
+    def _scored(self, trees: Sequence[BehaviorTree], runs: int, *, purpose: str,
+                evaluators: dict[int, FitnessEvaluator], seed: Callable[[int], int]) -> list[Evaluation]:
+        """The trees scored on `runs` other runs: the evaluator of that many runs in `evaluators` (made on first
+        use, with rollout seed `seed(search's seed)`), `purpose` naming them in an error."""
         if runs < 1:
             raise ValueError(f"{purpose} needs at least one run")
-        made = self._validators if purpose == "validation" else self._confirmers
-        validator = made.get(runs)
-        if validator is None:          # on the search's own workers when it has them (bt_synth.parallel)
-            e = self.evaluator
-            seed = validation_seed(e.seed) if purpose == "validation" else confirmation_seed(e.seed)
-            validator = made[runs] = e.with_runs(runs, seed)
-        return [self._evaluation(fitness, validator)
-                for fitness in validator.evaluate_many(trees, yardstick=not self.income_note)]
+        evaluator = evaluators.get(runs)
+        if evaluator is None:          # on the search's own workers when it has them (bt_synth.parallel)
+            evaluator = evaluators[runs] = self.evaluator.with_runs(runs, seed(self.evaluator.seed))
+        return [self._evaluation(fitness, evaluator)
+                for fitness in evaluator.evaluate_many(trees, yardstick=not self.income_note)]
 
     def validation_income_note(self, runs: int) -> str:
         """Why the trees validated on `runs` runs have no normalised income ("" when they have one).
