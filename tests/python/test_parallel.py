@@ -96,16 +96,14 @@ def test_a_batch_is_dealt_out_by_shape_so_every_worker_gets_about_the_same_simul
     assert balanced_chunks(["a"], 2) == [[0]] and balanced_chunks(distinct, 1) == [list(range(8))]
 
 
-def test_a_large_batch_of_many_shapes_is_cut_into_pieces_the_first_free_worker_takes():
-    from bt_synth.parallel import pieces
+def test_a_batch_goes_out_in_one_chunk_per_worker_however_many_shapes_it_holds():
+    from bt_synth.parallel import balanced_chunks
 
-    assert [len(p) for p in pieces(list("abcdefgh"), 2)] == [4, 4]          # no finer than a worker's chunk
-    sixteen = pieces(list("abcdefghijklmnop"), 2)
-    assert [len(p) for p in sixteen] == [4, 4, 4, 4]
-    assert sorted(i for p in sixteen for i in p) == list(range(16))
-    assert len(pieces(list("abcdefghijkl"), 2)) == 3
-    assert len(pieces([chr(65 + k) for k in range(48)], 2)) == 4          # at most twice the workers
-    assert [len(p) for p in pieces(["a"] * 16, 2)] == [8, 8]                # one shape: one chunk a worker
+    for shapes in (list("abcdefgh"), list("abcdefghijkl"), list("abcdefghijklmnop"), [chr(65 + k) for k in range(48)]):
+        chunks = balanced_chunks(shapes, 2)
+        assert len(chunks) == 2 and sorted(i for c in chunks for i in c) == list(range(len(shapes)))
+        assert abs(len(chunks[0]) - len(chunks[1])) <= 1
+    assert [len(c) for c in balanced_chunks(["a"] * 16, 2)] == [8, 8]       # one shape: one chunk a worker
 
 
 def test_a_worker_error_reaches_the_caller_and_the_workers_stay_usable(monkeypatch):

@@ -13,14 +13,17 @@ warm-up task the first batch waits for, so it overlaps the caller's own
 set-up), so the first batch finds every worker ready.
 
 Spreading a batch. A batch of distinct uncached trees is cut into one
-chunk per worker (or, in a large batch, up to twice as many smaller
-pieces, `pieces`: each worker takes one and the first one done takes the
-next), balanced by what a chunk costs to simulate: a
+chunk per worker, balanced by what a chunk costs to simulate: a
 population rollout pays most of its time per distinct tree shape (the
 engine and the leaves tick once per shape and tick), so a tree whose shape
 is already in the chunk counts `SAME_SHAPE_COST` of a new one, and the
 groups of one shape are dealt out largest first to the least loaded worker
-(a group worth more than a worker's share is cut). The shape is read off
+(a group worth more than a worker's share is cut). No finer than that: a
+chunk also pays about a quarter of a second of per-tick costs that do not
+grow with its trees (the other team, the world, the read-out, the command
+finishing), as much as two trees, and cutting a batch into three pieces
+for two workers left one worker idle for a third of the batch
+(scripts/bench_fitness.py, part 5). The shape is read off
 the tree's text (`shape_key`), not compiled, and the static analysis is
 left to the workers too: what this process does between two batches is
 kept small, because the workers wait for it. Every worker simulates its
@@ -169,29 +172,6 @@ def balanced_chunks(shapes: Sequence, parts: int) -> list[list[int]]:
     return [sorted(chunk) for chunk in chunks if chunk]
 
 
-PIECE_COST = 4.0   # what a piece of a batch is worth at least (in new shapes) when it is cut finer
-
-
-def pieces(shapes: Sequence, workers: int) -> list[list[int]]:
-    """The pieces a batch of trees (given by their shapes) is handed out in, the first `workers` at once.
-
-    Between `workers` and twice as many pieces of about equal cost
-    (`balanced_chunks`), each worth at least `PIECE_COST` new shapes when
-    there are more than `workers`: a population rollout shares its costs
-    among the trees of its batch world up to about four trees of different
-    shapes (scripts/bench_fitness.py, part 3 against part 1), so a piece of
-    that size costs little more per tree than a whole chunk, while the
-    worker that is done first takes the next piece rather than waiting for
-    the other's chunk (trees of one size differ up to twofold in cost).
-    """
-    groups: dict = {}
-    for shape in shapes:
-        groups[shape] = groups.get(shape, 0) + 1
-    total = sum(1.0 + SAME_SHAPE_COST * (n - 1) for n in groups.values())
-    parts = max(workers, min(2 * workers, int(total // PIECE_COST)))
-    return balanced_chunks(shapes, parts)
-
-
 def shape_key(tree: BehaviorTree, catalogue: NodeCatalogue) -> str:
     """The tree's text without the literal port values of its custom leaves: what chunking groups by.
 
@@ -315,34 +295,24 @@ class ParallelEvaluator(FitnessEvaluator):
             warming, self._warming = self._warming, []
             self.client.gather(warming)
         catalogue = self.library.catalogue
-        chunks = pieces([shape_key(tree, catalogue) for tree in trees], self.workers)
-        futures: dict[int, Any] = {}
+        chunks = balanced_chunks([shape_key(tree, catalogue) for tree in trees], self.workers)
+        futures = [self.client.submit(compute_on_worker, self.spec, [trees[i] for i in chunk], pure=False)
+                   for chunk in chunks]
         done: queue.Queue[int] = queue.Queue()
-
-        def submit(k: int) -> None:
-            future = self.client.submit(compute_on_worker, self.spec, [trees[i] for i in chunks[k]], pure=False)
-            futures[k] = future
-            future.add_done_callback(lambda _future: done.put(k))
-
-        # One piece per worker, then the next piece to whichever is free first. Wait here rather than
-        # inside the client's gather: a Ctrl-C then interrupts this wait, the batch is cancelled on the
-        # workers and the client is left in order.
-        following = min(self.workers, len(chunks))
-        for k in range(following):
-            submit(k)
+        for k, future in enumerate(futures):
+            future.add_done_callback(lambda _future, k=k: done.put(k))
+        # Wait here rather than inside the client's gather: a Ctrl-C then interrupts this wait, the batch
+        # is cancelled on the workers and the client is left in order.
         try:
-            for _ in range(len(chunks)):
+            for _ in futures:
                 k = done.get()
                 if futures[k].status != "finished":             # the worker's error, raised here
-                    self.client.cancel([f for j, f in futures.items() if j != k])
+                    self.client.cancel([f for j, f in enumerate(futures) if j != k])
                     futures[k].result()
-                if following < len(chunks):
-                    submit(following)
-                    following += 1
         except BaseException:
-            self.client.cancel(list(futures.values()))
+            self.client.cancel(futures)
             raise
-        for chunk, part in zip(chunks, self.client.gather([futures[k] for k in range(len(chunks))]), strict=True):
+        for chunk, part in zip(chunks, self.client.gather(futures), strict=True):
             for i, fitness in zip(chunk, part, strict=True):
                 results[i] = fitness
                 self.rollouts += 1 if fitness.simulated else 0
