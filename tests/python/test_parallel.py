@@ -191,3 +191,21 @@ def test_local_worker_processes_keep_the_system_allocator_threshold_and_no_profi
         assert list(pooled.client.run(os.environ.get, "MALLOC_TRIM_THRESHOLD_").values()) == [None]
         assert list(pooled.client.run(lambda: dask.config.get("distributed.worker.profile.enabled")).values()) \
             == [False]
+
+
+def test_the_local_clusters_processes_wake_their_event_loops_seldom_and_steal_no_work():
+    """Every 20 ms, 100 ms and 500 ms by Dask's defaults (about 3 % of a worker's CPU over its rollouts);
+    once a second or less here, in the workers and in the scheduler and nannies of this process."""
+    import dask
+
+    def wake_ups():
+        return (dask.config.get("distributed.admin.tick.interval"),
+                dask.config.get("distributed.admin.system-monitor.interval"),
+                dask.config.get("distributed.worker.memory.monitor-interval"))
+
+    spec = EvaluatorSpec(scenario=str(SCENARIO), runs=1, time_budget=5.0)
+    with ParallelEvaluator(spec, jobs=1) as pooled:
+        assert list(pooled.client.run(wake_ups).values()) == [("1s", "5s", "1s")]
+        scheduler = pooled._cluster.scheduler
+        assert "stealing" not in scheduler.extensions
+        assert scheduler.periodic_callbacks["tick"].callback_time == 1000

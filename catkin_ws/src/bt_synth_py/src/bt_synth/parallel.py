@@ -106,15 +106,25 @@ class EvaluatorSpec:
 
 _worker = threading.local()
 
-# How the local cluster's worker processes run. Dask starts workers with glibc told to hand freed
-# memory back to the system at once (MALLOC_TRIM_THRESHOLD_=65536): a rollout frees and allocates
-# its arrays every tick, so a worker then takes about ten times the page faults of the same rollout
-# in one process and about 1.6 times its CPU time (scripts/bench_fitness.py, part 4). Workers keep
-# glibc's own threshold, like any process. Their statistical profiler (a stack sample every 10 ms)
-# serves the dashboard, which a local cluster here does not have. Workers of a cluster given by its
-# scheduler's address run as that cluster was started.
-WORKER_CONFIG = {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
-                 "distributed.worker.profile.enabled": False}
+# How the local cluster runs. Dask starts workers with glibc told to hand freed memory back to the
+# system at once (MALLOC_TRIM_THRESHOLD_=65536): a rollout frees and allocates its arrays every tick,
+# so a worker then takes about ten times the page faults of the same rollout in one process and about
+# 1.6 times its CPU time (scripts/bench_fitness.py, part 4). Workers keep glibc's own threshold, like
+# any process. Their statistical profiler (a stack sample every 10 ms) serves the dashboard, which a
+# local cluster here does not have. Every process of the cluster (the scheduler and the nannies in
+# this one, the workers) also wakes its event loop every 20 ms to time it, samples its system load
+# every 0.5 s, the scheduler looks for work to steal every 0.1 s and the nannies and workers measure
+# each worker's memory as often: on a worker those wake-ups take the interpreter from the rollout
+# 60 times a second, about 3 % of its CPU time, and they cost this process twice what its own work
+# between batches does. Here they come once a second or more seldom (the workers 1 % over their
+# rollouts' CPU), and nothing is stolen: a batch hands each worker one task and no more.
+# Workers of a cluster given by its scheduler's address run as that cluster was started.
+CLUSTER_CONFIG = {"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None,
+                  "distributed.worker.profile.enabled": False,
+                  "distributed.admin.tick.interval": "1s",
+                  "distributed.admin.system-monitor.interval": "5s",
+                  "distributed.worker.memory.monitor-interval": "1s",
+                  "distributed.scheduler.work-stealing": False}
 
 
 def start_local_cluster(jobs: int, *, processes: bool = True) -> LocalCluster:
@@ -124,8 +134,8 @@ def start_local_cluster(jobs: int, *, processes: bool = True) -> LocalCluster:
     calling process only, which stops its work and then the cluster, rather
     than killing workers under work that would wait for them to come back.
     The scheduler's HTTP routes listen on a free localhost port (not 8787,
-    which another cluster may hold); no dashboard. Workers run as
-    WORKER_CONFIG says.
+    which another cluster may hold); no dashboard. The cluster runs as
+    CLUSTER_CONFIG says.
     """
     from distributed import LocalCluster
 
@@ -133,7 +143,7 @@ def start_local_cluster(jobs: int, *, processes: bool = True) -> LocalCluster:
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if quiet else None
     try:
         where = {"host": "127.0.0.1"} if processes else {}
-        with dask.config.set(WORKER_CONFIG):
+        with dask.config.set(CLUSTER_CONFIG):
             return LocalCluster(n_workers=jobs, threads_per_worker=1, processes=processes, dashboard_address=None,
                                 silence_logs=logging.ERROR, scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
                                 **where)
