@@ -154,8 +154,11 @@ def test_a_window_reads_its_runs_of_the_team_writes_into_the_teams_arrays_and_st
     window.cache["tick"] = 1
     team.update(snap)
     window.refresh()                                                  # the next tick: fresh reads, same state
-    assert window.static == {"mine": 1} and window.cache == {} and "x" not in window.__dict__
-    assert window.x is not team.x and np.array_equal(window.x, team.x[2:6])
+    assert window.static == {"mine": 1} and window.cache == {}
+    # A field cut before is cut again at once from the team's array of this tick; a lazy one waits for its read.
+    assert "x" in window.__dict__ and np.shares_memory(window.x, team.x) and np.array_equal(window.x, team.x[2:6])
+    assert "comms" not in window.__dict__ and "comms" not in team.__dict__
+    np.testing.assert_array_equal(window.comms, team.comms[1:3])
     later = random_snapshot(rng, runs, vehicles, 3, ties=False)
     team.update(later)
     window.refresh()                                                  # the cuts learned, the values this tick's

@@ -763,10 +763,24 @@ class ObservationWindow:
         self._kept = frozenset(self.__dict__) | {"_kept"}
 
     def refresh(self) -> None:
-        """Forget this tick's reads (call after every update of the team's observation)."""
-        kept = self._kept
-        for name in [n for n in self.__dict__ if n not in kept]:
-            del self.__dict__[name]
+        """Forget this tick's reads (call after every update of the team's observation).
+
+        The array fields the window has cut before and the team's
+        observation already holds this tick (every field but the lazy ones
+        not yet derived) are cut again at once, as their first read would
+        cut them: the same views, without a look-up through `__getattr__`
+        for each of them in every tick.
+        """
+        mine, kept, cuts = self.__dict__, self._kept, self._cuts
+        for name in [n for n in mine if n not in kept and n not in cuts]:
+            del mine[name]
+        held = self.parent.__dict__
+        for name, cut in cuts.items():
+            value = held.get(name)
+            if type(value) is np.ndarray:
+                mine[name] = value[cut]
+            else:
+                mine.pop(name, None)
         self.cache.clear()
 
     def __getattr__(self, name: str):
