@@ -21,8 +21,9 @@ from the cache. Measured in one run, each figure beside the one it improves on:
    cluster): evaluations per second as the search gets them (its own
    batches, the cache, the cluster), how busy each worker was over the
    batches and where the idle time went (waiting for the other worker's
-   chunk, or for this process between batches), and the time a budget of
-   1000 would take at that rate with the fixed phases as measured.
+   chunk, or for this process between batches), how much CPU the workers
+   spent beyond their tasks' threads (their event loops), and the time a
+   budget of 1000 would take at that rate with the fixed phases as measured.
 
 Making each batch world is timed on its own line: a population's batch
 world holds tens of megabytes of coverage grids, and one made after
@@ -132,6 +133,17 @@ class WorkerClock:
 
     def seconds(self) -> list[float]:
         return [self._cpu(p) - s for p, s in zip(self.processes, self.start)]
+
+
+def _tasks_thread_cpu(dask_worker) -> float:
+    """CPU seconds of the threads that ran this worker's tasks so far (Dask's own per-task measure)."""
+    return sum(value for key, value in dask_worker.digests_total.items()
+               if isinstance(key, tuple) and key[0] == "execute" and key[-2:] == ("thread-cpu", "seconds"))
+
+
+def tasks_thread_cpu(pool: ParallelEvaluator) -> list[float]:
+    """`_tasks_thread_cpu` of each worker, in the order of `WorkerClock`'s processes."""
+    return list(pool.client.run(_tasks_thread_cpu).values())
 
 
 class Measured:
@@ -358,13 +370,23 @@ class SynthPhases:
                 from distributed import get_task_stream
                 self._stream = get_task_stream(evaluator.client)
                 self._stream.__enter__()
+                # The warm-up is waited for here (and counted in the start-up), so that the workers'
+                # clocks and their tasks' CPU both start after it.
+                start = time.perf_counter()
+                warming, evaluator._warming = evaluator._warming, []
+                evaluator.client.gather(warming)
+                label = "start-up: cluster and warm-up"
+                self.seconds[label] = self.seconds.get(label, 0.0) + time.perf_counter() - start
                 self.clock = WorkerClock(evaluator)
+                self.task_cpu_start = tasks_thread_cpu(evaluator)
 
         def closing(self_evaluator):
             if getattr(self, "_stream", None) is not None and self_evaluator is self.evaluator:
                 self.worker_cpu = self.clock.seconds()
+                self.task_cpu = [b - a for a, b in zip(self.task_cpu_start, tasks_thread_cpu(self_evaluator))]
                 self._stream.__exit__(None, None, None)
                 self.tasks = [(task["worker"], ss["start"], ss["stop"]) for task in self._stream.data
+                              if "warm_up_worker" not in str(task.get("key", ""))   # waited for in made()
                               for ss in task["startstops"] if ss["action"] == "compute"]
                 self._stream = None
 
@@ -445,6 +467,10 @@ def _search(args, one: Measured | None) -> tuple[float, float, float]:
     print(f"   CPU seconds: the caller {caller:.1f}, the workers {', '.join(f'{x:.1f}' for x in spent) or 'none'} "
           f"({total_cpu / result.evaluations:.3f} per evaluation in all); on {jobs} free cores the evaluations "
           f"would take about {free:.1f} s (the busiest worker's CPU, or all of it shared out)")
+    tasks = getattr(phases, "task_cpu", [])
+    if tasks and sum(tasks) > 0:
+        print(f"   the workers' CPU beyond their tasks' threads (event loops, transfers): "
+              f"{100 * (sum(spent) / sum(tasks) - 1):.1f} % over the {sum(tasks):.1f} CPU s of the tasks")
     return rate, fixed + 1000.0 / rate, fixed + (1000.0 / result.evaluations) * free
 
 
