@@ -96,7 +96,7 @@ from typing import Any
 
 import numpy as np
 
-from bt_synth.search import local
+from bt_synth.search import local, profiles
 from bt_synth.search.assembly import Design
 from bt_synth.search.budget import BudgetExhausted, Evaluation
 from bt_synth.search.mcts import SubtreeSearch
@@ -291,11 +291,111 @@ def archive_phase(session: SearchSession, search: SubtreeSearch | None, rng: np.
             session.adopt(held, held_evaluation)
 
 
+class RuleSweep:
+    """The one-branch subtrees still to be profiled, every subtask in turn (`rule_phase`)."""
+
+    def __init__(self, session: SearchSession):
+        queues = [profiles.one_branch_subtrees(session.grammar, s) for s in session.grammar.subtasks]
+        self.pending: list[tuple[str, Node]] = []
+        for k in range(max((len(q) for q in queues), default=0)):
+            self.pending += [(s, q[k]) for s, q in zip(session.grammar.subtasks, queues) if k < len(q)]
+        self.pending.reverse()                           # popped from the end: the first subtask's first
+
+    def take(self, session: SearchSession, count: int) -> list[tuple[str, Node]]:
+        """Up to `count` subtrees whose profile is not complete yet."""
+        known = session.profiles
+        out: list[tuple[str, Node]] = []
+        while self.pending and len(out) < count:
+            subtask, subtree = self.pending.pop()
+            profile = known.get(subtask, subtree) if known is not None else None
+            if profile is None or not profile.complete:
+                out.append((subtask, subtree))
+        return out
+
+
+def _new_placements(session: SearchSession, room: int, *, ties: bool) -> list[Design]:
+    """Up to `room` placements the profiles predict for the incumbent (`profiles.predicted_placements`), never
+    evaluated before, best first."""
+    held, evaluation, known = session.incumbent, session.incumbent_evaluation, session.profiles
+    assert held is not None and evaluation is not None and known is not None
+    out: list[Design] = []
+    seen: set[str] = set()
+    for _, subtask, subtree, rank in profiles.predicted_placements(held, evaluation, known, ties=ties):
+        design = profiles.placed(held, subtask, subtree, rank)
+        tree = session.assembler.tree(design)
+        key = tree.canonical()
+        if key in seen or session.budget.known(tree) is not None:
+            continue
+        seen.add(key)
+        out.append(design)
+        if len(out) >= room:
+            break
+    return out
+
+
+def rule_phase(session: SearchSession, search: SubtreeSearch | None, sweep: RuleSweep) -> int:
+    """Placements predicted by case profiles, and profiling of one-branch subtrees; returns evaluations charged.
+
+    Only with an incumbent whose evaluation reports per-case scores and
+    reach (`profiles`: decision problems; the scenario fitness does not,
+    and the phase charges nothing there). At most `rule_sweep`
+    evaluations a round, `local_chunk` at a time, each batch the first
+    of: the placements the profiles predict to beat the incumbent (best
+    first, never evaluated before); the next one-branch subtrees of the
+    sweep, each standing first in the incumbent (their profile is then
+    complete), without plateau moves (they are probes, not steps); the
+    placements predicted to be as good that change what answers some
+    case, as plateau moves (a rule made more specific, which releases
+    cases a rule still missing will take). A strictly better incumbent is
+    backed up into the MCTS statistics like the climb's.
+    """
+    settings = session.settings
+    budget = session.budget
+    start = budget.used
+    baseline = session.incumbent_reward if settings.advantage else 0.0
+
+    def reports_cases() -> bool:
+        held = session.incumbent_evaluation
+        return session.profiles is not None and session.incumbent is not None and held is not None and \
+            held.cases is not None and held.case_reached is not None
+
+    while reports_cases() and budget.used - start < settings.rule_sweep:
+        room = min(settings.local_chunk, settings.rule_sweep - (budget.used - start))
+        held = session.incumbent
+        assert held is not None
+        batch = _new_placements(session, room, ties=False)
+        probing = not batch
+        if probing:
+            batch = [profiles.placed(held, subtask, subtree, 0) for subtask, subtree in sweep.take(session, room)]
+        if not batch:
+            batch, probing = _new_placements(session, room, ties=True), False
+        if not batch:
+            break                                       # every one-branch subtree profiled, nothing new predicted
+        before = session.incumbent_f
+        sideways, session.sideways = session.sideways, session.sideways and not probing
+        try:
+            evaluations = session.evaluate_designs(batch)
+        finally:
+            session.sideways = sideways
+        if session.incumbent_f > before and search is not None:
+            best = max((e.f, -k) for k, e in enumerate(evaluations) if e is not None)
+            chosen = evaluations[-best[1]]
+            assert chosen is not None                   # best is one of the answered designs
+            for subtask, subtree in batch[-best[1]].subtrees():
+                search.back_up(subtask, subtree, chosen, baseline)
+        if any(e is None for e in evaluations):
+            raise BudgetExhausted(f"the budget of {budget.limit} evaluations is spent")
+    return budget.used - start
+
+
 def run(session: SearchSession) -> None:
     """MCTS-QPSO rounds until the budget is spent (see the module docstring for restarts and the stop)."""
     settings = session.settings
     session.sideways = settings.sideways              # plateau moves are MCTS-QPSO's (and No-Group's)
     session.archiving = settings.archive_climb > 0
+    if settings.rule_sweep:
+        session.profiles = profiles.CaseProfiles()
+    sweep = RuleSweep(session) if settings.rule_sweep else None
     restarts = 0
     search = SubtreeSearch(session.grammar, session.stream("mcts"), exploration=settings.exploration,
                            best_weight=settings.best_weight, balanced=settings.balanced_subtasks,
@@ -307,6 +407,8 @@ def run(session: SearchSession) -> None:
     phases = {"mcts": [0, 0], "fusion": [0, 0], "local": [0, 0]}     # evaluations, improvements of the best
     if settings.archive_climb:
         phases["archive"] = [0, 0]
+    if settings.rule_sweep:
+        phases["rules"] = [0, 0]
 
     def phase(name: str, work: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
         used, best = session.budget.used, session.best_f
@@ -328,6 +430,8 @@ def run(session: SearchSession) -> None:
                              updates=settings.qpso_updates)
             if settings.local_search:
                 charged += phase("local", local_phase, session, search, local_rng)
+            if sweep is not None:
+                charged += phase("rules", rule_phase, session, search, sweep)
             if settings.archive_climb:
                 charged += phase("archive", archive_phase, session, search, local_rng)
             stale = stale + 1 if charged == 0 else 0
@@ -348,4 +452,5 @@ def run(session: SearchSession) -> None:
     finally:
         session.stats.update(rounds=rounds, restarts=restarts, mcts_iterations=iterations + search.iterations,
                              mcts_nodes=search.size,
-                             phases={k: {"evaluations": v[0], "improved": v[1]} for k, v in phases.items()})
+                             phases={k: {"evaluations": v[0], "improved": v[1]} for k, v in phases.items()
+                                     if k != "rules" or v[0]})          # objectives without per-case reach: none

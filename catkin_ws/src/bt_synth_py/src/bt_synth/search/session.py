@@ -52,6 +52,7 @@ from bt_synth.search.assembly import FALLBACK, Assembler, Design, Slot, shape
 from bt_synth.search.budget import BudgetExhausted, Evaluation, EvaluationBudget, RecordPoint, TreeEvaluator
 from bt_synth.search.grammar import Grammar, GrammarConfig
 from bt_synth.search.mcts import DEFAULT_EXPLORATION
+from bt_synth.search.profiles import CaseProfiles
 from bt_synth.tree import BehaviorTree, Node
 
 
@@ -151,6 +152,7 @@ class SearchSettings:
     fresh_restarts: bool = True
     archive_climb: int = 64
     archive_size: int = 32
+    rule_sweep: int = 256
     validation_runs: int = 16
     validation_top: int = 4
     distinct_behaviour: bool = True
@@ -171,8 +173,8 @@ class SearchSettings:
                 raise ValueError(f"{name} must be at least 1")
         if self.validation_runs < 0 or self.validation_top < 0:
             raise ValueError("validation_runs and validation_top must not be negative")
-        if self.archive_climb < 0:
-            raise ValueError("archive_climb must not be negative")
+        if self.archive_climb < 0 or self.rule_sweep < 0:
+            raise ValueError("archive_climb and rule_sweep must not be negative")
         if self.confirmation_runs is not None and self.confirmation_runs < 0:
             raise ValueError("confirmation_runs must not be negative")
         if self.qpso_updates < 0 or self.sideways_steps < 0 or self.gp_elite < 0 or \
@@ -292,6 +294,7 @@ class SearchSession:
         self.archive: list[tuple[np.ndarray, Design, Evaluation]] = []
         self._offered: set[int] = set()            # ids of the (cached, so kept alive) evaluations offered to it
         self._archive_rng = self.stream("archive")
+        self.profiles: CaseProfiles | None = None  # case profiles of subtrees: set by the algorithms that use them
         self.stats: dict[str, Any] = {}
 
     def leader_key(self, tree: BehaviorTree, evaluation: Evaluation) -> str:
@@ -323,6 +326,8 @@ class SearchSession:
         """Assemble, evaluate through the budget, and keep the design if it is the best so far."""
         evaluation = self.budget.evaluate(self.assembler.tree(design))
         self._keep(design, evaluation)
+        if self.profiles is not None:
+            self.profiles.learn(design, evaluation)
         self._settle()
         return evaluation
 
@@ -332,6 +337,8 @@ class SearchSession:
         for design, evaluation in zip(designs, evaluations):
             if evaluation is not None:
                 self._keep(design, evaluation)
+                if self.profiles is not None:
+                    self.profiles.learn(design, evaluation)
         self._settle()
         return evaluations
 
