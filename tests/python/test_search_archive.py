@@ -89,7 +89,7 @@ def test_the_archive_climb_spends_evaluations_and_the_same_seed_gives_the_same_r
         def evaluate(self, tree):
             return problem.evaluate(tree)
 
-    settings = SearchSettings(archive_climb=32)
+    settings = SearchSettings(archive_climb=32, rule_sweep=0)      # the rule phase would solve it before the climb
     batched = synthesize(problem.library, problem, algorithm="mcts-qpso", budget=400, seed=3, settings=settings)
     single = synthesize(problem.library, OneByOne(), algorithm="mcts-qpso", budget=400, seed=3, settings=settings)
     catalogue = problem.library.catalogue

@@ -13,7 +13,7 @@ from bt_synth.search import SearchSettings, synthesize
 from bt_synth.search.assembly import FALLBACK, SEQUENCE, Design, Slot
 from bt_synth.search.decision import DecisionProblem, parse_problem
 from bt_synth.search.mcts_qpso import RuleSweep, rule_phase
-from bt_synth.search.profiles import ANSWERED, PASSED, CaseProfiles, one_branch_subtrees, placed, predicted_placements
+from bt_synth.search.profiles import ANSWERED, PASSED, CaseProfiles, one_branch_subtrees, placed, profiled_placements
 from bt_synth.search.session import SearchSession
 from bt_synth.search.synthetic import SyntheticObjective
 from bt_synth.tree import Node
@@ -87,7 +87,7 @@ def test_placing_before_a_first_slot_fused_by_sequence_keeps_that_slot_an_item_o
     assert problem.evaluate(SearchSession(problem.library, problem, budget=10, seed=0).assembler.tree(moved)).f == 1.0
 
 
-def test_predicted_placements_are_lower_bounds_of_their_evaluations_and_exact_for_a_new_subtask():
+def test_profiled_placements_are_lower_bounds_of_their_evaluations_and_exact_for_a_new_subtask():
     problem = parse_problem("decision:13:5x10")
     session = SearchSession(problem.library, problem, budget=10 ** 6, seed=0)
     session.profiles = CaseProfiles()
@@ -105,7 +105,7 @@ def test_predicted_placements_are_lower_bounds_of_their_evaluations_and_exact_fo
             probes = [placed(context, subtask, subtrees[int(k)], 0)
                       for k in rng.choice(len(subtrees), size=min(6, len(subtrees)), replace=False)]
             session.evaluate_designs(probes)
-        for value, subtask, subtree, rank in predicted_placements(context, here, session.profiles, ties=True)[:30]:
+        for value, subtask, subtree, rank in profiled_placements(context, here, session.profiles, ties=True)[:30]:
             evaluation = problem.evaluate(session.assembler.tree(placed(context, subtask, subtree, rank)))
             assert sum(evaluation.cases) >= value - 1e-9
             if context.slot(subtask) is None:

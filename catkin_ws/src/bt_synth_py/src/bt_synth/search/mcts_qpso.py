@@ -74,6 +74,18 @@ problems with known optima, `decision.py`; docs/SEARCH.md has the figures):
   cases the incumbent misses, wrong on others, no better in total) is
   climbed from instead of forgotten. Without per-case scores the archive
   stays empty and the run is unchanged.
+- Case profiles (`rule_sweep`, 256 evaluations a round; `profiles.py`,
+  `rule_phase`): with per-case scores and reach every evaluation says on
+  which cases each item of the root answered and how they scored, so a
+  profile per subtree is learnt from every evaluation, and the score of
+  the incumbent with any profiled subtree at any rank is predicted
+  without evaluating it. Each round evaluates the placements predicted to
+  beat the incumbent, profiles the next one-branch subtrees of every
+  subtask (each standing first once), and takes predicted ties that
+  change what answers some case as plateau moves; a rule that must stand
+  between two slots, two neutral edits away from what its slot holds, is
+  found by its prediction instead of by chance. Without per-case reach
+  (the scenario fitness) the phase charges nothing.
 - The whole budget is used: a phase that only meets known trees ends
   early, but the run goes on; after `restart_after` rounds without a
   better incumbent the MCTS statistics start afresh (a new tree, its own
@@ -292,7 +304,7 @@ def archive_phase(session: SearchSession, search: SubtreeSearch | None, rng: np.
 
 
 class RuleSweep:
-    """The one-branch subtrees still to be profiled, every subtask in turn (`rule_phase`)."""
+    """The one-branch subtrees still to be profiled, every subtask in turn, fewest conditions first (`rule_phase`)."""
 
     def __init__(self, session: SearchSession):
         queues = [profiles.one_branch_subtrees(session.grammar, s) for s in session.grammar.subtasks]
@@ -314,13 +326,13 @@ class RuleSweep:
 
 
 def _new_placements(session: SearchSession, room: int, *, ties: bool) -> list[Design]:
-    """Up to `room` placements the profiles predict for the incumbent (`profiles.predicted_placements`), never
+    """Up to `room` placements the profiles predict for the incumbent (`profiles.profiled_placements`), never
     evaluated before, best first."""
     held, evaluation, known = session.incumbent, session.incumbent_evaluation, session.profiles
     assert held is not None and evaluation is not None and known is not None
     out: list[Design] = []
     seen: set[str] = set()
-    for _, subtask, subtree, rank in profiles.predicted_placements(held, evaluation, known, ties=ties):
+    for _, subtask, subtree, rank in profiles.profiled_placements(held, evaluation, known, ties=ties):
         design = profiles.placed(held, subtask, subtree, rank)
         tree = session.assembler.tree(design)
         key = tree.canonical()

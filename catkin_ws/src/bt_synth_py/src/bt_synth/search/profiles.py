@@ -1,6 +1,6 @@
 """Case profiles: what a subtree answers on each case, and the placements of it they predict.
 
-Defect seen (5x10 decision problems, docs/SEARCH.md "Case profiles"): the
+Defect seen (5x10 decision problems, docs/SEARCH.md "Case profiles, measured"): the
 final designs of failed runs lack one rule, a one-branch subtree such as
 `c1 and c3 and not c4 -> a9` that must stand between two slots. The
 search met it rarely (a random completion of its subtask lands on it with
@@ -25,13 +25,15 @@ subtree standing first.
 
 From the incumbent's evaluation and the profiles, the case vector of the
 incumbent with subtask t's slot holding a profiled subtree R at rank k
-(before t's own rank) follows (`predicted_placements`): a case that does
+of the order without t follows (`profiled_placements`): a case that does
 not reach rank k keeps its score; one that does is R's where R answers
-it; where R passes it, it keeps its score unless t's old slot answered it
-(its slot is gone: counted as lost, so the prediction is a lower bound).
-Cases R was never seen on count as lost too. A case reaches the end of the
-incumbent (rank k past the last item) when it reached the last item and
-that item's profile says it passed.
+it; where R passes it, it keeps its score unless t's old slot answered
+it: its slot is gone, so the case goes on through the items after it as
+their profiles say (R standing before t's old rank), or counts as lost
+(R after it). Cases a profile never saw, and cases no item answers,
+count as lost too, so the prediction is a lower bound. A case reaches
+the end of the incumbent (rank k past the last item) when it reached the
+last item and that item's profile says it passed.
 
 The prediction chooses what to evaluate; the designs are evaluated like
 any other. Exact for an objective that scores each case in one tick
@@ -53,7 +55,7 @@ import numpy as np
 
 from bt_synth.search.assembly import FALLBACK, SEQUENCE, Design, Slot
 from bt_synth.search.budget import Evaluation
-from bt_synth.search.grammar import ACTION_MOVE, CONDITION_MOVE, END, GROUP, STOP, Grammar, Move
+from bt_synth.search.grammar import ACTION_MOVE, CONDITION_MOVE, END, GROUP, STOP, Grammar, Move, Pool
 from bt_synth.tree import Node
 
 ProfileKey = tuple[str, str]          # (subtask, canonical subtree)
@@ -133,25 +135,29 @@ class CaseProfiles:
         return profile
 
 
+def _literal_sets(pool: Pool, longest: int, signs: tuple[bool, ...]) -> list[tuple[tuple[int, bool], ...]]:
+    """Every set of up to `longest` conditions of `pool` in pool order (one variant of a leaf each), with signs."""
+    sets: list[tuple[tuple[int, bool], ...]] = [()]
+    frontier = list(sets)
+    for _ in range(longest):
+        longer = []
+        for chosen in frontier:
+            used = {pool.conditions[i].id for i, _ in chosen}
+            for c in range(chosen[-1][0] + 1 if chosen else 0, len(pool.conditions)):
+                if pool.conditions[c].id not in used:
+                    longer += [chosen + ((c, negated),) for negated in signs]
+        sets += longer
+        frontier = longer
+    return sets
+
+
 def one_branch_subtrees(grammar: Grammar, subtask: str) -> list[Node]:
     """Every subtree of one branch the grammar allows for `subtask` (module docstring), fewest conditions first."""
     signs = (False, True) if grammar.config.inverters else (False,)
     found: list[tuple[int, int, Node]] = []
     seen: set[str] = set()
     for p, pool in enumerate(grammar.pools(subtask)):
-        sets: list[tuple[tuple[int, bool], ...]] = []
-
-        def extend(chosen: tuple[tuple[int, bool], ...]) -> None:
-            sets.append(chosen)
-            if len(chosen) == grammar.max_conditions:
-                return
-            used = {pool.conditions[i].id for i, _ in chosen}
-            for c in range(chosen[-1][0] + 1 if chosen else 0, len(pool.conditions)):
-                if pool.conditions[c].id not in used:
-                    for negated in signs:
-                        extend(chosen + ((c, negated),))
-
-        extend(())
+        sets = _literal_sets(pool, grammar.max_conditions, signs)
         for a in range(len(pool.actions)):
             for chosen in sets:
                 moves = [Move(GROUP, p), Move(ACTION_MOVE, a)]
@@ -213,7 +219,7 @@ def _walk(order: list[Slot], heads: list[bool], start: int, cases: np.ndarray, p
     return out
 
 
-def predicted_placements(design: Design, evaluation: Evaluation, profiles: CaseProfiles, *,
+def profiled_placements(design: Design, evaluation: Evaluation, profiles: CaseProfiles, *,
                          ties: bool = False) -> list[tuple[float, str, Node, int]]:
     """(predicted case total, subtask, subtree, rank) of every profiled placement predicted to beat `design`.
 
@@ -299,4 +305,4 @@ def _end_reach(order: list[Slot], heads: list[bool], reached: dict[str, np.ndarr
     return here & (profile.answered == PASSED)
 
 
-__all__ = ["CaseProfiles", "Profile", "one_branch_subtrees", "placed", "predicted_placements"]
+__all__ = ["CaseProfiles", "Profile", "one_branch_subtrees", "placed", "profiled_placements"]

@@ -106,6 +106,11 @@ class SearchSettings:
       nothing for objectives without per-case scores, such as the
       scenario fitness, so it costs them nothing). `archive_size`: most
       designs the archive keeps (`SearchSession.archive`).
+    - `rule_sweep`: evaluations per MCTS-QPSO round of the rule phase
+      (`mcts_qpso.rule_phase`: placements predicted by case profiles of
+      subtrees, `profiles.py`, and the profiling of one-branch subtrees);
+      0: none. Objectives without per-case reach (the scenario fitness)
+      learn no profiles and the phase charges nothing.
     - `validation_runs`, `validation_top`: with an evaluator that can
       validate (`ScenarioObjective`), the `validation_top` best safe trees
       are re-scored on `validation_runs` other runs at the end, charged to
