@@ -304,21 +304,35 @@ def archive_phase(session: SearchSession, search: SubtreeSearch | None, rng: np.
 
 
 class RuleSweep:
-    """The one-branch subtrees still to be profiled, every subtask in turn, fewest conditions first (`rule_phase`)."""
+    """The one-branch subtrees still to be profiled, every subtask in turn, fewest conditions first (`rule_phase`).
+
+    Listed on the first `take`, not before: on a flat grammar the list runs to hundreds of thousands of
+    subtrees (No-Group on the coop_search library: about 300 000, half a minute of CPU), and a search whose
+    objective reports no per-case reach never asks for it.
+    """
 
     def __init__(self, session: SearchSession):
-        queues = [profiles.one_branch_subtrees(session.grammar, s) for s in session.grammar.subtasks]
-        self.pending: list[tuple[str, Node]] = []
-        for k in range(max((len(q) for q in queues), default=0)):
-            self.pending += [(s, q[k]) for s, q in zip(session.grammar.subtasks, queues) if k < len(q)]
-        self.pending.reverse()                           # popped from the end: the first subtask's first
+        self._grammar = session.grammar
+        self._pending: list[tuple[str, Node]] | None = None
+
+    def _listed(self) -> list[tuple[str, Node]]:
+        if self._pending is None:
+            subtasks = self._grammar.subtasks
+            queues = [profiles.one_branch_subtrees(self._grammar, s) for s in subtasks]
+            pending: list[tuple[str, Node]] = []
+            for k in range(max((len(q) for q in queues), default=0)):
+                pending += [(s, q[k]) for s, q in zip(subtasks, queues) if k < len(q)]
+            pending.reverse()                            # popped from the end: the first subtask's first
+            self._pending = pending
+        return self._pending
 
     def take(self, session: SearchSession, count: int) -> list[tuple[str, Node]]:
         """Up to `count` subtrees whose profile is not complete yet."""
         known = session.profiles
+        pending = self._listed()
         out: list[tuple[str, Node]] = []
-        while self.pending and len(out) < count:
-            subtask, subtree = self.pending.pop()
+        while pending and len(out) < count:
+            subtask, subtree = pending.pop()
             profile = known.get(subtask, subtree) if known is not None else None
             if profile is None or not profile.complete:
                 out.append((subtask, subtree))
