@@ -331,8 +331,6 @@ class SearchSession:
         """Assemble, evaluate through the budget, and keep the design if it is the best so far."""
         evaluation = self.budget.evaluate(self.assembler.tree(design))
         self._keep(design, evaluation)
-        if self.profiles is not None:
-            self.profiles.learn(design, evaluation)
         self._settle()
         return evaluation
 
@@ -342,13 +340,12 @@ class SearchSession:
         for design, evaluation in zip(designs, evaluations):
             if evaluation is not None:
                 self._keep(design, evaluation)
-                if self.profiles is not None:
-                    self.profiles.learn(design, evaluation)
         self._settle()
         return evaluations
 
     def _keep(self, design: Design, evaluation: Evaluation) -> None:
-        """Make `design` the incumbent (and the best) if it is better; with `sideways`, also if as good and new.
+        """Make `design` the incumbent (and the best) if it is better; with `sideways`, also if as good and new;
+        and let the case archive and the case profiles learn from it.
 
         Plateau moves (`sideways`, MCTS-QPSO's): a design with the
         incumbent's f, safe, and never an incumbent before becomes the
@@ -378,6 +375,8 @@ class SearchSession:
             self.best_design, self.best_f = design, evaluation.f
         if self.archiving and evaluation.cases is not None and evaluation.safe and math.isfinite(evaluation.f):
             self._archive(design, evaluation)
+        if self.profiles is not None:
+            self.profiles.learn(design, evaluation)
 
     def _twin(self, evaluation: Evaluation) -> bool:
         """Whether `evaluation` says its tree did exactly what the incumbent did on every run (`behaviour`).
