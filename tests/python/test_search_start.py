@@ -10,8 +10,8 @@ from bt_synth import paths
 from bt_synth.groot import read_tree_file
 from bt_synth.library import load_library
 from bt_synth.search import ALGORITHMS, synthesize
-from bt_synth.search.assembly import Assembler, _flat
-from bt_synth.search.grammar import Grammar
+from bt_synth.search.assembly import Assembler, Design, Slot, _flat
+from bt_synth.search.grammar import ACTION_MOVE, CONDITION_MOVE, END, GROUP, STOP, Grammar, Move
 from bt_synth.search.synthetic import SyntheticObjective
 from bt_synth.tree import BehaviorTree, Node
 
@@ -40,6 +40,47 @@ def test_a_designed_tree_is_read_back_with_its_guard_block_and_tuned_ports():
     tree = ASSEMBLER.tree(tuned)
     again = ASSEMBLER.design_of(tree)
     assert again is not None and ASSEMBLER.tree(again).canonical() == tree.canonical()
+
+
+def _subtree(subtask: str, branches: list[tuple[str, str, list[str]]]) -> Node:
+    """The grammar's subtree of `subtask` with the given (group, action, conditions) branches ('!' inverts)."""
+    grammar = ASSEMBLER.grammar
+    pools = grammar.pools(subtask)
+    state = grammar.initial_state(subtask)
+    for group, action, conditions in branches:
+        index = next(i for i, pool in enumerate(pools) if pool.id == group)
+        pool = pools[index]
+        state = grammar.apply(state, Move(GROUP, index))
+        state = grammar.apply(state, Move(ACTION_MOVE, next(i for i, a in enumerate(pool.actions) if a.key == action)))
+        for condition in conditions:
+            key = condition.lstrip("!")
+            state = grammar.apply(state, Move(CONDITION_MOVE, next(i for i, c in enumerate(pool.conditions)
+                                                                   if c.key == key), condition.startswith("!")))
+        state = grammar.apply(state, Move(END))
+    if not state.done:
+        state = grammar.apply(state, Move(STOP))
+    return grammar.decode(state)
+
+
+def test_a_subtree_whose_committed_branch_stands_among_others_is_read_back_under_the_root():
+    # PT's strike branch is written as a plain Sequence (committed: Strike needs no guard) inside PT's own
+    # ReactiveFallback, which stands under the root beside other slots; reading it back must undo the
+    # commitment there too (it did only for branches directly under the root, so such a tree had no design)
+    slots = [("ME", [("evade_obstacle", "AvoidObstacle", ["ObstacleAhead"])]),
+             ("PT", [("strike", "Strike", ["InStrikeRange", "CapacityLeft", "IsEnemy"]),
+                     ("pursue", "Pursue[guidance=pure]", ["InPursueRange", "CapacityLeft", "InSafeDomain"])]),
+             ("TE", [("judge_threat", "EvadeThreat", ["JudgeTargetType[type=enemy]", "!CapacityLeft"])]),
+             ("TS", [("return_home", "Hold", [])])]
+    design = Design(slots=tuple(Slot(subtask, _subtree(subtask, branches), float(len(slots) - k))
+                                for k, (subtask, branches) in enumerate(slots)),
+                    ports=(("PT", "Pursue", "lead_time", "3.0"),))
+    tree = ASSEMBLER.tree(design)
+    assert any(n.id == "Sequence" and n.children[-1].id == "Strike" for n in tree.root.walk())
+    again = ASSEMBLER.design_of(tree)
+    assert again is not None
+    assert [s.subtask for s in again.ordered()] == ["ME", "PT", "TE", "TS"]
+    assert ("PT", "Pursue", "lead_time", "3.0") in again.ports
+    assert ASSEMBLER.tree(again).canonical() == tree.canonical()
 
 
 def test_a_tree_the_grammar_cannot_express_has_no_design():

@@ -277,6 +277,8 @@ class Assembler:
         grammar = self.grammar
         branches = [self._reactive(b) for b in branches]
         node = branches[0] if len(branches) == 1 else Node.make(grammar.fallback_id, *branches)
+        if node.id == grammar.fallback_id and node.children:      # a subtree written whole: its branches too
+            node = node.with_children(tuple(self._reactive(c) for c in node.children))
         try:
             state = grammar.play(subtask, grammar.encode(subtask, node))
             if not state.done:
