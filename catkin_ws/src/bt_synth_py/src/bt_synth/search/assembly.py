@@ -54,7 +54,10 @@ none (a branch no group admits, more branches than the grammar allows, a
 port that is not tunable set to another value than the library's, a
 nesting the scaffold does not make). The root's children are split into
 consecutive runs, each run one subtask's subtree, guard blocks opened
-or not; a candidate counts only if it assembles into the tree given
+or not; a committed manoeuvre is read back in the grammar's node shape
+wherever it stands (a branch under the root, or inside a subtree written
+whole: a PT subtree whose `Strike` branch is a plain `Sequence`, which had
+no design before); a candidate counts only if it assembles into the tree given
 (canonical form, committed manoeuvres applied, unwritten ports at their
 defaults), up to a fallback written directly under a fallback of the same
 kind, which ticks the same (the hand-designed trees list a subtask's
