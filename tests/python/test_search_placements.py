@@ -8,7 +8,7 @@ from bt_synth import paths
 from bt_synth.groot import read_tree_file, write_tree
 from bt_synth.library import load_library
 from bt_synth.search import SearchSettings, synthesize
-from bt_synth.search.assembly import Design, Slot
+from bt_synth.search.assembly import FALLBACK, SEQUENCE, Design, Slot
 from bt_synth.search.budget import Evaluation
 from bt_synth.search.decision import parse_problem
 from bt_synth.search.session import SearchSession
@@ -92,3 +92,18 @@ def test_predicted_placements_change_nothing_for_an_objective_without_per_case_r
                            settings=SearchSettings(predicted_placements=True))
     assert write_tree(plain.tree, LIBRARY.catalogue) == write_tree(predicted.tree, LIBRARY.catalogue)
     assert [p.f for p in plain.record] == [p.f for p in predicted.record]
+
+
+def test_mcts_placements_before_a_first_slot_fused_by_sequence_keep_that_slot_an_item_of_its_own():
+    problem = parse_problem("decision:3:5x10")
+    session = SearchSession(problem.library, problem, budget=10, seed=0)
+    items = list(problem.optimal_tree().root.children)
+    context = design_of(items[1:])
+    first = context.ordered()[0]
+    context = Design(slots=tuple(Slot(s.subtask, s.subtree, s.priority, SEQUENCE if s is first else s.fusion)
+                                 for s in context.slots))
+    moved = session.moved_first(context, items[0].name, items[0])
+    assert [slot.subtask for slot in moved.ordered()[:2]] == [items[0].name, first.subtask]
+    assert all(slot.fusion == FALLBACK for slot in moved.ordered())
+    assert moved in session.placements(items[0].name, items[0], context)       # a new subtask that declines: first
+    assert problem.evaluate(session.assembler.tree(moved)).f == 1.0

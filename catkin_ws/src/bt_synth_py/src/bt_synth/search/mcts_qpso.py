@@ -60,7 +60,9 @@ problems with known optima, `decision.py`; docs/SEARCH.md has the figures):
   tried in front of every slot (`SearchSession.placements`); with
   per-case scores and reach (`Evaluation.case_reached`) also at the rank
   between slots that this evaluation in front predicts to be best
-  (`predicted_placements`, `SearchSession.predicted_rank`).
+  (`predicted_placements`, `SearchSession.predicted_rank`). A placement
+  is an item of its own: a first slot whose stored fusion is `sequence`
+  is not fused to a subtree placed before it (`profiles.placed`).
 - Balanced subtasks: MCTS's root takes the least visited subtask, not the
   best by Eq. 1, whose means mostly measure the context and starved the
   subtasks whose right subtree was still missing (`mcts.py`).

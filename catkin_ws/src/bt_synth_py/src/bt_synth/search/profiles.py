@@ -178,9 +178,10 @@ def one_branch_subtrees(grammar: Grammar, subtask: str) -> list[Node]:
 def placed(design: Design, subtask: str, subtree: Node, rank: int) -> Design:
     """`design` with `subtask`'s slot holding `subtree` at `rank` of the order without it, as an item of its own.
 
-    Like `SearchSession.placed`, except that the slot it displaces from
-    the front keeps standing alone: the first slot's fusion is not used,
-    and once second a `sequence` there would join it to the subtree.
+    The slot it displaces from the front keeps standing alone: the first
+    slot's fusion is not used, and once second a `sequence` there would
+    join it to the subtree. Every placement of the search goes through
+    here (the rule phase's, and MCTS's placements: `SearchSession.placed`).
     """
     order = [s for s in design.ordered() if s.subtask != subtask]
     if order and order[0].fusion == SEQUENCE:

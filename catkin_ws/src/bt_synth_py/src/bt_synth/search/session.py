@@ -48,7 +48,8 @@ from typing import Any, Protocol, cast
 import numpy as np
 
 from bt_synth.library import Library
-from bt_synth.search.assembly import FALLBACK, Assembler, Design, Slot, shape
+from bt_synth.search import profiles
+from bt_synth.search.assembly import FALLBACK, Assembler, Design, shape
 from bt_synth.search.budget import BudgetExhausted, Evaluation, EvaluationBudget, RecordPoint, TreeEvaluator
 from bt_synth.search.grammar import Grammar, GrammarConfig
 from bt_synth.search.mcts import DEFAULT_EXPLORATION
@@ -525,6 +526,8 @@ class SearchSession:
         avoidance needs no guard, and pre-empting is what it is for), and
         just before the first slot that always acts (or last) — the place
         of a rule that must yield to the others without being shadowed.
+        Every placement is an item of its own (`placed`): a first slot whose
+        stored fusion is `sequence` is not fused to a subtree placed before it.
         """
         context = self.context if context is None else context
         if not context.slots:
@@ -552,11 +555,9 @@ class SearchSession:
 
     @staticmethod
     def placed(context: Design, subtask: str, subtree: Node, rank: int) -> Design:
-        """`context` with `subtask`'s slot holding `subtree` at `rank` of the order (by Fallback)."""
-        order = [s for s in context.ordered() if s.subtask != subtask]
-        order.insert(min(rank, len(order)), Slot(subtask, subtree, 0.0, FALLBACK))
-        count = len(order)
-        return replace(context, slots=tuple(replace(s, priority=float(count - k)) for k, s in enumerate(order)))
+        """`context` with `subtask`'s slot holding `subtree` at `rank` of the order, as an item of its own
+        (`profiles.placed`: a slot it displaces from the front keeps standing alone)."""
+        return profiles.placed(context, subtask, subtree, rank)
 
     @classmethod
     def moved_first(cls, context: Design, subtask: str, subtree: Node) -> Design:
