@@ -36,7 +36,9 @@ designs one edit away (`neighbourhood`):
   ended, as a batch of their own and without plateau moves.
 
 Subtree edits go through the grammar (moves replayed with `Grammar.play`),
-so every neighbour is a tree of the search space; port values stay.
+so every neighbour is a tree of the search space; port values stay, and
+with `inherit_ports` a leaf an edit, an insertion or a revival brings into a
+slot starts at the incumbent's tuned values (`SearchSession.inherited`).
 
 Why port steps. On a scenario the income is mostly a few continuous ports
 (coop_search: the search speed, the margins of the security domain), and
@@ -414,7 +416,7 @@ def _revived_better(session: SearchSession, lead: list[Design], here_f: float,
     """
     sideways, session.sideways = session.sideways, False
     try:
-        evaluations = session.evaluate_designs(lead)
+        evaluations = session.evaluate_designs([session.inherited(d) for d in lead])
     finally:
         session.sideways = sideways
     if session.incumbent_f > here_f:
@@ -465,7 +467,7 @@ def climb(session: SearchSession, rng: np.random.Generator, *, chunk: int, sidew
         better = False
         for first in range(0, len(designs), chunk):
             picked = order[first:first + chunk]
-            batch = [designs[k] for k in picked]
+            batch = [session.inherited(designs[k], here) for k in picked]
             evaluations = session.evaluate_designs(batch)
             if session.incumbent_f > here_f:
                 best = max((e.f, -k) for k, e in enumerate(evaluations) if e is not None)

@@ -51,6 +51,14 @@ problems with known optima, `decision.py`; docs/SEARCH.md has the figures):
   tried once the climb has ended (`local.revivals`), and so are the MCTS
   candidates of missing subtasks revived where their own evaluations did
   not run an action of theirs (`revived_candidates`).
+- Tuned ports carried to new structures (`inherit_ports`): a subtree
+  evaluated in the incumbent's context (an MCTS simulation, a neighbour
+  or revival of the climb, a candidate in the fusion's incumbent particle)
+  whose leaf the incumbent's slot does not hold starts that leaf's ports at
+  the incumbent's tuned values of the same leaf id, or of a port declaring
+  the same quantity (`SearchSession.inherited`), instead of the library's
+  defaults: a structure found after the climb tuned another is otherwise
+  judged, and handed back, untuned.
 - Plateau moves (`sideways`): a design as good as the incumbent and never
   an incumbent before becomes the incumbent (`SearchSession._keep`), so
   changes that are each neutral alone can follow one another; a tie that
@@ -185,7 +193,7 @@ def fusion_phase(session: SearchSession, search: SubtreeSearch | None, space: Fu
     seeds: list[np.ndarray] = []
     if session.incumbent is not None:
         try:
-            home = space.encode(session.incumbent)
+            home = space.encode(session.incumbent, session.inherited_text)
         except ValueError:
             home = None                            # the incumbent is not expressible in this space
         if home is not None:

@@ -269,8 +269,15 @@ class FusionSpace:
         return Design(slots=tuple(Slot(s.subtask, subtree, p, fusion) for s, subtree, p, fusion in chosen),
                       ports=tuple(ports))
 
-    def encode(self, design: Design) -> np.ndarray:
-        """A position that decodes to `design` (ValueError if a subtree is not a candidate)."""
+    def encode(self, design: Design,
+               fill: Callable[[str, TunablePort], str | None] | None = None) -> np.ndarray:
+        """A position that decodes to `design` (ValueError if a subtree is not a candidate).
+
+        A port coordinate the design sets no value for is the port's
+        default, or `fill(scope, port)` when that gives a value (MCTS-QPSO
+        passes `SearchSession.inherited_text`: a candidate subtree the
+        incumbent does not hold starts from the incumbent's tuned values).
+        """
         x = (self.lower + self.upper) / 2.0
         order = design.ordered()
         rank = {slot.subtask: k for k, slot in enumerate(order)}
@@ -295,6 +302,8 @@ class FusionSpace:
             values = design.port_values(slot.subtask)
             for coord, port in slot.ports:
                 text = values.get(port.leaf, {}).get(port.port)
+                if text is None and fill is not None:
+                    text = fill(slot.subtask, port)
                 x[coord] = float(text) if text is not None else port.default
         guard = design.port_values(GUARD_SCOPE)
         for coord, port in self.guard_ports:

@@ -51,10 +51,12 @@ from bt_synth.library import Library
 from bt_synth.search import profiles
 from bt_synth.search.assembly import FALLBACK, Assembler, Design, shape
 from bt_synth.search.budget import BudgetExhausted, Evaluation, EvaluationBudget, RecordPoint, TreeEvaluator
-from bt_synth.search.grammar import Grammar, GrammarConfig
+from bt_synth.search.grammar import Grammar, GrammarConfig, TunablePort
 from bt_synth.search.mcts import DEFAULT_EXPLORATION
 from bt_synth.search.profiles import CaseProfiles
 from bt_synth.tree import BehaviorTree, Node
+
+INHERIT_PORTS = ("off", "id", "quantity")
 
 
 @dataclass(frozen=True)
@@ -112,6 +114,13 @@ class SearchSettings:
       subtrees, `profiles.py`, and the profiling of one-branch subtrees);
       0: none. Objectives without per-case reach (the scenario fitness)
       learn no profiles and the phase charges nothing.
+    - `inherit_ports`: where a subtree new to the context is evaluated in
+      it (MCTS simulations, the climb's neighbours and revivals, the
+      fusion's incumbent particle), a tunable port of its leaves that the
+      design leaves at the library default takes a value the incumbent
+      tuned (`SearchSession.inherited`): "id" from a leaf of the same id,
+      "quantity" also from a port of another leaf that declares the same
+      quantity (name, type, bounds and description), "off" never.
     - `validation_runs`, `validation_top`: with an evaluator that can
       validate (`ScenarioObjective`), the `validation_top` best safe trees
       are re-scored on `validation_runs` other runs at the end, charged to
@@ -153,6 +162,7 @@ class SearchSettings:
     local_edits: bool = True
     local_ports: bool = True
     local_revivals: bool = True
+    inherit_ports: str = "off"
     sideways: bool = True
     sideways_steps: int = 4
     fresh_restarts: bool = True
@@ -181,6 +191,8 @@ class SearchSettings:
             raise ValueError("validation_runs and validation_top must not be negative")
         if self.archive_climb < 0 or self.rule_sweep < 0:
             raise ValueError("archive_climb and rule_sweep must not be negative")
+        if self.inherit_ports not in INHERIT_PORTS:
+            raise ValueError(f"inherit_ports must be one of {', '.join(INHERIT_PORTS)}, not {self.inherit_ports!r}")
         if self.confirmation_runs is not None and self.confirmation_runs < 0:
             raise ValueError("confirmation_runs must not be negative")
         if self.qpso_updates < 0 or self.sideways_steps < 0 or self.gp_elite < 0 or \
@@ -564,6 +576,98 @@ class SearchSession:
         """`context` with `subtask`'s slot holding `subtree` and standing first (by Fallback)."""
         return cls.placed(context, subtask, subtree, 0)
 
+    def inherited(self, design: Design, context: Design | None = None) -> Design:
+        """`design` with the incumbent's tuned port values carried to its leaves that have none (`inherit_ports`).
+
+        Defect seen (coop_search, budget 200): a subtree that MCTS, the
+        fusion or the climb brings into the context has its leaves at the
+        library defaults, while the incumbent's leaves carry the values the
+        climb tuned; a new structure holding a search action at its default
+        speed is judged against a tuned one and loses, or wins and hands
+        back an untuned search. So a tunable port of a leaf of `design` that
+        the incumbent's slot of the same subtask does not hold (a leaf new
+        there: the incumbent's own leaves keep what they have, tuned or
+        not) and without a value for its slot's scope takes one of the incumbent's
+        tuned values, tried in this order: the same leaf id and port in
+        another slot (priority order); with "quantity" then a port of
+        another leaf that declares the same quantity, the same slot first. A port declares the same quantity when
+        name, type, bounds and description are all equal: the search
+        actions' `speed` ("search speed, m/s", 0.5-2.5) is one quantity,
+        while `GoTo`'s transit speed or `Pursue`'s pursuit speed share the
+        name and bounds but not the meaning, and a port name alone (a
+        `radius`, a `period`) says nothing about units. Only values the
+        incumbent's tree holds count (a leaf of a slot it has, not a value
+        left in `Design.ports` by a leaf since replaced), and only tuned
+        ones: a value equal to its own leaf's default carries nothing (a
+        fusion writes every port out, the defaults too, and a default of
+        one action is not a tuning of another: `PartitionSearch` defaults
+        to 2.0 m/s, `ZSearch` to 1.5). A value the design already sets is
+        kept, so port steps and the swarm's coordinates are unchanged; a
+        design without tunable ports (decision problems) is returned as
+        it is. The design returned is what is evaluated and kept.
+        `context` stands for the incumbent where a batch was made from an
+        earlier one.
+        """
+        sources = self._tuned_sources(context)
+        if not sources:
+            return design
+        held = self._held(context)
+        have = {p[:3] for p in design.ports}
+        added: list[tuple[str, str, str, str]] = []
+        for slot in design.ordered():
+            for leaf in dict.fromkeys(n.id for n in slot.subtree.walk() if not n.children):
+                for port in self.grammar.ports_of(leaf):
+                    if (slot.subtask, leaf, port.port) in have or (slot.subtask, leaf) in held:
+                        continue
+                    text = self._inherited_text(slot.subtask, port, sources)
+                    if text is not None:
+                        added.append((slot.subtask, leaf, port.port, text))
+        return replace(design, ports=design.ports + tuple(added)) if added else design
+
+    def inherited_text(self, scope: str, port: TunablePort, context: Design | None = None) -> str | None:
+        """The value `inherited` gives `port` of a leaf in `scope` that has none (None: the default stays)."""
+        sources = self._tuned_sources(context)
+        if not sources or (scope, port.leaf) in self._held(context):
+            return None
+        return self._inherited_text(scope, port, sources)
+
+    def _held(self, context: Design | None) -> set[tuple[str, str]]:
+        """(subtask, leaf id) of every leaf the incumbent's (or `context`'s) slots hold."""
+        incumbent = self.incumbent if context is None else context
+        if incumbent is None:
+            return set()
+        return {(slot.subtask, n.id) for slot in incumbent.slots for n in slot.subtree.walk() if not n.children}
+
+    def _tuned_sources(self, context: Design | None) -> list[tuple[str, TunablePort, float]]:
+        """(scope, port, value) of every tuned value the incumbent's tree holds, slots in priority order."""
+        incumbent = self.incumbent if context is None else context
+        out: list[tuple[str, TunablePort, float]] = []
+        if self.settings.inherit_ports == "off" or incumbent is None or not incumbent.ports:
+            return out
+        for slot in incumbent.ordered():
+            values = incumbent.port_values(slot.subtask)
+            for leaf in dict.fromkeys(n.id for n in slot.subtree.walk() if not n.children):
+                for port in self.grammar.ports_of(leaf):
+                    text = values.get(leaf, {}).get(port.port)
+                    if text is not None and port.text(float(text)) != port.text(port.default):
+                        out.append((slot.subtask, port, float(text)))
+        return out
+
+    def _inherited_text(self, scope: str, port: TunablePort,
+                        sources: list[tuple[str, TunablePort, float]]) -> str | None:
+        same_id = [(s, v) for s, p, v in sources if p.leaf == port.leaf and p.port == port.port]
+        ranked = [v for s, v in same_id if s == scope] + [v for s, v in same_id if s != scope]
+        if not ranked and self.settings.inherit_ports == "quantity":
+            quantity = self._quantity(port)
+            alike = [(s, v) for s, p, v in sources if p.leaf != port.leaf and self._quantity(p) == quantity]
+            ranked = [v for s, v in alike if s == scope] + [v for s, v in alike if s != scope]
+        return port.text(ranked[0]) if ranked else None
+
+    def _quantity(self, port: TunablePort) -> tuple[str, str, float, float, str]:
+        """What a port measures, as the library declares it (module docstring of `inherited`)."""
+        spec = next(p for p in self.grammar.spec(port.leaf).ports if p.name == port.port)
+        return (port.port, port.type, port.minimum, port.maximum, spec.description)
+
     def evaluate_subtree(self, subtask: str, subtree: Node) -> Evaluation:
         """`evaluate_subtrees` for one subtree (may raise BudgetExhausted)."""
         (evaluation,) = self.evaluate_subtrees([(subtask, subtree)])
@@ -587,7 +691,7 @@ class SearchSession:
         """
         context, context_evaluation = self.context, self.incumbent_evaluation
         tried = [self.placements(s, t, context) for s, t in items]
-        flat = self.evaluate_designs([d for designs in tried for d in designs])
+        flat = self.evaluate_designs([self.inherited(d, context) for designs in tried for d in designs])
         grouped: list[list[Evaluation | None]] = []
         at = 0
         for designs in tried:
@@ -606,7 +710,8 @@ class SearchSession:
                 if rank is not None:
                     extra.append((k, self.placed(context, subtask, subtree, rank)))
             if extra:
-                for (k, _), evaluation in zip(extra, self.evaluate_designs([d for _, d in extra])):
+                placed = self.evaluate_designs([self.inherited(d, context) for _, d in extra])
+                for (k, _), evaluation in zip(extra, placed):
                     grouped[k].append(evaluation)
         answers: list[Evaluation | None] = []
         retry = []
@@ -621,7 +726,8 @@ class SearchSession:
                 if context.slots:
                     retry.append(k)
         if retry:
-            moved = self.evaluate_designs([self.moved_first(context, *items[k]) for k in retry])
+            moved = self.evaluate_designs([self.inherited(self.moved_first(context, *items[k]), context)
+                                             for k in retry])
             for k, evaluation in zip(retry, moved):
                 if evaluation is not None:
                     answers[k] = evaluation
