@@ -24,7 +24,7 @@ def _alone(subtask: str, action: str, nth: int = 0):
 
 
 class Recording:
-    """Scores every tree 1.0 and keeps the trees it was asked about."""
+    """Scores the first tree 1.0 (the incumbent), every later one 0.5, and keeps the trees it was asked about."""
 
     def __init__(self):
         self.trees = []

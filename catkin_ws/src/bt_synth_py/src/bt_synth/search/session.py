@@ -162,7 +162,7 @@ class SearchSettings:
     local_edits: bool = True
     local_ports: bool = True
     local_revivals: bool = True
-    inherit_ports: str = "off"
+    inherit_ports: str = "quantity"
     sideways: bool = True
     sideways_steps: int = 4
     fresh_restarts: bool = True
