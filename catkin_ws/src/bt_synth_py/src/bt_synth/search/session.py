@@ -314,6 +314,8 @@ class SearchSession:
         self._archive_rng = self.stream("archive")
         self.profiles: CaseProfiles | None = None  # case profiles of subtrees: set by the algorithms that use them
         self.stats: dict[str, Any] = {}
+        # `inherited`: the tuned values and held leaves of the last context asked about (a Design is immutable)
+        self._inheritance: tuple[Design, list[tuple[str, TunablePort, float]], set[tuple[str, str]]] | None = None
 
     def leader_key(self, tree: BehaviorTree, evaluation: Evaluation) -> str:
         """What makes two trees the same entry of the validation shortlist (`EvaluationBudget.leaders`).
@@ -608,10 +610,9 @@ class SearchSession:
         `context` stands for the incumbent where a batch was made from an
         earlier one.
         """
-        sources = self._tuned_sources(context)
+        sources, held = self._inheritance_of(context)
         if not sources:
             return design
-        held = self._held(context)
         have = {p[:3] for p in design.ports}
         added: list[tuple[str, str, str, str]] = []
         for slot in design.ordered():
@@ -626,32 +627,33 @@ class SearchSession:
 
     def inherited_text(self, scope: str, port: TunablePort, context: Design | None = None) -> str | None:
         """The value `inherited` gives `port` of a leaf in `scope` that has none (None: the default stays)."""
-        sources = self._tuned_sources(context)
-        if not sources or (scope, port.leaf) in self._held(context):
+        sources, held = self._inheritance_of(context)
+        if not sources or (scope, port.leaf) in held:
             return None
         return self._inherited_text(scope, port, sources)
 
-    def _held(self, context: Design | None) -> set[tuple[str, str]]:
-        """(subtask, leaf id) of every leaf the incumbent's (or `context`'s) slots hold."""
+    def _inheritance_of(self, context: Design | None
+                        ) -> tuple[list[tuple[str, TunablePort, float]], set[tuple[str, str]]]:
+        """The incumbent's (or `context`'s) tuned values, as (scope, port, value) in slot priority order, and
+        the (subtask, leaf id) of every leaf its slots hold; worked out once per context, since a batch asks
+        for every design in it and the fusion for every port coordinate."""
         incumbent = self.incumbent if context is None else context
-        if incumbent is None:
-            return set()
-        return {(slot.subtask, n.id) for slot in incumbent.slots for n in slot.subtree.walk() if not n.children}
-
-    def _tuned_sources(self, context: Design | None) -> list[tuple[str, TunablePort, float]]:
-        """(scope, port, value) of every tuned value the incumbent's tree holds, slots in priority order."""
-        incumbent = self.incumbent if context is None else context
-        out: list[tuple[str, TunablePort, float]] = []
         if self.settings.inherit_ports == "off" or incumbent is None or not incumbent.ports:
-            return out
+            return [], set()
+        if self._inheritance is not None and self._inheritance[0] is incumbent:
+            return self._inheritance[1], self._inheritance[2]
+        sources: list[tuple[str, TunablePort, float]] = []
+        held: set[tuple[str, str]] = set()
         for slot in incumbent.ordered():
             values = incumbent.port_values(slot.subtask)
             for leaf in dict.fromkeys(n.id for n in slot.subtree.walk() if not n.children):
+                held.add((slot.subtask, leaf))
                 for port in self.grammar.ports_of(leaf):
                     text = values.get(leaf, {}).get(port.port)
                     if text is not None and port.text(float(text)) != port.text(port.default):
-                        out.append((slot.subtask, port, float(text)))
-        return out
+                        sources.append((slot.subtask, port, float(text)))
+        self._inheritance = (incumbent, sources, held)
+        return sources, held
 
     def _inherited_text(self, scope: str, port: TunablePort,
                         sources: list[tuple[str, TunablePort, float]]) -> str | None:
