@@ -344,21 +344,23 @@ class SearchSession:
 
     def evaluate_design(self, design: Design) -> Evaluation:
         """Assemble, evaluate through the budget, and keep the design if it is the best so far."""
-        evaluation = self.budget.evaluate(self.assembler.tree(design))
-        self._keep(design, evaluation)
+        tree = self.assembler.tree(design)
+        evaluation = self.budget.evaluate(tree)
+        self._keep(design, evaluation, tree)
         self._settle()
         return evaluation
 
     def evaluate_designs(self, designs: list[Design]) -> list[Evaluation | None]:
         """`evaluate_design` for each design in order, as one batch; None beyond the budget."""
-        evaluations = self.budget.evaluate_many([self.assembler.tree(d) for d in designs])
-        for design, evaluation in zip(designs, evaluations):
+        trees = [self.assembler.tree(d) for d in designs]
+        evaluations = self.budget.evaluate_many(trees)
+        for design, evaluation, tree in zip(designs, evaluations, trees):
             if evaluation is not None:
-                self._keep(design, evaluation)
+                self._keep(design, evaluation, tree)
         self._settle()
         return evaluations
 
-    def _keep(self, design: Design, evaluation: Evaluation) -> None:
+    def _keep(self, design: Design, evaluation: Evaluation, tree: BehaviorTree) -> None:
         """Make `design` the incumbent (and the best) if it is better; with `sideways`, also if as good and new;
         and let the case archive and the case profiles learn from it.
 
@@ -369,15 +371,16 @@ class SearchSession:
         walked, not circled. A tie that did exactly what the incumbent did
         (`_twin`: the same behaviour on every run, as the scenario objective
         reports it) is no plateau move. The best design (the result) only
-        ever moves to a strictly better f.
+        ever moves to a strictly better f. `tree` is the design assembled, as
+        it was evaluated.
         """
         key = None
         if self._validation and math.isfinite(evaluation.f):
-            key = self.assembler.tree(design).canonical()
+            key = tree.canonical()
             self._designs.setdefault(key, design)
         better = self.incumbent is None or evaluation.f > self.incumbent_f
         if not better and self.sideways and evaluation.f == self.incumbent_f and math.isfinite(evaluation.f):
-            key = key or self.assembler.tree(design).canonical()
+            key = key or tree.canonical()
             better = key not in self._visited and not self._twin(evaluation)
         if better and self._confirmation is not None and math.isfinite(evaluation.f):
             if self._challenger is None or evaluation.f > self._challenger[1].f:
@@ -385,7 +388,7 @@ class SearchSession:
         elif better:
             self.adopt(design, evaluation)
             if self.sideways:
-                self._visited.add(key or self.assembler.tree(design).canonical())
+                self._visited.add(key or tree.canonical())
         if self.best_design is None or evaluation.f > self.best_f:
             self.best_design, self.best_f = design, evaluation.f
         if self.archiving and evaluation.cases is not None and evaluation.safe and math.isfinite(evaluation.f):
